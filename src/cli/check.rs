@@ -1,0 +1,139 @@
+//! `btr check`: a summary of a demo set and every problem found in it.
+
+use btr::{ChannelKind, Model, TimeWindow};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Demo-set file (JSON, SPEC §9).
+    file: PathBuf,
+}
+
+fn bytes(n: usize) -> String {
+    const UNITS: [&str; 4] = ["B", "KiB", "MiB", "GiB"];
+    let mut value = n as f64;
+    let mut unit = 0;
+    while value >= 1024.0 && unit + 1 < UNITS.len() {
+        value /= 1024.0;
+        unit += 1;
+    }
+    if unit == 0 {
+        format!("{n} B")
+    } else {
+        format!("{value:.1} {}", UNITS[unit])
+    }
+}
+
+pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
+    let (model, mut problems) = btr::io::demo_set::load_file_lenient(&args.file)?;
+    let params = model.params();
+    println!("demo set: {}", args.file.display());
+    println!(
+        "channels: {} sensors, {} motors",
+        model.sensor_count(),
+        model.motor_count()
+    );
+    for c in model.channels() {
+        match c.kind {
+            ChannelKind::Sensor => println!(
+                "  sensor {:<16} [{}, {}]  sigma {}  weight {}",
+                c.name,
+                c.min,
+                c.max,
+                c.sigma.unwrap_or(f64::NAN),
+                c.weight
+            ),
+            ChannelKind::Motor => println!("  motor  {:<16} [{}, {}]", c.name, c.min, c.max),
+        }
+    }
+    println!(
+        "parameters: theta_tau {} theta_i {} alpha {} oversampling {} window_cut {} end_steps {} \
+         end_probability {} obs_epsilon {:e} normalization {} observation_model {} command_mode {} threads {}",
+        params.theta_tau,
+        params.theta_i,
+        params.alpha,
+        params.oversampling,
+        params.window_cut,
+        params.end_steps,
+        params.end_probability,
+        params.obs_epsilon,
+        params.normalization.name(),
+        params.observation_model.name(),
+        params.command_mode.name(),
+        params.threads
+    );
+    let lengths = model.demo_lengths();
+    let total: usize = lengths.iter().sum();
+    if lengths.is_empty() {
+        println!("demonstrations: none");
+    } else {
+        println!(
+            "demonstrations: {} ({} samples; shortest {}, longest {}): {}",
+            lengths.len(),
+            total,
+            lengths.iter().min().unwrap(),
+            lengths.iter().max().unwrap(),
+            lengths
+                .iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+    }
+    let window = TimeWindow::new(params.theta_tau, params.oversampling, params.window_cut)?;
+    println!("time window: W = {} cells", window.len());
+    println!("latent cells: {}", total * params.oversampling);
+    let state = model.replay().map(|r| r.state_bytes()).unwrap_or(0);
+    println!(
+        "memory: {} demonstrations + {} per replay",
+        bytes(model.data_bytes()),
+        bytes(state)
+    );
+    if lengths.is_empty() && problems.is_empty() {
+        problems.push(btr::Error::new(
+            btr::ErrorKind::NoDemonstrations,
+            "the demo set lists no demonstrations: a replay needs at least one",
+        ));
+    }
+    for warning in warnings(&model) {
+        println!("warning: {warning}");
+    }
+    if problems.is_empty() {
+        println!("ok");
+        Ok(ExitCode::SUCCESS)
+    } else {
+        for problem in &problems {
+            println!("problem: {problem}");
+        }
+        println!("{} problem(s)", problems.len());
+        Ok(ExitCode::FAILURE)
+    }
+}
+
+/// Things that load but may not be what was meant.
+fn warnings(model: &Model) -> Vec<String> {
+    let mut out = Vec::new();
+    let end_steps = model.params().end_steps;
+    for (i, &len) in model.demo_lengths().iter().enumerate() {
+        if len <= end_steps {
+            out.push(format!(
+                "demonstration {i} has {len} samples, not more than end_steps = {end_steps}: \
+                 it counts as at its end from the start"
+            ));
+        }
+    }
+    for (k, channel) in model.sensor_channels().iter().enumerate() {
+        let constant = (0..model.demo_count()).all(|i| {
+            let d = model.demonstration(i).expect("index in range");
+            d.sensors.iter().all(|row| row[k] == d.sensors[0][k])
+        });
+        if model.demo_count() > 0 && constant {
+            out.push(format!(
+                "sensor '{}' is constant in every demonstration: it cannot tell samples apart",
+                channel.name
+            ));
+        }
+    }
+    out
+}

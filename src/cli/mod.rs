@@ -1,0 +1,34 @@
+//! Sub-commands of the `btr` program.
+
+mod check;
+mod replay;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Bayesian Trajectory Replay: replay teleoperated demonstrations from live sensors.
+#[derive(Parser, Debug)]
+#[command(name = "btr", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Replay a demo set on observations; prints one JSON object per step.
+    ///
+    /// The observations come from the file itself (a case file's `observations`)
+    /// or from `--observations OBS.csv`.
+    Replay(replay::Args),
+    /// Check a demo set: print a summary and every problem found (exit 1 if any).
+    Check(check::Args),
+}
+
+/// Runs the parsed command line.
+pub fn run(cli: Cli) -> Result<ExitCode, btr::Error> {
+    match cli.command {
+        Command::Replay(args) => replay::run(args),
+        Command::Check(args) => check::run(args),
+    }
+}

@@ -1,0 +1,67 @@
+//! `btr replay`: SPEC §10.
+
+use btr::{Case, Model};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Demo-set or case file (JSON, SPEC §9).
+    file: PathBuf,
+    /// Observation log: CSV with a header of sensor names, one row per step,
+    /// an empty field for a missing reading. Default: the file's `observations`.
+    #[arg(long, value_name = "OBS.csv")]
+    observations: Option<PathBuf>,
+}
+
+/// One output line of SPEC §10, keys in this order.
+#[derive(serde::Serialize)]
+struct Record<'a> {
+    step: usize,
+    p_trajectory: &'a [f64],
+    p_end: f64,
+    finished: bool,
+    command: &'a [f64],
+}
+
+pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
+    let (model, observations): (Model, Vec<Vec<f64>>) = match &args.observations {
+        Some(log) => {
+            let model = Model::from_file(&args.file)?;
+            let observations = btr::io::csv::read_observations(log, &model)?;
+            (model, observations)
+        }
+        None => {
+            let case = Case::from_file(&args.file)?;
+            (case.model, case.observations)
+        }
+    };
+    let mut replay = model.replay()?;
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    let io = |e: std::io::Error| btr::Error::new(btr::ErrorKind::Io, format!("stdout: {e}"));
+    for (step, observation) in observations.iter().enumerate() {
+        let result = replay
+            .step(observation)
+            .map_err(|e| e.context(format!("step {step}")));
+        let result = match result {
+            Ok(result) => result,
+            Err(e) => {
+                out.flush().map_err(io)?;
+                return Err(e);
+            }
+        };
+        let record = Record {
+            step,
+            p_trajectory: replay.trajectory_probabilities(),
+            p_end: result.p_end,
+            finished: result.finished,
+            command: &result.command,
+        };
+        let line = serde_json::to_string(&record).expect("records always serialise");
+        writeln!(out, "{line}").map_err(io)?;
+    }
+    out.flush().map_err(io)?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,206 @@
+//! Demonstrations: the recorded runs that are the model (SPEC §3, §9).
+
+use crate::channel::Channel;
+use crate::error::{Error, Result};
+
+/// One recorded run: a sensor row and a motor row per sample, raw units.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Demonstration {
+    /// Optional name (from the file, or given in code).
+    pub name: Option<String>,
+    /// `samples × sensor_count` values, one row per sample, in sensor-channel order.
+    pub sensors: Vec<Vec<f64>>,
+    /// `samples × motor_count` values, one row per sample, in motor-channel order.
+    pub motors: Vec<Vec<f64>>,
+}
+
+impl Demonstration {
+    /// A demonstration from its sensor and motor rows.
+    pub fn new(sensors: Vec<Vec<f64>>, motors: Vec<Vec<f64>>) -> Self {
+        Demonstration {
+            name: None,
+            sensors,
+            motors,
+        }
+    }
+
+    /// A demonstration from row-major arrays (`samples × sensor_count`, `samples × motor_count`).
+    pub fn from_row_major(
+        sensors: &[f64],
+        motors: &[f64],
+        samples: usize,
+        sensor_count: usize,
+        motor_count: usize,
+    ) -> Result<Self> {
+        if samples.checked_mul(sensor_count) != Some(sensors.len())
+            || samples.checked_mul(motor_count) != Some(motors.len())
+        {
+            return Err(Error::size(format!(
+                "demonstration of {samples} samples needs {} sensor and {} motor values, got {} and {}",
+                samples.saturating_mul(sensor_count),
+                samples.saturating_mul(motor_count),
+                sensors.len(),
+                motors.len()
+            )));
+        }
+        let rows = |data: &[f64], width: usize| -> Vec<Vec<f64>> {
+            if width == 0 {
+                vec![Vec::new(); samples]
+            } else {
+                data.chunks(width).map(<[f64]>::to_vec).collect()
+            }
+        };
+        Ok(Demonstration::new(
+            rows(sensors, sensor_count),
+            rows(motors, motor_count),
+        ))
+    }
+
+    /// The same demonstration named `name`.
+    pub fn with_name(mut self, name: &str) -> Self {
+        self.name = Some(name.to_string());
+        self
+    }
+
+    /// Number of samples L.
+    pub fn samples(&self) -> usize {
+        self.sensors.len()
+    }
+
+    /// Checks SPEC §3/§9 against the model's channels: L ≥ 2, rows of the right width,
+    /// finite values. Errors name the sample and the channel.
+    pub fn validate(&self, sensors: &[&Channel], motors: &[&Channel]) -> Result<()> {
+        let samples = self.sensors.len();
+        if self.motors.len() != samples {
+            return Err(Error::size(format!(
+                "{} sensor rows but {} motor rows",
+                samples,
+                self.motors.len()
+            )));
+        }
+        if samples < 2 {
+            return Err(Error::invalid(format!(
+                "a demonstration needs at least 2 samples, this one has {samples}"
+            )));
+        }
+        for (what, rows, channels) in [
+            ("sensor", &self.sensors, sensors),
+            ("motor", &self.motors, motors),
+        ] {
+            for (t, row) in rows.iter().enumerate() {
+                if row.len() != channels.len() {
+                    return Err(Error::size(format!(
+                        "sample {t}: {} {what} values, expected {}",
+                        row.len(),
+                        channels.len()
+                    )));
+                }
+                for (value, channel) in row.iter().zip(channels.iter()) {
+                    if !value.is_finite() {
+                        return Err(Error::invalid(format!(
+                            "sample {t}, channel '{}': {value} is not a finite number",
+                            channel.name
+                        )));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Where one demonstration's data sits in a [`DemoStore`].
+#[derive(Clone, Debug)]
+pub(crate) struct DemoInfo {
+    pub name: Option<String>,
+    /// L_i.
+    pub samples: usize,
+    /// Index of its first sample among all samples.
+    pub first_sample: usize,
+}
+
+/// All demonstrations of a model, laid out for the tracker: sensor values per
+/// demonstration sensor-major (`[k][t]`, contiguous in time), motor values sample-major
+/// (`[t][m]`). Values are raw and clamped to their channel's range (SPEC §2).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct DemoStore {
+    pub sensor_count: usize,
+    pub motor_count: usize,
+    pub demos: Vec<DemoInfo>,
+    pub sensors: Vec<f64>,
+    pub motors: Vec<f64>,
+    pub total_samples: usize,
+}
+
+impl DemoStore {
+    pub fn new(sensor_count: usize, motor_count: usize) -> Self {
+        DemoStore {
+            sensor_count,
+            motor_count,
+            ..Default::default()
+        }
+    }
+
+    /// Appends a validated demonstration, clamping every value.
+    pub fn push(&mut self, demo: &Demonstration, sensors: &[&Channel], motors: &[&Channel]) {
+        let samples = demo.samples();
+        for (k, channel) in sensors.iter().enumerate() {
+            self.sensors
+                .extend(demo.sensors.iter().map(|row| channel.clamp(row[k])));
+        }
+        for row in &demo.motors {
+            self.motors
+                .extend(row.iter().zip(motors).map(|(&v, c)| c.clamp(v)));
+        }
+        self.demos.push(DemoInfo {
+            name: demo.name.clone(),
+            samples,
+            first_sample: self.total_samples,
+        });
+        self.total_samples += samples;
+    }
+
+    /// Recorded values of sensor `k` in demonstration `i`, one per sample.
+    pub fn sensor(&self, i: usize, k: usize) -> &[f64] {
+        let d = &self.demos[i];
+        let start = d.first_sample * self.sensor_count + k * d.samples;
+        &self.sensors[start..start + d.samples]
+    }
+
+    /// Motor rows of demonstration `i`, `samples × motor_count`.
+    pub fn motors(&self, i: usize) -> &[f64] {
+        let d = &self.demos[i];
+        let start = d.first_sample * self.motor_count;
+        &self.motors[start..start + d.samples * self.motor_count]
+    }
+
+    /// Demonstration `i` back as rows (clamped values).
+    pub fn demonstration(&self, i: usize) -> Demonstration {
+        let d = &self.demos[i];
+        let sensors = (0..d.samples)
+            .map(|t| {
+                (0..self.sensor_count)
+                    .map(|k| self.sensor(i, k)[t])
+                    .collect()
+            })
+            .collect();
+        let motors = if self.motor_count == 0 {
+            vec![Vec::new(); d.samples]
+        } else {
+            self.motors(i)
+                .chunks(self.motor_count)
+                .map(<[f64]>::to_vec)
+                .collect()
+        };
+        Demonstration {
+            name: d.name.clone(),
+            sensors,
+            motors,
+        }
+    }
+
+    /// Bytes held by the recorded values.
+    pub fn bytes(&self) -> usize {
+        (self.sensors.len() + self.motors.len()) * std::mem::size_of::<f64>()
+    }
+}

@@ -1,0 +1,79 @@
+//! Errors of the library: one kind per cause, with a message that names what was
+//! wrong and where (file, line, row, column, field or parameter).
+
+use std::fmt;
+
+/// What went wrong, independent of the message. Each kind has its own C status code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ErrorKind {
+    /// A parameter, channel or value is outside what SPEC §2/§8 allows.
+    InvalidArgument,
+    /// A vector or array has the wrong number of elements.
+    SizeMismatch,
+    /// A file could not be read or written.
+    Io,
+    /// A file or string is not a valid demo set, demo CSV or observation log.
+    Parse,
+    /// A replay was requested from a model without demonstrations.
+    NoDemonstrations,
+    /// The posterior cannot be normalised (total zero, not finite, NaN); the state was kept.
+    Degenerate,
+}
+
+/// An error with its kind and a message for people.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Error {
+    kind: ErrorKind,
+    message: String,
+}
+
+impl Error {
+    /// An error of `kind` with `message`.
+    pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
+        Error {
+            kind,
+            message: message.into(),
+        }
+    }
+
+    pub(crate) fn invalid(message: impl Into<String>) -> Self {
+        Self::new(ErrorKind::InvalidArgument, message)
+    }
+
+    pub(crate) fn size(message: impl Into<String>) -> Self {
+        Self::new(ErrorKind::SizeMismatch, message)
+    }
+
+    pub(crate) fn parse(message: impl Into<String>) -> Self {
+        Self::new(ErrorKind::Parse, message)
+    }
+
+    /// The kind of error.
+    pub fn kind(&self) -> ErrorKind {
+        self.kind
+    }
+
+    /// The message, naming what was wrong and where.
+    pub fn message(&self) -> &str {
+        &self.message
+    }
+
+    /// The same error with `context` (a file name, a field) put in front of the message.
+    pub fn context(self, context: impl fmt::Display) -> Self {
+        Error {
+            kind: self.kind,
+            message: format!("{context}: {}", self.message),
+        }
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for Error {}
+
+/// Result with the library's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

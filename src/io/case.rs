@@ -1,0 +1,61 @@
+//! Case files (SPEC §9): a demo set plus `observations` and, for conformance, `expected`.
+
+use crate::error::Result;
+use crate::io::demo_set::{parse_json, read_text};
+use crate::model::Model;
+use serde::Deserialize;
+use std::path::Path;
+
+/// The expected record of one step (SPEC §9, §12).
+#[derive(Clone, Debug, Deserialize)]
+pub struct Expected {
+    /// p(I = i) after the observation.
+    pub p_trajectory: Vec<f64>,
+    /// End probability.
+    pub p_end: f64,
+    /// End test result.
+    pub finished: bool,
+    /// U_t.
+    pub command: Vec<f64>,
+    /// Mass in the very last cell of every demonstration, summed.
+    #[serde(default)]
+    pub p_last_cell: Option<f64>,
+}
+
+#[derive(Deserialize)]
+struct CaseExtras {
+    #[serde(default)]
+    observations: Vec<Vec<Option<f64>>>,
+    #[serde(default)]
+    expected: Vec<Expected>,
+}
+
+/// A demo set with the observations to replay and, possibly, the expected records.
+#[derive(Clone, Debug)]
+pub struct Case {
+    /// The demo set.
+    pub model: Model,
+    /// One vector per step, NaN = missing reading (`null` in the file).
+    pub observations: Vec<Vec<f64>>,
+    /// Expected records (empty for a plain demo set).
+    pub expected: Vec<Expected>,
+}
+
+impl Case {
+    /// Reads a case file (or a plain demo-set file: no observations).
+    pub fn from_file(path: &Path) -> Result<Case> {
+        let model = Model::from_file(path)?;
+        let text = read_text(path)?;
+        let extras: CaseExtras = parse_json(&text, &path.display().to_string())?;
+        let observations = extras
+            .observations
+            .into_iter()
+            .map(|o| o.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+            .collect();
+        Ok(Case {
+            model,
+            observations,
+            expected: extras.expected,
+        })
+    }
+}

@@ -1,0 +1,17 @@
+//! The `btr` command: replay a demo set on observations, check a demo set.
+
+mod cli;
+
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    match cli::run(args) {
+        Ok(code) => code,
+        Err(error) => {
+            eprintln!("btr: {error}");
+            ExitCode::FAILURE
+        }
+    }
+}
