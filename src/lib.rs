@@ -38,6 +38,7 @@
 pub mod channel;
 pub mod demonstration;
 pub mod error;
+pub mod ffi;
 pub mod io;
 pub mod jump;
 pub mod model;

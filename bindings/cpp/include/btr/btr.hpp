@@ -1,0 +1,223 @@
+// btr.hpp: header-only C++17 wrapper over the btr C interface (btr.h).
+//
+// Move-only RAII classes own the C handles; every failure throws btr::Error carrying
+// the status code and the library's message. Nothing here needs the Rust toolchain:
+// link against libbtr (CMake: find_package(btr) and btr::btr).
+//
+//   btr::Model model = btr::Model::from_file("demos.json");
+//   btr::Replay replay(model);
+//   std::vector<double> command;
+//   bool finished = replay.step(observation, command);
+#ifndef BTR_BTR_HPP
+#define BTR_BTR_HPP
+
+#include <btr.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace btr {
+
+/// A failed library call: status() is the btr_status code, what() the message.
+class Error : public std::runtime_error {
+ public:
+  Error(btr_status status, const std::string &message)
+      : std::runtime_error(message), status_(status) {}
+  btr_status status() const noexcept { return status_; }
+
+ private:
+  btr_status status_;
+};
+
+namespace detail {
+/// Throws btr::Error for a negative status; returns the status otherwise.
+inline btr_status check(btr_status status) {
+  if (status < 0) {
+    const char *message = btr_last_error();
+    std::string text = message != nullptr && message[0] != '\0' ? message : btr_status_string(status);
+    throw Error(status, text);
+  }
+  return status;
+}
+}  // namespace detail
+
+/// Demonstrations, channels and parameters (owns a btr_model).
+class Model {
+ public:
+  /// Loads a demo-set file (JSON, demonstrations inline or as CSV files beside it).
+  static Model from_file(const std::string &path) {
+    btr_model *model = nullptr;
+    detail::check(btr_model_from_file(path.c_str(), &model));
+    return Model(model);
+  }
+
+  /// Parses a demo-set JSON document.
+  static Model from_json(const std::string &json) {
+    btr_model *model = nullptr;
+    detail::check(btr_model_from_json(json.data(), json.size(), &model));
+    return Model(model);
+  }
+
+  /// A model without demonstrations from channel descriptions (default parameters).
+  static Model from_channels(const std::vector<btr_channel> &channels) {
+    btr_model *model = nullptr;
+    detail::check(btr_model_new(channels.data(), channels.size(), &model));
+    return Model(model);
+  }
+
+  Model(Model &&other) noexcept : model_(std::exchange(other.model_, nullptr)) {}
+  Model &operator=(Model &&other) noexcept {
+    if (this != &other) {
+      btr_model_free(model_);
+      model_ = std::exchange(other.model_, nullptr);
+    }
+    return *this;
+  }
+  Model(const Model &) = delete;
+  Model &operator=(const Model &) = delete;
+  ~Model() { btr_model_free(model_); }
+
+  std::size_t sensor_count() const { return btr_model_sensor_count(model_); }
+  std::size_t motor_count() const { return btr_model_motor_count(model_); }
+  std::size_t demo_count() const { return btr_model_demo_count(model_); }
+
+  std::vector<std::string> sensor_names() const {
+    std::vector<std::string> names;
+    for (std::size_t i = 0; i < sensor_count(); ++i) names.emplace_back(btr_model_sensor_name(model_, i));
+    return names;
+  }
+
+  std::vector<std::string> motor_names() const {
+    std::vector<std::string> names;
+    for (std::size_t i = 0; i < motor_count(); ++i) names.emplace_back(btr_model_motor_name(model_, i));
+    return names;
+  }
+
+  /// Sets a numeric SPEC §8 parameter by name (e.g. "theta_tau").
+  void set_param(const std::string &name, double value) {
+    detail::check(btr_model_set_param(model_, name.c_str(), value));
+  }
+
+  /// Sets a text SPEC §8 parameter by name (e.g. "observation_model", "cauchy").
+  void set_param(const std::string &name, const std::string &value) {
+    detail::check(btr_model_set_param_string(model_, name.c_str(), value.c_str()));
+  }
+
+  /// Reads a numeric parameter by name.
+  double param(const std::string &name) const {
+    double value = 0.0;
+    detail::check(btr_model_get_param(model_, name.c_str(), &value));
+    return value;
+  }
+
+  /// Adds a demonstration: row-major samples x sensor_count() and samples x motor_count().
+  void add_demo(const std::vector<double> &sensors_row_major, const std::vector<double> &motors_row_major,
+                std::size_t samples) {
+    if (sensors_row_major.size() != samples * sensor_count() || motors_row_major.size() != samples * motor_count()) {
+      throw Error(BTR_ERROR_SIZE_MISMATCH, "btr::Model::add_demo: array sizes do not match samples x channels");
+    }
+    detail::check(btr_model_add_demo(model_, sensors_row_major.data(), motors_row_major.data(), samples));
+  }
+
+  /// The C handle (still owned by this object).
+  const btr_model *get() const noexcept { return model_; }
+  btr_model *get() noexcept { return model_; }
+
+ private:
+  explicit Model(btr_model *model) : model_(model) {}
+  btr_model *model_;
+};
+
+/// One replay's tracking state (owns a btr_replay). It keeps its own reference to the
+/// demonstrations: the Model may change or go away afterwards.
+class Replay {
+ public:
+  explicit Replay(const Model &model) : replay_(nullptr) {
+    detail::check(btr_replay_new(model.get(), &replay_));
+  }
+
+  Replay(Replay &&other) noexcept : replay_(std::exchange(other.replay_, nullptr)) {}
+  Replay &operator=(Replay &&other) noexcept {
+    if (this != &other) {
+      btr_replay_free(replay_);
+      replay_ = std::exchange(other.replay_, nullptr);
+    }
+    return *this;
+  }
+  Replay(const Replay &) = delete;
+  Replay &operator=(const Replay &) = delete;
+  ~Replay() { btr_replay_free(replay_); }
+
+  /// One step: sensor_count() raw values (NaN = missing reading) in, the command written
+  /// into `command` (resized to motor_count() if needed, so a reused vector allocates
+  /// nothing). Returns true when the replay is finished.
+  bool step(const std::vector<double> &observation, std::vector<double> &command) {
+    command.resize(motor_count());
+    return step(observation.data(), observation.size(), command.data(), command.size());
+  }
+
+  /// One step returning the command.
+  std::vector<double> step(const std::vector<double> &observation) {
+    std::vector<double> command;
+    step(observation, command);
+    return command;
+  }
+
+  /// One step on raw arrays (sizes must equal sensor_count() and motor_count()).
+  bool step(const double *observation, std::size_t sensors, double *command, std::size_t motors) {
+    return detail::check(btr_replay_step(replay_, observation, sensors, command, motors)) == BTR_FINISHED;
+  }
+
+  bool finished() const { return btr_replay_finished(replay_) != 0; }
+  double end_probability() const { return btr_replay_end_probability(replay_); }
+  std::size_t demo_count() const { return btr_replay_demo_count(replay_); }
+  std::size_t sensor_count() const { return btr_replay_sensor_count(replay_); }
+  std::size_t motor_count() const { return btr_replay_motor_count(replay_); }
+  std::uint64_t step_count() const { return btr_replay_step_count(replay_); }
+
+  /// p(I = i) for every demonstration.
+  std::vector<double> trajectory_probabilities() const {
+    std::vector<double> p(demo_count());
+    detail::check(btr_replay_trajectory_probabilities(replay_, p.data(), p.size()));
+    return p;
+  }
+
+  /// p(tau | I = demo), one value per sample of that demonstration.
+  std::vector<double> time_distribution(std::size_t demo) const {
+    std::vector<double> p(btr_replay_demo_length(replay_, demo));
+    detail::check(btr_replay_time_distribution(replay_, demo, p.data(), p.size()));
+    return p;
+  }
+
+  /// The most likely demonstration.
+  std::size_t most_likely_demo() const { return most_likely().first; }
+
+  /// The most likely demonstration and, in it, the most likely sample.
+  std::pair<std::size_t, std::size_t> most_likely() const {
+    std::size_t demo = 0;
+    std::size_t sample = 0;
+    detail::check(btr_replay_most_likely(replay_, &demo, &sample));
+    return {demo, sample};
+  }
+
+  /// Back to the initial state.
+  void reset() { detail::check(btr_replay_reset(replay_)); }
+
+  /// The C handle (still owned by this object).
+  const btr_replay *get() const noexcept { return replay_; }
+  btr_replay *get() noexcept { return replay_; }
+
+ private:
+  btr_replay *replay_;
+};
+
+/// The library version string, e.g. "0.1.0".
+inline std::string version() { return btr_version(); }
+
+}  // namespace btr
+
+#endif  // BTR_BTR_HPP
