@@ -238,7 +238,7 @@ impl SensorModel {
             self.segment(u(t), shared[t], shared[t + 1], raw_length)
         };
         let mut before = 0.0; // seg(s_{t−1}, s_t)
-        for t in 0..n {
+        for (t, like) in likelihood.iter_mut().enumerate() {
             let after = if t + 1 < n { seg(t) } else { 0.0 };
             // d_t = seg(s_{t−1}, s_t) + seg(s_t, s_{t+1}); at either end the one term, doubled
             let d = if t == 0 {
@@ -250,9 +250,9 @@ impl SensorModel {
             };
             let f = self.factor(d);
             if self.weight == 1.0 && (LINEAR_MIN..=LINEAR_MAX).contains(&f) {
-                likelihood[t].mul(f);
+                like.mul(f);
             } else {
-                likelihood[t].mul_ln(self.weight * self.ln_factor_at(recorded, z, t, f));
+                like.mul_ln(self.weight * self.ln_factor_at(recorded, z, t, f));
             }
             before = after;
         }

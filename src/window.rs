@@ -138,9 +138,9 @@ mod tests {
         assert_eq!(cells[0], 0.0);
         assert!((cells.iter().sum::<f64>() - 1.0).abs() < 1e-15);
         // cell 10 can only send to 11
-        assert!((cells[11] - 0.75 - 0.25 * w.weights()[11..].iter().sum::<f64>()).abs() < 1e-15);
-        for j in 1..10 {
-            assert!((cells[j] - 0.25 * w.weights()[j]).abs() < 1e-15);
+        assert!((cells[11] - 0.75 - 0.25 * w.weights().iter().skip(11).sum::<f64>()).abs() < 1e-15);
+        for (j, (cell, weight)) in cells.iter().zip(w.weights()).enumerate().take(10).skip(1) {
+            assert!((cell - 0.25 * weight).abs() < 1e-15, "cell {j}");
         }
     }
 

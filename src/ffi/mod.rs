@@ -6,6 +6,9 @@
 //! failed call changes no state.
 
 #![allow(non_camel_case_types)]
+// Safety of every export is the C contract in the header: pointers are NULL or point to
+// live objects of the stated type and length, made by this library where opaque.
+#![allow(clippy::missing_safety_doc)]
 
 use crate::error::{Error, ErrorKind};
 use std::cell::RefCell;

@@ -190,7 +190,7 @@ pub unsafe extern "C" fn btr_model_set_param(
     value: f64,
 ) -> btr_status {
     ffi_status!("btr_model_set_param", {
-        let json = if value.fract() == 0.0 && value >= 0.0 && value < 9.0e15 {
+        let json = if value.fract() == 0.0 && (0.0..9.0e15).contains(&value) {
             serde_json::Value::from(value as u64)
         } else {
             match serde_json::Number::from_f64(value) {
@@ -307,33 +307,34 @@ pub unsafe extern "C" fn btr_model_add_demo(
 
 /// Number of sensor channels n_s (0 for NULL).
 #[no_mangle]
-pub extern "C" fn btr_model_sensor_count(model: *const btr_model) -> usize {
+pub unsafe extern "C" fn btr_model_sensor_count(model: *const btr_model) -> usize {
     super::boundary("btr_model_sensor_count", 0, || {
-        unsafe { model.as_ref() }.map_or(0, |m| m.model.sensor_count())
+        model.as_ref().map_or(0, |m| m.model.sensor_count())
     })
 }
 
 /// Number of motor channels n_m (0 for NULL).
 #[no_mangle]
-pub extern "C" fn btr_model_motor_count(model: *const btr_model) -> usize {
+pub unsafe extern "C" fn btr_model_motor_count(model: *const btr_model) -> usize {
     super::boundary("btr_model_motor_count", 0, || {
-        unsafe { model.as_ref() }.map_or(0, |m| m.model.motor_count())
+        model.as_ref().map_or(0, |m| m.model.motor_count())
     })
 }
 
 /// Number of demonstrations N (0 for NULL).
 #[no_mangle]
-pub extern "C" fn btr_model_demo_count(model: *const btr_model) -> usize {
+pub unsafe extern "C" fn btr_model_demo_count(model: *const btr_model) -> usize {
     super::boundary("btr_model_demo_count", 0, || {
-        unsafe { model.as_ref() }.map_or(0, |m| m.model.demo_count())
+        model.as_ref().map_or(0, |m| m.model.demo_count())
     })
 }
 
 /// Number of samples of demonstration `demo` (0 if it does not exist or for NULL).
 #[no_mangle]
-pub extern "C" fn btr_model_demo_length(model: *const btr_model, demo: usize) -> usize {
+pub unsafe extern "C" fn btr_model_demo_length(model: *const btr_model, demo: usize) -> usize {
     super::boundary("btr_model_demo_length", 0, || {
-        unsafe { model.as_ref() }
+        model
+            .as_ref()
             .and_then(|m| m.model.demo_lengths().get(demo).copied())
             .unwrap_or(0)
     })
@@ -342,9 +343,13 @@ pub extern "C" fn btr_model_demo_length(model: *const btr_model, demo: usize) ->
 /// Name of sensor channel `index`, NUL-terminated; owned by the model and valid until
 /// it is freed. NULL if `index` is out of range or `model` is NULL.
 #[no_mangle]
-pub extern "C" fn btr_model_sensor_name(model: *const btr_model, index: usize) -> *const c_char {
+pub unsafe extern "C" fn btr_model_sensor_name(
+    model: *const btr_model,
+    index: usize,
+) -> *const c_char {
     super::boundary("btr_model_sensor_name", std::ptr::null(), || {
-        unsafe { model.as_ref() }
+        model
+            .as_ref()
             .and_then(|m| m.sensor_names.get(index))
             .map_or(std::ptr::null(), |n| n.as_ptr())
     })
@@ -352,9 +357,13 @@ pub extern "C" fn btr_model_sensor_name(model: *const btr_model, index: usize) -
 
 /// Name of motor channel `index` (as `btr_model_sensor_name`).
 #[no_mangle]
-pub extern "C" fn btr_model_motor_name(model: *const btr_model, index: usize) -> *const c_char {
+pub unsafe extern "C" fn btr_model_motor_name(
+    model: *const btr_model,
+    index: usize,
+) -> *const c_char {
     super::boundary("btr_model_motor_name", std::ptr::null(), || {
-        unsafe { model.as_ref() }
+        model
+            .as_ref()
             .and_then(|m| m.motor_names.get(index))
             .map_or(std::ptr::null(), |n| n.as_ptr())
     })

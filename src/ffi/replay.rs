@@ -78,49 +78,54 @@ pub unsafe extern "C" fn btr_replay_step(
 
 /// 1 if the last step found the replay finished, else 0 (also for NULL).
 #[no_mangle]
-pub extern "C" fn btr_replay_finished(replay: *const btr_replay) -> std::ffi::c_int {
+pub unsafe extern "C" fn btr_replay_finished(replay: *const btr_replay) -> std::ffi::c_int {
     super::boundary("btr_replay_finished", 0, || {
-        unsafe { replay.as_ref() }.map_or(0, |r| std::ffi::c_int::from(r.replay.finished()))
+        replay
+            .as_ref()
+            .map_or(0, |r| std::ffi::c_int::from(r.replay.finished()))
     })
 }
 
 /// End probability p_end of the last step (of the initial state before any; NaN for NULL).
 #[no_mangle]
-pub extern "C" fn btr_replay_end_probability(replay: *const btr_replay) -> f64 {
+pub unsafe extern "C" fn btr_replay_end_probability(replay: *const btr_replay) -> f64 {
     super::boundary("btr_replay_end_probability", f64::NAN, || {
-        unsafe { replay.as_ref() }.map_or(f64::NAN, |r| r.replay.end_probability())
+        replay
+            .as_ref()
+            .map_or(f64::NAN, |r| r.replay.end_probability())
     })
 }
 
 /// Number of demonstrations this replay tracks (0 for NULL).
 #[no_mangle]
-pub extern "C" fn btr_replay_demo_count(replay: *const btr_replay) -> usize {
+pub unsafe extern "C" fn btr_replay_demo_count(replay: *const btr_replay) -> usize {
     super::boundary("btr_replay_demo_count", 0, || {
-        unsafe { replay.as_ref() }.map_or(0, |r| r.replay.demo_count())
+        replay.as_ref().map_or(0, |r| r.replay.demo_count())
     })
 }
 
 /// Number of sensor values a step takes (0 for NULL).
 #[no_mangle]
-pub extern "C" fn btr_replay_sensor_count(replay: *const btr_replay) -> usize {
+pub unsafe extern "C" fn btr_replay_sensor_count(replay: *const btr_replay) -> usize {
     super::boundary("btr_replay_sensor_count", 0, || {
-        unsafe { replay.as_ref() }.map_or(0, |r| r.replay.sensor_count())
+        replay.as_ref().map_or(0, |r| r.replay.sensor_count())
     })
 }
 
 /// Number of command values a step writes (0 for NULL).
 #[no_mangle]
-pub extern "C" fn btr_replay_motor_count(replay: *const btr_replay) -> usize {
+pub unsafe extern "C" fn btr_replay_motor_count(replay: *const btr_replay) -> usize {
     super::boundary("btr_replay_motor_count", 0, || {
-        unsafe { replay.as_ref() }.map_or(0, |r| r.replay.motor_count())
+        replay.as_ref().map_or(0, |r| r.replay.motor_count())
     })
 }
 
 /// Number of samples of demonstration `demo` in this replay (0 if out of range or NULL).
 #[no_mangle]
-pub extern "C" fn btr_replay_demo_length(replay: *const btr_replay, demo: usize) -> usize {
+pub unsafe extern "C" fn btr_replay_demo_length(replay: *const btr_replay, demo: usize) -> usize {
     super::boundary("btr_replay_demo_length", 0, || {
-        unsafe { replay.as_ref() }
+        replay
+            .as_ref()
             .and_then(|r| {
                 r.replay
                     .cells(demo)
@@ -132,9 +137,9 @@ pub extern "C" fn btr_replay_demo_length(replay: *const btr_replay, demo: usize)
 
 /// Steps taken since creation or the last reset (0 for NULL).
 #[no_mangle]
-pub extern "C" fn btr_replay_step_count(replay: *const btr_replay) -> u64 {
+pub unsafe extern "C" fn btr_replay_step_count(replay: *const btr_replay) -> u64 {
     super::boundary("btr_replay_step_count", 0, || {
-        unsafe { replay.as_ref() }.map_or(0, |r| r.replay.step_count())
+        replay.as_ref().map_or(0, |r| r.replay.step_count())
     })
 }
 

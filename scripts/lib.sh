@@ -1,0 +1,38 @@
+# Shared helpers of the test scripts (sourced).
+
+# The repository root and the shared folder (golden cases): $BTR_SHARED or ../shared.
+BTR_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BTR_SHARED="${BTR_SHARED:-$BTR_ROOT/../shared}"
+BTR_BUILD="${BTR_BUILD:-$BTR_ROOT/build}"
+export BTR_ROOT BTR_SHARED BTR_BUILD
+
+# apt_need COMMAND PACKAGE...: installs the Debian packages when COMMAND is missing.
+apt_need() {
+  local cmd="$1"
+  shift
+  if ! command -v "$cmd" >/dev/null 2>&1; then
+    apt_install "$@"
+  fi
+}
+
+# apt_install PACKAGE...: installs the Debian packages that are not installed yet.
+apt_install() {
+  local missing=()
+  for p in "$@"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  echo "installing: ${missing[*]}"
+  if [ -z "${BTR_APT_UPDATED:-}" ]; then
+    DEBIAN_FRONTEND=noninteractive apt-get update -qq
+    export BTR_APT_UPDATED=1
+  fi
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+}
+
+# Installs the library once per build folder; prints the prefix.
+btr_prefix() {
+  local prefix="$BTR_BUILD/prefix"
+  "$BTR_ROOT/scripts/install.sh" "$prefix" >&2
+  echo "$prefix"
+}

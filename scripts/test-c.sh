@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# The C and C++ side of the test suite, against the installed library:
+#   exported symbols vs abi/btr.symbols; each header compiles alone (C and C++);
+#   C tests (-std=c11 -Wall -Wextra -Wpedantic -Werror) plain, under valgrind, and under
+#   AddressSanitizer + UBSan; the same against the static archive through pkg-config;
+#   C++ tests (-Wall -Wextra -Werror) plain and under valgrind; two translation units;
+#   the numbered examples built with CMake find_package(btr) and run.
+set -euo pipefail
+source "$(dirname "$0")/lib.sh"
+apt_need cmake cmake
+apt_need valgrind valgrind
+apt_need pkg-config pkg-config
+apt_need g++ g++
+apt_need python3 python3
+
+prefix="$(btr_prefix)"
+out="$BTR_BUILD/c-tests"
+mkdir -p "$out"
+failures=0
+run() { # run NAME COMMAND...: runs a test step, counting failures
+  local name="$1"
+  shift
+  if "$@" >"$out/$name.log" 2>&1; then
+    echo "ok    $name ($(grep -E '^[0-9]+ passed' "$out/$name.log" | tail -n 1 || true))"
+  else
+    echo "FAIL  $name (log: $out/$name.log)"
+    tail -n 20 "$out/$name.log"
+    failures=$((failures + 1))
+  fi
+}
+
+python3 "$BTR_ROOT/tests/c/golden_to_text.py" "$BTR_SHARED/golden" "$out/golden" >/dev/null
+cases="$out/golden/cases.txt"
+inc="-I$prefix/include"
+rpath="-Wl,-rpath,$prefix/lib"
+cflags=(-std=c11 -Wall -Wextra -Wpedantic -Werror -g)
+cxxflags=(-std=c++17 -Wall -Wextra -Wpedantic -Werror -g)
+
+symbols() {
+  nm -D --defined-only "$prefix/lib/libbtr.so" | awk '$2 == "T" {print $3}' | sort |
+    diff -u "$BTR_ROOT/abi/btr.symbols" - &&
+    echo "$(wc -l <"$BTR_ROOT/abi/btr.symbols") passed, 0 failed"
+}
+run exported-symbols symbols
+soname() { readelf -d "$prefix/lib/libbtr.so" | grep -q 'SONAME.*libbtr\.so\.0' && echo "1 passed, 0 failed"; }
+run soname soname
+
+# (Test steps run inside `if`, where `set -e` does not apply: chain with &&.)
+alone() {
+  echo '#include <btr.h>' >"$out/alone.c" &&
+    gcc "${cflags[@]}" $inc -c "$out/alone.c" -o "$out/alone_c.o" &&
+    echo '#include <btr.h>' >"$out/alone_h.cpp" &&
+    g++ "${cxxflags[@]}" $inc -c "$out/alone_h.cpp" -o "$out/alone_h.o" &&
+    echo '#include <btr/btr.hpp>' >"$out/alone_hpp.cpp" &&
+    g++ "${cxxflags[@]}" $inc -c "$out/alone_hpp.cpp" -o "$out/alone_hpp.o" &&
+    echo "3 passed, 0 failed"
+}
+run headers-alone alone
+
+gcc "${cflags[@]}" $inc "$BTR_ROOT/tests/c/test_btr.c" -o "$out/test_btr" -L"$prefix/lib" -lbtr -lpthread -lm $rpath
+run c "$out/test_btr" "$cases"
+run c-valgrind valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite \
+  "$out/test_btr" "$cases"
+gcc "${cflags[@]}" -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all $inc \
+  "$BTR_ROOT/tests/c/test_btr.c" -o "$out/test_btr_asan" -L"$prefix/lib" -lbtr -lpthread -lm $rpath
+run c-asan-ubsan env ASAN_OPTIONS=detect_leaks=1 "$out/test_btr_asan" "$cases"
+export PKG_CONFIG_PATH="$prefix/lib/pkgconfig"
+# shellcheck disable=SC2046
+gcc "${cflags[@]}" $(pkg-config --cflags btr) "$BTR_ROOT/tests/c/test_btr.c" -o "$out/test_btr_static" \
+  "$prefix/lib/libbtr.a" $(pkg-config --static --libs-only-l btr | sed 's/-lbtr//') -lpthread -lm
+run c-static "$out/test_btr_static" "$cases"
+
+g++ "${cxxflags[@]}" $inc "$BTR_ROOT/tests/cpp/test_btr.cpp" -o "$out/test_btr_cpp" -L"$prefix/lib" -lbtr $rpath
+run cpp "$out/test_btr_cpp" "$cases"
+run cpp-valgrind valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite \
+  "$out/test_btr_cpp" "$cases"
+g++ "${cxxflags[@]}" -fsanitize=address,undefined -fno-sanitize-recover=all $inc "$BTR_ROOT/tests/cpp/test_btr.cpp" \
+  -o "$out/test_btr_cpp_asan" -L"$prefix/lib" -lbtr $rpath
+run cpp-asan-ubsan "$out/test_btr_cpp_asan" "$cases"
+g++ "${cxxflags[@]}" $inc "$BTR_ROOT/tests/cpp/tu_a.cpp" "$BTR_ROOT/tests/cpp/tu_b.cpp" -o "$out/two_units" \
+  -L"$prefix/lib" -lbtr $rpath
+run cpp-two-units "$out/two_units"
+
+example() { # example DIR BINARY: CMake build from the prefix, then run on the bundled example
+  local dir="$1" bin="$2" demos="$BTR_ROOT/examples/corridor/demos.json" log="$BTR_ROOT/examples/corridor/run-left.csv"
+  cmake -S "$BTR_ROOT/examples_cpp/$dir" -B "$out/$dir" -DCMAKE_PREFIX_PATH="$prefix" -DCMAKE_BUILD_TYPE=Release &&
+    cmake --build "$out/$dir" &&
+    "$out/$dir/$bin" "$demos" "$log" >"$out/$dir.out" &&
+    grep -q 'finished' "$out/$dir.out" &&
+    valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite -q \
+      "$out/$dir/$bin" "$demos" "$log" >/dev/null &&
+    echo "1 passed, 0 failed"
+}
+run example-01_c_minimal example 01_c_minimal c_minimal
+run example-02_cpp_replay example 02_cpp_replay cpp_replay
+
+echo "C/C++ suite: $failures failing step(s)"
+[ "$failures" -eq 0 ]

@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# The whole test suite, on a fresh machine: installs what it needs, then runs
+#   Rust: formatting, clippy, unit + integration + doc tests (golden cases included)
+#   C and C++: scripts/test-c.sh (valgrind, sanitizers, examples)
+#   Python: scripts/test-python.sh
+#   ROS 1 and LCM: scripts/ros-test.sh, scripts/lcm-test.sh
+# Each part prints its own results; the script stops at the first failing part.
+# Set BTR_SKIP="ros lcm" (space-separated part names) to leave parts out locally.
+set -euo pipefail
+source "$(dirname "$0")/lib.sh"
+cd "$BTR_ROOT"
+
+part() { # part NAME COMMAND...
+  local name="$1"
+  shift
+  case " ${BTR_SKIP:-} " in *" $name "*)
+    echo "== $name: skipped (BTR_SKIP)"
+    return 0
+    ;;
+  esac
+  echo "== $name"
+  local start=$SECONDS
+  "$@"
+  echo "== $name: ok ($((SECONDS - start)) s)"
+}
+
+[ -d "$BTR_SHARED/golden" ] || {
+  echo "golden cases not found in $BTR_SHARED/golden (set BTR_SHARED)" >&2
+  exit 1
+}
+
+rust() {
+  rustup component list --installed 2>/dev/null | grep -q clippy || rustup component add clippy rustfmt || true
+  cargo fmt --all -- --check
+  if cargo clippy --version >/dev/null 2>&1; then
+    cargo clippy --workspace --all-targets --locked -- -D warnings
+  fi
+  cargo test --workspace --locked
+}
+
+part rust rust
+part c scripts/test-c.sh
+for extra in python ros lcm; do
+  if [ -x "scripts/test-$extra.sh" ]; then
+    part "$extra" "scripts/test-$extra.sh"
+  elif [ -x "scripts/$extra-test.sh" ]; then
+    part "$extra" "scripts/$extra-test.sh"
+  fi
+done
+echo "all test parts passed"

@@ -1,0 +1,169 @@
+// C++ tests of the header-only wrapper <btr/btr.hpp>: RAII and moves, exceptions with
+// status and message, and every golden case through btr::Replay.
+// Usage: test_btr_cpp CASES.txt   (written by tests/c/golden_to_text.py)
+#include <btr/btr.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+namespace {
+
+int passed = 0;
+int failed = 0;
+
+void check(bool ok, const char *what, int line) {
+  if (ok) {
+    ++passed;
+  } else {
+    ++failed;
+    std::cerr << "test_btr.cpp:" << line << ": check failed: " << what << "\n";
+  }
+}
+#define CHECK(cond) check((cond), #cond, __LINE__)
+
+bool close_to(double got, double want) { return std::fabs(got - want) <= 1e-9 + 1e-6 * std::fabs(want); }
+
+template <typename F>
+btr_status status_of(F &&f) {
+  try {
+    f();
+  } catch (const btr::Error &e) {
+    if (std::string(e.what()).empty()) return 0;
+    return e.status();
+  }
+  return BTR_OK;
+}
+
+static_assert(!std::is_copy_constructible<btr::Model>::value, "Model is move-only");
+static_assert(!std::is_copy_assignable<btr::Replay>::value, "Replay is move-only");
+static_assert(std::is_nothrow_move_constructible<btr::Replay>::value, "Replay moves cheaply");
+
+btr::Model small_model() {
+  auto model = btr::Model::from_channels({
+      {"left", BTR_CHANNEL_SENSOR, 0.0, 1.0, 0.1, 1.0},
+      {"right", BTR_CHANNEL_SENSOR, 0.0, 1.0, 0.1, 1.0},
+      {"speed", BTR_CHANNEL_MOTOR, -1.0, 1.0, 0.0, 1.0},
+  });
+  model.add_demo({0.1, 0.9, 0.2, 0.8, 0.3, 0.7}, {1.0, 0.5, 0.0}, 3);
+  model.add_demo({0.9, 0.1, 0.8, 0.2, 0.7, 0.3}, {-1.0, -0.5, 0.0}, 3);
+  return model;
+}
+
+void test_wrapper() {
+  CHECK(!btr::version().empty());
+  btr::Model model = small_model();
+  CHECK(model.demo_count() == 2);
+  CHECK((model.sensor_names() == std::vector<std::string>{"left", "right"}));
+  CHECK((model.motor_names() == std::vector<std::string>{"speed"}));
+  model.set_param("theta_tau", 0.4);
+  CHECK(model.param("theta_tau") == 0.4);
+  model.set_param("observation_model", std::string("cauchy"));
+  CHECK(status_of([&] { model.set_param("alpha", 3.0); }) == BTR_ERROR_INVALID_ARGUMENT);
+  CHECK(status_of([&] { model.add_demo({0.1}, {0.0}, 1); }) == BTR_ERROR_SIZE_MISMATCH);
+  CHECK(status_of([] { btr::Model::from_file("/nonexistent.json"); }) == BTR_ERROR_IO);
+  try {
+    btr::Model::from_file("/nonexistent.json");
+  } catch (const btr::Error &e) {
+    CHECK(std::string(e.what()).find("/nonexistent.json") != std::string::npos);
+  }
+
+  btr::Replay replay(model);
+  btr::Model moved = std::move(model);  // the replay does not depend on the model object
+  CHECK(moved.demo_count() == 2);
+  std::vector<double> command;
+  bool finished = replay.step({0.1, 0.9}, command);
+  CHECK(command.size() == 1);
+  CHECK(finished == replay.finished() && finished == (replay.end_probability() > 0.9));
+  const double *data = command.data();
+  replay.step({0.2, 0.8}, command);
+  CHECK(command.data() == data);  // a reused command vector is not reallocated
+  CHECK(replay.step_count() == 2);
+  auto p = replay.trajectory_probabilities();
+  CHECK(p.size() == 2 && p[0] > 0.9);
+  CHECK(replay.most_likely_demo() == 0);
+  auto tau = replay.time_distribution(0);
+  CHECK(tau.size() == 3);
+  CHECK(status_of([&] { replay.step({0.1}); }) == BTR_ERROR_SIZE_MISMATCH);
+  CHECK(status_of([&] { replay.step({INFINITY, 0.5}); }) == BTR_ERROR_INVALID_ARGUMENT);
+  CHECK(replay.step_count() == 2);
+
+  btr::Replay other = std::move(replay);
+  CHECK(other.step_count() == 2);
+  other.reset();
+  CHECK(other.step_count() == 0);
+  CHECK(status_of([&] { btr::Replay none(btr::Model::from_json(R"({"channels": [
+      {"name": "s", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1},
+      {"name": "m", "kind": "motor", "min": 0, "max": 1}]})")); }) == BTR_ERROR_NO_DEMONSTRATIONS);
+}
+
+void test_golden(const char *listing) {
+  std::ifstream list(listing);
+  std::string json_path, steps_path;
+  int cases = 0;
+  while (list >> json_path >> steps_path) {
+    ++cases;
+    auto model = btr::Model::from_file(json_path);
+    btr::Replay replay(model);
+    std::ifstream steps(steps_path);
+    std::string line;
+    int step = 0, mismatches = 0;
+    std::vector<double> command;
+    while (std::getline(steps, line)) {
+      std::istringstream in(line);
+      std::size_t ns = 0, n = 0, m = 0;
+      in >> ns;
+      std::vector<double> obs(ns);
+      for (auto &v : obs) {
+        std::string field;
+        in >> field;
+        v = std::strtod(field.c_str(), nullptr);
+      }
+      int finished = 0;
+      double p_end = 0.0;
+      in >> finished >> p_end >> n;
+      std::vector<double> p_want(n);
+      for (auto &v : p_want) in >> v;
+      in >> m;
+      std::vector<double> cmd_want(m);
+      for (auto &v : cmd_want) in >> v;
+      bool got_finished = replay.step(obs, command);
+      bool ok = got_finished == (finished != 0) && close_to(replay.end_probability(), p_end);
+      auto p = replay.trajectory_probabilities();
+      for (std::size_t i = 0; ok && i < n; ++i) ok = close_to(p[i], p_want[i]);
+      for (std::size_t i = 0; ok && i < m; ++i) ok = close_to(command[i], cmd_want[i]);
+      if (!ok) {
+        ++mismatches;
+        std::cerr << json_path << " step " << step << ": mismatch\n";
+      }
+      ++step;
+    }
+    CHECK(step > 0);
+    CHECK(mismatches == 0);
+  }
+  std::cout << "golden cases replayed: " << cases << "\n";
+  CHECK(cases > 0);
+}
+
+}  // namespace
+
+int main(int argc, char **argv) {
+  if (argc != 2) {
+    std::cerr << "usage: " << argv[0] << " CASES.txt\n";
+    return 2;
+  }
+  try {
+    test_wrapper();
+    test_golden(argv[1]);
+  } catch (const std::exception &e) {
+    std::cerr << "unexpected exception: " << e.what() << "\n";
+    ++failed;
+  }
+  std::cout << passed << " passed, " << failed << " failed\n";
+  return failed == 0 ? 0 : 1;
+}
