@@ -45,6 +45,7 @@ pub mod model;
 pub mod observation;
 pub mod params;
 pub mod replay;
+pub mod special;
 pub mod window;
 
 pub use channel::{Channel, ChannelKind, Normalization};
