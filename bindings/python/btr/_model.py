@@ -1,0 +1,223 @@
+"""Channels and models: demonstrations, channel descriptions and parameters."""
+
+from __future__ import annotations
+
+import ctypes
+import numbers
+import operator
+import os
+from dataclasses import dataclass
+from typing import List, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _native
+from ._native import Error, Status
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One channel of a model (SPEC §2). Make them with :meth:`sensor` and
+    :meth:`motor`; the library checks the values when the model is built."""
+
+    name: str
+    kind: str
+    min: float
+    max: float
+    sigma: Optional[float] = None
+    weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("sensor", "motor"):
+            raise Error(
+                Status.ERROR_INVALID_ARGUMENT,
+                f"channel {self.name!r}: kind must be 'sensor' or 'motor', not {self.kind!r}",
+            )
+
+    @classmethod
+    def sensor(cls, name: str, min: float, max: float, sigma: float, weight: float = 1.0) -> "Channel":
+        """A sensor read at replay: range [min, max], noise scale sigma (raw units, > 0)
+        and likelihood exponent weight (>= 0; 0 ignores the sensor)."""
+        return cls(name, "sensor", float(min), float(max), float(sigma), float(weight))
+
+    @classmethod
+    def motor(cls, name: str, min: float, max: float) -> "Channel":
+        """A motor commanded at replay, range [min, max]."""
+        return cls(name, "motor", float(min), float(max))
+
+
+def _matrix(values, what: str) -> np.ndarray:
+    """A samples × channels float64 C-order array from an array or nested lists."""
+    try:
+        array = np.ascontiguousarray(values, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise Error(Status.ERROR_INVALID_ARGUMENT,
+                    f"{what} is not a rectangular array of numbers: {e}") from None
+    if array.ndim != 2:
+        raise Error(Status.ERROR_SIZE_MISMATCH,
+                    f"{what} must be two-dimensional (samples × channels), got shape {array.shape}")
+    return array
+
+
+class Model:
+    """Demonstrations, channels and parameters (owns a btr_model).
+
+    ``Model(channels)`` makes a model without demonstrations (add them with
+    :meth:`add_demo`); :meth:`from_file` and :meth:`from_json` load a demo set.
+    Free it with :meth:`close` or a ``with`` block; replays made from it stay valid.
+    """
+
+    def __init__(self, channels: Sequence[Channel]):
+        self._handle = None
+        channels = list(channels)
+        for index, channel in enumerate(channels):
+            if not isinstance(channel, Channel):
+                raise TypeError(f"channels[{index}] must be a btr.Channel, not {type(channel).__name__}")
+        library = _native.lib()
+        descriptions = (_native._Channel * max(len(channels), 1))()
+        for slot, channel in zip(descriptions, channels):
+            slot.name = _native.text(channel.name, "channel name")
+            if channel.kind == "sensor":
+                slot.kind = _native.CHANNEL_SENSOR
+                slot.sigma = float("nan") if channel.sigma is None else channel.sigma
+                slot.weight = channel.weight
+            else:
+                slot.kind = _native.CHANNEL_MOTOR
+                slot.weight = 1.0
+            slot.min = channel.min
+            slot.max = channel.max
+        handle = ctypes.c_void_p()
+        _native.check(library.btr_model_new(descriptions, len(channels), ctypes.byref(handle)))
+        self._adopt(library, handle)
+
+    @classmethod
+    def from_file(cls, path: Union[str, os.PathLike]) -> "Model":
+        """Loads a demo-set file (SPEC §9: JSON, demonstrations inline or as CSV files
+        beside it). A golden case file is also a demo-set file."""
+        library = _native.lib()
+        handle = ctypes.c_void_p()
+        _native.check(library.btr_model_from_file(os.fsencode(path), ctypes.byref(handle)))
+        model = cls.__new__(cls)
+        model._adopt(library, handle)
+        return model
+
+    @classmethod
+    def from_json(cls, document: Union[str, bytes]) -> "Model":
+        """Parses a demo-set JSON document; ``{"file": ...}`` demonstrations resolve
+        relative to the current directory."""
+        data = document.encode("utf-8") if isinstance(document, str) else bytes(document)
+        library = _native.lib()
+        handle = ctypes.c_void_p()
+        _native.check(library.btr_model_from_json(data, len(data), ctypes.byref(handle)))
+        model = cls.__new__(cls)
+        model._adopt(library, handle)
+        return model
+
+    def _adopt(self, library: ctypes.CDLL, handle: ctypes.c_void_p) -> None:
+        self._lib = library
+        self._free = library.btr_model_free
+        self._handle = handle
+
+    def _live(self) -> ctypes.c_void_p:
+        if self._handle is None:
+            raise Error(Status.ERROR_NULL_ARGUMENT, "btr.Model: used after close()")
+        return self._handle
+
+    # Lifetime
+
+    def close(self) -> None:
+        """Frees the model now (replays made from it live on). Safe to call twice."""
+        handle, self._handle = getattr(self, "_handle", None), None
+        if handle is not None:
+            self._free(handle)
+
+    def __enter__(self) -> "Model":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        self.close()
+
+    @property
+    def closed(self) -> bool:
+        return self._handle is None
+
+    # Channels and demonstrations
+
+    @property
+    def sensor_count(self) -> int:
+        return self._lib.btr_model_sensor_count(self._live())
+
+    @property
+    def motor_count(self) -> int:
+        return self._lib.btr_model_motor_count(self._live())
+
+    @property
+    def demo_count(self) -> int:
+        return self._lib.btr_model_demo_count(self._live())
+
+    def demo_length(self, demo: int) -> int:
+        """Number of samples of demonstration ``demo``."""
+        demo = operator.index(demo)
+        if not 0 <= demo < self.demo_count:
+            raise IndexError(f"demonstration {demo} out of range (the model has {self.demo_count})")
+        return self._lib.btr_model_demo_length(self._live(), demo)
+
+    @property
+    def sensor_names(self) -> List[str]:
+        handle = self._live()
+        return [self._lib.btr_model_sensor_name(handle, i).decode() for i in range(self.sensor_count)]
+
+    @property
+    def motor_names(self) -> List[str]:
+        handle = self._live()
+        return [self._lib.btr_model_motor_name(handle, i).decode() for i in range(self.motor_count)]
+
+    def add_demo(self, sensors, motors) -> None:
+        """Adds a demonstration: ``sensors`` is samples × sensor_count and ``motors``
+        samples × motor_count, raw units (numpy arrays or nested lists); both are
+        copied. Replays made before keep the demonstrations they had."""
+        handle = self._live()
+        sensors = _matrix(sensors, "Model.add_demo: sensors")
+        motors = _matrix(motors, "Model.add_demo: motors")
+        ns, nm = self.sensor_count, self.motor_count
+        if sensors.shape[1] != ns or motors.shape[1] != nm or sensors.shape[0] != motors.shape[0]:
+            raise Error(
+                Status.ERROR_SIZE_MISMATCH,
+                f"Model.add_demo: sensors has shape {sensors.shape} and motors {motors.shape}; "
+                f"the model needs (samples, {ns}) and (samples, {nm})",
+            )
+        _native.check(self._lib.btr_model_add_demo(
+            handle, sensors.ctypes.data, motors.ctypes.data, sensors.shape[0]))
+
+    # Parameters
+
+    def set_param(self, name: str, value: Union[float, str]) -> None:
+        """Sets a SPEC §8 parameter by name: a number (``"theta_tau"``, ``"oversampling"``,
+        ...) or a string (``"normalization"``, ``"observation_model"``, ``"command_mode"``).
+        Replays made before keep their parameters."""
+        handle = self._live()
+        key = _native.text(name, "parameter name")
+        if isinstance(value, str):
+            status = self._lib.btr_model_set_param_string(handle, key, _native.text(value, f"parameter {name!r}"))
+        elif isinstance(value, numbers.Real) and not isinstance(value, bool):
+            status = self._lib.btr_model_set_param(handle, key, float(value))
+        else:
+            raise Error(Status.ERROR_INVALID_ARGUMENT,
+                        f"parameter {name!r}: value must be a number or a str, not {type(value).__name__}")
+        _native.check(status)
+
+    def param(self, name: str) -> float:
+        """Reads a numeric parameter by name (integer parameters come back as floats)."""
+        value = ctypes.c_double()
+        _native.check(self._lib.btr_model_get_param(
+            self._live(), _native.text(name, "parameter name"), ctypes.byref(value)))
+        return value.value
+
+    def __repr__(self) -> str:
+        if self._handle is None:
+            return "<btr.Model closed>"
+        return (f"<btr.Model sensors={self.sensor_names} motors={self.motor_names} "
+                f"demos={self.demo_count}>")

@@ -1,0 +1,205 @@
+"""Loading libbtr.so, the function prototypes of btr.h, and turning status codes
+into exceptions.
+
+The library is looked up on first use, not at import, so ``import btr`` works on a
+machine without it and the first call says what to set.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import enum
+import os
+import threading
+
+# The ABI this binding is written against (btr.h); 0.x releases break on the minor.
+ABI_VERSION = (0, 1)
+SONAME = "libbtr.so.0"
+
+
+class Status(enum.IntEnum):
+    """The btr_status codes of btr.h (BTR_OK, BTR_FINISHED, BTR_ERROR_*)."""
+
+    OK = 0
+    FINISHED = 1
+    ERROR_NULL_ARGUMENT = -1
+    ERROR_INVALID_ARGUMENT = -2
+    ERROR_SIZE_MISMATCH = -3
+    ERROR_IO = -4
+    ERROR_PARSE = -5
+    ERROR_NO_DEMONSTRATIONS = -6
+    ERROR_DEGENERATE = -7
+    ERROR_PANIC = -8
+
+
+class Error(Exception):
+    """A failed btr call: ``status`` is the btr_status code (a :class:`Status` when
+    known), ``message`` what the library said was wrong."""
+
+    def __init__(self, status: int, message: str):
+        super().__init__(status, message)
+        try:
+            self.status = Status(status)
+        except ValueError:
+            self.status = int(status)
+        self.message = message
+
+    def __str__(self) -> str:
+        return self.message
+
+    def __repr__(self) -> str:
+        return f"btr.Error({self.status!r}, {self.message!r})"
+
+
+class LibraryError(OSError):
+    """libbtr.so could not be found or loaded, or does not match this binding."""
+
+
+class _Channel(ctypes.Structure):
+    """struct btr_channel."""
+
+    _fields_ = [
+        ("name", ctypes.c_char_p),
+        ("kind", ctypes.c_int32),
+        ("min", ctypes.c_double),
+        ("max", ctypes.c_double),
+        ("sigma", ctypes.c_double),
+        ("weight", ctypes.c_double),
+    ]
+
+
+CHANNEL_SENSOR = 0
+CHANNEL_MOTOR = 1
+
+_status = ctypes.c_int32
+_handle = ctypes.c_void_p
+_values = ctypes.c_void_p  # double arrays are passed as addresses
+_size = ctypes.c_size_t
+_text = ctypes.c_char_p
+_out_handle = ctypes.POINTER(ctypes.c_void_p)
+
+# name: (result type, argument types), in the order of btr.h.
+_PROTOTYPES = {
+    "btr_version": (_text, []),
+    "btr_status_string": (_text, [_status]),
+    "btr_last_error": (_text, []),
+    "btr_model_from_file": (_status, [_text, _out_handle]),
+    "btr_model_from_json": (_status, [_text, _size, _out_handle]),
+    "btr_model_new": (_status, [ctypes.POINTER(_Channel), _size, _out_handle]),
+    "btr_model_set_param": (_status, [_handle, _text, ctypes.c_double]),
+    "btr_model_set_param_string": (_status, [_handle, _text, _text]),
+    "btr_model_get_param": (_status, [_handle, _text, ctypes.POINTER(ctypes.c_double)]),
+    "btr_model_add_demo": (_status, [_handle, _values, _values, _size]),
+    "btr_model_sensor_count": (_size, [_handle]),
+    "btr_model_motor_count": (_size, [_handle]),
+    "btr_model_demo_count": (_size, [_handle]),
+    "btr_model_demo_length": (_size, [_handle, _size]),
+    "btr_model_sensor_name": (_text, [_handle, _size]),
+    "btr_model_motor_name": (_text, [_handle, _size]),
+    "btr_model_free": (None, [_handle]),
+    "btr_replay_new": (_status, [_handle, _out_handle]),
+    "btr_replay_step": (_status, [_handle, _values, _size, _values, _size]),
+    "btr_replay_finished": (ctypes.c_int, [_handle]),
+    "btr_replay_end_probability": (ctypes.c_double, [_handle]),
+    "btr_replay_demo_count": (_size, [_handle]),
+    "btr_replay_sensor_count": (_size, [_handle]),
+    "btr_replay_motor_count": (_size, [_handle]),
+    "btr_replay_demo_length": (_size, [_handle, _size]),
+    "btr_replay_step_count": (ctypes.c_uint64, [_handle]),
+    "btr_replay_trajectory_probabilities": (_status, [_handle, _values, _size]),
+    "btr_replay_time_distribution": (_status, [_handle, _size, _values, _size]),
+    "btr_replay_most_likely": (
+        _status,
+        [_handle, ctypes.POINTER(ctypes.c_size_t), ctypes.POINTER(ctypes.c_size_t)],
+    ),
+    "btr_replay_reset": (_status, [_handle]),
+    "btr_replay_free": (None, [_handle]),
+}
+
+_HOW_TO_FIX = (
+    "Install btr (scripts/install.sh PREFIX) and set BTR_LIBRARY=PREFIX/lib/libbtr.so, "
+    "or add PREFIX/lib to LD_LIBRARY_PATH."
+)
+
+_lock = threading.Lock()
+_library: ctypes.CDLL | None = None
+
+
+def _open() -> ctypes.CDLL:
+    """$BTR_LIBRARY, else what ctypes.util.find_library finds, else the soname."""
+    path = os.environ.get("BTR_LIBRARY")
+    if path:
+        try:
+            return ctypes.CDLL(path)
+        except OSError as e:
+            raise LibraryError(f"BTR_LIBRARY={path!r} could not be loaded: {e}") from None
+    candidates = []
+    found = ctypes.util.find_library("btr")
+    if found:
+        candidates.append(found)
+    if SONAME not in candidates:
+        candidates.append(SONAME)
+    failures = []
+    for name in candidates:
+        try:
+            return ctypes.CDLL(name)
+        except OSError as e:
+            failures.append(str(e))
+    raise LibraryError(
+        "libbtr.so not found: BTR_LIBRARY is not set and the loader found no "
+        f"{SONAME} ({'; '.join(failures)}). {_HOW_TO_FIX}"
+    )
+
+
+def _declare(library: ctypes.CDLL) -> ctypes.CDLL:
+    where = getattr(library, "_name", "libbtr")
+    for name, (result, arguments) in _PROTOTYPES.items():
+        try:
+            function = getattr(library, name)
+        except AttributeError:
+            raise LibraryError(f"{where} has no function {name}: it is not a btr library "
+                               f"of version {ABI_VERSION[0]}.{ABI_VERSION[1]}") from None
+        function.restype = result
+        function.argtypes = arguments
+    version = library.btr_version().decode()
+    if tuple(int(part) for part in version.split(".")[:2]) != ABI_VERSION:
+        raise LibraryError(
+            f"{where} is btr {version}; this binding needs {ABI_VERSION[0]}.{ABI_VERSION[1]}.x"
+        )
+    return library
+
+
+def lib() -> ctypes.CDLL:
+    """The loaded library, with prototypes; raises LibraryError if there is none."""
+    global _library
+    if _library is None:
+        with _lock:
+            if _library is None:
+                _library = _declare(_open())
+    return _library
+
+
+def error(status: int) -> Error:
+    """The exception for a failed call, with this thread's last error message."""
+    library = lib()
+    message = library.btr_last_error()
+    if not message:
+        message = library.btr_status_string(status)
+    return Error(status, message.decode("utf-8", errors="replace"))
+
+
+def check(status: int) -> int:
+    """Raises Error for a negative status; returns it otherwise."""
+    if status < 0:
+        raise error(status)
+    return status
+
+
+def text(value: str, what: str) -> bytes:
+    """A str argument as NUL-terminated UTF-8; NUL inside it is an error."""
+    if not isinstance(value, str):
+        raise TypeError(f"{what} must be a str, not {type(value).__name__}")
+    if "\0" in value:
+        raise Error(Status.ERROR_INVALID_ARGUMENT, f"{what} {value!r} contains a NUL character")
+    return value.encode("utf-8")

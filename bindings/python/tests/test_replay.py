@@ -1,0 +1,122 @@
+"""Stepping, state queries, reset and lifetime of replays."""
+
+import gc
+import math
+
+import numpy as np
+import pytest
+
+import btr
+from conftest import RAMP, two_ramps
+
+
+def test_replay_outlives_its_model():
+    reference = btr.Replay(two_ramps())
+    model = two_ramps()
+    replay = btr.Replay(model)
+    model.close()
+    del model
+    gc.collect()
+    for distance in RAMP:
+        np.testing.assert_array_equal(replay.step([distance]), reference.step([distance]))
+    assert replay.demo_count == 2
+    assert replay.finished and reference.finished
+
+
+def test_reset_returns_to_the_initial_state(model):
+    replay = btr.Replay(model)
+    initial = replay.trajectory_probabilities()
+    np.testing.assert_allclose(initial, [0.5, 0.5])
+    first = [replay.step([d]) for d in RAMP[:8]]
+    assert replay.step_count == 8
+    replay.reset()
+    assert replay.step_count == 0
+    np.testing.assert_array_equal(replay.trajectory_probabilities(), initial)
+    again = [replay.step([d]) for d in RAMP[:8]]
+    np.testing.assert_array_equal(first, again)
+
+
+def test_time_distributions_sum_to_one(model):
+    replay = btr.Replay(model)
+    for steps in range(6):
+        for demo in range(replay.demo_count):
+            p = replay.time_distribution(demo)
+            assert p.shape == (replay.demo_length(demo),)
+            assert p.min() >= 0.0
+            assert p.sum() == pytest.approx(1.0, abs=1e-12)
+        replay.step([0.7 - 0.1 * steps])
+    with pytest.raises(IndexError):
+        replay.time_distribution(2)
+
+
+def test_most_likely_demo_has_the_largest_probability(model):
+    replay = btr.Replay(model)
+    for distance in [0.95, 0.9, 0.85]:
+        replay.step([distance])
+    p = replay.trajectory_probabilities()
+    demo, sample = replay.most_likely()
+    assert demo == int(np.argmax(p)) == 0
+    assert 0 <= sample < replay.demo_length(demo)
+
+
+def test_replay_finishes_at_the_end_of_the_demonstration(model):
+    replay = btr.Replay(model)
+    assert not replay.finished
+    states = []
+    for distance in RAMP:
+        replay.step([distance])
+        states.append(replay.finished)
+    assert not states[0] and states[-1]
+    assert replay.end_probability > model.param("end_probability")
+
+
+def test_step_into_matches_step(model):
+    a, b = btr.Replay(model), btr.Replay(model)
+    out = np.empty(b.motor_count)
+    for distance in RAMP:
+        command = a.step(np.array([distance]))
+        finished = b.step_into(np.array([distance]), out)
+        np.testing.assert_array_equal(out, command)
+        assert finished == a.finished == b.finished
+    with pytest.raises(btr.Error) as e:
+        b.step_into([0.5], np.empty(3))
+    assert e.value.status == btr.Status.ERROR_SIZE_MISMATCH
+    assert b.step_count == len(RAMP)
+
+
+def test_step_returns_a_new_array_every_time(model):
+    replay, twin = btr.Replay(model), btr.Replay(model)
+    first = replay.step([0.1])
+    twin.step([0.1])
+    first[:] = 99.0
+    second = replay.step([0.15])
+    np.testing.assert_array_equal(first, 99.0)
+    np.testing.assert_array_equal(second, twin.step([0.15]))
+
+
+def test_none_and_nan_are_missing_readings(model):
+    a, b = btr.Replay(model), btr.Replay(model)
+    a.step([0.2])
+    b.step([0.2])
+    np.testing.assert_array_equal(a.step([None]), b.step([math.nan]))
+    np.testing.assert_array_equal(a.trajectory_probabilities(), b.trajectory_probabilities())
+
+
+def test_all_missing_observation_is_a_pure_time_update(model):
+    model.set_param("theta_i", 0.0)  # no jumps: only the time transition acts
+    replay = btr.Replay(model)
+    replay.step([0.3])
+    before = replay.trajectory_probabilities()
+    replay.step([math.nan])
+    np.testing.assert_allclose(replay.trajectory_probabilities(), before, rtol=1e-12)
+    assert replay.step_count == 2
+
+
+def test_closed_replay_refuses_use(model):
+    with btr.Replay(model) as replay:
+        replay.step([0.5])
+    assert replay.closed
+    with pytest.raises(btr.Error) as e:
+        replay.step([0.5])
+    assert e.value.status == btr.Status.ERROR_NULL_ARGUMENT
+    replay.close()
