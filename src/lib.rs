@@ -35,6 +35,7 @@
 
 #![warn(missing_docs)]
 
+pub mod baseline;
 pub mod channel;
 pub mod demonstration;
 pub mod error;
@@ -46,6 +47,7 @@ pub mod observation;
 pub mod params;
 pub mod replay;
 pub mod special;
+pub mod synthetic;
 pub mod window;
 
 pub use channel::{Channel, ChannelKind, Normalization};

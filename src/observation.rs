@@ -57,41 +57,78 @@ impl Scaled {
     };
 
     /// Multiplies by a positive normal factor in [1e-300, 1e300].
-    #[inline]
     pub fn mul(&mut self, factor: f64) {
-        let m = self.mantissa * factor;
-        if m == 0.0 {
-            self.mantissa = 0.0;
-            return;
-        }
-        // m is a normal number: split off its binary exponent.
-        let bits = m.to_bits();
-        let e = ((bits >> 52) & 0x7ff) as i32 - 1023;
-        self.mantissa = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | (1023 << 52));
-        self.exponent = self.exponent.saturating_add(e);
+        let mut e = self.exponent as i64;
+        mul_normal(&mut self.mantissa, &mut e, factor);
+        self.exponent = e.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
     }
 
     /// Multiplies by exp(ln_factor) (−∞ gives 0).
     pub fn mul_ln(&mut self, ln_factor: f64) {
-        if ln_factor == f64::NEG_INFINITY || self.mantissa == 0.0 {
-            self.mantissa = 0.0;
-            return;
-        }
-        let k = (ln_factor / LN_2).floor();
-        let k = k.clamp(-1e9, 1e9);
-        self.exponent = self.exponent.saturating_add(k as i32);
-        self.mul((ln_factor - k * LN_2).exp()); // in [1, 2)
+        let mut e = self.exponent as i64;
+        mul_ln(&mut self.mantissa, &mut e, ln_factor);
+        self.exponent = e.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
     }
 
-    /// The value × 2^(−shift), as a plain number (0 when it underflows).
-    #[inline]
+    /// The value × 2^(−reference_exponent), as a plain number (0 when it underflows).
     pub fn relative(&self, reference_exponent: i32) -> f64 {
         if self.mantissa == 0.0 {
             return 0.0;
         }
-        let d = (self.exponent as i64 - reference_exponent as i64).clamp(-2000, 2000);
-        libm::scalbn(self.mantissa, d as i32)
+        let d = self.exponent as i64 - reference_exponent as i64;
+        libm::scalbn(self.mantissa, d.clamp(-2200, 2200) as i32)
     }
+}
+
+/// Scratch arrays of [`SensorModel::multiply`], each at least as long as the demonstration.
+pub struct Buffers<'a> {
+    /// Scratch: erf values, then factors.
+    pub factors: &'a mut [f64],
+    /// Scratch: segment densities.
+    pub segments: &'a mut [f64],
+    /// Likelihood mantissas, in [1, 2) or 0.
+    pub mantissa: &'a mut [f64],
+    /// Likelihood exponents (powers of two).
+    pub exponent: &'a mut [i64],
+}
+
+const MANTISSA_BITS: u64 = 0x000f_ffff_ffff_ffff;
+const ONE_EXPONENT_BITS: u64 = 1023 << 52;
+
+/// (m, e) ← (m · f) as mantissa in [1, 2) and exponent, for m in [1, 2) or 0 and
+/// f in [1e-300, 1e300] (so m·f is normal or 0). Branch-free.
+#[inline(always)]
+fn mul_normal(m: &mut f64, e: &mut i64, f: f64) {
+    let x = *m * f;
+    let bits = x.to_bits();
+    let zero = x == 0.0;
+    let shift = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    *m = if zero {
+        0.0
+    } else {
+        f64::from_bits((bits & MANTISSA_BITS) | ONE_EXPONENT_BITS)
+    };
+    *e += if zero { 0 } else { shift };
+}
+
+/// (m, e) ← (m · e^{ln_f}); −∞ gives 0.
+fn mul_ln(m: &mut f64, e: &mut i64, ln_f: f64) {
+    if ln_f == f64::NEG_INFINITY || *m == 0.0 {
+        *m = 0.0;
+        return;
+    }
+    let k = (ln_f / LN_2).floor().clamp(-1e15, 1e15);
+    *e += k as i64;
+    mul_normal(m, e, (ln_f - k * LN_2).exp()); // the factor is in [1, 2)
+}
+
+/// 2^d for d ≤ 0 as an f64, 0 below the subnormal range. Branch-free.
+#[inline(always)]
+pub fn pow2_nonpositive(d: i64) -> f64 {
+    let pow2 = |k: i64| f64::from_bits(((k + 1023) as u64) << 52);
+    let d = d.max(-2200);
+    let first = d.max(-1000);
+    pow2(first) * pow2((d - first).max(-1022))
 }
 
 /// ln(e^a + e^b), safe with −∞.
@@ -139,31 +176,6 @@ impl SensorModel {
         match self.model {
             ObservationModel::Gaussian => (s - z) * FRAC_1_SQRT_2 / self.sigma,
             ObservationModel::Cauchy => (s - z) / self.sigma,
-        }
-    }
-
-    /// Shared term of one sample: erf(u) for Gaussian, atan(u) for Cauchy.
-    #[inline]
-    fn shared(&self, u: f64) -> f64 {
-        match self.model {
-            ObservationModel::Gaussian => libm::erf(u),
-            ObservationModel::Cauchy => u.atan(),
-        }
-    }
-
-    /// seg(a, b) of SPEC §6 in normalised units, from the arguments and shared terms
-    /// (erf or atan) of its ends and the raw length b − a.
-    #[inline]
-    fn segment(&self, ua: f64, ga: f64, gb: f64, raw_length: f64) -> f64 {
-        let length = raw_length * self.scale;
-        if length.abs() < DEGENERATE_SEGMENT {
-            return 0.5 * self.density(ua);
-        }
-        // The plain difference, as the reference computes it: far in a Gaussian tail it
-        // cancels to 0, and then the factor is ε (or, with ε = α = 0, `ln_segment` takes over).
-        match self.model {
-            ObservationModel::Gaussian => (gb - ga) / (4.0 * length),
-            ObservationModel::Cauchy => (gb - ga) / (2.0 * PI * length),
         }
     }
 
@@ -224,37 +236,111 @@ impl SensorModel {
     /// Multiplies `likelihood[t]` by factor_k(t)^weight for every sample t of one
     /// demonstration, given this sensor's recorded values `recorded` (raw, clamped)
     /// and the live reading `z` (raw, clamped). `shared` is scratch of the same length.
+    /// (A convenience over [`SensorModel::multiply`], which the tracker uses.)
     pub fn apply(&self, recorded: &[f64], z: f64, shared: &mut [f64], likelihood: &mut [Scaled]) {
         let n = recorded.len();
-        debug_assert!(n >= 2 && shared.len() >= n && likelihood.len() == n);
-        // One erfc (or atan) per sample, shared by the two segments it bounds.
-        for (g, &s) in shared.iter_mut().zip(recorded) {
-            *g = self.shared(self.argument(s, z));
-        }
-        let u = |t: usize| self.argument(recorded[t], z);
-        // seg(t) is the segment s_t → s_{t+1}
-        let seg = |t: usize| {
-            let raw_length = recorded[t + 1] - recorded[t];
-            self.segment(u(t), shared[t], shared[t + 1], raw_length)
+        let mut segments = vec![0.0; n];
+        let mut mantissa: Vec<f64> = likelihood.iter().map(|l| l.mantissa).collect();
+        let mut exponent: Vec<i64> = likelihood.iter().map(|l| l.exponent as i64).collect();
+        let degenerate = self.degenerate_segments(recorded);
+        let buffers = Buffers {
+            factors: &mut shared[..n],
+            segments: &mut segments,
+            mantissa: &mut mantissa,
+            exponent: &mut exponent,
         };
-        let mut before = 0.0; // seg(s_{t−1}, s_t)
-        for (t, like) in likelihood.iter_mut().enumerate() {
-            let after = if t + 1 < n { seg(t) } else { 0.0 };
-            // d_t = seg(s_{t−1}, s_t) + seg(s_t, s_{t+1}); at either end the one term, doubled
-            let d = if t == 0 {
-                2.0 * after
-            } else if t + 1 == n {
-                2.0 * before
-            } else {
-                before + after
+        self.multiply(recorded, z, &degenerate, buffers);
+        for ((l, m), e) in likelihood.iter_mut().zip(mantissa).zip(exponent) {
+            *l = Scaled {
+                mantissa: m,
+                exponent: e.clamp(i32::MIN as i64, i32::MAX as i64) as i32,
             };
-            let f = self.factor(d);
-            if self.weight == 1.0 && (LINEAR_MIN..=LINEAR_MAX).contains(&f) {
-                like.mul(f);
-            } else {
-                like.mul_ln(self.weight * self.ln_factor_at(recorded, z, t, f));
+        }
+    }
+
+    /// Indices t of the segments s_t → s_{t+1} shorter than [`DEGENERATE_SEGMENT`]
+    /// (normalised units): they take the density at s_t instead (SPEC §6).
+    pub fn degenerate_segments(&self, recorded: &[f64]) -> Vec<u32> {
+        recorded
+            .windows(2)
+            .enumerate()
+            .filter(|(_, w)| ((w[1] - w[0]) * self.scale).abs() < DEGENERATE_SEGMENT)
+            .map(|(t, _)| t as u32)
+            .collect()
+    }
+
+    /// Multiplies the likelihood of every sample t of one demonstration, held as
+    /// `mantissa[t] · 2^exponent[t]`, by factor_k(t)^weight (SPEC §6), for the live
+    /// reading `z` (raw, clamped). `degenerate` lists the segments shorter than
+    /// [`DEGENERATE_SEGMENT`] (from [`SensorModel::degenerate_segments`]).
+    ///
+    /// The loops run over whole arrays: one erf (or atan) per sample, shared by the two
+    /// segments it bounds; the rare cases (degenerate segments, factors outside the
+    /// range of plain arithmetic, weights other than 1) are fixed up afterwards.
+    pub fn multiply(&self, recorded: &[f64], z: f64, degenerate: &[u32], buffers: Buffers<'_>) {
+        let n = recorded.len();
+        debug_assert!(n >= 2);
+        let Buffers {
+            factors,
+            segments,
+            mantissa,
+            exponent,
+        } = buffers;
+        let (g, seg) = (&mut factors[..n], &mut segments[..n - 1]);
+        // erf/atan argument of every recorded value, then erf/atan of it
+        let inv = match self.model {
+            ObservationModel::Gaussian => FRAC_1_SQRT_2 / self.sigma,
+            ObservationModel::Cauchy => 1.0 / self.sigma,
+        };
+        for (g, &s) in g.iter_mut().zip(recorded) {
+            *g = (s - z) * inv;
+        }
+        let k = match self.model {
+            ObservationModel::Gaussian => {
+                crate::special::erf_in_place(g);
+                0.25 / self.scale
             }
-            before = after;
+            ObservationModel::Cauchy => {
+                g.iter_mut().for_each(|v| *v = v.atan());
+                0.5 / (PI * self.scale)
+            }
+        };
+        // seg(s_t, s_{t+1}) = (G(u_{t+1}) − G(u_t)) / (4 or 2π · (b − a)), normalised units
+        for (t, out) in seg.iter_mut().enumerate() {
+            *out = (g[t + 1] - g[t]) * k / (recorded[t + 1] - recorded[t]);
+        }
+        for &t in degenerate {
+            let t = t as usize;
+            seg[t] = 0.5 * self.density(self.argument(recorded[t], z));
+        }
+        // factor_k(t) from d_t = seg(t − 1) + seg(t), the one term doubled at the ends
+        g[0] = self.factor(2.0 * seg[0]);
+        g[n - 1] = self.factor(2.0 * seg[n - 2]);
+        for (f, pair) in g[1..n - 1].iter_mut().zip(seg.windows(2)) {
+            *f = self.factor(pair[0] + pair[1]);
+        }
+        let (mantissa, exponent) = (&mut mantissa[..n], &mut exponent[..n]);
+        if self.weight != 1.0 {
+            for t in 0..n {
+                let ln = self.weight * self.ln_factor_at(recorded, z, t, g[t]);
+                mul_ln(&mut mantissa[t], &mut exponent[t], ln);
+            }
+            return;
+        }
+        let outside = g.iter().fold(false, |acc, &f| {
+            acc | !(LINEAR_MIN..=LINEAR_MAX).contains(&f)
+        });
+        if outside {
+            for t in 0..n {
+                if !(LINEAR_MIN..=LINEAR_MAX).contains(&g[t]) {
+                    let ln = self.ln_factor_at(recorded, z, t, g[t]);
+                    mul_ln(&mut mantissa[t], &mut exponent[t], ln);
+                    g[t] = 1.0;
+                }
+            }
+        }
+        for ((m, e), &f) in mantissa.iter_mut().zip(exponent.iter_mut()).zip(g.iter()) {
+            mul_normal(m, e, f);
         }
     }
 

@@ -1,18 +1,26 @@
 //! The tracker (SPEC §3, §7): the posterior p(I = i, τ = c) over every latent cell of
 //! every demonstration, updated once per sampling period.
+//!
+//! The demonstrations are split into a few contiguous *blocks* that own their cells
+//! and step buffers, so that the blocks can be updated in parallel without sharing
+//! anything; every sum over demonstrations is then taken in demonstration order, so
+//! the results do not depend on the number of threads.
 
 use crate::channel::Channel;
 use crate::demonstration::DemoStore;
 use crate::error::{Error, ErrorKind, Result};
 use crate::jump::jump_factors;
 use crate::model::Model;
-use crate::observation::{Scaled, SensorModel};
+use crate::observation::{pow2_nonpositive, Buffers, SensorModel};
 use crate::params::{CommandMode, Params};
 use crate::window::TimeWindow;
+use rayon::prelude::*;
+use std::ops::Range;
 use std::sync::Arc;
 
-/// A posterior total below this is renormalised against the samples that carry mass.
-const TINY_TOTAL: f64 = 1e-280;
+/// Below this ratio of Σ p·like to the demonstration's mass, its likelihoods are
+/// rescaled against the samples that carry mass (see `Block::observe`).
+const RESCALE_RATIO: f64 = 1e-270;
 
 /// What one [`Replay::step`] reports.
 #[derive(Clone, Debug, PartialEq)]
@@ -32,6 +40,50 @@ pub struct StepStatus {
     pub finished: bool,
     /// End probability p_end.
     pub p_end: f64,
+}
+
+/// The constants a step needs, shared by every block.
+#[derive(Debug)]
+struct Setup {
+    params: Params,
+    sensor_channels: Vec<Channel>,
+    sensors: Vec<SensorModel>,
+    window: TimeWindow,
+}
+
+/// Consecutive demonstrations with their cells and step buffers.
+#[derive(Clone, Debug)]
+struct Block {
+    /// Demonstrations of this block (indices into the store).
+    demos: Range<usize>,
+    /// p(i, c) of these demonstrations, one after the other.
+    cells: Vec<f64>,
+    /// Start of each demonstration in `cells`, plus the end.
+    cell_start: Vec<usize>,
+    /// like(t) / 2^reference_i of every sample of these demonstrations.
+    relative: Vec<f64>,
+    /// Start of each demonstration in `relative`, plus the end.
+    sample_start: Vec<usize>,
+    /// Degenerate segments of each (demonstration, sensor), flattened.
+    degenerate: Vec<u32>,
+    degenerate_start: Vec<usize>,
+    // Per demonstration, results of the last pass.
+    /// Σ_c p · like / 2^reference (the unnormalised mass, scaled).
+    sum: Vec<f64>,
+    /// The power of two that `sum` and `relative` are relative to.
+    reference: Vec<i64>,
+    /// Factor applied to the cells of each demonstration (jump / total, scaled).
+    factor: Vec<(f64, f64)>,
+    /// Σ_c p after normalisation, mass in the end samples, and Σ_c p · v.
+    mass: Vec<f64>,
+    end: Vec<f64>,
+    command: Vec<f64>,
+    // Scratch of one demonstration.
+    values: Vec<f64>,
+    segments: Vec<f64>,
+    mantissa: Vec<f64>,
+    exponent: Vec<i64>,
+    predicted: Vec<f64>,
 }
 
 /// One replay of a model's demonstrations: the tracking state and the buffers a step
@@ -57,27 +109,17 @@ pub struct StepStatus {
 #[derive(Clone, Debug)]
 pub struct Replay {
     store: Arc<DemoStore>,
-    params: Params,
-    sensor_channels: Vec<Channel>,
-    sensors: Vec<SensorModel>,
-    window: TimeWindow,
-    /// p(i, c), demonstration after demonstration.
-    cells: Vec<f64>,
-    /// Index of the first cell of each demonstration.
-    first_cell: Vec<usize>,
+    setup: Arc<Setup>,
+    pool: Option<Arc<rayon::ThreadPool>>,
+    blocks: Vec<Block>,
+    /// (block, index in block) of every demonstration.
+    locate: Vec<(usize, usize)>,
     /// mass_i = p(I = i).
     mass: Vec<f64>,
+    jump: Vec<f64>,
     p_end: f64,
     finished: bool,
     steps: u64,
-    // Buffers of one step.
-    likelihood: Vec<Scaled>,
-    relative: Vec<f64>,
-    shared: Vec<f64>,
-    predicted: Vec<f64>,
-    jump: Vec<f64>,
-    sums: Vec<f64>,
-    demo_commands: Vec<f64>,
     reading: Vec<Option<f64>>,
 }
 
@@ -95,7 +137,7 @@ impl Replay {
         let params = model.params().clone();
         let window = TimeWindow::new(params.theta_tau, params.oversampling, params.window_cut)?;
         let sensor_channels: Vec<Channel> = model.sensor_channels().into_iter().cloned().collect();
-        let sensors = sensor_channels
+        let sensors: Vec<SensorModel> = sensor_channels
             .iter()
             .map(|c| SensorModel {
                 model: params.observation_model,
@@ -107,34 +149,45 @@ impl Replay {
                 weight: c.weight,
             })
             .collect();
-        let cr = params.oversampling;
-        let mut first_cell = Vec::with_capacity(n);
-        let mut cells_total = 0;
-        for d in &store.demos {
-            first_cell.push(cells_total);
-            cells_total += d.samples * cr;
+        let threads = match params.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            t => t,
+        };
+        let pool = if threads > 1 {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .thread_name(|i| format!("btr-replay-{i}"))
+                .build()
+                .map_err(|e| Error::invalid(format!("parameter 'threads' = {threads}: {e}")))?;
+            Some(Arc::new(pool))
+        } else {
+            None
+        };
+        let blocks = split_blocks(&store, threads)
+            .into_iter()
+            .map(|demos| Block::new(&store, demos, &sensors, params.oversampling))
+            .collect::<Vec<_>>();
+        let mut locate = Vec::with_capacity(n);
+        for (b, block) in blocks.iter().enumerate() {
+            locate.extend((0..block.demos.len()).map(|i| (b, i)));
         }
-        let longest = store.demos.iter().map(|d| d.samples).max().unwrap_or(0);
         let mut replay = Replay {
-            params,
-            sensor_channels,
-            sensors,
-            window,
-            cells: vec![0.0; cells_total],
-            first_cell,
+            reading: vec![None; store.sensor_count],
+            store,
+            setup: Arc::new(Setup {
+                params,
+                sensor_channels,
+                sensors,
+                window,
+            }),
+            pool,
+            blocks,
+            locate,
             mass: vec![0.0; n],
+            jump: vec![0.0; n],
             p_end: 0.0,
             finished: false,
             steps: 0,
-            likelihood: vec![Scaled::ONE; store.total_samples],
-            relative: vec![0.0; store.total_samples],
-            shared: vec![0.0; longest],
-            predicted: vec![0.0; longest * cr],
-            jump: vec![0.0; n],
-            sums: vec![0.0; n],
-            demo_commands: vec![0.0; n * store.motor_count],
-            reading: vec![None; store.sensor_count],
-            store,
         };
         replay.reset();
         Ok(replay)
@@ -142,15 +195,16 @@ impl Replay {
 
     /// Back to the initial state: 1/N on cell 0 of every demonstration, step count 0.
     pub fn reset(&mut self) {
-        let n = self.demo_count();
-        self.cells.fill(0.0);
-        for i in 0..n {
-            self.cells[self.first_cell[i]] = 1.0 / n as f64;
+        let p = 1.0 / self.demo_count() as f64;
+        for block in &mut self.blocks {
+            block.cells.fill(0.0);
+            for i in 0..block.demos.len() {
+                block.cells[block.cell_start[i]] = p;
+            }
         }
-        self.mass.fill(1.0 / n as f64);
+        self.mass.fill(p);
         self.steps = 0;
-        let status = self.end_test();
-        self.p_end = status.p_end;
+        self.p_end = self.end_test().p_end;
         self.finished = false;
     }
 
@@ -169,75 +223,62 @@ impl Replay {
 
     /// [`Replay::step`] writing the command into `command` (length n_m); allocates nothing.
     pub fn step_into(&mut self, observation: &[f64], command: &mut [f64]) -> Result<StepStatus> {
-        if command.len() != self.motor_count() {
-            return Err(Error::size(format!(
-                "command has room for {} values, the model has {} motor channels",
-                command.len(),
-                self.motor_count()
-            )));
-        }
-        self.update(observation)?;
+        self.check_command(command.len())?;
+        self.update(observation, true)?;
         self.mix_command(command);
-        let status = StepStatus {
-            finished: self.p_end > self.params.end_probability,
+        self.finished = self.p_end > self.setup.params.end_probability;
+        Ok(StepStatus {
+            finished: self.finished,
             p_end: self.p_end,
-        };
-        self.finished = status.finished;
-        self.predict();
-        Ok(status)
+        })
     }
 
     /// Stage 1 alone (SPEC §7 step 1): multiply every cell by jump_i · like_i(c / C_r)
     /// and normalise. On error (bad observation, degenerate posterior) nothing changes.
     pub fn observe(&mut self, observation: &[f64]) -> Result<()> {
-        self.update(observation)
+        self.update(observation, false)
     }
 
     /// Stage 2 alone (SPEC §7 step 2) on the current state.
     pub fn end_test(&self) -> StepStatus {
+        let params = &self.setup.params;
         let p_end: f64 = (0..self.demo_count())
             .map(|i| {
                 let (cells, samples) = (self.demo_cells(i), self.store.demos[i].samples);
-                let end = self.params.end_steps.min(samples) * self.params.oversampling;
+                let end = params.end_steps.min(samples) * params.oversampling;
                 cells[cells.len() - end..].iter().sum::<f64>()
             })
             .sum();
         StepStatus {
-            finished: p_end > self.params.end_probability,
+            finished: p_end > params.end_probability,
             p_end,
         }
     }
 
     /// Stage 3 alone (SPEC §7 step 3): the command of the current state into `command`.
     pub fn command_into(&self, command: &mut [f64]) -> Result<()> {
+        self.check_command(command.len())?;
         let m = self.motor_count();
-        if command.len() != m {
-            return Err(Error::size(format!(
-                "command has room for {} values, the model has {m} motor channels",
-                command.len()
-            )));
-        }
+        let cr = self.setup.params.oversampling;
         let mut per_demo = vec![0.0; self.demo_count() * m];
-        let cr = self.params.oversampling;
-        for i in 0..self.demo_count() {
+        for (i, out) in per_demo.chunks_mut(m).enumerate() {
             let motors = self.store.motors(i);
-            let out = &mut per_demo[i * m..(i + 1) * m];
             for (sample, v) in self.demo_cells(i).chunks(cr).zip(motors.chunks(m)) {
                 let q: f64 = sample.iter().sum();
                 out.iter_mut().zip(v).for_each(|(u, v)| *u += q * v);
             }
         }
-        self.combine_commands(&per_demo, command);
+        self.combine_commands(per_demo.chunks(m), command);
         Ok(())
     }
 
     /// Stage 4 alone (SPEC §7 step 4, §4): move mass forward in time.
     pub fn predict(&mut self) {
-        for i in 0..self.demo_count() {
-            let range = self.first_cell[i]
-                ..self.first_cell[i] + self.store.demos[i].samples * self.params.oversampling;
-            let scratch = &mut self.predicted[..range.len()];
-            self.window.predict(&mut self.cells[range], scratch);
+        let setup = &*self.setup;
+        let run = |block: &mut Block| block.predict_all(setup);
+        match &self.pool {
+            Some(pool) => pool.install(|| self.blocks.par_iter_mut().for_each(run)),
+            None => self.blocks.iter_mut().for_each(run),
         }
     }
 
@@ -249,16 +290,15 @@ impl Replay {
     /// p(τ | I = demo), one value per sample of that demonstration (its C_r cells summed);
     /// all zeros for a demonstration without mass.
     pub fn time_distribution(&self, demo: usize) -> Result<Vec<f64>> {
-        if demo >= self.demo_count() {
-            return Err(Error::invalid(format!(
+        let cells = self.cells(demo).ok_or_else(|| {
+            Error::invalid(format!(
                 "demonstration {demo} does not exist (the replay has {})",
                 self.demo_count()
-            )));
-        }
-        let cells = self.demo_cells(demo);
+            ))
+        })?;
         let mass: f64 = cells.iter().sum();
         let per_sample = cells
-            .chunks(self.params.oversampling)
+            .chunks(self.setup.params.oversampling)
             .map(|s| s.iter().sum::<f64>());
         Ok(if mass > 0.0 {
             per_sample.map(|q| q / mass).collect()
@@ -277,7 +317,7 @@ impl Replay {
         let demo = argmax(self.mass.iter().copied());
         let sample = argmax(
             self.demo_cells(demo)
-                .chunks(self.params.oversampling)
+                .chunks(self.setup.params.oversampling)
                 .map(|s| s.iter().sum::<f64>()),
         );
         (demo, sample)
@@ -315,26 +355,35 @@ impl Replay {
 
     /// The parameters this replay was made with.
     pub fn params(&self) -> &Params {
-        &self.params
+        &self.setup.params
     }
 
     /// The time window in use (SPEC §4).
     pub fn window(&self) -> &TimeWindow {
-        &self.window
+        &self.setup.window
     }
 
     /// Bytes of tracking state and step buffers (the demonstrations are shared).
     pub fn state_bytes(&self) -> usize {
-        use std::mem::size_of;
-        (self.cells.len() + self.relative.len() + self.predicted.len() + self.shared.len())
-            * size_of::<f64>()
-            + self.likelihood.len() * size_of::<Scaled>()
-            + (self.mass.len() * 3 + self.demo_commands.len()) * size_of::<f64>()
+        let f = std::mem::size_of::<f64>();
+        let blocks: usize = self.blocks.iter().map(Block::bytes).sum();
+        blocks + (self.mass.len() + self.jump.len()) * f
+    }
+
+    fn check_command(&self, len: usize) -> Result<()> {
+        if len != self.motor_count() {
+            return Err(Error::size(format!(
+                "command has room for {len} values, the model has {} motor channels",
+                self.motor_count()
+            )));
+        }
+        Ok(())
     }
 
     fn demo_cells(&self, i: usize) -> &[f64] {
-        let start = self.first_cell[i];
-        &self.cells[start..start + self.store.demos[i].samples * self.params.oversampling]
+        let (b, j) = self.locate[i];
+        let block = &self.blocks[b];
+        &block.cells[block.cell_start[j]..block.cell_start[j + 1]]
     }
 
     /// Reads and checks one observation into `self.reading` (clamped, None = missing).
@@ -346,7 +395,8 @@ impl Replay {
                 self.sensor_count()
             )));
         }
-        for (k, (&z, channel)) in observation.iter().zip(&self.sensor_channels).enumerate() {
+        let channels = &self.setup.sensor_channels;
+        for (k, (&z, channel)) in observation.iter().zip(channels).enumerate() {
             if z.is_infinite() {
                 return Err(Error::invalid(format!(
                     "observation[{k}] (sensor '{}') is {z}; use NaN for a missing reading",
@@ -354,107 +404,74 @@ impl Replay {
                 )));
             }
         }
-        for ((slot, &z), channel) in self
-            .reading
-            .iter_mut()
-            .zip(observation)
-            .zip(&self.sensor_channels)
-        {
+        for ((slot, &z), channel) in self.reading.iter_mut().zip(observation).zip(channels) {
             *slot = (!z.is_nan()).then(|| channel.clamp(z));
         }
         Ok(())
     }
 
-    /// like_i(t) of every sample into `self.likelihood` (SPEC §6), scaled form.
-    fn compute_likelihood(&mut self) {
-        self.likelihood.fill(Scaled::ONE);
-        for (i, demo) in self.store.demos.iter().enumerate() {
-            let range = demo.first_sample..demo.first_sample + demo.samples;
-            for (k, sensor) in self.sensors.iter().enumerate() {
-                let Some(z) = self.reading[k] else { continue };
-                if sensor.weight == 0.0 {
-                    continue;
-                }
-                sensor.apply(
-                    self.store.sensor(i, k),
-                    z,
-                    &mut self.shared[..demo.samples],
-                    &mut self.likelihood[range.clone()],
-                );
-            }
-        }
-    }
-
-    /// Writes like(t)/2^reference into `self.relative`.
-    fn scale_likelihood(&mut self, reference: i32) {
-        for (r, l) in self.relative.iter_mut().zip(&self.likelihood) {
-            *r = l.relative(reference);
-        }
-    }
-
-    /// Σ_c p(i, c) · jump_i · like_i(c / C_r) per demonstration into `self.sums`; the total.
-    fn unnormalised_mass(&mut self) -> f64 {
-        let cr = self.params.oversampling;
-        for (i, demo) in self.store.demos.iter().enumerate() {
-            let start = self.first_cell[i];
-            let cells = &self.cells[start..start + demo.samples * cr];
-            let like = &self.relative[demo.first_sample..demo.first_sample + demo.samples];
-            let s: f64 = cells
-                .chunks(cr)
-                .zip(like)
-                .map(|(sample, &l)| l * sample.iter().sum::<f64>())
-                .sum();
-            self.sums[i] = s * self.jump[i];
-        }
-        self.sums.iter().sum()
-    }
-
-    /// SPEC §7 step 1, with the end test and the per-demonstration commands of steps 2–3
-    /// computed in the same pass over the cells.
-    fn update(&mut self, observation: &[f64]) -> Result<()> {
+    /// SPEC §7 step 1 (and step 4 when `then_predict`), with the end test and the
+    /// per-demonstration commands of steps 2–3 computed in the same pass over the cells.
+    fn update(&mut self, observation: &[f64], then_predict: bool) -> Result<()> {
         self.read(observation)?;
-        self.compute_likelihood();
-        // Largest exponent among samples: the best sample has relative likelihood in [1, 2).
-        let best = self
-            .likelihood
-            .iter()
-            .filter(|l| l.mantissa > 0.0)
-            .map(|l| l.exponent)
-            .max();
-        let Some(best) = best else {
-            return Err(self.degenerate("every sample has likelihood 0"));
-        };
-        self.scale_likelihood(best);
-        jump_factors(self.params.theta_i, &self.mass, &mut self.jump);
-        let mut total = self.unnormalised_mass();
-        if !(total.is_finite() && total >= TINY_TOTAL) {
-            // The likeliest samples carry no mass: scale against those that do.
-            if let Some(reference) = self.best_exponent_with_mass() {
-                self.scale_likelihood(reference);
-                total = self.unnormalised_mass();
+        let setup = &*self.setup;
+        let store = &*self.store;
+        let reading = &self.reading;
+        // Pass 1 (reads the cells): likelihoods and Σ_c p · like per demonstration.
+        let observe = |block: &mut Block| block.observe(store, setup, reading);
+        match &self.pool {
+            Some(pool) => pool.install(|| self.blocks.par_iter_mut().for_each(observe)),
+            None => self.blocks.iter_mut().for_each(observe),
+        }
+        // The total Σ_i jump_i · Σ_c p · like, each term a scaled number.
+        jump_factors(setup.params.theta_i, &self.mass, &mut self.jump);
+        let term = |i: usize, b: &Block, j: usize| (self.jump[i] * b.sum[j], b.reference[j]);
+        let mut top: Option<i64> = None;
+        for (i, &(b, j)) in self.locate.iter().enumerate() {
+            let (s, e) = term(i, &self.blocks[b], j);
+            if s > 0.0 && s.is_finite() {
+                top = top.max(Some(e + libm::ilogb(s) as i64));
             }
+        }
+        let Some(top) = top else {
+            return Err(self.degenerate("every state has likelihood 0"));
+        };
+        let mut total = 0.0;
+        for (i, &(b, j)) in self.locate.iter().enumerate() {
+            let (s, e) = term(i, &self.blocks[b], j);
+            total += s * pow2_nonpositive(e - top);
         }
         if !(total.is_finite() && total > 0.0) {
             return Err(self.degenerate(&format!("posterior total is {total}")));
         }
-        self.normalise(total);
+        // Nothing has changed so far; from here on the step succeeds.
+        for (i, &(b, j)) in self.locate.iter().enumerate() {
+            let block = &mut self.blocks[b];
+            // jump_i · 2^(reference − top) / total, as two factors that cannot overflow
+            let d = block.reference[j] - top;
+            let first = self.jump[i] / total;
+            block.factor[j] = if d <= 0 {
+                (first * pow2_nonpositive(d), 1.0)
+            } else {
+                let half = d / 2;
+                let up = |k: i64| 1.0 / pow2_nonpositive(-k.min(1000));
+                (first * up(half), up(d - half))
+            };
+        }
+        // Pass 2 (reads and writes the cells): normalise, sums for steps 2–3, predict.
+        let normalise = |block: &mut Block| block.normalise(store, setup, then_predict);
+        match &self.pool {
+            Some(pool) => pool.install(|| self.blocks.par_iter_mut().for_each(normalise)),
+            None => self.blocks.iter_mut().for_each(normalise),
+        }
+        let mut p_end = 0.0;
+        for (i, &(b, j)) in self.locate.iter().enumerate() {
+            self.mass[i] = self.blocks[b].mass[j];
+            p_end += self.blocks[b].end[j];
+        }
+        self.p_end = p_end;
         self.steps += 1;
         Ok(())
-    }
-
-    fn best_exponent_with_mass(&self) -> Option<i32> {
-        let cr = self.params.oversampling;
-        let mut best = None;
-        for (i, demo) in self.store.demos.iter().enumerate() {
-            let cells = self.demo_cells(i);
-            for (t, sample) in cells.chunks(cr).enumerate() {
-                let l = self.likelihood[demo.first_sample + t];
-                if l.mantissa > 0.0 && sample.iter().any(|&p| p > 0.0) {
-                    best = best.max(Some(l.exponent));
-                }
-            }
-        }
-        best
     }
 
     fn degenerate(&self, what: &str) -> Error {
@@ -468,32 +485,186 @@ impl Replay {
         )
     }
 
-    /// p ← p · jump_i · like / total; accumulates p(I = i), p_end and Σ_c p · v per
-    /// demonstration (SPEC §7 steps 1–3).
-    fn normalise(&mut self, total: f64) {
-        let cr = self.params.oversampling;
-        let m = self.store.motor_count;
-        let mut p_end = 0.0;
-        for (i, demo) in self.store.demos.iter().enumerate() {
-            let start = self.first_cell[i];
-            let cells = &mut self.cells[start..start + demo.samples * cr];
-            let like = &self.relative[demo.first_sample..demo.first_sample + demo.samples];
-            let motors = self.store.motors(i);
-            let command = &mut self.demo_commands[i * m..(i + 1) * m];
+    /// The command of the last observation (SPEC §7 step 3, `command_mode`).
+    fn mix_command(&self, command: &mut [f64]) {
+        let m = self.motor_count();
+        let per_demo = self.blocks.iter().flat_map(|b| b.command.chunks(m));
+        self.combine_commands(per_demo, command);
+    }
+
+    fn combine_commands<'a>(
+        &self,
+        mut per_demo: impl Iterator<Item = &'a [f64]>,
+        command: &mut [f64],
+    ) {
+        command.fill(0.0);
+        match self.setup.params.command_mode {
+            CommandMode::Mean => {
+                for demo in per_demo {
+                    command.iter_mut().zip(demo).for_each(|(u, d)| *u += d);
+                }
+            }
+            CommandMode::MostLikely => {
+                let best = argmax(self.mass.iter().copied());
+                let mass = self.mass[best];
+                if let Some(demo) = per_demo.nth(best) {
+                    if mass > 0.0 {
+                        command
+                            .iter_mut()
+                            .zip(demo)
+                            .for_each(|(u, d)| *u = d / mass);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Splits the demonstrations into contiguous blocks of about equal size: one block for
+/// one thread, four per thread otherwise (so uneven blocks still share out well).
+fn split_blocks(store: &DemoStore, threads: usize) -> Vec<Range<usize>> {
+    let n = store.demos.len();
+    let count = if threads <= 1 {
+        1
+    } else {
+        (threads * 4).min(n)
+    };
+    let total = store.total_samples.max(1);
+    let mut blocks = Vec::with_capacity(count);
+    let mut start = 0;
+    let mut samples = 0;
+    for (i, demo) in store.demos.iter().enumerate() {
+        samples += demo.samples;
+        let target = total * (blocks.len() + 1) / count;
+        if (samples >= target && blocks.len() + 1 < count) || i + 1 == n {
+            blocks.push(start..i + 1);
+            start = i + 1;
+        }
+    }
+    blocks
+}
+
+impl Block {
+    fn new(store: &DemoStore, demos: Range<usize>, sensors: &[SensorModel], cr: usize) -> Block {
+        let count = demos.len();
+        let mut cell_start = vec![0];
+        let mut sample_start = vec![0];
+        let mut degenerate = Vec::new();
+        let mut degenerate_start = vec![0];
+        let mut longest = 0;
+        for i in demos.clone() {
+            let samples = store.demos[i].samples;
+            longest = longest.max(samples);
+            cell_start.push(cell_start.last().unwrap() + samples * cr);
+            sample_start.push(sample_start.last().unwrap() + samples);
+            for (k, sensor) in sensors.iter().enumerate() {
+                degenerate.extend(sensor.degenerate_segments(store.sensor(i, k)));
+                degenerate_start.push(degenerate.len());
+            }
+        }
+        let m = store.motor_count;
+        Block {
+            cells: vec![0.0; *cell_start.last().unwrap()],
+            relative: vec![0.0; *sample_start.last().unwrap()],
+            cell_start,
+            sample_start,
+            degenerate,
+            degenerate_start,
+            sum: vec![0.0; count],
+            reference: vec![0; count],
+            factor: vec![(0.0, 1.0); count],
+            mass: vec![0.0; count],
+            end: vec![0.0; count],
+            command: vec![0.0; count * m],
+            values: vec![0.0; longest],
+            segments: vec![0.0; longest],
+            mantissa: vec![0.0; longest],
+            exponent: vec![0; longest],
+            predicted: vec![0.0; longest * cr],
+            demos,
+        }
+    }
+
+    fn bytes(&self) -> usize {
+        let f = std::mem::size_of::<f64>();
+        (self.cells.len() + self.relative.len() + self.values.len() + self.segments.len()) * f
+            + (self.mantissa.len() + self.exponent.len() + self.predicted.len()) * f
+            + (self.sum.len() * 6 + self.command.len()) * f
+            + self.degenerate.len() * 4
+    }
+
+    /// Pass 1 for every demonstration of the block: like_i(t) (SPEC §6) relative to a
+    /// power of two into `relative`, and Σ_c p(i, c) · like_i(c / C_r) into `sum`.
+    fn observe(&mut self, store: &DemoStore, setup: &Setup, reading: &[Option<f64>]) {
+        let cr = setup.params.oversampling;
+        let ns = setup.sensors.len();
+        for j in 0..self.demos.len() {
+            let i = self.demos.start + j;
+            let samples = store.demos[i].samples;
+            let (mantissa, exponent) =
+                (&mut self.mantissa[..samples], &mut self.exponent[..samples]);
+            mantissa.fill(1.0);
+            exponent.fill(0);
+            for (k, sensor) in setup.sensors.iter().enumerate() {
+                let Some(z) = reading[k] else { continue }; // a missing reading: no factor
+                if sensor.weight == 0.0 {
+                    continue;
+                }
+                let d = j * ns + k;
+                let degenerate =
+                    &self.degenerate[self.degenerate_start[d]..self.degenerate_start[d + 1]];
+                let buffers = Buffers {
+                    factors: &mut self.values,
+                    segments: &mut self.segments,
+                    mantissa,
+                    exponent,
+                };
+                sensor.multiply(store.sensor(i, k), z, degenerate, buffers);
+            }
+            let cells = &self.cells[self.cell_start[j]..self.cell_start[j + 1]];
+            let relative = &mut self.relative[self.sample_start[j]..self.sample_start[j + 1]];
+            // Relative to the likeliest sample: it gets a value in [1, 2).
+            let best = max_exponent(mantissa, exponent, |_| true);
+            let mut sum = scale_and_sum(mantissa, exponent, best, relative, cells, cr);
+            let mass: f64 = cells.iter().sum();
+            if sum < RESCALE_RATIO * mass {
+                // The likeliest samples carry no mass: scale against those that do.
+                let with_mass = |t: usize| cells[t * cr..(t + 1) * cr].iter().any(|&p| p > 0.0);
+                let best = max_exponent(mantissa, exponent, with_mass);
+                sum = scale_and_sum(mantissa, exponent, best, relative, cells, cr);
+                self.reference[j] = best;
+            } else {
+                self.reference[j] = best;
+            }
+            self.sum[j] = sum;
+        }
+    }
+
+    /// Pass 2: p ← p · like · factor for every cell; mass, end mass and Σ p·v per
+    /// demonstration (SPEC §7 steps 1–3); then the prediction (step 4) if asked.
+    fn normalise(&mut self, store: &DemoStore, setup: &Setup, then_predict: bool) {
+        let params = &setup.params;
+        let cr = params.oversampling;
+        let m = store.motor_count;
+        for j in 0..self.demos.len() {
+            let i = self.demos.start + j;
+            let samples = store.demos[i].samples;
+            let cells = &mut self.cells[self.cell_start[j]..self.cell_start[j + 1]];
+            let relative = &self.relative[self.sample_start[j]..self.sample_start[j + 1]];
+            let command = &mut self.command[j * m..(j + 1) * m];
             command.fill(0.0);
-            let factor = self.jump[i] / total;
-            let end_from = demo.samples - self.params.end_steps.min(demo.samples);
+            let (first, second) = self.factor[j];
+            let end_from = samples - params.end_steps.min(samples);
             let (mut mass, mut end) = (0.0, 0.0);
-            for (t, ((sample, &l), v)) in cells
-                .chunks_mut(cr)
-                .zip(like)
-                .zip(motors.chunks(m))
-                .enumerate()
-            {
-                let scale = l * factor;
+            let rows = cells
+                .chunks_exact_mut(cr)
+                .zip(relative)
+                .zip(store.motors(i).chunks_exact(m));
+            for (t, ((sample, &like), v)) in rows.enumerate() {
+                let scale = like * first;
                 let mut q = 0.0;
                 for p in sample.iter_mut() {
-                    *p *= scale;
+                    *p = *p * scale * second;
                     q += *p;
                 }
                 mass += q;
@@ -502,39 +673,54 @@ impl Replay {
                 }
                 command.iter_mut().zip(v).for_each(|(u, v)| *u += q * v);
             }
-            self.mass[i] = mass;
-            p_end += end;
-        }
-        self.p_end = p_end;
-    }
-
-    /// Combines per-demonstration Σ p·v into the command (SPEC §7 step 3, `command_mode`).
-    fn mix_command(&self, command: &mut [f64]) {
-        self.combine_commands(&self.demo_commands, command);
-    }
-
-    fn combine_commands(&self, per_demo: &[f64], command: &mut [f64]) {
-        let m = self.motor_count();
-        command.fill(0.0);
-        match self.params.command_mode {
-            CommandMode::Mean => {
-                for demo in per_demo.chunks(m) {
-                    command.iter_mut().zip(demo).for_each(|(u, d)| *u += d);
-                }
-            }
-            CommandMode::MostLikely => {
-                let best = argmax(self.mass.iter().copied());
-                let mass = self.mass[best];
-                if mass > 0.0 {
-                    let demo = &per_demo[best * m..(best + 1) * m];
-                    command
-                        .iter_mut()
-                        .zip(demo)
-                        .for_each(|(u, d)| *u = d / mass);
-                }
+            self.mass[j] = mass;
+            self.end[j] = end;
+            if then_predict {
+                setup.window.predict(cells, &mut self.predicted);
             }
         }
     }
+
+    fn predict_all(&mut self, setup: &Setup) {
+        for j in 0..self.demos.len() {
+            let cells = &mut self.cells[self.cell_start[j]..self.cell_start[j + 1]];
+            setup.window.predict(cells, &mut self.predicted);
+        }
+    }
+}
+
+/// The largest exponent among non-zero likelihoods of the samples `keep` accepts.
+fn max_exponent(mantissa: &[f64], exponent: &[i64], keep: impl Fn(usize) -> bool) -> i64 {
+    let mut best = i64::MIN;
+    for (t, (&m, &e)) in mantissa.iter().zip(exponent).enumerate() {
+        if m > 0.0 && e > best && keep(t) {
+            best = e;
+        }
+    }
+    if best == i64::MIN {
+        0
+    } else {
+        best
+    }
+}
+
+/// relative[t] = mantissa[t] · 2^(exponent[t] − reference); returns Σ_c p · relative.
+fn scale_and_sum(
+    mantissa: &[f64],
+    exponent: &[i64],
+    reference: i64,
+    relative: &mut [f64],
+    cells: &[f64],
+    cr: usize,
+) -> f64 {
+    for ((r, &m), &e) in relative.iter_mut().zip(mantissa).zip(exponent) {
+        *r = m * pow2_nonpositive((e - reference).min(0));
+    }
+    relative
+        .iter()
+        .zip(cells.chunks_exact(cr))
+        .map(|(&r, sample)| r * sample.iter().sum::<f64>())
+        .sum()
 }
 
 /// Index of the largest value (the first of equals).

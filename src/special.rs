@@ -71,17 +71,28 @@ const B2: [f64; 19] = [
     6.19202332443258e-10,
 ];
 
+/// a·b + c: fused (one rounding) where the processor has FMA, else two roundings.
+/// `FUSED` is a compile-time choice so each variant is one straight loop.
+#[inline(always)]
+fn mad<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FUSED {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
 /// e^{−w} for w ≥ 0 (w above 40 is taken as 40: the callers only need it below 36).
 #[inline(always)]
-fn exp_neg(w: f64) -> f64 {
+fn exp_neg<const FUSED: bool>(w: f64) -> f64 {
     const MAGIC: f64 = 6755399441055744.0; // 1.5·2^52: adding it rounds to an integer
-    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     let y = -w.min(40.0);
     let kd = y * std::f64::consts::LOG2_E + MAGIC;
     let n = kd - MAGIC;
-    let r = y - n * LN2_HI - n * LN2_LO; // |r| ≤ ln2 / 2
-    // e^r by its Taylor series to r^13 (remainder below 2^−56 relative)
+    let r = mad::<FUSED>(-n, LN2_LO, mad::<FUSED>(-n, LN2_HI, y)); // |r| ≤ ln2 / 2
+                                                                   // e^r by its Taylor series to r^13 (remainder below 2^−56 relative)
     let mut p = 1.0 / 6_227_020_800.0;
     for inv_factorial in [
         1.0 / 479_001_600.0,
@@ -98,7 +109,7 @@ fn exp_neg(w: f64) -> f64 {
         1.0,
         1.0,
     ] {
-        p = p * r + inv_factorial;
+        p = mad::<FUSED>(p, r, inv_factorial);
     }
     // 2^n from the integer sitting in kd's low bits
     let n_bits = kd.to_bits().wrapping_sub(MAGIC.to_bits()) as i64;
@@ -108,6 +119,11 @@ fn exp_neg(w: f64) -> f64 {
 /// erf(x), branch-free so that loops over it vectorise.
 #[inline(always)]
 pub fn erf(x: f64) -> f64 {
+    erf_with::<false>(x)
+}
+
+#[inline(always)]
+fn erf_with<const FUSED: bool>(x: f64) -> f64 {
     let ax = x.abs().min(6.0);
     let in_a = ax < 1.0;
     let in_b1 = ax < 2.5;
@@ -127,12 +143,12 @@ pub fn erf(x: f64) -> f64 {
         } else {
             B2[k]
         };
-        p = p * t + c;
+        p = mad::<FUSED>(p, t, c);
     }
     let r = if in_a {
         ax * p
     } else if ax < 6.0 {
-        1.0 - exp_neg(ax * ax) * p
+        mad::<FUSED>(-exp_neg::<FUSED>(ax * ax), p, 1.0)
     } else {
         1.0
     };
@@ -151,20 +167,21 @@ fn erf_portable(values: &mut [f64]) {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn erf_avx2(values: &mut [f64]) {
+#[target_feature(enable = "avx2,fma")]
+unsafe fn erf_avx2_fma(values: &mut [f64]) {
     for v in values {
-        *v = erf(*v);
+        *v = erf_with::<true>(*v);
     }
 }
 
-/// Replaces every value by its erf, with AVX2 where the processor has it (the results
-/// are the same either way: the same operations in the same order).
+/// Replaces every value by its erf, with AVX2 and FMA where the processor has them.
+/// (Fused multiply-adds round once instead of twice: the two variants may differ in
+/// the last place; one machine always takes the same one.)
 pub fn erf_in_place(values: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor supports AVX2, checked just above.
-        unsafe { erf_avx2(values) };
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        // SAFETY: the processor supports AVX2 and FMA, checked just above.
+        unsafe { erf_avx2_fma(values) };
         return;
     }
     erf_portable(values);
@@ -199,18 +216,20 @@ mod tests {
     }
 
     #[test]
-    fn array_version_equals_scalar() {
+    fn array_version_agrees_with_scalar() {
         let mut values: Vec<f64> = (0..1000).map(|i| (i as f64 - 500.0) / 71.0).collect();
         let scalar: Vec<f64> = values.iter().map(|&x| erf(x)).collect();
         erf_in_place(&mut values);
-        assert_eq!(values, scalar);
+        for (a, b) in values.iter().zip(&scalar) {
+            assert!((a - b).abs() <= 2.3e-16, "{a} vs {b}");
+        }
     }
 
     #[test]
     fn exp_neg_is_accurate() {
         let mut w = 0.0;
         while w < 36.0 {
-            let rel = (exp_neg(w) - (-w).exp()).abs() / (-w).exp();
+            let rel = (exp_neg::<false>(w) - (-w).exp()).abs() / (-w).exp();
             assert!(rel < 4e-16, "exp(−{w}) relative error {rel:e}");
             w += 0.0173;
         }

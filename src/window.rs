@@ -10,6 +10,8 @@ const MAX_WINDOW: usize = 1 << 20;
 #[derive(Clone, Debug, PartialEq)]
 pub struct TimeWindow {
     weights: Vec<f64>,
+    /// tail[j] = Σ_{k ≥ j} w[k]: what a cell sends at or beyond j cells ahead.
+    tail: Vec<f64>,
 }
 
 /// Log-normal density with log-mean 0 and log-std θ_τ (SPEC §4):
@@ -51,7 +53,11 @@ impl TimeWindow {
             )));
         }
         weights.iter_mut().for_each(|w| *w /= sum);
-        Ok(TimeWindow { weights })
+        let mut tail = weights.clone();
+        for j in (0..tail.len() - 1).rev() {
+            tail[j] += tail[j + 1];
+        }
+        Ok(TimeWindow { weights, tail })
     }
 
     /// The weights, w[0] = 0, summing to 1.
@@ -71,29 +77,32 @@ impl TimeWindow {
 
     /// Prediction inside one demonstration (SPEC §4): cell c sends p·w[j] to cell
     /// min(c + j, n − 1), so mass that would pass the end piles up in the last cell.
-    /// `scratch` must be as long as `cells`.
+    /// `scratch` must be at least as long as `cells`.
     pub fn predict(&self, cells: &mut [f64], scratch: &mut [f64]) {
         let n = cells.len();
-        debug_assert_eq!(scratch.len(), n);
-        scratch.fill(0.0);
-        let w = &self.weights[1..]; // w[0] = 0: nothing stays in place
         let last = n - 1;
-        for (c, &p) in cells.iter().enumerate() {
-            if p == 0.0 {
-                continue; // cells not yet reached early in a run
-            }
-            if c + w.len() <= last {
-                // q[c + j] += p · w[j], all targets inside the demonstration
-                for (q, &wj) in scratch[c + 1..=c + w.len()].iter_mut().zip(w) {
-                    *q += p * wj;
-                }
-            } else {
-                for (j, &wj) in w.iter().enumerate() {
-                    scratch[(c + 1 + j).min(last)] += p * wj;
-                }
+        let q = &mut scratch[..n];
+        q.fill(0.0);
+        // Inside the demonstration, a short convolution: q[c + j] += w[j] · p[c] for
+        // c + j < n − 1, one contiguous pass per j (w[0] = 0: nothing stays in place).
+        for (j, &wj) in self
+            .weights
+            .iter()
+            .enumerate()
+            .skip(1)
+            .take_while(|(j, _)| *j < last)
+        {
+            for (target, &p) in q[j..last].iter_mut().zip(&cells[..last - j]) {
+                *target += wj * p;
             }
         }
-        cells.copy_from_slice(scratch);
+        // Everything reaching the last cell or beyond lands on it:
+        // q[n − 1] += p[c] · Σ_{j ≥ max(1, n − 1 − c)} w[j].
+        let reach = self.weights.len().min(n);
+        for (c, &p) in cells.iter().enumerate().skip(n - reach) {
+            q[last] += p * self.tail[(last - c).max(1)];
+        }
+        cells.copy_from_slice(q);
     }
 }
 

@@ -64,3 +64,25 @@ fn every_golden_case_matches_stage_by_stage() {
         }
     }
 }
+
+#[test]
+fn the_straightforward_transcription_agrees_with_the_golden_cases() {
+    // The baseline of `btr bench` is an independent reading of SPEC §4–§7: it must
+    // match the same expected records (commands and p_end; p_trajectory before the
+    // prediction equals the mass after it).
+    for path in golden_cases() {
+        let case = Case::from_file(&path).unwrap();
+        let mut baseline = btr::baseline::BaselineReplay::new(&case.model).unwrap();
+        for (t, (obs, want)) in case.observations.iter().zip(&case.expected).enumerate() {
+            let what = format!("{} step {t}", path.display());
+            let (command, p_end) = baseline.step(obs).unwrap();
+            assert_close(&command, &want.command, &format!("{what} baseline command"));
+            assert!(close(p_end, want.p_end), "{what} baseline p_end");
+            assert_close(
+                &baseline.trajectory_probabilities(),
+                &want.p_trajectory,
+                &what,
+            );
+        }
+    }
+}

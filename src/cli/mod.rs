@@ -1,5 +1,6 @@
 //! Sub-commands of the `btr` program.
 
+mod bench;
 mod check;
 mod replay;
 
@@ -23,6 +24,9 @@ enum Command {
     Replay(replay::Args),
     /// Check a demo set: print a summary and every problem found (exit 1 if any).
     Check(check::Args),
+    /// Time the tracker on synthetic demonstration sets, beside the straightforward
+    /// transcription of the SPEC (median, p99, max, memory, allocations per step).
+    Bench(bench::Args),
 }
 
 /// Runs the parsed command line.
@@ -30,5 +34,6 @@ pub fn run(cli: Cli) -> Result<ExitCode, btr::Error> {
     match cli.command {
         Command::Replay(args) => replay::run(args),
         Command::Check(args) => check::run(args),
+        Command::Bench(args) => bench::run(args),
     }
 }

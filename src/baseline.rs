@@ -1,0 +1,195 @@
+//! A straightforward transcription of SPEC §4–§7, the way the authors' loops compute
+//! it: every latent cell evaluates its sample's likelihood afresh, two erf (or atan)
+//! per segment, as a plain product. It is the baseline of `btr bench` and an
+//! independent oracle for the tests; it has none of [`crate::Replay`]'s care for
+//! speed or for products that leave the range of `f64`.
+
+use crate::channel::Channel;
+use crate::error::{Error, ErrorKind, Result};
+use crate::model::Model;
+use crate::params::{ObservationModel, Params};
+use crate::window::TimeWindow;
+use std::f64::consts::PI;
+
+/// One demonstration's normalised sensor rows `[t][k]` and motor rows `[t][m]`.
+type Rows = (Vec<Vec<f64>>, Vec<Vec<f64>>);
+
+/// The posterior over (demonstration, cell), computed the plain way.
+#[derive(Clone, Debug)]
+pub struct BaselineReplay {
+    params: Params,
+    sensors: Vec<Channel>,
+    /// Per demonstration: normalised sensor rows `[t][k]` and motor rows `[t][m]`.
+    demos: Vec<Rows>,
+    window: Vec<f64>,
+    /// p(i, c).
+    pub cells: Vec<Vec<f64>>,
+}
+
+impl BaselineReplay {
+    /// The initial state of SPEC §3 for `model`.
+    pub fn new(model: &Model) -> Result<Self> {
+        let n = model.demo_count();
+        if n == 0 {
+            return Err(Error::new(ErrorKind::NoDemonstrations, "no demonstrations"));
+        }
+        let params = model.params().clone();
+        let sensors: Vec<Channel> = model.sensor_channels().into_iter().cloned().collect();
+        let norm = |k: usize, x: f64| {
+            let (a, b) = params.normalization.affine(&sensors[k]);
+            sensors[k].clamp(x) * a + b
+        };
+        let demos = (0..n)
+            .map(|i| {
+                let d = model.demonstration(i).expect("index in range");
+                let s: Vec<Vec<f64>> = d
+                    .sensors
+                    .iter()
+                    .map(|row| row.iter().enumerate().map(|(k, &x)| norm(k, x)).collect())
+                    .collect();
+                (s, d.motors)
+            })
+            .collect::<Vec<_>>();
+        let window = TimeWindow::new(params.theta_tau, params.oversampling, params.window_cut)?
+            .weights()
+            .to_vec();
+        let cells = demos
+            .iter()
+            .map(|(s, _): &Rows| {
+                let mut c = vec![0.0; s.len() * params.oversampling];
+                c[0] = 1.0 / n as f64;
+                c
+            })
+            .collect();
+        Ok(BaselineReplay {
+            params,
+            sensors,
+            demos,
+            window,
+            cells,
+        })
+    }
+
+    /// seg(a, b) of SPEC §6 for reading z and scale σ (normalised units).
+    fn seg(&self, a: f64, b: f64, z: f64, sigma: f64) -> f64 {
+        let gaussian = self.params.observation_model == ObservationModel::Gaussian;
+        if (b - a).abs() < 1e-150 {
+            let density = if gaussian {
+                (-(a - z) * (a - z) / (2.0 * sigma * sigma)).exp() / (sigma * (2.0 * PI).sqrt())
+            } else {
+                1.0 / (PI * sigma * (1.0 + ((a - z) / sigma).powi(2)))
+            };
+            return density / 2.0;
+        }
+        if gaussian {
+            let s = 2f64.sqrt() * sigma;
+            (libm::erf((b - z) / s) - libm::erf((a - z) / s)) / (4.0 * (b - a))
+        } else {
+            (((b - z) / sigma).atan() - ((a - z) / sigma).atan()) / (2.0 * PI * (b - a))
+        }
+    }
+
+    /// like_i(t) = Π_k factor_k(t) for the normalised readings `z` (NaN = missing).
+    fn likelihood(&self, i: usize, t: usize, z: &[f64]) -> f64 {
+        let s = &self.demos[i].0;
+        let last = s.len() - 1;
+        let p = &self.params;
+        let mut like = 1.0;
+        for (k, channel) in self.sensors.iter().enumerate() {
+            if z[k].is_nan() {
+                continue;
+            }
+            let sigma = channel.sigma.unwrap() * p.normalization.affine(channel).0;
+            let d = match t {
+                0 => 2.0 * self.seg(s[0][k], s[1][k], z[k], sigma),
+                _ if t == last => 2.0 * self.seg(s[t - 1][k], s[t][k], z[k], sigma),
+                _ => {
+                    self.seg(s[t - 1][k], s[t][k], z[k], sigma)
+                        + self.seg(s[t][k], s[t + 1][k], z[k], sigma)
+                }
+            };
+            let range = p.normalization.range(channel);
+            let factor = (1.0 - p.alpha) * (d + p.obs_epsilon) + p.alpha / range;
+            like *= factor.powf(channel.weight);
+        }
+        like
+    }
+
+    /// One step of SPEC §7; returns (command, p_end).
+    pub fn step(&mut self, observation: &[f64]) -> Result<(Vec<f64>, f64)> {
+        let p = self.params.clone();
+        let n = self.cells.len();
+        let z: Vec<f64> = observation
+            .iter()
+            .enumerate()
+            .map(|(k, &x)| {
+                let (a, b) = p.normalization.affine(&self.sensors[k]);
+                if x.is_nan() {
+                    x
+                } else {
+                    self.sensors[k].clamp(x) * a + b
+                }
+            })
+            .collect();
+        // §5: jump factors from the full matrix.
+        let mass: Vec<f64> = self.cells.iter().map(|c| c.iter().sum()).collect();
+        let jump: Vec<f64> = (0..n)
+            .map(|i| {
+                if n == 1 {
+                    return 1.0;
+                }
+                let tm: f64 = (0..n)
+                    .map(|j| if i == j { 1.0 - p.theta_i } else { p.theta_i / (n - 1) as f64 } * mass[j])
+                    .sum();
+                if mass[i] > 0.0 {
+                    tm / mass[i]
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        // §7.1: observe, per cell, and normalise.
+        let cr = p.oversampling;
+        let mut next = self.cells.clone();
+        for i in 0..n {
+            for c in 0..next[i].len() {
+                next[i][c] *= jump[i] * self.likelihood(i, c / cr, &z);
+            }
+        }
+        let total: f64 = next.iter().flatten().sum();
+        if !(total.is_finite() && total > 0.0) {
+            return Err(Error::new(ErrorKind::Degenerate, format!("total {total}")));
+        }
+        next.iter_mut().flatten().for_each(|v| *v /= total);
+        self.cells = next;
+        // §7.2 and §7.3.
+        let mut p_end = 0.0;
+        let mut command = vec![0.0; self.demos[0].1[0].len()];
+        for (cells, (s, motors)) in self.cells.iter().zip(&self.demos) {
+            let end = p.end_steps.min(s.len()) * cr;
+            p_end += cells[cells.len() - end..].iter().sum::<f64>();
+            for (c, &q) in cells.iter().enumerate() {
+                for (u, v) in command.iter_mut().zip(&motors[c / cr]) {
+                    *u += q * v;
+                }
+            }
+        }
+        // §4: predict.
+        for cells in &mut self.cells {
+            let len = cells.len();
+            let mut moved = vec![0.0; len];
+            for (c, &q) in cells.iter().enumerate() {
+                for (j, &w) in self.window.iter().enumerate() {
+                    moved[(c + j).min(len - 1)] += q * w;
+                }
+            }
+            *cells = moved;
+        }
+        Ok((command, p_end))
+    }
+
+    /// p(I = i) of the current state.
+    pub fn trajectory_probabilities(&self) -> Vec<f64> {
+        self.cells.iter().map(|c| c.iter().sum()).collect()
+    }
+}

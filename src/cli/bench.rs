@@ -1,0 +1,180 @@
+//! `btr bench`: time the tracker on synthetic demonstration sets, beside the
+//! straightforward transcription of SPEC §6–§7 measured in the same run.
+
+use btr::baseline::BaselineReplay;
+use btr::{synthetic, Params};
+use serde::Serialize;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Sizes as DEMOSxSAMPLESxSENSORS, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "12x300x7,120x300x7,1000x1000x8,10000x1000x8"
+    )]
+    sizes: Vec<String>,
+    /// Thread counts to measure, comma-separated (0 = all cores).
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    threads: Vec<usize>,
+    /// Timed steps per measurement (fewer are taken for the largest sets).
+    #[arg(long, default_value_t = 300)]
+    steps: usize,
+    /// Steps of the baseline (0 to skip it).
+    #[arg(long, default_value_t = 5)]
+    baseline_steps: usize,
+    /// Largest number of latent cells the baseline is run on (it is slow).
+    #[arg(long, default_value_t = 4_000_000)]
+    baseline_max_cells: usize,
+    /// Print one JSON document instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct Row {
+    demos: usize,
+    samples: usize,
+    sensors: usize,
+    threads: usize,
+    steps: usize,
+    median_ms: f64,
+    p99_ms: f64,
+    max_ms: f64,
+    baseline_median_ms: Option<f64>,
+    speedup: Option<f64>,
+    data_mib: f64,
+    state_mib: f64,
+    /// (data + replay state) / (data + latent cells)
+    memory_ratio: f64,
+    allocations_per_step: f64,
+}
+
+fn parse_size(text: &str) -> Result<(usize, usize, usize), btr::Error> {
+    let parts: Vec<Option<usize>> = text.split('x').map(|p| p.trim().parse().ok()).collect();
+    match parts.as_slice() {
+        [Some(n), Some(l), Some(s)] if *n > 0 && *l >= 2 && *s > 0 => Ok((*n, *l, *s)),
+        _ => Err(btr::Error::new(
+            btr::ErrorKind::InvalidArgument,
+            format!("--sizes: '{text}' is not DEMOSxSAMPLESxSENSORS (e.g. 120x300x7)"),
+        )),
+    }
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    let index = ((sorted.len() - 1) as f64 * q).round() as usize;
+    sorted[index]
+}
+
+pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
+    let mut rows = Vec::new();
+    for size in &args.sizes {
+        let (demos, samples, sensors) = parse_size(size)?;
+        let cells = demos * samples * 3;
+        // Keep each measurement to seconds on the largest sets.
+        let steps = args.steps.min((3_000_000_000 / cells.max(1)).max(20));
+        let model = synthetic::model(demos, samples, sensors, Params::default(), 7)?;
+        let observations = synthetic::observations(steps + 10, sensors, 11);
+        let baseline = if args.baseline_steps > 0 && cells <= args.baseline_max_cells {
+            let mut replay = BaselineReplay::new(&model)?;
+            let mut times = Vec::new();
+            for obs in observations.iter().take(args.baseline_steps) {
+                let start = Instant::now();
+                replay.step(obs)?;
+                times.push(start.elapsed().as_secs_f64() * 1e3);
+            }
+            times.sort_by(f64::total_cmp);
+            Some(percentile(&times, 0.5))
+        } else {
+            None
+        };
+        for &threads in &args.threads {
+            let params = Params {
+                threads,
+                ..Params::default()
+            };
+            let mut model = model.clone();
+            model.set_params(params)?;
+            let mut replay = model.replay()?;
+            let mut command = vec![0.0; replay.motor_count()];
+            for obs in observations.iter().take(10) {
+                replay.step_into(obs, &mut command)?; // warm up
+            }
+            let mut times = Vec::with_capacity(steps);
+            let allocations_before = crate::allocations();
+            for obs in observations.iter().skip(10).take(steps) {
+                let start = Instant::now();
+                replay.step_into(obs, &mut command)?;
+                times.push(start.elapsed().as_secs_f64() * 1e3);
+            }
+            let allocations = crate::allocations() - allocations_before;
+            times.sort_by(f64::total_cmp);
+            let median = percentile(&times, 0.5);
+            let mib = |b: usize| b as f64 / (1024.0 * 1024.0);
+            let data = model.data_bytes();
+            let state = replay.state_bytes();
+            let reference = data + cells * std::mem::size_of::<f64>();
+            rows.push(Row {
+                demos,
+                samples,
+                sensors,
+                threads,
+                steps: times.len(),
+                median_ms: median,
+                p99_ms: percentile(&times, 0.99),
+                max_ms: *times.last().unwrap(),
+                baseline_median_ms: baseline,
+                speedup: baseline.map(|b| b / median),
+                data_mib: mib(data),
+                state_mib: mib(state),
+                memory_ratio: (data + state) as f64 / reference as f64,
+                allocations_per_step: allocations as f64 / times.len() as f64,
+            });
+        }
+    }
+    if args.json {
+        let doc = serde_json::json!({"version": btr::VERSION, "results": rows});
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&doc).expect("serialisable")
+        );
+    } else {
+        println!(
+            "{:>16} {:>4} {:>6} {:>10} {:>10} {:>10} {:>12} {:>8} {:>9} {:>9} {:>7} {:>7}",
+            "demos×len×sens",
+            "thr",
+            "steps",
+            "median ms",
+            "p99 ms",
+            "max ms",
+            "baseline ms",
+            "speedup",
+            "data MiB",
+            "state MiB",
+            "mem ×",
+            "alloc"
+        );
+        for r in &rows {
+            let opt =
+                |v: Option<f64>, p: usize| v.map_or("—".to_string(), |v| format!("{v:.p$}"));
+            println!(
+                "{:>16} {:>4} {:>6} {:>10.3} {:>10.3} {:>10.3} {:>12} {:>8} {:>9.1} {:>9.1} {:>7.2} {:>7.1}",
+                format!("{}×{}×{}", r.demos, r.samples, r.sensors),
+                r.threads,
+                r.steps,
+                r.median_ms,
+                r.p99_ms,
+                r.max_ms,
+                opt(r.baseline_median_ms, 2),
+                opt(r.speedup, 1),
+                r.data_mib,
+                r.state_mib,
+                r.memory_ratio,
+                r.allocations_per_step
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
