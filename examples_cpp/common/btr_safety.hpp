@@ -1,0 +1,111 @@
+// btr_safety.hpp - when a replaying robot must be sent a zero command.
+//
+// Shared by the middleware programs (ROS 1 node, LCM programs); it depends on
+// the C++ standard library only and knows nothing about messages or clocks:
+// the caller passes the current time in seconds from any monotonic clock it
+// likes (ROS time, std::chrono::steady_clock, message stamps), always the same
+// one.
+//
+// Interface (kept small and stable):
+//
+//   btr_safety::Monitor monitor(sensor_timeout_s, stop_on_finish, sources = 1);
+//   monitor.sensors_received(now_s, source = 0);  // a reading arrived on `source`
+//   monitor.step_done(finished);                  // a replay step succeeded
+//   monitor.step_failed();                        // a library call failed
+//   monitor.reset();                              // replay restarted
+//   btr_safety::Reason r = monitor.zero_reason(now_s);
+//   if (r != btr_safety::Reason::none) { publish zeros; log btr_safety::describe(r); }
+//
+// Rules, checked in this order by zero_reason():
+//   error     the last replay step failed (cleared by the next successful step
+//             or by reset());
+//   no_data   some sensor source has not delivered anything yet;
+//   stale     some source's last reading is older than sensor_timeout_s
+//             (strictly: age > timeout);
+//   finished  the replay reported finished and stop_on_finish is set
+//             (latched until reset()).
+// Shutdown is the caller's business: always publish a zero command on exit.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace btr_safety {
+
+enum class Reason { none, error, no_data, stale, finished };
+
+inline const char *describe(Reason reason) {
+  switch (reason) {
+    case Reason::none: return "running";
+    case Reason::error: return "replay error";
+    case Reason::no_data: return "no sensor data yet";
+    case Reason::stale: return "sensors stale";
+    case Reason::finished: return "replay finished";
+  }
+  return "unknown";
+}
+
+class Monitor {
+ public:
+  Monitor(double sensor_timeout_s, bool stop_on_finish, std::size_t sources = 1)
+      : timeout_(sensor_timeout_s), stop_on_finish_(stop_on_finish), last_(sources, NAN) {
+    if (!(sensor_timeout_s > 0.0) || !std::isfinite(sensor_timeout_s)) {
+      throw std::invalid_argument("sensor timeout must be a positive number of seconds, got " +
+                                  std::to_string(sensor_timeout_s));
+    }
+    if (sources == 0) throw std::invalid_argument("a safety monitor needs at least one sensor source");
+  }
+
+  // A reading arrived on `source` (0-based) at time `now_s`.
+  void sensors_received(double now_s, std::size_t source = 0) { last_.at(source) = now_s; }
+
+  // A replay step succeeded; `finished` is what the replay reported.
+  void step_done(bool finished) {
+    error_ = false;
+    finished_ = finished_ || finished;
+  }
+
+  // A replay step (or another library call) failed.
+  void step_failed() { error_ = true; }
+
+  // The replay was restarted: forget errors and the finished latch (sensor
+  // ages are kept: they describe the robot, not the replay).
+  void reset() {
+    error_ = false;
+    finished_ = false;
+  }
+
+  Reason zero_reason(double now_s) const {
+    if (error_) return Reason::error;
+    for (double t : last_) {
+      if (std::isnan(t)) return Reason::no_data;
+    }
+    if (stale(now_s)) return Reason::stale;
+    if (finished_ && stop_on_finish_) return Reason::finished;
+    return Reason::none;
+  }
+
+  // True when any source's last reading is older than the timeout (or missing).
+  bool stale(double now_s) const {
+    for (double t : last_) {
+      if (std::isnan(t) || now_s - t > timeout_) return true;
+    }
+    return false;
+  }
+
+  bool finished() const { return finished_; }
+  double sensor_timeout() const { return timeout_; }
+  std::size_t sources() const { return last_.size(); }
+
+ private:
+  double timeout_;
+  bool stop_on_finish_;
+  std::vector<double> last_;  // time of each source's last reading, NaN = none yet
+  bool error_ = false;
+  bool finished_ = false;
+};
+
+}  // namespace btr_safety

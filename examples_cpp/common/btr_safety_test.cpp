@@ -1,0 +1,72 @@
+// Checks of the zero-command rules in btr_safety.hpp.
+// Build: c++ -std=c++17 -Wall -Wextra -Werror btr_safety_test.cpp -o btr_safety_test
+#include "btr_safety.hpp"
+
+#include <cstdio>
+#include <stdexcept>
+
+namespace {
+int passed = 0, failed = 0;
+
+void expect(bool ok, const char *what) {
+  if (ok) {
+    ++passed;
+  } else {
+    ++failed;
+    std::printf("FAIL: %s\n", what);
+  }
+}
+}  // namespace
+
+int main() {
+  using btr_safety::Monitor;
+  using btr_safety::Reason;
+
+  Monitor m(0.5, true, 2);
+  expect(m.zero_reason(0.0) == Reason::no_data, "no data before any reading");
+  m.sensors_received(0.0, 0);
+  expect(m.zero_reason(0.1) == Reason::no_data, "no data while one source is silent");
+  m.sensors_received(0.1, 1);
+  expect(m.zero_reason(0.2) == Reason::none, "running with fresh sources");
+  expect(m.zero_reason(0.5) == Reason::none, "age equal to the timeout is not stale");
+  expect(m.zero_reason(0.51) == Reason::stale, "source 0 older than the timeout");
+  m.sensors_received(0.55, 0);
+  expect(m.zero_reason(0.6) == Reason::none, "fresh again after a new reading");
+
+  m.step_failed();
+  expect(m.zero_reason(0.6) == Reason::error, "error after a failed step");
+  m.step_done(false);
+  expect(m.zero_reason(0.6) == Reason::none, "error cleared by a successful step");
+
+  m.step_done(true);
+  expect(m.zero_reason(0.6) == Reason::finished, "finished with stop_on_finish");
+  m.step_done(false);
+  expect(m.zero_reason(0.6) == Reason::finished, "finished is latched");
+  expect(m.zero_reason(2.0) == Reason::stale, "stale reported before finished");
+  m.reset();
+  expect(m.zero_reason(0.6) == Reason::none, "reset clears finished");
+
+  Monitor keep_going(0.5, false);
+  keep_going.sensors_received(0.0);
+  keep_going.step_done(true);
+  expect(keep_going.zero_reason(0.1) == Reason::none, "finished ignored without stop_on_finish");
+  expect(keep_going.finished(), "finished still reported");
+
+  bool threw = false;
+  try {
+    Monitor bad(0.0, true);
+  } catch (const std::invalid_argument &) {
+    threw = true;
+  }
+  expect(threw, "zero timeout rejected");
+  threw = false;
+  try {
+    Monitor bad(0.5, true, 0);
+  } catch (const std::invalid_argument &) {
+    threw = true;
+  }
+  expect(threw, "zero sources rejected");
+
+  std::printf("%d passed, %d failed\n", passed, failed);
+  return failed == 0 ? 0 : 1;
+}

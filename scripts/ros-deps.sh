@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Install, from Debian's packages, everything the ROS 1 node and its test need:
+# catkin, roscpp and the message packages, diagnostic_updater, rospy/rostest,
+# rosbag, roscore, cmake and a C++ compiler. Idempotent: packages already
+# installed are left alone, and nothing is fetched when all are present.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config
+  catkin ros-core-dev ros-core
+  libroscpp-dev libstd-msgs-dev libgeometry-msgs-dev libsensor-msgs-dev
+  libstd-srvs-dev libdiagnostic-updater-dev librostest-dev
+  ros-std-msgs ros-geometry-msgs ros-sensor-msgs ros-std-srvs ros-diagnostic-msgs
+  python3-rospy python3-rostest python3-rosbag python3-roslaunch python3-rosmaster
+  python3-rostopic python3-rosservice python3-rosnode python3-rosparam
+  python3-std-msgs python3-geometry-msgs python3-sensor-msgs python3-std-srvs
+  python3-diagnostic-msgs rosout
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+    missing+=("$p")
+  fi
+done
+
+if ((${#missing[@]} == 0)); then
+  echo "ros-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+echo "ros-deps: installing ${missing[*]}"
+SUDO=""
+if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -q
+$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
