@@ -8,23 +8,31 @@
 //
 // Interface (kept small and stable):
 //
-//   btr_safety::Monitor monitor(sensor_timeout_s, stop_on_finish, sources = 1);
+//   btr_safety::Monitor monitor(sensor_timeout_s, stop_on_finish, sources = 1, start_s = 0);
 //   monitor.sensors_received(now_s, source = 0);  // a reading arrived on `source`
-//   monitor.step_done(finished);                  // a replay step succeeded
-//   monitor.step_failed();                        // a library call failed
-//   monitor.reset();                              // replay restarted
+//   if (monitor.can_step(now_s)) {                // every source fresh, not stopped
+//     try { finished = replay.step(obs, cmd); monitor.step_done(finished); }
+//     catch (const btr::Error &) { monitor.step_failed(); }
+//   }
 //   btr_safety::Reason r = monitor.zero_reason(now_s);
 //   if (r != btr_safety::Reason::none) { publish zeros; log btr_safety::describe(r); }
+//   else publish cmd;
+//   monitor.reset();                              // replay restarted
 //
 // Rules, checked in this order by zero_reason():
 //   error     the last replay step failed (cleared by the next successful step
 //             or by reset());
-//   no_data   some sensor source has not delivered anything yet;
 //   stale     some source's last reading is older than sensor_timeout_s
-//             (strictly: age > timeout);
+//             (strictly: age > timeout); a source that never delivered counts
+//             from start_s;
+//   no_data   some source has not delivered yet, but start_s is less than
+//             sensor_timeout_s ago;
 //   finished  the replay reported finished and stop_on_finish is set
 //             (latched until reset()).
-// Shutdown is the caller's business: always publish a zero command on exit.
+// can_step() is true when no source is stale or missing and the finished latch
+// does not stop the robot; an error does not block the next step (it is how
+// the error clears). Shutdown is the caller's business: always publish a zero
+// command on exit.
 #pragma once
 
 #include <cmath>
@@ -50,8 +58,8 @@ inline const char *describe(Reason reason) {
 
 class Monitor {
  public:
-  Monitor(double sensor_timeout_s, bool stop_on_finish, std::size_t sources = 1)
-      : timeout_(sensor_timeout_s), stop_on_finish_(stop_on_finish), last_(sources, NAN) {
+  Monitor(double sensor_timeout_s, bool stop_on_finish, std::size_t sources = 1, double start_s = 0.0)
+      : timeout_(sensor_timeout_s), stop_on_finish_(stop_on_finish), start_(start_s), last_(sources, NAN) {
     if (!(sensor_timeout_s > 0.0) || !std::isfinite(sensor_timeout_s)) {
       throw std::invalid_argument("sensor timeout must be a positive number of seconds, got " +
                                   std::to_string(sensor_timeout_s));
@@ -80,29 +88,41 @@ class Monitor {
 
   Reason zero_reason(double now_s) const {
     if (error_) return Reason::error;
-    for (double t : last_) {
-      if (std::isnan(t)) return Reason::no_data;
-    }
     if (stale(now_s)) return Reason::stale;
-    if (finished_ && stop_on_finish_) return Reason::finished;
+    if (!has_data()) return Reason::no_data;
+    if (stopped_by_finish()) return Reason::finished;
     return Reason::none;
   }
 
-  // True when any source's last reading is older than the timeout (or missing).
+  // True when the replay may be stepped with the latest readings.
+  bool can_step(double now_s) const { return has_data() && !stale(now_s) && !stopped_by_finish(); }
+
+  // True when any source's last reading (or, before its first one, start_s)
+  // is older than the timeout.
   bool stale(double now_s) const {
     for (double t : last_) {
-      if (std::isnan(t) || now_s - t > timeout_) return true;
+      if (now_s - (std::isnan(t) ? start_ : t) > timeout_) return true;
     }
     return false;
   }
 
+  // True when every source has delivered at least one reading.
+  bool has_data() const {
+    for (double t : last_) {
+      if (std::isnan(t)) return false;
+    }
+    return true;
+  }
+
   bool finished() const { return finished_; }
+  bool stopped_by_finish() const { return finished_ && stop_on_finish_; }
   double sensor_timeout() const { return timeout_; }
   std::size_t sources() const { return last_.size(); }
 
  private:
   double timeout_;
   bool stop_on_finish_;
+  double start_;              // time the monitor started watching
   std::vector<double> last_;  // time of each source's last reading, NaN = none yet
   bool error_ = false;
   bool finished_ = false;

@@ -24,10 +24,13 @@ int main() {
 
   Monitor m(0.5, true, 2);
   expect(m.zero_reason(0.0) == Reason::no_data, "no data before any reading");
+  expect(!m.can_step(0.0), "no step before any reading");
   m.sensors_received(0.0, 0);
   expect(m.zero_reason(0.1) == Reason::no_data, "no data while one source is silent");
+  expect(!m.can_step(0.1), "no step while one source is silent");
   m.sensors_received(0.1, 1);
   expect(m.zero_reason(0.2) == Reason::none, "running with fresh sources");
+  expect(m.can_step(0.2), "step with fresh sources");
   expect(m.zero_reason(0.5) == Reason::none, "age equal to the timeout is not stale");
   expect(m.zero_reason(0.51) == Reason::stale, "source 0 older than the timeout");
   m.sensors_received(0.55, 0);
@@ -35,16 +38,22 @@ int main() {
 
   m.step_failed();
   expect(m.zero_reason(0.6) == Reason::error, "error after a failed step");
+  expect(m.can_step(0.6), "an error does not block the next step");
   m.step_done(false);
   expect(m.zero_reason(0.6) == Reason::none, "error cleared by a successful step");
 
   m.step_done(true);
   expect(m.zero_reason(0.6) == Reason::finished, "finished with stop_on_finish");
+  expect(!m.can_step(0.6), "no step once finished with stop_on_finish");
   m.step_done(false);
   expect(m.zero_reason(0.6) == Reason::finished, "finished is latched");
   expect(m.zero_reason(2.0) == Reason::stale, "stale reported before finished");
   m.reset();
   expect(m.zero_reason(0.6) == Reason::none, "reset clears finished");
+
+  Monitor late(0.5, true, 1, 10.0);
+  expect(late.zero_reason(10.4) == Reason::no_data, "grace period counts from the start time");
+  expect(late.zero_reason(10.6) == Reason::stale, "never delivered counts as stale after the timeout");
 
   Monitor keep_going(0.5, false);
   keep_going.sensors_received(0.0);
