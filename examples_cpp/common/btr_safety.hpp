@@ -18,6 +18,7 @@
 //   if (r != btr_safety::Reason::none) { publish zeros; log btr_safety::describe(r); }
 //   else publish cmd;
 //   monitor.reset();                              // replay restarted
+//   monitor.stale_source(now_s);                  // first stale source, for messages
 //
 // Rules, checked in this order by zero_reason():
 //   error     the last replay step failed (cleared by the next successful step
@@ -99,11 +100,14 @@ class Monitor {
 
   // True when any source's last reading (or, before its first one, start_s)
   // is older than the timeout.
-  bool stale(double now_s) const {
-    for (double t : last_) {
-      if (now_s - (std::isnan(t) ? start_ : t) > timeout_) return true;
+  bool stale(double now_s) const { return stale_source(now_s) < last_.size(); }
+
+  // Index of the first stale source, or sources() when none is stale.
+  std::size_t stale_source(double now_s) const {
+    for (std::size_t i = 0; i < last_.size(); ++i) {
+      if (now_s - (std::isnan(last_[i]) ? start_ : last_[i]) > timeout_) return i;
     }
-    return false;
+    return last_.size();
   }
 
   // True when every source has delivered at least one reading.

@@ -33,6 +33,8 @@ int main() {
   expect(m.can_step(0.2), "step with fresh sources");
   expect(m.zero_reason(0.5) == Reason::none, "age equal to the timeout is not stale");
   expect(m.zero_reason(0.51) == Reason::stale, "source 0 older than the timeout");
+  expect(m.stale_source(0.51) == 0, "source 0 named as stale");
+  expect(m.stale_source(0.2) == m.sources(), "no stale source while fresh");
   m.sensors_received(0.55, 0);
   expect(m.zero_reason(0.6) == Reason::none, "fresh again after a new reading");
 
