@@ -1,0 +1,88 @@
+// Reading and checking the node's parameters; every failure names the parameter.
+#pragma once
+
+#include <ros/ros.h>
+#include <xmlrpcpp/XmlRpcValue.h>
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace btr_ros {
+
+// A parameter or configuration problem: the node reports it and exits non-zero.
+struct ConfigError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+template <class T> const char *type_name();
+template <> inline const char *type_name<bool>() { return "a boolean"; }
+template <> inline const char *type_name<double>() { return "a number"; }
+template <> inline const char *type_name<int>() { return "an integer"; }
+template <> inline const char *type_name<std::string>() { return "a string"; }
+template <> inline const char *type_name<std::vector<std::string>>() { return "a list of strings"; }
+
+// ~name, or `fallback` when unset; ConfigError when set with the wrong type.
+template <class T> T param(const ros::NodeHandle &pnh, const std::string &name, const T &fallback) {
+  if (!pnh.hasParam(name)) return fallback;
+  T value;
+  if (!pnh.getParam(name, value)) {
+    throw ConfigError("parameter ~" + name + " must be " + type_name<T>());
+  }
+  return value;
+}
+
+// A positive, finite number of ~name (default `fallback`).
+inline double positive_param(const ros::NodeHandle &pnh, const std::string &name, double fallback) {
+  const double value = param<double>(pnh, name, fallback);
+  if (!(value > 0.0) || !std::isfinite(value)) {
+    throw ConfigError("parameter ~" + name + " must be a positive number, got " + std::to_string(value));
+  }
+  return value;
+}
+
+// Members of structured parameters (~adapters); `where` names the element.
+inline double xml_number(const XmlRpc::XmlRpcValue &value, const std::string &where) {
+  if (value.getType() == XmlRpc::XmlRpcValue::TypeDouble) return static_cast<double>(value);
+  if (value.getType() == XmlRpc::XmlRpcValue::TypeInt) return static_cast<int>(value);
+  throw ConfigError(where + " must be a number");
+}
+
+inline std::string xml_string(const XmlRpc::XmlRpcValue &value, const std::string &where) {
+  if (value.getType() != XmlRpc::XmlRpcValue::TypeString) throw ConfigError(where + " must be a string");
+  return static_cast<std::string>(value);
+}
+
+inline bool xml_has(const XmlRpc::XmlRpcValue &value, const std::string &member) {
+  return value.getType() == XmlRpc::XmlRpcValue::TypeStruct && value.hasMember(member);
+}
+
+// Index of `name` in `names` (the demo set's `kind` channels), or ConfigError
+// naming `what` and the choices.
+inline std::size_t channel_index(const std::vector<std::string> &names, const std::string &name,
+                                 const std::string &what, const std::string &kind) {
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (names[i] == name) return i;
+  }
+  std::string choices;
+  for (const auto &n : names) choices += (choices.empty() ? "" : ", ") + n;
+  throw ConfigError(what + ": '" + name + "' is not a " + kind + " channel of the demo set (" + kind +
+                    " channels: " + choices + ")");
+}
+
+// Warn about private parameters the node does not know (typos).
+inline void warn_unknown_params(const std::vector<std::string> &known) {
+  std::vector<std::string> names;
+  if (!ros::param::getParamNames(names)) return;
+  const std::string prefix = ros::this_node::getName() + "/";
+  for (const auto &full : names) {
+    if (full.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string key = full.substr(prefix.size(), full.find('/', prefix.size()) - prefix.size());
+    bool found = false;
+    for (const auto &k : known) found = found || k == key;
+    if (!found) ROS_WARN("unknown parameter ~%s is ignored", key.c_str());
+  }
+}
+
+}  // namespace btr_ros

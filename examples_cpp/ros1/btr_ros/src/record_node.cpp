@@ -1,0 +1,258 @@
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include "nodes.hpp"
+#include "params.hpp"
+
+namespace btr_ros {
+
+namespace {
+
+double now() { return ros::Time::now().toSec(); }
+
+std::string number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+void check_csv_name(const std::string &name) {
+  if (name.find_first_of(",\"\r\n") != std::string::npos) {
+    throw ConfigError("channel name '" + name + "' cannot be a CSV column (it holds a comma, quote or line break)");
+  }
+}
+
+}  // namespace
+
+RecordNode::RecordNode(ros::NodeHandle &nh, ros::NodeHandle &pnh) : updater_(nh, pnh) {
+  warn_unknown_params({"mode", "demos", "rate", "step_on_message", "sensor_timeout", "twist_linear",
+                       "twist_angular", "record_path", "teleop_input", "autostart", "adapters", "sensor_channels",
+                       "diagnostic_period"});
+  const std::string demos = demos_param(pnh);
+  {
+    const btr::Model model = load_demo_set(demos);  // only its channels are needed
+    sensor_names_ = model.sensor_names();
+    motor_names_ = model.motor_names();
+  }
+  time_column_ = true;
+  for (const auto *names : {&sensor_names_, &motor_names_}) {
+    for (const auto &name : *names) {
+      check_csv_name(name);
+      if (name == "time") time_column_ = false;
+    }
+  }
+  path_template_ = param<std::string>(pnh, "record_path", "");
+  if (path_template_.empty()) {
+    throw ConfigError("parameter ~record_path (where to write the demonstration CSV) is required in record mode");
+  }
+  rate_ = positive_param(pnh, "rate", 10.0);
+  step_on_message_ = param<bool>(pnh, "step_on_message", false);
+  const double timeout = positive_param(pnh, "sensor_timeout", 0.5);
+  twist_ = read_twist_map(pnh, motor_names_);
+  inputs_ = std::make_unique<SensorInputs>(nh, pnh, sensor_names_, [this](std::size_t s) { on_input(s); });
+  const std::size_t teleop_source = inputs_->source_count();
+  monitor_ = std::make_unique<btr_safety::Monitor>(timeout, false, teleop_source + 1, now());
+  teleop_.assign(motor_names_.size(), NAN);
+
+  const std::string teleop = param<std::string>(pnh, "teleop_input", "teleop");
+  if (teleop == "teleop") {
+    teleop_sub_ = nh.subscribe<std_msgs::Float64MultiArray>(
+        "teleop", 10, [this, teleop_source](const std_msgs::Float64MultiArray::ConstPtr &msg) {
+          if (msg->data.size() != teleop_.size()) {
+            ROS_WARN_THROTTLE(1.0, "topic '%s': message with %zu values ignored, expected %zu (%s)",
+                              teleop_sub_.getTopic().c_str(), msg->data.size(), teleop_.size(),
+                              join(motor_names_).c_str());
+            return;
+          }
+          teleop_ = msg->data;
+          monitor_->sensors_received(now(), teleop_source);
+        });
+  } else if (teleop == "cmd_vel") {
+    std::vector<std::string> unmapped;
+    for (std::size_t m = 0; m < motor_names_.size(); ++m) {
+      if (static_cast<long>(m) != twist_.linear && static_cast<long>(m) != twist_.angular) {
+        unmapped.push_back(motor_names_[m]);
+      }
+    }
+    if (!unmapped.empty()) {
+      throw ConfigError("~teleop_input: cmd_vel needs every motor channel mapped by ~twist_linear / "
+                        "~twist_angular; unmapped: " + join(unmapped));
+    }
+    teleop_sub_ = nh.subscribe<geometry_msgs::Twist>(
+        "cmd_vel", 10, [this, teleop_source](const geometry_msgs::Twist::ConstPtr &msg) {
+          if (twist_.linear >= 0) teleop_[static_cast<std::size_t>(twist_.linear)] = msg->linear.x;
+          if (twist_.angular >= 0) teleop_[static_cast<std::size_t>(twist_.angular)] = msg->angular.z;
+          monitor_->sensors_received(now(), teleop_source);
+        });
+  } else {
+    throw ConfigError("parameter ~teleop_input must be 'teleop' (std_msgs/Float64MultiArray in motor order) or "
+                      "'cmd_vel' (geometry_msgs/Twist), got '" + teleop + "'");
+  }
+
+  start_srv_ = pnh.advertiseService<std_srvs::Trigger::Request, std_srvs::Trigger::Response>(
+      "start", [this](std_srvs::Trigger::Request &, std_srvs::Trigger::Response &res) {
+        res.success = start(res.message);
+        return true;
+      });
+  stop_srv_ = pnh.advertiseService<std_srvs::Trigger::Request, std_srvs::Trigger::Response>(
+      "stop", [this](std_srvs::Trigger::Request &, std_srvs::Trigger::Response &res) {
+        res.success = stop(res.message);
+        return true;
+      });
+  updater_.setHardwareID("btr " + std::string(btr_version()));
+  updater_.add("recorder", this, &RecordNode::diagnose);
+  timer_ = nh.createTimer(ros::Duration(1.0 / rate_), &RecordNode::on_timer, this);
+
+  std::vector<std::string> sources;
+  for (std::size_t s = 0; s < inputs_->source_count(); ++s) sources.push_back(inputs_->source_name(s));
+  sources.push_back("topic '" + teleop_sub_.getTopic() + "'");
+  ROS_INFO("recording channels of %s from %s; %s", demos.c_str(), join(sources).c_str(),
+           step_on_message_ ? "one sample per message of the first input"
+                            : ("sampling at " + number(rate_) + " Hz").c_str());
+  if (param<bool>(pnh, "autostart", false)) {
+    std::string message;
+    if (!start(message)) throw ConfigError("~autostart: " + message);
+  } else {
+    ROS_INFO("call ~start to begin a recording, ~stop to end it");
+  }
+}
+
+void RecordNode::on_input(std::size_t source) {
+  const double t = now();
+  monitor_->sensors_received(t, source);
+  if (step_on_message_ && source == 0) sample(t);
+}
+
+void RecordNode::on_timer(const ros::TimerEvent &) {
+  if (!step_on_message_) sample(now());
+  updater_.update();
+}
+
+void RecordNode::sample(double t) {
+  if (path_.empty()) return;
+  if (!monitor_->can_step(t)) {
+    const std::size_t s = monitor_->stale_source(t);
+    const std::string input = s < inputs_->source_count() ? inputs_->source_name(s)
+                              : s == inputs_->source_count() ? "topic '" + teleop_sub_.getTopic() + "'"
+                                                             : std::string("an input");
+    ROS_WARN_THROTTLE(2.0, "sample skipped: no recent message on %s", input.c_str());
+    ++skipped_;
+    return;
+  }
+  const std::vector<double> &observation = inputs_->observation();
+  for (std::size_t k = 0; k < observation.size(); ++k) {
+    if (!std::isfinite(observation[k])) {
+      ROS_WARN_THROTTLE(2.0, "sample skipped: sensor channel '%s' has no valid reading", sensor_names_[k].c_str());
+      ++skipped_;
+      return;
+    }
+  }
+  for (std::size_t m = 0; m < teleop_.size(); ++m) {
+    if (!std::isfinite(teleop_[m])) {
+      ROS_WARN_THROTTLE(2.0, "sample skipped: motor channel '%s' is not a finite number", motor_names_[m].c_str());
+      ++skipped_;
+      return;
+    }
+  }
+  std::string row;
+  if (time_column_) {
+    char stamp[32];
+    std::snprintf(stamp, sizeof stamp, "%.6f", t - started_);
+    row = stamp;
+  }
+  for (double v : observation) row += (row.empty() ? "" : ",") + number(v);
+  for (double v : teleop_) row += "," + number(v);
+  file_ << row << '\n';
+  file_.flush();
+  if (!file_) {
+    ROS_ERROR("writing %s failed (%s): recording stopped", path_.c_str(), std::strerror(errno));
+    std::string message;
+    stop(message);
+    return;
+  }
+  ++rows_;
+}
+
+bool RecordNode::start(std::string &message) {
+  if (!path_.empty()) {
+    message = "already recording to " + path_;
+    return false;
+  }
+  std::string path = path_template_;
+  const std::size_t slot = path.find("{n}");
+  if (slot != std::string::npos) {
+    for (int n = 1; n <= 9999 && path == path_template_; ++n) {
+      char num[8];
+      std::snprintf(num, sizeof num, "%02d", n);
+      std::string candidate = path_template_;
+      candidate.replace(slot, 3, num);
+      if (!std::filesystem::exists(candidate)) path = candidate;
+    }
+    if (path == path_template_) {
+      message = "no free file name for ~record_path = " + path_template_;
+      return false;
+    }
+  } else if (std::filesystem::exists(path)) {
+    message = "refusing to overwrite " + path + " (remove it, or put {n} in ~record_path for numbered files)";
+    return false;
+  }
+  file_.open(path, std::ios::out | std::ios::trunc);
+  if (!file_) {
+    message = "cannot open " + path + " for writing: " + std::strerror(errno);
+    file_.clear();
+    return false;
+  }
+  std::string header = time_column_ ? "time" : "";
+  for (const auto &name : sensor_names_) header += (header.empty() ? "" : ",") + name;
+  for (const auto &name : motor_names_) header += "," + name;
+  file_ << header << '\n';
+  file_.flush();
+  path_ = path;
+  started_ = now();
+  rows_ = 0;
+  skipped_ = 0;
+  ++recordings_;
+  message = "recording to " + path_;
+  ROS_INFO("%s", message.c_str());
+  return true;
+}
+
+bool RecordNode::stop(std::string &message) {
+  if (path_.empty()) {
+    message = "not recording";
+    return false;
+  }
+  file_.close();
+  message = "wrote " + std::to_string(rows_) + " samples to " + path_;
+  if (skipped_ > 0) message += " (" + std::to_string(skipped_) + " skipped: inputs stale or invalid)";
+  ROS_INFO("%s", message.c_str());
+  if (rows_ < 2) ROS_WARN("%s holds fewer than 2 samples: it is not a usable demonstration", path_.c_str());
+  last_path_ = path_;
+  path_.clear();
+  return true;
+}
+
+void RecordNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper &status) {
+  using diagnostic_msgs::DiagnosticStatus;
+  if (path_.empty()) {
+    status.summary(DiagnosticStatus::OK, "idle");
+  } else if (skipped_ > 0) {
+    status.summary(DiagnosticStatus::WARN, "recording, samples skipped");
+  } else {
+    status.summary(DiagnosticStatus::OK, "recording");
+  }
+  status.add("file", path_.empty() ? last_path_ : path_);
+  status.add("samples", rows_);
+  status.add("skipped samples", skipped_);
+  status.add("recordings", recordings_);
+}
+
+void RecordNode::shutdown() {
+  std::string message;
+  if (!path_.empty()) stop(message);
+}
+
+}  // namespace btr_ros

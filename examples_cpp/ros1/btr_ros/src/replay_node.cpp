@@ -1,0 +1,247 @@
+#include <std_msgs/Bool.h>
+
+#include <cmath>
+
+#include "nodes.hpp"
+#include "params.hpp"
+
+namespace btr_ros {
+
+namespace {
+
+double now() { return ros::Time::now().toSec(); }
+
+btr::Replay make_replay(const btr::Model &model, const std::string &path) {
+  try {
+    return btr::Replay(model);
+  } catch (const btr::Error &e) {
+    throw ConfigError("cannot replay the demo set ~demos = '" + path + "': " + e.what());
+  }
+}
+
+}  // namespace
+
+std::string demos_param(const ros::NodeHandle &pnh) {
+  const std::string path = param<std::string>(pnh, "demos", "");
+  if (path.empty()) throw ConfigError("parameter ~demos (path of the demo-set JSON file) is required");
+  return path;
+}
+
+btr::Model load_demo_set(const std::string &path) {
+  try {
+    return btr::Model::from_file(path);
+  } catch (const btr::Error &e) {
+    throw ConfigError("cannot load the demo set ~demos = '" + path + "': " + e.what());
+  }
+}
+
+TwistMap read_twist_map(const ros::NodeHandle &pnh, const std::vector<std::string> &motor_names) {
+  TwistMap map;
+  const std::string linear = param<std::string>(pnh, "twist_linear", "");
+  const std::string angular = param<std::string>(pnh, "twist_angular", "");
+  if (!linear.empty()) map.linear = static_cast<long>(channel_index(motor_names, linear, "parameter ~twist_linear", "motor"));
+  if (!angular.empty()) {
+    map.angular = static_cast<long>(channel_index(motor_names, angular, "parameter ~twist_angular", "motor"));
+  }
+  if (map.linear >= 0 && map.linear == map.angular) {
+    throw ConfigError("parameters ~twist_linear and ~twist_angular both name motor channel '" + linear + "'");
+  }
+  return map;
+}
+
+ReplayNode::ReplayNode(ros::NodeHandle &nh, ros::NodeHandle &pnh)
+    : demos_path_(demos_param(pnh)),
+      model_(load_demo_set(demos_path_)),
+      replay_(make_replay(model_, demos_path_)),
+      motor_names_(model_.motor_names()),
+      twist_(read_twist_map(pnh, motor_names_)),
+      rate_(positive_param(pnh, "rate", 10.0)),
+      step_on_message_(param<bool>(pnh, "step_on_message", false)),
+      running_(param<bool>(pnh, "autostart", true)),
+      updater_(nh, pnh) {
+  warn_unknown_params({"mode", "demos", "rate", "step_on_message", "sensor_timeout", "twist_linear",
+                       "twist_angular", "stop_on_finish", "autostart", "adapters", "sensor_channels",
+                       "diagnostic_period"});
+  const double timeout = positive_param(pnh, "sensor_timeout", 0.5);
+  const bool stop_on_finish = param<bool>(pnh, "stop_on_finish", true);
+  inputs_ = std::make_unique<SensorInputs>(nh, pnh, model_.sensor_names(), [this](std::size_t s) { on_input(s); });
+  monitor_ = std::make_unique<btr_safety::Monitor>(timeout, stop_on_finish, inputs_->source_count(), now());
+  zeros_.assign(model_.motor_count(), 0.0);
+  command_ = zeros_;
+
+  command_pub_ = nh.advertise<std_msgs::Float64MultiArray>("command", 10);
+  if (twist_.any()) cmd_vel_pub_ = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
+  finished_pub_ = nh.advertise<std_msgs::Bool>("finished", 1, true);
+  publish_finished(false);
+  reset_srv_ = pnh.advertiseService("reset", &ReplayNode::on_reset, this);
+  start_srv_ = pnh.advertiseService("start", &ReplayNode::on_start, this);
+  stop_srv_ = pnh.advertiseService("stop", &ReplayNode::on_stop, this);
+
+  updater_.setHardwareID("btr " + std::string(btr_version()));
+  min_rate_ = max_rate_ = rate_;
+  step_rate_ = std::make_unique<diagnostic_updater::FrequencyStatus>(
+      diagnostic_updater::FrequencyStatusParam(&min_rate_, &max_rate_, 0.2, 10));
+  updater_.add(*step_rate_);
+  updater_.add("replay", this, &ReplayNode::diagnose);
+  timer_ = nh.createTimer(ros::Duration(1.0 / rate_), &ReplayNode::on_timer, this);
+
+  std::vector<std::string> sources;
+  for (std::size_t s = 0; s < inputs_->source_count(); ++s) sources.push_back(inputs_->source_name(s));
+  ROS_INFO("replaying %s: %zu demonstrations, %zu sensors from %s, %zu motors; %s at %.3g Hz%s", demos_path_.c_str(),
+           model_.demo_count(), model_.sensor_count(), join(sources).c_str(), model_.motor_count(),
+           step_on_message_ ? "stepping on each message of the first input, checking" : "stepping", rate_,
+           running_ ? "" : " (waiting for ~start)");
+}
+
+void ReplayNode::on_input(std::size_t source) {
+  const double t = now();
+  monitor_->sensors_received(t, source);
+  if (step_on_message_ && source == 0) cycle(t);
+}
+
+void ReplayNode::on_timer(const ros::TimerEvent &) {
+  const double t = now();
+  if (!step_on_message_) {
+    cycle(t);
+  } else if (!running_) {
+    note_reason("stopped by ~stop");
+    publish(zeros_);
+  } else if (monitor_->zero_reason(t) == btr_safety::Reason::stale) {
+    note_reason(btr_safety::describe(btr_safety::Reason::stale));
+    publish(zeros_);
+  }
+  updater_.update();
+}
+
+void ReplayNode::cycle(double t) {
+  if (running_ && monitor_->can_step(t)) {
+    const std::vector<double> &observation = inputs_->observation();
+    for (double v : observation) missing_readings_ += std::isnan(v) ? 1 : 0;
+    try {
+      const bool finished = replay_.step(observation, command_);
+      monitor_->step_done(finished);
+      step_rate_->tick();
+      publish_finished(finished);
+    } catch (const btr::Error &e) {
+      monitor_->step_failed();
+      ++errors_;
+      if (last_error_ != e.what()) {
+        ROS_ERROR("replay step failed, sending zero commands: %s", e.what());
+      } else {
+        ROS_ERROR_THROTTLE(5.0, "replay step failed, sending zero commands: %s", e.what());
+      }
+      last_error_ = e.what();
+    }
+  }
+  const btr_safety::Reason r = monitor_->zero_reason(t);
+  std::string reason;
+  if (!running_) {
+    reason = "stopped by ~stop";
+  } else if (r == btr_safety::Reason::stale) {
+    reason = std::string("sensors stale: ") + inputs_->source_name(monitor_->stale_source(t));
+  } else if (r != btr_safety::Reason::none) {
+    reason = btr_safety::describe(r);
+  }
+  note_reason(reason);
+  publish(reason.empty() ? command_ : zeros_);
+}
+
+void ReplayNode::note_reason(const std::string &reason) {
+  if (reason == reason_) return;
+  if (reason.empty()) {
+    ROS_INFO("sending the replay's commands");
+  } else if (reason == btr_safety::describe(btr_safety::Reason::finished)) {
+    ROS_INFO("replay finished after %llu steps: sending zero commands",
+             static_cast<unsigned long long>(replay_.step_count()));
+  } else if (reason != btr_safety::describe(btr_safety::Reason::error)) {  // errors are logged where they occur
+    ROS_WARN("sending zero commands: %s", reason.c_str());
+  }
+  reason_ = reason;
+}
+
+void ReplayNode::publish(const std::vector<double> &command) {
+  std_msgs::Float64MultiArray msg;
+  msg.layout.dim.resize(1);
+  msg.layout.dim[0].label = "motors";
+  msg.layout.dim[0].size = static_cast<std::uint32_t>(command.size());
+  msg.layout.dim[0].stride = static_cast<std::uint32_t>(command.size());
+  msg.data = command;
+  command_pub_.publish(msg);
+  if (twist_.any()) {
+    geometry_msgs::Twist twist;
+    if (twist_.linear >= 0) twist.linear.x = command[static_cast<std::size_t>(twist_.linear)];
+    if (twist_.angular >= 0) twist.angular.z = command[static_cast<std::size_t>(twist_.angular)];
+    cmd_vel_pub_.publish(twist);
+  }
+  if (&command == &zeros_) ++zero_commands_;
+}
+
+void ReplayNode::publish_finished(bool finished) {
+  if (static_cast<int>(finished) == finished_published_) return;
+  std_msgs::Bool msg;
+  msg.data = finished;
+  finished_pub_.publish(msg);
+  finished_published_ = static_cast<int>(finished);
+}
+
+void ReplayNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper &status) {
+  using diagnostic_msgs::DiagnosticStatus;
+  if (reason_.empty()) {
+    status.summary(DiagnosticStatus::OK, "replaying");
+  } else if (reason_ == btr_safety::describe(btr_safety::Reason::error)) {
+    status.summary(DiagnosticStatus::ERROR, "zero commands: " + reason_);
+  } else if (reason_ == btr_safety::describe(btr_safety::Reason::finished) || !running_) {
+    status.summary(DiagnosticStatus::OK, "zero commands: " + reason_);
+  } else {
+    status.summary(DiagnosticStatus::WARN, "zero commands: " + reason_);
+  }
+  status.add("demo set", demos_path_);
+  status.add("demonstrations", replay_.demo_count());
+  status.add("steps", replay_.step_count());
+  status.add("end probability", replay_.end_probability());
+  status.add("finished", replay_.finished());
+  status.add("most likely demonstration", replay_.most_likely_demo());
+  status.add("missing readings", missing_readings_);
+  status.add("zero commands", zero_commands_);
+  status.add("errors", errors_);
+  status.add("last error", last_error_);
+}
+
+bool ReplayNode::on_reset(std_srvs::Trigger::Request &, std_srvs::Trigger::Response &res) {
+  try {
+    replay_.reset();
+  } catch (const btr::Error &e) {
+    res.success = false;
+    res.message = std::string("reset failed: ") + e.what();
+    return true;
+  }
+  monitor_->reset();
+  publish_finished(false);
+  res.success = true;
+  res.message = "replay restarted from the beginning of the demonstrations";
+  ROS_INFO("%s", res.message.c_str());
+  return true;
+}
+
+bool ReplayNode::on_start(std_srvs::Trigger::Request &, std_srvs::Trigger::Response &res) {
+  res.success = true;
+  res.message = running_ ? "already running" : "replay running";
+  running_ = true;
+  return true;
+}
+
+bool ReplayNode::on_stop(std_srvs::Trigger::Request &, std_srvs::Trigger::Response &res) {
+  running_ = false;
+  note_reason("stopped by ~stop");
+  publish(zeros_);
+  res.success = true;
+  res.message = "replay paused, sending zero commands";
+  return true;
+}
+
+void ReplayNode::shutdown() {
+  note_reason("shutting down");
+  publish(zeros_);
+}
+
+}  // namespace btr_ros

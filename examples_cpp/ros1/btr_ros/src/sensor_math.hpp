@@ -1,0 +1,65 @@
+// Pure functions turning raw robot sensors into BTR sensor channels.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <vector>
+
+namespace btr_ros {
+
+constexpr double kTwoPi = 6.283185307179586476925286766559;
+
+// Angle of `angle` measured counter-clockwise from `from`, in [0, 2*pi).
+inline double angle_from(double angle, double from) {
+  double d = std::fmod(angle - from, kTwoPi);
+  return d < 0.0 ? d + kTwoPi : d;
+}
+
+// Mean range over the beams of a laser scan whose angle lies on the arc that
+// goes counter-clockwise from `from` to `to` (radians, 0 < to - from <= 2 pi),
+// every range clipped at `clip`. Following sensor_msgs/LaserScan: +inf (no
+// return) counts as `clip`, -inf (too close) as `range_min`; NaN and finite
+// values outside [range_min, range_max] are discarded. NaN when the arc holds
+// no usable beam.
+inline double sector_mean(const std::vector<float> &ranges, double angle_min, double angle_increment,
+                          double range_min, double range_max, double from, double to, double clip) {
+  const double width = to - from;
+  double sum = 0.0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < ranges.size(); ++i) {
+    const double angle = angle_min + static_cast<double>(i) * angle_increment;
+    if (angle_from(angle, from) > width + 1e-9) continue;
+    double r = ranges[i];
+    if (std::isnan(r)) continue;
+    if (std::isinf(r)) {
+      r = r > 0 ? clip : range_min;
+    } else if (r < range_min || r > range_max) {
+      continue;
+    }
+    sum += std::min(r, clip);
+    ++count;
+  }
+  return count == 0 ? NAN : sum / static_cast<double>(count);
+}
+
+struct Tilt {
+  double roll;
+  double pitch;
+};
+
+// Roll and pitch (radians, Z-Y-X Euler convention as in tf) of the rotation
+// given by quaternion (x, y, z, w); NaN for a zero or non-finite quaternion.
+inline Tilt roll_pitch(double x, double y, double z, double w) {
+  const double n = std::sqrt(x * x + y * y + z * z + w * w);
+  if (!(n > 0.0) || !std::isfinite(n)) return {NAN, NAN};
+  x /= n;
+  y /= n;
+  z /= n;
+  w /= n;
+  const double roll = std::atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y));
+  const double pitch = std::asin(std::clamp(2.0 * (w * y - z * x), -1.0, 1.0));
+  return {roll, pitch};
+}
+
+}  // namespace btr_ros
