@@ -71,8 +71,17 @@ inline std::size_t channel_index(const std::vector<std::string> &names, const st
                     " channels: " + choices + ")");
 }
 
+// Every private parameter of btr_node, in either mode (one YAML file serves both).
+inline const std::vector<std::string> &known_params() {
+  static const std::vector<std::string> names = {
+      "mode", "demos", "rate", "step_on_message", "sensor_timeout", "twist_linear", "twist_angular",
+      "stop_on_finish", "autostart", "adapters", "sensor_channels", "record_path", "teleop_input",
+      "diagnostic_period"};
+  return names;
+}
+
 // Warn about private parameters the node does not know (typos).
-inline void warn_unknown_params(const std::vector<std::string> &known) {
+inline void warn_unknown_params(const std::vector<std::string> &known = known_params()) {
   std::vector<std::string> names;
   if (!ros::param::getParamNames(names)) return;
   const std::string prefix = ros::this_node::getName() + "/";

@@ -28,9 +28,7 @@ void check_csv_name(const std::string &name) {
 }  // namespace
 
 RecordNode::RecordNode(ros::NodeHandle &nh, ros::NodeHandle &pnh) : updater_(nh, pnh) {
-  warn_unknown_params({"mode", "demos", "rate", "step_on_message", "sensor_timeout", "twist_linear",
-                       "twist_angular", "record_path", "teleop_input", "autostart", "adapters", "sensor_channels",
-                       "diagnostic_period"});
+  warn_unknown_params();
   const std::string demos = demos_param(pnh);
   {
     const btr::Model model = load_demo_set(demos);  // only its channels are needed

@@ -59,9 +59,7 @@ ReplayNode::ReplayNode(ros::NodeHandle &nh, ros::NodeHandle &pnh)
       step_on_message_(param<bool>(pnh, "step_on_message", false)),
       running_(param<bool>(pnh, "autostart", true)),
       updater_(nh, pnh) {
-  warn_unknown_params({"mode", "demos", "rate", "step_on_message", "sensor_timeout", "twist_linear",
-                       "twist_angular", "stop_on_finish", "autostart", "adapters", "sensor_channels",
-                       "diagnostic_period"});
+  warn_unknown_params();
   const double timeout = positive_param(pnh, "sensor_timeout", 0.5);
   const bool stop_on_finish = param<bool>(pnh, "stop_on_finish", true);
   inputs_ = std::make_unique<SensorInputs>(nh, pnh, model_.sensor_names(), [this](std::size_t s) { on_input(s); });

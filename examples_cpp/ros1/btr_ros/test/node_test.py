@@ -1,0 +1,648 @@
+#!/usr/bin/env python3
+"""End-to-end tests of btr_node against a running roscore (ROS_MASTER_URI).
+
+Run by scripts/ros-test.sh with the catkin workspace's devel/setup.bash
+sourced. Prints one line per check, "PASS: name" or "FAIL: name: why".
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import signal
+import struct
+import subprocess
+import sys
+import time
+import traceback
+
+import rosbag
+import rospy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist
+from sensor_msgs.msg import Imu, LaserScan
+from std_msgs.msg import Bool, Float64MultiArray
+from std_srvs.srv import Trigger
+
+RESULTS = []
+
+
+def check(name, ok, why=""):
+    RESULTS.append(bool(ok))
+    print(("PASS: %s" % name) if ok else ("FAIL: %s: %s" % (name, why)), flush=True)
+    return ok
+
+
+def close(got, want):
+    """SPEC section 12 tolerance."""
+    return abs(got - want) <= 1e-9 + 1e-6 * abs(want)
+
+
+def f32(x):
+    return struct.unpack("f", struct.pack("f", x))[0]
+
+
+def wait_until(predicate, timeout, period=0.01):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(period)
+    return predicate()
+
+
+class Collector:
+    """Keeps every message of a topic with its arrival time."""
+
+    def __init__(self, topic, msg_type):
+        self.items = []
+        self.sub = rospy.Subscriber(topic, msg_type, self._on, queue_size=1000)
+
+    def _on(self, msg):
+        self.items.append((time.monotonic(), msg))
+
+    def count(self):
+        return len(self.items)
+
+    def last(self):
+        return self.items[-1][1] if self.items else None
+
+    def since(self, t):
+        return [m for (at, m) in self.items if at >= t]
+
+    def close(self):
+        self.sub.unregister()
+
+
+class Process:
+    """A child process (btr_node, roslaunch, rosbag), ended by SIGINT, then SIGKILL.
+
+    Children stay in this script's process group, so whoever runs the tests can
+    end all of them at once."""
+
+    live = []
+
+    def __init__(self, argv, log_path, env=None):
+        self.log_path = log_path
+        self.log = open(log_path, "w")
+        self.proc = subprocess.Popen(argv, stdout=self.log, stderr=subprocess.STDOUT, env=env)
+        Process.live.append(self)
+
+    def wait(self, timeout):
+        try:
+            return self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def stop(self, timeout=10.0):
+        """SIGINT (roslaunch passes it on to its nodes), then SIGKILL; returns the exit status."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            if self.wait(timeout) is None:
+                self.proc.kill()
+                self.proc.wait()
+        self.log.close()
+        if self in Process.live:
+            Process.live.remove(self)
+        return self.proc.returncode
+
+    def output(self):
+        self.log.flush()
+        with open(self.log_path) as f:
+            return f.read()
+
+
+def stop_all():
+    for p in list(Process.live):
+        p.stop(timeout=5.0)
+
+
+class Env:
+    def __init__(self, args):
+        self.node = args.node
+        self.btr = args.btr
+        self.shared = args.shared
+        self.work = args.work
+        os.makedirs(self.work, exist_ok=True)
+
+    def path(self, name):
+        return os.path.join(self.work, name)
+
+    def case(self, name):
+        with open(os.path.join(self.shared, "golden", name)) as f:
+            return json.load(f)
+
+    def case_path(self, name):
+        return os.path.join(self.shared, "golden", name)
+
+    def run_node(self, ns, name, params, tag):
+        """btr_node started directly, its private parameters set first."""
+        for key in rospy.get_param_names():
+            if key.startswith("/%s/%s/" % (ns, name)):
+                rospy.delete_param(key)
+        for key, value in params.items():
+            rospy.set_param("/%s/%s/%s" % (ns, name, key), value)
+        return Process([self.node, "__ns:=/" + ns, "__name:=" + name], self.path(tag + ".log"))
+
+    def launch(self, ns, launch_file, largs, tag):
+        env = dict(os.environ, ROS_NAMESPACE="/" + ns)
+        argv = ["roslaunch", "btr_ros", launch_file] + ["%s:=%s" % kv for kv in largs.items()]
+        return Process(argv, self.path(tag + ".log"), env=env)
+
+
+def write_yaml(path, params):
+    # JSON is YAML: rosparam loads it as is.
+    with open(path, "w") as f:
+        json.dump(params, f, indent=1)
+    return path
+
+
+def connected(pub_or_sub, timeout=15.0):
+    return wait_until(lambda: pub_or_sub.get_num_connections() > 0, timeout)
+
+
+def array(values):
+    return Float64MultiArray(data=[float("nan") if v is None else float(v) for v in values])
+
+
+def service(ns, name, srv, timeout=15.0):
+    full = "/%s/%s/%s" % (ns, name, srv)
+    rospy.wait_for_service(full, timeout)
+    return rospy.ServiceProxy(full, Trigger)
+
+
+# --------------------------------------------------------------------------
+# Replay of a golden case, one observation per message (replay.launch).
+def test_replay_golden(env, case_name):
+    case = env.case(case_name)
+    motors = [c["name"] for c in case["channels"] if c["kind"] == "motor"]
+    ns = "replay_" + case_name.replace(".json", "").replace("-", "_")
+    config = write_yaml(env.path(ns + ".yaml"), {
+        "step_on_message": True, "stop_on_finish": False, "sensor_timeout": 5.0, "rate": 10.0,
+        "twist_linear": motors[0], "twist_angular": motors[1] if len(motors) > 1 else ""})
+    commands = Collector("/%s/command" % ns, Float64MultiArray)
+    twists = Collector("/%s/cmd_vel" % ns, Twist)
+    finished = Collector("/%s/finished" % ns, Bool)
+    diagnostics = Collector("/diagnostics", DiagnosticArray)
+    pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    node = env.launch(ns, "replay.launch", {"demos": env.case_path(case_name), "config": config}, ns)
+    try:
+        service(ns, "btr", "reset")
+        if not check("%s: node up and connected" % case_name,
+                     connected(pub) and connected(commands.sub) and connected(twists.sub),
+                     "no connection; log:\n" + node.output()):
+            return
+        time.sleep(0.3)
+        base, base_twist = commands.count(), twists.count()
+        bad, finished_seen, twist_bad, timeouts = [], [], [], 0
+        for i, (obs, want) in enumerate(zip(case["observations"], case["expected"])):
+            pub.publish(array(obs))
+            if not wait_until(lambda: commands.count() > base + i and twists.count() > base_twist + i, 5.0):
+                timeouts += 1
+                break
+            got = list(commands.items[base + i][1].data)
+            if len(got) != len(want["command"]) or not all(close(g, w) for g, w in zip(got, want["command"])):
+                bad.append("step %d: got %s, want %s" % (i, got, want["command"]))
+            tw = twists.items[base_twist + i][1]
+            if not (tw.linear.x == got[0] and tw.angular.z == (got[1] if len(got) > 1 else 0.0)):
+                twist_bad.append("step %d: cmd_vel (%g, %g) for command %s" % (i, tw.linear.x, tw.angular.z, got))
+            wait_until(lambda: finished.last() is not None and finished.last().data == want["finished"], 2.0)
+            finished_seen.append(finished.last().data if finished.last() is not None else None)
+        n = len(case["expected"])
+        check("%s: %d commands within tolerance" % (case_name, n), not bad and not timeouts,
+              "; ".join(bad[:3]) or "no command after an observation")
+        check("%s: cmd_vel carries the mapped motor channels" % case_name, not twist_bad and not timeouts,
+              "; ".join(twist_bad[:3]))
+        want_finished = [e["finished"] for e in case["expected"]]
+        first = want_finished.index(True) if True in want_finished else None
+        check("%s: finished true from step %s as expected" % (case_name, first), finished_seen == want_finished,
+              "finished per step %s, want %s" % (finished_seen, want_finished))
+        time.sleep(0.2)
+        check("%s: one command per observation" % case_name, commands.count() - base == n,
+              "%d commands for %d observations" % (commands.count() - base, n))
+
+        def replay_status():
+            for msg in diagnostics.since(0):
+                for st in msg.status:
+                    if "replay" in st.name and any(kv.key == "end probability" for kv in st.values):
+                        steps = [kv.value for kv in st.values if kv.key == "steps"]
+                        if steps and int(steps[0]) == n:
+                            return st
+            return None
+        check("%s: diagnostics report the replay" % case_name, wait_until(lambda: replay_status() is not None, 3.0),
+              "no replay status with %d steps on /diagnostics" % n)
+    finally:
+        node.stop()
+        for c in (commands, twists, finished, diagnostics):
+            c.close()
+        pub.unregister()
+
+
+# --------------------------------------------------------------------------
+# stop_on_finish (default) gives zero commands once finished; ~reset restarts.
+def test_stop_on_finish_and_reset(env):
+    case_name = "original-test.json"
+    case = env.case(case_name)
+    ns = "finish"
+    commands = Collector("/%s/command" % ns, Float64MultiArray)
+    finished = Collector("/%s/finished" % ns, Bool)
+    pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    node = env.run_node(ns, "btr", {"demos": env.case_path(case_name), "step_on_message": True,
+                                    "sensor_timeout": 5.0}, ns)
+    try:
+        reset = service(ns, "btr", "reset")
+        connected(pub)
+        connected(commands.sub)
+        time.sleep(0.3)
+        want_finished = [e["finished"] for e in case["expected"]]
+        first = want_finished.index(True)
+
+        def run_once():
+            base = commands.count()
+            out = []
+            for i, obs in enumerate(case["observations"]):
+                pub.publish(array(obs))
+                if not wait_until(lambda: commands.count() > base + i, 5.0):
+                    return out
+                out.append(list(commands.items[base + i][1].data))
+            return out
+
+        got = run_once()
+        want = [e["command"] if i < first else [0.0] * len(e["command"]) for i, e in enumerate(case["expected"])]
+        ok = len(got) == len(want) and all(len(g) == len(w) and all(close(a, b) for a, b in zip(g, w))
+                                           for g, w in zip(got, want))
+        check("stop_on_finish: replay commands until step %d, zeros from then on" % first, ok,
+              "got %s, want %s" % (got, want))
+        check("stop_on_finish: finished latched true", wait_until(lambda: finished.last().data is True, 2.0),
+              "finished is %s" % finished.last())
+        res = reset()
+        check("~reset succeeds", res.success and wait_until(lambda: finished.last().data is False, 2.0),
+              "reset returned %s, finished %s" % (res, finished.last()))
+        again = run_once()
+        check("~reset restarts the replay from the beginning", again == got, "after reset %s, before %s" % (again, got))
+    finally:
+        node.stop()
+        commands.close()
+        finished.close()
+        pub.unregister()
+
+
+# --------------------------------------------------------------------------
+# Stale sensors: zero cmd_vel within 2 x sensor_timeout; recovery; zero on shutdown.
+def test_stale(env, step_on_message):
+    case_name = "case-7.json"
+    case = env.case(case_name)
+    timeout = 0.5
+    mode = "step_on_message" if step_on_message else "timer"
+    ns = "stale_" + mode
+    twists = Collector("/%s/cmd_vel" % ns, Twist)
+    pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    node = env.run_node(ns, "btr", {"demos": env.case_path(case_name), "step_on_message": step_on_message,
+                                    "sensor_timeout": timeout, "rate": 10.0, "stop_on_finish": False,
+                                    "twist_linear": "m0", "twist_angular": "m1"}, ns)
+    obs = case["demos"][0]["sensors"][0]
+
+    def moving(msg):
+        return msg is not None and (msg.linear.x != 0.0 or msg.angular.z != 0.0)
+
+    def feed(seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            pub.publish(array(obs))
+            time.sleep(0.05)
+        return time.monotonic()
+
+    try:
+        service(ns, "btr", "reset")
+        connected(pub)
+        connected(twists.sub)
+        time.sleep(0.3)
+        stopped_at = feed(1.5)
+        was_moving = moving(twists.last())
+        ok = wait_until(lambda: any(not moving(m) for m in twists.since(stopped_at)), 3 * timeout)
+        zeros = [at for (at, m) in twists.items if at >= stopped_at and not moving(m)]
+        delay = (zeros[0] - stopped_at) if zeros else float("inf")
+        check("stale sensors (%s): zero cmd_vel %.2f s after the last message (limit %.1f s)"
+              % (mode, delay, 2 * timeout), was_moving and ok and delay <= 2 * timeout,
+              "moving before: %s, first zero after %.2f s" % (was_moving, delay))
+        feed(0.5)
+        check("stale sensors (%s): commands resume with fresh sensors" % mode, moving(twists.last()),
+              "last cmd_vel %s" % twists.last())
+        feed(0.2)
+        count = twists.count()
+        status = node.stop()
+        got_zero = wait_until(lambda: twists.count() > count and not moving(twists.last()), 2.0)
+        check("shutdown (%s): zero cmd_vel on SIGINT, exit status 0" % mode, got_zero and status == 0,
+              "zero received: %s, status %s" % (got_zero, status))
+    finally:
+        node.stop()
+        twists.close()
+        pub.unregister()
+
+
+# --------------------------------------------------------------------------
+# A library error (an infinite reading, SPEC section 6) gives a zero command and a log line.
+def test_library_error(env):
+    case_name = "case-7.json"
+    case = env.case(case_name)
+    ns = "lib_error"
+    commands = Collector("/%s/command" % ns, Float64MultiArray)
+    pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    node = env.run_node(ns, "btr", {"demos": env.case_path(case_name), "step_on_message": True,
+                                    "sensor_timeout": 5.0, "stop_on_finish": False}, ns)
+    try:
+        service(ns, "btr", "reset")
+        connected(pub)
+        connected(commands.sub)
+        time.sleep(0.3)
+        obs = case["demos"][0]["sensors"][0]
+        bad = list(obs)
+        bad[0] = float("inf")
+        base = commands.count()
+        pub.publish(array(bad))
+        wait_until(lambda: commands.count() > base, 5.0)
+        got_zero = commands.count() > base and all(v == 0.0 for v in commands.items[base][1].data)
+        pub.publish(array(obs))
+        wait_until(lambda: commands.count() > base + 1, 5.0)
+        recovered = commands.count() > base + 1 and any(v != 0.0 for v in commands.items[base + 1][1].data)
+        time.sleep(0.2)
+        logged = "replay step failed" in node.output()
+        check("library error: zero command, error logged, next step replays", got_zero and logged and recovered,
+              "zero: %s, logged: %s, recovered: %s" % (got_zero, logged, recovered))
+    finally:
+        node.stop()
+        commands.close()
+        pub.unregister()
+
+
+# --------------------------------------------------------------------------
+# Record mode fed live (record.launch): ~start / ~stop, CSV header, rows, btr check.
+def btr_check(env, channels_from, csv_paths, tag):
+    with open(channels_from) as f:
+        base = json.load(f)
+    demo_set = {"channels": base["channels"], "params": base.get("params", {}),
+                "demos": [{"file": os.path.basename(p)} for p in csv_paths]}
+    path = os.path.join(os.path.dirname(csv_paths[0]), tag + "-demos.json")
+    with open(path, "w") as f:
+        json.dump(demo_set, f, indent=1)
+    run = subprocess.run([env.btr, "check", path], capture_output=True, text=True, timeout=60)
+    return run.returncode, run.stdout + run.stderr
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+def test_record_live(env):
+    case_name = "case-7.json"
+    case = env.case(case_name)
+    ns = "record_live"
+    out_dir = env.path("record_live")
+    os.makedirs(out_dir, exist_ok=True)
+    for f in os.listdir(out_dir):
+        os.remove(os.path.join(out_dir, f))
+    config = write_yaml(env.path(ns + ".yaml"), {"rate": 10.0, "sensor_timeout": 0.5})
+    sensors = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    teleop = rospy.Publisher("/%s/teleop" % ns, Float64MultiArray, queue_size=100)
+    node = env.launch(ns, "record.launch", {"channels": env.case_path(case_name), "config": config,
+                                            "record_path": os.path.join(out_dir, "run-{n}.csv"),
+                                            "node_name": "btr"}, ns)
+    demo = case["demos"][0]
+    try:
+        start = service(ns, "btr", "start")
+        stop = service(ns, "btr", "stop")
+        connected(sensors)
+        connected(teleop)
+
+        def feed(seconds):
+            end = time.monotonic() + seconds
+            i = 0
+            while time.monotonic() < end:
+                k = i % len(demo["sensors"])
+                teleop.publish(array(demo["motors"][k]))
+                sensors.publish(array(demo["sensors"][k]))
+                i += 1
+                time.sleep(0.05)
+
+        feed(0.5)  # inputs fresh before the recording starts
+        res = start()
+        t0 = time.monotonic()
+        feed(3.0)
+        res2 = stop()
+        duration = time.monotonic() - t0
+        first = os.path.join(out_dir, "run-01.csv")
+        check("record: ~start / ~stop succeed", res.success and res2.success and first in res.message,
+              "start %s, stop %s" % (res, res2))
+        header, rows = read_csv(first)
+        names = ["time"] + [c["name"] for c in case["channels"] if c["kind"] == "sensor"] + \
+                [c["name"] for c in case["channels"] if c["kind"] == "motor"]
+        check("record: CSV header names the channels", header == names, "header %s, want %s" % (header, names))
+        expected_rows = duration * 10.0
+        check("record: %d rows for %.2f s at 10 Hz" % (len(rows), duration), abs(len(rows) - expected_rows) <= 2.5,
+              "%d rows, expected about %.1f" % (len(rows), expected_rows))
+        width_ok = all(len(r) == len(names) for r in rows)
+        n_s = len(demo["sensors"][0])
+        values_ok = all(list(map(float, r[1:1 + n_s])) in demo["sensors"] and
+                        list(map(float, r[1 + n_s:])) in demo["motors"] for r in rows)
+        check("record: rows hold the published samples", width_ok and values_ok and rows, "rows %s" % rows[:3])
+        code, text = btr_check(env, env.case_path(case_name), [first], ns)
+        check("record: btr check accepts a demo set listing the CSV",
+              code == 0 and ("1 (%d samples" % len(rows)) in text, text)
+        res3 = start()
+        feed(0.5)
+        res4 = stop()
+        check("record: a second ~start writes the next numbered file",
+              res3.success and res4.success and os.path.join(out_dir, "run-02.csv") in res3.message,
+              "start %s" % res3)
+    finally:
+        node.stop()
+        sensors.unregister()
+        teleop.unregister()
+
+
+# --------------------------------------------------------------------------
+# Record mode fed by rosbag play: LaserScan sectors, Imu roll/pitch, cmd_vel Twist.
+def quaternion(roll, pitch, yaw):
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+
+
+def sector_mean(scan, lo, hi, clip):
+    """The mean range of an arc, written from the LaserScan definition."""
+    total, n = 0.0, 0
+    amin, inc = f32(scan.angle_min), f32(scan.angle_increment)
+    for i, r in enumerate(scan.ranges):
+        a = amin + i * inc
+        if not (lo <= a <= hi):
+            continue
+        r = f32(r)
+        if math.isnan(r):
+            continue
+        if math.isinf(r):
+            r = clip if r > 0 else f32(scan.range_min)
+        elif r < f32(scan.range_min) or r > f32(scan.range_max):
+            continue
+        total += min(r, clip)
+        n += 1
+    return total / n
+
+
+def test_record_rosbag(env):
+    ns = "record_bag"
+    out_dir = env.path("record_bag")
+    os.makedirs(out_dir, exist_ok=True)
+    for f in os.listdir(out_dir):
+        os.remove(os.path.join(out_dir, f))
+    clip = 3.0
+    sectors = [("right", -1.5, -0.5), ("front", -0.25, 0.25), ("left", 0.5, 1.5)]
+    channels = [{"name": n, "kind": "sensor", "min": 0.0, "max": clip, "sigma": 0.1} for n, _, _ in sectors]
+    channels += [{"name": n, "kind": "sensor", "min": -0.5, "max": 0.5, "sigma": 0.09} for n in ("roll", "pitch")]
+    channels += [{"name": "v", "kind": "motor", "min": -0.5, "max": 0.5},
+                 {"name": "w", "kind": "motor", "min": -1.0, "max": 1.0}]
+    channels_path = os.path.join(out_dir, "channels.json")
+    with open(channels_path, "w") as f:
+        json.dump({"channels": channels, "demos": []}, f)
+
+    samples = 30
+    bag_path = os.path.join(out_dir, "teleop.bag")
+    expected = []
+    t0 = rospy.Time.from_sec(1000.0)
+    with rosbag.Bag(bag_path, "w") as bag:
+        for i in range(samples):
+            t = t0 + rospy.Duration.from_sec(0.1 * i)
+            twist = Twist()
+            twist.linear.x = 0.3 * math.sin(0.2 * i)
+            twist.angular.z = -0.4 + 0.02 * i
+            bag.write("/%s/cmd_vel" % ns, twist, t - rospy.Duration.from_sec(0.03))
+            roll, pitch = 0.01 * i - 0.1, 0.2 * math.cos(0.3 * i)
+            imu = Imu()
+            imu.header.stamp = t
+            (imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w) = \
+                quaternion(roll, pitch, 0.05 * i)
+            bag.write("/%s/imu" % ns, imu, t - rospy.Duration.from_sec(0.015))
+            scan = LaserScan()
+            scan.header.stamp = t
+            scan.angle_min, scan.angle_max = -math.pi / 2, math.pi / 2
+            scan.angle_increment = math.pi / 180
+            scan.range_min, scan.range_max = 0.05, 10.0
+            scan.ranges = [float("inf") if (k + i) % 17 == 0 else float("nan") if (k * i) % 23 == 5
+                           else 0.2 + ((k * 7 + i * 3) % 50) / 10.0 for k in range(181)]
+            bag.write("/%s/scan" % ns, scan, t)
+            expected.append([sector_mean(scan, lo, hi, clip) for _, lo, hi in sectors] +
+                            [roll, pitch, twist.linear.x, twist.angular.z])
+
+    record_path = os.path.join(out_dir, "bag-run.csv")
+    node = env.run_node(ns, "btr", {
+        "mode": "record", "demos": channels_path, "record_path": record_path, "autostart": True,
+        "step_on_message": True, "sensor_timeout": 0.5, "teleop_input": "cmd_vel",
+        "twist_linear": "v", "twist_angular": "w",
+        "adapters": [{"type": "laser_sectors", "topic": "scan", "max_range": clip,
+                      "sectors": [{"channel": n, "from": lo, "to": hi} for n, lo, hi in sectors]},
+                     {"type": "imu_tilt", "topic": "imu", "roll": "roll", "pitch": "pitch"}]}, ns)
+    try:
+        stop = service(ns, "btr", "stop")
+        play = Process(["rosbag", "play", "--wait-for-subscribers", "-q", bag_path], env.path(ns + "-play.log"))
+        status = play.wait(60)
+        time.sleep(0.3)
+        res = stop()
+        check("rosbag: rosbag play into record mode, ~stop", status == 0 and res.success,
+              "play status %s, stop %s; play log: %s" % (status, res, play.output()))
+        header, rows = read_csv(record_path)
+        names = ["time", "right", "front", "left", "roll", "pitch", "v", "w"]
+        check("rosbag: CSV header", header == names, "header %s" % header)
+        check("rosbag: one row per scan (%d)" % samples, len(rows) == samples, "%d rows" % len(rows))
+        bad = []
+        for i, (row, want) in enumerate(zip(rows, expected)):
+            got = list(map(float, row[1:]))
+            if not all(abs(g - w) <= 1e-9 for g, w in zip(got, want)):
+                bad.append("row %d: %s, want %s" % (i, got, want))
+        check("rosbag: laser sectors, IMU roll/pitch and cmd_vel recorded", not bad and rows, "; ".join(bad[:2]))
+        code, text = btr_check(env, channels_path, [record_path], ns)
+        check("rosbag: btr check accepts the recording", code == 0 and ("1 (%d samples" % len(rows)) in text, text)
+    finally:
+        node.stop()
+
+
+# --------------------------------------------------------------------------
+# Bad parameters and bad demo sets: non-zero exit with a message naming the problem.
+def test_bad_parameters(env):
+    case = env.case_path("case-7.json")
+    garbage = env.path("garbage.json")
+    with open(garbage, "w") as f:
+        f.write("{ this is not json")
+    empty = env.path("no-demos.json")
+    with open(empty, "w") as f:
+        json.dump({"channels": env.case("case-7.json")["channels"], "demos": []}, f)
+    missing = env.path("does-not-exist.json")
+    laser = {"type": "laser_sectors", "topic": "scan", "max_range": 3.0,
+             "sectors": [{"channel": "s0", "from": -0.5}]}
+    cases = [
+        ("missing demo file", {"demos": missing}, ["cannot load the demo set", missing]),
+        ("unparsable demo file", {"demos": garbage}, ["cannot load the demo set", garbage]),
+        ("demo set without demonstrations", {"demos": empty}, ["cannot replay", empty]),
+        ("no ~demos", {}, ["~demos", "required"]),
+        ("negative ~rate", {"demos": case, "rate": -1.0}, ["~rate", "positive"]),
+        ("~rate not a number", {"demos": case, "rate": "fast"}, ["~rate must be a number"]),
+        ("zero ~sensor_timeout", {"demos": case, "sensor_timeout": 0.0}, ["~sensor_timeout"]),
+        ("unknown ~mode", {"demos": case, "mode": "teach"}, ["~mode", "teach"]),
+        ("~twist_linear not a motor", {"demos": case, "twist_linear": "s0"}, ["~twist_linear", "'s0'", "motor"]),
+        ("adapter sector without 'to'", {"demos": case, "adapters": [laser]}, ["~adapters[0].sectors[0]", "'to'"]),
+        ("adapter of unknown type", {"demos": case, "adapters": [{"type": "sonar"}]}, ["~adapters[0].type", "sonar"]),
+        ("adapter channel not a sensor", {"demos": case, "adapters": [
+            {"type": "imu_tilt", "roll": "m0"}]}, ["~adapters[0].roll", "'m0'", "not a sensor channel"]),
+        ("record mode without ~record_path", {"demos": case, "mode": "record"}, ["~record_path"]),
+        ("record from cmd_vel with unmapped motors", {"demos": case, "mode": "record", "record_path": env.path("x.csv"),
+                                                      "teleop_input": "cmd_vel", "twist_linear": "m0"},
+         ["unmapped: m1"]),
+    ]
+    for i, (what, params, needles) in enumerate(cases):
+        node = env.run_node("bad%d" % i, "btr", params, "bad%d" % i)
+        status = node.wait(20)
+        if status is None:
+            node.stop()
+        text = node.output()
+        node.stop()
+        missing_words = [n for n in needles if n not in text]
+        check("bad input: %s -> exit %s with a message" % (what, status),
+              status not in (None, 0) and not missing_words,
+              "status %s, missing %s in output:\n%s" % (status, missing_words, text.strip()))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--node", required=True, help="btr_node executable")
+    parser.add_argument("--btr", required=True, help="btr command-line tool (for btr check)")
+    parser.add_argument("--shared", required=True, help="directory holding golden/")
+    parser.add_argument("--work", required=True, help="scratch directory")
+    parser.add_argument("--case", action="append", help="golden case(s) to replay (default case-7, original-test)")
+    args = parser.parse_args()
+    env = Env(args)
+    rospy.init_node("btr_node_test", anonymous=True, disable_signals=True)
+    tests = [lambda c=c: test_replay_golden(env, c) for c in (args.case or ["case-7.json", "original-test.json"])]
+    tests += [lambda: test_stop_on_finish_and_reset(env),
+              lambda: test_stale(env, step_on_message=False),
+              lambda: test_stale(env, step_on_message=True),
+              lambda: test_library_error(env),
+              lambda: test_record_live(env),
+              lambda: test_record_rosbag(env),
+              lambda: test_bad_parameters(env)]
+    try:
+        for test in tests:
+            try:
+                test()
+            except Exception:  # a broken test is a failure, and the others still run
+                check("test raised", False, traceback.format_exc())
+    finally:
+        stop_all()
+        rospy.signal_shutdown("tests done")
+    print("node tests: %d passed, %d failed" % (RESULTS.count(True), RESULTS.count(False)), flush=True)
+    return 0 if all(RESULTS) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

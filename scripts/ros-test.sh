@@ -1,0 +1,150 @@
+#!/usr/bin/env bash
+# The ROS 1 test, from a fresh machine: installs ROS 1 from Debian's packages,
+# installs the btr library into a prefix under the build directory, builds the
+# btr_ros catkin package against it, starts a real roscore on a free loopback
+# port and runs the node tests (examples_cpp/ros1/btr_ros/test/node_test.py).
+# Ends with the line "N passed, M failed"; exit status 0 only if all passed.
+#
+#   bash scripts/ros-test.sh
+# Environment: BTR_SHARED (default: <repo>/../shared, holding golden/),
+#              BTR_ROS_BUILD (default: <repo>/build/ros).
+set -uo pipefail
+
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+shared=${BTR_SHARED:-$repo/../shared}
+build=${BTR_ROS_BUILD:-$repo/build/ros}
+prefix=$build/prefix
+ws=$build/catkin_ws
+logs=$build/logs
+package=$repo/examples_cpp/ros1/btr_ros
+
+passed=0
+failed=0
+roscore_pid=""
+tests_pid=""
+
+pass() { echo "PASS: $1"; passed=$((passed + 1)); }
+fail() { echo "FAIL: $1"; failed=$((failed + 1)); }
+
+summary() {
+  echo "$passed passed, $failed failed"
+  if ((failed > 0 || passed == 0)); then exit 1; fi
+  exit 0
+}
+
+stop_group() {  # stop_group PID: SIGINT to the process group, SIGKILL if it lingers
+  local pid=$1
+  kill -0 "$pid" 2>/dev/null || return 0
+  kill -INT -- "-$pid" 2>/dev/null
+  for _ in $(seq 50); do
+    kill -0 "$pid" 2>/dev/null || break
+    sleep 0.1
+  done
+  kill -KILL -- "-$pid" 2>/dev/null
+  wait "$pid" 2>/dev/null
+  return 0
+}
+
+cleanup() {
+  [[ -n $tests_pid ]] && stop_group "$tests_pid"
+  [[ -n $roscore_pid ]] && stop_group "$roscore_pid"
+  tests_pid=""
+  roscore_pid=""
+}
+trap cleanup EXIT
+trap 'cleanup; fail "interrupted"; summary' INT TERM
+
+# Fatal setup step: record it, and stop with the summary when it fails.
+step() {  # step NAME LOGFILE COMMAND...
+  local name=$1 log=$2
+  shift 2
+  if "$@" >"$log" 2>&1; then
+    pass "$name"
+  else
+    fail "$name (last lines of $log follow)"
+    tail -n 40 "$log"
+    summary
+  fi
+}
+
+mkdir -p "$build" "$logs"
+if [[ ! -d $shared/golden ]]; then
+  fail "golden cases not found in $shared/golden (set BTR_SHARED)"
+  summary
+fi
+
+# ROS tools are Debian's: its python3, not a pyenv one earlier in PATH.
+export PATH=/usr/bin:/bin:$PATH
+
+step "ROS 1 packages installed (scripts/ros-deps.sh)" "$logs/ros-deps.log" bash "$repo/scripts/ros-deps.sh"
+step "btr installed into $prefix (scripts/install.sh)" "$logs/install.log" bash "$repo/scripts/install.sh" "$prefix"
+step "btr command-line tool built" "$logs/cargo.log" cargo build --release --manifest-path "$repo/Cargo.toml" -j 2
+btr_cli=$repo/target/release/btr
+
+# The shared zero-command rules, compiled strictly and run.
+if c++ -std=c++17 -Wall -Wextra -Werror -o "$build/btr_safety_test" "$repo/examples_cpp/common/btr_safety_test.cpp" \
+  >"$logs/safety.log" 2>&1 && "$build/btr_safety_test" >>"$logs/safety.log" 2>&1; then
+  pass "zero-command rules (examples_cpp/common/btr_safety_test: $(tail -n 1 "$logs/safety.log"))"
+else
+  fail "zero-command rules (see $logs/safety.log)"
+  cat "$logs/safety.log"
+fi
+
+# A catkin workspace holding the package (linked, as a user would).
+mkdir -p "$ws/src"
+ln -sfn "$package" "$ws/src/btr_ros"
+step "catkin_make builds btr_ros against the installed library" "$logs/catkin_make.log" \
+  catkin_make -C "$ws" -j2 -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_PREFIX_PATH="$prefix" \
+  -DCMAKE_BUILD_TYPE=Release -DBTR_ROS_WERROR=ON
+node=$ws/devel/lib/btr_ros/btr_node
+if ldd "$node" | grep -q "$prefix/lib/libbtr.so"; then
+  pass "btr_node links the installed libbtr.so"
+else
+  fail "btr_node does not link $prefix/lib/libbtr.so: $(ldd "$node" | grep btr)"
+fi
+
+set +u
+# shellcheck disable=SC1091
+source "$ws/devel/setup.bash"
+set -u
+
+# A real roscore on a free loopback port, logs kept under the build directory.
+port=$(/usr/bin/python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+export ROS_MASTER_URI=http://127.0.0.1:$port ROS_IP=127.0.0.1 ROS_HOME=$build/ros_home
+unset ROS_HOSTNAME
+setsid roscore -p "$port" >"$logs/roscore.log" 2>&1 &
+roscore_pid=$!
+up=0
+for _ in $(seq 100); do
+  if rosparam get /run_id >/dev/null 2>&1 && rosnode list 2>/dev/null | grep -q /rosout; then
+    up=1
+    break
+  fi
+  sleep 0.2
+done
+if ((up)); then
+  pass "roscore running at $ROS_MASTER_URI"
+else
+  fail "roscore did not start at $ROS_MASTER_URI"
+  tail -n 20 "$logs/roscore.log"
+  summary
+fi
+
+setsid /usr/bin/python3 "$package/test/node_test.py" --node "$node" --btr "$btr_cli" --shared "$shared" \
+  --work "$build/node_test" >"$logs/node_test.log" 2>&1 &
+tests_pid=$!
+wait "$tests_pid"
+tests_rc=$?
+tests_pid=""
+cat "$logs/node_test.log"
+n_pass=$(grep -c '^PASS: ' "$logs/node_test.log")
+n_fail=$(grep -c '^FAIL: ' "$logs/node_test.log")
+passed=$((passed + n_pass))
+failed=$((failed + n_fail))
+if ((n_pass + n_fail == 0)); then fail "node tests ran no check"; fi
+if ((tests_rc != 0 && n_fail == 0)); then fail "node tests exited with status $tests_rc"; fi
+
+core=$roscore_pid
+cleanup
+if kill -0 "$core" 2>/dev/null; then fail "roscore still running after the tests"; fi
+summary
