@@ -87,7 +87,7 @@ ReplayNode::ReplayNode(ros::NodeHandle &nh, ros::NodeHandle &pnh)
   for (std::size_t s = 0; s < inputs_->source_count(); ++s) sources.push_back(inputs_->source_name(s));
   ROS_INFO("replaying %s: %zu demonstrations, %zu sensors from %s, %zu motors; %s at %.3g Hz%s", demos_path_.c_str(),
            model_.demo_count(), model_.sensor_count(), join(sources).c_str(), model_.motor_count(),
-           step_on_message_ ? "stepping on each message of the first input, checking" : "stepping", rate_,
+           step_on_message_ ? "one step per message of the first input, staleness checked" : "stepping", rate_,
            running_ ? "" : " (waiting for ~start)");
 }
 
@@ -151,6 +151,9 @@ void ReplayNode::note_reason(const std::string &reason) {
   } else if (reason == btr_safety::describe(btr_safety::Reason::finished)) {
     ROS_INFO("replay finished after %llu steps: sending zero commands",
              static_cast<unsigned long long>(replay_.step_count()));
+  } else if (reason == "shutting down" || reason == btr_safety::describe(btr_safety::Reason::no_data) ||
+             !running_) {
+    ROS_INFO("sending zero commands: %s", reason.c_str());
   } else if (reason != btr_safety::describe(btr_safety::Reason::error)) {  // errors are logged where they occur
     ROS_WARN("sending zero commands: %s", reason.c_str());
   }
