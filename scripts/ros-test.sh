@@ -77,9 +77,9 @@ fi
 export PATH=/usr/bin:/bin:$PATH
 
 step "ROS 1 packages installed (scripts/ros-deps.sh)" "$logs/ros-deps.log" bash "$repo/scripts/ros-deps.sh"
+export CARGO_BUILD_JOBS=${CARGO_BUILD_JOBS:-2}
 step "btr installed into $prefix (scripts/install.sh)" "$logs/install.log" bash "$repo/scripts/install.sh" "$prefix"
-step "btr command-line tool built" "$logs/cargo.log" cargo build --release --manifest-path "$repo/Cargo.toml" -j 2
-btr_cli=$repo/target/release/btr
+btr_cli=$prefix/bin/btr  # built by install.sh with cargo build --release
 
 # The shared zero-command rules, compiled strictly and run.
 if c++ -std=c++17 -Wall -Wextra -Werror -o "$build/btr_safety_test" "$repo/examples_cpp/common/btr_safety_test.cpp" \

@@ -100,7 +100,7 @@ RecordNode::RecordNode(ros::NodeHandle &nh, ros::NodeHandle &pnh) : updater_(nh,
         res.success = stop(res.message);
         return true;
       });
-  updater_.setHardwareID("btr " + std::string(btr_version()));
+  updater_.setHardwareID("btr " + btr::version());
   updater_.add("recorder", this, &RecordNode::diagnose);
   timer_ = nh.createTimer(ros::Duration(1.0 / rate_), &RecordNode::on_timer, this);
 

@@ -31,7 +31,7 @@ btr::Model load_demo_set(const std::string &path) {
   try {
     return btr::Model::from_file(path);
   } catch (const btr::Error &e) {
-    throw ConfigError("cannot load the demo set ~demos = '" + path + "': " + e.what());
+    throw ConfigError(std::string("cannot load the demo set (~demos): ") + e.what());
   }
 }
 
@@ -75,7 +75,7 @@ ReplayNode::ReplayNode(ros::NodeHandle &nh, ros::NodeHandle &pnh)
   start_srv_ = pnh.advertiseService("start", &ReplayNode::on_start, this);
   stop_srv_ = pnh.advertiseService("stop", &ReplayNode::on_stop, this);
 
-  updater_.setHardwareID("btr " + std::string(btr_version()));
+  updater_.setHardwareID("btr " + btr::version());
   min_rate_ = max_rate_ = rate_;
   step_rate_ = std::make_unique<diagnostic_updater::FrequencyStatus>(
       diagnostic_updater::FrequencyStatusParam(&min_rate_, &max_rate_, 0.2, 10));
@@ -201,7 +201,9 @@ void ReplayNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper &status) {
   status.add("steps", replay_.step_count());
   status.add("end probability", replay_.end_probability());
   status.add("finished", replay_.finished());
-  status.add("most likely demonstration", replay_.most_likely_demo());
+  const auto likely = replay_.most_likely();
+  status.add("most likely demonstration", likely.first);
+  status.add("most likely sample", likely.second);
   status.add("missing readings", missing_readings_);
   status.add("zero commands", zero_commands_);
   status.add("errors", errors_);

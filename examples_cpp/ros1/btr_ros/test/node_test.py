@@ -582,8 +582,8 @@ def test_bad_parameters(env):
     laser = {"type": "laser_sectors", "topic": "scan", "max_range": 3.0,
              "sectors": [{"channel": "s0", "from": -0.5}]}
     cases = [
-        ("missing demo file", {"demos": missing}, ["cannot load the demo set", missing]),
-        ("unparsable demo file", {"demos": garbage}, ["cannot load the demo set", garbage]),
+        ("missing demo file", {"demos": missing}, ["cannot load the demo set (~demos)", missing]),
+        ("unparsable demo file", {"demos": garbage}, ["cannot load the demo set (~demos)", garbage, "line 1"]),
         ("demo set without demonstrations", {"demos": empty}, ["cannot replay", empty]),
         ("no ~demos", {}, ["~demos", "required"]),
         ("negative ~rate", {"demos": case, "rate": -1.0}, ["~rate", "positive"]),
