@@ -96,8 +96,10 @@ class RecordNode {
   bool time_column_;
   TwistMap twist_;
   std::unique_ptr<SensorInputs> inputs_;
-  std::unique_ptr<btr_safety::Monitor> monitor_;  // sources: sensor inputs, then teleop
-  std::vector<double> teleop_;
+  std::unique_ptr<btr_safety::Monitor> monitor_;  // freshness of the sensor inputs
+  double timeout_;
+  std::vector<double> teleop_;                    // latest teleoperation command
+  double teleop_time_ = -1.0;                     // ROS time it arrived, < 0 = none yet
 
   ros::Subscriber teleop_sub_;
   ros::ServiceServer start_srv_, stop_srv_;
@@ -107,7 +109,7 @@ class RecordNode {
   std::ofstream file_;
   std::string path_;        // file being written, "" when not recording
   double started_ = 0.0;    // ROS time of the recording's start
-  std::uint64_t rows_ = 0, skipped_ = 0, recordings_ = 0;
+  std::uint64_t rows_ = 0, skipped_ = 0, idle_ = 0, recordings_ = 0;
   std::string last_path_;
 };
 

@@ -48,17 +48,16 @@ RecordNode::RecordNode(ros::NodeHandle &nh, ros::NodeHandle &pnh) : updater_(nh,
   }
   rate_ = positive_param(pnh, "rate", 10.0);
   step_on_message_ = param<bool>(pnh, "step_on_message", false);
-  const double timeout = positive_param(pnh, "sensor_timeout", 0.5);
+  timeout_ = positive_param(pnh, "sensor_timeout", 0.5);
   twist_ = read_twist_map(pnh, motor_names_);
   inputs_ = std::make_unique<SensorInputs>(nh, pnh, sensor_names_, [this](std::size_t s) { on_input(s); });
-  const std::size_t teleop_source = inputs_->source_count();
-  monitor_ = std::make_unique<btr_safety::Monitor>(timeout, false, teleop_source + 1, now());
-  teleop_.assign(motor_names_.size(), NAN);
+  monitor_ = std::make_unique<btr_safety::Monitor>(timeout_, false, inputs_->source_count(), now());
+  teleop_.assign(motor_names_.size(), 0.0);
 
   const std::string teleop = param<std::string>(pnh, "teleop_input", "teleop");
   if (teleop == "teleop") {
     teleop_sub_ = nh.subscribe<std_msgs::Float64MultiArray>(
-        "teleop", 10, [this, teleop_source](const std_msgs::Float64MultiArray::ConstPtr &msg) {
+        "teleop", 10, [this](const std_msgs::Float64MultiArray::ConstPtr &msg) {
           if (msg->data.size() != teleop_.size()) {
             ROS_WARN_THROTTLE(1.0, "topic '%s': message with %zu values ignored, expected %zu (%s)",
                               teleop_sub_.getTopic().c_str(), msg->data.size(), teleop_.size(),
@@ -66,7 +65,7 @@ RecordNode::RecordNode(ros::NodeHandle &nh, ros::NodeHandle &pnh) : updater_(nh,
             return;
           }
           teleop_ = msg->data;
-          monitor_->sensors_received(now(), teleop_source);
+          teleop_time_ = now();
         });
   } else if (teleop == "cmd_vel") {
     std::vector<std::string> unmapped;
@@ -80,10 +79,10 @@ RecordNode::RecordNode(ros::NodeHandle &nh, ros::NodeHandle &pnh) : updater_(nh,
                         "~twist_angular; unmapped: " + join(unmapped));
     }
     teleop_sub_ = nh.subscribe<geometry_msgs::Twist>(
-        "cmd_vel", 10, [this, teleop_source](const geometry_msgs::Twist::ConstPtr &msg) {
+        "cmd_vel", 10, [this](const geometry_msgs::Twist::ConstPtr &msg) {
           if (twist_.linear >= 0) teleop_[static_cast<std::size_t>(twist_.linear)] = msg->linear.x;
           if (twist_.angular >= 0) teleop_[static_cast<std::size_t>(twist_.angular)] = msg->angular.z;
-          monitor_->sensors_received(now(), teleop_source);
+          teleop_time_ = now();
         });
   } else {
     throw ConfigError("parameter ~teleop_input must be 'teleop' (std_msgs/Float64MultiArray in motor order) or "
@@ -133,10 +132,8 @@ void RecordNode::sample(double t) {
   if (path_.empty()) return;
   if (!monitor_->can_step(t)) {
     const std::size_t s = monitor_->stale_source(t);
-    const std::string input = s < inputs_->source_count() ? inputs_->source_name(s)
-                              : s == inputs_->source_count() ? "topic '" + teleop_sub_.getTopic() + "'"
-                                                             : std::string("an input");
-    ROS_WARN_THROTTLE(2.0, "sample skipped: no recent message on %s", input.c_str());
+    ROS_WARN_THROTTLE(2.0, "sample skipped: no recent message on %s",
+                      s < inputs_->source_count() ? inputs_->source_name(s).c_str() : "a sensor input");
     ++skipped_;
     return;
   }
@@ -148,8 +145,18 @@ void RecordNode::sample(double t) {
       return;
     }
   }
-  for (std::size_t m = 0; m < teleop_.size(); ++m) {
-    if (!std::isfinite(teleop_[m])) {
+  // No recent teleoperation command: nobody drives the robot, so it stands
+  // still; record that rather than leave a gap in the sampling.
+  const bool driven = teleop_time_ >= 0.0 && t - teleop_time_ <= timeout_;
+  if (!driven) {
+    ROS_WARN_THROTTLE(2.0, "no teleoperation command on topic '%s' for %.2g s: recording zero commands",
+                      teleop_sub_.getTopic().c_str(), timeout_);
+    ++idle_;
+  }
+  const std::vector<double> zeros(teleop_.size(), 0.0);
+  const std::vector<double> &motors = driven ? teleop_ : zeros;
+  for (std::size_t m = 0; m < motors.size(); ++m) {
+    if (!std::isfinite(motors[m])) {
       ROS_WARN_THROTTLE(2.0, "sample skipped: motor channel '%s' is not a finite number", motor_names_[m].c_str());
       ++skipped_;
       return;
@@ -162,7 +169,7 @@ void RecordNode::sample(double t) {
     row = stamp;
   }
   for (double v : observation) row += (row.empty() ? "" : ",") + number(v);
-  for (double v : teleop_) row += "," + number(v);
+  for (double v : motors) row += "," + number(v);
   file_ << row << '\n';
   file_.flush();
   if (!file_) {
@@ -212,6 +219,7 @@ bool RecordNode::start(std::string &message) {
   started_ = now();
   rows_ = 0;
   skipped_ = 0;
+  idle_ = 0;
   ++recordings_;
   message = "recording to " + path_;
   ROS_INFO("%s", message.c_str());
@@ -225,7 +233,8 @@ bool RecordNode::stop(std::string &message) {
   }
   file_.close();
   message = "wrote " + std::to_string(rows_) + " samples to " + path_;
-  if (skipped_ > 0) message += " (" + std::to_string(skipped_) + " skipped: inputs stale or invalid)";
+  if (skipped_ > 0) message += "; " + std::to_string(skipped_) + " skipped (sensors stale or invalid)";
+  if (idle_ > 0) message += "; " + std::to_string(idle_) + " without teleoperation (zero command)";
   ROS_INFO("%s", message.c_str());
   if (rows_ < 2) ROS_WARN("%s holds fewer than 2 samples: it is not a usable demonstration", path_.c_str());
   last_path_ = path_;
@@ -245,6 +254,7 @@ void RecordNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper &status) {
   status.add("file", path_.empty() ? last_path_ : path_);
   status.add("samples", rows_);
   status.add("skipped samples", skipped_);
+  status.add("samples without teleoperation", idle_);
   status.add("recordings", recordings_);
 }
 

@@ -416,20 +416,23 @@ def test_record_live(env):
         connected(sensors)
         connected(teleop)
 
-        def feed(seconds):
+        def feed(seconds, driven=True):
             end = time.monotonic() + seconds
             i = 0
             while time.monotonic() < end:
                 k = i % len(demo["sensors"])
-                teleop.publish(array(demo["motors"][k]))
+                if driven:
+                    teleop.publish(array(demo["motors"][k]))
                 sensors.publish(array(demo["sensors"][k]))
                 i += 1
                 time.sleep(0.05)
+            return time.monotonic()
 
         feed(0.5)  # inputs fresh before the recording starts
         res = start()
         t0 = time.monotonic()
-        feed(3.0)
+        t1 = feed(3.0)
+        feed(1.0, driven=False)
         res2 = stop()
         duration = time.monotonic() - t0
         first = os.path.join(out_dir, "run-01.csv")
@@ -442,11 +445,19 @@ def test_record_live(env):
         expected_rows = duration * 10.0
         check("record: %d rows for %.2f s at 10 Hz" % (len(rows), duration), abs(len(rows) - expected_rows) <= 2.5,
               "%d rows, expected about %.1f" % (len(rows), expected_rows))
-        width_ok = all(len(r) == len(names) for r in rows)
         n_s = len(demo["sensors"][0])
-        values_ok = all(list(map(float, r[1:1 + n_s])) in demo["sensors"] and
-                        list(map(float, r[1 + n_s:])) in demo["motors"] for r in rows)
+        zero = [0.0] * len(demo["motors"][0])
+        idle = [i for i, r in enumerate(rows) if list(map(float, r[1 + n_s:])) == zero]
+        driven_rows = rows[:idle[0]] if idle else rows
+        width_ok = all(len(r) == len(names) for r in rows)
+        values_ok = all(list(map(float, r[1:1 + n_s])) in demo["sensors"] for r in rows) and \
+            all(list(map(float, r[1 + n_s:])) in demo["motors"] for r in driven_rows)
         check("record: rows hold the published samples", width_ok and values_ok and rows, "rows %s" % rows[:3])
+        # Teleoperation silent for 1 s: zero commands once it is older than the 0.5 s timeout.
+        idle_expected = (time.monotonic() - t1 - 0.5) * 10.0
+        check("record: %d samples without teleoperation hold zero commands" % len(idle),
+              idle and idle == list(range(idle[0], len(rows))) and abs(len(idle) - idle_expected) <= 2.5,
+              "zero-command rows %s of %d, expected about %.1f at the end" % (idle, len(rows), idle_expected))
         code, text = btr_check(env, env.case_path(case_name), [first], ns)
         check("record: btr check accepts a demo set listing the CSV",
               code == 0 and ("1 (%d samples" % len(rows)) in text, text)
