@@ -7,13 +7,15 @@
 #
 #   bash scripts/ros-test.sh
 # Environment: BTR_SHARED (default: <repo>/../shared, holding golden/),
-#              BTR_ROS_BUILD (default: <repo>/build/ros).
+#              BTR_BUILD (default: <repo>/build; this test works in BTR_BUILD/ros).
 set -uo pipefail
 
-repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-shared=${BTR_SHARED:-$repo/../shared}
-build=${BTR_ROS_BUILD:-$repo/build/ros}
-prefix=$build/prefix
+# shellcheck source=lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+repo=$BTR_ROOT
+shared=$BTR_SHARED
+build=$BTR_BUILD/ros
+prefix=$BTR_BUILD/prefix
 ws=$build/catkin_ws
 logs=$build/logs
 package=$repo/examples_cpp/ros1/btr_ros
@@ -77,7 +79,7 @@ fi
 export PATH=/usr/bin:/bin:$PATH
 
 step "ROS 1 packages installed (scripts/ros-deps.sh)" "$logs/ros-deps.log" bash "$repo/scripts/ros-deps.sh"
-export CARGO_BUILD_JOBS=${CARGO_BUILD_JOBS:-2}
+export CARGO_BUILD_JOBS=${CARGO_BUILD_JOBS:-2}  # a shared 2-core machine
 step "btr installed into $prefix (scripts/install.sh)" "$logs/install.log" bash "$repo/scripts/install.sh" "$prefix"
 btr_cli=$prefix/bin/btr  # built by install.sh with cargo build --release
 
