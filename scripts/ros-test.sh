@@ -34,11 +34,11 @@ summary() {
   exit 0
 }
 
-stop_group() {  # stop_group PID: SIGINT to the process group, SIGKILL if it lingers
+stop_group() {  # stop_group PID SIGNAL SECONDS: SIGNAL to PID (which ends its children), SIGKILL to its group after SECONDS
   local pid=$1
   kill -0 "$pid" 2>/dev/null || return 0
-  kill -INT -- "-$pid" 2>/dev/null
-  for _ in $(seq 50); do
+  kill "-$2" "$pid" 2>/dev/null
+  for _ in $(seq $(($3 * 10))); do
     kill -0 "$pid" 2>/dev/null || break
     sleep 0.1
   done
@@ -48,13 +48,19 @@ stop_group() {  # stop_group PID: SIGINT to the process group, SIGKILL if it lin
 }
 
 cleanup() {
-  [[ -n $tests_pid ]] && stop_group "$tests_pid"
-  [[ -n $roscore_pid ]] && stop_group "$roscore_pid"
+  [[ -n $tests_pid ]] && stop_group "$tests_pid" TERM 30
+  [[ -n $roscore_pid ]] && stop_group "$roscore_pid" INT 10
   tests_pid=""
   roscore_pid=""
 }
 trap cleanup EXIT
-trap 'cleanup; fail "interrupted"; summary' INT TERM
+on_signal() {
+  [[ -n $tests_pid && -f $logs/node_test.log ]] && cat "$logs/node_test.log"
+  cleanup
+  fail "interrupted"
+  summary
+}
+trap on_signal INT TERM
 
 # Fatal setup step: record it, and stop with the summary when it fails.
 step() {  # step NAME LOGFILE COMMAND...

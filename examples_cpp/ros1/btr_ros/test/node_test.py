@@ -15,8 +15,10 @@ import subprocess
 import sys
 import time
 import traceback
+import xmlrpc.client
 
 import rosbag
+import rosgraph
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
@@ -82,7 +84,8 @@ class Process:
 
     live = []
 
-    def __init__(self, argv, log_path, env=None):
+    def __init__(self, argv, log_path, env=None, ros_node=None):
+        self.ros_node = ros_node  # for roslaunch: the node it starts, in a process group of its own
         self.log_path = log_path
         self.log = open(log_path, "w")
         self.proc = subprocess.Popen(argv, stdout=self.log, stderr=subprocess.STDOUT, env=env)
@@ -94,13 +97,28 @@ class Process:
         except subprocess.TimeoutExpired:
             return None
 
+    def node_pid(self):
+        """The pid of self.ros_node, asked from the node itself; None if it is not up."""
+        try:
+            uri = rosgraph.Master("/btr_node_test").lookupNode(self.ros_node)
+            code, _, pid = xmlrpc.client.ServerProxy(uri).getPid("/btr_node_test")
+            return pid if code == 1 else None
+        except Exception:
+            return None
+
     def stop(self, timeout=10.0):
         """SIGINT (roslaunch passes it on to its nodes), then SIGKILL; returns the exit status."""
+        node_pid = self.node_pid() if self.ros_node and self.proc.poll() is None else None
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGINT)
             if self.wait(timeout) is None:
                 self.proc.kill()
                 self.proc.wait()
+        if node_pid is not None:  # roslaunch ended; its node must not outlive it
+            try:
+                os.kill(node_pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
         self.log.close()
         if self in Process.live:
             Process.live.remove(self)
@@ -144,10 +162,10 @@ class Env:
             rospy.set_param("/%s/%s/%s" % (ns, name, key), value)
         return Process([self.node, "__ns:=/" + ns, "__name:=" + name], self.path(tag + ".log"))
 
-    def launch(self, ns, launch_file, largs, tag):
+    def launch(self, ns, launch_file, largs, tag, name="btr"):
         env = dict(os.environ, ROS_NAMESPACE="/" + ns)
         argv = ["roslaunch", "btr_ros", launch_file] + ["%s:=%s" % kv for kv in largs.items()]
-        return Process(argv, self.path(tag + ".log"), env=env)
+        return Process(argv, self.path(tag + ".log"), env=env, ros_node="/%s/%s" % (ns, name))
 
 
 def write_yaml(path, params):
@@ -632,6 +650,13 @@ def main():
     parser.add_argument("--work", required=True, help="scratch directory")
     parser.add_argument("--case", action="append", help="golden case(s) to replay (default case-7, original-test)")
     args = parser.parse_args()
+    # Started in the background by a script, this process may inherit SIGINT
+    # ignored: take both SIGINT and SIGTERM as "stop", so the finally below
+    # ends every node this script started.
+    def interrupted(signum, _frame):
+        raise KeyboardInterrupt("signal %d" % signum)
+    signal.signal(signal.SIGINT, interrupted)
+    signal.signal(signal.SIGTERM, interrupted)
     env = Env(args)
     rospy.init_node("btr_node_test", anonymous=True, disable_signals=True)
     tests = [lambda c=c: test_replay_golden(env, c) for c in (args.case or ["case-7.json", "original-test.json"])]
