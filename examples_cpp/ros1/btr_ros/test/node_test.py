@@ -598,6 +598,29 @@ def test_record_rosbag(env):
 
 
 # --------------------------------------------------------------------------
+# The shipped launch file and configuration: record.launch with its defaults.
+def test_example_config(env):
+    ns = "example"
+    out = env.path("example-{n}.csv")
+    node = env.launch(ns, "record.launch", {"record_path": out}, ns, name="btr_record")
+    try:
+        service(ns, "btr_record", "start")
+        me = "/%s/btr_record" % ns
+        _, subscribers, _ = rosgraph.Master("/btr_node_test").getSystemState()
+        topics = sorted(t for t, nodes in subscribers if me in nodes)
+        want = sorted("/%s/%s" % (ns, t) for t in ("scan", "imu/data", "cmd_vel"))
+        check("example config: record.launch subscribes the lidar, IMU and cmd_vel", topics == want,
+              "subscribed %s, want %s; log:\n%s" % (topics, want, node.output()))
+        sectors = rospy.get_param(me + "/adapters")[0]["sectors"]
+        check("example config: sector angles in deg() are loaded as radians",
+              abs(sectors[0]["from"] + math.pi / 2) < 1e-12 and abs(sectors[4]["to"] - math.pi / 2) < 1e-12,
+              "sectors %s" % sectors)
+        check("example config: no warning at start", "WARN" not in node.output(), node.output())
+    finally:
+        node.stop()
+
+
+# --------------------------------------------------------------------------
 # Bad parameters and bad demo sets: non-zero exit with a message naming the problem.
 def test_bad_parameters(env):
     case = env.case_path("case-7.json")
@@ -666,6 +689,7 @@ def main():
               lambda: test_library_error(env),
               lambda: test_record_live(env),
               lambda: test_record_rosbag(env),
+              lambda: test_example_config(env),
               lambda: test_bad_parameters(env)]
     try:
         for test in tests:
