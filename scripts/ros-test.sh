@@ -111,6 +111,16 @@ else
   fail "btr_node does not link $prefix/lib/libbtr.so: $(ldd "$node" | grep btr)"
 fi
 
+# catkin_make install: the node (finding libbtr.so through its RUNPATH), launch files and config.
+if catkin_make -C "$ws" install -j2 -DPYTHON_EXECUTABLE=/usr/bin/python3 >"$logs/catkin_install.log" 2>&1 &&
+  readelf -d "$ws/install/lib/btr_ros/btr_node" | grep -q "RUNPATH.*$prefix/lib" &&
+  [[ -f $ws/install/share/btr_ros/launch/replay.launch && -f $ws/install/share/btr_ros/launch/record.launch &&
+    -f $ws/install/share/btr_ros/config/example.yaml ]]; then
+  pass "catkin_make install: btr_node, launch files and config installed"
+else
+  fail "catkin_make install (see $logs/catkin_install.log)"
+fi
+
 set +u
 # shellcheck disable=SC1091
 source "$ws/devel/setup.bash"
