@@ -43,6 +43,7 @@ class ReplayNode {
   void on_input(std::size_t source);
   void on_timer(const ros::TimerEvent &);
   void cycle(double now);  // step when allowed, then publish command or zeros
+  std::string zero_reason(double now) const;  // why the output must be zero, "" = it need not
   void publish(const std::vector<double> &command);
   void publish_finished(bool finished);
   void note_reason(const std::string &reason);

@@ -39,7 +39,9 @@ TwistMap read_twist_map(const ros::NodeHandle &pnh, const std::vector<std::strin
   TwistMap map;
   const std::string linear = param<std::string>(pnh, "twist_linear", "");
   const std::string angular = param<std::string>(pnh, "twist_angular", "");
-  if (!linear.empty()) map.linear = static_cast<long>(channel_index(motor_names, linear, "parameter ~twist_linear", "motor"));
+  if (!linear.empty()) {
+    map.linear = static_cast<long>(channel_index(motor_names, linear, "parameter ~twist_linear", "motor"));
+  }
   if (!angular.empty()) {
     map.angular = static_cast<long>(channel_index(motor_names, angular, "parameter ~twist_angular", "motor"));
   }
@@ -101,11 +103,8 @@ void ReplayNode::on_timer(const ros::TimerEvent &) {
   const double t = now();
   if (!step_on_message_) {
     cycle(t);
-  } else if (!running_) {
-    note_reason("stopped by ~stop");
-    publish(zeros_);
-  } else if (monitor_->zero_reason(t) == btr_safety::Reason::stale) {
-    note_reason(btr_safety::describe(btr_safety::Reason::stale));
+  } else if (!running_ || monitor_->zero_reason(t) == btr_safety::Reason::stale) {
+    note_reason(zero_reason(t));
     publish(zeros_);
   }
   updater_.update();
@@ -131,17 +130,19 @@ void ReplayNode::cycle(double t) {
       last_error_ = e.what();
     }
   }
-  const btr_safety::Reason r = monitor_->zero_reason(t);
-  std::string reason;
-  if (!running_) {
-    reason = "stopped by ~stop";
-  } else if (r == btr_safety::Reason::stale) {
-    reason = std::string("sensors stale: ") + inputs_->source_name(monitor_->stale_source(t));
-  } else if (r != btr_safety::Reason::none) {
-    reason = btr_safety::describe(r);
-  }
+  const std::string reason = zero_reason(t);
   note_reason(reason);
   publish(reason.empty() ? command_ : zeros_);
+}
+
+std::string ReplayNode::zero_reason(double t) const {
+  if (!running_) return "paused by ~stop";
+  const btr_safety::Reason r = monitor_->zero_reason(t);
+  if (r == btr_safety::Reason::none) return "";
+  if (r == btr_safety::Reason::stale) {
+    return std::string("sensors stale: ") + inputs_->source_name(monitor_->stale_source(t));
+  }
+  return btr_safety::describe(r);
 }
 
 void ReplayNode::note_reason(const std::string &reason) {
@@ -152,7 +153,7 @@ void ReplayNode::note_reason(const std::string &reason) {
     ROS_INFO("replay finished after %llu steps: sending zero commands",
              static_cast<unsigned long long>(replay_.step_count()));
   } else if (reason == "shutting down" || reason == btr_safety::describe(btr_safety::Reason::no_data) ||
-             !running_) {
+             !running_) {  // expected: no warning
     ROS_INFO("sending zero commands: %s", reason.c_str());
   } else if (reason != btr_safety::describe(btr_safety::Reason::error)) {  // errors are logged where they occur
     ROS_WARN("sending zero commands: %s", reason.c_str());
@@ -187,15 +188,11 @@ void ReplayNode::publish_finished(bool finished) {
 
 void ReplayNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper &status) {
   using diagnostic_msgs::DiagnosticStatus;
-  if (reason_.empty()) {
-    status.summary(DiagnosticStatus::OK, "replaying");
-  } else if (reason_ == btr_safety::describe(btr_safety::Reason::error)) {
-    status.summary(DiagnosticStatus::ERROR, "zero commands: " + reason_);
-  } else if (reason_ == btr_safety::describe(btr_safety::Reason::finished) || !running_) {
-    status.summary(DiagnosticStatus::OK, "zero commands: " + reason_);
-  } else {
-    status.summary(DiagnosticStatus::WARN, "zero commands: " + reason_);
-  }
+  const btr_safety::Reason r = monitor_->zero_reason(now());
+  unsigned char level = DiagnosticStatus::OK;
+  if (running_ && r == btr_safety::Reason::error) level = DiagnosticStatus::ERROR;
+  if (running_ && (r == btr_safety::Reason::stale || r == btr_safety::Reason::no_data)) level = DiagnosticStatus::WARN;
+  status.summary(level, reason_.empty() ? "replaying" : "zero commands: " + reason_);
   status.add("demo set", demos_path_);
   status.add("demonstrations", replay_.demo_count());
   status.add("steps", replay_.step_count());
@@ -235,7 +232,7 @@ bool ReplayNode::on_start(std_srvs::Trigger::Request &, std_srvs::Trigger::Respo
 
 bool ReplayNode::on_stop(std_srvs::Trigger::Request &, std_srvs::Trigger::Response &res) {
   running_ = false;
-  note_reason("stopped by ~stop");
+  note_reason(zero_reason(now()));
   publish(zeros_);
   res.success = true;
   res.message = "replay paused, sending zero commands";

@@ -387,6 +387,25 @@ def test_library_error(env):
         logged = "replay step failed" in node.output()
         check("library error: zero command, error logged, next step replays", got_zero and logged and recovered,
               "zero: %s, logged: %s, recovered: %s" % (got_zero, logged, recovered))
+
+        # ~stop pauses (zero commands), ~start resumes.
+        stop, start = service(ns, "btr", "stop"), service(ns, "btr", "start")
+        paused = stop().success
+        base = commands.count()
+        for _ in range(3):
+            pub.publish(array(obs))
+            time.sleep(0.05)
+        wait_until(lambda: commands.count() >= base + 3, 5.0)
+        zeros_while_paused = commands.count() >= base + 3 and \
+            all(all(v == 0.0 for v in m.data) for _, m in commands.items[base:])
+        resumed = start().success
+        base = commands.count()
+        pub.publish(array(obs))
+        wait_until(lambda: commands.count() > base, 5.0)
+        moving_again = commands.count() > base and any(v != 0.0 for v in commands.items[base][1].data)
+        check("~stop pauses with zero commands, ~start resumes", paused and zeros_while_paused and resumed
+              and moving_again, "paused %s, zeros %s, resumed %s, moving %s"
+              % (paused, zeros_while_paused, resumed, moving_again))
     finally:
         node.stop()
         commands.close()
