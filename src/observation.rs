@@ -80,6 +80,21 @@ impl Scaled {
     }
 }
 
+/// Runs `f` compiled with AVX2 and FMA (the caller checked the processor has them).
+fn with_fma(f: impl FnOnce()) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn fma(f: impl FnOnce()) {
+            f()
+        }
+        // SAFETY: only called when `simd()` found AVX2 and FMA.
+        unsafe { fma(f) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    f()
+}
+
 /// Scratch arrays of [`SensorModel::multiply`], each at least as long as the demonstration.
 pub struct Buffers<'a> {
     /// Scratch: erf values, then factors.
@@ -278,6 +293,29 @@ impl SensorModel {
     /// segments it bounds; the rare cases (degenerate segments, factors outside the
     /// range of plain arithmetic, weights other than 1) are fixed up afterwards.
     pub fn multiply(&self, recorded: &[f64], z: f64, degenerate: &[u32], buffers: Buffers<'_>) {
+        let run = |fused: bool| {
+            if fused {
+                self.multiply_with::<true>(recorded, z, degenerate, buffers)
+            } else {
+                self.multiply_with::<false>(recorded, z, degenerate, buffers)
+            }
+        };
+        match crate::special::simd() {
+            crate::special::Simd::Portable => run(false),
+            _ => with_fma(|| run(true)),
+        }
+    }
+
+    /// [`SensorModel::multiply`] inlined into the caller, `FUSED` choosing fused
+    /// multiply-adds in erf (the caller must be compiled with FMA when it is true).
+    #[inline(always)]
+    pub(crate) fn multiply_with<const FUSED: bool>(
+        &self,
+        recorded: &[f64],
+        z: f64,
+        degenerate: &[u32],
+        buffers: Buffers<'_>,
+    ) {
         let n = recorded.len();
         debug_assert!(n >= 2);
         let Buffers {
@@ -297,7 +335,7 @@ impl SensorModel {
         }
         let k = match self.model {
             ObservationModel::Gaussian => {
-                crate::special::erf_in_place(g);
+                crate::special::erf_slice::<FUSED>(g);
                 0.25 / self.scale
             }
             ObservationModel::Cauchy => {

@@ -596,6 +596,24 @@ impl Block {
     /// Pass 1 for every demonstration of the block: like_i(t) (SPEC §6) relative to a
     /// power of two into `relative`, and Σ_c p(i, c) · like_i(c / C_r) into `sum`.
     fn observe(&mut self, store: &DemoStore, setup: &Setup, reading: &[Option<f64>]) {
+        fn run<const FUSED: bool>(
+            b: &mut Block,
+            store: &DemoStore,
+            setup: &Setup,
+            reading: &[Option<f64>],
+        ) {
+            b.observe_with::<FUSED>(store, setup, reading)
+        }
+        crate::special::with_simd!(run, self, store, setup, reading)
+    }
+
+    #[inline(always)]
+    fn observe_with<const FUSED: bool>(
+        &mut self,
+        store: &DemoStore,
+        setup: &Setup,
+        reading: &[Option<f64>],
+    ) {
         let cr = setup.params.oversampling;
         let ns = setup.sensors.len();
         for j in 0..self.demos.len() {
@@ -619,7 +637,7 @@ impl Block {
                     mantissa,
                     exponent,
                 };
-                sensor.multiply(store.sensor(i, k), z, degenerate, buffers);
+                sensor.multiply_with::<FUSED>(store.sensor(i, k), z, degenerate, buffers);
             }
             let cells = &self.cells[self.cell_start[j]..self.cell_start[j + 1]];
             let relative = &mut self.relative[self.sample_start[j]..self.sample_start[j + 1]];
@@ -643,6 +661,20 @@ impl Block {
     /// Pass 2: p ← p · like · factor for every cell; mass, end mass and Σ p·v per
     /// demonstration (SPEC §7 steps 1–3); then the prediction (step 4) if asked.
     fn normalise(&mut self, store: &DemoStore, setup: &Setup, then_predict: bool) {
+        // FUSED is unused here: the pass has no multiply-adds to fuse, only wider vectors.
+        fn run<const FUSED: bool>(
+            b: &mut Block,
+            store: &DemoStore,
+            setup: &Setup,
+            then_predict: bool,
+        ) {
+            b.normalise_with(store, setup, then_predict)
+        }
+        crate::special::with_simd!(run, self, store, setup, then_predict)
+    }
+
+    #[inline(always)]
+    fn normalise_with(&mut self, store: &DemoStore, setup: &Setup, then_predict: bool) {
         let params = &setup.params;
         let cr = params.oversampling;
         let m = store.motor_count;

@@ -4,10 +4,10 @@
 //!
 //! erf(x) for |x| < 1 is x·P_A(2x² − 1); for 1 ≤ |x| < 6 it is 1 − e^{−x²}·P_B(t) with
 //! P_B fitting erfcx on [1, 2.5] and [2.5, 6]; beyond, ±1 (erfc(6) < 2^−55). The
-//! polynomials are degree-18 Chebyshev interpolants (monomial form in t ∈ [−1, 1]);
+//! polynomials are degree-16 Chebyshev interpolants (monomial form in t ∈ [−1, 1]);
 //! the absolute error is about one unit in the last place, as a libm erf.
 
-const A: [f64; 19] = [
+const A: [f64; 17] = [
     0.9654687386698673,
     -0.1405360890227171,
     0.019852496688983708,
@@ -15,60 +15,54 @@ const A: [f64; 19] = [
     0.0002175171560415978,
     -1.7537169441491903e-05,
     1.2233827383720688e-06,
-    -7.511569160771804e-08,
-    4.115800541481909e-09,
-    -2.0352493691326077e-10,
-    9.167689121058808e-12,
-    -3.7911229980247085e-13,
-    1.448830067131472e-14,
-    -5.146101366355255e-16,
-    1.707233598813928e-17,
-    -5.312932221165996e-19,
-    1.5569028694917454e-20,
-    -4.324073100428106e-22,
-    1.1342617354652484e-23,
+    -7.511569160771852e-08,
+    4.115800541481921e-09,
+    -2.0352493691168155e-10,
+    9.167689121017383e-12,
+    -3.791123027886844e-13,
+    1.4488300749647308e-14,
+    -5.146069206724435e-16,
+    1.7072251628996824e-17,
+    -5.331309355077067e-19,
+    1.5617234398906542e-20,
 ];
-const B1: [f64; 19] = [
+const B1: [f64; 17] = [
     0.2849722347374364,
-    -0.09823225913586393,
-    0.031367041923986594,
-    -0.009390935492459373,
-    0.0026591791241936573,
-    -0.0007168914456252124,
-    0.00018495607833968411,
-    -4.5856167052362756e-05,
-    1.0962893607629422e-05,
-    -2.5345110647073046e-06,
-    5.680167343563448e-07,
-    -1.236598236632184e-07,
-    2.6200160920446488e-08,
-    -5.4141292740262066e-09,
-    1.0913862125386419e-09,
-    -2.1212376757225127e-10,
-    4.093847922889574e-11,
-    -9.189420172081477e-12,
-    1.691370878456324e-12,
+    -0.09823225913586156,
+    0.03136704192398616,
+    -0.009390935492573131,
+    0.0026591791242145998,
+    -0.0007168914440304803,
+    0.00018495607804611632,
+    -4.58561770872284e-05,
+    1.0962895454835647e-05,
+    -2.5344775849952646e-06,
+    5.6801057165092e-07,
+    -1.237231790892047e-07,
+    2.6211822611739873e-08,
+    -5.345855677247112e-09,
+    1.0788195417952996e-09,
+    -2.511594022852881e-10,
+    4.812336367757775e-11,
 ];
-const B2: [f64; 19] = [
+const B2: [f64; 17] = [
     0.12934527478598792,
-    -0.05065257997558998,
-    0.019391340463739106,
-    -0.0072669543166608746,
-    0.0026690037168546486,
-    -0.0009617329943690538,
-    0.0003403116175739242,
-    -0.0001183540692437326,
-    4.048624541815416e-05,
-    -1.3632246843805208e-05,
-    4.5207167905676e-06,
-    -1.476177437211989e-06,
-    4.757207180019287e-07,
-    -1.5312337863738423e-07,
-    4.800033821552839e-08,
-    -1.3135483422807304e-08,
-    4.044217888551993e-09,
-    -2.091295143503896e-09,
-    6.19202332443258e-10,
+    -0.05065257997505813,
+    0.019391340463581565,
+    -0.007266954342301149,
+    0.002669003724448917,
+    -0.0009617326341446026,
+    0.0003403115108888953,
+    -0.00011835634003887862,
+    4.048691790079699e-05,
+    -1.3624659296851946e-05,
+    4.5184699008630915e-06,
+    -1.490554096698809e-06,
+    4.799778685654124e-07,
+    -1.376136771444552e-07,
+    4.340785233372781e-08,
+    -2.2011655755558453e-08,
+    6.672401239787541e-09,
 ];
 
 /// a·b + c: fused (one rounding) where the processor has FMA, else two roundings.
@@ -160,31 +154,70 @@ fn erf_with<const FUSED: bool>(x: f64) -> f64 {
     }
 }
 
-fn erf_portable(values: &mut [f64]) {
+/// erf of every value, inlined into the caller's instruction set.
+#[inline(always)]
+pub(crate) fn erf_slice<const FUSED: bool>(values: &mut [f64]) {
     for v in values {
-        *v = erf(*v);
+        *v = erf_with::<FUSED>(*v);
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn erf_avx2_fma(values: &mut [f64]) {
-    for v in values {
-        *v = erf_with::<true>(*v);
-    }
+/// The widest vector instructions this processor offers for the hot loops.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    /// AVX-512F with FMA (8 lanes of f64).
+    Avx512,
+    /// AVX2 with FMA (4 lanes).
+    Avx2,
+    /// The baseline of the target (SSE2 on x86-64), no fused multiply-add.
+    Portable,
 }
 
-/// Replaces every value by its erf, with AVX2 and FMA where the processor has them.
-/// (Fused multiply-adds round once instead of twice: the two variants may differ in
-/// the last place; one machine always takes the same one.)
-pub fn erf_in_place(values: &mut [f64]) {
+/// Detects [`Simd`] (the processor's answer is cached by the standard library).
+#[inline]
+pub fn simd() -> Simd {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-        // SAFETY: the processor supports AVX2 and FMA, checked just above.
-        unsafe { erf_avx2_fma(values) };
-        return;
+    {
+        if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("fma") {
+            return Simd::Avx512;
+        }
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            return Simd::Avx2;
+        }
     }
-    erf_portable(values);
+    Simd::Portable
+}
+
+/// Runs `$body` (an expression using the const generic `FUSED` through `$generic`)
+/// compiled for the widest instruction set the processor has. The results of the
+/// AVX-512 and AVX2 variants are identical (same fused operations, lane-wise); the
+/// portable one rounds each multiply-add twice.
+macro_rules! with_simd {
+    ($generic:ident, $($arg:expr),*) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx512f,avx2,fma")]
+            unsafe fn avx512<F: FnOnce()>(f: F) { f() }
+            #[target_feature(enable = "avx2,fma")]
+            unsafe fn avx2<F: FnOnce()>(f: F) { f() }
+            match $crate::special::simd() {
+                // SAFETY: the processor has these features (checked by `simd`).
+                $crate::special::Simd::Avx512 => unsafe { avx512(|| $generic::<true>($($arg),*)) },
+                $crate::special::Simd::Avx2 => unsafe { avx2(|| $generic::<true>($($arg),*)) },
+                $crate::special::Simd::Portable => $generic::<false>($($arg),*),
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            $generic::<false>($($arg),*)
+        }
+    }};
+}
+pub(crate) use with_simd;
+
+/// Replaces every value by its erf, with the widest vector instructions available.
+pub fn erf_in_place(values: &mut [f64]) {
+    with_simd!(erf_slice, values)
 }
 
 #[cfg(test)]

@@ -78,6 +78,7 @@ impl TimeWindow {
     /// Prediction inside one demonstration (SPEC §4): cell c sends p·w[j] to cell
     /// min(c + j, n − 1), so mass that would pass the end piles up in the last cell.
     /// `scratch` must be at least as long as `cells`.
+    #[inline(always)]
     pub fn predict(&self, cells: &mut [f64], scratch: &mut [f64]) {
         let n = cells.len();
         let last = n - 1;
