@@ -1,0 +1,334 @@
+// btr-lcm-record - records a demonstration from LCM traffic as a demo CSV.
+//
+// Live: subscribes to the robot's btr.sensors_t channel and to the teleop
+// btr.command_t channel and, at a fixed rate, writes one sample pairing the
+// latest sensors with the latest command.
+// Offline (--log): reads an LCM log file written by lcm-logger and writes one
+// sample per sensors event, paired with the latest command event before it.
+// The CSV columns are named after the channels of the demo set (--demos).
+#include <getopt.h>
+#include <lcm/lcm-cpp.hpp>
+#include <sys/stat.h>
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "btr/command_t.hpp"
+#include "btr/sensors_t.hpp"
+#include "cli.hpp"
+#include "demo_csv.hpp"
+
+namespace {
+
+const char *const usage_text =
+    "usage: btr-lcm-record --demos DEMOS.json --output OUT.csv [--sensors CHANNEL] [--command CHANNEL]\n"
+    "                      [--rate HZ] [--duration SECONDS] [--timeout SECONDS] [--url URL]\n"
+    "       btr-lcm-record --log FILE --demos DEMOS.json --output OUT.csv [--sensors CHANNEL]\n"
+    "                      [--command CHANNEL]\n"
+    "\n"
+    "  --demos DEMOS.json  demo set whose channel names head the CSV columns (its\n"
+    "                      demonstrations are not loaded)\n"
+    "  --output OUT.csv    demo CSV to write\n"
+    "  --sensors CHANNEL   btr.sensors_t channel (default SENSORS)\n"
+    "  --command CHANNEL   teleop btr.command_t channel (default COMMAND)\n"
+    "  --log FILE          convert an lcm-logger log file instead of listening live\n"
+    "live recording only:\n"
+    "  --rate HZ           sampling rate (default 10)\n"
+    "  --duration SECONDS  stop after this long (default: until SIGINT or SIGTERM)\n"
+    "  --timeout SECONDS   no sample while the sensors are older than this (default 0.5)\n"
+    "  --url URL           LCM provider URL (default: LCM_DEFAULT_URL or liblcm's default)\n";
+
+struct Options {
+  std::string demos;
+  std::string output;
+  std::string sensors = "SENSORS";
+  std::string command = "COMMAND";
+  std::string log;
+  std::string url;
+  double rate = 10.0;
+  double duration = 0.0;  // 0: until a stop signal
+  double timeout = 0.5;
+  bool live_only_option = false;
+};
+
+Options parse_options(int argc, char **argv) {
+  enum { demos = 1, output, sensors, command, log, rate, duration, timeout, url, help };
+  const option long_options[] = {
+      {"demos", required_argument, nullptr, demos},       {"output", required_argument, nullptr, output},
+      {"sensors", required_argument, nullptr, sensors},   {"command", required_argument, nullptr, command},
+      {"log", required_argument, nullptr, log},           {"rate", required_argument, nullptr, rate},
+      {"duration", required_argument, nullptr, duration}, {"timeout", required_argument, nullptr, timeout},
+      {"url", required_argument, nullptr, url},           {"help", no_argument, nullptr, help},
+      {nullptr, 0, nullptr, 0}};
+  Options o;
+  opterr = 0;
+  int c;
+  while ((c = getopt_long(argc, argv, ":", long_options, nullptr)) != -1) {
+    switch (c) {
+      case demos: o.demos = optarg; break;
+      case output: o.output = optarg; break;
+      case sensors: o.sensors = btr_lcm::channel_name("sensors", optarg); break;
+      case command: o.command = btr_lcm::channel_name("command", optarg); break;
+      case log: o.log = optarg; break;
+      case rate: o.rate = btr_lcm::positive_number("rate", optarg); o.live_only_option = true; break;
+      case duration: o.duration = btr_lcm::positive_number("duration", optarg); o.live_only_option = true; break;
+      case timeout: o.timeout = btr_lcm::positive_number("timeout", optarg); o.live_only_option = true; break;
+      case url: o.url = optarg; o.live_only_option = true; break;
+      case help: std::cout << usage_text; std::exit(0);
+      case ':': throw btr_lcm::UsageError(std::string(argv[optind - 1]) + " needs a value");
+      default: throw btr_lcm::UsageError(std::string("unknown option ") + argv[optind - 1]);
+    }
+  }
+  if (optind < argc) throw btr_lcm::UsageError(std::string("unexpected argument '") + argv[optind] + "'");
+  if (o.demos.empty()) throw btr_lcm::UsageError("--demos DEMOS.json is required");
+  if (o.output.empty()) throw btr_lcm::UsageError("--output OUT.csv is required");
+  if (!o.log.empty() && o.live_only_option) {
+    throw btr_lcm::UsageError("--rate, --duration, --timeout and --url apply to live recording, not to --log");
+  }
+  return o;
+}
+
+// Checks that a decoded message has one value per channel.
+void check_width(const std::vector<double> &values, std::size_t channels, const char *type,
+                 const std::string &channel, const std::string &where) {
+  if (values.size() != channels) {
+    throw std::runtime_error(where + ": " + type + " on " + channel + " has " + std::to_string(values.size()) +
+                             " values, the demo set has " + std::to_string(channels) + " such channels");
+  }
+}
+
+bool all_finite(const std::vector<double> &values) {
+  for (double v : values) {
+    if (!std::isfinite(v)) return false;
+  }
+  return true;
+}
+
+// Counts of what did not become a sample, reported at the end.
+struct Skipped {
+  std::size_t before_command = 0;  // sensors before any command
+  std::size_t not_finite = 0;      // a missing (NaN) or infinite value
+  std::size_t stale = 0;           // live: sensors older than --timeout
+
+  std::string describe() const {
+    std::string out;
+    auto add = [&out](std::size_t n, const char *what) {
+      if (n == 0) return;
+      out += (out.empty() ? "; skipped " : ", ") + std::to_string(n) + " " + what;
+    };
+    add(before_command, "samples before the first command");
+    add(not_finite, "samples with missing or infinite values");
+    add(stale, "ticks with stale sensors");
+    return out;
+  }
+};
+
+// ---- offline: an lcm-logger log file ------------------------------------
+
+// Size on disk of one event of the LCM log format: sync word, event number,
+// timestamp, channel length and data length, then channel and data.
+long event_bytes(const lcm::LogEvent &event) {
+  return 4 + 8 + 8 + 4 + 4 + static_cast<long>(event.channel.size()) + event.datalen;
+}
+
+struct Sample {
+  std::int64_t utime;
+  std::vector<double> sensors;
+  std::vector<double> motors;
+};
+
+int convert_log(const Options &o, const btr_lcm::ChannelNames &names) {
+  struct stat info {};
+  if (stat(o.log.c_str(), &info) != 0) {
+    throw std::runtime_error(o.log + ": cannot open LCM log: " + std::strerror(errno));
+  }
+  lcm::LogFile log(o.log, "r");
+  if (!log.good()) throw std::runtime_error(o.log + ": cannot open LCM log: " + std::strerror(errno));
+
+  std::vector<Sample> samples;
+  std::optional<std::vector<double>> command;
+  Skipped skipped;
+  std::size_t events = 0, sensors_events = 0, command_events = 0;
+  long end_of_events = 0;  // byte offset just past the last complete event
+  while (const lcm::LogEvent *event = log.readNextEvent()) {
+    const long position = std::ftell(log.getFilePtr());
+    if (position != end_of_events + event_bytes(*event)) {
+      throw std::runtime_error(o.log + ": damaged LCM log: unreadable bytes after byte " +
+                               std::to_string(end_of_events) + " (before event " + std::to_string(events) + ")");
+    }
+    end_of_events = position;
+    const std::string where = o.log + ": event " + std::to_string(events) + " (byte " +
+                              std::to_string(position - event_bytes(*event)) + ")";
+    ++events;
+    if (event->channel == o.command) {
+      btr::command_t msg;
+      if (msg.decode(event->data, 0, event->datalen) < 0) {
+        throw std::runtime_error(where + ": the message on " + o.command + " is not a btr.command_t");
+      }
+      check_width(msg.values, names.motors.size(), "btr.command_t", o.command, where);
+      command = msg.values;
+      ++command_events;
+    } else if (event->channel == o.sensors) {
+      btr::sensors_t msg;
+      if (msg.decode(event->data, 0, event->datalen) < 0) {
+        throw std::runtime_error(where + ": the message on " + o.sensors + " is not a btr.sensors_t");
+      }
+      check_width(msg.values, names.sensors.size(), "btr.sensors_t", o.sensors, where);
+      ++sensors_events;
+      if (!command) {
+        ++skipped.before_command;
+      } else if (!all_finite(msg.values) || !all_finite(*command)) {
+        ++skipped.not_finite;
+      } else {
+        samples.push_back({msg.utime, msg.values, *command});
+      }
+    }
+  }
+  if (end_of_events != info.st_size) {
+    if (events == 0) {
+      throw std::runtime_error(o.log + ": not an LCM log file (no complete LCM event in its " +
+                               std::to_string(info.st_size) + " bytes)");
+    }
+    throw std::runtime_error(o.log + ": truncated or damaged LCM log: " + std::to_string(events) +
+                             " complete events end at byte " + std::to_string(end_of_events) + " of " +
+                             std::to_string(info.st_size));
+  }
+  if (samples.size() < 2) {
+    throw std::runtime_error(o.log + ": " + std::to_string(samples.size()) + " samples from " +
+                             std::to_string(sensors_events) + " events on " + o.sensors + " and " +
+                             std::to_string(command_events) + " on " + o.command +
+                             "; a demonstration needs at least 2" + skipped.describe());
+  }
+
+  btr_lcm::DemoCsv csv(o.output, names);
+  for (const Sample &s : samples) csv.add(s.utime, s.sensors, s.motors);
+  csv.close();
+  std::cerr << "btr-lcm-record: wrote " << csv.samples() << " samples from " << events << " log events to "
+            << o.output << skipped.describe() << "\n";
+  return 0;
+}
+
+// ---- live ----------------------------------------------------------------
+
+class Recorder {
+ public:
+  Recorder(const Options &o, const btr_lcm::ChannelNames &names) : o_(o), names_(names), csv_(o.output, names) {}
+
+  // Handlers run inside liblcm's C code: they note errors instead of throwing.
+  void on_sensors(const lcm::ReceiveBuffer *, const std::string &, const btr::sensors_t *msg) {
+    if (!width_ok(msg->values, names_.sensors.size(), "btr.sensors_t", o_.sensors)) return;
+    sensors_ = msg->values;
+    sensors_utime_ = msg->utime;
+    sensors_time_ = btr_lcm::monotonic_seconds();
+  }
+
+  void on_command(const lcm::ReceiveBuffer *, const std::string &, const btr::command_t *msg) {
+    if (!width_ok(msg->values, names_.motors.size(), "btr.command_t", o_.command)) return;
+    command_ = msg->values;
+  }
+
+  // The first message that did not fit the demo set, if any.
+  const std::string &error() const { return error_; }
+
+  // One sampling tick.
+  void sample(double now) {
+    if (!sensors_) return;
+    if (now - sensors_time_ > o_.timeout) {
+      ++skipped_.stale;
+    } else if (!command_) {
+      ++skipped_.before_command;
+    } else if (!all_finite(*sensors_) || !all_finite(*command_)) {
+      ++skipped_.not_finite;
+    } else {
+      csv_.add(sensors_utime_, *sensors_, *command_);
+    }
+  }
+
+  bool width_ok(const std::vector<double> &values, std::size_t channels, const char *type,
+                const std::string &channel) {
+    try {
+      check_width(values, channels, type, channel, "live recording");
+      return true;
+    } catch (const std::runtime_error &e) {
+      if (error_.empty()) error_ = e.what();
+      return false;
+    }
+  }
+
+  int finish() {
+    csv_.close();
+    std::cerr << "btr-lcm-record: wrote " << csv_.samples() << " samples to " << o_.output << skipped_.describe()
+              << "\n";
+    if (csv_.samples() < 2) {
+      std::cerr << "btr-lcm-record: a demonstration needs at least 2 samples; is anything publishing on "
+                << o_.sensors << " and " << o_.command << "?\n";
+      return 1;
+    }
+    return 0;
+  }
+
+ private:
+  const Options &o_;
+  const btr_lcm::ChannelNames &names_;
+  btr_lcm::DemoCsv csv_;
+  std::optional<std::vector<double>> sensors_, command_;
+  std::int64_t sensors_utime_ = 0;
+  double sensors_time_ = 0.0;
+  Skipped skipped_;
+  std::string error_;
+};
+
+int record_live(const Options &o, const btr_lcm::ChannelNames &names) {
+  lcm::LCM lcm(o.url);
+  if (!lcm.good()) {
+    throw std::runtime_error("cannot open LCM (url '" + (o.url.empty() ? "default" : o.url) +
+                             "'); is there a multicast route (224.0.0.0/4)?");
+  }
+  Recorder recorder(o, names);
+  lcm.subscribe(o.sensors, &Recorder::on_sensors, &recorder);
+  lcm.subscribe(o.command, &Recorder::on_command, &recorder);
+  btr_lcm::install_stop_handlers();
+  std::cerr << "btr-lcm-record: recording " << o.sensors << " and " << o.command << " at " << o.rate
+            << " Hz to " << o.output << "\n";
+
+  const double period = 1.0 / o.rate;
+  const double start = btr_lcm::monotonic_seconds();
+  double next_tick = start + period;
+  while (!btr_lcm::stop_requested) {
+    const double now = btr_lcm::monotonic_seconds();
+    if (o.duration > 0.0 && now - start >= o.duration) break;
+    if (now >= next_tick) {
+      recorder.sample(now);
+      next_tick += period;
+      if (next_tick < now) next_tick = now + period;  // fell behind: do not catch up in a burst
+      continue;
+    }
+    const int wait_ms = std::max(1, static_cast<int>((next_tick - now) * 1000.0));
+    if (lcm.handleTimeout(wait_ms) < 0) throw std::runtime_error("LCM receive failed");
+    if (!recorder.error().empty()) {
+      recorder.finish();
+      throw std::runtime_error(recorder.error());
+    }
+  }
+  return recorder.finish();
+}
+
+}  // namespace
+
+int main(int argc, char **argv) {
+  try {
+    const Options options = parse_options(argc, argv);
+    const btr_lcm::ChannelNames names = btr_lcm::demo_set_channels(options.demos);
+    return options.log.empty() ? record_live(options, names) : convert_log(options, names);
+  } catch (const btr_lcm::UsageError &e) {
+    std::cerr << "btr-lcm-record: " << e.what() << "\n\n" << usage_text;
+    return 2;
+  } catch (const std::exception &e) {
+    std::cerr << "btr-lcm-record: " << e.what() << "\n";
+    return 1;
+  }
+}

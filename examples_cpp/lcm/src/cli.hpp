@@ -1,0 +1,97 @@
+// cli.hpp - small pieces shared by the btr LCM programs: command-line values,
+// clocks, stop signals and the channel names of a demo set.
+#pragma once
+
+#include <btr/btr.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace btr_lcm {
+
+// A wrong command line: reported with the usage text, exit status 2.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Parses the value of option `name` as a finite number > 0.
+inline double positive_number(const char *name, const char *text) {
+  errno = 0;
+  char *end = nullptr;
+  const double value = std::strtod(text, &end);
+  if (end == text || *end != '\0' || errno == ERANGE || !std::isfinite(value) || !(value > 0.0)) {
+    throw UsageError(std::string("--") + name + " needs a positive number, got '" + text + "'");
+  }
+  return value;
+}
+
+// Parses the value of option `name` as a non-empty channel name.
+inline std::string channel_name(const char *name, const char *text) {
+  if (text[0] == '\0') throw UsageError(std::string("--") + name + " needs a channel name");
+  return text;
+}
+
+// Seconds from a monotonic clock, for timeouts.
+inline double monotonic_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// Microseconds since the Unix epoch, the usual LCM `utime`.
+inline std::int64_t wall_utime() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// Set by SIGINT / SIGTERM; the programs' loops poll it.
+inline volatile std::sig_atomic_t stop_requested = 0;
+
+inline void request_stop(int) { stop_requested = 1; }
+
+inline void install_stop_handlers() {
+  struct sigaction action {};
+  action.sa_handler = request_stop;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+// Sensor and motor channel names of a demo set, in channel order.
+struct ChannelNames {
+  std::vector<std::string> sensors;
+  std::vector<std::string> motors;
+};
+
+// Reads the channels of the demo-set file `path` without loading its
+// demonstrations, so that a demo set may already list the CSV file being
+// recorded. The channels and parameters are validated by the library.
+inline ChannelNames demo_set_channels(const std::string &path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open demo set: " + std::strerror(errno));
+  nlohmann::json demo_set;
+  try {
+    demo_set = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error &e) {
+    throw std::runtime_error(path + ": not a JSON demo set: " + e.what());
+  }
+  if (!demo_set.is_object()) throw std::runtime_error(path + ": a demo set must be a JSON object");
+  demo_set["demos"] = nlohmann::json::array();
+  try {
+    const btr::Model model = btr::Model::from_json(demo_set.dump());
+    return {model.sensor_names(), model.motor_names()};
+  } catch (const btr::Error &e) {
+    throw std::runtime_error(path + ": " + e.what());
+  }
+}
+
+}  // namespace btr_lcm

@@ -1,0 +1,500 @@
+// btr-lcm-probe - test driver for the btr LCM programs (scripts/lcm-test.sh).
+//
+// It plays the robot's side over real LCM, using golden case files
+// (SPEC §9, §12) for demonstrations, observations and expected results:
+//
+//   golden CASE [--keep-going]      feed the observations to a running
+//                                   btr-lcm-replay one at a time; check every
+//                                   command and status against `expected`
+//   stale CASE --timeout S          stream a few observations, stop, and time
+//                                   the zero command
+//   error CASE                      an infinite reading and a wrong-sized
+//                                   sensors message each get a zero command,
+//                                   and the replay then carries on unchanged
+//   teleop CASE --demo I [--rate HZ]  publish demonstration I as teleop
+//                                   traffic: command_t then sensors_t per sample
+//   same-demo CASE --demo I CSV [--subset]  the CSV holds exactly demonstration
+//                                   I's samples (--subset: each row is one of them)
+//   demo-set CASE OUT.json CSV...   write a demo set with CASE's channels and
+//                                   parameters listing the CSV files
+// Every sub-command prints what it checked and exits non-zero on a mismatch.
+#include <getopt.h>
+#include <lcm/lcm-cpp.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "btr/command_t.hpp"
+#include "btr/sensors_t.hpp"
+#include "btr/status_t.hpp"
+
+namespace {
+
+using json = nlohmann::json;
+using Row = std::vector<double>;
+
+struct Options {
+  std::string sensors = "SENSORS";
+  std::string command = "COMMAND";
+  std::string status = "BTR_STATUS";
+  bool keep_going = false;
+  bool subset = false;
+  double timeout = 0.5;
+  double rate = 20.0;
+  int demo = 0;
+  std::vector<std::string> args;  // sub-command and its positional arguments
+};
+
+double now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+std::int64_t wall_utime() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// SPEC §12 tolerance.
+bool close_to(double got, double want) { return std::fabs(got - want) <= 1e-9 + 1e-6 * std::fabs(want); }
+
+std::string show(const Row &row) {
+  std::ostringstream out;
+  out.precision(17);
+  out << "[";
+  for (std::size_t i = 0; i < row.size(); ++i) out << (i ? ", " : "") << row[i];
+  return out.str() + "]";
+}
+
+json read_json(const std::string &path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  return json::parse(in);
+}
+
+Row to_row(const json &values) {
+  Row row;
+  for (const json &v : values) row.push_back(v.is_null() ? std::numeric_limits<double>::quiet_NaN() : v.get<double>());
+  return row;
+}
+
+std::size_t motor_count(const json &c) {
+  std::size_t n = 0;
+  for (const json &channel : c["channels"]) n += channel["kind"] == "motor";
+  return n;
+}
+
+// What the replay sent back, with local receive times.
+struct Inbox {
+  struct Command {
+    double received;
+    btr::command_t msg;
+  };
+  std::vector<Command> commands;
+  std::vector<btr::status_t> statuses;
+
+  void on_command(const lcm::ReceiveBuffer *, const std::string &, const btr::command_t *m) {
+    commands.push_back({now_s(), *m});
+  }
+  void on_status(const lcm::ReceiveBuffer *, const std::string &, const btr::status_t *m) {
+    statuses.push_back(*m);
+  }
+  const btr::command_t *command_for(std::int64_t utime) const {
+    for (const auto &c : commands)
+      if (c.msg.utime == utime) return &c.msg;
+    return nullptr;
+  }
+  const btr::status_t *status_for(std::int64_t utime) const {
+    for (const auto &s : statuses)
+      if (s.utime == utime) return &s;
+    return nullptr;
+  }
+};
+
+class Robot {
+ public:
+  explicit Robot(const Options &o) : o_(o) {
+    if (!lcm_.good()) throw std::runtime_error("cannot open LCM");
+    lcm_.subscribe(o.command, &Inbox::on_command, &inbox_);
+    lcm_.subscribe(o.status, &Inbox::on_status, &inbox_);
+  }
+
+  // The replay repeats zero commands while it has no sensors: the first one
+  // shows that it is up and subscribed.
+  void wait_for_replay(double seconds = 10.0) {
+    if (!pump_until([&] { return !inbox_.commands.empty(); }, seconds)) {
+      throw std::runtime_error("no command from the replay on " + o_.command + " within " + std::to_string(seconds) +
+                               " s");
+    }
+  }
+
+  void send_sensors(std::int64_t utime, const Row &values) {
+    btr::sensors_t msg;
+    msg.utime = utime;
+    msg.count = static_cast<std::int32_t>(values.size());
+    msg.values = values;
+    lcm_.publish(o_.sensors, &msg);
+  }
+
+  void send_command(std::int64_t utime, const Row &values) {
+    btr::command_t msg;
+    msg.utime = utime;
+    msg.count = static_cast<std::int32_t>(values.size());
+    msg.values = values;
+    lcm_.publish(o_.command, &msg);
+  }
+
+  // Handles messages until `done()` or `seconds` have passed; returns done().
+  template <class Done>
+  bool pump_until(Done done, double seconds) {
+    const double deadline = now_s() + seconds;
+    while (!done()) {
+      const double left = deadline - now_s();
+      if (left <= 0) return false;
+      lcm_.handleTimeout(std::max(1, static_cast<int>(left * 1000)));
+    }
+    return true;
+  }
+
+  // Sends one observation and waits for its command (and status, if `status`).
+  const btr::command_t *ask(std::int64_t utime, const Row &values, bool status = true) {
+    send_sensors(utime, values);
+    pump_until([&] { return inbox_.command_for(utime) && (!status || inbox_.status_for(utime)); }, 3.0);
+    return inbox_.command_for(utime);
+  }
+
+  Inbox inbox_;
+
+ private:
+  const Options &o_;
+  lcm::LCM lcm_;
+};
+
+int failures = 0;
+
+void fail(const std::string &what) {
+  ++failures;
+  std::cout << "MISMATCH " << what << "\n";
+}
+
+bool is_zero(const btr::command_t &c, std::size_t motors) {
+  if (c.values.size() != motors || c.count != static_cast<std::int32_t>(motors)) return false;
+  for (double v : c.values)
+    if (v != 0.0) return false;
+  return true;
+}
+
+void check_command(const std::string &where, const btr::command_t &got, const Row &want) {
+  if (got.values.size() != want.size()) {
+    fail(where + ": command has " + std::to_string(got.values.size()) + " values, want " + std::to_string(want.size()));
+    return;
+  }
+  for (std::size_t j = 0; j < want.size(); ++j) {
+    if (!close_to(got.values[j], want[j])) {
+      fail(where + ": command " + show(got.values) + ", want " + show(want));
+      return;
+    }
+  }
+}
+
+int golden(const Options &o) {
+  const std::string path = o.args.at(1);
+  const json c = read_json(path);
+  const std::size_t motors = motor_count(c);
+  Robot robot(o);
+  robot.wait_for_replay();
+  bool latched = false;
+  std::size_t steps = 0;
+  for (std::size_t k = 0; k < c["observations"].size(); ++k) {
+    const json &want = c["expected"][k];
+    const std::string where = path + " step " + std::to_string(k);
+    const std::int64_t utime = static_cast<std::int64_t>(k) + 1;
+    const btr::command_t *command = robot.ask(utime, to_row(c["observations"][k]));
+    const btr::status_t *status = robot.inbox_.status_for(utime);
+    if (!command || !status) {
+      fail(where + ": no " + (command ? "status" : "command") + " from the replay");
+      continue;
+    }
+    ++steps;
+    latched = latched || want["finished"].get<bool>();
+    if (o.keep_going || !latched) {
+      check_command(where, *command, to_row(want["command"]));
+    } else if (!is_zero(*command, motors)) {
+      fail(where + ": finished, but the command is " + show(command->values) + ", not zero");
+    }
+    if (status->step != static_cast<std::int64_t>(k)) fail(where + ": status step " + std::to_string(status->step));
+    if (bool(status->finished) != want["finished"].get<bool>()) {
+      fail(where + ": status finished " + std::to_string(status->finished) + ", want " + want["finished"].dump());
+    }
+    if (!close_to(status->end_probability, want["p_end"].get<double>())) {
+      fail(where + ": status end_probability " + std::to_string(status->end_probability) + ", want " +
+           want["p_end"].dump());
+    }
+    // The most likely demonstration, where the expected one is clear.
+    const Row p = to_row(want["p_trajectory"]);
+    std::size_t best = 0;
+    for (std::size_t i = 1; i < p.size(); ++i)
+      if (p[i] > p[best]) best = i;
+    bool clear = true;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (i != best && p[best] - p[i] < 1e-6) clear = false;
+    if (clear && status->likely_demo != static_cast<std::int32_t>(best)) {
+      fail(where + ": status likely_demo " + std::to_string(status->likely_demo) + ", want " + std::to_string(best));
+    }
+  }
+  std::cout << path << (o.keep_going ? " (--keep-going)" : "") << ": " << steps << " of "
+            << c["observations"].size() << " steps answered, " << failures << " mismatches\n";
+  return failures == 0 && steps == c["observations"].size() ? 0 : 1;
+}
+
+int stale(const Options &o) {
+  const json c = read_json(o.args.at(1));
+  const std::size_t motors = motor_count(c);
+  Robot robot(o);
+  robot.wait_for_replay();
+  const std::size_t count = std::min<std::size_t>(5, c["observations"].size());
+  double last_sent = 0;
+  std::int64_t last_sent_utime = 0;
+  for (std::size_t k = 0; k < count; ++k) {
+    if (k > 0) std::this_thread::sleep_for(std::chrono::milliseconds(100));  // 10 Hz
+    last_sent = now_s();
+    last_sent_utime = wall_utime();
+    if (!robot.ask(static_cast<std::int64_t>(k) + 1, to_row(c["observations"][k]))) {
+      fail("no answer to sensors message " + std::to_string(k));
+    }
+  }
+  const std::size_t seen = robot.inbox_.commands.size();
+  double answered = -1;
+  robot.pump_until(
+      [&] {
+        for (std::size_t i = seen; i < robot.inbox_.commands.size(); ++i) {
+          const auto &c = robot.inbox_.commands[i];
+          if (c.msg.utime >= last_sent_utime && is_zero(c.msg, motors)) {
+            answered = c.received - last_sent;
+            return true;
+          }
+        }
+        return false;
+      },
+      4 * o.timeout);
+  if (answered < 0) {
+    fail("no zero command within " + std::to_string(4 * o.timeout) + " s after the sensors stopped");
+  } else {
+    std::printf("zero command %.3f s after the last sensors message (timeout %.3f s)\n", answered, o.timeout);
+    if (answered <= o.timeout) fail("zero command before the sensors were stale");
+    if (answered > 2 * o.timeout) fail("zero command later than 2 x timeout");
+  }
+  return failures == 0 ? 0 : 1;
+}
+
+int errors(const Options &o) {
+  const json c = read_json(o.args.at(1));
+  const std::size_t motors = motor_count(c);
+  Robot robot(o);
+  robot.wait_for_replay();
+  const Row first = to_row(c["observations"][0]);
+  const btr::command_t *reply = robot.ask(1, first);
+  if (!reply) {
+    fail("no answer to the first observation");
+    return 1;
+  }
+  check_command("first observation", *reply, to_row(c["expected"][0]["command"]));
+
+  Row infinite = first;
+  infinite[0] = std::numeric_limits<double>::infinity();
+  Row wide = first;
+  wide.push_back(0.0);
+  const Row *bad[] = {&infinite, &wide};
+  const char *names[] = {"infinite reading", "one reading too many"};
+  for (int b = 0; b < 2; ++b) {
+    const std::int64_t utime = 2 + b;
+    reply = robot.ask(utime, *bad[b], false);
+    if (!reply) {
+      fail(std::string(names[b]) + ": no command");
+    } else if (!is_zero(*reply, motors)) {
+      fail(std::string(names[b]) + ": command " + show(reply->values) + " is not zero");
+    }
+    robot.pump_until([] { return false; }, 0.1);
+    if (robot.inbox_.status_for(utime)) fail(std::string(names[b]) + ": status sent for a failed step");
+  }
+  // A failed step changes no state: the next observation is step 1.
+  reply = robot.ask(4, to_row(c["observations"][1]));
+  if (!reply) {
+    fail("no answer after the errors");
+    return 1;
+  }
+  check_command("after the errors", *reply, to_row(c["expected"][1]["command"]));
+  const btr::status_t *status = robot.inbox_.status_for(4);
+  if (!status || status->step != 1) fail("after the errors: status step is not 1");
+  std::cout << "error handling: " << failures << " mismatches\n";
+  return failures == 0 ? 0 : 1;
+}
+
+const json &demo_of(const json &c, int demo) {
+  if (demo < 0 || static_cast<std::size_t>(demo) >= c["demos"].size()) throw std::runtime_error("no such demo");
+  return c["demos"][demo];
+}
+
+int teleop(const Options &o) {
+  const json c = read_json(o.args.at(1));
+  const json &demo = demo_of(c, o.demo);
+  Robot robot(o);
+  const auto period = std::chrono::duration<double>(1.0 / o.rate);
+  auto next = std::chrono::steady_clock::now();
+  for (std::size_t k = 0; k < demo["sensors"].size(); ++k) {
+    const std::int64_t utime = wall_utime();
+    robot.send_command(utime, to_row(demo["motors"][k]));
+    robot.send_sensors(utime, to_row(demo["sensors"][k]));
+    next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
+    std::this_thread::sleep_until(next);
+  }
+  std::cout << "published " << demo["sensors"].size() << " samples of demonstration " << o.demo << "\n";
+  return 0;
+}
+
+// Reads the CSV written by btr-lcm-record: header, then numbers.
+std::vector<Row> read_csv(const std::string &path, std::vector<std::string> &header) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  std::string line;
+  std::vector<Row> rows;
+  bool first = true;
+  while (std::getline(in, line)) {
+    std::stringstream fields(line);
+    std::string field;
+    Row row;
+    while (std::getline(fields, field, ',')) {
+      if (first) {
+        header.push_back(field);
+      } else {
+        row.push_back(std::stod(field));
+      }
+    }
+    if (!first) rows.push_back(row);
+    first = false;
+  }
+  return rows;
+}
+
+int same_demo(const Options &o) {
+  const json c = read_json(o.args.at(1));
+  const json &demo = demo_of(c, o.demo);
+  std::vector<std::string> header;
+  const std::vector<Row> rows = read_csv(o.args.at(2), header);
+  std::vector<std::string> want_header{"utime"};
+  for (const json &channel : c["channels"])
+    if (channel["kind"] == "sensor") want_header.push_back(channel["name"]);
+  for (const json &channel : c["channels"])
+    if (channel["kind"] == "motor") want_header.push_back(channel["name"]);
+  if (header != want_header) fail("CSV header does not name the channels in order");
+
+  std::vector<Row> samples;  // sensors then motors, as in a CSV row without utime
+  for (std::size_t k = 0; k < demo["sensors"].size(); ++k) {
+    Row s = to_row(demo["sensors"][k]);
+    const Row m = to_row(demo["motors"][k]);
+    s.insert(s.end(), m.begin(), m.end());
+    samples.push_back(s);
+  }
+  auto values = [](const Row &row) { return Row(row.begin() + 1, row.end()); };
+  if (o.subset) {
+    // Live sampling may fall between a sample's command and its sensors (the
+    // teleop publishes the command first): the motors then belong to the next
+    // sample.
+    const std::size_t ns = header.size() - 1 - motor_count(c);
+    if (rows.size() < 2) fail("fewer than 2 rows");
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      const Row got = values(rows[r]);
+      bool found = false;
+      if (got.size() != samples[0].size()) {
+        fail("row " + std::to_string(r + 1) + " has " + std::to_string(got.size()) + " values");
+        continue;
+      }
+      for (std::size_t k = 0; k < samples.size() && !found; ++k) {
+        for (std::size_t m = k; m < std::min(k + 2, samples.size()) && !found; ++m) {
+          found = std::equal(got.begin(), got.begin() + ns, samples[k].begin()) &&
+                  std::equal(got.begin() + ns, got.end(), samples[m].begin() + ns);
+        }
+      }
+      if (!found) fail("row " + std::to_string(r + 1) + " " + show(got) + " is no sample of the demo");
+    }
+  } else {
+    if (rows.size() != samples.size()) {
+      fail(std::to_string(rows.size()) + " rows, the demonstration has " + std::to_string(samples.size()));
+    }
+    for (std::size_t r = 0; r < std::min(rows.size(), samples.size()); ++r) {
+      if (values(rows[r]) != samples[r]) {
+        fail("row " + std::to_string(r + 1) + " " + show(values(rows[r])) + " != sample " + show(samples[r]));
+      }
+    }
+  }
+  std::cout << o.args.at(2) << ": " << rows.size() << " rows, " << failures << " mismatches\n";
+  return failures == 0 ? 0 : 1;
+}
+
+int demo_set(const Options &o) {
+  const json c = read_json(o.args.at(1));
+  json out{{"channels", c["channels"]}, {"params", c["params"]}, {"demos", json::array()}};
+  for (std::size_t i = 3; i < o.args.size(); ++i) out["demos"].push_back({{"file", o.args[i]}});
+  std::ofstream(o.args.at(2)) << out.dump(2) << "\n";
+  return 0;
+}
+
+Options parse_options(int argc, char **argv) {
+  enum { sensors = 1, command, status, keep_going, subset, timeout, rate, demo };
+  const option long_options[] = {{"sensors", required_argument, nullptr, sensors},
+                                 {"command", required_argument, nullptr, command},
+                                 {"status", required_argument, nullptr, status},
+                                 {"keep-going", no_argument, nullptr, keep_going},
+                                 {"subset", no_argument, nullptr, subset},
+                                 {"timeout", required_argument, nullptr, timeout},
+                                 {"rate", required_argument, nullptr, rate},
+                                 {"demo", required_argument, nullptr, demo},
+                                 {nullptr, 0, nullptr, 0}};
+  Options o;
+  int c;
+  while ((c = getopt_long(argc, argv, "", long_options, nullptr)) != -1) {
+    switch (c) {
+      case sensors: o.sensors = optarg; break;
+      case command: o.command = optarg; break;
+      case status: o.status = optarg; break;
+      case keep_going: o.keep_going = true; break;
+      case subset: o.subset = true; break;
+      case timeout: o.timeout = std::stod(optarg); break;
+      case rate: o.rate = std::stod(optarg); break;
+      case demo: o.demo = std::stoi(optarg); break;
+      default: throw std::runtime_error("bad option");
+    }
+  }
+  for (int i = optind; i < argc; ++i) o.args.push_back(argv[i]);
+  if (o.args.size() < 2) throw std::runtime_error("usage: btr-lcm-probe SUBCOMMAND CASE.json ... (see the source)");
+  return o;
+}
+
+}  // namespace
+
+int main(int argc, char **argv) {
+  try {
+    const Options o = parse_options(argc, argv);
+    const std::string &what = o.args[0];
+    if (what == "golden") return golden(o);
+    if (what == "stale") return stale(o);
+    if (what == "error") return errors(o);
+    if (what == "teleop") return teleop(o);
+    if (what == "same-demo") return same_demo(o);
+    if (what == "demo-set") return demo_set(o);
+    throw std::runtime_error("unknown sub-command " + what);
+  } catch (const std::exception &e) {
+    std::cerr << "btr-lcm-probe: " << e.what() << "\n";
+    return 2;
+  }
+}

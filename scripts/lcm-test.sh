@@ -1,0 +1,239 @@
+#!/usr/bin/env bash
+# Test of the LCM example over real LCM: installs what it needs, installs the
+# library under the build directory, builds examples_cpp/lcm against it and
+# runs the programs inside a private network namespace (multicast on its own
+# loopback only). Prints "N passed, M failed" last; exits non-zero on failure.
+#
+#   bash scripts/lcm-test.sh
+# Environment: BTR_SHARED (default: the shared/ folder beside the clone),
+# BTR_LCM_BUILD (default: build/lcm-test in the clone).
+set -uo pipefail
+
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+shared=${BTR_SHARED:-$repo/../shared}
+golden=$shared/golden
+build=${BTR_LCM_BUILD:-$repo/build/lcm-test}
+prefix=$build/prefix
+work=$build/run
+bin=$build/example
+btr_cli=$repo/target/release/btr
+ns=btr-lcm-test-$$
+export LCM_DEFAULT_URL='udpm://239.255.76.67:7667?ttl=0'
+
+passed=0
+failed=0
+pids=()
+
+summary() {
+  echo "$passed passed, $failed failed"
+}
+
+cleanup() {
+  local pid
+  for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null; done
+  for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null; done
+  ip netns del "$ns" 2>/dev/null
+}
+trap cleanup EXIT
+
+# Setup steps that everything else needs: on failure, stop here.
+setup() {
+  local what=$1
+  shift
+  echo "== $what"
+  if ! "$@"; then
+    echo "FAIL setup: $what"
+    failed=$((failed + 1))
+    summary
+    exit 1
+  fi
+}
+
+in_ns() { ip netns exec "$ns" "$@"; }
+
+# record NAME STATUS: counts a result and shows the test's output on failure.
+record() {
+  local name=$1 status=$2
+  if [[ $status == 0 ]]; then
+    passed=$((passed + 1))
+    echo "PASS $name"
+  else
+    failed=$((failed + 1))
+    echo "FAIL $name"
+    sed 's/^/    /' "$work/$name.log" | tail -n 30
+  fi
+}
+
+# check NAME CMD...: passes when CMD (run in the namespace) exits 0.
+check() {
+  local name=$1
+  shift
+  in_ns "$@" >"$work/$name.log" 2>&1
+  record "$name" $?
+}
+
+# check_error NAME TEXT CMD...: passes when CMD exits non-zero and says TEXT.
+check_error() {
+  local name=$1 text=$2 status
+  shift 2
+  in_ns "$@" >"$work/$name.log" 2>&1
+  status=$?
+  {
+    echo "exit status $status; expected non-zero and a message containing: $text"
+  } >>"$work/$name.log"
+  [[ $status != 0 ]] && grep -qF -- "$text" "$work/$name.log"
+  record "$name" $?
+}
+
+# finish PID [SIGNAL]: signals a background process of ours (unless SIGNAL is
+# "none"), waits for it and returns its exit status.
+finish() {
+  local pid=$1 signal=${2:-TERM} status kept=() p
+  [[ $signal == none ]] || kill -"$signal" "$pid" 2>/dev/null
+  wait "$pid"
+  status=$?
+  for p in "${pids[@]}"; do [[ $p == "$pid" ]] || kept+=("$p"); done
+  pids=("${kept[@]}")
+  return "$status"
+}
+
+# with_replay NAME REPLAY-ARGS... -- PROBE-ARGS...: runs btr-lcm-probe against
+# a fresh btr-lcm-replay, which must then exit 0 on SIGTERM.
+with_replay() {
+  local name=$1 replay_args=() status stop_status replay_pid
+  shift
+  while [[ $1 != -- ]]; do
+    replay_args+=("$1")
+    shift
+  done
+  shift
+  in_ns "$bin/btr-lcm-replay" "${replay_args[@]}" 2>"$work/$name.replay.log" &
+  replay_pid=$!
+  pids+=("$replay_pid")
+  in_ns "$bin/btr-lcm-probe" "$@" >"$work/$name.log" 2>&1
+  status=$?
+  finish "$replay_pid"
+  stop_status=$?
+  if [[ $stop_status != 0 ]]; then
+    echo "btr-lcm-replay exited with status $stop_status" >>"$work/$name.log"
+    status=1
+  fi
+  sed 's/^/replay: /' "$work/$name.replay.log" >>"$work/$name.log"
+  record "$name" $status
+}
+
+wait_for_file() {  # FILE TEXT: until FILE exists (and contains TEXT), 10 s at most
+  local i
+  for i in $(seq 100); do
+    if [[ -e $1 ]] && { [[ -z ${2:-} ]] || grep -qF -- "$2" "$1"; }; then return 0; fi
+    sleep 0.1
+  done
+  return 1
+}
+
+# ---- setup -----------------------------------------------------------------
+
+setup "dependencies" bash "$repo/scripts/lcm-deps.sh"
+[[ -d $golden ]] || { echo "no golden cases in $golden (set BTR_SHARED)"; failed=1; summary; exit 1; }
+rm -rf "$work" "$bin"
+mkdir -p "$work"
+setup "install the library to $prefix" bash "$repo/scripts/install.sh" "$prefix"
+setup "build the btr command-line tool" env CARGO_BUILD_JOBS=2 cargo build --release --quiet \
+  --manifest-path "$repo/Cargo.toml"
+setup "configure the LCM example" cmake -S "$repo/examples_cpp/lcm" -B "$bin" \
+  -DCMAKE_PREFIX_PATH="$prefix" -DCMAKE_BUILD_TYPE=Release
+setup "build the LCM example" cmake --build "$bin" -j 2
+setup "network namespace $ns" ip netns add "$ns"
+setup "multicast on the namespace's loopback" \
+  sh -c "ip netns exec $ns ip link set lo up && ip netns exec $ns ip route add 224.0.0.0/4 dev lo"
+
+# ---- replay of the golden cases --------------------------------------------
+
+for case_file in "$golden"/*.json; do
+  case_name=$(basename "$case_file" .json)
+  with_replay "golden-$case_name-keep-going" --demos "$case_file" --keep-going -- golden "$case_file" --keep-going
+  with_replay "golden-$case_name-stop-on-finish" --demos "$case_file" -- golden "$case_file"
+done
+
+# ---- zero commands ---------------------------------------------------------
+
+with_replay "stale-sensors" --demos "$golden/case-0.json" --timeout 0.3 --keep-going -- \
+  stale "$golden/case-0.json" --timeout 0.3
+with_replay "library-errors" --demos "$golden/case-0.json" --keep-going -- error "$golden/case-0.json"
+channels=(--sensors ROBOT_SENSORS --command ROBOT_CMD --status ROBOT_STATUS)
+with_replay "custom-channels" --demos "$golden/case-12.json" "${channels[@]}" -- \
+  golden "$golden/case-12.json" "${channels[@]}"
+
+# ---- recording ---------------------------------------------------------------
+
+teleop_case=$golden/case-16.json
+record_channels=(--sensors ROBOT_SENSORS --command TELEOP)
+
+# A demo set whose only demonstration is the CSV about to be recorded.
+"$bin/btr-lcm-probe" demo-set "$teleop_case" "$work/logged.json" logged.csv
+"$bin/btr-lcm-probe" demo-set "$teleop_case" "$work/live.json" live.csv
+
+# lcm-logger records the teleop traffic of demonstration 0.
+in_ns lcm-logger --quiet -f "$work/teleop.lcmlog" 2>"$work/logger.log" &
+logger_pid=$!
+pids+=("$logger_pid")
+wait_for_file "$work/teleop.lcmlog" && sleep 0.5
+check "teleop-for-logger" "$bin/btr-lcm-probe" teleop "$teleop_case" --demo 0 --rate 20 "${record_channels[@]}"
+sleep 0.3
+finish "$logger_pid" INT
+
+check "log-convert" "$bin/btr-lcm-record" --log "$work/teleop.lcmlog" --demos "$work/logged.json" \
+  --output "$work/logged.csv" "${record_channels[@]}"
+check "log-convert-exact-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 "$work/logged.csv"
+check "log-convert-btr-check" "$btr_cli" check "$work/logged.json"
+
+# Live recording of the same demonstration, published at the sampling rate.
+in_ns "$bin/btr-lcm-record" --demos "$work/live.json" --output "$work/live.csv" --rate 10 --duration 3 \
+  "${record_channels[@]}" 2>"$work/live-record.log" &
+recorder_pid=$!
+pids+=("$recorder_pid")
+wait_for_file "$work/live-record.log" "recording"
+check "teleop-for-recorder" "$bin/btr-lcm-probe" teleop "$teleop_case" --demo 0 --rate 10 "${record_channels[@]}"
+finish "$recorder_pid" none
+recorder_status=$?
+cp "$work/live-record.log" "$work/live-record-exit.log"
+echo "exit status $recorder_status" >>"$work/live-record-exit.log"
+record "live-record-exit" "$recorder_status"
+check "live-record-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 --subset "$work/live.csv"
+check "live-record-btr-check" "$btr_cli" check "$work/live.json"
+
+# ---- bad log files -----------------------------------------------------------
+
+log_size=$(stat -c %s "$work/teleop.lcmlog")
+head -c $((log_size - 7)) "$work/teleop.lcmlog" >"$work/truncated.lcmlog"
+: >"$work/empty.lcmlog"
+convert=("$bin/btr-lcm-record" --demos "$work/logged.json" --output "$work/bad.csv" "${record_channels[@]}")
+check_error "log-truncated" "truncated or damaged LCM log" "${convert[@]}" --log "$work/truncated.lcmlog"
+check_error "log-foreign" "not an LCM log file" "${convert[@]}" --log "$teleop_case"
+check_error "log-empty" "a demonstration needs at least 2" "${convert[@]}" --log "$work/empty.lcmlog"
+check_error "log-missing" "no-such.lcmlog" "${convert[@]}" --log "$work/no-such.lcmlog"
+check_error "log-wrong-channel" "0 samples from 0 events on NOT_THERE" \
+  "$bin/btr-lcm-record" --demos "$work/logged.json" --output "$work/bad.csv" --log "$work/teleop.lcmlog" \
+  --sensors NOT_THERE --command TELEOP
+check_error "log-wrong-width" "has 4 values, the demo set has 2" \
+  "$bin/btr-lcm-record" --demos "$work/logged.json" --output "$work/bad.csv" --log "$work/teleop.lcmlog" \
+  --sensors TELEOP --command ROBOT_SENSORS
+check "log-errors-write-no-csv" test ! -e "$work/bad.csv"
+
+# ---- bad arguments -----------------------------------------------------------
+
+replay=("$bin/btr-lcm-replay")
+check_error "replay-no-args" "--demos PATH is required" "${replay[@]}"
+check_error "replay-missing-demos" "no-such-demos.json" "${replay[@]}" --demos "$work/no-such-demos.json"
+check_error "replay-bad-timeout" "--timeout needs a positive number, got '-1'" \
+  "${replay[@]}" --demos "$golden/case-0.json" --timeout -1
+check_error "replay-unknown-option" "unknown option --frobnicate" "${replay[@]}" --frobnicate
+check_error "replay-missing-value" "--sensors needs a value" "${replay[@]}" --demos "$golden/case-0.json" --sensors
+check_error "record-no-output" "--output OUT.csv is required" "$bin/btr-lcm-record" --demos "$work/live.json"
+check_error "record-missing-demos" "no-such-demos.json" \
+  "$bin/btr-lcm-record" --demos "$work/no-such-demos.json" --output "$work/bad.csv" --log "$work/teleop.lcmlog"
+check_error "record-live-option-with-log" "apply to live recording" \
+  "${convert[@]}" --log "$work/teleop.lcmlog" --rate 5
+
+summary
+[[ $failed == 0 ]]
