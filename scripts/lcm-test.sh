@@ -49,7 +49,10 @@ setup() {
   fi
 }
 
-in_ns() { ip netns exec "$ns" "$@"; }
+# Runs a command in the namespace. nsenter execs the command itself (ip netns
+# exec would fork), so $! of a background "${in_ns[@]}" is the program's pid.
+in_ns=(nsenter --net="/run/netns/$ns" --)
+in_ns() { "${in_ns[@]}" "$@"; }
 
 # record NAME STATUS: counts a result and shows the test's output on failure.
 record() {
@@ -74,22 +77,26 @@ check() {
 
 # check_error NAME TEXT CMD...: passes when CMD exits non-zero and says TEXT.
 check_error() {
-  local name=$1 text=$2 status
+  local name=$1 text=$2 status ok=1
   shift 2
   in_ns "$@" >"$work/$name.log" 2>&1
   status=$?
-  {
-    echo "exit status $status; expected non-zero and a message containing: $text"
-  } >>"$work/$name.log"
-  [[ $status != 0 ]] && grep -qF -- "$text" "$work/$name.log"
-  record "$name" $?
+  [[ $status != 0 ]] && grep -qF -- "$text" "$work/$name.log" && ok=0
+  echo "(exit status $status; expected non-zero and a message containing: $text)" >>"$work/$name.log"
+  record "$name" $ok
 }
 
-# finish PID [SIGNAL]: signals a background process of ours (unless SIGNAL is
-# "none"), waits for it and returns its exit status.
+# finish PID [SIGNAL] [SECONDS]: signals a background process of ours (unless
+# SIGNAL is "none"), waits for it to exit (SECONDS, default 5, then SIGKILL:
+# status 137) and returns its exit status.
 finish() {
-  local pid=$1 signal=${2:-TERM} status kept=() p
+  local pid=$1 signal=${2:-TERM} seconds=${3:-5} status kept=() p i
   [[ $signal == none ]] || kill -"$signal" "$pid" 2>/dev/null
+  for ((i = 0; i < seconds * 10; i++)); do
+    kill -0 "$pid" 2>/dev/null || break
+    sleep 0.1
+  done
+  kill -0 "$pid" 2>/dev/null && kill -KILL "$pid"
   wait "$pid"
   status=$?
   for p in "${pids[@]}"; do [[ $p == "$pid" ]] || kept+=("$p"); done
@@ -107,7 +114,7 @@ with_replay() {
     shift
   done
   shift
-  in_ns "$bin/btr-lcm-replay" "${replay_args[@]}" 2>"$work/$name.replay.log" &
+  "${in_ns[@]}" "$bin/btr-lcm-replay" "${replay_args[@]}" 2>"$work/$name.replay.log" &
   replay_pid=$!
   pids+=("$replay_pid")
   in_ns "$bin/btr-lcm-probe" "$@" >"$work/$name.log" 2>&1
@@ -144,8 +151,8 @@ setup "configure the LCM example" cmake -S "$repo/examples_cpp/lcm" -B "$bin" \
   -DCMAKE_PREFIX_PATH="$prefix" -DCMAKE_BUILD_TYPE=Release
 setup "build the LCM example" cmake --build "$bin" -j 2
 setup "network namespace $ns" ip netns add "$ns"
-setup "multicast on the namespace's loopback" \
-  sh -c "ip netns exec $ns ip link set lo up && ip netns exec $ns ip route add 224.0.0.0/4 dev lo"
+setup "loopback up in the namespace" in_ns ip link set lo up
+setup "multicast route on the namespace's loopback" in_ns ip route add 224.0.0.0/4 dev lo
 
 # ---- replay of the golden cases --------------------------------------------
 
@@ -174,7 +181,7 @@ record_channels=(--sensors ROBOT_SENSORS --command TELEOP)
 "$bin/btr-lcm-probe" demo-set "$teleop_case" "$work/live.json" live.csv
 
 # lcm-logger records the teleop traffic of demonstration 0.
-in_ns lcm-logger --quiet -f "$work/teleop.lcmlog" 2>"$work/logger.log" &
+"${in_ns[@]}" lcm-logger --quiet -f "$work/teleop.lcmlog" 2>"$work/logger.log" &
 logger_pid=$!
 pids+=("$logger_pid")
 wait_for_file "$work/teleop.lcmlog" && sleep 0.5
@@ -188,19 +195,34 @@ check "log-convert-exact-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" 
 check "log-convert-btr-check" "$btr_cli" check "$work/logged.json"
 
 # Live recording of the same demonstration, published at the sampling rate.
-in_ns "$bin/btr-lcm-record" --demos "$work/live.json" --output "$work/live.csv" --rate 10 --duration 3 \
+"${in_ns[@]}" "$bin/btr-lcm-record" --demos "$work/live.json" --output "$work/live.csv" --rate 10 --duration 3 \
   "${record_channels[@]}" 2>"$work/live-record.log" &
 recorder_pid=$!
 pids+=("$recorder_pid")
 wait_for_file "$work/live-record.log" "recording"
 check "teleop-for-recorder" "$bin/btr-lcm-probe" teleop "$teleop_case" --demo 0 --rate 10 "${record_channels[@]}"
-finish "$recorder_pid" none
+finish "$recorder_pid" none 10
 recorder_status=$?
 cp "$work/live-record.log" "$work/live-record-exit.log"
 echo "exit status $recorder_status" >>"$work/live-record-exit.log"
 record "live-record-exit" "$recorder_status"
 check "live-record-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 --subset "$work/live.csv"
 check "live-record-btr-check" "$btr_cli" check "$work/live.json"
+
+# Traffic that does not fit the demo set stops a live recording with an error.
+"${in_ns[@]}" "$bin/btr-lcm-record" --demos "$golden/case-0.json" --output "$work/wrong.csv" \
+  "${record_channels[@]}" 2>"$work/wrong-record.log" &
+recorder_pid=$!
+pids+=("$recorder_pid")
+wait_for_file "$work/wrong-record.log" "recording"
+in_ns "$bin/btr-lcm-probe" teleop "$teleop_case" --demo 0 --rate 20 "${record_channels[@]}" >/dev/null 2>&1
+finish "$recorder_pid" none 5
+recorder_status=$?
+cp "$work/wrong-record.log" "$work/live-record-wrong-width.log"
+echo "(exit status $recorder_status)" >>"$work/live-record-wrong-width.log"
+[[ $recorder_status == 1 ]] &&
+  grep -qF "btr.sensors_t on ROBOT_SENSORS has 4 values, the demo set has 3" "$work/wrong-record.log"
+record "live-record-wrong-width" $?
 
 # ---- bad log files -----------------------------------------------------------
 
@@ -215,7 +237,7 @@ check_error "log-missing" "no-such.lcmlog" "${convert[@]}" --log "$work/no-such.
 check_error "log-wrong-channel" "0 samples from 0 events on NOT_THERE" \
   "$bin/btr-lcm-record" --demos "$work/logged.json" --output "$work/bad.csv" --log "$work/teleop.lcmlog" \
   --sensors NOT_THERE --command TELEOP
-check_error "log-wrong-width" "has 4 values, the demo set has 2" \
+check_error "log-wrong-width" "btr.sensors_t on TELEOP has 2 values, the demo set has 4" \
   "$bin/btr-lcm-record" --demos "$work/logged.json" --output "$work/bad.csv" --log "$work/teleop.lcmlog" \
   --sensors TELEOP --command ROBOT_SENSORS
 check "log-errors-write-no-csv" test ! -e "$work/bad.csv"

@@ -308,7 +308,7 @@ int record_live(const Options &o, const btr_lcm::ChannelNames &names) {
       continue;
     }
     const int wait_ms = std::max(1, static_cast<int>((next_tick - now) * 1000.0));
-    if (lcm.handleTimeout(wait_ms) < 0) throw std::runtime_error("LCM receive failed");
+    if (lcm.handleTimeout(wait_ms) < 0 && !btr_lcm::stop_requested) throw std::runtime_error("LCM receive failed");
     if (!recorder.error().empty()) {
       recorder.finish();
       throw std::runtime_error(recorder.error());

@@ -193,7 +193,7 @@ int run(const Options &options) {
   const int wait_ms = std::max(1, static_cast<int>(node.tick_period() * 1000.0 / 2.0));
   int status = 0;
   while (!btr_lcm::stop_requested) {
-    if (lcm.handleTimeout(wait_ms) < 0) {
+    if (lcm.handleTimeout(wait_ms) < 0 && !btr_lcm::stop_requested) {
       std::cerr << "btr-lcm-replay: LCM receive failed\n";
       status = 1;
       break;
