@@ -35,15 +35,19 @@
 
 #![warn(missing_docs)]
 
+pub mod baseline;
 pub mod channel;
 pub mod demonstration;
 pub mod error;
+pub mod ffi;
 pub mod io;
 pub mod jump;
 pub mod model;
 pub mod observation;
 pub mod params;
 pub mod replay;
+pub mod special;
+pub mod synthetic;
 pub mod window;
 
 pub use channel::{Channel, ChannelKind, Normalization};
