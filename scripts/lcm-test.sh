@@ -16,7 +16,7 @@ build=${BTR_LCM_BUILD:-$repo/build/lcm-test}
 prefix=$build/prefix
 work=$build/run
 bin=$build/example
-btr_cli=$repo/target/release/btr
+btr_cli=$prefix/bin/btr
 ns=btr-lcm-test-$$
 export LCM_DEFAULT_URL='udpm://239.255.76.67:7667?ttl=0'
 
@@ -144,9 +144,8 @@ setup "dependencies" bash "$repo/scripts/lcm-deps.sh"
 [[ -d $golden ]] || { echo "no golden cases in $golden (set BTR_SHARED)"; failed=1; summary; exit 1; }
 rm -rf "$work" "$bin"
 mkdir -p "$work"
-setup "install the library to $prefix" bash "$repo/scripts/install.sh" "$prefix"
-setup "build the btr command-line tool" env CARGO_BUILD_JOBS=2 cargo build --release --quiet \
-  --manifest-path "$repo/Cargo.toml"
+setup "install the library and the btr tool to $prefix" \
+  env CARGO_BUILD_JOBS=2 bash "$repo/scripts/install.sh" "$prefix"
 setup "configure the LCM example" cmake -S "$repo/examples_cpp/lcm" -B "$bin" \
   -DCMAKE_PREFIX_PATH="$prefix" -DCMAKE_BUILD_TYPE=Release
 setup "build the LCM example" cmake --build "$bin" -j 2
@@ -194,14 +193,16 @@ check "log-convert" "$bin/btr-lcm-record" --log "$work/teleop.lcmlog" --demos "$
 check "log-convert-exact-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 "$work/logged.csv"
 check "log-convert-btr-check" "$btr_cli" check "$work/logged.json"
 
-# Live recording of the same demonstration, published at the sampling rate.
-"${in_ns[@]}" "$bin/btr-lcm-record" --demos "$work/live.json" --output "$work/live.csv" --rate 10 --duration 3 \
+# Live recording of the same demonstration, published at the sampling rate,
+# stopped with SIGINT like an operator's Ctrl-C.
+"${in_ns[@]}" "$bin/btr-lcm-record" --demos "$work/live.json" --output "$work/live.csv" --rate 10 \
   "${record_channels[@]}" 2>"$work/live-record.log" &
 recorder_pid=$!
 pids+=("$recorder_pid")
 wait_for_file "$work/live-record.log" "recording"
 check "teleop-for-recorder" "$bin/btr-lcm-probe" teleop "$teleop_case" --demo 0 --rate 10 "${record_channels[@]}"
-finish "$recorder_pid" none 10
+sleep 0.3
+finish "$recorder_pid" INT
 recorder_status=$?
 cp "$work/live-record.log" "$work/live-record-exit.log"
 echo "exit status $recorder_status" >>"$work/live-record-exit.log"
@@ -221,7 +222,7 @@ recorder_status=$?
 cp "$work/wrong-record.log" "$work/live-record-wrong-width.log"
 echo "(exit status $recorder_status)" >>"$work/live-record-wrong-width.log"
 [[ $recorder_status == 1 ]] &&
-  grep -qF "btr.sensors_t on ROBOT_SENSORS has 4 values, the demo set has 3" "$work/wrong-record.log"
+  grep -qF "btr.command_t on TELEOP has 2 values, the demo set has 1" "$work/wrong-record.log"
 record "live-record-wrong-width" $?
 
 # ---- bad log files -----------------------------------------------------------

@@ -248,15 +248,11 @@ class Recorder {
     }
   }
 
-  bool width_ok(const std::vector<double> &values, std::size_t channels, const char *type,
-                const std::string &channel) {
-    try {
-      check_width(values, channels, type, channel, "live recording");
-      return true;
-    } catch (const std::runtime_error &e) {
-      if (error_.empty()) error_ = e.what();
-      return false;
-    }
+  // Stops the recording on a message that does not fit the demo set.
+  [[noreturn]] void fail() {
+    csv_.close();
+    throw std::runtime_error(error_ + " (recording stopped; " + o_.output + " holds " +
+                             std::to_string(csv_.samples()) + " samples)");
   }
 
   int finish() {
@@ -272,6 +268,17 @@ class Recorder {
   }
 
  private:
+  bool width_ok(const std::vector<double> &values, std::size_t channels, const char *type,
+                const std::string &channel) {
+    try {
+      check_width(values, channels, type, channel, "live recording");
+      return true;
+    } catch (const std::runtime_error &e) {
+      if (error_.empty()) error_ = e.what();
+      return false;
+    }
+  }
+
   const Options &o_;
   const btr_lcm::ChannelNames &names_;
   btr_lcm::DemoCsv csv_;
@@ -309,10 +316,7 @@ int record_live(const Options &o, const btr_lcm::ChannelNames &names) {
     }
     const int wait_ms = std::max(1, static_cast<int>((next_tick - now) * 1000.0));
     if (lcm.handleTimeout(wait_ms) < 0 && !btr_lcm::stop_requested) throw std::runtime_error("LCM receive failed");
-    if (!recorder.error().empty()) {
-      recorder.finish();
-      throw std::runtime_error(recorder.error());
-    }
+    if (!recorder.error().empty()) recorder.fail();
   }
   return recorder.finish();
 }

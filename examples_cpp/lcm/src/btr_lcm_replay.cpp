@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -88,17 +89,18 @@ class ReplayNode {
   void on_sensors(const lcm::ReceiveBuffer *, const std::string &, const btr::sensors_t *msg) {
     const double now = btr_lcm::monotonic_seconds();
     monitor_.sensors_received(now);
-    bool stepped = false;
+    // This runs inside liblcm's C code: nothing may throw out of it.
+    std::optional<btr::status_t> status;
     try {
       const bool finished = replay_.step(msg->values, command_);
       monitor_.step_done(finished);
-      stepped = true;
+      status = replay_status(msg->utime);
     } catch (const std::exception &e) {  // btr::Error, or running out of memory
       monitor_.step_failed();
       report_error(e.what(), msg->utime);
     }
     send_command(msg->utime, note(monitor_.zero_reason(now)), now);
-    if (stepped) send_status(msg->utime);
+    if (status) lcm_.publish(options_.status, &*status);
   }
 
   // Called between messages: keeps the robot stopped while sensors are missing.
@@ -140,14 +142,14 @@ class ReplayNode {
     lcm_.publish(options_.command, &msg);
   }
 
-  void send_status(std::int64_t utime) {
+  btr::status_t replay_status(std::int64_t utime) const {
     btr::status_t msg;
     msg.utime = utime;
-    msg.step = static_cast<std::int64_t>(replay_.step_count()) - 1;
+    msg.step = static_cast<std::int64_t>(replay_.step_count()) - 1;  // index of this step
     msg.finished = replay_.finished();
     msg.end_probability = replay_.end_probability();
     msg.likely_demo = static_cast<std::int32_t>(replay_.most_likely_demo());
-    lcm_.publish(options_.status, &msg);
+    return msg;
   }
 
   // A misconfigured sensor driver fails every step: report each error once.
