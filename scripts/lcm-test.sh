@@ -35,6 +35,8 @@ cleanup() {
   ip netns del "$ns" 2>/dev/null
 }
 trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
 
 # Setup steps that everything else needs: on failure, stop here.
 setup() {

@@ -13,7 +13,6 @@
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -83,24 +82,25 @@ class ReplayNode {
       : lcm_(lcm),
         options_(options),
         replay_(model),
-        monitor_(options.timeout, !options.keep_going),
+        monitor_(options.timeout, !options.keep_going, 1, btr_lcm::monotonic_seconds()),
         zero_period_(std::min(options.timeout / 4.0, 0.1)) {}
 
   void on_sensors(const lcm::ReceiveBuffer *, const std::string &, const btr::sensors_t *msg) {
     const double now = btr_lcm::monotonic_seconds();
     monitor_.sensors_received(now);
     // This runs inside liblcm's C code: nothing may throw out of it.
-    std::optional<btr::status_t> status;
-    try {
-      const bool finished = replay_.step(msg->values, command_);
-      monitor_.step_done(finished);
-      status = replay_status(msg->utime);
-    } catch (const std::exception &e) {  // btr::Error, or running out of memory
-      monitor_.step_failed();
-      report_error(e.what(), msg->utime);
-    }
+    bool report = true;
+    if (monitor_.can_step(now)) {
+      try {
+        monitor_.step_done(replay_.step(msg->values, command_));
+      } catch (const std::exception &e) {  // btr::Error, or running out of memory
+        monitor_.step_failed();
+        report_error(e.what(), msg->utime);
+        report = false;
+      }
+    }  // else finished: the replay is no longer stepped, its final state is reported
     send_command(msg->utime, note(monitor_.zero_reason(now)), now);
-    if (status) lcm_.publish(options_.status, &*status);
+    if (report) send_status(msg->utime);
   }
 
   // Called between messages: keeps the robot stopped while sensors are missing.
@@ -142,14 +142,19 @@ class ReplayNode {
     lcm_.publish(options_.command, &msg);
   }
 
-  btr::status_t replay_status(std::int64_t utime) const {
+  void send_status(std::int64_t utime) {
     btr::status_t msg;
     msg.utime = utime;
-    msg.step = static_cast<std::int64_t>(replay_.step_count()) - 1;  // index of this step
+    msg.step = static_cast<std::int64_t>(replay_.step_count()) - 1;  // index of the last step
     msg.finished = replay_.finished();
     msg.end_probability = replay_.end_probability();
-    msg.likely_demo = static_cast<std::int32_t>(replay_.most_likely_demo());
-    return msg;
+    try {
+      msg.likely_demo = static_cast<std::int32_t>(replay_.most_likely_demo());
+    } catch (const std::exception &e) {
+      report_error(e.what(), utime);
+      msg.likely_demo = -1;
+    }
+    lcm_.publish(options_.status, &msg);
   }
 
   // A misconfigured sensor driver fails every step: report each error once.

@@ -213,7 +213,9 @@ int golden(const Options &o) {
   const std::size_t motors = motor_count(c);
   Robot robot(o);
   robot.wait_for_replay();
-  bool latched = false;
+  // Without --keep-going the replay stops stepping once it has finished: later
+  // answers are zero commands and the status of the finishing step.
+  std::size_t finished_at = c["observations"].size();
   std::size_t steps = 0;
   for (std::size_t k = 0; k < c["observations"].size(); ++k) {
     const json &want = c["expected"][k];
@@ -226,22 +228,26 @@ int golden(const Options &o) {
       continue;
     }
     ++steps;
-    latched = latched || want["finished"].get<bool>();
-    if (o.keep_going || !latched) {
+    if (!o.keep_going && finished_at > k && want["finished"].get<bool>()) finished_at = k;
+    const std::size_t step = std::min(k, finished_at);  // the step the status reports
+    const json &state = c["expected"][step];
+    if (o.keep_going || k < finished_at) {
       check_command(where, *command, to_row(want["command"]));
     } else if (!is_zero(*command, motors)) {
       fail(where + ": finished, but the command is " + show(command->values) + ", not zero");
     }
-    if (status->step != static_cast<std::int64_t>(k)) fail(where + ": status step " + std::to_string(status->step));
-    if (bool(status->finished) != want["finished"].get<bool>()) {
-      fail(where + ": status finished " + std::to_string(status->finished) + ", want " + want["finished"].dump());
+    if (status->step != static_cast<std::int64_t>(step)) {
+      fail(where + ": status step " + std::to_string(status->step) + ", want " + std::to_string(step));
     }
-    if (!close_to(status->end_probability, want["p_end"].get<double>())) {
+    if (bool(status->finished) != state["finished"].get<bool>()) {
+      fail(where + ": status finished " + std::to_string(status->finished) + ", want " + state["finished"].dump());
+    }
+    if (!close_to(status->end_probability, state["p_end"].get<double>())) {
       fail(where + ": status end_probability " + std::to_string(status->end_probability) + ", want " +
-           want["p_end"].dump());
+           state["p_end"].dump());
     }
     // The most likely demonstration, where the expected one is clear.
-    const Row p = to_row(want["p_trajectory"]);
+    const Row p = to_row(state["p_trajectory"]);
     std::size_t best = 0;
     for (std::size_t i = 1; i < p.size(); ++i)
       if (p[i] > p[best]) best = i;
