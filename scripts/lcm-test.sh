@@ -232,8 +232,10 @@ record "live-record-wrong-width" $?
 log_size=$(stat -c %s "$work/teleop.lcmlog")
 head -c $((log_size - 7)) "$work/teleop.lcmlog" >"$work/truncated.lcmlog"
 : >"$work/empty.lcmlog"
+{ head -c 500 "$work/teleop.lcmlog"; printf 'not an event'; tail -c +501 "$work/teleop.lcmlog"; } >"$work/damaged.lcmlog"
 convert=("$bin/btr-lcm-record" --demos "$work/logged.json" --output "$work/bad.csv" "${record_channels[@]}")
 check_error "log-truncated" "truncated or damaged LCM log" "${convert[@]}" --log "$work/truncated.lcmlog"
+check_error "log-damaged" "truncated or damaged LCM log" "${convert[@]}" --log "$work/damaged.lcmlog"
 check_error "log-foreign" "not an LCM log file" "${convert[@]}" --log "$teleop_case"
 check_error "log-empty" "a demonstration needs at least 2" "${convert[@]}" --log "$work/empty.lcmlog"
 check_error "log-missing" "no-such.lcmlog" "${convert[@]}" --log "$work/no-such.lcmlog"
