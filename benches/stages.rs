@@ -19,7 +19,11 @@ fn stages(c: &mut Criterion) {
         let obs = &observations[100];
         let id = |name: &str| BenchmarkId::new(name, format!("{demos}x300x7"));
         group.bench_function(id("observe"), |b| {
-            b.iter_batched_ref(|| warm.clone(), |r| r.observe(black_box(obs)).unwrap(), BatchSize::LargeInput)
+            b.iter_batched_ref(
+                || warm.clone(),
+                |r| r.observe(black_box(obs)).unwrap(),
+                BatchSize::LargeInput,
+            )
         });
         group.bench_function(id("end_test+command"), |b| {
             let mut command = [0.0; 2];
@@ -42,7 +46,11 @@ fn stages(c: &mut Criterion) {
         });
         group.bench_function(id("baseline step"), |b| {
             let baseline = btr::baseline::BaselineReplay::new(&model).unwrap();
-            b.iter_batched_ref(|| baseline.clone(), |r| r.step(black_box(obs)).unwrap(), BatchSize::LargeInput)
+            b.iter_batched_ref(
+                || baseline.clone(),
+                |r| r.step(black_box(obs)).unwrap(),
+                BatchSize::LargeInput,
+            )
         });
     }
     group.finish();
