@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite, on a fresh machine: installs what it needs, then runs
 #   Rust: formatting, clippy, unit + integration + doc tests (golden cases included)
+#   bench-smoke: a seconds-long `btr bench`
 #   C and C++: scripts/test-c.sh (valgrind, sanitizers, examples)
 #   Python: scripts/test-python.sh
 #   ROS 1 and LCM: scripts/ros-test.sh, scripts/lcm-test.sh
@@ -38,7 +39,15 @@ rust() {
   cargo test --workspace --locked
 }
 
+# A few seconds of `btr bench` on the smallest set, so the benchmark keeps building and
+# running; its numbers are not checked (timings on a shared machine are not tests).
+bench_smoke() {
+  cargo run --release --locked --quiet -- bench --sizes 12x300x7 --threads 1,2 --steps 30 --baseline-steps 2 &&
+    cargo run --release --locked --quiet -- bench --sizes 12x100x3 --threads 1 --steps 5 --json >/dev/null
+}
+
 part rust rust
+part bench-smoke bench_smoke
 part c scripts/test-c.sh
 for extra in python ros lcm; do
   if [ -x "scripts/test-$extra.sh" ]; then

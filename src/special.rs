@@ -154,11 +154,22 @@ fn erf_with<const FUSED: bool>(x: f64) -> f64 {
     }
 }
 
-/// erf of every value, inlined into the caller's instruction set.
+/// erf of every value, inlined into the caller's instruction set. Runs of 8 values
+/// that are all at |x| ≥ 6 (erf = ±1 exactly in f64) skip the polynomial: recorded
+/// samples far from the live reading come in runs, since trajectories are smooth.
 #[inline(always)]
 pub(crate) fn erf_slice<const FUSED: bool>(values: &mut [f64]) {
-    for v in values {
-        *v = erf_with::<FUSED>(*v);
+    let mut chunks = values.chunks_exact_mut(8);
+    for chunk in &mut chunks {
+        let far = chunk.iter().fold(true, |all, x| all & (x.abs() >= 6.0));
+        if far {
+            chunk.iter_mut().for_each(|x| *x = 1f64.copysign(*x));
+        } else {
+            chunk.iter_mut().for_each(|x| *x = erf_with::<FUSED>(*x));
+        }
+    }
+    for x in chunks.into_remainder() {
+        *x = erf_with::<FUSED>(*x);
     }
 }
 
@@ -250,7 +261,8 @@ mod tests {
 
     #[test]
     fn array_version_agrees_with_scalar() {
-        let mut values: Vec<f64> = (0..1000).map(|i| (i as f64 - 500.0) / 71.0).collect();
+        // Runs far in both tails (skipped) and near 0 (computed), and a remainder.
+        let mut values: Vec<f64> = (0..1003).map(|i| (i as f64 - 500.0) / 41.0).collect();
         let scalar: Vec<f64> = values.iter().map(|&x| erf(x)).collect();
         erf_in_place(&mut values);
         for (a, b) in values.iter().zip(&scalar) {
