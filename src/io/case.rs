@@ -1,7 +1,8 @@
 //! Case files (SPEC §9): a demo set plus `observations` and, for conformance, `expected`.
 
 use crate::error::Result;
-use crate::io::demo_set::{parse_json, read_text};
+use crate::io::demo_set::{load_str_with_limits, parse_json};
+use crate::limits::Limits;
 use crate::model::Model;
 use serde::Deserialize;
 use std::path::Path;
@@ -42,10 +43,17 @@ pub struct Case {
 }
 
 impl Case {
-    /// Reads a case file (or a plain demo-set file: no observations).
+    /// Reads a case file (or a plain demo-set file: no observations) under the default
+    /// [`Limits`].
     pub fn from_file(path: &Path) -> Result<Case> {
-        let model = Model::from_file(path)?;
-        let text = read_text(path)?;
+        Self::from_file_with_limits(path, &Limits::default())
+    }
+
+    /// [`Case::from_file`] under `limits`.
+    pub fn from_file_with_limits(path: &Path, limits: &Limits) -> Result<Case> {
+        let text = limits.read_text(path)?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let model = load_str_with_limits(&text, Some(path), dir, limits)?;
         let extras: CaseExtras = parse_json(&text, &path.display().to_string())?;
         let observations = extras
             .observations

@@ -1,73 +1,33 @@
 //! CSV files: demonstrations (SPEC §9) and observation logs (one row per step).
+//!
+//! Files are read under [`Limits`]: the size is checked before reading, the columns of
+//! the header and the rows are counted while reading, and only the values of the
+//! columns that are used are kept.
 
 use crate::demonstration::Demonstration;
-use crate::error::{Error, ErrorKind, Result};
+use crate::error::{Error, Result};
+use crate::limits::Limits;
 use crate::model::Model;
+use std::io::Read;
 use std::path::Path;
 
-/// A CSV file with a header, read whole; errors name the file and the row.
-struct Table {
+/// The header of a CSV file; errors name the file, the line and the column.
+struct Header {
     origin: String,
-    header: Vec<String>,
-    /// (line number, fields)
-    rows: Vec<(u64, csv::StringRecord)>,
+    names: Vec<String>,
 }
 
-impl Table {
-    fn read(path: &Path) -> Result<Table> {
-        let origin = path.display().to_string();
-        let file = std::fs::File::open(path)
-            .map_err(|e| Error::new(ErrorKind::Io, format!("{origin}: cannot read: {e}")))?;
-        Self::from_reader(file, origin)
-    }
-
-    fn from_reader(reader: impl std::io::Read, origin: String) -> Result<Table> {
-        let mut csv = csv::ReaderBuilder::new()
-            .has_headers(true)
-            .trim(csv::Trim::All)
-            .from_reader(reader);
-        let header = csv
-            .headers()
-            .map_err(|e| Error::parse(format!("{origin}: header: {e}")))?
-            .iter()
-            .map(str::to_string)
-            .collect::<Vec<_>>();
-        if header.iter().all(String::is_empty) {
-            return Err(Error::parse(format!("{origin}: the header row is missing")));
-        }
-        let mut rows = Vec::new();
-        for record in csv.records() {
-            let record = record.map_err(|e| {
-                let line = e.position().map_or(0, |p| p.line());
-                Error::parse(match e.kind() {
-                    csv::ErrorKind::UnequalLengths {
-                        expected_len, len, ..
-                    } => format!(
-                        "{origin}: line {line}: {len} fields, the header has {expected_len}"
-                    ),
-                    _ => format!("{origin}: line {line}: {e}"),
-                })
-            })?;
-            let line = record.position().map_or(0, |p| p.line());
-            rows.push((line, record));
-        }
-        Ok(Table {
-            origin,
-            header,
-            rows,
-        })
-    }
-
+impl Header {
     /// Column index of every name, or an error naming the first missing one.
     fn columns(&self, names: &[&str]) -> Result<Vec<usize>> {
         names
             .iter()
             .map(|name| {
-                self.header.iter().position(|h| h == name).ok_or_else(|| {
+                self.names.iter().position(|h| h == name).ok_or_else(|| {
                     Error::parse(format!(
                         "{}: no column '{name}' in the header ({})",
                         self.origin,
-                        self.header.join(", ")
+                        self.names.join(", ")
                     ))
                 })
             })
@@ -83,7 +43,7 @@ impl Table {
         allow_missing: bool,
     ) -> Result<Option<f64>> {
         let text = row.get(column).unwrap_or("");
-        let name = &self.header[column];
+        let name = &self.names[column];
         if text.is_empty() && allow_missing {
             return Ok(None);
         }
@@ -103,61 +63,245 @@ impl Table {
     }
 }
 
-/// Reads a demonstration CSV: columns matched to the model's channels by name, other
-/// columns ignored, at least 2 rows.
-pub fn read_demonstration(path: &Path, model: &Model) -> Result<Demonstration> {
-    let table = Table::read(path)?;
-    let sensor_columns = table.columns(&model.sensor_names())?;
-    let motor_columns = table.columns(&model.motor_names())?;
-    if table.rows.len() < 2 {
-        return Err(Error::invalid(format!(
-            "{}: a demonstration needs at least 2 samples, the file has {}",
-            table.origin,
-            table.rows.len()
+/// How many rows a file may have, and the cap that says so.
+struct RowCap {
+    max: usize,
+    what: &'static str,
+    cap: &'static str,
+}
+
+/// Reads a CSV table with a header and returns, for every row, the values of the
+/// columns `names` in that order (NaN for an empty field when `allow_missing`).
+/// `caps` are checked as rows arrive, in order. The reader is expected to stop one
+/// byte past `limits.max_file_bytes` (see [`Limits::open`]).
+fn read_columns<R: Read>(
+    reader: R,
+    origin: &str,
+    names: &[&str],
+    allow_missing: bool,
+    limits: &Limits,
+    caps: &[RowCap],
+) -> Result<Vec<Vec<f64>>> {
+    let counted = Counted {
+        inner: reader,
+        bytes: 0,
+    };
+    let mut csv = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .from_reader(counted);
+    let result = read_records(&mut csv, origin, names, allow_missing, limits, caps);
+    // A file that grew past the cap while it was read (a pipe, say) is refused as
+    // such, whatever its truncated end looked like.
+    let read = csv.get_ref().bytes;
+    if read > limits.max_file_bytes {
+        return Err(Error::parse(format!(
+            "{origin}: the file is larger than the limit max_file_bytes = {} bytes",
+            limits.max_file_bytes
         )));
     }
-    let read = |columns: &[usize]| -> Result<Vec<Vec<f64>>> {
-        table
-            .rows
-            .iter()
-            .map(|(line, row)| {
-                columns
-                    .iter()
-                    .map(|&c| Ok(table.number(*line, row, c, false)?.expect("not missing")))
-                    .collect()
-            })
-            .collect()
+    result
+}
+
+fn read_records<R: Read>(
+    csv: &mut csv::Reader<R>,
+    origin: &str,
+    names: &[&str],
+    allow_missing: bool,
+    limits: &Limits,
+    caps: &[RowCap],
+) -> Result<Vec<Vec<f64>>> {
+    let header = csv
+        .headers()
+        .map_err(|e| Error::parse(format!("{origin}: header: {e}")))?;
+    if header.len() > limits.max_channels {
+        return Err(Error::parse(format!(
+            "{origin}: header: {}",
+            Limits::exceeded("columns", limits.max_channels, "max_channels")
+        )));
+    }
+    let header = Header {
+        origin: origin.to_string(),
+        names: header.iter().map(str::to_string).collect(),
     };
+    if header.names.iter().all(String::is_empty) {
+        return Err(Error::parse(format!("{origin}: the header row is missing")));
+    }
+    let columns = header.columns(names)?;
+    let mut rows = Vec::new();
+    let mut record = csv::StringRecord::new();
+    loop {
+        match csv.read_record(&mut record) {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(e) => {
+                let line = e.position().map_or(0, |p| p.line());
+                return Err(Error::parse(match e.kind() {
+                    csv::ErrorKind::UnequalLengths {
+                        expected_len, len, ..
+                    } => format!(
+                        "{origin}: line {line}: {len} fields, the header has {expected_len}"
+                    ),
+                    _ => format!("{origin}: line {line}: {e}"),
+                }));
+            }
+        }
+        let line = record.position().map_or(0, |p| p.line());
+        for cap in caps {
+            if rows.len() == cap.max {
+                return Err(Error::parse(format!(
+                    "{origin}: line {line}: {}",
+                    Limits::exceeded(cap.what, cap.max, cap.cap)
+                )));
+            }
+        }
+        let values = columns
+            .iter()
+            .map(|&c| Ok(header.number(line, &record, c, allow_missing)?.unwrap_or(f64::NAN)))
+            .collect::<Result<Vec<f64>>>()?;
+        rows.push(values);
+    }
+    Ok(rows)
+}
+
+/// A reader that counts the bytes it passes on.
+struct Counted<R> {
+    inner: R,
+    bytes: u64,
+}
+
+impl<R: Read> Read for Counted<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.bytes += n as u64;
+        Ok(n)
+    }
+}
+
+/// Reads a demonstration CSV under the default [`Limits`]: columns matched to the
+/// model's channels by name, other columns ignored, at least 2 rows.
+pub fn read_demonstration(path: &Path, model: &Model) -> Result<Demonstration> {
+    read_demonstration_with_limits(path, model, &Limits::default())
+}
+
+/// [`read_demonstration`] under `limits`.
+pub fn read_demonstration_with_limits(
+    path: &Path,
+    model: &Model,
+    limits: &Limits,
+) -> Result<Demonstration> {
+    read_demonstration_counted(path, model, limits, 0)
+}
+
+/// [`read_demonstration_with_limits`] in a demo set whose other demonstrations have
+/// `samples_before` samples (for `max_total_samples`).
+pub(crate) fn read_demonstration_counted(
+    path: &Path,
+    model: &Model,
+    limits: &Limits,
+    samples_before: usize,
+) -> Result<Demonstration> {
+    let reader = limits.open(path)?;
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned());
+    demonstration_from_reader(
+        reader,
+        &path.display().to_string(),
+        name,
+        model,
+        limits,
+        samples_before,
+    )
+}
+
+/// Parses demonstration CSV text held in memory (`origin` names it in errors), under
+/// `limits`: the same rules as a demonstration file.
+pub fn parse_demonstration(
+    bytes: &[u8],
+    origin: &str,
+    model: &Model,
+    limits: &Limits,
+) -> Result<Demonstration> {
+    limits.check_text_size(origin, bytes.len())?;
+    demonstration_from_reader(bytes, origin, None, model, limits, 0)
+}
+
+fn demonstration_from_reader<R: Read>(
+    reader: R,
+    origin: &str,
+    name: Option<String>,
+    model: &Model,
+    limits: &Limits,
+    samples_before: usize,
+) -> Result<Demonstration> {
+    let sensors = model.sensor_names();
+    let names: Vec<&str> = sensors.iter().copied().chain(model.motor_names()).collect();
+    let caps = [
+        RowCap {
+            max: limits.max_samples_per_demo,
+            what: "samples in one demonstration",
+            cap: "max_samples_per_demo",
+        },
+        RowCap {
+            max: limits.max_total_samples.saturating_sub(samples_before),
+            what: "samples in all demonstrations together",
+            cap: "max_total_samples",
+        },
+    ];
+    let rows = read_columns(reader, origin, &names, false, limits, &caps)?;
+    if rows.len() < 2 {
+        return Err(Error::invalid(format!(
+            "{origin}: a demonstration needs at least 2 samples, the file has {}",
+            rows.len()
+        )));
+    }
+    let ns = sensors.len();
+    let (sensors, motors) = rows
+        .into_iter()
+        .map(|mut row| {
+            let motors = row.split_off(ns);
+            (row, motors)
+        })
+        .unzip();
     Ok(Demonstration {
         name,
-        sensors: read(&sensor_columns)?,
-        motors: read(&motor_columns)?,
+        sensors,
+        motors,
     })
 }
 
-/// Reads an observation log: a header naming the sensor channels, one row per step,
-/// an empty field for a missing reading (returned as NaN).
+/// Reads an observation log under the default [`Limits`]: a header naming the sensor
+/// channels, one row per step, an empty field for a missing reading (returned as NaN).
 pub fn read_observations(path: &Path, model: &Model) -> Result<Vec<Vec<f64>>> {
-    let table = Table::read(path)?;
-    let columns = table.columns(&model.sensor_names())?;
-    table
-        .rows
-        .iter()
-        .map(|(line, row)| {
-            columns
-                .iter()
-                .map(|&c| Ok(table.number(*line, row, c, true)?.unwrap_or(f64::NAN)))
-                .collect()
-        })
-        .collect()
+    read_observations_with_limits(path, model, &Limits::default())
+}
+
+/// [`read_observations`] under `limits` (file size and columns; a log has no sample cap).
+pub fn read_observations_with_limits(
+    path: &Path,
+    model: &Model,
+    limits: &Limits,
+) -> Result<Vec<Vec<f64>>> {
+    let reader = limits.open(path)?;
+    let origin = path.display().to_string();
+    read_columns(reader, &origin, &model.sensor_names(), true, limits, &[])
+}
+
+/// Parses an observation log held in memory (`origin` names it in errors).
+pub fn parse_observations(
+    bytes: &[u8],
+    origin: &str,
+    model: &Model,
+    limits: &Limits,
+) -> Result<Vec<Vec<f64>>> {
+    limits.check_text_size(origin, bytes.len())?;
+    read_columns(bytes, origin, &model.sensor_names(), true, limits, &[])
 }
 
 /// Writes a demonstration as CSV with the channel-name header (sensors, then motors).
 pub fn write_demonstration(path: &Path, model: &Model, demo: &Demonstration) -> Result<()> {
     let io = |e: &dyn std::fmt::Display| {
         Error::new(
-            ErrorKind::Io,
+            crate::error::ErrorKind::Io,
             format!("{}: cannot write: {e}", path.display()),
         )
     };

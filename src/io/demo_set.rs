@@ -1,20 +1,26 @@
 //! Demo-set files (SPEC §9): `channels`, `params`, `demos` (inline or `{"file": …}` CSV).
+//!
+//! The document is read under [`Limits`]: the file size is checked before reading, and
+//! the channels, demonstrations, samples and row widths are counted while parsing, so an
+//! oversized document is refused before its values are stored.
 
 use crate::channel::Channel;
 use crate::demonstration::Demonstration;
-use crate::error::{Error, ErrorKind, Result};
+use crate::error::{Error, Result};
+use crate::limits::Limits;
 use crate::model::Model;
 use crate::params::Params;
+use serde::de::{self, DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
 use serde_json::{json, Map, Value};
+use std::cell::Cell;
+use std::fmt;
+use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
-#[derive(Deserialize)]
 struct DemoSetFile {
     channels: Vec<ChannelEntry>,
-    #[serde(default)]
     params: Map<String, Value>,
-    #[serde(default)]
     demos: Vec<DemoEntry>,
 }
 
@@ -28,8 +34,6 @@ struct ChannelEntry {
     weight: Option<f64>,
 }
 
-#[derive(Deserialize)]
-#[serde(untagged)]
 enum DemoEntry {
     File {
         file: String,
@@ -41,12 +45,36 @@ enum DemoEntry {
     },
 }
 
-/// Parses `text` as JSON of type `T`; errors give the field path, line and column.
-pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(text: &str, origin: &str) -> Result<T> {
+/// Samples counted so far in one demo set, against its limits.
+struct Tally {
+    limits: Limits,
+    sensor_rows: Cell<usize>,
+    motor_rows: Cell<usize>,
+}
+
+impl Tally {
+    fn new(limits: &Limits) -> Self {
+        Tally {
+            limits: *limits,
+            sensor_rows: Cell::new(0),
+            motor_rows: Cell::new(0),
+        }
+    }
+}
+
+/// Parses `text` as JSON with `seed`; errors give the field path, line and column.
+fn parse_json_seed<'de, S: DeserializeSeed<'de>>(
+    text: &'de str,
+    origin: &str,
+    seed: S,
+) -> Result<S::Value> {
     let mut de = serde_json::Deserializer::from_str(text);
-    serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
+    let mut track = serde_path_to_error::Track::new();
+    let value = seed
+        .deserialize(serde_path_to_error::Deserializer::new(&mut de, &mut track))
+        .and_then(|value| de.end().map(|()| value));
+    value.map_err(|inner| {
+        let path = track.path().to_string();
         let at = if path == "." || path.is_empty() {
             String::new()
         } else {
@@ -56,25 +84,54 @@ pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(text: &str, origin: &st
     })
 }
 
-/// Reads a demo-set file; `{"file": …}` entries resolve relative to its folder.
+/// Parses `text` as JSON of type `T`; errors give the field path, line and column.
+pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(text: &str, origin: &str) -> Result<T> {
+    parse_json_seed(text, origin, PhantomData::<T>)
+}
+
+/// Reads a demo-set file with the default [`Limits`]; `{"file": …}` entries resolve
+/// relative to its folder.
 pub fn load_file(path: &Path) -> Result<Model> {
-    let text = read_text(path)?;
+    load_file_with_limits(path, &Limits::default())
+}
+
+/// Reads a demo-set file, refusing it (and its CSV files) beyond `limits`.
+///
+/// ```
+/// use btr::{ErrorKind, Limits};
+/// let dir = tempfile::tempdir()?;
+/// let path = dir.path().join("demos.json");
+/// std::fs::write(&path, r#"{"channels": [
+///     {"name": "d", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1},
+///     {"name": "v", "kind": "motor", "min": 0, "max": 1}],
+///   "demos": [{"sensors": [[0], [1]], "motors": [[1], [0]]},
+///             {"sensors": [[1], [0]], "motors": [[0], [1]]}]}"#)?;
+/// let one_demo = Limits { max_demos: 1, ..Limits::default() };
+/// let error = btr::io::demo_set::load_file_with_limits(&path, &one_demo).unwrap_err();
+/// assert_eq!(error.kind(), ErrorKind::Parse);
+/// assert!(error.message().contains("max_demos"));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn load_file_with_limits(path: &Path, limits: &Limits) -> Result<Model> {
+    let text = limits.read_text(path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
-    load_str(&text, Some(path), dir)
+    load_str_with_limits(&text, Some(path), dir, limits)
 }
 
-pub(crate) fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| {
-        Error::new(
-            ErrorKind::Io,
-            format!("{}: cannot read: {e}", path.display()),
-        )
-    })
-}
-
-/// Parses a demo-set document. `origin` names it in errors; `dir` resolves CSV files.
+/// Parses a demo-set document with the default [`Limits`]. `origin` names it in errors;
+/// `dir` resolves CSV files.
 pub fn load_str(text: &str, origin: Option<&Path>, dir: &Path) -> Result<Model> {
-    let (model, mut problems) = load(text, origin, dir, true)?;
+    load_str_with_limits(text, origin, dir, &Limits::default())
+}
+
+/// Parses a demo-set document under `limits` (its CSV files too).
+pub fn load_str_with_limits(
+    text: &str,
+    origin: Option<&Path>,
+    dir: &Path,
+    limits: &Limits,
+) -> Result<Model> {
+    let (model, mut problems) = load(text, origin, dir, true, limits)?;
     match problems.pop() {
         Some(problem) => Err(problem),
         None => Ok(model),
@@ -84,9 +141,10 @@ pub fn load_str(text: &str, origin: Option<&Path>, dir: &Path) -> Result<Model> 
 /// Reads a demo-set file, keeping every demonstration that loads and returning the
 /// problems of the others (for `btr check`); channel and parameter errors stay fatal.
 pub fn load_file_lenient(path: &Path) -> Result<(Model, Vec<Error>)> {
-    let text = read_text(path)?;
+    let limits = Limits::default();
+    let text = limits.read_text(path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
-    load(&text, Some(path), dir, false)
+    load(&text, Some(path), dir, false, &limits)
 }
 
 fn load(
@@ -94,9 +152,12 @@ fn load(
     origin: Option<&Path>,
     dir: &Path,
     strict: bool,
+    limits: &Limits,
 ) -> Result<(Model, Vec<Error>)> {
     let origin_name = origin.map_or("demo set".to_string(), |p| p.display().to_string());
-    let file: DemoSetFile = parse_json(text, &origin_name)?;
+    limits.check_text_size(&origin_name, text.len())?;
+    let tally = Tally::new(limits);
+    let file = parse_json_seed(text, &origin_name, DemoSetSeed { tally: &tally })?;
     let here = |e: Error| e.context(&origin_name);
     let mut channels = Vec::with_capacity(file.channels.len());
     for (index, c) in file.channels.iter().enumerate() {
@@ -122,8 +183,8 @@ fn load(
     let params = Params::from_json_object(&file.params).map_err(|e| here(e.context("params")))?;
     let mut model = Model::new(channels, params).map_err(here)?;
     let mut problems = Vec::new();
-    for (index, entry) in file.demos.iter().enumerate() {
-        let result = read_demo(&model, index, entry, dir).map_err(here);
+    for (index, entry) in file.demos.into_iter().enumerate() {
+        let result = read_demo(&model, index, entry, dir, &tally).map_err(here);
         match result.and_then(|demo| model.add_demonstration(demo).map_err(here)) {
             Ok(()) => {}
             Err(problem) => {
@@ -138,34 +199,308 @@ fn load(
 }
 
 /// One `demos[index]` entry, validated against the model's channels.
-fn read_demo(model: &Model, index: usize, entry: &DemoEntry, dir: &Path) -> Result<Demonstration> {
-    {
-        let demo = match entry {
-            DemoEntry::Inline {
-                name,
-                sensors,
-                motors,
-            } => Demonstration {
-                name: name.clone(),
-                sensors: sensors.clone(),
-                motors: motors.clone(),
-            },
-            DemoEntry::File { file } => {
-                let path: PathBuf = dir.join(file);
-                crate::io::csv::read_demonstration(&path, model)
-                    .map_err(|e| e.context(format!("demos[{index}]")))?
+fn read_demo(
+    model: &Model,
+    index: usize,
+    entry: DemoEntry,
+    dir: &Path,
+    tally: &Tally,
+) -> Result<Demonstration> {
+    let (demo, what) = match entry {
+        DemoEntry::Inline {
+            name,
+            sensors,
+            motors,
+        } => {
+            let what = match &name {
+                Some(name) => format!("demos[{index}] ('{name}')"),
+                None => format!("demos[{index}]"),
+            };
+            (
+                Demonstration {
+                    name,
+                    sensors,
+                    motors,
+                },
+                what,
+            )
+        }
+        DemoEntry::File { file } => {
+            let path: PathBuf = dir.join(&file);
+            let before = tally.sensor_rows.get().max(tally.motor_rows.get());
+            let demo = crate::io::csv::read_demonstration_counted(
+                &path,
+                model,
+                &tally.limits,
+                before,
+            )
+            .map_err(|e| e.context(format!("demos[{index}]")))?;
+            let rows = demo.samples();
+            tally.sensor_rows.set(tally.sensor_rows.get() + rows);
+            tally.motor_rows.set(tally.motor_rows.get() + rows);
+            (demo, format!("demos[{index}] ({file})"))
+        }
+    };
+    let sensors = model.sensor_channels();
+    let motors = model.motor_channels();
+    demo.validate(&sensors, &motors)
+        .map_err(|e| e.context(&what))?;
+    Ok(demo)
+}
+
+// ------------------------------------------------------------------ counted parsing
+
+/// The whole document: an object with `channels`, `params` and `demos`.
+struct DemoSetSeed<'a> {
+    tally: &'a Tally,
+}
+
+impl<'de> DeserializeSeed<'de> for DemoSetSeed<'_> {
+    type Value = DemoSetFile;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<DemoSetFile, D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for DemoSetSeed<'_> {
+    type Value = DemoSetFile;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a demo-set object with \"channels\", \"params\" and \"demos\"")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<DemoSetFile, A::Error> {
+        let limits = &self.tally.limits;
+        let (mut channels, mut params, mut demos) = (None, None, None);
+        while let Some(key) = map.next_key::<String>()? {
+            match key.as_str() {
+                "channels" => {
+                    once(&channels, "channels")?;
+                    channels = Some(map.next_value_seed(Capped::<ChannelEntry>::new(
+                        limits.max_channels,
+                        "channels",
+                        "max_channels",
+                    ))?);
+                }
+                "params" => {
+                    once(&params, "params")?;
+                    params = Some(map.next_value::<Map<String, Value>>()?);
+                }
+                "demos" => {
+                    once(&demos, "demos")?;
+                    demos = Some(map.next_value_seed(DemosSeed { tally: self.tally })?);
+                }
+                _ => {
+                    map.next_value::<IgnoredAny>()?;
+                }
             }
-        };
-        let what = match (&entry, &demo.name) {
-            (DemoEntry::File { file }, _) => format!("demos[{index}] ({file})"),
-            (_, Some(name)) => format!("demos[{index}] ('{name}')"),
-            _ => format!("demos[{index}]"),
-        };
-        let sensors = model.sensor_channels();
-        let motors = model.motor_channels();
-        demo.validate(&sensors, &motors)
-            .map_err(|e| e.context(&what))?;
-        Ok(demo)
+        }
+        Ok(DemoSetFile {
+            channels: channels.ok_or_else(|| de::Error::missing_field("channels"))?,
+            params: params.unwrap_or_default(),
+            demos: demos.unwrap_or_default(),
+        })
+    }
+}
+
+fn once<T, E: de::Error>(slot: &Option<T>, field: &'static str) -> Result<(), E> {
+    match slot {
+        Some(_) => Err(E::duplicate_field(field)),
+        None => Ok(()),
+    }
+}
+
+/// A list of at most `max` values of `T`.
+struct Capped<T> {
+    max: usize,
+    what: &'static str,
+    cap: &'static str,
+    item: PhantomData<T>,
+}
+
+impl<T> Capped<T> {
+    fn new(max: usize, what: &'static str, cap: &'static str) -> Self {
+        Capped {
+            max,
+            what,
+            cap,
+            item: PhantomData,
+        }
+    }
+}
+
+impl<'de, T: Deserialize<'de>> DeserializeSeed<'de> for Capped<T> {
+    type Value = Vec<T>;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<Vec<T>, D::Error> {
+        d.deserialize_seq(self)
+    }
+}
+
+impl<'de, T: Deserialize<'de>> Visitor<'de> for Capped<T> {
+    type Value = Vec<T>;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        write!(f, "a list of {}", self.what)
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<T>, A::Error> {
+        let mut out = Vec::new();
+        while let Some(item) = seq.next_element::<T>()? {
+            if out.len() == self.max {
+                return Err(de::Error::custom(Limits::exceeded(
+                    self.what, self.max, self.cap,
+                )));
+            }
+            out.push(item);
+        }
+        Ok(out)
+    }
+}
+
+/// `demos`: at most `max_demos` entries.
+struct DemosSeed<'a> {
+    tally: &'a Tally,
+}
+
+impl<'de> DeserializeSeed<'de> for DemosSeed<'_> {
+    type Value = Vec<DemoEntry>;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<Vec<DemoEntry>, D::Error> {
+        d.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for DemosSeed<'_> {
+    type Value = Vec<DemoEntry>;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a list of demonstrations")
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<DemoEntry>, A::Error> {
+        let max = self.tally.limits.max_demos;
+        let mut out = Vec::new();
+        while let Some(entry) = seq.next_element_seed(DemoSeed { tally: self.tally })? {
+            if out.len() == max {
+                return Err(de::Error::custom(Limits::exceeded(
+                    "demonstrations",
+                    max,
+                    "max_demos",
+                )));
+            }
+            out.push(entry);
+        }
+        Ok(out)
+    }
+}
+
+/// One demonstration: `{"file": …}`, or `{"name": …, "sensors": […], "motors": […]}`.
+struct DemoSeed<'a> {
+    tally: &'a Tally,
+}
+
+impl<'de> DeserializeSeed<'de> for DemoSeed<'_> {
+    type Value = DemoEntry;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<DemoEntry, D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for DemoSeed<'_> {
+    type Value = DemoEntry;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(
+            "a demonstration: {\"file\": \"run.csv\"} or {\"sensors\": [[…]], \"motors\": [[…]]}",
+        )
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<DemoEntry, A::Error> {
+        let (mut file, mut name, mut sensors, mut motors) = (None, None, None, None);
+        while let Some(key) = map.next_key::<String>()? {
+            match key.as_str() {
+                "file" => {
+                    once(&file, "file")?;
+                    file = Some(map.next_value::<String>()?);
+                }
+                "name" => {
+                    once(&name, "name")?;
+                    name = Some(map.next_value::<Option<String>>()?);
+                }
+                "sensors" => {
+                    once(&sensors, "sensors")?;
+                    sensors = Some(map.next_value_seed(RowsSeed {
+                        tally: self.tally,
+                        total: &self.tally.sensor_rows,
+                    })?);
+                }
+                "motors" => {
+                    once(&motors, "motors")?;
+                    motors = Some(map.next_value_seed(RowsSeed {
+                        tally: self.tally,
+                        total: &self.tally.motor_rows,
+                    })?);
+                }
+                _ => {
+                    map.next_value::<IgnoredAny>()?;
+                }
+            }
+        }
+        if let Some(file) = file {
+            return Ok(DemoEntry::File { file });
+        }
+        Ok(DemoEntry::Inline {
+            name: name.flatten(),
+            sensors: sensors.ok_or_else(|| de::Error::missing_field("sensors"))?,
+            motors: motors.ok_or_else(|| de::Error::missing_field("motors"))?,
+        })
+    }
+}
+
+/// `sensors` or `motors` of one inline demonstration: rows counted against
+/// `max_samples_per_demo` and, with `total`, `max_total_samples`; each row at most
+/// `max_channels` values.
+struct RowsSeed<'a> {
+    tally: &'a Tally,
+    total: &'a Cell<usize>,
+}
+
+impl<'de> DeserializeSeed<'de> for RowsSeed<'_> {
+    type Value = Vec<Vec<f64>>;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<Vec<Vec<f64>>, D::Error> {
+        d.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for RowsSeed<'_> {
+    type Value = Vec<Vec<f64>>;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a list of rows, one list of numbers per sample")
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<Vec<f64>>, A::Error> {
+        let limits = &self.tally.limits;
+        let mut rows = Vec::new();
+        let row = || Capped::<f64>::new(limits.max_channels, "values in a row", "max_channels");
+        while let Some(values) = seq.next_element_seed(row())? {
+            if rows.len() == limits.max_samples_per_demo {
+                return Err(de::Error::custom(Limits::exceeded(
+                    "samples in one demonstration",
+                    limits.max_samples_per_demo,
+                    "max_samples_per_demo",
+                )));
+            }
+            if self.total.get() == limits.max_total_samples {
+                return Err(de::Error::custom(Limits::exceeded(
+                    "samples in all demonstrations",
+                    limits.max_total_samples,
+                    "max_total_samples",
+                )));
+            }
+            self.total.set(self.total.get() + 1);
+            rows.push(values);
+        }
+        Ok(rows)
     }
 }
 

@@ -1,0 +1,155 @@
+//! Caps on what the file loaders accept (SPEC §9 files), so that an oversized or
+//! hostile file is refused with a clear error instead of exhausting memory.
+//!
+//! The caps are checked before the memory is allocated where that is possible: a
+//! file's size before it is read (and while it is read, for files whose size is not
+//! known in advance, such as pipes), the number of demonstrations, samples and
+//! channels while the document is parsed. Every refusal is an
+//! [`ErrorKind::Parse`](crate::ErrorKind::Parse) error naming the file and the cap
+//! (`max_file_bytes`, …): the file is what has to change, or the cap, through
+//! [`load_file_with_limits`](crate::io::demo_set::load_file_with_limits).
+//!
+//! The defaults leave room for 10,000 demonstrations of 1,000 samples with 8 sensors
+//! and a few motors, inline in one JSON file or as CSV files, with a margin:
+//!
+//! | cap | default | what it counts |
+//! |---|---|---|
+//! | `max_file_bytes` | 4 GiB | bytes of one file (the demo set, each CSV, an observation log) |
+//! | `max_demos` | 100,000 | entries of `demos` |
+//! | `max_samples_per_demo` | 1,000,000 | rows of one demonstration (sensor rows and motor rows each) |
+//! | `max_total_samples` | 20,000,000 | rows of all demonstrations together (sensor rows and motor rows each) |
+//! | `max_channels` | 1,024 | entries of `channels`; values in one inline row; columns of a CSV file |
+//!
+//! ```
+//! use btr::Limits;
+//! let small = Limits { max_demos: 10, ..Limits::default() };
+//! assert_eq!(small.max_samples_per_demo, Limits::default().max_samples_per_demo);
+//! ```
+
+use crate::error::{Error, Result};
+use std::io::Read;
+use std::path::Path;
+
+/// Caps on loader input; [`Limits::default`] gives the documented defaults.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// Largest file, in bytes (demo set, demo CSV, observation log).
+    pub max_file_bytes: u64,
+    /// Most demonstrations in one demo set.
+    pub max_demos: usize,
+    /// Most samples (rows) in one demonstration.
+    pub max_samples_per_demo: usize,
+    /// Most samples (rows) in all the demonstrations of a demo set together.
+    pub max_total_samples: usize,
+    /// Most channels in a demo set; also the most values in one inline row and the
+    /// most columns in a CSV file.
+    pub max_channels: usize,
+}
+
+impl Limits {
+    /// No caps at all (every count up to the largest `usize`).
+    pub fn unlimited() -> Limits {
+        Limits {
+            max_file_bytes: u64::MAX,
+            max_demos: usize::MAX,
+            max_samples_per_demo: usize::MAX,
+            max_total_samples: usize::MAX,
+            max_channels: usize::MAX,
+        }
+    }
+
+    /// The error for a count above a cap: `what` is counted, `cap` names the field.
+    pub(crate) fn exceeded(what: &str, limit: usize, cap: &str) -> String {
+        format!("more than {limit} {what} (limit {cap} = {limit})")
+    }
+
+    /// Reads a whole file as UTF-8 text, refusing it when it is larger than
+    /// `max_file_bytes`: first by its size on disk, then while reading (for pipes and
+    /// devices, whose size is not known before).
+    pub fn read_text(&self, path: &Path) -> Result<String> {
+        let bytes = self.read_bytes(path)?;
+        String::from_utf8(bytes).map_err(|e| {
+            Error::parse(format!(
+                "{}: not UTF-8 text (invalid byte at offset {})",
+                path.display(),
+                e.utf8_error().valid_up_to()
+            ))
+        })
+    }
+
+    /// Reads a whole file, refusing it when it is larger than `max_file_bytes`.
+    pub fn read_bytes(&self, path: &Path) -> Result<Vec<u8>> {
+        let mut file = self.open(path)?;
+        let mut bytes = Vec::new();
+        file.read_to_end(&mut bytes)
+            .map_err(|e| cannot_read(path, &e))?;
+        self.check_file_size(path, bytes.len() as u64)?;
+        Ok(bytes)
+    }
+
+    /// Opens a file for reading after checking its size on disk; the reader stops one
+    /// byte past `max_file_bytes`, so a caller that counts what it read can tell a file
+    /// that grew too long (see [`Limits::check_file_size`]).
+    pub fn open(&self, path: &Path) -> Result<std::io::Take<std::fs::File>> {
+        let file = std::fs::File::open(path).map_err(|e| cannot_read(path, &e))?;
+        let metadata = file.metadata().map_err(|e| cannot_read(path, &e))?;
+        if metadata.is_dir() {
+            return Err(Error::new(
+                crate::ErrorKind::Io,
+                format!("{}: cannot read: it is a directory", path.display()),
+            ));
+        }
+        if metadata.is_file() {
+            self.check_file_size(path, metadata.len())?;
+        }
+        Ok(file.take(self.max_file_bytes.saturating_add(1)))
+    }
+
+    /// Refuses `size` bytes of `path` if above `max_file_bytes`.
+    pub fn check_file_size(&self, path: &Path, size: u64) -> Result<()> {
+        if size > self.max_file_bytes {
+            return Err(Error::parse(format!(
+                "{}: the file is larger than the limit max_file_bytes = {} bytes{}",
+                path.display(),
+                self.max_file_bytes,
+                if size == self.max_file_bytes.saturating_add(1) {
+                    String::new()
+                } else {
+                    format!(" ({size} bytes)")
+                }
+            )));
+        }
+        Ok(())
+    }
+
+    /// Refuses a document of `len` bytes given as a string (not read from a file).
+    pub(crate) fn check_text_size(&self, origin: &str, len: usize) -> Result<()> {
+        if len as u64 > self.max_file_bytes {
+            return Err(Error::parse(format!(
+                "{origin}: the document is {len} bytes, more than the limit max_file_bytes = {}",
+                self.max_file_bytes
+            )));
+        }
+        Ok(())
+    }
+}
+
+impl Default for Limits {
+    /// The defaults (see the module documentation).
+    fn default() -> Self {
+        Limits {
+            max_file_bytes: 4 << 30,
+            max_demos: 100_000,
+            max_samples_per_demo: 1_000_000,
+            max_total_samples: 20_000_000,
+            max_channels: 1_024,
+        }
+    }
+}
+
+fn cannot_read(path: &Path, e: &std::io::Error) -> Error {
+    Error::new(
+        crate::ErrorKind::Io,
+        format!("{}: cannot read: {e}", path.display()),
+    )
+}
