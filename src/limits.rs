@@ -83,13 +83,13 @@ impl Limits {
         let mut bytes = Vec::new();
         file.read_to_end(&mut bytes)
             .map_err(|e| cannot_read(path, &e))?;
-        self.check_file_size(path, bytes.len() as u64)?;
+        self.check_bytes_read(&path.display().to_string(), bytes.len() as u64)?;
         Ok(bytes)
     }
 
     /// Opens a file for reading after checking its size on disk; the reader stops one
     /// byte past `max_file_bytes`, so a caller that counts what it read can tell a file
-    /// that grew too long (see [`Limits::check_file_size`]).
+    /// that is too long although its size was not known (a pipe, a device).
     pub fn open(&self, path: &Path) -> Result<std::io::Take<std::fs::File>> {
         let file = std::fs::File::open(path).map_err(|e| cannot_read(path, &e))?;
         let metadata = file.metadata().map_err(|e| cannot_read(path, &e))?;
@@ -105,18 +105,24 @@ impl Limits {
         Ok(file.take(self.max_file_bytes.saturating_add(1)))
     }
 
-    /// Refuses `size` bytes of `path` if above `max_file_bytes`.
+    /// Refuses `path` if its `size` (known before reading) is above `max_file_bytes`.
     pub fn check_file_size(&self, path: &Path, size: u64) -> Result<()> {
         if size > self.max_file_bytes {
             return Err(Error::parse(format!(
-                "{}: the file is larger than the limit max_file_bytes = {} bytes{}",
+                "{}: the file is {size} bytes, larger than the limit max_file_bytes = {} bytes",
                 path.display(),
-                self.max_file_bytes,
-                if size == self.max_file_bytes.saturating_add(1) {
-                    String::new()
-                } else {
-                    format!(" ({size} bytes)")
-                }
+                self.max_file_bytes
+            )));
+        }
+        Ok(())
+    }
+
+    /// Refuses `path` if more than `max_file_bytes` bytes were read from it.
+    pub(crate) fn check_bytes_read(&self, origin: &str, read: u64) -> Result<()> {
+        if read > self.max_file_bytes {
+            return Err(Error::parse(format!(
+                "{origin}: the file is larger than the limit max_file_bytes = {} bytes",
+                self.max_file_bytes
             )));
         }
         Ok(())

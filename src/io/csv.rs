@@ -63,11 +63,10 @@ impl Header {
     }
 }
 
-/// How many rows a file may have, and the cap that says so.
+/// How many rows a file may have, and what to say past that.
 struct RowCap {
     max: usize,
-    what: &'static str,
-    cap: &'static str,
+    message: String,
 }
 
 /// Reads a CSV table with a header and returns, for every row, the values of the
@@ -93,13 +92,7 @@ fn read_columns<R: Read>(
     let result = read_records(&mut csv, origin, names, allow_missing, limits, caps);
     // A file that grew past the cap while it was read (a pipe, say) is refused as
     // such, whatever its truncated end looked like.
-    let read = csv.get_ref().bytes;
-    if read > limits.max_file_bytes {
-        return Err(Error::parse(format!(
-            "{origin}: the file is larger than the limit max_file_bytes = {} bytes",
-            limits.max_file_bytes
-        )));
-    }
+    limits.check_bytes_read(origin, csv.get_ref().bytes)?;
     result
 }
 
@@ -149,10 +142,7 @@ fn read_records<R: Read>(
         let line = record.position().map_or(0, |p| p.line());
         for cap in caps {
             if rows.len() == cap.max {
-                return Err(Error::parse(format!(
-                    "{origin}: line {line}: {}",
-                    Limits::exceeded(cap.what, cap.max, cap.cap)
-                )));
+                return Err(Error::parse(format!("{origin}: line {line}: {}", cap.message)));
             }
         }
         let values = columns
@@ -235,16 +225,22 @@ fn demonstration_from_reader<R: Read>(
 ) -> Result<Demonstration> {
     let sensors = model.sensor_names();
     let names: Vec<&str> = sensors.iter().copied().chain(model.motor_names()).collect();
+    let total = limits.max_total_samples;
     let caps = [
         RowCap {
             max: limits.max_samples_per_demo,
-            what: "samples in one demonstration",
-            cap: "max_samples_per_demo",
+            message: Limits::exceeded(
+                "samples in one demonstration",
+                limits.max_samples_per_demo,
+                "max_samples_per_demo",
+            ),
         },
         RowCap {
-            max: limits.max_total_samples.saturating_sub(samples_before),
-            what: "samples in all demonstrations together",
-            cap: "max_total_samples",
+            max: total.saturating_sub(samples_before),
+            message: format!(
+                "{}, counting the {samples_before} of the demonstrations before this file",
+                Limits::exceeded("samples in all demonstrations", total, "max_total_samples")
+            ),
         },
     ];
     let rows = read_columns(reader, origin, &names, false, limits, &caps)?;

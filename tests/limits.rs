@@ -1,0 +1,516 @@
+//! Loader caps (`btr::Limits`): each cap refuses one past it with a Parse error naming
+//! the file and the cap, and accepts exactly at it; the defaults hold the documented
+//! size; files whose size is not known in advance (devices, pipes) are cut off at the cap.
+
+use btr::io::demo_set::{load_file_with_limits, load_str_with_limits};
+use btr::{Error, ErrorKind, Limits, Model};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use tempfile::TempDir;
+
+/// Channels `a`, `b` (sensors) and `v` (motor).
+fn channels() -> Value {
+    json!([
+        {"name": "a", "kind": "sensor", "min": 0.0, "max": 1.0, "sigma": 0.1},
+        {"name": "b", "kind": "sensor", "min": 0.0, "max": 1.0, "sigma": 0.1},
+        {"name": "v", "kind": "motor", "min": -1.0, "max": 1.0}
+    ])
+}
+
+/// An inline demonstration of `samples` samples.
+fn inline(samples: usize) -> Value {
+    let sensors: Vec<Value> = (0..samples)
+        .map(|t| json!([t as f64 / samples as f64, 0.5]))
+        .collect();
+    let motors: Vec<Value> = (0..samples).map(|_| json!([0.1])).collect();
+    json!({"sensors": sensors, "motors": motors})
+}
+
+/// A demonstration CSV of `samples` rows with a timestamp column.
+fn csv(samples: usize) -> String {
+    let mut text = String::from("t,a,b,v\n");
+    for t in 0..samples {
+        text += &format!("{t},{},0.5,0.1\n", t as f64 / samples as f64);
+    }
+    text
+}
+
+struct Files(TempDir);
+
+impl Files {
+    fn new() -> Self {
+        Files(tempfile::tempdir().unwrap())
+    }
+
+    fn write(&self, name: &str, text: &str) -> PathBuf {
+        let path = self.0.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+
+    fn demo_set(&self, demos: Vec<Value>) -> PathBuf {
+        let set = json!({"channels": channels(), "demos": demos});
+        self.write("demos.json", &set.to_string())
+    }
+}
+
+fn limits() -> Limits {
+    Limits::default()
+}
+
+/// A refusal: Parse, naming every one of `parts`.
+fn refused(result: btr::Result<Model>, parts: &[&str]) -> Error {
+    let error = match result {
+        Ok(model) => panic!("accepted ({} demonstrations)", model.demo_count()),
+        Err(error) => error,
+    };
+    assert_eq!(error.kind(), ErrorKind::Parse, "{error}");
+    for part in parts {
+        assert!(error.message().contains(part), "no '{part}' in: {error}");
+    }
+    error
+}
+
+#[test]
+fn defaults_hold_ten_thousand_demonstrations_of_a_thousand_samples_with_eight_sensors() {
+    let d = Limits::default();
+    assert!(d.max_demos >= 10_000);
+    assert!(d.max_samples_per_demo >= 1_000);
+    assert!(d.max_total_samples >= 10_000 * 1_000);
+    assert!(d.max_channels >= 8 + 2);
+    // The same set inline in one JSON file: bytes per sample as `to_json_string` writes
+    // it (8 sensors and 2 motors with full-precision values), times 10^7 samples.
+    let channels: Vec<btr::Channel> = (0..8)
+        .map(|k| btr::Channel::sensor(&format!("s{k}"), -1.0, 1.0, 0.1))
+        .chain([
+            btr::Channel::motor("left", -1.0, 1.0),
+            btr::Channel::motor("right", -1.0, 1.0),
+        ])
+        .collect();
+    let mut model = Model::new(channels, btr::Params::default()).unwrap();
+    let samples = 1_000;
+    let row = |t: usize| -> Vec<f64> {
+        (0..8)
+            .map(|k| -0.123_456_789_012_345_6 + (t * 8 + k) as f64 * 1e-9)
+            .collect()
+    };
+    model
+        .add_demonstration(btr::Demonstration::new(
+            (0..samples).map(row).collect(),
+            (0..samples)
+                .map(|t| vec![-0.987_654_321_098_765_4, t as f64 * 1e-7])
+                .collect(),
+        ))
+        .unwrap();
+    let per_sample = model.to_json_string().len() as f64 / samples as f64;
+    let inline_bytes = per_sample * 1e7;
+    assert!(
+        inline_bytes < d.max_file_bytes as f64,
+        "{inline_bytes:.3e} bytes inline, cap {}",
+        d.max_file_bytes
+    );
+    // And it does not take that much for a CSV of one run.
+    assert!(per_sample * 1e3 < 1e6);
+}
+
+#[test]
+fn from_file_applies_the_defaults() {
+    let files = Files::new();
+    let many: Vec<Value> = (0..1025)
+        .map(|k| json!({"name": format!("s{k}"), "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1}))
+        .collect();
+    let path = files.write(
+        "demos.json",
+        &json!({"channels": many, "demos": []}).to_string(),
+    );
+    refused(
+        Model::from_file(&path),
+        &["demos.json", "max_channels = 1024", "channels"],
+    );
+    // The same check through the string loader and the C entry point's path.
+    let text = std::fs::read_to_string(&path).unwrap();
+    refused(Model::from_json_str(&text), &["max_channels"]);
+}
+
+#[test]
+fn file_size() {
+    let files = Files::new();
+    let path = files.demo_set(vec![inline(3)]);
+    let size = std::fs::metadata(&path).unwrap().len();
+    let at = Limits {
+        max_file_bytes: size,
+        ..limits()
+    };
+    assert_eq!(load_file_with_limits(&path, &at).unwrap().demo_count(), 1);
+    let below = Limits {
+        max_file_bytes: size - 1,
+        ..limits()
+    };
+    refused(
+        load_file_with_limits(&path, &below),
+        &[
+            "demos.json",
+            "max_file_bytes",
+            &format!("= {} bytes", size - 1),
+            &format!("is {size} bytes"),
+        ],
+    );
+    // A string document is held to the same cap.
+    let text = std::fs::read_to_string(&path).unwrap();
+    refused(
+        load_str_with_limits(&text, Some(&path), files.0.path(), &below),
+        &["demos.json", "max_file_bytes"],
+    );
+}
+
+#[test]
+fn file_size_of_a_demonstration_csv() {
+    let files = Files::new();
+    files.write("run.csv", &csv(50));
+    let path = files.demo_set(vec![json!({"file": "run.csv"})]);
+    let json_size = std::fs::metadata(&path).unwrap().len();
+    let csv_size = std::fs::metadata(files.0.path().join("run.csv"))
+        .unwrap()
+        .len();
+    assert!(csv_size > json_size);
+    let small = Limits {
+        max_file_bytes: csv_size - 1,
+        ..limits()
+    };
+    refused(
+        load_file_with_limits(&path, &small),
+        &["demos.json", "demos[0]", "run.csv", "max_file_bytes"],
+    );
+    let fits = Limits {
+        max_file_bytes: csv_size,
+        ..limits()
+    };
+    assert_eq!(load_file_with_limits(&path, &fits).unwrap().demo_lengths(), [50]);
+}
+
+#[test]
+fn a_file_of_unknown_size_is_cut_off_at_the_cap() {
+    // /dev/zero has no size and no end: reading stops one byte past the cap.
+    let small = Limits {
+        max_file_bytes: 4096,
+        ..limits()
+    };
+    let error = load_file_with_limits(Path::new("/dev/zero"), &small).unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::Parse, "{error}");
+    assert!(error.message().contains("/dev/zero"), "{error}");
+    assert!(error.message().contains("max_file_bytes = 4096"), "{error}");
+}
+
+#[test]
+fn a_pipe_longer_than_the_cap_is_refused() {
+    // A named pipe fed by a writer that would go on for 64 MiB: the loader reads one
+    // byte past the cap and gives up, whatever the document looked like so far.
+    let files = Files::new();
+    let fifo = files.0.path().join("demos.json");
+    let status = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(status.success());
+    let writer_path = fifo.clone();
+    let writer = std::thread::spawn(move || {
+        use std::io::Write;
+        let mut pipe = std::fs::OpenOptions::new()
+            .write(true)
+            .open(&writer_path)
+            .unwrap();
+        let head = format!("{{\"channels\": {}, \"demos\": [", channels());
+        let _ = pipe.write_all(head.as_bytes());
+        let chunk = format!("{},", inline(100)).into_bytes();
+        let mut written = 0;
+        while written < 64 << 20 {
+            if pipe.write_all(&chunk).is_err() {
+                break; // the reader has closed its end
+            }
+            written += chunk.len();
+        }
+        written
+    });
+    let small = Limits {
+        max_file_bytes: 100_000,
+        ..limits()
+    };
+    let error = load_file_with_limits(&fifo, &small).unwrap_err();
+    let written = writer.join().unwrap();
+    assert_eq!(error.kind(), ErrorKind::Parse, "{error}");
+    assert!(error.message().contains("max_file_bytes"), "{error}");
+    assert!(written < 64 << 20, "the writer was not cut off");
+}
+
+#[test]
+fn number_of_demonstrations() {
+    let files = Files::new();
+    files.write("run.csv", &csv(4));
+    let path = files.demo_set(vec![inline(3), json!({"file": "run.csv"}), inline(3)]);
+    let at = Limits {
+        max_demos: 3,
+        ..limits()
+    };
+    assert_eq!(load_file_with_limits(&path, &at).unwrap().demo_count(), 3);
+    let below = Limits {
+        max_demos: 2,
+        ..limits()
+    };
+    refused(
+        load_file_with_limits(&path, &below),
+        &[
+            "demos.json",
+            "more than 2 demonstrations",
+            "max_demos = 2",
+            "(at demos",
+        ],
+    );
+}
+
+#[test]
+fn samples_of_one_inline_demonstration() {
+    let files = Files::new();
+    let path = files.demo_set(vec![inline(3), inline(10)]);
+    let at = Limits {
+        max_samples_per_demo: 10,
+        ..limits()
+    };
+    assert_eq!(
+        load_file_with_limits(&path, &at).unwrap().demo_lengths(),
+        [3, 10]
+    );
+    let below = Limits {
+        max_samples_per_demo: 9,
+        ..limits()
+    };
+    refused(
+        load_file_with_limits(&path, &below),
+        &["demos.json", "max_samples_per_demo = 9", "(at demos[1]."],
+    );
+    // Motor rows are counted as well, even when the sensor rows are few.
+    let mut lopsided = inline(3);
+    lopsided["motors"] = json!(vec![[0.0]; 12]);
+    let path = files.demo_set(vec![lopsided]);
+    refused(
+        load_file_with_limits(&path, &below),
+        &["max_samples_per_demo", "demos[0].motors"],
+    );
+}
+
+#[test]
+fn samples_of_one_csv_demonstration() {
+    let files = Files::new();
+    files.write("run.csv", &csv(10));
+    let path = files.demo_set(vec![json!({"file": "run.csv"})]);
+    let at = Limits {
+        max_samples_per_demo: 10,
+        ..limits()
+    };
+    assert_eq!(load_file_with_limits(&path, &at).unwrap().demo_lengths(), [10]);
+    let below = Limits {
+        max_samples_per_demo: 9,
+        ..limits()
+    };
+    // Row 10 of the data is on line 11 (after the header).
+    refused(
+        load_file_with_limits(&path, &below),
+        &[
+            "demos.json",
+            "demos[0]",
+            "run.csv",
+            "line 11",
+            "max_samples_per_demo = 9",
+        ],
+    );
+}
+
+#[test]
+fn samples_of_all_demonstrations_inline_and_csv() {
+    let files = Files::new();
+    files.write("run.csv", &csv(6));
+    let path = files.demo_set(vec![inline(5), json!({"file": "run.csv"}), inline(4)]);
+    let at = Limits {
+        max_total_samples: 15,
+        ..limits()
+    };
+    assert_eq!(
+        load_file_with_limits(&path, &at).unwrap().demo_lengths(),
+        [5, 6, 4]
+    );
+    // Inline rows are counted while parsing: 5 + 4 = 9 fit, then the CSV's 6 do not.
+    let below = Limits {
+        max_total_samples: 14,
+        ..limits()
+    };
+    refused(
+        load_file_with_limits(&path, &below),
+        &[
+            "demos.json",
+            "demos[1]",
+            "run.csv",
+            "line 7",
+            "max_total_samples = 14",
+            "the 9 of the demonstrations before",
+        ],
+    );
+    // Inline alone.
+    let below = Limits {
+        max_total_samples: 8,
+        ..limits()
+    };
+    refused(
+        load_file_with_limits(&path, &below),
+        &["demos.json", "max_total_samples = 8", "(at demos[2]."],
+    );
+}
+
+#[test]
+fn channels_row_width_and_csv_columns() {
+    let files = Files::new();
+    let path = files.demo_set(vec![inline(3)]);
+    let at = Limits {
+        max_channels: 3,
+        ..limits()
+    };
+    assert_eq!(load_file_with_limits(&path, &at).unwrap().demo_count(), 1);
+    let below = Limits {
+        max_channels: 2,
+        ..limits()
+    };
+    refused(
+        load_file_with_limits(&path, &below),
+        &["demos.json", "more than 2 channels", "max_channels = 2"],
+    );
+    // A row wider than the cap is refused while it is read, before it is checked
+    // against the channels.
+    let mut wide = inline(3);
+    wide["sensors"][1] = json!(vec![0.5; 40]);
+    let path = files.demo_set(vec![wide]);
+    let cap = Limits {
+        max_channels: 16,
+        ..limits()
+    };
+    refused(
+        load_file_with_limits(&path, &cap),
+        &["values in a row", "max_channels = 16", "demos[0].sensors[1]"],
+    );
+    // A CSV header with more columns than the cap.
+    let mut text = String::from("a,b,v");
+    for k in 0..20 {
+        text += &format!(",extra{k}");
+    }
+    text += "\n";
+    for _ in 0..3 {
+        text += "0.5,0.5,0.1";
+        text += &",0".repeat(20);
+        text += "\n";
+    }
+    files.write("wide.csv", &text);
+    let path = files.demo_set(vec![json!({"file": "wide.csv"})]);
+    refused(
+        load_file_with_limits(&path, &cap),
+        &["wide.csv", "header", "more than 16 columns", "max_channels"],
+    );
+    assert_eq!(
+        load_file_with_limits(&path, &limits()).unwrap().demo_lengths(),
+        [3]
+    );
+}
+
+#[test]
+fn observation_logs_and_case_files() {
+    let files = Files::new();
+    let model_path = files.demo_set(vec![inline(3)]);
+    let model = Model::from_file(&model_path).unwrap();
+    let log = files.write("obs.csv", "a,b\n0.1,0.5\n,0.6\n");
+    let small = Limits {
+        max_file_bytes: 10,
+        ..limits()
+    };
+    let error = btr::io::csv::read_observations_with_limits(&log, &model, &small).unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::Parse);
+    assert!(error.message().contains("obs.csv"), "{error}");
+    assert!(error.message().contains("max_file_bytes"), "{error}");
+    let rows = btr::io::csv::read_observations(&log, &model).unwrap();
+    assert_eq!(rows.len(), 2);
+    assert!(rows[1][0].is_nan());
+    // A case file goes through the same loader.
+    let case = files.write(
+        "case.json",
+        &json!({"channels": channels(), "demos": [inline(3), inline(3)],
+                "observations": [[0.1, null]]})
+        .to_string(),
+    );
+    let one = Limits {
+        max_demos: 1,
+        ..limits()
+    };
+    let error = btr::Case::from_file_with_limits(&case, &one).unwrap_err();
+    assert!(error.message().contains("max_demos"), "{error}");
+    let loaded = btr::Case::from_file(&case).unwrap();
+    assert_eq!(loaded.observations.len(), 1);
+}
+
+#[test]
+fn in_memory_csv_readers_follow_the_same_rules() {
+    let files = Files::new();
+    let model = Model::from_file(files.demo_set(vec![])).unwrap();
+    let demo =
+        btr::io::csv::parse_demonstration(csv(5).as_bytes(), "run", &model, &limits()).unwrap();
+    assert_eq!(demo.samples(), 5);
+    assert_eq!(demo.motors[4], [0.1]);
+    let few = Limits {
+        max_samples_per_demo: 4,
+        ..limits()
+    };
+    let error =
+        btr::io::csv::parse_demonstration(csv(5).as_bytes(), "run", &model, &few).unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::Parse);
+    assert!(error.message().contains("max_samples_per_demo"), "{error}");
+    let obs = btr::io::csv::parse_observations(b"b,a\n1,\n", "log", &model, &limits()).unwrap();
+    assert!(obs[0][0].is_nan() && obs[0][1] == 1.0);
+}
+
+#[test]
+fn text_after_the_document_is_refused() {
+    let files = Files::new();
+    let path = files.demo_set(vec![inline(2)]);
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    text += "\n  \n";
+    assert!(Model::from_json_str(&text).is_ok(), "trailing white space is fine");
+    text += "{\"demos\": []}";
+    let error = Model::from_json_str(&text).unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::Parse);
+    assert!(error.message().contains("trailing characters"), "{error}");
+    assert!(error.message().contains("line 3"), "{error}");
+}
+
+#[test]
+fn duplicate_keys_are_refused() {
+    let text = format!(
+        "{{\"channels\": {0}, \"channels\": {0}, \"demos\": []}}",
+        channels()
+    );
+    let error = Model::from_json_str(&text).unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::Parse);
+    assert!(error.message().contains("duplicate field `channels`"), "{error}");
+    let text = format!(
+        "{{\"channels\": {}, \"demos\": [{{\"file\": \"a.csv\", \"file\": \"b.csv\"}}]}}",
+        channels()
+    );
+    let error = Model::from_json_str(&text).unwrap_err();
+    assert!(error.message().contains("duplicate field `file`"), "{error}");
+    assert!(error.message().contains("demos[0]"), "{error}");
+}
+
+#[test]
+fn unlimited_accepts_what_the_defaults_refuse() {
+    let many: Vec<Value> = (0..1100)
+        .map(|k| json!({"name": format!("s{k}"), "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1}))
+        .chain([json!({"name": "v", "kind": "motor", "min": 0, "max": 1})])
+        .collect();
+    let text = json!({"channels": many}).to_string();
+    assert!(Model::from_json_str(&text).is_err());
+    let model = load_str_with_limits(&text, None, Path::new("."), &Limits::unlimited()).unwrap();
+    assert_eq!(model.sensor_count(), 1100);
+}
