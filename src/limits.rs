@@ -19,6 +19,11 @@
 //! | `max_samples_per_demo` | 1,000,000 | rows of one demonstration (sensor rows and motor rows each) |
 //! | `max_total_samples` | 20,000,000 | rows of all demonstrations together (sensor rows and motor rows each) |
 //! | `max_channels` | 1,024 | entries of `channels`; values in one inline row; columns of a CSV file |
+//! | `max_latent_cells` | 100,000,000 | latent cells of a replay: all samples × `oversampling` (SPEC §3) |
+//!
+//! `max_latent_cells` bounds what a replay of the demo set allocates (about 16 bytes
+//! per cell), which the other caps do not when `oversampling` is large; it also refuses
+//! an `oversampling` so large that even one demonstration of 2 samples would pass it.
 //!
 //! ```
 //! use btr::Limits;
@@ -44,6 +49,8 @@ pub struct Limits {
     /// Most channels in a demo set; also the most values in one inline row and the
     /// most columns in a CSV file.
     pub max_channels: usize,
+    /// Most latent cells (samples × oversampling, SPEC §3) of a replay of the demo set.
+    pub max_latent_cells: usize,
 }
 
 impl Limits {
@@ -55,6 +62,7 @@ impl Limits {
             max_samples_per_demo: usize::MAX,
             max_total_samples: usize::MAX,
             max_channels: usize::MAX,
+            max_latent_cells: usize::MAX,
         }
     }
 
@@ -149,6 +157,7 @@ impl Default for Limits {
             max_samples_per_demo: 1_000_000,
             max_total_samples: 20_000_000,
             max_channels: 1_024,
+            max_latent_cells: 100_000_000,
         }
     }
 }

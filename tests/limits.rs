@@ -78,6 +78,8 @@ fn defaults_hold_ten_thousand_demonstrations_of_a_thousand_samples_with_eight_se
     assert!(d.max_samples_per_demo >= 1_000);
     assert!(d.max_total_samples >= 10_000 * 1_000);
     assert!(d.max_channels >= 8 + 2);
+    // At the default oversampling of 3.
+    assert!(d.max_latent_cells >= 10_000 * 1_000 * btr::Params::default().oversampling);
     // The same set inline in one JSON file: bytes per sample as `to_json_string` writes
     // it (8 sensors and 2 motors with full-precision values), times 10^7 samples.
     let channels: Vec<btr::Channel> = (0..8)
@@ -513,4 +515,46 @@ fn unlimited_accepts_what_the_defaults_refuse() {
     assert!(Model::from_json_str(&text).is_err());
     let model = load_str_with_limits(&text, None, Path::new("."), &Limits::unlimited()).unwrap();
     assert_eq!(model.sensor_count(), 1100);
+}
+
+#[test]
+fn latent_cells() {
+    let files = Files::new();
+    let set = |oversampling: u64, demos: Vec<Value>| {
+        let set = json!({"channels": channels(), "params": {"oversampling": oversampling},
+                         "demos": demos});
+        files.write("demos.json", &set.to_string())
+    };
+    // 3 + 4 samples at C_r = 5: 35 cells.
+    let path = set(5, vec![inline(3), inline(4)]);
+    let at = Limits {
+        max_latent_cells: 35,
+        ..limits()
+    };
+    assert_eq!(load_file_with_limits(&path, &at).unwrap().demo_count(), 2);
+    let below = Limits {
+        max_latent_cells: 34,
+        ..limits()
+    };
+    refused(
+        load_file_with_limits(&path, &below),
+        &[
+            "demos.json",
+            "demos[1]",
+            "7 samples × oversampling 5",
+            "max_latent_cells = 34",
+        ],
+    );
+    // An oversampling that no demonstration could afford is refused before the model
+    // (and its time window, as long as oversampling) is built: a file of a few hundred
+    // bytes must not ask for terabytes.
+    let path = set(1_000_000_000_000, vec![]);
+    refused(
+        Model::from_file(&path),
+        &[
+            "demos.json",
+            "parameter 'oversampling'",
+            "max_latent_cells = 100000000",
+        ],
+    );
 }

@@ -181,11 +181,31 @@ fn load(
         });
     }
     let params = Params::from_json_object(&file.params).map_err(|e| here(e.context("params")))?;
+    // Before the model is built: its time window is as long as `oversampling`.
+    check_cells(2, params.oversampling, limits)
+        .map_err(|e| here(e.context("params: parameter 'oversampling'")))?;
     let mut model = Model::new(channels, params).map_err(here)?;
     let mut problems = Vec::new();
+    let mut samples = 0;
     for (index, entry) in file.demos.into_iter().enumerate() {
-        let result = read_demo(&model, index, entry, dir, &tally).map_err(here);
-        match result.and_then(|demo| model.add_demonstration(demo).map_err(here)) {
+        let result = read_demo(&model, index, entry, dir, &tally)
+            .and_then(|demo| {
+                check_cells(
+                    samples + demo.samples(),
+                    model.params().oversampling,
+                    limits,
+                )
+                .map_err(|e| e.context(format!("demos[{index}]")))?;
+                Ok(demo)
+            })
+            .map_err(here);
+        let added = result.and_then(|demo| {
+            let length = demo.samples();
+            model.add_demonstration(demo).map_err(here)?;
+            samples += length;
+            Ok(())
+        });
+        match added {
             Ok(()) => {}
             Err(problem) => {
                 problems.push(problem);
@@ -196,6 +216,18 @@ fn load(
         }
     }
     Ok((model, problems))
+}
+
+/// Refuses `samples` × `oversampling` latent cells above `max_latent_cells`.
+fn check_cells(samples: usize, oversampling: usize, limits: &Limits) -> Result<()> {
+    let cells = samples.saturating_mul(oversampling);
+    if cells > limits.max_latent_cells {
+        return Err(Error::parse(format!(
+            "{samples} samples × oversampling {oversampling} make {}",
+            Limits::exceeded("latent cells", limits.max_latent_cells, "max_latent_cells")
+        )));
+    }
+    Ok(())
 }
 
 /// One `demos[index]` entry, validated against the model's channels.
