@@ -187,7 +187,10 @@ fn file_size_of_a_demonstration_csv() {
         max_file_bytes: csv_size,
         ..limits()
     };
-    assert_eq!(load_file_with_limits(&path, &fits).unwrap().demo_lengths(), [50]);
+    assert_eq!(
+        load_file_with_limits(&path, &fits).unwrap().demo_lengths(),
+        [50]
+    );
 }
 
 #[test]
@@ -308,7 +311,10 @@ fn samples_of_one_csv_demonstration() {
         max_samples_per_demo: 10,
         ..limits()
     };
-    assert_eq!(load_file_with_limits(&path, &at).unwrap().demo_lengths(), [10]);
+    assert_eq!(
+        load_file_with_limits(&path, &at).unwrap().demo_lengths(),
+        [10]
+    );
     let below = Limits {
         max_samples_per_demo: 9,
         ..limits()
@@ -394,7 +400,11 @@ fn channels_row_width_and_csv_columns() {
     };
     refused(
         load_file_with_limits(&path, &cap),
-        &["values in a row", "max_channels = 16", "demos[0].sensors[1]"],
+        &[
+            "values in a row",
+            "max_channels = 16",
+            "demos[0].sensors[1]",
+        ],
     );
     // A CSV header with more columns than the cap.
     let mut text = String::from("a,b,v");
@@ -414,7 +424,9 @@ fn channels_row_width_and_csv_columns() {
         &["wide.csv", "header", "more than 16 columns", "max_channels"],
     );
     assert_eq!(
-        load_file_with_limits(&path, &limits()).unwrap().demo_lengths(),
+        load_file_with_limits(&path, &limits())
+            .unwrap()
+            .demo_lengths(),
         [3]
     );
 }
@@ -479,7 +491,10 @@ fn text_after_the_document_is_refused() {
     let path = files.demo_set(vec![inline(2)]);
     let mut text = std::fs::read_to_string(&path).unwrap();
     text += "\n  \n";
-    assert!(Model::from_json_str(&text).is_ok(), "trailing white space is fine");
+    assert!(
+        Model::from_json_str(&text).is_ok(),
+        "trailing white space is fine"
+    );
     text += "{\"demos\": []}";
     let error = Model::from_json_str(&text).unwrap_err();
     assert_eq!(error.kind(), ErrorKind::Parse);
@@ -495,13 +510,19 @@ fn duplicate_keys_are_refused() {
     );
     let error = Model::from_json_str(&text).unwrap_err();
     assert_eq!(error.kind(), ErrorKind::Parse);
-    assert!(error.message().contains("duplicate field `channels`"), "{error}");
+    assert!(
+        error.message().contains("duplicate field `channels`"),
+        "{error}"
+    );
     let text = format!(
         "{{\"channels\": {}, \"demos\": [{{\"file\": \"a.csv\", \"file\": \"b.csv\"}}]}}",
         channels()
     );
     let error = Model::from_json_str(&text).unwrap_err();
-    assert!(error.message().contains("duplicate field `file`"), "{error}");
+    assert!(
+        error.message().contains("duplicate field `file`"),
+        "{error}"
+    );
     assert!(error.message().contains("demos[0]"), "{error}");
 }
 

@@ -67,9 +67,6 @@ fn a_huge_demonstration_is_refused_before_it_is_stored() {
     };
     let (result, capped) = peak_during(|| load_str_with_limits(&text, None, dir, &capped_limits));
     let error = result.unwrap_err();
-    assert!(
-        error.message().contains("max_samples_per_demo"),
-        "{error}"
-    );
+    assert!(error.message().contains("max_samples_per_demo"), "{error}");
     assert!(capped < 256 * 1024, "peak {capped} bytes with the cap");
 }

@@ -1,3 +1,4 @@
-//! Replay steps with arbitrary observations on arbitrary small models.
+//! Replay steps with arbitrary observations on arbitrary small models (the bytes
+//! decode to a `btr_fuzz::StepInput`).
 #![no_main]
-libfuzzer_sys::fuzz_target!(|input: btr_fuzz::StepInput| btr_fuzz::step(&input));
+libfuzzer_sys::fuzz_target!(|data: &[u8]| btr_fuzz::step_bytes(data));

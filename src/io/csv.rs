@@ -142,12 +142,19 @@ fn read_records<R: Read>(
         let line = record.position().map_or(0, |p| p.line());
         for cap in caps {
             if rows.len() == cap.max {
-                return Err(Error::parse(format!("{origin}: line {line}: {}", cap.message)));
+                return Err(Error::parse(format!(
+                    "{origin}: line {line}: {}",
+                    cap.message
+                )));
             }
         }
         let values = columns
             .iter()
-            .map(|&c| Ok(header.number(line, &record, c, allow_missing)?.unwrap_or(f64::NAN)))
+            .map(|&c| {
+                Ok(header
+                    .number(line, &record, c, allow_missing)?
+                    .unwrap_or(f64::NAN))
+            })
             .collect::<Result<Vec<f64>>>()?;
         rows.push(values);
     }

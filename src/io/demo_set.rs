@@ -260,13 +260,9 @@ fn read_demo(
         DemoEntry::File { file } => {
             let path: PathBuf = dir.join(&file);
             let before = tally.sensor_rows.get().max(tally.motor_rows.get());
-            let demo = crate::io::csv::read_demonstration_counted(
-                &path,
-                model,
-                &tally.limits,
-                before,
-            )
-            .map_err(|e| e.context(format!("demos[{index}]")))?;
+            let demo =
+                crate::io::csv::read_demonstration_counted(&path, model, &tally.limits, before)
+                    .map_err(|e| e.context(format!("demos[{index}]")))?;
             let rows = demo.samples();
             tally.sensor_rows.set(tally.sensor_rows.get() + rows);
             tally.motor_rows.set(tally.motor_rows.get() + rows);

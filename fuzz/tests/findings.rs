@@ -1,0 +1,69 @@
+//! What fuzzing found outside the loaders, as tests of the behaviour the SPEC asks
+//! for. They fail today and are ignored until the tracker is fixed; run them with
+//! `cargo test --manifest-path fuzz/Cargo.toml --no-default-features -- --ignored`.
+
+use btr::{Channel, Demonstration, Model, Params};
+
+/// 80 sharp sensors (a lidar's beams, σ = 0.5 % of the range), default parameters,
+/// the robot exactly on demonstration A: B's mass falls to about 1e-320 (subnormal),
+/// jump_B = (T·mass)_B / mass_B overflows, and every later step fails as degenerate:
+/// the replay is stuck and the robot sends zero commands for good.
+#[test]
+#[ignore = "jump factor overflows for a subnormal demonstration mass (src/jump.rs, src/replay.rs)"]
+fn many_sharp_sensors_do_not_stall_the_replay() {
+    let beams = 80;
+    let mut channels: Vec<Channel> = (0..beams)
+        .map(|k| Channel::sensor(&format!("beam{k}"), 0.0, 1.0, 0.005))
+        .collect();
+    channels.push(Channel::motor("v", -1.0, 1.0));
+    let mut model = Model::new(channels, Params::default()).unwrap();
+    for (x, v) in [(0.2, 1.0), (0.8, -1.0)] {
+        model
+            .add_demonstration(Demonstration::new(
+                vec![vec![x; beams]; 20],
+                vec![vec![v]; 20],
+            ))
+            .unwrap();
+    }
+    let mut replay = model.replay().unwrap();
+    for t in 0..10 {
+        let step = replay.step(&vec![0.2; beams]);
+        assert!(step.is_ok(), "step {t}: {}", step.unwrap_err());
+    }
+}
+
+/// A sharp Cauchy sensor (σ = 0.1 % of the range) of weight 80 (valid: SPEC §2 asks
+/// weight ≥ 0): its weighted factors span more decades than `f64` has, and a successful
+/// step returns a posterior that sums to 1.1e15, where SPEC §7 asks for a degenerate
+/// error or a normalised state.
+#[test]
+#[ignore = "weighted factors leave the range of f64 (src/observation.rs, src/replay.rs)"]
+fn a_heavy_weight_keeps_the_posterior_normalised() {
+    let channels = vec![
+        Channel::sensor("x", 0.0, 1.0, 0.001).with_weight(80.0),
+        Channel::motor("v", -1.0, 1.0),
+    ];
+    let params = Params {
+        observation_model: btr::ObservationModel::Cauchy,
+        ..Params::default()
+    };
+    let mut model = Model::new(channels, params).unwrap();
+    for sensors in [
+        vec![0.13, 0.56, 0.59, 0.19, 0.06],
+        vec![0.27, 0.95, 0.62, 0.3, 0.09, 0.28],
+    ] {
+        let n = sensors.len();
+        let rows = sensors.into_iter().map(|x| vec![x]).collect();
+        model
+            .add_demonstration(Demonstration::new(rows, vec![vec![0.0]; n]))
+            .unwrap();
+    }
+    let mut replay = model.replay().unwrap();
+    for z in [0.71, 0.08] {
+        if replay.step(&[z]).is_ok() {
+            let p = replay.trajectory_probabilities();
+            let sum: f64 = p.iter().sum();
+            assert!((sum - 1.0).abs() < 1e-12, "after {z}: p = {p:?}");
+        }
+    }
+}
