@@ -4,7 +4,11 @@
 #   C tests (-std=c11 -Wall -Wextra -Wpedantic -Werror) plain, under valgrind, and under
 #   AddressSanitizer + UBSan; the same against the static archive through pkg-config;
 #   C++ tests (-Wall -Wextra -Werror) plain and under valgrind; two translation units;
-#   the numbered examples built with CMake find_package(btr) and run.
+#   the numbered examples built with CMake find_package(btr) and run;
+#   the ABI guard: a program compiled against the 0.1.0 header (abi/v0.1.0/btr.h) run
+#   against this library; ThreadSanitizer on two replays stepping in parallel on one
+#   model, against the installed library and against one built with -Zsanitizer=thread
+#   (BTR_TSAN_INSTRUMENTED=0 leaves that build out).
 set -euo pipefail
 source "$(dirname "$0")/lib.sh"
 apt_need cmake cmake
@@ -93,6 +97,50 @@ example() { # example DIR BINARY: CMake build from the prefix, then run on the b
 }
 run example-01_c_minimal example 01_c_minimal c_minimal
 run example-02_cpp_replay example 02_cpp_replay cpp_replay
+
+# The ABI guard: the previous release's header, the library of today.
+gcc "${cflags[@]}" -I"$BTR_ROOT/abi/v0.1.0" "$BTR_ROOT/tests/c/abi_v0_1_0.c" -o "$out/abi_v0_1_0" \
+  -L"$prefix/lib" -lbtr -lm $rpath
+run abi-v0.1.0 "$out/abi_v0_1_0" "$cases"
+
+# ThreadSanitizer. Against the installed library TSan sees the program's accesses and
+# what the library does through intercepted calls (allocation, memcpy/memset, thread
+# creation); `threads` = 1 there, as the hand-offs of the library's worker pool happen
+# in code TSan does not see. The library built with -Zsanitizer=thread lets it see the
+# library's own accesses and atomics too (the Rust standard library itself stays
+# uninstrumented, without rust-src to rebuild it: its futex-based locks, which the pool
+# relies on, stay invisible, so `threads` = 1 there as well).
+apt_install libtsan2
+tsan_flags=(-std=c11 -Wall -Wextra -Wpedantic -Werror -g -O1 -fsanitize=thread -rdynamic)
+tsan_run() { # tsan_run BINARY ARGS...: no address-space randomisation (TSan's mappings)
+  env TSAN_OPTIONS="halt_on_error=1 exitcode=66" setarch "$(uname -m)" -R "$@"
+}
+tsan_sees_misuse() { # tsan_sees_misuse BINARY: the positive control, one replay on two threads
+  local status=0
+  tsan_run "$1" 300 misuse >"$out/tsan-misuse.out" 2>&1 || status=$?
+  [ "$status" -eq 66 ] && grep -q 'ThreadSanitizer: data race' "$out/tsan-misuse.out" &&
+    echo "1 passed, 0 failed (the race was reported)"
+}
+gcc "${tsan_flags[@]}" $inc "$BTR_ROOT/tests/c/tsan_threads.c" -o "$out/tsan_threads" -L"$prefix/lib" -lbtr -lpthread -lm $rpath
+run c-tsan tsan_run "$out/tsan_threads" 300 1
+run c-tsan-sees-misuse tsan_sees_misuse "$out/tsan_threads"
+if [ "${BTR_TSAN_INSTRUMENTED:-1}" != 0 ]; then
+  tsan_library() {
+    local host target_dir="$BTR_BUILD/tsan-target"
+    host="$(rustc -vV | sed -n 's/^host: //p')"
+    (cd "$BTR_ROOT" && RUSTC_BOOTSTRAP=1 RUSTFLAGS="-Zsanitizer=thread -Cunsafe-allow-abi-mismatch=sanitizer" \
+      cargo build --locked --lib --target "$host" --target-dir "$target_dir" --quiet) &&
+      mkdir -p "$out/tsan-lib" &&
+      cp "$target_dir/$host/debug/libbtr.so" "$out/tsan-lib/libbtr.so.0" &&
+      ln -sf libbtr.so.0 "$out/tsan-lib/libbtr.so" &&
+      gcc "${tsan_flags[@]}" $inc "$BTR_ROOT/tests/c/tsan_threads.c" -o "$out/tsan_threads_instrumented" \
+        -L"$out/tsan-lib" -lbtr -lpthread -lm -Wl,-rpath,"$out/tsan-lib" &&
+      nm -D "$out/tsan-lib/libbtr.so.0" | grep ' U __tsan_func_entry' >/dev/null &&
+      tsan_run "$out/tsan_threads_instrumented" 300 1
+  }
+  run c-tsan-instrumented tsan_library
+  run c-tsan-instrumented-sees-misuse tsan_sees_misuse "$out/tsan_threads_instrumented"
+fi
 
 echo "C/C++ suite: $failures failing step(s)"
 [ "$failures" -eq 0 ]
