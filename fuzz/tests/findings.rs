@@ -3,6 +3,28 @@
 //! `cargo test --manifest-path fuzz/Cargo.toml --no-default-features -- --ignored`.
 
 use btr::{Channel, Demonstration, Model, Params};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+/// Counts the allocations of each thread (for the last finding).
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
 
 /// 80 sharp sensors (a lidar's beams, σ = 0.5 % of the range), default parameters,
 /// the robot exactly on demonstration A: B's mass falls to about 1e-320 (subnormal),
@@ -66,4 +88,28 @@ fn a_heavy_weight_keeps_the_posterior_normalised() {
             assert!((sum - 1.0).abs() < 1e-12, "after {z}: p = {p:?}");
         }
     }
+}
+
+/// The real-time promise (`btr_replay_step` allocates nothing) with a worker pool
+/// (`threads` = 2): every hand-off of work to the pool goes through its injection
+/// queue, which allocates a new block every 63 jobs, so about one step in 32
+/// allocates, on the calling thread.
+#[test]
+#[ignore = "the worker pool's job queue allocates (src/replay.rs, rayon)"]
+fn stepping_with_a_worker_pool_allocates_nothing() {
+    let params = Params {
+        threads: 2,
+        ..Params::default()
+    };
+    let model = btr::synthetic::model(4, 1000, 3, params, 1).unwrap();
+    let observations = btr::synthetic::observations(1000, 3, 1);
+    let mut replay = model.replay().unwrap();
+    let mut command = vec![0.0; replay.motor_count()];
+    replay.step_into(&observations[0], &mut command).unwrap();
+    let before = ALLOCATIONS.with(Cell::get);
+    for observation in observations.iter().cycle().take(2000) {
+        replay.step_into(observation, &mut command).unwrap();
+    }
+    let allocations = ALLOCATIONS.with(Cell::get) - before;
+    assert_eq!(allocations, 0, "{allocations} allocations in 2000 steps");
 }
