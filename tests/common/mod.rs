@@ -38,3 +38,55 @@ pub fn assert_close(got: &[f64], want: &[f64], what: &str) {
         assert!(close(*g, *w), "{what}[{k}]: got {g:e}, want {w:e}");
     }
 }
+
+/// Everything a user can observe of a replay, bit for bit (for "the state did not change").
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Snapshot {
+    pub probabilities: Vec<u64>,
+    pub cells: Vec<Vec<u64>>,
+    pub time_distributions: Vec<Vec<u64>>,
+    pub p_end: u64,
+    pub end_test: (bool, u64),
+    pub finished: bool,
+    pub steps: u64,
+    pub most_likely: (usize, usize),
+}
+
+fn bits(values: &[f64]) -> Vec<u64> {
+    values.iter().map(|v| v.to_bits()).collect()
+}
+
+/// The observable state of `replay`.
+pub fn snapshot(replay: &btr::Replay) -> Snapshot {
+    let demos = 0..replay.demo_count();
+    let status = replay.end_test();
+    Snapshot {
+        probabilities: bits(replay.trajectory_probabilities()),
+        cells: demos
+            .clone()
+            .map(|i| bits(replay.cells(i).unwrap()))
+            .collect(),
+        time_distributions: demos
+            .map(|i| bits(&replay.time_distribution(i).unwrap()))
+            .collect(),
+        p_end: replay.end_probability().to_bits(),
+        end_test: (status.finished, status.p_end.to_bits()),
+        finished: replay.finished(),
+        steps: replay.step_count(),
+        most_likely: replay.most_likely(),
+    }
+}
+
+/// Which latent cells carry mass, demonstration by demonstration.
+pub fn support(replay: &btr::Replay) -> Vec<Vec<bool>> {
+    (0..replay.demo_count())
+        .map(|i| replay.cells(i).unwrap().iter().map(|&p| p > 0.0).collect())
+        .collect()
+}
+
+/// Σ of every latent cell of `replay`.
+pub fn total_mass(replay: &btr::Replay) -> f64 {
+    (0..replay.demo_count())
+        .map(|i| replay.cells(i).unwrap().iter().sum::<f64>())
+        .sum()
+}

@@ -1,0 +1,488 @@
+//! The `btr` program, run as a separate process: `btr replay` (SPEC §10) on every golden
+//! case and on observation logs, `btr check`, errors, `--help`, and the bundled example.
+
+mod common;
+
+use common::{close, golden_cases};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn btr(args: &[&str]) -> Output {
+    btr_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
+}
+
+fn btr_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_btr"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the btr binary runs")
+}
+
+fn stdout(output: &Output) -> String {
+    String::from_utf8(output.stdout.clone()).unwrap()
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8(output.stderr.clone()).unwrap()
+}
+
+/// The JSON records of `btr replay`, one per line, each checked for the SPEC §10 keys.
+fn records(output: &Output) -> Vec<Value> {
+    stdout(output)
+        .lines()
+        .enumerate()
+        .map(|(i, line)| {
+            let record: Value = serde_json::from_str(line)
+                .unwrap_or_else(|e| panic!("line {i} is not JSON ({e}): {line}"));
+            for key in ["step", "p_trajectory", "p_end", "finished", "command"] {
+                assert!(record.get(key).is_some(), "line {i} has no '{key}': {line}");
+            }
+            assert_eq!(record["step"], json!(i), "line {i}");
+            record
+        })
+        .collect()
+}
+
+fn numbers(value: &Value) -> Vec<f64> {
+    value
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect()
+}
+
+fn read_json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn path_str(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+// ---------------------------------------------------------------- btr replay
+
+#[test]
+fn replay_matches_every_golden_case() {
+    let cases = golden_cases();
+    for path in &cases {
+        let name = path.file_name().unwrap().to_string_lossy();
+        let output = btr(&["replay", path_str(path)]);
+        assert!(output.status.success(), "{name}: {}", stderr(&output));
+        let case = read_json(path);
+        let expected = case["expected"].as_array().unwrap();
+        let got = records(&output);
+        assert_eq!(
+            got.len(),
+            case["observations"].as_array().unwrap().len(),
+            "{name}"
+        );
+        assert_eq!(got.len(), expected.len(), "{name}");
+        for (t, (got, want)) in got.iter().zip(expected).enumerate() {
+            for key in ["p_trajectory", "command"] {
+                let (g, w) = (numbers(&got[key]), numbers(&want[key]));
+                assert_eq!(g.len(), w.len(), "{name} step {t} {key}");
+                for (k, (g, w)) in g.iter().zip(&w).enumerate() {
+                    assert!(
+                        close(*g, *w),
+                        "{name} step {t} {key}[{k}]: got {g:e}, want {w:e}"
+                    );
+                }
+            }
+            let (g, w) = (
+                got["p_end"].as_f64().unwrap(),
+                want["p_end"].as_f64().unwrap(),
+            );
+            assert!(close(g, w), "{name} step {t} p_end: got {g:e}, want {w:e}");
+            assert_eq!(
+                got["finished"], want["finished"],
+                "{name} step {t} finished"
+            );
+        }
+    }
+    eprintln!("{} golden cases through btr replay", cases.len());
+}
+
+/// The observations of a case file as a CSV log: sensor columns in reverse order after a
+/// time column, `null` as an empty field.
+fn observation_log(case: &Value) -> String {
+    let sensors: Vec<&str> = case["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["kind"] == "sensor")
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    let mut text = String::from("time");
+    for name in sensors.iter().rev() {
+        text += &format!(",{name}");
+    }
+    text.push('\n');
+    for (t, row) in case["observations"].as_array().unwrap().iter().enumerate() {
+        text += &format!("{:.1}", t as f64 * 0.1);
+        for value in row.as_array().unwrap().iter().rev() {
+            // `{:?}` prints the shortest text that parses back to the same number.
+            match value.as_f64() {
+                Some(v) => text += &format!(",{v:?}"),
+                None => text.push(','),
+            }
+        }
+        text.push('\n');
+    }
+    text
+}
+
+#[test]
+fn replay_of_an_observation_log_equals_the_case_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut with_missing = 0;
+    for path in golden_cases() {
+        let case = read_json(&path);
+        let log = observation_log(&case);
+        with_missing += usize::from(log.contains(",,") || log.contains(",\n"));
+        let csv = dir.path().join("observations.csv");
+        std::fs::write(&csv, log).unwrap();
+        let from_case = btr(&["replay", path_str(&path)]);
+        let from_log = btr(&["replay", path_str(&path), "--observations", path_str(&csv)]);
+        assert!(
+            from_log.status.success(),
+            "{}: {}",
+            path.display(),
+            stderr(&from_log)
+        );
+        assert_eq!(stdout(&from_log), stdout(&from_case), "{}", path.display());
+    }
+    assert!(with_missing > 0, "some cases have missing readings");
+}
+
+#[test]
+fn replay_errors_exit_non_zero_with_a_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| -> PathBuf {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    let set = json!({
+        "channels": [
+            {"name": "d", "kind": "sensor", "min": 0.0, "max": 1.0, "sigma": 0.1},
+            {"name": "v", "kind": "motor", "min": -1.0, "max": 1.0}
+        ],
+        "demos": [{"sensors": [[0.1], [0.5], [0.9]], "motors": [[1.0], [0.0], [-1.0]]}],
+        "observations": [[0.1], [0.4], [0.2, 0.3], [0.9]]
+    });
+    let wrong_length = write("wrong-length.json", &set.to_string());
+    let mut empty = set.clone();
+    empty["demos"] = json!([]);
+    let empty = write("empty.json", &empty.to_string());
+    let mut single = set.clone();
+    single["observations"] = json!([[0.1]]);
+    let single = write("single.json", &single.to_string());
+    let bad_log = write("bad.csv", "d\n0.1\nnear\n");
+    let no_column = write("other.csv", "distance\n0.1\n");
+    let infinite_log = write("inf.csv", "d\n0.2\n-inf\n");
+    let missing = dir.path().join("absent.json");
+
+    let cases: Vec<(Vec<&str>, Vec<&str>, usize)> = vec![
+        // (arguments, what stderr names, records printed before the error)
+        (vec!["replay", path_str(&missing)], vec!["absent.json"], 0),
+        (
+            vec!["replay", path_str(&wrong_length)],
+            vec!["step 2", "observation has 2 values"],
+            2,
+        ),
+        (
+            vec!["replay", path_str(&empty)],
+            vec!["no demonstrations"],
+            0,
+        ),
+        (
+            vec![
+                "replay",
+                path_str(&single),
+                "--observations",
+                path_str(&bad_log),
+            ],
+            vec!["bad.csv", "line 3", "'d'", "near"],
+            0,
+        ),
+        (
+            vec![
+                "replay",
+                path_str(&single),
+                "--observations",
+                path_str(&no_column),
+            ],
+            vec!["other.csv", "no column 'd'"],
+            0,
+        ),
+        (
+            vec![
+                "replay",
+                path_str(&single),
+                "--observations",
+                path_str(&infinite_log),
+            ],
+            vec!["inf.csv", "line 3", "-inf"],
+            0,
+        ),
+        (
+            vec![
+                "replay",
+                path_str(&single),
+                "--observations",
+                path_str(&missing),
+            ],
+            vec!["absent.json"],
+            0,
+        ),
+        (vec!["replay"], vec!["Usage"], 0),
+        (vec!["replay", "a.json", "--unknown"], vec!["--unknown"], 0),
+        (vec!["fly"], vec!["fly"], 0),
+        (vec![], vec!["Usage"], 0),
+    ];
+    for (args, parts, printed) in cases {
+        let output = btr(&args);
+        assert!(!output.status.success(), "{args:?} succeeded");
+        let message = stderr(&output);
+        for part in parts {
+            assert!(
+                message.contains(part),
+                "{args:?}: stderr does not name '{part}': {message}"
+            );
+        }
+        assert_eq!(stdout(&output).lines().count(), printed, "{args:?}");
+    }
+}
+
+// ---------------------------------------------------------------- btr check
+
+#[test]
+fn check_summarises_a_good_demo_set() {
+    for path in golden_cases().iter().take(6) {
+        let output = btr(&["check", path_str(path)]);
+        assert!(
+            output.status.success(),
+            "{}: {}",
+            path.display(),
+            stdout(&output)
+        );
+        let text = stdout(&output);
+        let model = btr::Model::from_file(path).unwrap();
+        let p = model.params();
+        let w = btr::TimeWindow::new(p.theta_tau, p.oversampling, p.window_cut).unwrap();
+        let cells: usize = model.demo_lengths().iter().sum::<usize>() * p.oversampling;
+        for part in [
+            format!(
+                "{} sensors, {} motors",
+                model.sensor_count(),
+                model.motor_count()
+            ),
+            format!("demonstrations: {}", model.demo_count()),
+            format!("W = {}", w.len()),
+            format!("latent cells: {cells}"),
+            "memory:".to_string(),
+        ] {
+            assert!(
+                text.contains(&part),
+                "{}: no '{part}' in\n{text}",
+                path.display()
+            );
+        }
+        for channel in model.channels() {
+            assert!(text.contains(&channel.name), "{}", path.display());
+        }
+        assert!(!text.contains("problem"), "{text}");
+    }
+}
+
+#[test]
+fn check_lists_every_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("good.csv"), "d,v\n0.1,1\n0.5,0\n0.9,-1\n").unwrap();
+    std::fs::write(dir.path().join("broken.csv"), "d,v\n0.1,1\n0.5\n").unwrap();
+    let set = json!({
+        "channels": [
+            {"name": "d", "kind": "sensor", "min": 0.0, "max": 1.0, "sigma": 0.1},
+            {"name": "v", "kind": "motor", "min": -1.0, "max": 1.0}
+        ],
+        "demos": [
+            {"file": "broken.csv"},
+            {"file": "good.csv"},
+            {"name": "short", "sensors": [[0.2]], "motors": [[0.0]]},
+            {"file": "absent.csv"}
+        ]
+    });
+    let path = dir.path().join("demos.json");
+    std::fs::write(&path, set.to_string()).unwrap();
+    let output = btr(&["check", path_str(&path)]);
+    assert!(!output.status.success());
+    let text = stdout(&output);
+    let problems: Vec<&str> = text.lines().filter(|l| l.starts_with("problem:")).collect();
+    assert_eq!(problems.len(), 3, "{text}");
+    for (problem, parts) in problems.iter().zip([
+        ["demos[0]", "broken.csv", "line 3"],
+        ["demos[2]", "short", "2 samples"],
+        ["demos[3]", "absent.csv", "cannot read"],
+    ]) {
+        for part in parts {
+            assert!(problem.contains(part), "'{part}' not in: {problem}");
+        }
+    }
+    assert!(text.contains("3 problem(s)"), "{text}");
+    // The good demonstration is still summarised.
+    assert!(text.contains("demonstrations: 1 (3 samples"), "{text}");
+}
+
+#[test]
+fn check_rejects_what_cannot_be_summarised() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("demos.json");
+    // No demonstrations: a problem (a replay needs one).
+    let empty = json!({"channels": [
+        {"name": "d", "kind": "sensor", "min": 0.0, "max": 1.0, "sigma": 0.1},
+        {"name": "v", "kind": "motor", "min": -1.0, "max": 1.0}
+    ]});
+    std::fs::write(&path, empty.to_string()).unwrap();
+    let output = btr(&["check", path_str(&path)]);
+    assert!(!output.status.success());
+    assert!(
+        stdout(&output).contains("no demonstrations"),
+        "{}",
+        stdout(&output)
+    );
+    // A channel error stops everything: a message on stderr.
+    let mut duplicate = empty.clone();
+    duplicate["channels"][1]["name"] = json!("d");
+    std::fs::write(&path, duplicate.to_string()).unwrap();
+    let output = btr(&["check", path_str(&path)]);
+    assert!(!output.status.success());
+    assert!(
+        stderr(&output).contains("duplicate channel name 'd'"),
+        "{}",
+        stderr(&output)
+    );
+    let output = btr(&["check", path_str(&dir.path().join("absent.json"))]);
+    assert!(!output.status.success());
+    assert!(stderr(&output).contains("absent.json"));
+}
+
+#[test]
+fn help_works_for_every_sub_command() {
+    for (args, parts) in [
+        (vec!["--help"], vec!["Usage", "replay", "check"]),
+        (vec!["help"], vec!["Usage", "replay", "check"]),
+        (
+            vec!["replay", "--help"],
+            vec!["Usage: btr replay", "--observations"],
+        ),
+        (vec!["help", "replay"], vec!["Usage: btr replay"]),
+        (vec!["check", "--help"], vec!["Usage: btr check"]),
+        (vec!["help", "check"], vec!["Usage: btr check"]),
+        (vec!["--version"], vec![btr::VERSION]),
+    ] {
+        let output = btr(&args);
+        assert!(output.status.success(), "{args:?}: {}", stderr(&output));
+        let text = stdout(&output);
+        for part in parts {
+            assert!(text.contains(part), "{args:?}: no '{part}' in\n{text}");
+        }
+    }
+}
+
+// ---------------------------------------------------------------- the bundled example
+
+fn corridor() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/corridor")
+}
+
+#[test]
+fn corridor_example_checks_clean() {
+    let output = btr(&["check", "examples/corridor/demos.json"]);
+    assert!(output.status.success(), "{}", stdout(&output));
+    let text = stdout(&output);
+    assert!(text.contains("demonstrations: 4"), "{text}");
+    assert!(
+        !text.contains("warning") && !text.contains("problem"),
+        "{text}"
+    );
+    assert!(text.trim_end().ends_with("ok"), "{text}");
+    // The same from inside the example's folder: CSV paths are relative to demos.json.
+    let output = btr_in(&corridor(), &["check", "demos.json"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+}
+
+#[test]
+fn corridor_example_turns_left_and_finishes() {
+    let demos = read_json(&corridor().join("demos.json"));
+    let left: Vec<bool> = demos["demos"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d["file"].as_str().unwrap().starts_with("left"))
+        .collect();
+    assert!(left.contains(&true) && left.contains(&false));
+    let log = std::fs::read_to_string(corridor().join("run-left.csv")).unwrap();
+    let steps = log.lines().count() - 1;
+    let missing = log
+        .lines()
+        .filter(|l| l.contains(",,") || l.ends_with(','))
+        .count();
+    assert!(missing >= 2, "the log has missing readings");
+
+    let output = btr(&[
+        "replay",
+        "examples/corridor/demos.json",
+        "--observations",
+        "examples/corridor/run-left.csv",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let records = records(&output);
+    assert_eq!(records.len(), steps);
+    let angular: Vec<f64> = records.iter().map(|r| numbers(&r["command"])[1]).collect();
+    let p_left: Vec<f64> = records
+        .iter()
+        .map(|r| {
+            let p = numbers(&r["p_trajectory"]);
+            p.iter()
+                .zip(&left)
+                .filter(|(_, &l)| l)
+                .map(|(p, _)| p)
+                .sum()
+        })
+        .collect();
+
+    // The robot turns, and every strong turn is to the left (positive angular speed).
+    let peak = angular.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let trough = angular.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!(peak > 0.5, "no left turn: peak angular speed {peak}");
+    assert!(trough > -0.5 * peak, "a right turn: {trough}");
+    let turning: Vec<usize> = (0..steps).filter(|&t| angular[t] > 0.5 * peak).collect();
+    assert!(
+        turning.len() >= 5,
+        "turning for {} steps only",
+        turning.len()
+    );
+    // It turns near the end: after the long straight corridor.
+    assert!(
+        turning[0] > steps / 2,
+        "turns at step {} of {steps}",
+        turning[0]
+    );
+    // By then the left demonstrations have taken over, and stay so to the end.
+    for (t, p) in p_left.iter().enumerate().skip(turning[0]) {
+        assert!(*p > 0.9, "step {t}: p(left) = {p}");
+    }
+    // It finishes at the end, not before the turn.
+    assert_eq!(records[steps - 1]["finished"], json!(true));
+    let first_finished = records
+        .iter()
+        .position(|r| r["finished"] == json!(true))
+        .unwrap();
+    assert!(
+        first_finished > *turning.last().unwrap(),
+        "finished at step {first_finished}"
+    );
+}
