@@ -369,27 +369,51 @@ fn check_rejects_what_cannot_be_summarised() {
     assert!(stderr(&output).contains("absent.json"));
 }
 
+/// The sub-commands `btr --help` lists.
+fn sub_commands() -> Vec<String> {
+    let output = btr(&["--help"]);
+    assert!(output.status.success());
+    let text = stdout(&output);
+    text.lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| !l.trim().is_empty())
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|name| *name != "help")
+        .map(str::to_string)
+        .collect()
+}
+
 #[test]
 fn help_works_for_every_sub_command() {
-    for (args, parts) in [
-        (vec!["--help"], vec!["Usage", "replay", "check"]),
-        (vec!["help"], vec!["Usage", "replay", "check"]),
-        (
-            vec!["replay", "--help"],
-            vec!["Usage: btr replay", "--observations"],
-        ),
-        (vec!["help", "replay"], vec!["Usage: btr replay"]),
-        (vec!["check", "--help"], vec!["Usage: btr check"]),
-        (vec!["help", "check"], vec!["Usage: btr check"]),
-        (vec!["--version"], vec![btr::VERSION]),
-    ] {
-        let output = btr(&args);
-        assert!(output.status.success(), "{args:?}: {}", stderr(&output));
-        let text = stdout(&output);
-        for part in parts {
-            assert!(text.contains(part), "{args:?}: no '{part}' in\n{text}");
+    let commands = sub_commands();
+    for expected in ["replay", "check"] {
+        assert!(commands.iter().any(|c| c == expected), "{commands:?}");
+    }
+    for command in &commands {
+        for args in [
+            vec![command.as_str(), "--help"],
+            vec!["help", command.as_str()],
+        ] {
+            let output = btr(&args);
+            assert!(output.status.success(), "{args:?}: {}", stderr(&output));
+            let usage = format!("Usage: btr {command}");
+            assert!(
+                stdout(&output).contains(&usage),
+                "{args:?}: {}",
+                stdout(&output)
+            );
         }
     }
+    let replay = stdout(&btr(&["replay", "--help"]));
+    assert!(replay.contains("--observations"), "{replay}");
+    for args in [vec!["--help"], vec!["help"], vec!["-h"]] {
+        let output = btr(&args);
+        assert!(output.status.success(), "{args:?}");
+        assert!(stdout(&output).contains("Usage: btr"), "{args:?}");
+    }
+    let version = btr(&["--version"]);
+    assert!(version.status.success() && stdout(&version).contains(btr::VERSION));
 }
 
 // ---------------------------------------------------------------- the bundled example
@@ -426,10 +450,10 @@ fn corridor_example_turns_left_and_finishes() {
     assert!(left.contains(&true) && left.contains(&false));
     let log = std::fs::read_to_string(corridor().join("run-left.csv")).unwrap();
     let steps = log.lines().count() - 1;
-    let missing = log
+    let missing: usize = log
         .lines()
-        .filter(|l| l.contains(",,") || l.ends_with(','))
-        .count();
+        .map(|l| l.split(',').filter(|f| f.trim().is_empty()).count())
+        .sum();
     assert!(missing >= 2, "the log has missing readings");
 
     let output = btr(&[

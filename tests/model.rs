@@ -603,6 +603,35 @@ fn jump_factors_apply_the_jump_matrix() {
 }
 
 #[test]
+#[ignore = "the O(N) form (1 − θ − θ/(N−1))·m_i + θ/(N−1)·Σm cancels for θ_I near 1 (src/jump.rs)"]
+fn jump_with_theta_one_keeps_a_small_mass() {
+    // θ_I = 1, two demonstrations: T swaps the masses exactly, (T·m)_0 = m_1.
+    let mass = [1.0, 1e-20];
+    let mut f = [0.0; 2];
+    jump_factors(1.0, &mass, &mut f);
+    assert!(
+        close(f[0] * mass[0], 1e-20, 1e-12),
+        "(T·m)_0 = {:e}",
+        f[0] * mass[0]
+    );
+    assert!(
+        close(f[1] * mass[1], 1.0, 1e-12),
+        "(T·m)_1 = {:e}",
+        f[1] * mass[1]
+    );
+    // Five demonstrations, θ_I = 0.999: (T·m)_0 = 0.001·m_0 + 0.999/4·Σ_{j≠0} m_j.
+    let mass = [1.0, 1e-18, 2e-18, 0.0, 1e-18];
+    let mut f = [0.0; 5];
+    jump_factors(0.999, &mass, &mut f);
+    let want = 0.001 + 0.999 / 4.0 * 4e-18;
+    assert!(
+        close(f[0] * mass[0], want, 1e-12),
+        "(T·m)_0 = {:e}",
+        f[0] * mass[0]
+    );
+}
+
+#[test]
 fn observation_applies_jumps_to_the_demonstration_masses() {
     let params = Params {
         theta_i: 0.3,
@@ -1051,61 +1080,17 @@ fn round_trip_observation(t: usize) -> [f64; 2] {
 }
 
 #[test]
-fn json_round_trip_replays_the_same() {
+fn json_round_trip_replays_identically() {
     for model in round_trip_models() {
         let text = model.to_json_string();
         let back = Model::from_json_str(&text).unwrap();
         assert_eq!(back.channels(), model.channels());
         assert_eq!(back.params(), model.params());
-        assert_eq!(back.demo_lengths(), model.demo_lengths());
         assert_eq!(
             back.demonstration(3).unwrap().sensors[0],
             [4.0, -1.0],
             "clamped"
         );
-        for i in 0..model.demo_count() {
-            let (a, b) = (
-                model.demonstration(i).unwrap(),
-                back.demonstration(i).unwrap(),
-            );
-            assert_eq!(a.name, b.name);
-            for (ra, rb) in a
-                .sensors
-                .iter()
-                .chain(&a.motors)
-                .zip(b.sensors.iter().chain(&b.motors))
-            {
-                for (x, y) in ra.iter().zip(rb) {
-                    assert!(close(*x, *y, 1e-15), "demo {i}: {x} vs {y}");
-                }
-            }
-        }
-        let (mut a, mut b) = (model.replay().unwrap(), back.replay().unwrap());
-        for t in 0..14 {
-            let obs = round_trip_observation(t);
-            let (sa, sb) = (a.step(&obs).unwrap(), b.step(&obs).unwrap());
-            assert_eq!(sa.finished, sb.finished, "step {t}");
-            assert!(close(sa.p_end, sb.p_end, 1e-12), "step {t}");
-            for (x, y) in sa.command.iter().zip(&sb.command) {
-                assert!(close(*x, *y, 1e-12), "step {t}: {x} vs {y}");
-            }
-            for (x, y) in a
-                .trajectory_probabilities()
-                .iter()
-                .zip(b.trajectory_probabilities())
-            {
-                assert!(close(*x, *y, 1e-12), "step {t}: {x} vs {y}");
-            }
-        }
-    }
-}
-
-#[test]
-#[ignore = "serde_json parses some floats 1 ulp off without its float_roundtrip feature (Cargo.toml)"]
-fn json_round_trip_is_exact() {
-    for model in round_trip_models() {
-        let text = model.to_json_string();
-        let back = Model::from_json_str(&text).unwrap();
         for i in 0..model.demo_count() {
             assert_eq!(back.demonstration(i), model.demonstration(i), "demo {i}");
         }

@@ -77,7 +77,6 @@ fn check_posterior(replay: &btr::Replay, what: &str) {
 }
 
 #[test]
-#[ignore = "posterior total is NaN: after rescaling to the best sample with mass, samples without mass get relative likelihood inf and inf * 0 = NaN (src/replay.rs)"]
 fn half_the_sensors_fifty_sigma_away_leave_the_matching_demonstration_winning() {
     // The authors' code multiplies raw likelihoods: 30 factors of e^−1250 underflow to 0 and
     // the posterior becomes NaN. Here the step succeeds and demonstration 0 wins.
@@ -167,7 +166,6 @@ fn far_readings_recorded_alike_everywhere_carry_no_information() {
 }
 
 #[test]
-#[ignore = "posterior total is NaN: after rescaling to the best sample with mass, samples without mass get relative likelihood inf and inf * 0 = NaN (src/replay.rs)"]
 fn every_reading_an_outlier_still_gives_a_finite_posterior() {
     for model in [ObservationModel::Gaussian, ObservationModel::Cauchy] {
         let m = sixty_sensor_model(model, varying_far);
@@ -185,7 +183,6 @@ fn every_reading_an_outlier_still_gives_a_finite_posterior() {
 }
 
 #[test]
-#[ignore = "posterior total is NaN: after rescaling to the best sample with mass, samples without mass get relative likelihood inf and inf * 0 = NaN (src/replay.rs)"]
 fn a_first_reading_that_matches_only_a_later_sample_is_not_degenerate() {
     // Only cell 0 has mass at the start. The reading is 100σ from sample 0 (e^−5000, far
     // below f64) and matches sample 2; the posterior is simply all on cell 0.
@@ -211,7 +208,7 @@ fn a_first_reading_that_matches_only_a_later_sample_is_not_degenerate() {
 }
 
 #[test]
-#[ignore = "jump_i = (T·mass)_i / mass_i overflows to inf for a subnormal mass, and inf * 0 = NaN (src/jump.rs, src/replay.rs)"]
+#[ignore = "jump_i = (T·mass)_i / mass_i overflows to inf for a subnormal mass: total inf, a degenerate step (src/jump.rs)"]
 fn a_demonstration_with_a_tiny_mass_can_still_receive_jumps() {
     // The first reading is 37.95σ from demonstration 1 (likelihood ratio e^−720): its mass
     // becomes ~1e-313, an ordinary (subnormal) number. The next step's jump must give it
@@ -246,7 +243,7 @@ fn a_demonstration_with_a_tiny_mass_can_still_receive_jumps() {
 }
 
 #[test]
-#[ignore = "a subnormal posterior total makes jump/total inf, 0 * inf = NaN, and the step still succeeds (src/replay.rs)"]
+#[ignore = "a subnormal Σ p·like puts e − top > 0 into pow2_nonpositive: the step succeeds with p = [2.5e30, 1] (src/replay.rs)"]
 fn a_step_never_returns_nan_after_a_near_impossible_demonstration_wins() {
     // Reading 1 leaves demonstration 0 with mass e^−730 ≈ 5e-318 (subnormal, not 0).
     // Reading 2 sits on demonstration 0 and 40σ from demonstration 1: the posterior is

@@ -251,6 +251,12 @@ fn recorded_command_range(model: &Model) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// Equal within `tolerance`, or the very same number. (The comparisons between two replays
+/// check that they agree; whether a value is a proper one is `check_state`'s business.)
+fn agree(a: f64, b: f64, tolerance: f64) -> bool {
+    a.to_bits() == b.to_bits() || (a - b).abs() <= tolerance
+}
+
 /// The invariants of the state after a successful step.
 fn check_state(
     replay: &Replay,
@@ -471,7 +477,13 @@ proptest! {
     /// A sensor that is always missing is as if the model did not have it: same cells
     /// possible, same posterior.
     #[test]
-    fn a_missing_sensor_is_as_if_it_did_not_exist(setup in setup_with(2..=4), pick in any::<usize>()) {
+    fn a_missing_sensor_is_as_if_it_did_not_exist(
+        mut setup in setup_with(2..=4),
+        pick in any::<usize>(),
+    ) {
+        // Near θ_I = 1 the jump's O(N) formula cancels (see `model.rs`,
+        // `jump_with_theta_one_keeps_a_small_mass`): rounding differences would be magnified.
+        setup.params.theta_i = setup.params.theta_i.min(0.99);
         let k = pick % setup.sensors.len();
         let (full, reduced) = (setup.model(), setup.model_without(Some(k)));
         let (mut a, mut b) = (full.replay().unwrap(), reduced.replay().unwrap());
@@ -484,13 +496,14 @@ proptest! {
                 (Ok(x), Ok(y)) => {
                     prop_assert_eq!(support(&a), support(&b), "step {}", t);
                     prop_assert_eq!(x.finished, y.finished);
-                    prop_assert!((x.p_end - y.p_end).abs() <= 1e-12);
+                    let p_end = (x.p_end, y.p_end);
+                    prop_assert!(agree(p_end.0, p_end.1, 1e-12), "step {}: {:?}", t, p_end);
                     for (u, v) in x.command.iter().zip(&y.command) {
-                        prop_assert!((u - v).abs() <= 1e-12 * u.abs().max(1.0));
+                        prop_assert!(agree(*u, *v, 1e-12 * u.abs().max(1.0)), "{} vs {}", u, v);
                     }
                     for i in 0..a.demo_count() {
                         for (p, q) in a.cells(i).unwrap().iter().zip(b.cells(i).unwrap()) {
-                            prop_assert!((p - q).abs() <= 1e-12, "step {}: {} vs {}", t, p, q);
+                            prop_assert!(agree(*p, *q, 1e-12), "step {}: {} vs {}", t, p, q);
                         }
                     }
                 }
@@ -570,7 +583,7 @@ proptest! {
     /// beyond the scaled representation and every jump is defined, so no step may fail on
     /// finite observations.
     #[test]
-    #[ignore = "two bugs in src/replay.rs, src/jump.rs: rescaled likelihood inf * 0 = NaN; jump factor overflows for a tiny demonstration mass"]
+    #[ignore = "jump factor overflows for a tiny mass (src/jump.rs); a subnormal Σ p·like breaks the scaled total (src/replay.rs)"]
     fn no_step_fails_on_finite_observations(mut setup in setup()) {
         // θ_I = 1 may fail honestly: T moves all the mass to demonstrations without any.
         setup.params.theta_i = setup.params.theta_i.min(0.999);

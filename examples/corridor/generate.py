@@ -122,12 +122,13 @@ def main():
         rows = run(side, speed, seed)
         write(here / f"{name}.csv", header, rows)
         print(f"{name}.csv: {len(rows)} samples")
-    # A new run to the left at another speed, logged with the sensors only; two readings
-    # were lost (empty fields): the front sensor mid-corridor, the left one at the opening.
+    # A new run to the left at another speed, logged with the sensors only (in the order
+    # of the channels); two readings were lost (empty fields): the front sensor
+    # mid-corridor, the left one at the opening.
     rows = run(+1, 0.43, 31, stop_time=2.0)
     opening = next(i for i, r in enumerate(rows) if r[1] > 2.0)
-    sensors_only = [r[:4] for r in rows]
-    write(here / "run-left.csv", header[:4], sensors_only, missing=[(40, 3), (opening + 1, 1)])
+    sensors_only = [r[1:4] for r in rows]
+    write(here / "run-left.csv", header[1:4], sensors_only, missing=[(40, 2), (opening + 1, 0)])
     print(f"run-left.csv: {len(rows)} steps, left reading missing at step {opening + 1}")
 
 
