@@ -574,16 +574,11 @@ proptest! {
         replay.reset();
         prop_assert_eq!(snapshot(&replay), snapshot(&model.replay().unwrap()));
     }
-}
-
-proptest! {
-    #![proptest_config(config(256))]
 
     /// With these parameters (weights ≤ 3, σ ≥ 0.3 % of the range, θ_I < 1) no likelihood is
     /// beyond the scaled representation and every jump is defined, so no step may fail on
     /// finite observations.
     #[test]
-    #[ignore = "jump factor overflows for a tiny mass (src/jump.rs); a subnormal Σ p·like breaks the scaled total (src/replay.rs)"]
     fn no_step_fails_on_finite_observations(mut setup in setup()) {
         // θ_I = 1 may fail honestly: T moves all the mass to demonstrations without any.
         setup.params.theta_i = setup.params.theta_i.min(0.999);
