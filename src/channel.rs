@@ -5,6 +5,7 @@
 //! weight (an exponent on that sensor's likelihood).
 
 use crate::error::{Error, Result};
+use crate::params::shown;
 use serde::{Deserialize, Serialize};
 
 /// Whether a channel is read from the robot or sent to it.
@@ -86,13 +87,15 @@ impl Channel {
         if !self.min.is_finite() || !self.max.is_finite() {
             return Err(Error::invalid(format!(
                 "channel '{name}': min and max must be finite numbers (min = {}, max = {})",
-                self.min, self.max
+                shown(self.min),
+                shown(self.max)
             )));
         }
         if self.min >= self.max {
             return Err(Error::invalid(format!(
                 "channel '{name}': min must be below max (min = {}, max = {})",
-                self.min, self.max
+                shown(self.min),
+                shown(self.max)
             )));
         }
         if self.kind == ChannelKind::Sensor {
@@ -104,7 +107,8 @@ impl Channel {
                 }
                 Some(s) if !(s.is_finite() && s > 0.0) => {
                     return Err(Error::invalid(format!(
-                        "channel '{name}': sigma must be a finite number > 0 (got {s})"
+                        "channel '{name}': sigma must be a finite number > 0 (got {})",
+                        shown(s)
                     )))
                 }
                 Some(_) => {}
@@ -112,7 +116,7 @@ impl Channel {
             if !(self.weight.is_finite() && self.weight >= 0.0) {
                 return Err(Error::invalid(format!(
                     "channel '{name}': weight must be a finite number >= 0 (got {})",
-                    self.weight
+                    shown(self.weight)
                 )));
             }
         }

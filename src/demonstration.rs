@@ -130,6 +130,9 @@ pub(crate) struct DemoStore {
     pub sensors: Vec<f64>,
     pub motors: Vec<f64>,
     pub total_samples: usize,
+    /// Smallest and largest recorded value of each motor channel (after clamping).
+    pub motor_min: Vec<f64>,
+    pub motor_max: Vec<f64>,
 }
 
 impl DemoStore {
@@ -137,6 +140,8 @@ impl DemoStore {
         DemoStore {
             sensor_count,
             motor_count,
+            motor_min: vec![f64::INFINITY; motor_count],
+            motor_max: vec![f64::NEG_INFINITY; motor_count],
             ..Default::default()
         }
     }
@@ -149,8 +154,12 @@ impl DemoStore {
                 .extend(demo.sensors.iter().map(|row| channel.clamp(row[k])));
         }
         for row in &demo.motors {
-            self.motors
-                .extend(row.iter().zip(motors).map(|(&v, c)| c.clamp(v)));
+            for (m, (&v, c)) in row.iter().zip(motors).enumerate() {
+                let v = c.clamp(v);
+                self.motors.push(v);
+                self.motor_min[m] = self.motor_min[m].min(v);
+                self.motor_max[m] = self.motor_max[m].max(v);
+            }
         }
         self.demos.push(DemoInfo {
             name: demo.name.clone(),

@@ -175,6 +175,9 @@ fn ln_erf_difference(u: f64, v: f64) -> f64 {
     // Same side of 0: by symmetry, 0 ≤ lo < hi and erf(hi) − erf(lo) = erfc(lo) − erfc(hi).
     let (lo, hi) = if u >= 0.0 { (u, v) } else { (-v, -u) };
     let a = ln_erfc(lo);
+    if !a.is_finite() {
+        return f64::NEG_INFINITY; // beyond any representable density
+    }
     let x = ln_erfc(hi) - a; // < 0
     if x > -1e-9 {
         // hi ≈ lo: the integral of (2/√π) e^{−t²} over [lo, hi] by its midpoint.
@@ -207,8 +210,10 @@ impl SensorModel {
             }
             ObservationModel::Cauchy => {
                 let difference = if ua * ub > 1.0 {
-                    // both far on one side: atan(b) − atan(a) = atan((b − a)/(1 + ab))
-                    ((ub - ua) / (1.0 + ua * ub)).atan()
+                    // both far on one side: atan(b) − atan(a) = atan(1/a) − atan(1/b)
+                    // = atan((1/a − 1/b) / (1 + 1/(ab))), free of overflow and cancellation
+                    let (ra, rb) = (1.0 / ua, 1.0 / ub);
+                    ((ra - rb) / (1.0 + ra * rb)).atan()
                 } else {
                     ub.atan() - ua.atan()
                 };

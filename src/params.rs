@@ -116,18 +116,31 @@ fn bad(name: &str, value: impl std::fmt::Display, rule: &str) -> Error {
     Error::invalid(format!("parameter '{name}' = {value} is invalid: {rule}"))
 }
 
+/// A number for a message: short (1e-150, not 150 digits), whole numbers without ".0".
+pub(crate) fn shown(x: f64) -> String {
+    if x.fract() == 0.0 && x.abs() < 1e16 {
+        format!("{x}")
+    } else {
+        format!("{x:?}")
+    }
+}
+
 impl Params {
     /// Checks every parameter against SPEC §8; the error names the parameter and the value.
     pub fn validate(&self) -> Result<()> {
         let p = self;
         if !(p.theta_tau.is_finite() && p.theta_tau > 0.0) {
-            return Err(bad("theta_tau", p.theta_tau, "must be finite and > 0"));
+            return Err(bad(
+                "theta_tau",
+                shown(p.theta_tau),
+                "must be finite and > 0",
+            ));
         }
         if !(0.0..=1.0).contains(&p.theta_i) {
-            return Err(bad("theta_i", p.theta_i, "must be in [0, 1]"));
+            return Err(bad("theta_i", shown(p.theta_i), "must be in [0, 1]"));
         }
         if !(0.0..=1.0).contains(&p.alpha) {
-            return Err(bad("alpha", p.alpha, "must be in [0, 1]"));
+            return Err(bad("alpha", shown(p.alpha), "must be in [0, 1]"));
         }
         if p.oversampling < 1 {
             return Err(bad(
@@ -137,7 +150,7 @@ impl Params {
             ));
         }
         if !(p.window_cut > 0.0 && p.window_cut < 1.0) {
-            return Err(bad("window_cut", p.window_cut, "must be in (0, 1)"));
+            return Err(bad("window_cut", shown(p.window_cut), "must be in (0, 1)"));
         }
         if p.end_steps < 1 {
             return Err(bad("end_steps", p.end_steps, "must be an integer >= 1"));
@@ -150,7 +163,11 @@ impl Params {
             ));
         }
         if !(p.obs_epsilon.is_finite() && p.obs_epsilon >= 0.0) {
-            return Err(bad("obs_epsilon", p.obs_epsilon, "must be finite and >= 0"));
+            return Err(bad(
+                "obs_epsilon",
+                shown(p.obs_epsilon),
+                "must be finite and >= 0",
+            ));
         }
         Ok(())
     }

@@ -9,7 +9,7 @@
 use crate::channel::Channel;
 use crate::demonstration::DemoStore;
 use crate::error::{Error, ErrorKind, Result};
-use crate::jump::jump_factors;
+use crate::jump::transition;
 use crate::model::Model;
 use crate::observation::{pow2_nonpositive, Buffers, SensorModel};
 use crate::params::{CommandMode, Params};
@@ -74,6 +74,8 @@ struct Block {
     reference: Vec<i64>,
     /// Factor applied to the cells of each demonstration (jump / total, scaled).
     factor: Vec<(f64, f64)>,
+    /// The mass each demonstration must have after the update.
+    target: Vec<f64>,
     /// Σ_c p after normalisation, mass in the end samples, and Σ_c p · v.
     mass: Vec<f64>,
     end: Vec<f64>,
@@ -116,7 +118,8 @@ pub struct Replay {
     locate: Vec<(usize, usize)>,
     /// mass_i = p(I = i).
     mass: Vec<f64>,
-    jump: Vec<f64>,
+    /// (T·mass)_i (SPEC §5).
+    transferred: Vec<f64>,
     p_end: f64,
     finished: bool,
     steps: u64,
@@ -184,7 +187,7 @@ impl Replay {
             blocks,
             locate,
             mass: vec![0.0; n],
-            jump: vec![0.0; n],
+            transferred: vec![0.0; n],
             p_end: 0.0,
             finished: false,
             steps: 0,
@@ -248,7 +251,8 @@ impl Replay {
                 let end = params.end_steps.min(samples) * params.oversampling;
                 cells[cells.len() - end..].iter().sum::<f64>()
             })
-            .sum();
+            .sum::<f64>()
+            .min(1.0);
         StepStatus {
             finished: p_end > params.end_probability,
             p_end,
@@ -367,7 +371,7 @@ impl Replay {
     pub fn state_bytes(&self) -> usize {
         let f = std::mem::size_of::<f64>();
         let blocks: usize = self.blocks.iter().map(Block::bytes).sum();
-        blocks + (self.mass.len() + self.jump.len()) * f
+        blocks + (self.mass.len() + self.transferred.len()) * f
     }
 
     fn check_command(&self, len: usize) -> Result<()> {
@@ -423,39 +427,54 @@ impl Replay {
             Some(pool) => pool.install(|| self.blocks.par_iter_mut().for_each(observe)),
             None => self.blocks.iter_mut().for_each(observe),
         }
-        // The total Σ_i jump_i · Σ_c p · like, each term a scaled number.
-        jump_factors(setup.params.theta_i, &self.mass, &mut self.jump);
-        let term = |i: usize, b: &Block, j: usize| (self.jump[i] * b.sum[j], b.reference[j]);
+        // Demonstration i contributes (T·m)_i · Σ_c (p / m_i) · like (SPEC §5, §7.1): its
+        // mass after the jump times the expected likelihood under its time distribution.
+        // Each term is a scaled number: mantissa · 2^exponent, exponent = reference + k.
+        transition(setup.params.theta_i, &self.mass, &mut self.transferred);
+        let term = |i: usize, b: &Block, j: usize| {
+            let (m, t) = (self.mass[i], self.transferred[i]);
+            let value = if m > 0.0 { t * (b.sum[j] / m) } else { 0.0 };
+            let (mantissa, k) = libm::frexp(value);
+            (mantissa, b.reference[j] + k as i64)
+        };
         let mut top: Option<i64> = None;
         for (i, &(b, j)) in self.locate.iter().enumerate() {
-            let (s, e) = term(i, &self.blocks[b], j);
-            if s > 0.0 && s.is_finite() {
-                top = top.max(Some(e + libm::ilogb(s) as i64));
+            let (mantissa, e) = term(i, &self.blocks[b], j);
+            if mantissa > 0.0 && mantissa.is_finite() {
+                top = top.max(Some(e));
+            } else if mantissa != 0.0 {
+                return Err(
+                    self.degenerate(&format!("demonstration {i} has likelihood {mantissa}"))
+                );
             }
         }
         let Some(top) = top else {
             return Err(self.degenerate("every state has likelihood 0"));
         };
+        // Σ of mantissas in [0.5, 1) scaled by 2^(e − top) ≤ 1: between 0.5 and N.
         let mut total = 0.0;
         for (i, &(b, j)) in self.locate.iter().enumerate() {
-            let (s, e) = term(i, &self.blocks[b], j);
-            total += s * pow2_nonpositive(e - top);
+            let (mantissa, e) = term(i, &self.blocks[b], j);
+            total += mantissa * pow2_nonpositive(e - top);
         }
         if !(total.is_finite() && total > 0.0) {
             return Err(self.degenerate(&format!("posterior total is {total}")));
         }
         // Nothing has changed so far; from here on the step succeeds.
+        // Cells of demonstration i are multiplied by like · (T·m)_i / (m_i · total) · 2^(ref − top),
+        // kept as two factors that cannot overflow.
+        let (total_mantissa, total_k) = libm::frexp(total);
         for (i, &(b, j)) in self.locate.iter().enumerate() {
+            let (mantissa, e) = term(i, &self.blocks[b], j);
             let block = &mut self.blocks[b];
-            // jump_i · 2^(reference − top) / total, as two factors that cannot overflow
-            let d = block.reference[j] - top;
-            let first = self.jump[i] / total;
-            block.factor[j] = if d <= 0 {
-                (first * pow2_nonpositive(d), 1.0)
+            block.target[j] = mantissa * pow2_nonpositive(e - top) / total;
+            let (m, t) = (self.mass[i], self.transferred[i]);
+            block.factor[j] = if m > 0.0 && t > 0.0 {
+                let ((tm, tk), (mm, mk)) = (libm::frexp(t), libm::frexp(m));
+                let d = tk as i64 - mk as i64 - total_k as i64 + block.reference[j] - top;
+                split_power(tm / (mm * total_mantissa), d)
             } else {
-                let half = d / 2;
-                let up = |k: i64| 1.0 / pow2_nonpositive(-k.min(1000));
-                (first * up(half), up(d - half))
+                (0.0, 1.0)
             };
         }
         // Pass 2 (reads and writes the cells): normalise, sums for steps 2–3, predict.
@@ -469,7 +488,7 @@ impl Replay {
             self.mass[i] = self.blocks[b].mass[j];
             p_end += self.blocks[b].end[j];
         }
-        self.p_end = p_end;
+        self.p_end = p_end.min(1.0); // a probability, also after rounding
         self.steps += 1;
         Ok(())
     }
@@ -492,11 +511,16 @@ impl Replay {
         self.combine_commands(per_demo, command);
     }
 
-    fn combine_commands<'a>(
-        &self,
-        mut per_demo: impl Iterator<Item = &'a [f64]>,
-        command: &mut [f64],
-    ) {
+    fn combine_commands<'a>(&self, per_demo: impl Iterator<Item = &'a [f64]>, command: &mut [f64]) {
+        self.blend(per_demo, command);
+        // A convex combination of recorded commands; rounding must not take it outside.
+        let range = self.store.motor_min.iter().zip(&self.store.motor_max);
+        for (u, (&lo, &hi)) in command.iter_mut().zip(range) {
+            *u = u.clamp(lo, hi);
+        }
+    }
+
+    fn blend<'a>(&self, mut per_demo: impl Iterator<Item = &'a [f64]>, command: &mut [f64]) {
         command.fill(0.0);
         match self.setup.params.command_mode {
             CommandMode::Mean => {
@@ -573,6 +597,7 @@ impl Block {
             sum: vec![0.0; count],
             reference: vec![0; count],
             factor: vec![(0.0, 1.0); count],
+            target: vec![0.0; count],
             mass: vec![0.0; count],
             end: vec![0.0; count],
             command: vec![0.0; count * m],
@@ -705,6 +730,15 @@ impl Block {
                 }
                 command.iter_mut().zip(v).for_each(|(u, v)| *u += q * v);
             }
+            let target = self.target[j];
+            if (mass - target).abs() > 1e-13 * target && mass > 0.0 {
+                // Cells that were subnormal carry few significant bits: their scaled sum can
+                // miss the mass they must have by more than rounding. Rescale (rare).
+                let fix = target / mass;
+                cells.iter_mut().for_each(|p| *p *= fix);
+                command.iter_mut().for_each(|u| *u *= fix);
+                (mass, end) = (target, end * fix);
+            }
             self.mass[j] = mass;
             self.end[j] = end;
             if then_predict {
@@ -718,6 +752,18 @@ impl Block {
             let cells = &mut self.cells[self.cell_start[j]..self.cell_start[j + 1]];
             setup.window.predict(cells, &mut self.predicted);
         }
+    }
+}
+
+/// mantissa · 2^d as two factors whose product is the value and neither of which
+/// overflows (for |mantissa| < 4 and d up to 2046).
+fn split_power(mantissa: f64, d: i64) -> (f64, f64) {
+    if d <= 0 {
+        (mantissa * pow2_nonpositive(d), 1.0)
+    } else {
+        let up = |k: i64| 1.0 / pow2_nonpositive(-k);
+        let first = d.min(1000);
+        (mantissa * up(first), up((d - first).min(1023)))
     }
 }
 

@@ -546,7 +546,6 @@ fn every_invalid_parameter_is_named_with_its_value() {
 }
 
 #[test]
-#[ignore = "messages print f64 with Display: -1e-150 is shown as 150 decimal digits (src/params.rs, src/channel.rs)"]
 fn tiny_and_huge_values_are_shown_readably() {
     let files = Files::new();
     let mut set = demo_set();

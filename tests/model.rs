@@ -603,7 +603,6 @@ fn jump_factors_apply_the_jump_matrix() {
 }
 
 #[test]
-#[ignore = "the O(N) form (1 − θ − θ/(N−1))·m_i + θ/(N−1)·Σm cancels for θ_I near 1 (src/jump.rs)"]
 fn jump_with_theta_one_keeps_a_small_mass() {
     // θ_I = 1, two demonstrations: T swaps the masses exactly, (T·m)_0 = m_1.
     let mass = [1.0, 1e-20];
@@ -723,7 +722,6 @@ fn end_steps_longer_than_a_demonstration_counts_all_of_it() {
 }
 
 #[test]
-#[ignore = "p_end can exceed 1 by rounding, so end_probability = 1 still finishes (src/replay.rs)"]
 fn end_probability_one_never_finishes() {
     // SPEC §8 allows C_fp = 1, and finished = p_end > C_fp: p_end is a probability, so
     // such a replay is never finished, even with all the mass at the end.
@@ -1109,7 +1107,6 @@ fn json_round_trip_replays_identically() {
 }
 
 #[test]
-#[ignore = "the mixed command can leave the recorded range by an ulp: Σp is 1 ± ulp (src/replay.rs)"]
 fn mean_command_never_leaves_the_recorded_range() {
     // Every recorded speed is the channel maximum: U = Σ p · 1 must not exceed 1.
     let channels = vec![

@@ -208,7 +208,6 @@ fn a_first_reading_that_matches_only_a_later_sample_is_not_degenerate() {
 }
 
 #[test]
-#[ignore = "jump_i = (T·mass)_i / mass_i overflows to inf for a subnormal mass: total inf, a degenerate step (src/jump.rs)"]
 fn a_demonstration_with_a_tiny_mass_can_still_receive_jumps() {
     // The first reading is 37.95σ from demonstration 1 (likelihood ratio e^−720): its mass
     // becomes ~1e-313, an ordinary (subnormal) number. The next step's jump must give it
@@ -243,7 +242,6 @@ fn a_demonstration_with_a_tiny_mass_can_still_receive_jumps() {
 }
 
 #[test]
-#[ignore = "a subnormal Σ p·like puts e − top > 0 into pow2_nonpositive: the step succeeds with p = [2.5e30, 1] (src/replay.rs)"]
 fn a_step_never_returns_nan_after_a_near_impossible_demonstration_wins() {
     // Reading 1 leaves demonstration 0 with mass e^−730 ≈ 5e-318 (subnormal, not 0).
     // Reading 2 sits on demonstration 0 and 40σ from demonstration 1: the posterior is
@@ -438,7 +436,6 @@ fn tiny_sigma_model(model: ObservationModel, sigma: f64, epsilon: f64) -> Model 
 }
 
 #[test]
-#[ignore = "Cauchy ln_segment: ua*ub overflows for |u| > 1e154, a representable likelihood becomes 0 (src/observation.rs)"]
 fn cauchy_far_tail_with_tiny_sigma_keeps_its_likelihood() {
     // σ = 1e-200: a reading at 0 is 5e199 σ from the first demonstration. The Cauchy
     // density there is about σ/(π·0.25) ≈ 1e-200: small, but an ordinary f64.
@@ -451,7 +448,6 @@ fn cauchy_far_tail_with_tiny_sigma_keeps_its_likelihood() {
 }
 
 #[test]
-#[ignore = "Gaussian ln_erf_difference returns NaN for |u| > 1.3e154, which then drops the ε term (src/observation.rs)"]
 fn gaussian_far_tail_with_tiny_sigma_keeps_epsilon() {
     // SPEC §6: ε is added so that a likelihood is never exactly 0. With ε = 1e-320 the
     // factor of every sample is ε (the density itself is e^−1e318), not 0.
