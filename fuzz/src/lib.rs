@@ -175,11 +175,7 @@ fn replay_a_little(model: &Model) {
 }
 
 /// Steps once and checks the promises of a step; returns the command if it succeeded.
-/// On a model [`beyond_f64`], only the absence of panics and clean errors are checked.
 fn checked_step(replay: &mut Replay, observation: &[f64], model: &Model) -> Option<Vec<f64>> {
-    if beyond_f64(model) || subnormal_mass(replay) {
-        return unchecked_step(replay, observation);
-    }
     let motors = model.motor_channels();
     let before = snapshot(replay);
     let bytes = replay.state_bytes();
@@ -211,7 +207,7 @@ fn checked_step(replay: &mut Replay, observation: &[f64], model: &Model) -> Opti
             let infinite = observation.iter().any(|z| z.is_infinite());
             let kinds: &[ErrorKind] = if infinite {
                 &[ErrorKind::InvalidArgument]
-            } else if replay.params().alpha > 0.0 {
+            } else if replay.params().alpha > 0.0 && !weight_beyond_exponents(model) {
                 // With α > 0 every factor is at least α/R_k: never degenerate.
                 &[]
             } else {
@@ -228,31 +224,18 @@ fn checked_step(replay: &mut Replay, observation: &[f64], model: &Model) -> Opti
     }
 }
 
-/// A step on a model outside what `f64` arithmetic can follow (see [`beyond_f64`]):
-/// no panic and a clean error are all that is checked.
-fn unchecked_step(replay: &mut Replay, observation: &[f64]) -> Option<Vec<f64>> {
-    let mut command = vec![0.0; replay.motor_count()];
-    match replay.step_into(observation, &mut command) {
-        Ok(_) => Some(command),
-        Err(error) => {
-            check_error(
-                &error,
-                &[ErrorKind::InvalidArgument, ErrorKind::Degenerate],
-                "step",
-            );
-            None
-        }
-    }
+/// A weight so large (above 10^6) that a factor's power leaves every exponent range:
+/// the likelihoods round to 0 or overflow, and a degenerate error is the right answer.
+fn weight_beyond_exponents(model: &Model) -> bool {
+    model.sensor_channels().iter().any(|c| c.weight > 1e6)
 }
 
-/// Known limitation, to be removed when fixed: a sensor whose weighted factors
-/// ((1 − α)(d + ε) + α/R_k)^weight (SPEC §6) span more than about 250 decades
-/// between the density's peak (about 1/σ in normalised units) and its floor α/R_k, or
-/// a noise scale so small that the peak itself overflows. Such models are valid by
-/// SPEC §2 and §8, but the tracker then gives posteriors with NaN or that do not sum
-/// to 1 (weight 80 with σ = 0.1 % of the range is enough), or degenerate errors; only
-/// the absence of panics and clean errors are checked for them.
-fn beyond_f64(model: &Model) -> bool {
+/// True when the plain transcription (`btr::baseline`) cannot follow the model in
+/// `f64`: a sensor whose weighted factors ((1 − α)(d + ε) + α/R_k)^weight (SPEC §6)
+/// span more than about 250 decades between the density's peak (about 1/σ in
+/// normalised units) and its floor α/R_k, or a noise scale so small that the peak
+/// itself overflows.
+fn beyond_plain_f64(model: &Model) -> bool {
     let p = model.params();
     model.sensor_channels().iter().any(|c| {
         let sigma = c.sigma.unwrap_or(1.0) * p.normalization.affine(c).0;
@@ -264,19 +247,6 @@ fn beyond_f64(model: &Model) -> bool {
         let span = c.weight * decades;
         sigma < 1e-100 || span.is_nan() || span > 250.0
     })
-}
-
-/// Known limitation, to be removed when fixed: with a demonstration whose mass is
-/// subnormal (below 2.2e-308), the tracker's plain-arithmetic factors go wrong:
-/// jump_i = (T·mass)_i / mass_i (SPEC §5) overflows to infinity when θ_I > 0, and the
-/// factors that scale its cells back up can overflow too. The step then fails as
-/// degenerate although the state is valid, or succeeds with NaN in the posterior.
-/// Such steps are only checked for panics and clean errors.
-fn subnormal_mass(replay: &Replay) -> bool {
-    replay
-        .trajectory_probabilities()
-        .iter()
-        .any(|&m| m > 0.0 && m < f64::MIN_POSITIVE)
 }
 
 /// Everything observable of a replay's state.
@@ -756,9 +726,7 @@ pub fn step(input: &StepInput) {
                 let z = observation(r);
                 let mut staged = replay.clone();
                 let command = checked_step(&mut replay, &z, &model);
-                if !beyond_f64(&model) {
-                    compare_stages(&mut staged, &replay, &z, command.as_deref());
-                }
+                compare_stages(&mut staged, &replay, &z, command.as_deref());
                 compare_with_baseline(&mut baseline, &replay, &z, command.as_deref(), t);
             }
         }
@@ -811,7 +779,7 @@ fn compare_stages(staged: &mut Replay, stepped: &Replay, z: &[f64], command: Opt
 /// normalised units, the `mean` command (the only one it computes).
 fn exact_enough(model: &Model) -> bool {
     let p = model.params();
-    !beyond_f64(model)
+    !beyond_plain_f64(model)
         && p.alpha >= 1e-3
         && p.obs_epsilon <= 1.0
         && p.command_mode == CommandMode::Mean

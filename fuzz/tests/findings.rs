@@ -1,5 +1,5 @@
-//! What fuzzing found outside the loaders, as tests of the behaviour the SPEC asks
-//! for. They fail today and are ignored until the tracker is fixed; run them with
+//! What fuzzing and the soak found outside the loaders, as tests of the behaviour the
+//! SPEC and the README promise. The ignored one fails today; run it with
 //! `cargo test --manifest-path fuzz/Cargo.toml --no-default-features -- --ignored`.
 
 use btr::{Channel, Demonstration, Model, Params};
@@ -28,10 +28,9 @@ static GLOBAL: Counting = Counting;
 
 /// 80 sharp sensors (a lidar's beams, σ = 0.5 % of the range), default parameters,
 /// the robot exactly on demonstration A: B's mass falls to about 1e-320 (subnormal),
-/// jump_B = (T·mass)_B / mass_B overflows, and every later step fails as degenerate:
-/// the replay is stuck and the robot sends zero commands for good.
+/// and jump_B = (T·mass)_B / mass_B overflowed in plain arithmetic: every later step
+/// failed as degenerate, the replay stuck and the robot sending zero commands for good.
 #[test]
-#[ignore = "jump factor overflows for a subnormal demonstration mass (src/jump.rs, src/replay.rs)"]
 fn many_sharp_sensors_do_not_stall_the_replay() {
     let beams = 80;
     let mut channels: Vec<Channel> = (0..beams)
@@ -55,11 +54,10 @@ fn many_sharp_sensors_do_not_stall_the_replay() {
 }
 
 /// A sharp Cauchy sensor (σ = 0.1 % of the range) of weight 80 (valid: SPEC §2 asks
-/// weight ≥ 0): its weighted factors span more decades than `f64` has, and a successful
-/// step returns a posterior that sums to 1.1e15, where SPEC §7 asks for a degenerate
-/// error or a normalised state.
+/// weight ≥ 0): its weighted factors span more decades than `f64` has, and a
+/// successful step returned a posterior that summed to 1.1e15, where SPEC §7 asks for
+/// a degenerate error or a normalised state.
 #[test]
-#[ignore = "weighted factors leave the range of f64 (src/observation.rs, src/replay.rs)"]
 fn a_heavy_weight_keeps_the_posterior_normalised() {
     let channels = vec![
         Channel::sensor("x", 0.0, 1.0, 0.001).with_weight(80.0),
