@@ -776,15 +776,34 @@ fn compare_stages(staged: &mut Replay, stepped: &Replay, z: &[f64], command: Opt
 
 /// Models on which the plain transcription keeps its products inside the range of
 /// `f64`: α ≥ 1e-3 bounds every factor below, ε ≤ 1 and weights ≤ 2 above,
-/// normalised units, the `mean` command (the only one it computes).
+/// normalised units, the `mean` command (the only one it computes); and no recorded
+/// segment shorter than 1e-6 σ without being empty: SPEC §6's erf difference over
+/// such a segment cancels, and the two implementations (one in raw units, one in
+/// normalised units) round it differently (see the report of `near_degenerate`).
 fn exact_enough(model: &Model) -> bool {
     let p = model.params();
     !beyond_plain_f64(model)
+        && !near_degenerate(model)
         && p.alpha >= 1e-3
         && p.obs_epsilon <= 1.0
         && p.command_mode == CommandMode::Mean
         && p.normalization == Normalization::Range
         && model.sensor_channels().iter().all(|c| c.weight <= 2.0)
+}
+
+/// True when some recorded segment (two consecutive samples of one sensor) is
+/// shorter than 1e-6 σ but not empty.
+fn near_degenerate(model: &Model) -> bool {
+    let sensors = model.sensor_channels();
+    (0..model.demo_count()).any(|i| {
+        let demo = model.demonstration(i).expect("in range");
+        demo.sensors.windows(2).any(|pair| {
+            sensors.iter().enumerate().any(|(k, c)| {
+                let d = (pair[1][k] - pair[0][k]).abs();
+                d > 0.0 && d < 1e-6 * c.sigma.unwrap_or(1.0)
+            })
+        })
+    })
 }
 
 fn compare_with_baseline(
