@@ -111,3 +111,35 @@ fn stepping_with_a_worker_pool_allocates_nothing() {
     let allocations = ALLOCATIONS.with(Cell::get) - before;
     assert_eq!(allocations, 0, "{allocations} allocations in 2000 steps");
 }
+
+/// Two demonstrations that differ only in one sample, 0.30000000000000004 instead of
+/// 0.3 (one unit in the last place, as float arithmetic in a recorder easily makes):
+/// the SPEC §6 segment density (erf(b) − erf(a)) / (4 (b − a)) over that 5.6e-17-long
+/// segment cancels to noise (the degenerate-segment rule applies only below 1e-150),
+/// and after three steps the posterior favours one demonstration by 1 %, where the
+/// two are the same to 1e-16.
+#[test]
+#[ignore = "SPEC §6: the erf difference over a segment much shorter than σ cancels (src/observation.rs)"]
+fn a_sample_one_unit_in_the_last_place_away_does_not_tilt_the_posterior() {
+    let channels = vec![
+        Channel::sensor("x", 0.0, 1.0, 0.1),
+        Channel::motor("v", -1.0, 1.0),
+    ];
+    let params = Params {
+        oversampling: 1,
+        ..Params::default()
+    };
+    let mut model = Model::new(channels, params).unwrap();
+    for (second, v) in [(0.30000000000000004, 1.0), (0.3, -1.0)] {
+        let sensors = [0.1, 0.3, second, 0.5].iter().map(|&x| vec![x]).collect();
+        model
+            .add_demonstration(Demonstration::new(sensors, vec![vec![v]; 4]))
+            .unwrap();
+    }
+    let mut replay = model.replay().unwrap();
+    for z in [0.1, 0.3, 0.31] {
+        replay.step(&[z]).unwrap();
+    }
+    let p = replay.trajectory_probabilities();
+    assert!((p[0] - 0.5).abs() < 1e-9, "p = {p:?}");
+}
