@@ -1,0 +1,10 @@
+//! A 2D simulation of the paper's capability analysis (§4): an e-puck-sized
+//! robot in a corridor maze, teleoperated by scripted drivers to record
+//! demonstrations, then driven by Bayesian Trajectory Replay.
+
+pub mod demonstrators;
+pub mod episode;
+pub mod robot;
+pub mod sensors;
+pub mod tasks;
+pub mod world;
