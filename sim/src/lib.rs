@@ -8,3 +8,4 @@ pub mod robot;
 pub mod sensors;
 pub mod tasks;
 pub mod world;
+pub mod eval;

@@ -1,0 +1,282 @@
+//! Recording demonstrations and replaying them with the btr library.
+//!
+//! Recording goes through the same loop a real robot runs: every period the
+//! sensor vector is read and the teleoperator's wheel command is sent; both
+//! are kept as one sample of a `btr::Demonstration`. A replay uses only the
+//! library's public API: the live sensor vector goes into `Replay::step_into`,
+//! the wheel command that comes out drives the robot, every period, until the
+//! replay reports it has finished or a time limit is reached.
+
+use crate::demonstrators::{Driver, Teleoperator};
+use crate::episode::{self, Decision, Episode};
+use crate::robot::{WheelSpeeds, MAX_WHEEL_SPEED};
+use crate::sensors::{SensorNoise, CAMERA, PROXIMETERS, PROX_MAX};
+use crate::tasks::{self, Outcome, Setup, Task};
+use crate::world::Maze;
+use anyhow::{bail, Context, Result};
+use btr::{Channel, Demonstration, Model, Params};
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+
+/// σ of the proximeter channels (cm), as in §4.1.
+pub const SIGMA_PROXIMETER: f64 = 0.5;
+/// σ of the camera channel (10 % of its range), as in §4.1.
+pub const SIGMA_CAMERA: f64 = 0.1;
+/// Replays are stopped after this many times the longest demonstration's length.
+pub const TIME_LIMIT_FACTOR: f64 = 2.0;
+/// Upper bound on a recording (periods) in case a script never ends.
+const MAX_RECORDING_STEPS: usize = 2000;
+
+/// Independent random streams, so recording and evaluation never share draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u64)]
+pub enum Stream {
+    Record = 1,
+    Evaluate = 2,
+    Select = 3,
+}
+
+/// The generator for item `index` of `stream` under `seed`; distinct
+/// (seed, stream, index) triples give independent ChaCha streams.
+pub fn stream_rng(seed: u64, stream: Stream, index: u64) -> ChaCha8Rng {
+    let mut key = [0u8; 32];
+    key[..8].copy_from_slice(&seed.to_le_bytes());
+    key[8..16].copy_from_slice(&(stream as u64).to_le_bytes());
+    key[16..24].copy_from_slice(&index.to_le_bytes());
+    ChaCha8Rng::from_seed(key)
+}
+
+/// The model's channels: six proximeters (cm), the camera pixel, two wheels (cm/s).
+pub fn channels() -> Vec<Channel> {
+    let mut c: Vec<Channel> =
+        PROXIMETERS.iter().map(|p| Channel::sensor(p.name, 0.0, PROX_MAX, SIGMA_PROXIMETER)).collect();
+    c.push(Channel::sensor(CAMERA, 0.0, 1.0, SIGMA_CAMERA));
+    c.push(Channel::motor("left_wheel", -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED));
+    c.push(Channel::motor("right_wheel", -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED));
+    c
+}
+
+/// The paper's defaults θ_τ = 0.3, θ_I = 1e-8, α = 0.01 (also the library's).
+pub fn paper_params() -> Params {
+    Params { theta_tau: 0.3, theta_i: 1e-8, alpha: 0.01, ..Params::default() }
+}
+
+/// One recorded demonstration with the conditions it was recorded in.
+#[derive(Clone, Debug)]
+pub struct Recording {
+    pub setup: Setup,
+    pub episode: Episode,
+}
+
+impl Recording {
+    pub fn demonstration(&self, name: &str) -> Demonstration {
+        let motors = self.episode.commands.iter().map(|c| vec![c.left, c.right]).collect();
+        Demonstration::new(self.episode.sensors.clone(), motors).with_name(name)
+    }
+}
+
+/// Teleoperates one demonstration of `setup`; all its randomness comes from `rng`.
+pub fn demonstrate(setup: &Setup, noise: &SensorNoise, rng: &mut ChaCha8Rng) -> Recording {
+    let maze = Maze::new(setup.config);
+    let start = setup.place(rng);
+    let driver = Driver::sample(rng);
+    let script = tasks::script(setup, rng);
+    let mut operator = Teleoperator::new(driver, script);
+    let mut hand = ChaCha8Rng::from_rng(&mut *rng);
+    let episode =
+        episode::run(&maze, start, noise, MAX_RECORDING_STEPS, rng, |_, pose| operator.decide(pose, &mut hand));
+    Recording { setup: *setup, episode }
+}
+
+/// Records the paper's training set for `task` (§4.2–§4.5), demonstration k
+/// from stream (seed, Record, k).
+pub fn record(task: Task, seed: u64) -> Vec<Recording> {
+    let noise = SensorNoise::default();
+    tasks::training_setups(task)
+        .par_iter()
+        .enumerate()
+        .map(|(k, s)| demonstrate(s, &noise, &mut stream_rng(seed, Stream::Record, k as u64)))
+        .collect()
+}
+
+/// `count` recordings taken evenly across the training conditions: the first
+/// of each condition, then the second of each, and so on (Fig. 13, left).
+pub fn select_even(recordings: &[Recording], count: usize) -> Vec<Recording> {
+    let mut groups: Vec<(Setup, Vec<&Recording>)> = vec![];
+    for r in recordings {
+        match groups.iter_mut().find(|(s, _)| *s == r.setup) {
+            Some((_, g)) => g.push(r),
+            None => groups.push((r.setup, vec![r])),
+        }
+    }
+    let mut out = vec![];
+    let mut round = 0;
+    while out.len() < count.min(recordings.len()) {
+        for (_, g) in &groups {
+            if let Some(r) = g.get(round) {
+                if out.len() < count {
+                    out.push((*r).clone());
+                }
+            }
+        }
+        round += 1;
+    }
+    out
+}
+
+/// `count` recordings drawn uniformly without replacement (Fig. 13, right).
+pub fn select_random(recordings: &[Recording], count: usize, rng: &mut ChaCha8Rng) -> Vec<Recording> {
+    let mut all: Vec<Recording> = recordings.to_vec();
+    all.shuffle(rng);
+    all.truncate(count);
+    all
+}
+
+/// A model of the recordings with `params`.
+pub fn build_model(recordings: &[Recording], params: &Params) -> Result<Model> {
+    let mut model = Model::new(channels(), params.clone())?;
+    for (k, r) in recordings.iter().enumerate() {
+        model
+            .add_demonstration(r.demonstration(&format!("{}-{k:03} {}", r.setup.task, r.setup.label())))
+            .with_context(|| format!("demonstration {k}"))?;
+    }
+    Ok(model)
+}
+
+/// Checks that a model loaded from a file has this simulator's channels.
+pub fn check_channels(model: &Model) -> Result<()> {
+    let want: Vec<String> = channels().iter().map(|c| c.name.clone()).collect();
+    let got: Vec<String> = model.channels().iter().map(|c| c.name.clone()).collect();
+    if want != got {
+        bail!("the demo set's channels are {got:?}; the simulator needs {want:?} in this order");
+    }
+    Ok(())
+}
+
+/// One replay's result.
+#[derive(Clone, Debug)]
+pub struct Trial {
+    pub setup: Setup,
+    pub episode: Episode,
+    pub outcome: Outcome,
+}
+
+/// Number of periods a replay may run for this model.
+pub fn time_limit(model: &Model) -> usize {
+    let longest = model.demo_lengths().into_iter().max().unwrap_or(0);
+    (longest as f64 * TIME_LIMIT_FACTOR).ceil() as usize
+}
+
+/// Replays `model` once in `setup`, with the robot placed and the noise drawn from `rng`.
+pub fn replay(model: &Model, setup: &Setup, noise: &SensorNoise, rng: &mut ChaCha8Rng) -> Result<Trial> {
+    let maze = Maze::new(setup.config);
+    let start = setup.place(rng);
+    let mut tracker = model.replay()?;
+    let mut command = vec![0.0; 2];
+    let mut failure = None;
+    let episode = episode::run(&maze, start, noise, time_limit(model), rng, |reading, _| {
+        match tracker.step_into(reading, &mut command) {
+            Ok(status) if status.finished => {
+                if std::env::var("DEBUG_END").is_ok() {
+                    let (d, t) = tracker.most_likely();
+                    let p = tracker.trajectory_probabilities();
+                    let lens = model.demo_lengths();
+                    let mut top: Vec<(usize, f64)> = p.iter().copied().enumerate().collect();
+                    top.sort_by(|a, b| b.1.total_cmp(&a.1));
+                    let top: Vec<String> = top.iter().take(4).map(|(i, q)| { let td = tracker.time_distribution(*i).unwrap(); let m = td.iter().enumerate().max_by(|a,b| a.1.total_cmp(b.1)).unwrap().0; format!("{i}:{q:.2}@{m}/{}", lens[*i]) }).collect();
+                    eprintln!("finished at step {} most likely {d}@{t}/{} p_end {:.2} top {top:?}", tracker.step_count(), lens[d], status.p_end);
+                }
+                Decision::Stop
+            }
+            Ok(_) => Decision::Drive(WheelSpeeds { left: command[0], right: command[1] }),
+            Err(e) => {
+                failure = Some(e);
+                Decision::Stop
+            }
+        }
+    });
+    if let Some(e) = failure {
+        bail!("replay of {} stopped after {} steps: {e}", setup.label(), episode.len());
+    }
+    let outcome = tasks::classify(setup, &maze, &episode);
+    Ok(Trial { setup: *setup, episode, outcome })
+}
+
+/// Replays `model` once per setup, in parallel; trial k draws from stream (seed, Evaluate, k).
+/// Shows a progress bar when `label` is given and stderr is a terminal.
+pub fn run_trials(model: &Model, setups: &[Setup], seed: u64, label: Option<&str>) -> Result<Vec<Trial>> {
+    let noise = SensorNoise::default();
+    let bar = progress(setups.len(), label);
+    let trials = setups
+        .par_iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let t = replay(model, s, &noise, &mut stream_rng(seed, Stream::Evaluate, k as u64));
+            bar.inc(1);
+            t
+        })
+        .collect::<Result<Vec<_>>>();
+    bar.finish_and_clear();
+    trials
+}
+
+/// A progress bar on stderr if it is a terminal and a label is given, else a hidden one.
+pub fn progress(len: usize, label: Option<&str>) -> ProgressBar {
+    match label {
+        Some(l) if std::io::stderr().is_terminal() => {
+            let bar = ProgressBar::new(len as u64);
+            bar.set_style(
+                ProgressStyle::with_template("{msg:>24} [{bar:40}] {pos}/{len} {elapsed_precise} (eta {eta})")
+                    .expect("valid template")
+                    .progress_chars("=> "),
+            );
+            bar.set_message(l.to_string());
+            bar
+        }
+        _ => ProgressBar::hidden(),
+    }
+}
+
+/// Outcome counts of a set of trials.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub task: Task,
+    pub trials: usize,
+    /// Fraction of trials per outcome class of the task.
+    pub outcomes: BTreeMap<&'static str, f64>,
+    pub counts: BTreeMap<&'static str, usize>,
+}
+
+impl Summary {
+    pub fn new(task: Task, outcomes: impl IntoIterator<Item = Outcome>) -> Self {
+        let mut counts: BTreeMap<&'static str, usize> = task.outcomes().iter().map(|o| (o.name(), 0)).collect();
+        let mut trials = 0;
+        for o in outcomes {
+            *counts.entry(o.name()).or_default() += 1;
+            trials += 1;
+        }
+        let outcomes = counts.iter().map(|(k, &c)| (*k, c as f64 / trials.max(1) as f64)).collect();
+        Summary { task, trials, outcomes, counts }
+    }
+
+    pub fn rate(&self, outcome: Outcome) -> f64 {
+        self.outcomes.get(outcome.name()).copied().unwrap_or(0.0)
+    }
+
+    /// A plain-text table, one line per outcome class.
+    pub fn table(&self) -> String {
+        let mut s = format!("{:<14}{:>8}{:>9}\n", format!("{}", self.task), "count", "rate");
+        for o in self.task.outcomes() {
+            let c = self.counts.get(o.name()).copied().unwrap_or(0);
+            s += &format!("  {:<12}{:>8}{:>8.1}%\n", o.name(), c, 100.0 * self.rate(*o));
+        }
+        s += &format!("  {:<12}{:>8}\n", "trials", self.trials);
+        s
+    }
+}
