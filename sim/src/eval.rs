@@ -182,18 +182,8 @@ pub fn replay(model: &Model, setup: &Setup, noise: &SensorNoise, rng: &mut ChaCh
     let mut failure = None;
     let episode = episode::run(&maze, start, noise, time_limit(model), rng, |reading, _| {
         match tracker.step_into(reading, &mut command) {
-            Ok(status) if status.finished => {
-                if std::env::var("DEBUG_END").is_ok() {
-                    let (d, t) = tracker.most_likely();
-                    let p = tracker.trajectory_probabilities();
-                    let lens = model.demo_lengths();
-                    let mut top: Vec<(usize, f64)> = p.iter().copied().enumerate().collect();
-                    top.sort_by(|a, b| b.1.total_cmp(&a.1));
-                    let top: Vec<String> = top.iter().take(4).map(|(i, q)| { let td = tracker.time_distribution(*i).unwrap(); let m = td.iter().enumerate().max_by(|a,b| a.1.total_cmp(b.1)).unwrap().0; format!("{i}:{q:.2}@{m}/{}", lens[*i]) }).collect();
-                    eprintln!("finished at step {} most likely {d}@{t}/{} p_end {:.2} top {top:?}", tracker.step_count(), lens[d], status.p_end);
-                }
-                Decision::Stop
-            }
+            // finished: the robot stops where it is
+            Ok(status) if status.finished => Decision::Last(WheelSpeeds::default()),
             Ok(_) => Decision::Drive(WheelSpeeds { left: command[0], right: command[1] }),
             Err(e) => {
                 failure = Some(e);

@@ -9,3 +9,6 @@ pub mod sensors;
 pub mod tasks;
 pub mod world;
 pub mod eval;
+pub mod plots;
+pub mod posterior;
+pub mod sweep;

@@ -1,43 +1,352 @@
-use anyhow::Result;
-use btr_sim::eval;
+//! `btr-sim`: record demonstrations in the simulated maze, replay them with btr,
+//! and draw what happened.
+
+use anyhow::{bail, Context, Result};
+use btr::Model;
+use btr_sim::eval::{self, Summary};
 use btr_sim::tasks::{self, Task};
-use clap::Parser;
+use btr_sim::{plots, posterior, sweep};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 #[derive(Parser)]
+#[command(name = "btr-sim", version, about = "Capability analysis of Bayesian Trajectory Replay in a simulated maze (paper §4)")]
 struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Record demonstrations of all four tasks, replay them, print the outcomes, draw the traces.
+    Demo {
+        /// Directory for the pictures.
+        #[arg(long, short, default_value = "btr-sim-demo")]
+        out: PathBuf,
+    },
+    /// Replay a task N times and print the outcome table.
+    Eval {
+        #[command(flatten)]
+        model: ModelArgs,
+        #[command(flatten)]
+        trials: TrialArgs,
+        /// Print one JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Also draw the traces to this PNG or SVG file.
+        #[arg(long)]
+        traces: Option<PathBuf>,
+    },
+    /// Draw the maze with replay traces coloured by outcome (Figs. 3–4).
+    Traces {
+        #[command(flatten)]
+        model: ModelArgs,
+        #[command(flatten)]
+        trials: TrialArgs,
+        /// Output picture (.png or .svg).
+        #[arg(long, short)]
+        output: PathBuf,
+    },
+    /// Record the training demonstrations of a task and write them as a demo-set JSON file.
+    Record {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Output demo-set file.
+        #[arg(long, short)]
+        output: PathBuf,
+    },
+    /// Run the parameter studies (Figs. 5, 6, 8, 10, 11, 13) and draw them.
+    Sweep {
+        /// Which figure; all of them by default.
+        #[arg(long, value_enum, default_value_t = Figure::All)]
+        figure: Figure,
+        /// Trials per plotted point.
+        #[arg(long, default_value_t = 40)]
+        trials: usize,
+        /// Random selections of demonstrations per point (Figs. 6, 8, 13).
+        #[arg(long, default_value_t = 10)]
+        selections: usize,
+        /// Evaluation seed.
+        #[arg(long, default_value_t = 2)]
+        seed: u64,
+        /// Seed of the recorded demonstrations.
+        #[arg(long, default_value_t = 1)]
+        record_seed: u64,
+        /// Output directory (pictures as PNG and SVG, numbers as JSON).
+        #[arg(long, short, default_value = "sweeps")]
+        out: PathBuf,
+    },
+    /// Draw the posterior of one replay: p(I) per demonstration and p(τ | I) over time.
+    Posterior {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Observation log (CSV, a header naming the sensor channels) to replay instead of simulating.
+        #[arg(long)]
+        observations: Option<PathBuf>,
+        /// Evaluation seed of the simulated replay.
+        #[arg(long, default_value_t = 2)]
+        seed: u64,
+        /// Which trial of the task's test sequence to simulate.
+        #[arg(long, default_value_t = 0)]
+        trial: usize,
+        /// Demonstration whose p(τ | I) is drawn; the most likely one at the end by default.
+        #[arg(long)]
+        demo: Option<usize>,
+        /// Also write the simulated replay's observation log (CSV).
+        #[arg(long)]
+        save_observations: Option<PathBuf>,
+        /// Output picture (.png or .svg).
+        #[arg(long, short)]
+        output: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Figure {
+    All,
+    #[value(name = "5")]
+    Fig5,
+    #[value(name = "6")]
+    Fig6,
+    #[value(name = "8")]
+    Fig8,
+    #[value(name = "10")]
+    Fig10,
+    #[value(name = "11")]
+    Fig11,
+    #[value(name = "13")]
+    Fig13,
+}
+
+/// Where the model comes from and its parameters.
+#[derive(Args, Clone)]
+struct ModelArgs {
+    /// The task (required unless a demo set and observation log are given to `posterior`).
     #[arg(long, value_enum)]
-    task: Task,
-    #[arg(long, default_value_t = 40)]
-    trials: usize,
-    #[arg(long, default_value_t = 2)]
-    seed: u64,
+    task: Option<Task>,
+    /// Seed of the recorded demonstrations (a stream disjoint from the evaluation's).
+    #[arg(long, default_value_t = 1)]
+    record_seed: u64,
+    /// Use this many of the task's training demonstrations, taken evenly across its conditions.
     #[arg(long)]
     demos: Option<usize>,
-    #[arg(long, default_value_t = 0.3)]
-    theta_tau: f64,
+    /// Load the demonstrations from this demo-set file instead of recording them.
+    #[arg(long)]
+    demos_file: Option<PathBuf>,
+    /// θ_τ (default 0.3, or the demo set's).
+    #[arg(long)]
+    theta_tau: Option<f64>,
+    /// θ_I (default 1e-8, or the demo set's).
+    #[arg(long)]
+    theta_i: Option<f64>,
+    /// α (default 0.01, or the demo set's).
+    #[arg(long)]
+    alpha: Option<f64>,
+}
+
+#[derive(Args, Clone)]
+struct TrialArgs {
+    /// Number of replays.
+    #[arg(long, default_value_t = 40)]
+    trials: usize,
+    /// Evaluation seed.
+    #[arg(long, default_value_t = 2)]
+    seed: u64,
+}
+
+impl ModelArgs {
+    fn task(&self) -> Result<Task> {
+        self.task.context("--task is required")
+    }
+
+    fn model(&self) -> Result<Model> {
+        let mut model = match &self.demos_file {
+            Some(path) => {
+                let m = Model::from_file(path).with_context(|| format!("loading {}", path.display()))?;
+                eval::check_channels(&m).with_context(|| path.display().to_string())?;
+                m
+            }
+            None => {
+                let task = self.task()?;
+                let all = eval::record(task, self.record_seed);
+                let chosen = match self.demos {
+                    Some(0) => bail!("--demos must be at least 1"),
+                    Some(k) if k > all.len() => bail!("--demos {k}: the {task} task has {} training demonstrations", all.len()),
+                    Some(k) => eval::select_even(&all, k),
+                    None => all,
+                };
+                eval::build_model(&chosen, &eval::paper_params())?
+            }
+        };
+        let mut p = model.params().clone();
+        if let Some(v) = self.theta_tau {
+            p.theta_tau = v;
+        }
+        if let Some(v) = self.theta_i {
+            p.theta_i = v;
+        }
+        if let Some(v) = self.alpha {
+            p.alpha = v;
+        }
+        model.set_params(p).context("invalid parameter")?;
+        Ok(model)
+    }
+}
+
+fn run(model: &Model, task: Task, t: &TrialArgs) -> Result<Vec<eval::Trial>> {
+    if t.trials == 0 {
+        bail!("--trials must be at least 1");
+    }
+    let setups = tasks::test_setups(task, t.trials);
+    eval::run_trials(model, &setups, t.seed, Some(&format!("{task} replays")))
+}
+
+fn json_summary(s: &Summary, model: &Model, t: &TrialArgs, m: &ModelArgs) -> serde_json::Value {
+    let p = model.params();
+    serde_json::json!({
+        "task": s.task,
+        "trials": s.trials,
+        "outcomes": s.outcomes,
+        "counts": s.counts,
+        "demos": model.demo_count(),
+        "seed": t.seed,
+        "record_seed": m.record_seed,
+        "params": {"theta_tau": p.theta_tau, "theta_i": p.theta_i, "alpha": p.alpha},
+    })
+}
+
+fn traces_title(task: Task, model: &Model, trials: usize) -> String {
+    let p = model.params();
+    format!(
+        "{task}: {trials} replays, {} demonstrations, θτ = {}, θI = {:e}, α = {}",
+        model.demo_count(),
+        p.theta_tau,
+        p.theta_i,
+        p.alpha
+    )
+}
+
+fn demo(out: &Path) -> Result<()> {
+    let start = Instant::now();
+    let plan = [(Task::Look, 40), (Task::DeadEnd, 40), (Task::GoToRoom, 40), (Task::Complex, 24)];
+    println!("Recording the paper's training demonstrations with scripted teleoperators, then replaying them with btr");
+    println!("(θτ = 0.3, θI = 1e-8, α = 0.01; the full-size evaluations are in sim/README.md).\n");
+    for (task, trials) in plan {
+        let recordings = eval::record(task, 1);
+        let model = eval::build_model(&recordings, &eval::paper_params())?;
+        let setups = tasks::test_setups(task, trials);
+        let result = eval::run_trials(&model, &setups, 2, Some(&format!("{task} replays")))?;
+        let summary = Summary::new(task, result.iter().map(|t| t.outcome));
+        println!("{} demonstrations recorded, {} replays:", recordings.len(), trials);
+        println!("{}", summary.table());
+        let path = out.join(format!("traces-{task}.png"));
+        plots::traces(&path, task, &result, &traces_title(task, &model, trials))?;
+        println!("  traces: {}\n", path.display());
+    }
+    println!("done in {:.1} s", start.elapsed().as_secs_f64());
+    Ok(())
 }
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
-    let t0 = std::time::Instant::now();
-    let rec = eval::record(cli.task, 1);
-    let rec = match cli.demos { Some(k) => eval::select_even(&rec, k), None => rec };
-    let lens: Vec<usize> = rec.iter().map(|r| r.episode.len()).collect();
-    eprintln!("recorded {} demos, lengths {}..{}, {:?}", rec.len(), lens.iter().min().unwrap(), lens.iter().max().unwrap(), t0.elapsed());
-    let mut p = eval::paper_params();
-    p.theta_tau = cli.theta_tau;
-    let model = eval::build_model(&rec, &p)?;
-    let setups = tasks::test_setups(cli.task, cli.trials);
-    let trials = eval::run_trials(&model, &setups, cli.seed, Some("eval"))?;
-    if std::env::var("DEBUG_TRIALS").is_ok() {
-        for t in &trials {
-            let e = t.episode.final_pose();
-            eprintln!("{:<12} {:<30} end ({:6.1},{:6.1},{:5.0}°) steps {:4} finished {}", t.outcome.name(), t.setup.label(), e.position.x, e.position.y, e.heading.to_degrees(), t.episode.len(), t.episode.finished);
+    match cli.command {
+        Command::Demo { out } => demo(&out)?,
+        Command::Eval { model: m, trials: t, json, traces } => {
+            let task = m.task()?;
+            let model = m.model()?;
+            let trials = run(&model, task, &t)?;
+            let summary = Summary::new(task, trials.iter().map(|x| x.outcome));
+            if json {
+                println!("{}", json_summary(&summary, &model, &t, &m));
+            } else {
+                print!("{}", summary.table());
+            }
+            if let Some(path) = traces {
+                plots::traces(&path, task, &trials, &traces_title(task, &model, t.trials))?;
+            }
+        }
+        Command::Traces { model: m, trials: t, output } => {
+            let task = m.task()?;
+            let model = m.model()?;
+            let trials = run(&model, task, &t)?;
+            plots::traces(&output, task, &trials, &traces_title(task, &model, t.trials))?;
+            print!("{}", Summary::new(task, trials.iter().map(|x| x.outcome)).table());
+            eprintln!("wrote {}", output.display());
+        }
+        Command::Record { model: m, output } => {
+            let model = m.model()?;
+            std::fs::write(&output, model.to_json_string()).with_context(|| format!("writing {}", output.display()))?;
+            eprintln!("wrote {} demonstrations to {}", model.demo_count(), output.display());
+        }
+        Command::Sweep { figure, trials, selections, seed, record_seed, out } => {
+            if trials == 0 || selections == 0 {
+                bail!("--trials and --selections must be at least 1");
+            }
+            let size = sweep::SweepSize { trials, selections };
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            let want = |f: Figure| figure == Figure::All || figure == f;
+            let write = |name: &str, value: serde_json::Value| -> Result<()> {
+                let path = out.join(format!("{name}.json"));
+                std::fs::write(&path, serde_json::to_string_pretty(&value)?).with_context(|| format!("writing {}", path.display()))
+            };
+            let meta = serde_json::json!({"trials": trials, "selections": selections, "seed": seed, "record_seed": record_seed});
+            let started = Instant::now();
+            if want(Figure::Fig5) {
+                let p = sweep::fig5(&out, record_seed, seed, size)?;
+                write("fig5-look-theta-tau", serde_json::json!({"run": meta, "points": p}))?;
+            }
+            if want(Figure::Fig6) {
+                let p = sweep::fig6(&out, record_seed, seed, size)?;
+                write("fig6-dead-end-demos", serde_json::json!({"run": meta, "points": p}))?;
+            }
+            if want(Figure::Fig8) {
+                let p = sweep::fig8(&out, record_seed, seed, size)?;
+                write("fig8-dead-end-theta-tau", serde_json::json!({"run": meta, "points": p}))?;
+            }
+            if want(Figure::Fig10) {
+                let b = sweep::fig10(&out, record_seed, seed, size)?;
+                write("fig10-go-to-room-theta-i", serde_json::json!({"run": meta, "bars": b}))?;
+            }
+            if want(Figure::Fig11) {
+                let b = sweep::fig11(&out, record_seed, seed, size)?;
+                write("fig11-complex-parameters", serde_json::json!({"run": meta, "bars": b}))?;
+            }
+            if want(Figure::Fig13) {
+                let b = sweep::fig13(&out, record_seed, seed, size)?;
+                write("fig13-complex-demo-count", serde_json::json!({"run": meta, "bars": b}))?;
+            }
+            eprintln!("sweep written to {} in {:.0} s", out.display(), started.elapsed().as_secs_f64());
+        }
+        Command::Posterior { model: m, observations, seed, trial, demo, save_observations, output } => {
+            let model = m.model()?;
+            let (obs, title) = match observations {
+                Some(path) => {
+                    let obs = posterior::read_observations(&path, &model)?;
+                    (obs, format!("Posterior of the replay of {}", path.display()))
+                }
+                None => {
+                    let task = m.task()?;
+                    let setup = tasks::test_setups(task, trial + 1)[trial];
+                    let noise = btr_sim::sensors::SensorNoise::default();
+                    let mut rng = eval::stream_rng(seed, eval::Stream::Evaluate, trial as u64);
+                    let result = eval::replay(&model, &setup, &noise, &mut rng)?;
+                    let title = format!("{task} trial {trial} ({}): {}", setup.label(), result.outcome);
+                    (result.episode.sensors, title)
+                }
+            };
+            if let Some(path) = save_observations {
+                posterior::write_observations(&path, &model, &obs)?;
+            }
+            let h = posterior::draw(&model, &obs, demo, &output, &title)?;
+            eprintln!(
+                "wrote {} ({} steps, p(τ | I) of demonstration {}{})",
+                output.display(),
+                obs.len(),
+                h.demo,
+                h.finished_at.map(|t| format!(", finished at step {t}")).unwrap_or_default()
+            );
         }
     }
-    let s = eval::Summary::new(cli.task, trials.iter().map(|t| t.outcome));
-    print!("{}", s.table());
-    let steps: usize = trials.iter().map(|t| t.episode.len()).sum();
-    eprintln!("{:?} total, {:.2} ms/step", t0.elapsed(), t0.elapsed().as_secs_f64() * 1000.0 / steps as f64 * 2.0);
     Ok(())
 }
