@@ -27,6 +27,8 @@ pub struct Driver {
     pub steering_gain: f64,
     /// Lateral error that goes uncorrected (cm).
     pub deadband: f64,
+    /// Where this person keeps the robot, relative to a corridor's centre line (cm, + = left).
+    pub line_offset: f64,
     /// Distance before a stop at which the driver starts braking (cm).
     pub braking_distance: f64,
     /// Standard deviation of the stick's tremor, relative to full deflection.
@@ -43,6 +45,7 @@ impl Driver {
             stick_lag: rng.random_range(0.15..0.45),
             steering_gain: rng.random_range(0.08..0.16),
             deadband: rng.random_range(0.2..0.6),
+            line_offset: normal(0.0, 0.8).sample(rng).clamp(-1.5, 1.5),
             braking_distance: rng.random_range(4.0..8.0),
             tremor: rng.random_range(0.005..0.02),
         }
@@ -134,7 +137,7 @@ impl Teleoperator {
                 if remaining <= 0.0 {
                     return None;
                 }
-                let lateral = offset.dot(left);
+                let lateral = offset.dot(left) - d.line_offset;
                 let excess = lateral.signum() * (lateral.abs() - d.deadband).max(0.0);
                 let wanted = heading - (d.steering_gain * excess).clamp(-MAX_CORRECTION, MAX_CORRECTION);
                 let w = (2.0 * wrap_angle(wanted - pose.heading)).clamp(-1.0, 1.0);

@@ -4,9 +4,12 @@
 //! A proximeter's raw output is the reflected infrared intensity, which falls
 //! off non-linearly with the distance to the wall; the receiver saturates
 //! closer than 1 cm and the reflection is lost in the noise floor beyond 5 cm.
-//! The robot's driver linearises the intensity back into a distance, so each
-//! proximeter reads a distance in cm that saturates at 1 cm and at 5 cm, with
-//! noise that grows with the distance (the intensity noise is uniform).
+//! Its beam is a cone: three rays at −15°, 0° and +15° whose intensities are
+//! averaged (the scheme of the Enki simulator the paper used), so a corner
+//! comes into view gradually. The robot's driver linearises the intensity back
+//! into a distance, calibrated on a wall facing the sensor, so each proximeter
+//! reads a distance in cm that saturates at 1 cm and at 5 cm, with noise that
+//! grows with the distance (the intensity noise is uniform).
 
 use crate::robot::{Pose, RADIUS};
 use crate::world::{Maze, WallKind};
@@ -22,6 +25,8 @@ pub const PROX_MAX: f64 = 5.0;
 pub const PROX_RAY_RANGE: f64 = 12.0;
 /// Distance (cm) at which the reflected intensity is half of its value at contact.
 const HALF_INTENSITY_DISTANCE: f64 = 2.0;
+/// Directions of the rays of a proximeter's beam, relative to its axis.
+const BEAM_RAYS: [f64; 3] = [-15.0 * PI / 180.0, 0.0, 15.0 * PI / 180.0];
 
 /// One infrared proximeter: where it looks, relative to the heading.
 #[derive(Clone, Copy, Debug)]
@@ -45,8 +50,8 @@ pub const CAMERA: &str = "camera";
 /// Number of sensor values per reading: six proximeters and the camera pixel.
 pub const SENSOR_COUNT: usize = PROXIMETERS.len() + 1;
 
-/// Reflected intensity (1 = contact) for a wall `distance` cm in front of a proximeter.
-pub fn intensity(distance: f64) -> f64 {
+/// Reflected intensity (1 = contact) along one ray meeting a wall `distance` cm away.
+pub fn ray_intensity(distance: f64) -> f64 {
     if distance > PROX_RAY_RANGE {
         return 0.0;
     }
@@ -54,13 +59,31 @@ pub fn intensity(distance: f64) -> f64 {
     1.0 / (1.0 + d * d)
 }
 
-/// The driver's linearisation: intensity back to a distance in [PROX_MIN, PROX_MAX].
-pub fn linearise(intensity: f64) -> f64 {
-    if intensity <= 0.0 {
+/// Beam intensity for a wall facing the sensor `distance` cm away: the mean over
+/// the rays, the side ones meeting the wall farther, at distance / cos(angle).
+pub fn intensity(distance: f64) -> f64 {
+    BEAM_RAYS.iter().map(|a| ray_intensity(distance / a.cos())).sum::<f64>() / BEAM_RAYS.len() as f64
+}
+
+/// The driver's linearisation: beam intensity back to the distance of a facing
+/// wall, in [PROX_MIN, PROX_MAX] (the response is monotonic, so bisection).
+pub fn linearise(intensity_value: f64) -> f64 {
+    if intensity_value >= intensity(PROX_MIN) {
+        return PROX_MIN;
+    }
+    if intensity_value <= intensity(PROX_MAX) {
         return PROX_MAX;
     }
-    let d = HALF_INTENSITY_DISTANCE * (1.0 / intensity - 1.0).max(0.0).sqrt();
-    d.clamp(PROX_MIN, PROX_MAX)
+    let (mut near, mut far) = (PROX_MIN, PROX_MAX);
+    for _ in 0..50 {
+        let mid = 0.5 * (near + far);
+        if intensity(mid) > intensity_value {
+            near = mid;
+        } else {
+            far = mid;
+        }
+    }
+    0.5 * (near + far)
 }
 
 /// The camera's one-value summary of a pixel colour: 1 for pure red, 0 for
@@ -105,13 +128,23 @@ pub fn proximeter_ray(pose: &Pose, p: &Proximeter) -> (crate::world::Vec2, f64) 
     (pose.position + crate::world::Vec2::from_angle(angle) * RADIUS, angle)
 }
 
-/// Noise-free distance to the wall seen by proximeter `p` (∞ if none within range).
-pub fn wall_distance(maze: &Maze, pose: &Pose, p: &Proximeter) -> f64 {
-    let (origin, angle) = proximeter_ray(pose, p);
-    match maze.cast(origin, angle) {
+/// Noise-free distance along each ray of proximeter `p`'s beam (∞ where no wall is within range).
+pub fn ray_distances(maze: &Maze, pose: &Pose, p: &Proximeter) -> [f64; 3] {
+    let (origin, axis) = proximeter_ray(pose, p);
+    BEAM_RAYS.map(|a| match maze.cast(origin, axis + a) {
         Some((d, _)) if d <= PROX_RAY_RANGE => d,
         _ => f64::INFINITY,
-    }
+    })
+}
+
+/// Noise-free beam intensity of proximeter `p`.
+pub fn beam_intensity(maze: &Maze, pose: &Pose, p: &Proximeter) -> f64 {
+    ray_distances(maze, pose, p).iter().map(|&d| ray_intensity(d)).sum::<f64>() / BEAM_RAYS.len() as f64
+}
+
+/// Noise-free reading of proximeter `p` (cm).
+pub fn wall_distance(maze: &Maze, pose: &Pose, p: &Proximeter) -> f64 {
+    linearise(beam_intensity(maze, pose, p))
 }
 
 /// The camera pixel, noise-free: the wall straight ahead of the body's centre.
@@ -129,8 +162,7 @@ pub fn read(maze: &Maze, pose: &Pose, noise: &SensorNoise, rng: &mut impl Rng) -
         .iter()
         .map(|p| {
             let gain = 1.0 + rng.random_range(-noise.gain..=noise.gain);
-            let i = intensity(wall_distance(maze, pose, p)) * gain + intensity_noise.sample(rng);
-            linearise(i)
+            linearise(beam_intensity(maze, pose, p) * gain + intensity_noise.sample(rng))
         })
         .collect();
     let rgb = match maze.cast(pose.position, pose.heading) {
@@ -165,7 +197,8 @@ mod tests {
 
     #[test]
     fn response_saturates_outside_one_to_five_cm() {
-        assert_eq!(intensity(0.2), intensity(1.0));
+        assert_eq!(intensity(0.2), intensity(0.5));
+        assert!(intensity(0.2) > intensity(1.0));
         assert_eq!(linearise(intensity(0.0)), PROX_MIN);
         assert_eq!(linearise(intensity(0.5)), PROX_MIN);
         assert_eq!(linearise(intensity(5.5)), PROX_MAX);
@@ -174,6 +207,12 @@ mod tests {
         // strictly non-linear: the intensity drop per cm shrinks with the distance
         let slope = |d: f64| intensity(d) - intensity(d + 1.0);
         assert!(slope(1.0) > 2.0 * slope(3.0));
+    }
+
+    /// Expected reading of a straight wall `h` cm from the sensor, its normal
+    /// `tilt` radians from the beam axis.
+    fn oblique_wall(h: f64, tilt: f64) -> f64 {
+        linearise(BEAM_RAYS.iter().map(|a| ray_intensity(h / (tilt + a).cos())).sum::<f64>() / 3.0)
     }
 
     #[test]
@@ -193,8 +232,10 @@ mod tests {
         assert!((off[2] - (gap - 2.0)).abs() < 1e-9);
         assert_eq!(off[3], PROX_MAX); // 5.3 cm: saturated
         let s45 = 45f64.to_radians().sin();
-        let diag = (CORRIDOR_HALF_WIDTH - 2.0 - RADIUS * s45) / s45;
+        let diag = oblique_wall(CORRIDOR_HALF_WIDTH - 2.0 - RADIUS * s45, 45f64.to_radians());
         assert!((off[1] - diag).abs() < 1e-9, "{} vs {diag}", off[1]);
+        // the oblique wall reads farther than along the beam's axis alone would say
+        assert!(diag > oblique_wall(CORRIDOR_HALF_WIDTH - 2.0 - RADIUS * s45, 0.0));
         // out of the corridor into the wider area the left wall disappears
         let area = exact(Pose::new(50.0, 0.0, 0.0));
         assert_eq!(area[3], PROX_MAX);
@@ -207,9 +248,9 @@ mod tests {
         for gap in [0.5, 1.5, 3.0, 4.0, 8.0] {
             let pose = Pose::new(RADIUS + gap, 0.0, PI);
             let r = read(&maze, &pose, &SensorNoise::NONE, &mut ChaCha8Rng::seed_from_u64(0));
-            // a ±18° ray from the body's edge meets the wall after roughly gap / cos 18°
-            let (origin, angle) = proximeter_ray(&pose, &PROXIMETERS[0]);
-            let expected = (origin.x / -angle.cos()).clamp(PROX_MIN, PROX_MAX);
+            // the beam, 18° off the wall's normal, from the body's edge
+            let (origin, _) = proximeter_ray(&pose, &PROXIMETERS[0]);
+            let expected = oblique_wall(origin.x, 18f64.to_radians());
             assert!((r[0] - expected).abs() < 1e-9 && (r[5] - expected).abs() < 1e-9, "gap {gap}: {r:?}");
         }
     }

@@ -240,6 +240,9 @@ fn gauss(rng: &mut impl Rng, sd: f64) -> f64 {
     Normal::new(0.0, sd).expect("finite sd").sample(rng)
 }
 
+/// How far from the intended heading a person ends a spot turn, judged by eye (sd, rad).
+const TURN_ERROR: f64 = 5.0 * PI / 180.0;
+
 /// The centre line of the corridors running east–west.
 const EAST_WEST: Vec2 = Vec2::new(0.0, 0.0);
 
@@ -252,17 +255,17 @@ fn reaction(rng: &mut impl Rng) -> Manoeuvre {
 fn look_at_poster(rng: &mut impl Rng, steps: &mut Vec<Manoeuvre>) {
     let turn_at = poster_centre() + gauss(rng, 1.2);
     steps.push(Manoeuvre::Drive { heading: 0.0, through: EAST_WEST, until: turn_at });
-    steps.push(Manoeuvre::Turn(FRAC_PI_2 + gauss(rng, 3f64.to_radians())));
+    steps.push(Manoeuvre::Turn(FRAC_PI_2 + gauss(rng, TURN_ERROR)));
     steps.push(Manoeuvre::Wait(2.0 + gauss(rng, 0.25)));
 }
 
 /// From facing the poster: turn right, drive along the right corridor and into the room.
 fn go_to(room: Colour, rng: &mut impl Rng, steps: &mut Vec<Manoeuvre>) {
-    steps.push(Manoeuvre::Turn(gauss(rng, 3f64.to_radians())));
+    steps.push(Manoeuvre::Turn(gauss(rng, TURN_ERROR)));
     let branch = (BRANCH_X.0 + BRANCH_X.1) / 2.0;
     if room == Colour::Green {
         steps.push(Manoeuvre::Drive { heading: 0.0, through: EAST_WEST, until: branch + gauss(rng, 1.0) });
-        steps.push(Manoeuvre::Turn(FRAC_PI_2 + gauss(rng, 3f64.to_radians())));
+        steps.push(Manoeuvre::Turn(FRAC_PI_2 + gauss(rng, TURN_ERROR)));
         let stop = (GREEN_ROOM.min.y + GREEN_ROOM.max.y) / 2.0 - 1.0 + gauss(rng, 2.0);
         steps.push(Manoeuvre::Drive { heading: FRAC_PI_2, through: Vec2::new(branch, 0.0), until: stop });
     } else {

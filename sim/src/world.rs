@@ -177,9 +177,10 @@ impl fmt::Display for PosterConfig {
     }
 }
 
-/// Half the width of every corridor (cm): 14 cm wide, so a centred robot
-/// (7.4 cm) sees both side walls at 3.3 cm, inside the proximeters' range.
-pub const CORRIDOR_HALF_WIDTH: f64 = 7.0;
+/// Half the width of every corridor (cm): 16 cm wide, so a centred robot
+/// (7.4 cm) has both side walls 4.3 cm away, inside the proximeters' range
+/// but in its weak upper part; they come clearly into view as it drifts.
+pub const CORRIDOR_HALF_WIDTH: f64 = 8.0;
 /// x of the left corridor's dead-end wall.
 pub const DEAD_END_X: f64 = 0.0;
 /// x where the left corridor opens into the wider area.
@@ -190,8 +191,10 @@ pub const AREA_EAST: f64 = 80.0;
 pub const AREA_NORTH: f64 = 27.0;
 /// x extent of the poster on the north wall.
 pub const POSTER_X: (f64, f64) = (54.0, 66.0);
+/// x of the centre line of the branch leading north to the green room.
+pub const BRANCH_CENTRE: f64 = 113.0;
 /// x extent of the branch leading north to the green room.
-pub const BRANCH_X: (f64, f64) = (106.0, 120.0);
+pub const BRANCH_X: (f64, f64) = (BRANCH_CENTRE - CORRIDOR_HALF_WIDTH, BRANCH_CENTRE + CORRIDOR_HALF_WIDTH);
 /// y where the branch opens into the green room.
 pub const GREEN_ROOM_SOUTH: f64 = 20.0;
 /// The zone in front of the poster where the look must end (the dark grey zone of Fig. 2).
@@ -332,7 +335,7 @@ mod tests {
     #[test]
     fn clearance_and_rooms() {
         let maze = Maze::new(PosterConfig::FIG2);
-        assert!((maze.clearance(Vec2::new(20.0, 0.0)) - 7.0).abs() < 1e-9);
+        assert!((maze.clearance(Vec2::new(20.0, 0.0)) - CORRIDOR_HALF_WIDTH).abs() < 1e-9);
         assert!((maze.clearance(Vec2::new(3.0, 0.0)) - 3.0).abs() < 1e-9);
         assert_eq!(Maze::room_at(Vec2::new(113.0, 30.0)), Some(Colour::Green));
         assert_eq!(Maze::room_at(Vec2::new(135.0, 0.0)), Some(Colour::Red));
