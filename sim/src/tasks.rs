@@ -242,6 +242,8 @@ fn gauss(rng: &mut impl Rng, sd: f64) -> f64 {
 
 /// How far from the intended heading a person ends a spot turn, judged by eye (sd, rad).
 const TURN_ERROR: f64 = 5.0 * PI / 180.0;
+/// The same when turning to look at the poster, which the person sees and aims at.
+const LOOK_TURN_ERROR: f64 = 3.0 * PI / 180.0;
 
 /// The centre line of the corridors running east–west.
 const EAST_WEST: Vec2 = Vec2::new(0.0, 0.0);
@@ -255,7 +257,7 @@ fn reaction(rng: &mut impl Rng) -> Manoeuvre {
 fn look_at_poster(rng: &mut impl Rng, steps: &mut Vec<Manoeuvre>) {
     let turn_at = poster_centre() + gauss(rng, 1.2);
     steps.push(Manoeuvre::Drive { heading: 0.0, through: EAST_WEST, until: turn_at });
-    steps.push(Manoeuvre::Turn(FRAC_PI_2 + gauss(rng, TURN_ERROR)));
+    steps.push(Manoeuvre::Turn(FRAC_PI_2 + gauss(rng, LOOK_TURN_ERROR)));
     steps.push(Manoeuvre::Wait(2.0 + gauss(rng, 0.25)));
 }
 

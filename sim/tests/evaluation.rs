@@ -1,0 +1,215 @@
+//! Small-trial evaluations of every task through the btr library, and the
+//! pictures they produce (kept small so the suite runs in seconds).
+
+use btr_sim::eval::{self, Summary};
+use btr_sim::posterior;
+use btr_sim::tasks::{self, Outcome, Task};
+use btr_sim::{plots, sweep};
+use std::path::Path;
+use std::process::Command;
+
+/// Decodes a PNG file fully and returns its size.
+fn png_size(path: &Path) -> (u32, u32) {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file)).read_info().expect("a PNG header");
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).expect("PNG image data");
+    assert!(buf.iter().any(|&b| b != buf[0]), "{}: a blank picture", path.display());
+    (info.width, info.height)
+}
+
+/// Parses an SVG file and returns the number of drawn elements under its root.
+fn svg_elements(path: &Path) -> usize {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let doc = roxmltree::Document::parse(&text).expect("well-formed XML");
+    let root = doc.root_element();
+    assert_eq!(root.tag_name().name(), "svg");
+    root.descendants().filter(|n| n.is_element()).count()
+}
+
+/// Records the task's demonstrations (keeping `demos` of them, evenly across
+/// conditions), replays `trials` times and checks the summary's arithmetic.
+fn small_evaluation(task: Task, demos: usize, trials: usize) -> Vec<eval::Trial> {
+    let recordings = eval::record(task, 1);
+    assert_eq!(recordings.len(), task.paper_demo_count());
+    let chosen = eval::select_even(&recordings, demos);
+    assert_eq!(chosen.len(), demos);
+    let model = eval::build_model(&chosen, &eval::paper_params()).unwrap();
+    let setups = tasks::test_setups(task, trials);
+    let result = eval::run_trials(&model, &setups, 7, None).unwrap();
+    assert_eq!(result.len(), trials);
+    for t in &result {
+        assert!(task.outcomes().contains(&t.outcome), "{task}: unexpected outcome {}", t.outcome);
+        assert!(!t.episode.is_empty() && t.episode.len() <= eval::time_limit(&model));
+        assert_eq!(t.episode.trace.len(), t.episode.len() + 1);
+    }
+    let summary = Summary::new(task, result.iter().map(|t| t.outcome));
+    assert_eq!(summary.trials, trials);
+    assert_eq!(summary.counts.values().sum::<usize>(), trials);
+    let total: f64 = summary.outcomes.values().sum();
+    assert!((total - 1.0).abs() < 1e-12, "fractions add up to {total}");
+    assert_eq!(summary.counts.len(), task.outcomes().len());
+    // the same seed gives the same trials, whatever the thread scheduling
+    let again = eval::run_trials(&model, &setups, 7, None).unwrap();
+    assert!(result.iter().zip(&again).all(|(a, b)| a.outcome == b.outcome && a.episode.trace == b.episode.trace));
+    result
+}
+
+fn pictures_of(task: Task, trials: &[eval::Trial]) {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join(format!("{task}.png"));
+    let svg = dir.path().join(format!("{task}.svg"));
+    plots::traces(&png, task, trials, "test").unwrap();
+    plots::traces(&svg, task, trials, "test").unwrap();
+    let (w, h) = png_size(&png);
+    assert!(w > 800 && h > 300, "{w}×{h}");
+    // walls, floors, one trace and one arrow per trial at least
+    assert!(svg_elements(&svg) > 20 + 2 * trials.len());
+}
+
+#[test]
+fn look_task() {
+    let trials = small_evaluation(Task::Look, 10, 6);
+    pictures_of(Task::Look, &trials);
+}
+
+#[test]
+fn dead_end_task() {
+    let trials = small_evaluation(Task::DeadEnd, 28, 6);
+    // the test starts cycle through 1, 2, 3 … cm from the wall
+    let gaps: Vec<f64> = trials.iter().map(|t| t.setup.gap()).collect();
+    assert!(gaps.iter().zip(1..).all(|(g, k)| (g - k as f64).abs() < 1e-9), "{gaps:?}");
+    pictures_of(Task::DeadEnd, &trials);
+}
+
+#[test]
+fn go_to_room_task() {
+    let trials = small_evaluation(Task::GoToRoom, 8, 4);
+    pictures_of(Task::GoToRoom, &trials);
+}
+
+#[test]
+fn complex_task() {
+    let trials = small_evaluation(Task::Complex, 12, 1);
+    pictures_of(Task::Complex, &trials);
+}
+
+#[test]
+fn recording_and_evaluation_streams_are_disjoint() {
+    // the same number used as recording and evaluation seed draws different noise
+    let mut a = eval::stream_rng(5, eval::Stream::Record, 0);
+    let mut b = eval::stream_rng(5, eval::Stream::Evaluate, 0);
+    use rand::RngCore;
+    assert_ne!(a.next_u64(), b.next_u64());
+    // recordings depend on the recording seed only
+    let r1 = eval::record(Task::Look, 3);
+    let r2 = eval::record(Task::Look, 3);
+    let r3 = eval::record(Task::Look, 4);
+    assert_eq!(r1[0].episode.sensors, r2[0].episode.sensors);
+    assert_ne!(r1[0].episode.sensors, r3[0].episode.sensors);
+}
+
+#[test]
+fn posterior_picture_and_observation_log() {
+    let recordings = eval::select_even(&eval::record(Task::GoToRoom, 1), 8);
+    let model = eval::build_model(&recordings, &eval::paper_params()).unwrap();
+    let setup = tasks::test_setups(Task::GoToRoom, 1)[0];
+    let trial = eval::replay(
+        &model,
+        &setup,
+        &btr_sim::sensors::SensorNoise::default(),
+        &mut eval::stream_rng(3, eval::Stream::Evaluate, 0),
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    // the observation log goes through a CSV file, with one reading missing
+    let mut obs = trial.episode.sensors.clone();
+    obs[3][6] = f64::NAN;
+    let csv = dir.path().join("obs.csv");
+    posterior::write_observations(&csv, &model, &obs).unwrap();
+    let back = posterior::read_observations(&csv, &model).unwrap();
+    assert_eq!(back.len(), obs.len());
+    assert!(back[3][6].is_nan() && back[3][5] == obs[3][5]);
+
+    let png = dir.path().join("posterior.png");
+    let h = posterior::draw(&model, &back, None, &png, "test").unwrap();
+    assert_eq!(h.p_demo.len(), obs.len());
+    assert_eq!(h.p_time.len(), obs.len());
+    for row in &h.p_demo {
+        assert!((row.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+    }
+    // the drawn demonstration is the most likely one after the last observation
+    let last = h.p_demo.last().unwrap();
+    assert!(last.iter().all(|&p| p <= last[h.demo]));
+    assert_eq!(h.p_time[0].len(), model.demo_lengths()[h.demo]);
+    assert!(png_size(&png).0 >= 1000);
+    let svg = dir.path().join("posterior.svg");
+    posterior::draw(&model, &back, Some(0), &svg, "test").unwrap();
+    assert!(svg_elements(&svg) > 100);
+
+    // bad input names the problem
+    let err = posterior::draw(&model, &back, Some(99), &png, "t").unwrap_err().to_string();
+    assert!(err.contains("demonstration 99"), "{err}");
+    let err = plots::traces(&dir.path().join("x.jpg"), Task::Look, &[], "t").unwrap_err().to_string();
+    assert!(err.contains(".png or .svg"), "{err}");
+    std::fs::write(&csv, "prox_front_right,camera\n1,2\n").unwrap();
+    let err = posterior::read_observations(&csv, &model).unwrap_err().to_string();
+    assert!(err.contains("prox_diag_right"), "{err}");
+}
+
+#[test]
+fn sweep_pictures() {
+    let dir = tempfile::tempdir().unwrap();
+    // success against the start offset of the look task, from real replays
+    let model = eval::build_model(&eval::record(Task::Look, 1), &eval::paper_params()).unwrap();
+    let points: Vec<(f64, f64)> = [-6.0, 0.0, 6.0]
+        .iter()
+        .map(|&offset| {
+            let setups = vec![tasks::Setup::look(offset); 2];
+            let trials = eval::run_trials(&model, &setups, 4, None).unwrap();
+            (offset, Summary::new(Task::Look, trials.iter().map(|t| t.outcome)).rate(Outcome::Success))
+        })
+        .collect();
+    assert!(points.iter().all(|p| (0.0..=1.0).contains(&p.1)));
+    let series = [plots::Series { label: "θτ = 0.3".into(), points }];
+    for name in ["fig5.png", "fig5.svg"] {
+        plots::rate_lines(&dir.path().join(name), "look", "start offset (cm)", "success rate", &series).unwrap();
+    }
+    png_size(&dir.path().join("fig5.png"));
+    assert!(svg_elements(&dir.path().join("fig5.svg")) > 10);
+    assert_eq!(sweep::look_offsets().len(), 13);
+    // stacked outcome bars
+    let bars = vec![
+        ("a".to_string(), Summary::new(Task::GoToRoom, [Outcome::Success, Outcome::WrongRoom])),
+        ("b".to_string(), Summary::new(Task::GoToRoom, [Outcome::Collision])),
+    ];
+    let panel = plots::OutcomePanel { title: "θI".into(), x_label: "θI".into(), bars };
+    let png = dir.path().join("bars.png");
+    plots::outcome_bars(&png, "bars", &[panel]).unwrap();
+    png_size(&png);
+}
+
+#[test]
+fn command_line_eval_prints_json() {
+    let out = Command::new(env!("CARGO_BIN_EXE_btr-sim"))
+        .args(["eval", "--task", "look", "--trials", "3", "--seed", "9", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    assert_eq!(v["task"], "look");
+    assert_eq!(v["trials"], 3);
+    let fractions = v["outcomes"].as_object().unwrap();
+    for key in ["success", "collision", "not_in_front", "not_looking"] {
+        assert!(fractions.contains_key(key), "{key} missing from {v}");
+    }
+    let total: f64 = fractions.values().map(|x| x.as_f64().unwrap()).sum();
+    assert!((total - 1.0).abs() < 1e-12);
+
+    let bad = Command::new(env!("CARGO_BIN_EXE_btr-sim"))
+        .args(["eval", "--task", "look", "--trials", "2", "--theta-tau=-1"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("theta_tau"), "{}", String::from_utf8_lossy(&bad.stderr));
+}
