@@ -222,7 +222,7 @@ pub fn progress(len: usize, label: Option<&str>) -> ProgressBar {
         Some(l) if std::io::stderr().is_terminal() => {
             let bar = ProgressBar::new(len as u64);
             bar.set_style(
-                ProgressStyle::with_template("{msg:>24} [{bar:40}] {pos}/{len} {elapsed_precise} (eta {eta})")
+                ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}")
                     .expect("valid template")
                     .progress_chars("=> "),
             );

@@ -144,6 +144,17 @@ struct ModelArgs {
     /// α (default 0.01, or the demo set's).
     #[arg(long)]
     alpha: Option<f64>,
+    /// How the command is made from the posterior (default mean, the paper's).
+    #[arg(long, value_enum)]
+    command_mode: Option<Mode>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Mode {
+    /// Probability-weighted mean of all demonstrations' commands.
+    Mean,
+    /// The most likely demonstration's own command (paper §6.2.2).
+    MostLikely,
 }
 
 #[derive(Args, Clone)]
@@ -190,6 +201,12 @@ impl ModelArgs {
         if let Some(v) = self.alpha {
             p.alpha = v;
         }
+        if let Some(mode) = self.command_mode {
+            p.command_mode = match mode {
+                Mode::Mean => btr::CommandMode::Mean,
+                Mode::MostLikely => btr::CommandMode::MostLikely,
+            };
+        }
         model.set_params(p).context("invalid parameter")?;
         Ok(model)
     }
@@ -203,9 +220,24 @@ fn run(model: &Model, task: Task, t: &TrialArgs) -> Result<Vec<eval::Trial>> {
     eval::run_trials(model, &setups, t.seed, Some(&format!("{task} replays")))
 }
 
-fn json_summary(s: &Summary, model: &Model, t: &TrialArgs, m: &ModelArgs) -> serde_json::Value {
+fn json_summary(s: &Summary, trials: &[eval::Trial], model: &Model, t: &TrialArgs, m: &ModelArgs) -> serde_json::Value {
     let p = model.params();
+    // outcome counts per test condition (Fig. 12)
+    let mut labels: Vec<String> = vec![];
+    for x in trials {
+        if !labels.contains(&x.setup.label()) {
+            labels.push(x.setup.label());
+        }
+    }
+    let by_condition: serde_json::Map<String, serde_json::Value> = labels
+        .iter()
+        .map(|l| {
+            let outcomes = trials.iter().filter(|x| &x.setup.label() == l).map(|x| x.outcome);
+            (l.clone(), serde_json::to_value(Summary::new(s.task, outcomes).counts).expect("counts serialise"))
+        })
+        .collect();
     serde_json::json!({
+        "by_condition": by_condition,
         "task": s.task,
         "trials": s.trials,
         "outcomes": s.outcomes,
@@ -213,7 +245,7 @@ fn json_summary(s: &Summary, model: &Model, t: &TrialArgs, m: &ModelArgs) -> ser
         "demos": model.demo_count(),
         "seed": t.seed,
         "record_seed": m.record_seed,
-        "params": {"theta_tau": p.theta_tau, "theta_i": p.theta_i, "alpha": p.alpha},
+        "params": {"theta_tau": p.theta_tau, "theta_i": p.theta_i, "alpha": p.alpha, "command_mode": p.command_mode.name()},
     })
 }
 
@@ -268,7 +300,7 @@ fn run_command(cli: Cli) -> Result<()> {
             let trials = run(&model, task, &t)?;
             let summary = Summary::new(task, trials.iter().map(|x| x.outcome));
             if json {
-                println!("{}", json_summary(&summary, &model, &t, &m));
+                println!("{}", json_summary(&summary, &trials, &model, &t, &m));
             } else {
                 print!("{}", summary.table());
             }

@@ -204,7 +204,8 @@ mod tests {
             let mut robot = Robot::new(Pose::new(8.0, 0.0, 0.0));
             robot.drive(&maze, WheelSpeeds { left: 100.0, right: 100.0 }, &mut rng);
             let dx = robot.pose.position.x - 8.0;
-            assert!(dx <= MAX_WHEEL_SPEED * PERIOD * 1.05 + 1e-9 && dx >= MAX_WHEEL_SPEED * PERIOD * 0.95 - 1e-9);
+            let v = MAX_WHEEL_SPEED * PERIOD;
+            assert!((v * 0.95 - 1e-9..=v * 1.05 + 1e-9).contains(&dx), "{dx}");
         }
     }
 }
