@@ -374,6 +374,7 @@ fn run_command(cli: Cli) -> Result<()> {
                     let mut rng = eval::stream_rng(seed, eval::Stream::Evaluate, trial as u64);
                     let result = eval::replay(&model, &setup, &noise, &mut rng)?;
                     let title = format!("{task} trial {trial} ({}): {}", setup.label(), result.outcome);
+                    eprintln!("{title}");
                     (result.episode.sensors, title)
                 }
             };

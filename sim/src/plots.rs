@@ -285,28 +285,29 @@ pub fn outcome_bars(path: &Path, title: &str, panels: &[OutcomePanel]) -> Result
         for (area, panel) in areas.iter().zip(panels) {
             let n = panel.bars.len();
             let labels: Vec<String> = panel.bars.iter().map(|b| b.0.clone()).collect();
+            // bar k is centred on x = k; room above 100 % for the legend
             let mut chart = ChartBuilder::on(area)
                 .caption(&panel.title, ("sans-serif", 18))
                 .margin(12)
                 .x_label_area_size(50)
                 .y_label_area_size(55)
-                .build_cartesian_2d(0.0..n as f64, 0.0..1.0)
+                .build_cartesian_2d(-0.5..n as f64 - 0.5, 0.0..1.32)
                 .map_err(plot_err)?;
             chart
                 .configure_mesh()
                 .disable_x_mesh()
-                .x_labels(n)
+                .x_labels(n + 1)
                 .x_label_formatter(&|x| {
-                    let k = (x - 0.5).round();
-                    if (x - 0.5 - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < labels.len() {
+                    let k = x.round();
+                    if (x - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < labels.len() {
                         labels[k as usize].clone()
                     } else {
                         String::new()
                     }
                 })
+                .y_label_formatter(&|v| if *v <= 1.0 + 1e-9 { format!("{:.0}%", v * 100.0) } else { String::new() })
                 .x_desc(panel.x_label.as_str())
                 .y_desc("fraction of trials")
-                .y_label_formatter(&|v| format!("{:.0}%", v * 100.0))
                 .draw()
                 .map_err(plot_err)?;
             let outcomes: Vec<Outcome> = {
@@ -322,7 +323,7 @@ pub fn outcome_bars(path: &Path, title: &str, panels: &[OutcomePanel]) -> Result
                     let x = k as f64;
                     chart
                         .draw_series(std::iter::once(Rectangle::new(
-                            [(x + 0.15, bottom), (x + 0.85, top)],
+                            [(x - 0.35, bottom), (x + 0.35, top)],
                             outcome_colour(o).filled(),
                         )))
                         .map_err(plot_err)?;
@@ -341,7 +342,7 @@ pub fn outcome_bars(path: &Path, title: &str, panels: &[OutcomePanel]) -> Result
                 .configure_series_labels()
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
-                .position(SeriesLabelPosition::LowerLeft)
+                .position(SeriesLabelPosition::UpperRight)
                 .draw()
                 .map_err(plot_err)?;
         }
