@@ -1,0 +1,282 @@
+//! Special functions for the observation model, written so the compiler can run them
+//! over whole arrays with SIMD: `erf` of many arguments at once (SPEC §6 needs one per
+//! recorded sample and sensor every step).
+//!
+//! erf(x) for |x| < 1 is x·P_A(2x² − 1); for 1 ≤ |x| < 6 it is 1 − e^{−x²}·P_B(t) with
+//! P_B fitting erfcx on [1, 2.5] and [2.5, 6]; beyond, ±1 (erfc(6) < 2^−55). The
+//! polynomials are degree-16 Chebyshev interpolants (monomial form in t ∈ [−1, 1]);
+//! the absolute error is about one unit in the last place, as a libm erf.
+
+const A: [f64; 17] = [
+    0.9654687386698673,
+    -0.1405360890227171,
+    0.019852496688983708,
+    -0.0022854855611440673,
+    0.0002175171560415978,
+    -1.7537169441491903e-05,
+    1.2233827383720688e-06,
+    -7.511569160771852e-08,
+    4.115800541481921e-09,
+    -2.0352493691168155e-10,
+    9.167689121017383e-12,
+    -3.791123027886844e-13,
+    1.4488300749647308e-14,
+    -5.146069206724435e-16,
+    1.7072251628996824e-17,
+    -5.331309355077067e-19,
+    1.5617234398906542e-20,
+];
+const B1: [f64; 17] = [
+    0.2849722347374364,
+    -0.09823225913586156,
+    0.03136704192398616,
+    -0.009390935492573131,
+    0.0026591791242145998,
+    -0.0007168914440304803,
+    0.00018495607804611632,
+    -4.58561770872284e-05,
+    1.0962895454835647e-05,
+    -2.5344775849952646e-06,
+    5.6801057165092e-07,
+    -1.237231790892047e-07,
+    2.6211822611739873e-08,
+    -5.345855677247112e-09,
+    1.0788195417952996e-09,
+    -2.511594022852881e-10,
+    4.812336367757775e-11,
+];
+const B2: [f64; 17] = [
+    0.12934527478598792,
+    -0.05065257997505813,
+    0.019391340463581565,
+    -0.007266954342301149,
+    0.002669003724448917,
+    -0.0009617326341446026,
+    0.0003403115108888953,
+    -0.00011835634003887862,
+    4.048691790079699e-05,
+    -1.3624659296851946e-05,
+    4.5184699008630915e-06,
+    -1.490554096698809e-06,
+    4.799778685654124e-07,
+    -1.376136771444552e-07,
+    4.340785233372781e-08,
+    -2.2011655755558453e-08,
+    6.672401239787541e-09,
+];
+
+/// a·b + c: fused (one rounding) where the processor has FMA, else two roundings.
+/// `FUSED` is a compile-time choice so each variant is one straight loop.
+#[inline(always)]
+fn mad<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FUSED {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
+/// e^{−w} for w ≥ 0 (w above 40 is taken as 40: the callers only need it below 36).
+#[inline(always)]
+fn exp_neg<const FUSED: bool>(w: f64) -> f64 {
+    const MAGIC: f64 = 6755399441055744.0; // 1.5·2^52: adding it rounds to an integer
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    let y = -w.min(40.0);
+    let kd = y * std::f64::consts::LOG2_E + MAGIC;
+    let n = kd - MAGIC;
+    let r = mad::<FUSED>(-n, LN2_LO, mad::<FUSED>(-n, LN2_HI, y)); // |r| ≤ ln2 / 2
+                                                                   // e^r by its Taylor series to r^13 (remainder below 2^−56 relative)
+    let mut p = 1.0 / 6_227_020_800.0;
+    for inv_factorial in [
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ] {
+        p = mad::<FUSED>(p, r, inv_factorial);
+    }
+    // 2^n from the integer sitting in kd's low bits
+    let n_bits = kd.to_bits().wrapping_sub(MAGIC.to_bits()) as i64;
+    p * f64::from_bits(((n_bits + 1023) as u64) << 52)
+}
+
+/// erf(x), branch-free so that loops over it vectorise.
+#[inline(always)]
+pub fn erf(x: f64) -> f64 {
+    erf_with::<false>(x)
+}
+
+#[inline(always)]
+fn erf_with<const FUSED: bool>(x: f64) -> f64 {
+    let ax = x.abs().min(6.0);
+    let in_a = ax < 1.0;
+    let in_b1 = ax < 2.5;
+    let t = if in_a {
+        2.0 * ax * ax - 1.0
+    } else if in_b1 {
+        (2.0 * ax - 3.5) * (1.0 / 1.5)
+    } else {
+        (2.0 * ax - 8.5) * (1.0 / 3.5)
+    };
+    let mut p = 0.0;
+    for k in (0..A.len()).rev() {
+        let c = if in_a {
+            A[k]
+        } else if in_b1 {
+            B1[k]
+        } else {
+            B2[k]
+        };
+        p = mad::<FUSED>(p, t, c);
+    }
+    let r = if in_a {
+        ax * p
+    } else if ax < 6.0 {
+        mad::<FUSED>(-exp_neg::<FUSED>(ax * ax), p, 1.0)
+    } else {
+        1.0
+    };
+    let r = r.copysign(x);
+    if x.is_nan() {
+        x
+    } else {
+        r
+    }
+}
+
+/// erf of every value, inlined into the caller's instruction set. Runs of 8 values
+/// that are all at |x| ≥ 6 (erf = ±1 exactly in f64) skip the polynomial: recorded
+/// samples far from the live reading come in runs, since trajectories are smooth.
+#[inline(always)]
+pub(crate) fn erf_slice<const FUSED: bool>(values: &mut [f64]) {
+    let mut chunks = values.chunks_exact_mut(8);
+    for chunk in &mut chunks {
+        let far = chunk.iter().fold(true, |all, x| all & (x.abs() >= 6.0));
+        if far {
+            chunk.iter_mut().for_each(|x| *x = 1f64.copysign(*x));
+        } else {
+            chunk.iter_mut().for_each(|x| *x = erf_with::<FUSED>(*x));
+        }
+    }
+    for x in chunks.into_remainder() {
+        *x = erf_with::<FUSED>(*x);
+    }
+}
+
+/// The widest vector instructions this processor offers for the hot loops.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    /// AVX-512F with FMA (8 lanes of f64).
+    Avx512,
+    /// AVX2 with FMA (4 lanes).
+    Avx2,
+    /// The baseline of the target (SSE2 on x86-64), no fused multiply-add.
+    Portable,
+}
+
+/// Detects [`Simd`] (the processor's answer is cached by the standard library).
+#[inline]
+pub fn simd() -> Simd {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("fma") {
+            return Simd::Avx512;
+        }
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            return Simd::Avx2;
+        }
+    }
+    Simd::Portable
+}
+
+/// Runs `$body` (an expression using the const generic `FUSED` through `$generic`)
+/// compiled for the widest instruction set the processor has. The results of the
+/// AVX-512 and AVX2 variants are identical (same fused operations, lane-wise); the
+/// portable one rounds each multiply-add twice.
+macro_rules! with_simd {
+    ($generic:ident, $($arg:expr),*) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx512f,avx2,fma")]
+            unsafe fn avx512<F: FnOnce()>(f: F) { f() }
+            #[target_feature(enable = "avx2,fma")]
+            unsafe fn avx2<F: FnOnce()>(f: F) { f() }
+            match $crate::special::simd() {
+                // SAFETY: the processor has these features (checked by `simd`).
+                $crate::special::Simd::Avx512 => unsafe { avx512(|| $generic::<true>($($arg),*)) },
+                $crate::special::Simd::Avx2 => unsafe { avx2(|| $generic::<true>($($arg),*)) },
+                $crate::special::Simd::Portable => $generic::<false>($($arg),*),
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            $generic::<false>($($arg),*)
+        }
+    }};
+}
+pub(crate) use with_simd;
+
+/// Replaces every value by its erf, with the widest vector instructions available.
+pub fn erf_in_place(values: &mut [f64]) {
+    with_simd!(erf_slice, values)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn erf_matches_libm_to_the_last_places() {
+        let mut worst: f64 = 0.0;
+        let mut x = -7.0;
+        while x < 7.0 {
+            worst = worst.max((erf(x) - libm::erf(x)).abs());
+            x += 0.000_731;
+        }
+        assert!(worst <= 3.0e-16, "max |erf − libm erf| = {worst:e}");
+        for x in [0.0, 1.0, 2.5, 6.0, -1.0, 1e-300, 40.0, -1e300] {
+            assert!((erf(x) - libm::erf(x)).abs() <= 2.3e-16, "erf({x})");
+        }
+        assert!(erf(f64::NAN).is_nan());
+        assert_eq!(erf(-0.0).to_bits(), (-0.0f64).to_bits());
+    }
+
+    #[test]
+    fn small_arguments_keep_relative_accuracy() {
+        for x in [1e-10, 3e-7, 1e-3] {
+            let rel = (erf(x) - libm::erf(x)).abs() / libm::erf(x);
+            assert!(rel < 4e-16, "erf({x}) relative error {rel:e}");
+        }
+    }
+
+    #[test]
+    fn array_version_agrees_with_scalar() {
+        // Runs far in both tails (skipped) and near 0 (computed), and a remainder.
+        let mut values: Vec<f64> = (0..1003).map(|i| (i as f64 - 500.0) / 41.0).collect();
+        let scalar: Vec<f64> = values.iter().map(|&x| erf(x)).collect();
+        erf_in_place(&mut values);
+        for (a, b) in values.iter().zip(&scalar) {
+            assert!((a - b).abs() <= 2.3e-16, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn exp_neg_is_accurate() {
+        let mut w = 0.0;
+        while w < 36.0 {
+            let rel = (exp_neg::<false>(w) - (-w).exp()).abs() / (-w).exp();
+            assert!(rel < 4e-16, "exp(−{w}) relative error {rel:e}");
+            w += 0.0173;
+        }
+    }
+}
