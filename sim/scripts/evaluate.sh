@@ -10,6 +10,14 @@ seed="${SEED:-100}"           # evaluation seed; demonstrations use --record-see
 out=sim/results
 mkdir -p "$out"
 command -v cargo >/dev/null || { echo "cargo is required (https://rustup.rs)" >&2; exit 1; }
+# the pictures' text needs a TrueType font
+if [[ -z "${BTR_SIM_FONT:-}" && ! -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ]]; then
+  if command -v apt-get >/dev/null; then
+    apt-get update -qq && apt-get install -y -qq fonts-dejavu-core
+  else
+    echo "install the DejaVu fonts or set BTR_SIM_FONT to a .ttf file" >&2; exit 1
+  fi
+fi
 cargo build --release -p btr-sim -j2
 sim=target/release/btr-sim
 if [[ "$what" == eval || "$what" == all ]]; then
