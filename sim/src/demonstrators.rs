@@ -60,7 +60,11 @@ pub enum Manoeuvre {
     /// Drive along the line through `through` in direction `heading`, keeping
     /// on it, until the centre has travelled to `until` (measured along the
     /// line from `through`), then stop.
-    Drive { heading: f64, through: Vec2, until: f64 },
+    Drive {
+        heading: f64,
+        through: Vec2,
+        until: f64,
+    },
     /// Turn on the spot to this absolute heading.
     Turn(f64),
 }
@@ -85,7 +89,14 @@ pub struct Teleoperator {
 
 impl Teleoperator {
     pub fn new(driver: Driver, script: Vec<Manoeuvre>) -> Self {
-        Teleoperator { driver, script, current: 0, elapsed: 0.0, stick: (0.0, 0.0), tremor: (0.0, 0.0) }
+        Teleoperator {
+            driver,
+            script,
+            current: 0,
+            elapsed: 0.0,
+            stick: (0.0, 0.0),
+            tremor: (0.0, 0.0),
+        }
     }
 
     pub fn driver(&self) -> &Driver {
@@ -120,7 +131,10 @@ impl Teleoperator {
         let shake = Normal::new(0.0, self.driver.tremor).expect("finite sd");
         self.tremor.0 = 0.8 * self.tremor.0 + shake.sample(rng);
         self.tremor.1 = 0.8 * self.tremor.1 + shake.sample(rng);
-        let (v, w) = (self.stick.0 * (1.0 + self.tremor.0), self.stick.1 + self.tremor.1);
+        let (v, w) = (
+            self.stick.0 * (1.0 + self.tremor.0),
+            self.stick.1 + self.tremor.1,
+        );
         Decision::Drive(WheelSpeeds::from_twist(v, w).clamped())
     }
 
@@ -129,7 +143,11 @@ impl Teleoperator {
         let d = &self.driver;
         match m {
             Manoeuvre::Wait(duration) => (self.elapsed + 1e-9 < duration).then_some((0.0, 0.0)),
-            Manoeuvre::Drive { heading, through, until } => {
+            Manoeuvre::Drive {
+                heading,
+                through,
+                until,
+            } => {
                 let dir = Vec2::from_angle(heading);
                 let left = Vec2::from_angle(heading + std::f64::consts::FRAC_PI_2);
                 let offset = pose.position - through;
@@ -139,7 +157,8 @@ impl Teleoperator {
                 }
                 let lateral = offset.dot(left) - d.line_offset;
                 let excess = lateral.signum() * (lateral.abs() - d.deadband).max(0.0);
-                let wanted = heading - (d.steering_gain * excess).clamp(-MAX_CORRECTION, MAX_CORRECTION);
+                let wanted =
+                    heading - (d.steering_gain * excess).clamp(-MAX_CORRECTION, MAX_CORRECTION);
                 let w = (2.0 * wrap_angle(wanted - pose.heading)).clamp(-1.0, 1.0);
                 let v = d.cruise_speed * (remaining / d.braking_distance).clamp(0.12, 1.0);
                 Some((v, w))
@@ -149,7 +168,10 @@ impl Teleoperator {
                 if error.abs() < TURN_DONE {
                     return None;
                 }
-                Some((0.0, error.signum() * d.turn_rate * (error.abs() / TURN_SLOWDOWN).clamp(0.25, 1.0)))
+                Some((
+                    0.0,
+                    error.signum() * d.turn_rate * (error.abs() / TURN_SLOWDOWN).clamp(0.25, 1.0),
+                ))
             }
         }
     }
@@ -170,7 +192,14 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut op = Teleoperator::new(Driver::sample(&mut rng), script);
         let mut driver_rng = ChaCha8Rng::seed_from_u64(seed + 1000);
-        episode::run(&maze, start, &SensorNoise::default(), 2000, &mut rng, |_, pose| op.decide(pose, &mut driver_rng))
+        episode::run(
+            &maze,
+            start,
+            &SensorNoise::default(),
+            2000,
+            &mut rng,
+            |_, pose| op.decide(pose, &mut driver_rng),
+        )
     }
 
     #[test]
@@ -178,25 +207,46 @@ mod tests {
         for seed in 0..10 {
             let script = vec![
                 Manoeuvre::Wait(0.5),
-                Manoeuvre::Drive { heading: 0.0, through: Vec2::new(0.0, 0.0), until: 30.0 },
+                Manoeuvre::Drive {
+                    heading: 0.0,
+                    through: Vec2::new(0.0, 0.0),
+                    until: 30.0,
+                },
                 Manoeuvre::Wait(1.0),
             ];
             let e = drive(script, Pose::new(10.0, 0.4, 0.05), seed);
             assert!(e.finished && !e.collided);
             let end = e.final_pose();
-            assert!((end.position.x - 30.0).abs() < 1.0, "seed {seed}: stopped at {:?}", end.position);
+            assert!(
+                (end.position.x - 30.0).abs() < 1.0,
+                "seed {seed}: stopped at {:?}",
+                end.position
+            );
             assert!(end.position.y.abs() < 1.5);
             // still at the end: the last second of commands is zero
-            assert!(e.commands.iter().rev().take(5).all(|c| c.left == 0.0 && c.right == 0.0));
+            assert!(e
+                .commands
+                .iter()
+                .rev()
+                .take(5)
+                .all(|c| c.left == 0.0 && c.right == 0.0));
         }
     }
 
     #[test]
     fn turns_on_the_spot_by_the_scripted_amount() {
         for seed in 0..10 {
-            let e = drive(vec![Manoeuvre::Turn(FRAC_PI_2), Manoeuvre::Wait(0.5)], Pose::new(60.0, 0.0, 0.0), seed);
+            let e = drive(
+                vec![Manoeuvre::Turn(FRAC_PI_2), Manoeuvre::Wait(0.5)],
+                Pose::new(60.0, 0.0, 0.0),
+                seed,
+            );
             let end = e.final_pose();
-            assert!(wrap_angle(end.heading - FRAC_PI_2).abs() < 0.12, "seed {seed}: heading {}", end.heading);
+            assert!(
+                wrap_angle(end.heading - FRAC_PI_2).abs() < 0.12,
+                "seed {seed}: heading {}",
+                end.heading
+            );
             assert!((end.position - Vec2::new(60.0, 0.0)).norm() < 0.5);
         }
     }

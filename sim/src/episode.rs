@@ -59,7 +59,10 @@ where
     R: Rng,
 {
     let mut robot = Robot::new(start);
-    let mut episode = Episode { trace: vec![start], ..Default::default() };
+    let mut episode = Episode {
+        trace: vec![start],
+        ..Default::default()
+    };
     for _ in 0..max_steps {
         let reading = sensors::read(maze, &robot.pose, noise, rng);
         let (command, last) = match controller(&reading, &robot.pose) {

@@ -54,17 +54,32 @@ pub fn stream_rng(seed: u64, stream: Stream, index: u64) -> ChaCha8Rng {
 
 /// The model's channels: six proximeters (cm), the camera pixel, two wheels (cm/s).
 pub fn channels() -> Vec<Channel> {
-    let mut c: Vec<Channel> =
-        PROXIMETERS.iter().map(|p| Channel::sensor(p.name, 0.0, PROX_MAX, SIGMA_PROXIMETER)).collect();
+    let mut c: Vec<Channel> = PROXIMETERS
+        .iter()
+        .map(|p| Channel::sensor(p.name, 0.0, PROX_MAX, SIGMA_PROXIMETER))
+        .collect();
     c.push(Channel::sensor(CAMERA, 0.0, 1.0, SIGMA_CAMERA));
-    c.push(Channel::motor("left_wheel", -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED));
-    c.push(Channel::motor("right_wheel", -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED));
+    c.push(Channel::motor(
+        "left_wheel",
+        -MAX_WHEEL_SPEED,
+        MAX_WHEEL_SPEED,
+    ));
+    c.push(Channel::motor(
+        "right_wheel",
+        -MAX_WHEEL_SPEED,
+        MAX_WHEEL_SPEED,
+    ));
     c
 }
 
 /// The paper's defaults θ_τ = 0.3, θ_I = 1e-8, α = 0.01 (also the library's).
 pub fn paper_params() -> Params {
-    Params { theta_tau: 0.3, theta_i: 1e-8, alpha: 0.01, ..Params::default() }
+    Params {
+        theta_tau: 0.3,
+        theta_i: 1e-8,
+        alpha: 0.01,
+        ..Params::default()
+    }
 }
 
 /// One recorded demonstration with the conditions it was recorded in.
@@ -76,7 +91,12 @@ pub struct Recording {
 
 impl Recording {
     pub fn demonstration(&self, name: &str) -> Demonstration {
-        let motors = self.episode.commands.iter().map(|c| vec![c.left, c.right]).collect();
+        let motors = self
+            .episode
+            .commands
+            .iter()
+            .map(|c| vec![c.left, c.right])
+            .collect();
         Demonstration::new(self.episode.sensors.clone(), motors).with_name(name)
     }
 }
@@ -89,9 +109,13 @@ pub fn demonstrate(setup: &Setup, noise: &SensorNoise, rng: &mut ChaCha8Rng) -> 
     let script = tasks::script(setup, rng);
     let mut operator = Teleoperator::new(driver, script);
     let mut hand = ChaCha8Rng::from_rng(&mut *rng);
-    let episode =
-        episode::run(&maze, start, noise, MAX_RECORDING_STEPS, rng, |_, pose| operator.decide(pose, &mut hand));
-    Recording { setup: *setup, episode }
+    let episode = episode::run(&maze, start, noise, MAX_RECORDING_STEPS, rng, |_, pose| {
+        operator.decide(pose, &mut hand)
+    });
+    Recording {
+        setup: *setup,
+        episode,
+    }
 }
 
 /// Records the paper's training set for `task` (§4.2–§4.5), demonstration k
@@ -131,7 +155,11 @@ pub fn select_even(recordings: &[Recording], count: usize) -> Vec<Recording> {
 }
 
 /// `count` recordings drawn uniformly without replacement (Fig. 13, right).
-pub fn select_random(recordings: &[Recording], count: usize, rng: &mut ChaCha8Rng) -> Vec<Recording> {
+pub fn select_random(
+    recordings: &[Recording],
+    count: usize,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Recording> {
     let mut all: Vec<Recording> = recordings.to_vec();
     all.shuffle(rng);
     all.truncate(count);
@@ -143,7 +171,11 @@ pub fn build_model(recordings: &[Recording], params: &Params) -> Result<Model> {
     let mut model = Model::new(channels(), params.clone())?;
     for (k, r) in recordings.iter().enumerate() {
         model
-            .add_demonstration(r.demonstration(&format!("{}-{k:03} {}", r.setup.task, r.setup.label())))
+            .add_demonstration(r.demonstration(&format!(
+                "{}-{k:03} {}",
+                r.setup.task,
+                r.setup.label()
+            )))
             .with_context(|| format!("demonstration {k}"))?;
     }
     Ok(model)
@@ -174,7 +206,12 @@ pub fn time_limit(model: &Model) -> usize {
 }
 
 /// Replays `model` once in `setup`, with the robot placed and the noise drawn from `rng`.
-pub fn replay(model: &Model, setup: &Setup, noise: &SensorNoise, rng: &mut ChaCha8Rng) -> Result<Trial> {
+pub fn replay(
+    model: &Model,
+    setup: &Setup,
+    noise: &SensorNoise,
+    rng: &mut ChaCha8Rng,
+) -> Result<Trial> {
     let maze = Maze::new(setup.config);
     let start = setup.place(rng);
     let mut tracker = model.replay()?;
@@ -184,7 +221,10 @@ pub fn replay(model: &Model, setup: &Setup, noise: &SensorNoise, rng: &mut ChaCh
         match tracker.step_into(reading, &mut command) {
             // finished: the robot stops where it is
             Ok(status) if status.finished => Decision::Last(WheelSpeeds::default()),
-            Ok(_) => Decision::Drive(WheelSpeeds { left: command[0], right: command[1] }),
+            Ok(_) => Decision::Drive(WheelSpeeds {
+                left: command[0],
+                right: command[1],
+            }),
             Err(e) => {
                 failure = Some(e);
                 Decision::Stop
@@ -192,22 +232,40 @@ pub fn replay(model: &Model, setup: &Setup, noise: &SensorNoise, rng: &mut ChaCh
         }
     });
     if let Some(e) = failure {
-        bail!("replay of {} stopped after {} steps: {e}", setup.label(), episode.len());
+        bail!(
+            "replay of {} stopped after {} steps: {e}",
+            setup.label(),
+            episode.len()
+        );
     }
     let outcome = tasks::classify(setup, &maze, &episode);
-    Ok(Trial { setup: *setup, episode, outcome })
+    Ok(Trial {
+        setup: *setup,
+        episode,
+        outcome,
+    })
 }
 
 /// Replays `model` once per setup, in parallel; trial k draws from stream (seed, Evaluate, k).
 /// Shows a progress bar when `label` is given and stderr is a terminal.
-pub fn run_trials(model: &Model, setups: &[Setup], seed: u64, label: Option<&str>) -> Result<Vec<Trial>> {
+pub fn run_trials(
+    model: &Model,
+    setups: &[Setup],
+    seed: u64,
+    label: Option<&str>,
+) -> Result<Vec<Trial>> {
     let noise = SensorNoise::default();
     let bar = progress(setups.len(), label);
     let trials = setups
         .par_iter()
         .enumerate()
         .map(|(k, s)| {
-            let t = replay(model, s, &noise, &mut stream_rng(seed, Stream::Evaluate, k as u64));
+            let t = replay(
+                model,
+                s,
+                &noise,
+                &mut stream_rng(seed, Stream::Evaluate, k as u64),
+            );
             bar.inc(1);
             t
         })
@@ -222,9 +280,11 @@ pub fn progress(len: usize, label: Option<&str>) -> ProgressBar {
         Some(l) if std::io::stderr().is_terminal() => {
             let bar = ProgressBar::new(len as u64);
             bar.set_style(
-                ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}")
-                    .expect("valid template")
-                    .progress_chars("=> "),
+                ProgressStyle::with_template(
+                    "{msg} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}",
+                )
+                .expect("valid template")
+                .progress_chars("=> "),
             );
             bar.set_message(l.to_string());
             bar
@@ -245,14 +305,23 @@ pub struct Summary {
 
 impl Summary {
     pub fn new(task: Task, outcomes: impl IntoIterator<Item = Outcome>) -> Self {
-        let mut counts: BTreeMap<&'static str, usize> = task.outcomes().iter().map(|o| (o.name(), 0)).collect();
+        let mut counts: BTreeMap<&'static str, usize> =
+            task.outcomes().iter().map(|o| (o.name(), 0)).collect();
         let mut trials = 0;
         for o in outcomes {
             *counts.entry(o.name()).or_default() += 1;
             trials += 1;
         }
-        let outcomes = counts.iter().map(|(k, &c)| (*k, c as f64 / trials.max(1) as f64)).collect();
-        Summary { task, trials, outcomes, counts }
+        let outcomes = counts
+            .iter()
+            .map(|(k, &c)| (*k, c as f64 / trials.max(1) as f64))
+            .collect();
+        Summary {
+            task,
+            trials,
+            outcomes,
+            counts,
+        }
     }
 
     pub fn rate(&self, outcome: Outcome) -> f64 {
@@ -261,10 +330,20 @@ impl Summary {
 
     /// A plain-text table, one line per outcome class.
     pub fn table(&self) -> String {
-        let mut s = format!("{:<14}{:>8}{:>9}\n", format!("{}", self.task), "count", "rate");
+        let mut s = format!(
+            "{:<14}{:>8}{:>9}\n",
+            format!("{}", self.task),
+            "count",
+            "rate"
+        );
         for o in self.task.outcomes() {
             let c = self.counts.get(o.name()).copied().unwrap_or(0);
-            s += &format!("  {:<12}{:>8}{:>8.1}%\n", o.name(), c, 100.0 * self.rate(*o));
+            s += &format!(
+                "  {:<12}{:>8}{:>8.1}%\n",
+                o.name(),
+                c,
+                100.0 * self.rate(*o)
+            );
         }
         s += &format!("  {:<12}{:>8}\n", "trials", self.trials);
         s

@@ -4,11 +4,11 @@
 
 pub mod demonstrators;
 pub mod episode;
-pub mod robot;
-pub mod sensors;
-pub mod tasks;
-pub mod world;
 pub mod eval;
 pub mod plots;
 pub mod posterior;
+pub mod robot;
+pub mod sensors;
 pub mod sweep;
+pub mod tasks;
+pub mod world;

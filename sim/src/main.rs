@@ -12,7 +12,11 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "btr-sim", version, about = "Capability analysis of Bayesian Trajectory Replay in a simulated maze (paper §4)")]
+#[command(
+    name = "btr-sim",
+    version,
+    about = "Capability analysis of Bayesian Trajectory Replay in a simulated maze (paper §4)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -173,10 +177,19 @@ impl ModelArgs {
     }
 
     fn model(&self) -> Result<Model> {
+        self.model_for(true)
+    }
+
+    /// The model; `simulated` asks for the simulator's channel layout (a demo set only
+    /// replayed on logged observations may have any channels).
+    fn model_for(&self, simulated: bool) -> Result<Model> {
         let mut model = match &self.demos_file {
             Some(path) => {
-                let m = Model::from_file(path).with_context(|| format!("loading {}", path.display()))?;
-                eval::check_channels(&m).with_context(|| path.display().to_string())?;
+                let m = Model::from_file(path)
+                    .with_context(|| format!("loading {}", path.display()))?;
+                if simulated {
+                    eval::check_channels(&m).with_context(|| path.display().to_string())?;
+                }
                 m
             }
             None => {
@@ -184,7 +197,10 @@ impl ModelArgs {
                 let all = eval::record(task, self.record_seed);
                 let chosen = match self.demos {
                     Some(0) => bail!("--demos must be at least 1"),
-                    Some(k) if k > all.len() => bail!("--demos {k}: the {task} task has {} training demonstrations", all.len()),
+                    Some(k) if k > all.len() => bail!(
+                        "--demos {k}: the {task} task has {} training demonstrations",
+                        all.len()
+                    ),
                     Some(k) => eval::select_even(&all, k),
                     None => all,
                 };
@@ -220,7 +236,13 @@ fn run(model: &Model, task: Task, t: &TrialArgs) -> Result<Vec<eval::Trial>> {
     eval::run_trials(model, &setups, t.seed, Some(&format!("{task} replays")))
 }
 
-fn json_summary(s: &Summary, trials: &[eval::Trial], model: &Model, t: &TrialArgs, m: &ModelArgs) -> serde_json::Value {
+fn json_summary(
+    s: &Summary,
+    trials: &[eval::Trial],
+    model: &Model,
+    t: &TrialArgs,
+    m: &ModelArgs,
+) -> serde_json::Value {
     let p = model.params();
     // outcome counts per test condition (Fig. 12)
     let mut labels: Vec<String> = vec![];
@@ -232,8 +254,15 @@ fn json_summary(s: &Summary, trials: &[eval::Trial], model: &Model, t: &TrialArg
     let by_condition: serde_json::Map<String, serde_json::Value> = labels
         .iter()
         .map(|l| {
-            let outcomes = trials.iter().filter(|x| &x.setup.label() == l).map(|x| x.outcome);
-            (l.clone(), serde_json::to_value(Summary::new(s.task, outcomes).counts).expect("counts serialise"))
+            let outcomes = trials
+                .iter()
+                .filter(|x| &x.setup.label() == l)
+                .map(|x| x.outcome);
+            (
+                l.clone(),
+                serde_json::to_value(Summary::new(s.task, outcomes).counts)
+                    .expect("counts serialise"),
+            )
         })
         .collect();
     serde_json::json!({
@@ -262,7 +291,12 @@ fn traces_title(task: Task, model: &Model, trials: usize) -> String {
 
 fn demo(out: &Path) -> Result<()> {
     let start = Instant::now();
-    let plan = [(Task::Look, 40), (Task::DeadEnd, 40), (Task::GoToRoom, 40), (Task::Complex, 24)];
+    let plan = [
+        (Task::Look, 40),
+        (Task::DeadEnd, 40),
+        (Task::GoToRoom, 40),
+        (Task::Complex, 24),
+    ];
     println!("Recording the paper's training demonstrations with scripted teleoperators, then replaying them with btr");
     println!("(θτ = 0.3, θI = 1e-8, α = 0.01; the full-size evaluations are in sim/README.md).\n");
     for (task, trials) in plan {
@@ -271,7 +305,11 @@ fn demo(out: &Path) -> Result<()> {
         let setups = tasks::test_setups(task, trials);
         let result = eval::run_trials(&model, &setups, 2, Some(&format!("{task} replays")))?;
         let summary = Summary::new(task, result.iter().map(|t| t.outcome));
-        println!("{} demonstrations recorded, {} replays:", recordings.len(), trials);
+        println!(
+            "{} demonstrations recorded, {} replays:",
+            recordings.len(),
+            trials
+        );
         println!("{}", summary.table());
         let path = out.join(format!("traces-{task}.png"));
         plots::traces(&path, task, &result, &traces_title(task, &model, trials))?;
@@ -294,7 +332,12 @@ fn main() -> ExitCode {
 fn run_command(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Demo { out } => demo(&out)?,
-        Command::Eval { model: m, trials: t, json, traces } => {
+        Command::Eval {
+            model: m,
+            trials: t,
+            json,
+            traces,
+        } => {
             let task = m.task()?;
             let model = m.model()?;
             let trials = run(&model, task, &t)?;
@@ -308,20 +351,44 @@ fn run_command(cli: Cli) -> Result<()> {
                 plots::traces(&path, task, &trials, &traces_title(task, &model, t.trials))?;
             }
         }
-        Command::Traces { model: m, trials: t, output } => {
+        Command::Traces {
+            model: m,
+            trials: t,
+            output,
+        } => {
             let task = m.task()?;
             let model = m.model()?;
             let trials = run(&model, task, &t)?;
-            plots::traces(&output, task, &trials, &traces_title(task, &model, t.trials))?;
-            print!("{}", Summary::new(task, trials.iter().map(|x| x.outcome)).table());
+            plots::traces(
+                &output,
+                task,
+                &trials,
+                &traces_title(task, &model, t.trials),
+            )?;
+            print!(
+                "{}",
+                Summary::new(task, trials.iter().map(|x| x.outcome)).table()
+            );
             eprintln!("wrote {}", output.display());
         }
         Command::Record { model: m, output } => {
             let model = m.model()?;
-            std::fs::write(&output, model.to_json_string()).with_context(|| format!("writing {}", output.display()))?;
-            eprintln!("wrote {} demonstrations to {}", model.demo_count(), output.display());
+            std::fs::write(&output, model.to_json_string())
+                .with_context(|| format!("writing {}", output.display()))?;
+            eprintln!(
+                "wrote {} demonstrations to {}",
+                model.demo_count(),
+                output.display()
+            );
         }
-        Command::Sweep { figure, trials, selections, seed, record_seed, out } => {
+        Command::Sweep {
+            figure,
+            trials,
+            selections,
+            seed,
+            record_seed,
+            out,
+        } => {
             if trials == 0 || selections == 0 {
                 bail!("--trials and --selections must be at least 1");
             }
@@ -330,42 +397,76 @@ fn run_command(cli: Cli) -> Result<()> {
             let want = |f: Figure| figure == Figure::All || figure == f;
             let write = |name: &str, value: serde_json::Value| -> Result<()> {
                 let path = out.join(format!("{name}.json"));
-                std::fs::write(&path, serde_json::to_string_pretty(&value)?).with_context(|| format!("writing {}", path.display()))
+                std::fs::write(&path, serde_json::to_string_pretty(&value)?)
+                    .with_context(|| format!("writing {}", path.display()))
             };
             let meta = serde_json::json!({"trials": trials, "selections": selections, "seed": seed, "record_seed": record_seed});
             let started = Instant::now();
             if want(Figure::Fig5) {
                 let p = sweep::fig5(&out, record_seed, seed, size)?;
-                write("fig5-look-theta-tau", serde_json::json!({"run": meta, "points": p}))?;
+                write(
+                    "fig5-look-theta-tau",
+                    serde_json::json!({"run": meta, "points": p}),
+                )?;
             }
             if want(Figure::Fig6) {
                 let p = sweep::fig6(&out, record_seed, seed, size)?;
-                write("fig6-dead-end-demos", serde_json::json!({"run": meta, "points": p}))?;
+                write(
+                    "fig6-dead-end-demos",
+                    serde_json::json!({"run": meta, "points": p}),
+                )?;
             }
             if want(Figure::Fig8) {
                 let p = sweep::fig8(&out, record_seed, seed, size)?;
-                write("fig8-dead-end-theta-tau", serde_json::json!({"run": meta, "points": p}))?;
+                write(
+                    "fig8-dead-end-theta-tau",
+                    serde_json::json!({"run": meta, "points": p}),
+                )?;
             }
             if want(Figure::Fig10) {
                 let b = sweep::fig10(&out, record_seed, seed, size)?;
-                write("fig10-go-to-room-theta-i", serde_json::json!({"run": meta, "bars": b}))?;
+                write(
+                    "fig10-go-to-room-theta-i",
+                    serde_json::json!({"run": meta, "bars": b}),
+                )?;
             }
             if want(Figure::Fig11) {
                 let b = sweep::fig11(&out, record_seed, seed, size)?;
-                write("fig11-complex-parameters", serde_json::json!({"run": meta, "bars": b}))?;
+                write(
+                    "fig11-complex-parameters",
+                    serde_json::json!({"run": meta, "bars": b}),
+                )?;
             }
             if want(Figure::Fig13) {
                 let b = sweep::fig13(&out, record_seed, seed, size)?;
-                write("fig13-complex-demo-count", serde_json::json!({"run": meta, "bars": b}))?;
+                write(
+                    "fig13-complex-demo-count",
+                    serde_json::json!({"run": meta, "bars": b}),
+                )?;
             }
-            eprintln!("sweep written to {} in {:.0} s", out.display(), started.elapsed().as_secs_f64());
+            eprintln!(
+                "sweep written to {} in {:.0} s",
+                out.display(),
+                started.elapsed().as_secs_f64()
+            );
         }
-        Command::Posterior { model: m, observations, seed, trial, demo, save_observations, output } => {
-            let model = m.model()?;
+        Command::Posterior {
+            model: m,
+            observations,
+            seed,
+            trial,
+            demo,
+            save_observations,
+            output,
+        } => {
+            let model = m.model_for(observations.is_none())?;
             let (obs, title) = match observations {
                 Some(path) => {
                     let obs = posterior::read_observations(&path, &model)?;
-                    (obs, format!("Posterior of the replay of {}", path.display()))
+                    (
+                        obs,
+                        format!("Posterior of the replay of {}", path.display()),
+                    )
                 }
                 None => {
                     let task = m.task()?;
@@ -373,7 +474,11 @@ fn run_command(cli: Cli) -> Result<()> {
                     let noise = btr_sim::sensors::SensorNoise::default();
                     let mut rng = eval::stream_rng(seed, eval::Stream::Evaluate, trial as u64);
                     let result = eval::replay(&model, &setup, &noise, &mut rng)?;
-                    let title = format!("{task} trial {trial} ({}): {}", setup.label(), result.outcome);
+                    let title = format!(
+                        "{task} trial {trial} ({}): {}",
+                        setup.label(),
+                        result.outcome
+                    );
                     eprintln!("{title}");
                     (result.episode.sensors, title)
                 }
@@ -387,7 +492,9 @@ fn run_command(cli: Cli) -> Result<()> {
                 output.display(),
                 obs.len(),
                 h.demo,
-                h.finished_at.map(|t| format!(", finished at step {t}")).unwrap_or_default()
+                h.finished_at
+                    .map(|t| format!(", finished at step {t}"))
+                    .unwrap_or_default()
             );
         }
     }

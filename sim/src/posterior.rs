@@ -26,7 +26,11 @@ pub struct PosteriorHistory {
 /// Replays `observations` (raw sensor units, NaN = missing) through `model` and
 /// records the posterior after every step. The time distribution is kept for
 /// `demo`, or, when None, for the demonstration most likely after the last step.
-pub fn history(model: &Model, observations: &[Vec<f64>], demo: Option<usize>) -> Result<PosteriorHistory> {
+pub fn history(
+    model: &Model,
+    observations: &[Vec<f64>],
+    demo: Option<usize>,
+) -> Result<PosteriorHistory> {
     if observations.is_empty() {
         bail!("no observations to replay");
     }
@@ -38,7 +42,10 @@ pub fn history(model: &Model, observations: &[Vec<f64>], demo: Option<usize>) ->
     let keep = demo;
     if let Some(d) = keep {
         if d >= model.demo_count() {
-            bail!("demonstration {d} does not exist: the model has {}", model.demo_count());
+            bail!(
+                "demonstration {d} does not exist: the model has {}",
+                model.demo_count()
+            );
         }
     }
     for (t, z) in observations.iter().enumerate() {
@@ -56,7 +63,9 @@ pub fn history(model: &Model, observations: &[Vec<f64>], demo: Option<usize>) ->
         Some(d) => d,
         None => {
             let last = p_demo.last().expect("at least one step");
-            let best = (0..last.len()).max_by(|&a, &b| last[a].total_cmp(&last[b])).unwrap_or(0);
+            let best = (0..last.len())
+                .max_by(|&a, &b| last[a].total_cmp(&last[b]))
+                .unwrap_or(0);
             // second pass for the chosen demonstration's time distribution
             let mut replay = model.replay()?;
             for z in observations {
@@ -67,16 +76,32 @@ pub fn history(model: &Model, observations: &[Vec<f64>], demo: Option<usize>) ->
         }
     };
     let demo_names = (0..model.demo_count())
-        .map(|i| model.demonstration(i).and_then(|d| d.name.clone()).unwrap_or_else(|| format!("#{i}")))
+        .map(|i| {
+            model
+                .demonstration(i)
+                .and_then(|d| d.name.clone())
+                .unwrap_or_else(|| format!("#{i}"))
+        })
         .collect();
-    Ok(PosteriorHistory { p_demo, demo, p_time, p_end, finished_at, demo_names })
+    Ok(PosteriorHistory {
+        p_demo,
+        demo,
+        p_time,
+        p_end,
+        finished_at,
+        demo_names,
+    })
 }
 
 /// Reads an observation log: a CSV file with a header naming the model's sensor
 /// channels (other columns are ignored); an empty cell or `nan` is a missing reading.
 pub fn read_observations(path: &Path, model: &Model) -> Result<Vec<Vec<f64>>> {
-    let mut reader = csv::Reader::from_path(path).with_context(|| format!("opening {}", path.display()))?;
-    let header = reader.headers().with_context(|| format!("{}: reading the header", path.display()))?.clone();
+    let mut reader =
+        csv::Reader::from_path(path).with_context(|| format!("opening {}", path.display()))?;
+    let header = reader
+        .headers()
+        .with_context(|| format!("{}: reading the header", path.display()))?
+        .clone();
     let columns = model
         .sensor_names()
         .iter()
@@ -84,7 +109,9 @@ pub fn read_observations(path: &Path, model: &Model) -> Result<Vec<Vec<f64>>> {
             header
                 .iter()
                 .position(|h| h.trim() == *name)
-                .with_context(|| format!("{}: no column for sensor channel `{name}`", path.display()))
+                .with_context(|| {
+                    format!("{}: no column for sensor channel `{name}`", path.display())
+                })
         })
         .collect::<Result<Vec<usize>>>()?;
     let mut rows = vec![];
@@ -99,10 +126,18 @@ pub fn read_observations(path: &Path, model: &Model) -> Result<Vec<Vec<f64>>> {
                     return Ok(f64::NAN);
                 }
                 let v: f64 = cell.parse().with_context(|| {
-                    format!("{}: line {line}, column `{}`: `{cell}` is not a number", path.display(), &header[c])
+                    format!(
+                        "{}: line {line}, column `{}`: `{cell}` is not a number",
+                        path.display(),
+                        &header[c]
+                    )
                 })?;
                 if !v.is_finite() {
-                    bail!("{}: line {line}, column `{}`: `{cell}` is not finite", path.display(), &header[c]);
+                    bail!(
+                        "{}: line {line}, column `{}`: `{cell}` is not finite",
+                        path.display(),
+                        &header[c]
+                    );
                 }
                 Ok(v)
             })
@@ -117,17 +152,30 @@ pub fn read_observations(path: &Path, model: &Model) -> Result<Vec<Vec<f64>>> {
 
 /// Writes an observation log that [`read_observations`] reads back.
 pub fn write_observations(path: &Path, model: &Model, observations: &[Vec<f64>]) -> Result<()> {
-    let mut w = csv::Writer::from_path(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut w =
+        csv::Writer::from_path(path).with_context(|| format!("creating {}", path.display()))?;
     w.write_record(model.sensor_names())?;
     for row in observations {
-        w.write_record(row.iter().map(|v| if v.is_nan() { String::new() } else { format!("{v}") }))?;
+        w.write_record(row.iter().map(|v| {
+            if v.is_nan() {
+                String::new()
+            } else {
+                format!("{v}")
+            }
+        }))?;
     }
     w.flush()?;
     Ok(())
 }
 
 /// Replays `observations` through `model` and draws the posterior picture to `path` (PNG or SVG).
-pub fn draw(model: &Model, observations: &[Vec<f64>], demo: Option<usize>, path: &Path, title: &str) -> Result<PosteriorHistory> {
+pub fn draw(
+    model: &Model,
+    observations: &[Vec<f64>],
+    demo: Option<usize>,
+    path: &Path,
+    title: &str,
+) -> Result<PosteriorHistory> {
     let h = history(model, observations, demo)?;
     plots::posterior(path, &h, title)?;
     Ok(h)

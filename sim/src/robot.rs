@@ -25,7 +25,10 @@ pub struct Pose {
 
 impl Pose {
     pub fn new(x: f64, y: f64, heading: f64) -> Self {
-        Pose { position: Vec2::new(x, y), heading }
+        Pose {
+            position: Vec2::new(x, y),
+            heading,
+        }
     }
 }
 
@@ -48,7 +51,10 @@ pub struct WheelSpeeds {
 impl WheelSpeeds {
     /// Wheel speeds for a forward speed `v` (cm/s) and a turn rate `omega` (rad/s).
     pub fn from_twist(v: f64, omega: f64) -> Self {
-        WheelSpeeds { left: v - omega * AXLE / 2.0, right: v + omega * AXLE / 2.0 }
+        WheelSpeeds {
+            left: v - omega * AXLE / 2.0,
+            right: v + omega * AXLE / 2.0,
+        }
     }
     pub fn clamped(self) -> Self {
         WheelSpeeds {
@@ -73,7 +79,11 @@ impl Robot {
     pub const WHEEL_NOISE: f64 = 0.05;
 
     pub fn new(pose: Pose) -> Self {
-        Robot { pose, wheel_noise: Self::WHEEL_NOISE, collided: false }
+        Robot {
+            pose,
+            wheel_noise: Self::WHEEL_NOISE,
+            collided: false,
+        }
     }
 
     /// Applies the wheel command for one control period, with noise on each
@@ -106,7 +116,11 @@ impl Robot {
                 if d < RADIUS {
                     touched = true;
                     moved = true;
-                    let normal = if d > 1e-12 { away * (1.0 / d) } else { Vec2::from_angle(self.pose.heading + PI) };
+                    let normal = if d > 1e-12 {
+                        away * (1.0 / d)
+                    } else {
+                        Vec2::from_angle(self.pose.heading + PI)
+                    };
                     self.pose.position = p + normal * (RADIUS - d + 1e-9);
                 }
             }
@@ -130,7 +144,10 @@ pub fn integrate(pose: Pose, left: f64, right: f64, dt: f64) -> Pose {
         let h1 = h + omega * dt;
         (r * (h1.sin() - h.sin()), -r * (h1.cos() - h.cos()))
     };
-    Pose { position: pose.position + Vec2::new(dx, dy), heading: wrap_angle(h + omega * dt) }
+    Pose {
+        position: pose.position + Vec2::new(dx, dy),
+        heading: wrap_angle(h + omega * dt),
+    }
 }
 
 #[cfg(test)]
@@ -170,7 +187,10 @@ mod tests {
         let maze = Maze::new(PosterConfig::FIG2);
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut robot = Robot::new(Pose::new(10.0, 0.0, PI));
-        let forward = WheelSpeeds { left: 8.0, right: 8.0 };
+        let forward = WheelSpeeds {
+            left: 8.0,
+            right: 8.0,
+        };
         // 6.3 cm of clearance: no contact during the first 0.5 s (at most 4.2 cm)
         for _ in 0..5 {
             assert!(!robot.drive(&maze, forward, &mut rng));
@@ -180,7 +200,11 @@ mod tests {
         }
         assert!(robot.collided);
         // the body rests against the wall, not through it
-        assert!((robot.pose.position.x - RADIUS).abs() < 1e-6, "x = {}", robot.pose.position.x);
+        assert!(
+            (robot.pose.position.x - RADIUS).abs() < 1e-6,
+            "x = {}",
+            robot.pose.position.x
+        );
         assert!(maze.clearance(robot.pose.position) >= RADIUS - 1e-6);
     }
 
@@ -191,7 +215,14 @@ mod tests {
         let mut robot = Robot::new(Pose::new(8.0, 0.0, 0.0));
         robot.wheel_noise = 0.0;
         for _ in 0..30 {
-            assert!(!robot.drive(&maze, WheelSpeeds { left: 10.0, right: 10.0 }, &mut rng));
+            assert!(!robot.drive(
+                &maze,
+                WheelSpeeds {
+                    left: 10.0,
+                    right: 10.0
+                },
+                &mut rng
+            ));
         }
         assert!((robot.pose.position.x - 38.0).abs() < 1e-9);
     }
@@ -202,7 +233,14 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         for _ in 0..100 {
             let mut robot = Robot::new(Pose::new(8.0, 0.0, 0.0));
-            robot.drive(&maze, WheelSpeeds { left: 100.0, right: 100.0 }, &mut rng);
+            robot.drive(
+                &maze,
+                WheelSpeeds {
+                    left: 100.0,
+                    right: 100.0,
+                },
+                &mut rng,
+            );
             let dx = robot.pose.position.x - 8.0;
             let v = MAX_WHEEL_SPEED * PERIOD;
             assert!((v * 0.95 - 1e-9..=v * 1.05 + 1e-9).contains(&dx), "{dx}");

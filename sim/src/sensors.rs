@@ -37,12 +37,30 @@ pub struct Proximeter {
 
 /// The six front- and side-facing proximeters of the e-puck (the two rear ones are not used).
 pub const PROXIMETERS: [Proximeter; 6] = [
-    Proximeter { name: "prox_front_right", angle: -18.0 * PI / 180.0 },
-    Proximeter { name: "prox_diag_right", angle: -45.0 * PI / 180.0 },
-    Proximeter { name: "prox_right", angle: -90.0 * PI / 180.0 },
-    Proximeter { name: "prox_left", angle: 90.0 * PI / 180.0 },
-    Proximeter { name: "prox_diag_left", angle: 45.0 * PI / 180.0 },
-    Proximeter { name: "prox_front_left", angle: 18.0 * PI / 180.0 },
+    Proximeter {
+        name: "prox_front_right",
+        angle: -18.0 * PI / 180.0,
+    },
+    Proximeter {
+        name: "prox_diag_right",
+        angle: -45.0 * PI / 180.0,
+    },
+    Proximeter {
+        name: "prox_right",
+        angle: -90.0 * PI / 180.0,
+    },
+    Proximeter {
+        name: "prox_left",
+        angle: 90.0 * PI / 180.0,
+    },
+    Proximeter {
+        name: "prox_diag_left",
+        angle: 45.0 * PI / 180.0,
+    },
+    Proximeter {
+        name: "prox_front_left",
+        angle: 18.0 * PI / 180.0,
+    },
 ];
 
 /// Name of the camera channel.
@@ -62,7 +80,11 @@ pub fn ray_intensity(distance: f64) -> f64 {
 /// Beam intensity for a wall facing the sensor `distance` cm away: the mean over
 /// the rays, the side ones meeting the wall farther, at distance / cos(angle).
 pub fn intensity(distance: f64) -> f64 {
-    BEAM_RAYS.iter().map(|a| ray_intensity(distance / a.cos())).sum::<f64>() / BEAM_RAYS.len() as f64
+    BEAM_RAYS
+        .iter()
+        .map(|a| ray_intensity(distance / a.cos()))
+        .sum::<f64>()
+        / BEAM_RAYS.len() as f64
 }
 
 /// The driver's linearisation: beam intensity back to the distance of a facing
@@ -105,12 +127,20 @@ pub struct SensorNoise {
 
 impl Default for SensorNoise {
     fn default() -> Self {
-        SensorNoise { intensity_sd: 0.004, gain: 0.03, camera_sd: 0.03 }
+        SensorNoise {
+            intensity_sd: 0.004,
+            gain: 0.03,
+            camera_sd: 0.03,
+        }
     }
 }
 
 impl SensorNoise {
-    pub const NONE: SensorNoise = SensorNoise { intensity_sd: 0.0, gain: 0.0, camera_sd: 0.0 };
+    pub const NONE: SensorNoise = SensorNoise {
+        intensity_sd: 0.0,
+        gain: 0.0,
+        camera_sd: 0.0,
+    };
 }
 
 /// What the camera pixel sees.
@@ -125,7 +155,10 @@ pub struct CameraView {
 /// Where proximeter `p` sits on the body and the direction it looks in.
 pub fn proximeter_ray(pose: &Pose, p: &Proximeter) -> (crate::world::Vec2, f64) {
     let angle = pose.heading + p.angle;
-    (pose.position + crate::world::Vec2::from_angle(angle) * RADIUS, angle)
+    (
+        pose.position + crate::world::Vec2::from_angle(angle) * RADIUS,
+        angle,
+    )
 }
 
 /// Noise-free distance along each ray of proximeter `p`'s beam (∞ where no wall is within range).
@@ -139,7 +172,11 @@ pub fn ray_distances(maze: &Maze, pose: &Pose, p: &Proximeter) -> [f64; 3] {
 
 /// Noise-free beam intensity of proximeter `p`.
 pub fn beam_intensity(maze: &Maze, pose: &Pose, p: &Proximeter) -> f64 {
-    ray_distances(maze, pose, p).iter().map(|&d| ray_intensity(d)).sum::<f64>() / BEAM_RAYS.len() as f64
+    ray_distances(maze, pose, p)
+        .iter()
+        .map(|&d| ray_intensity(d))
+        .sum::<f64>()
+        / BEAM_RAYS.len() as f64
 }
 
 /// Noise-free reading of proximeter `p` (cm).
@@ -150,8 +187,14 @@ pub fn wall_distance(maze: &Maze, pose: &Pose, p: &Proximeter) -> f64 {
 /// The camera pixel, noise-free: the wall straight ahead of the body's centre.
 pub fn camera_view(maze: &Maze, pose: &Pose) -> CameraView {
     match maze.cast(pose.position, pose.heading) {
-        Some((_, wall)) => CameraView { redness: redness(wall.colour.rgb()), kind: wall.kind },
-        None => CameraView { redness: 0.5, kind: WallKind::Plain },
+        Some((_, wall)) => CameraView {
+            redness: redness(wall.colour.rgb()),
+            kind: wall.kind,
+        },
+        None => CameraView {
+            redness: 0.5,
+            kind: WallKind::Plain,
+        },
     }
 }
 
@@ -177,7 +220,11 @@ pub fn read(maze: &Maze, pose: &Pose, noise: &SensorNoise, rng: &mut impl Rng) -
 
 /// Sensor channel names, proximeters first, then the camera.
 pub fn channel_names() -> Vec<&'static str> {
-    PROXIMETERS.iter().map(|p| p.name).chain(std::iter::once(CAMERA)).collect()
+    PROXIMETERS
+        .iter()
+        .map(|p| p.name)
+        .chain(std::iter::once(CAMERA))
+        .collect()
 }
 
 #[cfg(test)]
@@ -212,20 +259,36 @@ mod tests {
     /// Expected reading of a straight wall `h` cm from the sensor, its normal
     /// `tilt` radians from the beam axis.
     fn oblique_wall(h: f64, tilt: f64) -> f64 {
-        linearise(BEAM_RAYS.iter().map(|a| ray_intensity(h / (tilt + a).cos())).sum::<f64>() / 3.0)
+        linearise(
+            BEAM_RAYS
+                .iter()
+                .map(|a| ray_intensity(h / (tilt + a).cos()))
+                .sum::<f64>()
+                / 3.0,
+        )
     }
 
     #[test]
     fn proximeters_measure_the_corridor() {
         let maze = Maze::new(PosterConfig::FIG2);
-        let exact = |pose: Pose| read(&maze, &pose, &SensorNoise::NONE, &mut ChaCha8Rng::seed_from_u64(0));
+        let exact = |pose: Pose| {
+            read(
+                &maze,
+                &pose,
+                &SensorNoise::NONE,
+                &mut ChaCha8Rng::seed_from_u64(0),
+            )
+        };
         let centred = exact(Pose::new(20.0, 0.0, 0.0));
         assert_eq!(centred.len(), SENSOR_COUNT);
         // side proximeters see the walls at the body's clearance
         let gap = CORRIDOR_HALF_WIDTH - RADIUS;
         assert!((centred[2] - gap).abs() < 1e-9 && (centred[3] - gap).abs() < 1e-9);
         // along the 45° rays the walls are beyond 5 cm, and nothing is ahead
-        assert_eq!([centred[0], centred[1], centred[4], centred[5]], [PROX_MAX; 4]);
+        assert_eq!(
+            [centred[0], centred[1], centred[4], centred[5]],
+            [PROX_MAX; 4]
+        );
         assert!((centred[6] - 0.5).abs() < 1e-9, "grey wall ahead");
         // 2 cm to the right of the centre line
         let off = exact(Pose::new(20.0, -2.0, 0.0));
@@ -247,11 +310,19 @@ mod tests {
         let maze = Maze::new(PosterConfig::FIG2);
         for gap in [0.5, 1.5, 3.0, 4.0, 8.0] {
             let pose = Pose::new(RADIUS + gap, 0.0, PI);
-            let r = read(&maze, &pose, &SensorNoise::NONE, &mut ChaCha8Rng::seed_from_u64(0));
+            let r = read(
+                &maze,
+                &pose,
+                &SensorNoise::NONE,
+                &mut ChaCha8Rng::seed_from_u64(0),
+            );
             // the beam, 18° off the wall's normal, from the body's edge
             let (origin, _) = proximeter_ray(&pose, &PROXIMETERS[0]);
             let expected = oblique_wall(origin.x, 18f64.to_radians());
-            assert!((r[0] - expected).abs() < 1e-9 && (r[5] - expected).abs() < 1e-9, "gap {gap}: {r:?}");
+            assert!(
+                (r[0] - expected).abs() < 1e-9 && (r[5] - expected).abs() < 1e-9,
+                "gap {gap}: {r:?}"
+            );
         }
     }
 
@@ -261,7 +332,9 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         let spread = |gap: f64, rng: &mut ChaCha8Rng| {
             let pose = Pose::new(RADIUS + gap, 0.0, PI);
-            let v: Vec<f64> = (0..400).map(|_| read(&maze, &pose, &SensorNoise::default(), rng)[0]).collect();
+            let v: Vec<f64> = (0..400)
+                .map(|_| read(&maze, &pose, &SensorNoise::default(), rng)[0])
+                .collect();
             assert!(v.iter().all(|x| (PROX_MIN..=PROX_MAX).contains(x)));
             let mean = v.iter().sum::<f64>() / v.len() as f64;
             (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64).sqrt()

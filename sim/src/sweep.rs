@@ -65,14 +65,21 @@ pub fn fig5(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result<
         for (j, &offset) in look_offsets().iter().enumerate() {
             let setups = vec![Setup::look(offset); size.trials];
             let trials = eval::run_trials(&model, &setups, seed ^ ((j as u64) << 32), None)?;
-            points.push(Point { series: format!("θτ = {tt}"), x: offset, rate: success_rate(Task::Look, &trials) });
+            points.push(Point {
+                series: format!("θτ = {tt}"),
+                x: offset,
+                rate: success_rate(Task::Look, &trials),
+            });
         }
         bar.inc(1);
     }
     bar.finish_and_clear();
     draw_lines(
         &dir.join("fig5-look-theta-tau"),
-        &format!("Look task: success vs start offset ({} trials per point, 10 demonstrations)", size.trials),
+        &format!(
+            "Look task: success vs start offset ({} trials per point, 10 demonstrations)",
+            size.trials
+        ),
         "start offset (cm)",
         &points,
     )?;
@@ -91,15 +98,32 @@ fn dead_end_curve(
     let gaps = tasks::dead_end_test_gaps();
     let mut rates = vec![vec![]; gaps.len()];
     for s in 0..size.selections {
-        let chosen = eval::select_random(recordings, n, &mut stream_rng(seed, Stream::Select, s as u64));
+        let chosen = eval::select_random(
+            recordings,
+            n,
+            &mut stream_rng(seed, Stream::Select, s as u64),
+        );
         let model = eval::build_model(&chosen, params)?;
         for (g, &gap) in gaps.iter().enumerate() {
             let setups = vec![Setup::dead_end(gap); size.trials];
-            let trials = eval::run_trials(&model, &setups, seed ^ (((s * 1000 + g) as u64) << 32), None)?;
+            let trials = eval::run_trials(
+                &model,
+                &setups,
+                seed ^ (((s * 1000 + g) as u64) << 32),
+                None,
+            )?;
             rates[g].push(success_rate(Task::DeadEnd, &trials));
         }
     }
-    Ok(gaps.iter().zip(rates).map(|(&x, r)| Point { series: series.to_string(), x, rate: median(r) }).collect())
+    Ok(gaps
+        .iter()
+        .zip(rates)
+        .map(|(&x, r)| Point {
+            series: series.to_string(),
+            x,
+            rate: median(r),
+        })
+        .collect())
 }
 
 /// Fig. 6: dead-end success against the start gap for several numbers of demonstrations.
@@ -109,7 +133,14 @@ pub fn fig6(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result<
     let counts = [2, 5, 10, 20];
     let bar = eval::progress(counts.len(), Some("fig. 6 (dead-end)"));
     for (k, &n) in counts.iter().enumerate() {
-        points.extend(dead_end_curve(&recordings, n, &paper_params(), seed + k as u64, size, &format!("N = {n}"))?);
+        points.extend(dead_end_curve(
+            &recordings,
+            n,
+            &paper_params(),
+            seed + k as u64,
+            size,
+            &format!("N = {n}"),
+        )?);
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -133,7 +164,14 @@ pub fn fig8(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result<
     for &tt in &THETA_TAU_VALUES {
         let params = with(&paper_params(), |p| p.theta_tau = tt);
         // the same selections of demonstrations for every θ_τ
-        points.extend(dead_end_curve(&recordings, 5, &params, seed, size, &format!("θτ = {tt}"))?);
+        points.extend(dead_end_curve(
+            &recordings,
+            5,
+            &params,
+            seed,
+            size,
+            &format!("θτ = {tt}"),
+        )?);
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -170,11 +208,20 @@ pub fn fig10(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result
     for &ti in &THETA_I_VALUES {
         let model = eval::build_model(&recordings, &with(&paper_params(), |p| p.theta_i = ti))?;
         let trials = eval::run_trials(&model, &setups, seed, None)?;
-        bars.push(Bar { panel: "θI".into(), label: format!("{ti:e}"), summary: summarise(Task::GoToRoom, &trials) });
+        bars.push(Bar {
+            panel: "θI".into(),
+            label: format!("{ti:e}"),
+            summary: summarise(Task::GoToRoom, &trials),
+        });
         bar.inc(1);
     }
     bar.finish_and_clear();
-    draw_bars(&dir.join("fig10-go-to-room-theta-i"), &format!("Go-to-room outcomes vs θI ({} trials each)", size.trials), None, &bars)?;
+    draw_bars(
+        &dir.join("fig10-go-to-room-theta-i"),
+        &format!("Go-to-room outcomes vs θI ({} trials each)", size.trials),
+        None,
+        &bars,
+    )?;
     Ok(bars)
 }
 
@@ -185,18 +232,31 @@ pub fn fig11(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result
     let studies: Vec<(&str, Vec<Params>, Vec<String>)> = vec![
         (
             "θτ",
-            [0.1, 0.2, 0.3, 0.5, 0.8].iter().map(|&v| with(&paper_params(), |p| p.theta_tau = v)).collect(),
-            ["0.1", "0.2", "0.3", "0.5", "0.8"].map(String::from).to_vec(),
+            [0.1, 0.2, 0.3, 0.5, 0.8]
+                .iter()
+                .map(|&v| with(&paper_params(), |p| p.theta_tau = v))
+                .collect(),
+            ["0.1", "0.2", "0.3", "0.5", "0.8"]
+                .map(String::from)
+                .to_vec(),
         ),
         (
             "θI",
-            [1e-12, 1e-8, 1e-4, 1e-2].iter().map(|&v| with(&paper_params(), |p| p.theta_i = v)).collect(),
+            [1e-12, 1e-8, 1e-4, 1e-2]
+                .iter()
+                .map(|&v| with(&paper_params(), |p| p.theta_i = v))
+                .collect(),
             ["1e-12", "1e-8", "1e-4", "1e-2"].map(String::from).to_vec(),
         ),
         (
             "α",
-            [0.0, 0.001, 0.01, 0.1, 0.3].iter().map(|&v| with(&paper_params(), |p| p.alpha = v)).collect(),
-            ["0", "0.001", "0.01", "0.1", "0.3"].map(String::from).to_vec(),
+            [0.0, 0.001, 0.01, 0.1, 0.3]
+                .iter()
+                .map(|&v| with(&paper_params(), |p| p.alpha = v))
+                .collect(),
+            ["0", "0.001", "0.01", "0.1", "0.3"]
+                .map(String::from)
+                .to_vec(),
         ),
     ];
     let total: usize = studies.iter().map(|s| s.1.len()).sum();
@@ -206,14 +266,21 @@ pub fn fig11(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result
         for (p, label) in params.iter().zip(labels) {
             let model = eval::build_model(&recordings, p)?;
             let trials = eval::run_trials(&model, &setups, seed, None)?;
-            bars.push(Bar { panel: panel.into(), label, summary: summarise(Task::Complex, &trials) });
+            bars.push(Bar {
+                panel: panel.into(),
+                label,
+                summary: summarise(Task::Complex, &trials),
+            });
             bar.inc(1);
         }
     }
     bar.finish_and_clear();
     draw_bars(
         &dir.join("fig11-complex-parameters"),
-        &format!("Complex task outcomes vs meta parameters ({} trials each, 120 demonstrations)", size.trials),
+        &format!(
+            "Complex task outcomes vs meta parameters ({} trials each, 120 demonstrations)",
+            size.trials
+        ),
         None,
         &bars,
     )?;
@@ -229,28 +296,58 @@ pub fn fig13(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result
     for n in [12, 36] {
         let model = eval::build_model(&eval::select_even(&recordings, n), &paper_params())?;
         let trials = eval::run_trials(&model, &setups, seed, None)?;
-        bars.push(Bar { panel: "evenly chosen".into(), label: n.to_string(), summary: summarise(Task::Complex, &trials) });
+        bars.push(Bar {
+            panel: "evenly chosen".into(),
+            label: n.to_string(),
+            summary: summarise(Task::Complex, &trials),
+        });
         bar.inc(1);
     }
     let model = eval::build_model(&recordings, &paper_params())?;
-    let all = summarise(Task::Complex, &eval::run_trials(&model, &setups, seed, None)?);
+    let all = summarise(
+        Task::Complex,
+        &eval::run_trials(&model, &setups, seed, None)?,
+    );
     bar.inc(1);
-    bars.push(Bar { panel: "evenly chosen".into(), label: "120".into(), summary: all.clone() });
+    bars.push(Bar {
+        panel: "evenly chosen".into(),
+        label: "120".into(),
+        summary: all.clone(),
+    });
     for n in [12, 36] {
         let mut outcomes = vec![];
         for s in 0..size.selections {
-            let chosen = eval::select_random(&recordings, n, &mut stream_rng(seed, Stream::Select, (n * 1000 + s) as u64));
+            let chosen = eval::select_random(
+                &recordings,
+                n,
+                &mut stream_rng(seed, Stream::Select, (n * 1000 + s) as u64),
+            );
             let model = eval::build_model(&chosen, &paper_params())?;
-            outcomes.extend(eval::run_trials(&model, &setups, seed + s as u64, None)?.into_iter().map(|t| t.outcome));
+            outcomes.extend(
+                eval::run_trials(&model, &setups, seed + s as u64, None)?
+                    .into_iter()
+                    .map(|t| t.outcome),
+            );
             bar.inc(1);
         }
-        bars.push(Bar { panel: "randomly chosen".into(), label: n.to_string(), summary: Summary::new(Task::Complex, outcomes) });
+        bars.push(Bar {
+            panel: "randomly chosen".into(),
+            label: n.to_string(),
+            summary: Summary::new(Task::Complex, outcomes),
+        });
     }
-    bars.push(Bar { panel: "randomly chosen".into(), label: "120".into(), summary: all });
+    bars.push(Bar {
+        panel: "randomly chosen".into(),
+        label: "120".into(),
+        summary: all,
+    });
     bar.finish_and_clear();
     draw_bars(
         &dir.join("fig13-complex-demo-count"),
-        &format!("Complex task outcomes vs number of demonstrations ({} trials per bar)", size.trials),
+        &format!(
+            "Complex task outcomes vs number of demonstrations ({} trials per bar)",
+            size.trials
+        ),
         Some("number of training demonstrations"),
         &bars,
     )?;
@@ -267,7 +364,10 @@ fn draw_lines(base: &Path, title: &str, x_label: &str, points: &[Point]) -> Resu
     for p in points {
         match series.iter_mut().find(|s| s.label == p.series) {
             Some(s) => s.points.push((p.x, p.rate)),
-            None => series.push(Series { label: p.series.clone(), points: vec![(p.x, p.rate)] }),
+            None => series.push(Series {
+                label: p.series.clone(),
+                points: vec![(p.x, p.rate)],
+            }),
         }
     }
     for path in both(base) {

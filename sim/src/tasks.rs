@@ -6,7 +6,8 @@ use crate::episode::Episode;
 use crate::robot::{wrap_angle, Pose, RADIUS};
 use crate::sensors::camera_view;
 use crate::world::{
-    Colour, Maze, PosterConfig, Vec2, WallKind, BRANCH_X, DEAD_END_X, GREEN_ROOM, LOOK_ZONE, POSTER_X, RED_ROOM,
+    Colour, Maze, PosterConfig, Vec2, WallKind, BRANCH_X, DEAD_END_X, GREEN_ROOM, LOOK_ZONE,
+    POSTER_X, RED_ROOM,
 };
 use clap::ValueEnum;
 use rand::Rng;
@@ -53,11 +54,19 @@ impl Task {
     /// The outcomes this task can end with, in table order.
     pub fn outcomes(self) -> &'static [Outcome] {
         match self {
-            Task::Look => &[Outcome::Success, Outcome::Collision, Outcome::NotInFront, Outcome::NotLooking],
+            Task::Look => &[
+                Outcome::Success,
+                Outcome::Collision,
+                Outcome::NotInFront,
+                Outcome::NotLooking,
+            ],
             Task::DeadEnd => &[Outcome::Success, Outcome::Collision, Outcome::Stopped],
-            Task::GoToRoom | Task::Complex => {
-                &[Outcome::Success, Outcome::Collision, Outcome::WrongRoom, Outcome::Stopped]
-            }
+            Task::GoToRoom | Task::Complex => &[
+                Outcome::Success,
+                Outcome::Collision,
+                Outcome::WrongRoom,
+                Outcome::Stopped,
+            ],
         }
     }
 }
@@ -150,17 +159,41 @@ pub const PLACEMENT_HEADING: f64 = 5.0 * PI / 180.0;
 
 impl Setup {
     pub fn look(offset: f64) -> Self {
-        Setup { task: Task::Look, x: LOOK_START_X + offset, y: 0.0, heading: 0.0, config: PosterConfig::FIG2 }
+        Setup {
+            task: Task::Look,
+            x: LOOK_START_X + offset,
+            y: 0.0,
+            heading: 0.0,
+            config: PosterConfig::FIG2,
+        }
     }
     /// Dead-end task with the body `gap` cm from the wall, facing it.
     pub fn dead_end(gap: f64) -> Self {
-        Setup { task: Task::DeadEnd, x: DEAD_END_X + RADIUS + gap, y: 0.0, heading: PI, config: PosterConfig::FIG2 }
+        Setup {
+            task: Task::DeadEnd,
+            x: DEAD_END_X + RADIUS + gap,
+            y: 0.0,
+            heading: PI,
+            config: PosterConfig::FIG2,
+        }
     }
     pub fn go_to_room(config: PosterConfig) -> Self {
-        Setup { task: Task::GoToRoom, x: poster_centre(), y: 0.0, heading: FRAC_PI_2, config }
+        Setup {
+            task: Task::GoToRoom,
+            x: poster_centre(),
+            y: 0.0,
+            heading: FRAC_PI_2,
+            config,
+        }
     }
     pub fn complex(start_x: f64, config: PosterConfig) -> Self {
-        Setup { task: Task::Complex, x: start_x, y: 0.0, heading: 0.0, config }
+        Setup {
+            task: Task::Complex,
+            x: start_x,
+            y: 0.0,
+            heading: 0.0,
+            config,
+        }
     }
 
     /// Dead-end task: the nominal gap between body and wall at the start.
@@ -206,9 +239,18 @@ fn poster_centre() -> f64 {
 pub fn training_setups(task: Task) -> Vec<Setup> {
     match task {
         Task::Look => vec![Setup::look(0.0); 10],
-        Task::DeadEnd => dead_end_training_gaps().into_iter().flat_map(|g| [Setup::dead_end(g); 10]).collect(),
-        Task::GoToRoom => PosterConfig::ALL.iter().flat_map(|&c| [Setup::go_to_room(c); 30]).collect(),
-        Task::Complex => complex_conditions().into_iter().flat_map(|s| [s; 10]).collect(),
+        Task::DeadEnd => dead_end_training_gaps()
+            .into_iter()
+            .flat_map(|g| [Setup::dead_end(g); 10])
+            .collect(),
+        Task::GoToRoom => PosterConfig::ALL
+            .iter()
+            .flat_map(|&c| [Setup::go_to_room(c); 30])
+            .collect(),
+        Task::Complex => complex_conditions()
+            .into_iter()
+            .flat_map(|s| [s; 10])
+            .collect(),
     }
 }
 
@@ -224,8 +266,14 @@ pub fn complex_conditions() -> Vec<Setup> {
 pub fn test_conditions(task: Task) -> Vec<Setup> {
     match task {
         Task::Look => vec![Setup::look(0.0)],
-        Task::DeadEnd => dead_end_test_gaps().into_iter().map(Setup::dead_end).collect(),
-        Task::GoToRoom => PosterConfig::ALL.iter().map(|&c| Setup::go_to_room(c)).collect(),
+        Task::DeadEnd => dead_end_test_gaps()
+            .into_iter()
+            .map(Setup::dead_end)
+            .collect(),
+        Task::GoToRoom => PosterConfig::ALL
+            .iter()
+            .map(|&c| Setup::go_to_room(c))
+            .collect(),
         Task::Complex => complex_conditions(),
     }
 }
@@ -233,7 +281,9 @@ pub fn test_conditions(task: Task) -> Vec<Setup> {
 /// `trials` test setups, cycling through the task's test conditions.
 pub fn test_setups(task: Task, trials: usize) -> Vec<Setup> {
     let conditions = test_conditions(task);
-    (0..trials).map(|k| conditions[k % conditions.len()]).collect()
+    (0..trials)
+        .map(|k| conditions[k % conditions.len()])
+        .collect()
 }
 
 fn gauss(rng: &mut impl Rng, sd: f64) -> f64 {
@@ -256,7 +306,11 @@ fn reaction(rng: &mut impl Rng) -> Manoeuvre {
 /// Drive out of the left corridor to the poster, turn left to face it, look for about 2 s.
 fn look_at_poster(rng: &mut impl Rng, steps: &mut Vec<Manoeuvre>) {
     let turn_at = poster_centre() + gauss(rng, 1.2);
-    steps.push(Manoeuvre::Drive { heading: 0.0, through: EAST_WEST, until: turn_at });
+    steps.push(Manoeuvre::Drive {
+        heading: 0.0,
+        through: EAST_WEST,
+        until: turn_at,
+    });
     steps.push(Manoeuvre::Turn(FRAC_PI_2 + gauss(rng, LOOK_TURN_ERROR)));
     steps.push(Manoeuvre::Wait(2.0 + gauss(rng, 0.25)));
 }
@@ -266,13 +320,25 @@ fn go_to(room: Colour, rng: &mut impl Rng, steps: &mut Vec<Manoeuvre>) {
     steps.push(Manoeuvre::Turn(gauss(rng, TURN_ERROR)));
     let branch = (BRANCH_X.0 + BRANCH_X.1) / 2.0;
     if room == Colour::Green {
-        steps.push(Manoeuvre::Drive { heading: 0.0, through: EAST_WEST, until: branch + gauss(rng, 1.0) });
+        steps.push(Manoeuvre::Drive {
+            heading: 0.0,
+            through: EAST_WEST,
+            until: branch + gauss(rng, 1.0),
+        });
         steps.push(Manoeuvre::Turn(FRAC_PI_2 + gauss(rng, TURN_ERROR)));
         let stop = (GREEN_ROOM.min.y + GREEN_ROOM.max.y) / 2.0 - 1.0 + gauss(rng, 2.0);
-        steps.push(Manoeuvre::Drive { heading: FRAC_PI_2, through: Vec2::new(branch, 0.0), until: stop });
+        steps.push(Manoeuvre::Drive {
+            heading: FRAC_PI_2,
+            through: Vec2::new(branch, 0.0),
+            until: stop,
+        });
     } else {
         let stop = (RED_ROOM.min.x + RED_ROOM.max.x) / 2.0 + gauss(rng, 2.0);
-        steps.push(Manoeuvre::Drive { heading: 0.0, through: EAST_WEST, until: stop });
+        steps.push(Manoeuvre::Drive {
+            heading: 0.0,
+            through: EAST_WEST,
+            until: stop,
+        });
     }
     steps.push(Manoeuvre::Wait(rng.random_range(0.8..1.5)));
 }
@@ -289,7 +355,11 @@ pub fn script(setup: &Setup, rng: &mut impl Rng) -> Vec<Manoeuvre> {
         Task::DeadEnd => {
             steps.push(reaction(rng));
             let stop = DEAD_END_X + RADIUS + DEAD_END_TARGET + gauss(rng, 0.25);
-            steps.push(Manoeuvre::Drive { heading: PI, through: EAST_WEST, until: -stop });
+            steps.push(Manoeuvre::Drive {
+                heading: PI,
+                through: EAST_WEST,
+                until: -stop,
+            });
             steps.push(Manoeuvre::Wait(rng.random_range(0.8..1.5)));
         }
         Task::GoToRoom => {
@@ -353,14 +423,25 @@ mod tests {
         let start = setup.place(&mut rng);
         let mut op = Teleoperator::new(Driver::sample(&mut rng), script(setup, &mut rng));
         let mut hand = ChaCha8Rng::seed_from_u64(seed ^ 0xabcdef);
-        let e = episode::run(&maze, start, &SensorNoise::default(), 3000, &mut rng, |_, p| op.decide(p, &mut hand));
+        let e = episode::run(
+            &maze,
+            start,
+            &SensorNoise::default(),
+            3000,
+            &mut rng,
+            |_, p| op.decide(p, &mut hand),
+        );
         (maze, e)
     }
 
     #[test]
     fn protocols_have_the_paper_sizes() {
         for task in Task::ALL {
-            assert_eq!(training_setups(task).len(), task.paper_demo_count(), "{task}");
+            assert_eq!(
+                training_setups(task).len(),
+                task.paper_demo_count(),
+                "{task}"
+            );
         }
         assert_eq!(test_conditions(Task::DeadEnd).len(), 20);
         assert_eq!(complex_conditions().len(), 12);
@@ -372,14 +453,24 @@ mod tests {
     #[test]
     fn demonstrations_succeed_without_touching_walls() {
         // the teleoperators must be good drivers: every demonstration achieves its task
-        let mut setups = vec![Setup::look(0.0), Setup::look(0.0), Setup::dead_end(6.3), Setup::dead_end(20.3)];
+        let mut setups = vec![
+            Setup::look(0.0),
+            Setup::look(0.0),
+            Setup::dead_end(6.3),
+            Setup::dead_end(20.3),
+        ];
         setups.extend(PosterConfig::ALL.iter().map(|&c| Setup::go_to_room(c)));
         setups.extend(complex_conditions());
         for (k, setup) in setups.iter().enumerate() {
             for seed in 0..3 {
                 let (maze, e) = demonstrate(setup, 100 * k as u64 + seed);
                 assert!(e.finished, "{} did not finish", setup.label());
-                assert_eq!(classify(setup, &maze, &e), Outcome::Success, "{} (seed {seed})", setup.label());
+                assert_eq!(
+                    classify(setup, &maze, &e),
+                    Outcome::Success,
+                    "{} (seed {seed})",
+                    setup.label()
+                );
             }
         }
     }
@@ -395,22 +486,51 @@ mod tests {
     fn outcomes_are_classified_from_the_final_pose() {
         let setup = Setup::go_to_room(PosterConfig::FIG2); // green poster
         let maze = Maze::new(setup.config);
-        let ending = |x, y| Episode { trace: vec![Pose::new(x, y, 0.0)], finished: true, ..Default::default() };
-        assert_eq!(classify(&setup, &maze, &ending(113.0, 30.0)), Outcome::Success);
-        assert_eq!(classify(&setup, &maze, &ending(133.0, 0.0)), Outcome::WrongRoom);
-        assert_eq!(classify(&setup, &maze, &ending(100.0, 0.0)), Outcome::Stopped);
+        let ending = |x, y| Episode {
+            trace: vec![Pose::new(x, y, 0.0)],
+            finished: true,
+            ..Default::default()
+        };
+        assert_eq!(
+            classify(&setup, &maze, &ending(113.0, 30.0)),
+            Outcome::Success
+        );
+        assert_eq!(
+            classify(&setup, &maze, &ending(133.0, 0.0)),
+            Outcome::WrongRoom
+        );
+        assert_eq!(
+            classify(&setup, &maze, &ending(100.0, 0.0)),
+            Outcome::Stopped
+        );
         let mut hit = ending(113.0, 30.0);
         hit.collided = true;
         assert_eq!(classify(&setup, &maze, &hit), Outcome::Collision);
 
         let look = Setup::look(0.0);
-        let facing = |x, h| Episode { trace: vec![Pose::new(x, 0.0, h)], finished: true, ..Default::default() };
-        assert_eq!(classify(&look, &maze, &facing(60.0, FRAC_PI_2)), Outcome::Success);
-        assert_eq!(classify(&look, &maze, &facing(60.0, FRAC_PI_2 + 0.8)), Outcome::NotLooking);
-        assert_eq!(classify(&look, &maze, &facing(48.0, FRAC_PI_2)), Outcome::NotInFront);
+        let facing = |x, h| Episode {
+            trace: vec![Pose::new(x, 0.0, h)],
+            finished: true,
+            ..Default::default()
+        };
+        assert_eq!(
+            classify(&look, &maze, &facing(60.0, FRAC_PI_2)),
+            Outcome::Success
+        );
+        assert_eq!(
+            classify(&look, &maze, &facing(60.0, FRAC_PI_2 + 0.8)),
+            Outcome::NotLooking
+        );
+        assert_eq!(
+            classify(&look, &maze, &facing(48.0, FRAC_PI_2)),
+            Outcome::NotInFront
+        );
 
         let dead_end = Setup::dead_end(10.0);
-        let at = |gap: f64| Episode { trace: vec![Pose::new(RADIUS + gap, 0.0, PI)], ..Default::default() };
+        let at = |gap: f64| Episode {
+            trace: vec![Pose::new(RADIUS + gap, 0.0, PI)],
+            ..Default::default()
+        };
         assert_eq!(classify(&dead_end, &maze, &at(1.5)), Outcome::Success);
         assert_eq!(classify(&dead_end, &maze, &at(2.4)), Outcome::Success);
         assert_eq!(classify(&dead_end, &maze, &at(3.0)), Outcome::Stopped);

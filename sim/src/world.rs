@@ -140,7 +140,10 @@ pub struct Rect {
 
 impl Rect {
     pub const fn new(x0: f64, y0: f64, x1: f64, y1: f64) -> Self {
-        Rect { min: Vec2::new(x0, y0), max: Vec2::new(x1, y1) }
+        Rect {
+            min: Vec2::new(x0, y0),
+            max: Vec2::new(x1, y1),
+        }
     }
     pub fn contains(&self, p: Vec2) -> bool {
         (self.min.x..=self.max.x).contains(&p.x) && (self.min.y..=self.max.y).contains(&p.y)
@@ -157,13 +160,28 @@ pub struct PosterConfig {
 impl PosterConfig {
     /// The four configurations of the paper: poster × background in {red, green}².
     pub const ALL: [PosterConfig; 4] = [
-        PosterConfig { poster: Colour::Red, background: Colour::Red },
-        PosterConfig { poster: Colour::Red, background: Colour::Green },
-        PosterConfig { poster: Colour::Green, background: Colour::Red },
-        PosterConfig { poster: Colour::Green, background: Colour::Green },
+        PosterConfig {
+            poster: Colour::Red,
+            background: Colour::Red,
+        },
+        PosterConfig {
+            poster: Colour::Red,
+            background: Colour::Green,
+        },
+        PosterConfig {
+            poster: Colour::Green,
+            background: Colour::Red,
+        },
+        PosterConfig {
+            poster: Colour::Green,
+            background: Colour::Green,
+        },
     ];
     /// Fig. 2's example: a green poster on a red background.
-    pub const FIG2: PosterConfig = PosterConfig { poster: Colour::Green, background: Colour::Red };
+    pub const FIG2: PosterConfig = PosterConfig {
+        poster: Colour::Green,
+        background: Colour::Red,
+    };
 
     /// True when poster and background differ (the paper's conflict situations).
     pub fn conflicting(&self) -> bool {
@@ -194,11 +212,19 @@ pub const POSTER_X: (f64, f64) = (54.0, 66.0);
 /// x of the centre line of the branch leading north to the green room.
 pub const BRANCH_CENTRE: f64 = 113.0;
 /// x extent of the branch leading north to the green room.
-pub const BRANCH_X: (f64, f64) = (BRANCH_CENTRE - CORRIDOR_HALF_WIDTH, BRANCH_CENTRE + CORRIDOR_HALF_WIDTH);
+pub const BRANCH_X: (f64, f64) = (
+    BRANCH_CENTRE - CORRIDOR_HALF_WIDTH,
+    BRANCH_CENTRE + CORRIDOR_HALF_WIDTH,
+);
 /// y where the branch opens into the green room.
 pub const GREEN_ROOM_SOUTH: f64 = 20.0;
 /// The zone in front of the poster where the look must end (the dark grey zone of Fig. 2).
-pub const LOOK_ZONE: Rect = Rect::new(POSTER_X.0, -CORRIDOR_HALF_WIDTH, POSTER_X.1, CORRIDOR_HALF_WIDTH);
+pub const LOOK_ZONE: Rect = Rect::new(
+    POSTER_X.0,
+    -CORRIDOR_HALF_WIDTH,
+    POSTER_X.1,
+    CORRIDOR_HALF_WIDTH,
+);
 /// The room with the green floor, to the left of the right corridor.
 pub const GREEN_ROOM: Rect = Rect::new(98.0, GREEN_ROOM_SOUTH, 128.0, 44.0);
 /// The room with the red floor, straight ahead at the end of the right corridor.
@@ -252,9 +278,24 @@ impl Maze {
             plain((bx0, h), (AREA_EAST, h)),
             // wider area with the poster on its north wall
             plain((AREA_EAST, h), (AREA_EAST, AREA_NORTH)),
-            coloured((AREA_EAST, AREA_NORTH), (px1, AREA_NORTH), config.background, WallKind::Background),
-            coloured((px1, AREA_NORTH), (px0, AREA_NORTH), config.poster, WallKind::Poster),
-            coloured((px0, AREA_NORTH), (AREA_WEST, AREA_NORTH), config.background, WallKind::Background),
+            coloured(
+                (AREA_EAST, AREA_NORTH),
+                (px1, AREA_NORTH),
+                config.background,
+                WallKind::Background,
+            ),
+            coloured(
+                (px1, AREA_NORTH),
+                (px0, AREA_NORTH),
+                config.poster,
+                WallKind::Poster,
+            ),
+            coloured(
+                (px0, AREA_NORTH),
+                (AREA_WEST, AREA_NORTH),
+                config.background,
+                WallKind::Background,
+            ),
             plain((AREA_WEST, AREA_NORTH), (AREA_WEST, h)),
             // left corridor, north side, and the dead end
             plain((AREA_WEST, h), (DEAD_END_X, h)),
@@ -305,7 +346,9 @@ mod tests {
     fn rays_hit_the_nearest_wall() {
         let maze = Maze::new(PosterConfig::FIG2);
         // from the middle of the left corridor, looking west at the dead end
-        let (d, w) = maze.cast(Vec2::new(10.0, 0.0), std::f64::consts::PI).unwrap();
+        let (d, w) = maze
+            .cast(Vec2::new(10.0, 0.0), std::f64::consts::PI)
+            .unwrap();
         assert!((d - 10.0).abs() < 1e-9, "distance {d}");
         assert_eq!(w.kind, WallKind::Plain);
         // looking north in the corridor: the side wall
@@ -324,9 +367,16 @@ mod tests {
     fn maze_is_closed() {
         // every ray from inside the corridors hits a wall within the bounding box
         let maze = Maze::new(PosterConfig::FIG2);
-        for origin in [Vec2::new(5.0, 0.0), Vec2::new(60.0, 10.0), Vec2::new(113.0, 30.0), Vec2::new(135.0, 0.0)] {
+        for origin in [
+            Vec2::new(5.0, 0.0),
+            Vec2::new(60.0, 10.0),
+            Vec2::new(113.0, 30.0),
+            Vec2::new(135.0, 0.0),
+        ] {
             for k in 0..360 {
-                let (d, _) = maze.cast(origin, (k as f64).to_radians()).expect("ray escaped");
+                let (d, _) = maze
+                    .cast(origin, (k as f64).to_radians())
+                    .expect("ray escaped");
                 assert!(d < 200.0);
             }
         }

@@ -11,10 +11,16 @@ use std::process::Command;
 /// Decodes a PNG file fully and returns its size.
 fn png_size(path: &Path) -> (u32, u32) {
     let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut reader = png::Decoder::new(std::io::BufReader::new(file)).read_info().expect("a PNG header");
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .expect("a PNG header");
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).expect("PNG image data");
-    assert!(buf.iter().any(|&b| b != buf[0]), "{}: a blank picture", path.display());
+    assert!(
+        buf.iter().any(|&b| b != buf[0]),
+        "{}: a blank picture",
+        path.display()
+    );
     (info.width, info.height)
 }
 
@@ -39,7 +45,11 @@ fn small_evaluation(task: Task, demos: usize, trials: usize) -> Vec<eval::Trial>
     let result = eval::run_trials(&model, &setups, 7, None).unwrap();
     assert_eq!(result.len(), trials);
     for t in &result {
-        assert!(task.outcomes().contains(&t.outcome), "{task}: unexpected outcome {}", t.outcome);
+        assert!(
+            task.outcomes().contains(&t.outcome),
+            "{task}: unexpected outcome {}",
+            t.outcome
+        );
         assert!(!t.episode.is_empty() && t.episode.len() <= eval::time_limit(&model));
         assert_eq!(t.episode.trace.len(), t.episode.len() + 1);
     }
@@ -51,7 +61,10 @@ fn small_evaluation(task: Task, demos: usize, trials: usize) -> Vec<eval::Trial>
     assert_eq!(summary.counts.len(), task.outcomes().len());
     // the same seed gives the same trials, whatever the thread scheduling
     let again = eval::run_trials(&model, &setups, 7, None).unwrap();
-    assert!(result.iter().zip(&again).all(|(a, b)| a.outcome == b.outcome && a.episode.trace == b.episode.trace));
+    assert!(result
+        .iter()
+        .zip(&again)
+        .all(|(a, b)| a.outcome == b.outcome && a.episode.trace == b.episode.trace));
     result
 }
 
@@ -78,7 +91,12 @@ fn dead_end_task() {
     let trials = small_evaluation(Task::DeadEnd, 28, 6);
     // the test starts cycle through 1, 2, 3 … cm from the wall
     let gaps: Vec<f64> = trials.iter().map(|t| t.setup.gap()).collect();
-    assert!(gaps.iter().zip(1..).all(|(g, k)| (g - k as f64).abs() < 1e-9), "{gaps:?}");
+    assert!(
+        gaps.iter()
+            .zip(1..)
+            .all(|(g, k)| (g - k as f64).abs() < 1e-9),
+        "{gaps:?}"
+    );
     pictures_of(Task::DeadEnd, &trials);
 }
 
@@ -148,12 +166,18 @@ fn posterior_picture_and_observation_log() {
     assert!(svg_elements(&svg) > 100);
 
     // bad input names the problem
-    let err = posterior::draw(&model, &back, Some(99), &png, "t").unwrap_err().to_string();
+    let err = posterior::draw(&model, &back, Some(99), &png, "t")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("demonstration 99"), "{err}");
-    let err = plots::traces(&dir.path().join("x.jpg"), Task::Look, &[], "t").unwrap_err().to_string();
+    let err = plots::traces(&dir.path().join("x.jpg"), Task::Look, &[], "t")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains(".png or .svg"), "{err}");
     std::fs::write(&csv, "prox_front_right,camera\n1,2\n").unwrap();
-    let err = posterior::read_observations(&csv, &model).unwrap_err().to_string();
+    let err = posterior::read_observations(&csv, &model)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("prox_diag_right"), "{err}");
 }
 
@@ -167,23 +191,46 @@ fn sweep_pictures() {
         .map(|&offset| {
             let setups = vec![tasks::Setup::look(offset); 2];
             let trials = eval::run_trials(&model, &setups, 4, None).unwrap();
-            (offset, Summary::new(Task::Look, trials.iter().map(|t| t.outcome)).rate(Outcome::Success))
+            (
+                offset,
+                Summary::new(Task::Look, trials.iter().map(|t| t.outcome)).rate(Outcome::Success),
+            )
         })
         .collect();
     assert!(points.iter().all(|p| (0.0..=1.0).contains(&p.1)));
-    let series = [plots::Series { label: "θτ = 0.3".into(), points }];
+    let series = [plots::Series {
+        label: "θτ = 0.3".into(),
+        points,
+    }];
     for name in ["fig5.png", "fig5.svg"] {
-        plots::rate_lines(&dir.path().join(name), "look", "start offset (cm)", "success rate", &series).unwrap();
+        plots::rate_lines(
+            &dir.path().join(name),
+            "look",
+            "start offset (cm)",
+            "success rate",
+            &series,
+        )
+        .unwrap();
     }
     png_size(&dir.path().join("fig5.png"));
     assert!(svg_elements(&dir.path().join("fig5.svg")) > 10);
     assert_eq!(sweep::look_offsets().len(), 13);
     // stacked outcome bars
     let bars = vec![
-        ("a".to_string(), Summary::new(Task::GoToRoom, [Outcome::Success, Outcome::WrongRoom])),
-        ("b".to_string(), Summary::new(Task::GoToRoom, [Outcome::Collision])),
+        (
+            "a".to_string(),
+            Summary::new(Task::GoToRoom, [Outcome::Success, Outcome::WrongRoom]),
+        ),
+        (
+            "b".to_string(),
+            Summary::new(Task::GoToRoom, [Outcome::Collision]),
+        ),
     ];
-    let panel = plots::OutcomePanel { title: "θI".into(), x_label: "θI".into(), bars };
+    let panel = plots::OutcomePanel {
+        title: "θI".into(),
+        x_label: "θI".into(),
+        bars,
+    };
     let png = dir.path().join("bars.png");
     plots::outcome_bars(&png, "bars", &[panel]).unwrap();
     png_size(&png);
@@ -192,10 +239,16 @@ fn sweep_pictures() {
 #[test]
 fn command_line_eval_prints_json() {
     let out = Command::new(env!("CARGO_BIN_EXE_btr-sim"))
-        .args(["eval", "--task", "look", "--trials", "3", "--seed", "9", "--json"])
+        .args([
+            "eval", "--task", "look", "--trials", "3", "--seed", "9", "--json",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
     assert_eq!(v["task"], "look");
     assert_eq!(v["trials"], 3);
@@ -211,5 +264,9 @@ fn command_line_eval_prints_json() {
         .output()
         .unwrap();
     assert!(!bad.status.success());
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("theta_tau"), "{}", String::from_utf8_lossy(&bad.stderr));
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("theta_tau"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
 }
