@@ -2,7 +2,8 @@
 # The whole test suite, on a fresh machine: installs what it needs, then runs
 #   Rust: formatting, clippy, unit + integration + doc tests (golden cases included)
 #   bench-smoke: a seconds-long `btr bench`
-#   C and C++: scripts/test-c.sh (valgrind, sanitizers, examples)
+#   C and C++: scripts/test-c.sh (valgrind, sanitizers, examples, ABI guard)
+#   hardening: scripts/test-hardening.sh (fuzz corpus and generated inputs, short soak)
 #   Python: scripts/test-python.sh
 #   ROS 1 and LCM: scripts/ros-test.sh, scripts/lcm-test.sh
 # Each part prints its own results; the script stops at the first failing part.
@@ -50,6 +51,7 @@ bench_smoke() {
 part rust rust
 part bench-smoke bench_smoke
 part c scripts/test-c.sh
+part hardening scripts/test-hardening.sh
 for extra in python ros lcm; do
   if [ -x "scripts/test-$extra.sh" ]; then
     part "$extra" "scripts/test-$extra.sh"

@@ -96,6 +96,9 @@ impl Default for Params {
     }
 }
 
+/// Most worker threads a replay may ask for (each is a real thread).
+pub const MAX_THREADS: usize = 256;
+
 /// The names of every parameter, in SPEC §8 order.
 pub const PARAMETER_NAMES: [&str; 12] = [
     "theta_tau",
@@ -160,6 +163,13 @@ impl Params {
                 "end_probability",
                 p.end_probability,
                 "must be in (0, 1]",
+            ));
+        }
+        if p.threads > MAX_THREADS {
+            return Err(bad(
+                "threads",
+                p.threads,
+                &format!("must be at most {MAX_THREADS}"),
             ));
         }
         if !(p.obs_epsilon.is_finite() && p.obs_epsilon >= 0.0) {

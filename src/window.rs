@@ -31,6 +31,12 @@ impl TimeWindow {
     /// assert!((w.weights().iter().sum::<f64>() - 1.0).abs() < 1e-12);
     /// ```
     pub fn new(theta_tau: f64, oversampling: usize, window_cut: f64) -> Result<Self> {
+        if oversampling >= MAX_WINDOW {
+            return Err(Error::invalid(format!(
+                "parameter 'oversampling' = {oversampling} is invalid: the time window needs \
+                 more than {MAX_WINDOW} cells"
+            )));
+        }
         let f = |j: usize| log_normal(j as f64 / oversampling as f64, theta_tau);
         let cut = window_cut * log_normal((-theta_tau * theta_tau).exp(), theta_tau);
         let mut weights = vec![0.0];
@@ -157,5 +163,7 @@ mod tests {
     #[test]
     fn absurd_parameters_are_rejected() {
         assert!(TimeWindow::new(1e-320, 3, 0.02).is_err());
+        let error = TimeWindow::new(0.3, 1_000_000_000_000, 0.02).unwrap_err();
+        assert!(error.message().contains("oversampling"), "{error}");
     }
 }
