@@ -34,7 +34,9 @@ part() { # part NAME COMMAND...
 rust() {
   rustup component list --installed 2>/dev/null | grep -q clippy || rustup component add clippy rustfmt || true
   apt_install fonts-dejavu-core # text in the simulator's pictures
-  cargo fmt --all -- --check
+  if cargo fmt --version >/dev/null 2>&1; then
+    cargo fmt --all -- --check
+  fi
   if cargo clippy --version >/dev/null 2>&1; then
     cargo clippy --workspace --all-targets --locked -- -D warnings
   fi
