@@ -621,6 +621,7 @@ impl Block {
     /// Pass 1 for every demonstration of the block: like_i(t) (SPEC §6) relative to a
     /// power of two into `relative`, and Σ_c p(i, c) · like_i(c / C_r) into `sum`.
     fn observe(&mut self, store: &DemoStore, setup: &Setup, reading: &[Option<f64>]) {
+        #[inline(always)]
         fn run<const FUSED: bool>(
             b: &mut Block,
             store: &DemoStore,
@@ -629,7 +630,11 @@ impl Block {
         ) {
             b.observe_with::<FUSED>(store, setup, reading)
         }
-        crate::special::with_simd!(run, self, store, setup, reading)
+        crate::special::with_simd!(run;
+            b: &mut Block = self,
+            store: &DemoStore = store,
+            setup: &Setup = setup,
+            reading: &[Option<f64>] = reading)
     }
 
     #[inline(always)]
@@ -687,6 +692,7 @@ impl Block {
     /// demonstration (SPEC §7 steps 1–3); then the prediction (step 4) if asked.
     fn normalise(&mut self, store: &DemoStore, setup: &Setup, then_predict: bool) {
         // FUSED is unused here: the pass has no multiply-adds to fuse, only wider vectors.
+        #[inline(always)]
         fn run<const FUSED: bool>(
             b: &mut Block,
             store: &DemoStore,
@@ -695,7 +701,11 @@ impl Block {
         ) {
             b.normalise_with(store, setup, then_predict)
         }
-        crate::special::with_simd!(run, self, store, setup, then_predict)
+        crate::special::with_simd!(run;
+            b: &mut Block = self,
+            store: &DemoStore = store,
+            setup: &Setup = setup,
+            then_predict: bool = then_predict)
     }
 
     #[inline(always)]

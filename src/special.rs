@@ -159,13 +159,22 @@ fn erf_with<const FUSED: bool>(x: f64) -> f64 {
 /// samples far from the live reading come in runs, since trajectories are smooth.
 #[inline(always)]
 pub(crate) fn erf_slice<const FUSED: bool>(values: &mut [f64]) {
+    // Plain loops, no closures: a closure that is not inlined would be compiled
+    // without the caller's target features (and call a software fma).
     let mut chunks = values.chunks_exact_mut(8);
     for chunk in &mut chunks {
-        let far = chunk.iter().fold(true, |all, x| all & (x.abs() >= 6.0));
+        let mut far = true;
+        for x in chunk.iter() {
+            far &= x.abs() >= 6.0;
+        }
         if far {
-            chunk.iter_mut().for_each(|x| *x = 1f64.copysign(*x));
+            for x in chunk.iter_mut() {
+                *x = 1f64.copysign(*x);
+            }
         } else {
-            chunk.iter_mut().for_each(|x| *x = erf_with::<FUSED>(*x));
+            for x in chunk.iter_mut() {
+                *x = erf_with::<FUSED>(*x);
+            }
         }
     }
     for x in chunks.into_remainder() {
@@ -199,28 +208,34 @@ pub fn simd() -> Simd {
     Simd::Portable
 }
 
-/// Runs `$body` (an expression using the const generic `FUSED` through `$generic`)
-/// compiled for the widest instruction set the processor has. The results of the
-/// AVX-512 and AVX2 variants are identical (same fused operations, lane-wise); the
-/// portable one rounds each multiply-add twice.
+/// Calls `$generic::<FUSED>(args…)` compiled for the widest instruction set the
+/// processor has: `with_simd!(f; a: &mut [f64] = values, …)`. The variants are plain
+/// functions with `#[target_feature]` whose bodies inline the generic (which must be
+/// `#[inline(always)]`), so the whole pass is compiled for AVX-512 or AVX2 with FMA.
+/// The AVX-512 and AVX2 variants give identical results (the same fused operations,
+/// lane by lane); the portable one rounds each multiply-add twice.
 macro_rules! with_simd {
-    ($generic:ident, $($arg:expr),*) => {{
+    ($generic:ident; $($arg:ident : $ty:ty = $value:expr),* $(,)?) => {{
         #[cfg(target_arch = "x86_64")]
         {
             #[target_feature(enable = "avx512f,avx2,fma")]
-            unsafe fn avx512<F: FnOnce()>(f: F) { f() }
+            unsafe fn avx512($($arg: $ty),*) {
+                $generic::<true>($($arg),*)
+            }
             #[target_feature(enable = "avx2,fma")]
-            unsafe fn avx2<F: FnOnce()>(f: F) { f() }
+            unsafe fn avx2($($arg: $ty),*) {
+                $generic::<true>($($arg),*)
+            }
             match $crate::special::simd() {
                 // SAFETY: the processor has these features (checked by `simd`).
-                $crate::special::Simd::Avx512 => unsafe { avx512(|| $generic::<true>($($arg),*)) },
-                $crate::special::Simd::Avx2 => unsafe { avx2(|| $generic::<true>($($arg),*)) },
-                $crate::special::Simd::Portable => $generic::<false>($($arg),*),
+                $crate::special::Simd::Avx512 => unsafe { avx512($($value),*) },
+                $crate::special::Simd::Avx2 => unsafe { avx2($($value),*) },
+                $crate::special::Simd::Portable => $generic::<false>($($value),*),
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
-            $generic::<false>($($arg),*)
+            $generic::<false>($($value),*)
         }
     }};
 }
@@ -228,7 +243,7 @@ pub(crate) use with_simd;
 
 /// Replaces every value by its erf, with the widest vector instructions available.
 pub fn erf_in_place(values: &mut [f64]) {
-    with_simd!(erf_slice, values)
+    with_simd!(erf_slice; v: &mut [f64] = values)
 }
 
 #[cfg(test)]
