@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Full-size evaluations of the four tasks at the paper's defaults, and the
-# parameter studies; writes JSON summaries and pictures to sim/results/.
-# Usage: sim/scripts/evaluate.sh [eval|sweep|all]   (default: all)
-# Takes about 10 minutes (eval) and 30-60 minutes (sweep) on 2 cores.
+# Full-size evaluations of the four tasks at the paper's defaults, the
+# parameter studies, and the comparison with the Gaussian-process baselines;
+# writes JSON summaries and pictures to sim/results/.
+# Usage: sim/scripts/evaluate.sh [eval|sweep|compare|all]   (default: all)
+# Takes about 10 minutes (eval), 30-60 minutes (sweep) and 17 minutes (compare) on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 what="${1:-all}"
@@ -30,4 +31,16 @@ if [[ "$what" == eval || "$what" == all ]]; then
 fi
 if [[ "$what" == sweep || "$what" == all ]]; then
   "$sim" sweep --trials "${SWEEP_TRIALS:-24}" --selections "${SWEEP_SELECTIONS:-5}" --seed "$seed" --out "$out"
+fi
+if [[ "$what" == compare || "$what" == all ]]; then
+  # trials per protocol: look, look-3, dead-end, go-to-room, complex (the paper:
+  # 800, 13600, 16000, 800, 13600; look-3 and complex are scaled down to fit 2 cores)
+  trials="${COMPARE_TRIALS:-800,1500,16000,800,960}"
+  "$sim" compare --task all --trials "$trials" --seed "$seed" --json \
+    --plot "$out/compare.png" --plot "$out/compare.svg" --traces "$out/compare-traces" \
+    > "$out/compare.jsonl"
+  # DGP on the single-start look task, for five recorded demonstration sets
+  for r in 1 2 3 4 5; do
+    "$sim" compare --task look --trials 200 --seed "$seed" --record-seed "$r" --json
+  done > "$out/compare-look-record-seeds.jsonl"
 fi

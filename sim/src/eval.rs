@@ -13,8 +13,9 @@ use crate::robot::{WheelSpeeds, MAX_WHEEL_SPEED};
 use crate::sensors::{SensorNoise, CAMERA, PROXIMETERS, PROX_MAX};
 use crate::tasks::{self, Outcome, Setup, Task};
 use crate::world::Maze;
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use btr::{Channel, Demonstration, Model, Params};
+use btr_baselines::Controller;
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -99,6 +100,18 @@ impl Recording {
             .collect();
         Demonstration::new(self.episode.sensors.clone(), motors).with_name(name)
     }
+
+    /// The same samples as training data of the Gaussian-process controllers:
+    /// sensor rows and [left, right] wheel rows.
+    pub fn gp_demonstration(&self) -> btr_baselines::Demonstration {
+        let motors = self
+            .episode
+            .commands
+            .iter()
+            .map(|c| vec![c.left, c.right])
+            .collect();
+        (self.episode.sensors.clone(), motors)
+    }
 }
 
 /// Teleoperates one demonstration of `setup`; all its randomness comes from `rng`.
@@ -121,8 +134,13 @@ pub fn demonstrate(setup: &Setup, noise: &SensorNoise, rng: &mut ChaCha8Rng) -> 
 /// Records the paper's training set for `task` (§4.2–§4.5), demonstration k
 /// from stream (seed, Record, k).
 pub fn record(task: Task, seed: u64) -> Vec<Recording> {
+    record_setups(&tasks::training_setups(task), seed)
+}
+
+/// Records one demonstration per setup, demonstration k from stream (seed, Record, k).
+pub fn record_setups(setups: &[Setup], seed: u64) -> Vec<Recording> {
     let noise = SensorNoise::default();
-    tasks::training_setups(task)
+    setups
         .par_iter()
         .enumerate()
         .map(|(k, s)| demonstrate(s, &noise, &mut stream_rng(seed, Stream::Record, k as u64)))
@@ -262,6 +280,90 @@ pub fn run_trials(
         .map(|(k, s)| {
             let t = replay(
                 model,
+                s,
+                &noise,
+                &mut stream_rng(seed, Stream::Evaluate, k as u64),
+            );
+            bar.inc(1);
+            t
+        })
+        .collect::<Result<Vec<_>>>();
+    bar.finish_and_clear();
+    trials
+}
+
+/// Runs `controller` once in `setup` for at most `limit` periods, passing it
+/// the period's index and the live sensor vector. The start pose and the noise
+/// are drawn from `rng` in the same order as [`replay`] draws them, so trial k
+/// starts from the same placement for btr and for every controller.
+pub fn replay_controller<C: Controller>(
+    controller: &mut C,
+    limit: usize,
+    setup: &Setup,
+    noise: &SensorNoise,
+    rng: &mut ChaCha8Rng,
+) -> Result<Trial> {
+    let maze = Maze::new(setup.config);
+    let start = setup.place(rng);
+    controller.reset();
+    let mut step = 0;
+    let mut failure = None;
+    let episode = episode::run(&maze, start, noise, limit, rng, |reading, _| {
+        let command = controller.command(step, reading);
+        step += 1;
+        match command {
+            Ok(u) => match u[..] {
+                [left, right] => Decision::Drive(WheelSpeeds { left, right }),
+                _ => {
+                    failure = Some(anyhow!(
+                        "a command of {} values instead of the two wheels",
+                        u.len()
+                    ));
+                    Decision::Stop
+                }
+            },
+            Err(e) => {
+                failure = Some(e.into());
+                Decision::Stop
+            }
+        }
+    });
+    if let Some(e) = failure {
+        bail!(
+            "{} in {} stopped after {} steps: {e}",
+            controller.name(),
+            setup.label(),
+            episode.len()
+        );
+    }
+    let outcome = tasks::classify(setup, &maze, &episode);
+    Ok(Trial {
+        setup: *setup,
+        episode,
+        outcome,
+    })
+}
+
+/// Runs `controller` once per setup, in parallel, each trial on its own clone;
+/// trial k draws from stream (seed, Evaluate, k), as in [`run_trials`].
+/// Shows a progress bar when `label` is given and stderr is a terminal.
+pub fn run_controller_trials<C: Controller + Clone + Sync>(
+    controller: &C,
+    limit: usize,
+    setups: &[Setup],
+    seed: u64,
+    label: Option<&str>,
+) -> Result<Vec<Trial>> {
+    let noise = SensorNoise::default();
+    let bar = progress(setups.len(), label);
+    let trials = setups
+        .par_iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let mut own = controller.clone();
+            let t = replay_controller(
+                &mut own,
+                limit,
                 s,
                 &noise,
                 &mut stream_rng(seed, Stream::Evaluate, k as u64),

@@ -2,6 +2,7 @@
 //! robot in a corridor maze, teleoperated by scripted drivers to record
 //! demonstrations, then driven by Bayesian Trajectory Replay.
 
+pub mod compare;
 pub mod demonstrators;
 pub mod episode;
 pub mod eval;
