@@ -300,9 +300,9 @@ impl SensorModel {
     pub fn multiply(&self, recorded: &[f64], z: f64, degenerate: &[u32], buffers: Buffers<'_>) {
         let run = |fused: bool| {
             if fused {
-                self.multiply_with::<true>(recorded, z, degenerate, buffers)
+                self.multiply_with::<true>(recorded, z, degenerate, 0, buffers)
             } else {
-                self.multiply_with::<false>(recorded, z, degenerate, buffers)
+                self.multiply_with::<false>(recorded, z, degenerate, 0, buffers)
             }
         };
         match crate::special::simd() {
@@ -313,12 +313,16 @@ impl SensorModel {
 
     /// [`SensorModel::multiply`] inlined into the caller, `FUSED` choosing fused
     /// multiply-adds in erf (the caller must be compiled with FMA when it is true).
+    /// `recorded` may be a run of a demonstration's samples starting at sample `first`
+    /// (`degenerate` then holds indices in the whole demonstration, all in the run): its
+    /// two end samples are treated as the demonstration's ends.
     #[inline(always)]
     pub(crate) fn multiply_with<const FUSED: bool>(
         &self,
         recorded: &[f64],
         z: f64,
         degenerate: &[u32],
+        first: usize,
         buffers: Buffers<'_>,
     ) {
         let n = recorded.len();
@@ -353,7 +357,7 @@ impl SensorModel {
             *out = (g[t + 1] - g[t]) * k / (recorded[t + 1] - recorded[t]);
         }
         for &t in degenerate {
-            let t = t as usize;
+            let t = t as usize - first;
             seg[t] = 0.5 * self.density(self.argument(recorded[t], z));
         }
         // factor_k(t) from d_t = seg(t − 1) + seg(t), the one term doubled at the ends

@@ -64,6 +64,11 @@ struct Block {
     relative: Vec<f64>,
     /// Start of each demonstration in `relative`, plus the end.
     sample_start: Vec<usize>,
+    /// Samples [lo, hi) of each demonstration outside which every cell is exactly 0
+    /// (SPEC §4: mass only moves forward, at most W − 1 cells a step). Zero cells stay
+    /// zero whatever the likelihood, so the steps skip them: exact, and most of the
+    /// cells of a replay that is tracking well.
+    band: Vec<(usize, usize)>,
     /// Degenerate segments of each (demonstration, sensor), flattened.
     degenerate: Vec<u32>,
     degenerate_start: Vec<usize>,
@@ -204,6 +209,7 @@ impl Replay {
             for i in 0..block.demos.len() {
                 block.cells[block.cell_start[i]] = p;
             }
+            block.band.fill((0, 1));
         }
         self.mass.fill(p);
         self.steps = 0;
@@ -314,6 +320,25 @@ impl Replay {
     /// The latent cells p(i, c) of one demonstration (C_r per sample), if it exists.
     pub fn cells(&self, demo: usize) -> Option<&[f64]> {
         (demo < self.demo_count()).then(|| self.demo_cells(demo))
+    }
+
+    /// Latent cells a step computes: those of the samples that can hold mass. Every other
+    /// cell is exactly 0 and is skipped (mass only moves forward, by at most W − 1 cells a
+    /// step, and a zero stays zero whatever the likelihood).
+    pub fn live_cells(&self) -> usize {
+        let cr = self.setup.params.oversampling;
+        let samples: usize = self
+            .blocks
+            .iter()
+            .flat_map(|b| &b.band)
+            .map(|(lo, hi)| hi.saturating_sub(*lo))
+            .sum();
+        samples * cr
+    }
+
+    /// Number of latent cells, Σ_i L_i · C_r.
+    pub fn cell_count(&self) -> usize {
+        self.blocks.iter().map(|b| b.cells.len()).sum()
     }
 
     /// The most likely demonstration and, in it, the most likely sample.
@@ -592,6 +617,7 @@ impl Block {
             relative: vec![0.0; *sample_start.last().unwrap()],
             cell_start,
             sample_start,
+            band: vec![(0, 1); count],
             degenerate,
             degenerate_start,
             sum: vec![0.0; count],
@@ -614,7 +640,7 @@ impl Block {
         let f = std::mem::size_of::<f64>();
         (self.cells.len() + self.relative.len() + self.values.len() + self.segments.len()) * f
             + (self.mantissa.len() + self.exponent.len() + self.predicted.len()) * f
-            + (self.sum.len() * 6 + self.command.len()) * f
+            + (self.sum.len() * 8 + self.command.len()) * f
             + self.degenerate.len() * 4
     }
 
@@ -648,9 +674,18 @@ impl Block {
         let ns = setup.sensors.len();
         for j in 0..self.demos.len() {
             let i = self.demos.start + j;
+            let (lo, hi) = self.band[j];
+            if lo >= hi {
+                (self.sum[j], self.reference[j]) = (0.0, 0); // no mass: nothing to weigh
+                continue;
+            }
+            // like(t) for t in the band; the samples on either side bound its segments.
             let samples = store.demos[i].samples;
-            let (mantissa, exponent) =
-                (&mut self.mantissa[..samples], &mut self.exponent[..samples]);
+            let (from, to) = (lo.saturating_sub(1), (hi + 1).min(samples));
+            let (mantissa, exponent) = (
+                &mut self.mantissa[..to - from],
+                &mut self.exponent[..to - from],
+            );
             mantissa.fill(1.0);
             exponent.fill(0);
             for (k, sensor) in setup.sensors.iter().enumerate() {
@@ -659,18 +694,27 @@ impl Block {
                     continue;
                 }
                 let d = j * ns + k;
-                let degenerate =
-                    &self.degenerate[self.degenerate_start[d]..self.degenerate_start[d + 1]];
+                let all = &self.degenerate[self.degenerate_start[d]..self.degenerate_start[d + 1]];
+                // segments t → t + 1 inside the run: from ≤ t and t + 1 < to
+                let a = all.partition_point(|&t| (t as usize) < from);
+                let b = all.partition_point(|&t| (t as usize) + 1 < to);
                 let buffers = Buffers {
                     factors: &mut self.values,
                     segments: &mut self.segments,
                     mantissa,
                     exponent,
                 };
-                sensor.multiply_with::<FUSED>(store.sensor(i, k), z, degenerate, buffers);
+                let recorded = &store.sensor(i, k)[from..to];
+                sensor.multiply_with::<FUSED>(recorded, z, &all[a..b], from, buffers);
             }
-            let cells = &self.cells[self.cell_start[j]..self.cell_start[j + 1]];
-            let relative = &mut self.relative[self.sample_start[j]..self.sample_start[j + 1]];
+            let (mantissa, exponent) = (
+                &mantissa[lo - from..hi - from],
+                &exponent[lo - from..hi - from],
+            );
+            let start = self.cell_start[j];
+            let cells = &self.cells[start + lo * cr..start + hi * cr];
+            let start = self.sample_start[j];
+            let relative = &mut self.relative[start + lo..start + hi];
             // Relative to the likeliest sample: it gets a value in [1, 2).
             let best = max_exponent(mantissa, exponent, |_| true);
             let mut sum = scale_and_sum(mantissa, exponent, best, relative, cells, cr);
@@ -716,18 +760,22 @@ impl Block {
         for j in 0..self.demos.len() {
             let i = self.demos.start + j;
             let samples = store.demos[i].samples;
-            let cells = &mut self.cells[self.cell_start[j]..self.cell_start[j + 1]];
-            let relative = &self.relative[self.sample_start[j]..self.sample_start[j + 1]];
             let command = &mut self.command[j * m..(j + 1) * m];
             command.fill(0.0);
+            let (lo, hi) = self.band[j];
+            let all = &mut self.cells[self.cell_start[j]..self.cell_start[j + 1]];
+            let cells = &mut all[lo * cr..hi * cr];
+            let relative = &self.relative[self.sample_start[j] + lo..self.sample_start[j] + hi];
             let (first, second) = self.factor[j];
             let end_from = samples - params.end_steps.min(samples);
             let (mut mass, mut end) = (0.0, 0.0);
+            // The band shrinks to the samples that still have mass.
+            let (mut lowest, mut highest) = (usize::MAX, 0);
             let rows = cells
                 .chunks_exact_mut(cr)
                 .zip(relative)
-                .zip(store.motors(i).chunks_exact(m));
-            for (t, ((sample, &like), v)) in rows.enumerate() {
+                .zip(store.motors(i)[lo * m..hi * m].chunks_exact(m));
+            for (t, ((sample, &like), v)) in (lo..).zip(rows) {
                 let scale = like * first;
                 let mut q = 0.0;
                 for p in sample.iter_mut() {
@@ -737,6 +785,10 @@ impl Block {
                 mass += q;
                 if t >= end_from {
                     end += q;
+                }
+                if q > 0.0 {
+                    lowest = lowest.min(t);
+                    highest = t + 1;
                 }
                 command.iter_mut().zip(v).for_each(|(u, v)| *u += q * v);
             }
@@ -751,18 +803,56 @@ impl Block {
             }
             self.mass[j] = mass;
             self.end[j] = end;
+            self.band[j] = if lowest < highest {
+                (lowest, highest)
+            } else {
+                (0, 0)
+            };
             if then_predict {
-                setup.window.predict(cells, &mut self.predicted);
+                predict_band(
+                    &setup.window,
+                    all,
+                    &mut self.band[j],
+                    &mut self.predicted,
+                    cr,
+                );
             }
         }
     }
 
     fn predict_all(&mut self, setup: &Setup) {
+        let cr = setup.params.oversampling;
         for j in 0..self.demos.len() {
             let cells = &mut self.cells[self.cell_start[j]..self.cell_start[j + 1]];
-            setup.window.predict(cells, &mut self.predicted);
+            predict_band(
+                &setup.window,
+                cells,
+                &mut self.band[j],
+                &mut self.predicted,
+                cr,
+            );
         }
     }
+}
+
+/// SPEC §4 on the cells of one demonstration whose mass lies in the samples `band`,
+/// which then grows by the W − 1 cells the mass can move.
+fn predict_band(
+    window: &TimeWindow,
+    cells: &mut [f64],
+    band: &mut (usize, usize),
+    scratch: &mut [f64],
+    cr: usize,
+) {
+    let (lo, hi) = *band;
+    if lo >= hi {
+        return;
+    }
+    // No mass reaches beyond cell hi·C_r − 1 + (W − 1): predicting on the cells up to
+    // there (or to the end, where mass piles up) is predicting on all of them.
+    let to = (hi * cr + window.len() - 1).min(cells.len());
+    window.predict(&mut cells[lo * cr..to], scratch);
+    band.1 = to.div_ceil(cr);
 }
 
 /// mantissa · 2^d as two factors whose product is the value and neither of which

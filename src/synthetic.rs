@@ -79,3 +79,12 @@ pub fn observations(steps: usize, sensors: usize, seed: u64) -> Vec<Vec<f64>> {
         })
         .collect()
 }
+
+/// `steps` observations that follow no demonstration: every reading uniform in [−1, 1],
+/// drawn anew each step (a replay that has lost track, the costly case for the tracker).
+pub fn unmatched_observations(steps: usize, sensors: usize, seed: u64) -> Vec<Vec<f64>> {
+    let mut rng = Rng::new(seed ^ 0x1057);
+    (0..steps)
+        .map(|_| (0..sensors).map(|_| 2.0 * rng.uniform() - 1.0).collect())
+        .collect()
+}

@@ -19,9 +19,14 @@ pub struct Args {
     /// Thread counts to measure, comma-separated (0 = all cores).
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     threads: Vec<usize>,
-    /// Timed steps per measurement (fewer are taken for the largest sets).
-    #[arg(long, default_value_t = 300)]
-    steps: usize,
+    /// Steps timed per measurement, from the start of a replay [default: the
+    /// demonstrations' length, i.e. a whole replay]
+    #[arg(long)]
+    steps: Option<usize>,
+    /// What the live sensors do: `tracking` (a new run like the demonstrations) or
+    /// `lost` (readings like no demonstration, drawn anew every step: the costly case).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "tracking")]
+    scenario: Vec<Scenario>,
     /// Steps of the baseline (0 to skip it).
     #[arg(long, default_value_t = 5)]
     baseline_steps: usize,
@@ -33,13 +38,23 @@ pub struct Args {
     json: bool,
 }
 
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+enum Scenario {
+    Tracking,
+    Lost,
+}
+
 #[derive(Serialize)]
 struct Row {
+    scenario: Scenario,
     demos: usize,
     samples: usize,
     sensors: usize,
     threads: usize,
     steps: usize,
+    /// Mean fraction of the latent cells that the steps computed (the others were 0).
+    live_cells: f64,
     median_ms: f64,
     p99_ms: f64,
     max_ms: f64,
@@ -73,14 +88,14 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
     for size in &args.sizes {
         let (demos, samples, sensors) = parse_size(size)?;
         let cells = demos * samples * 3;
-        // Keep each measurement to seconds on the largest sets.
-        let steps = args.steps.min((3_000_000_000 / cells.max(1)).max(20));
+        let steps = args.steps.unwrap_or(samples).max(1);
         let model = synthetic::model(demos, samples, sensors, Params::default(), 7)?;
-        let observations = synthetic::observations(steps + 10, sensors, 11);
+        // The baseline computes every cell: its cost does not depend on the step.
         let baseline = if args.baseline_steps > 0 && cells <= args.baseline_max_cells {
+            let observations = synthetic::observations(args.baseline_steps, sensors, 11);
             let mut replay = BaselineReplay::new(&model)?;
             let mut times = Vec::new();
-            for obs in observations.iter().take(args.baseline_steps) {
+            for obs in &observations {
                 let start = Instant::now();
                 replay.step(obs)?;
                 times.push(start.elapsed().as_secs_f64() * 1e3);
@@ -90,48 +105,57 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
         } else {
             None
         };
-        for &threads in &args.threads {
-            let params = Params {
-                threads,
-                ..Params::default()
+        for &scenario in &args.scenario {
+            let observations = match scenario {
+                Scenario::Tracking => synthetic::observations(steps, sensors, 11),
+                Scenario::Lost => synthetic::unmatched_observations(steps, sensors, 11),
             };
-            let mut model = model.clone();
-            model.set_params(params)?;
-            let mut replay = model.replay()?;
-            let mut command = vec![0.0; replay.motor_count()];
-            for obs in observations.iter().take(10) {
-                replay.step_into(obs, &mut command)?; // warm up
+            for &threads in &args.threads {
+                let params = Params {
+                    threads,
+                    ..Params::default()
+                };
+                let mut model = model.clone();
+                model.set_params(params)?;
+                let mut replay = model.replay()?;
+                let mut command = vec![0.0; replay.motor_count()];
+                replay.step_into(&observations[0], &mut command)?; // warm up
+                replay.reset();
+                let mut times = Vec::with_capacity(steps);
+                let mut live = 0.0;
+                let allocations_before = crate::allocations();
+                for obs in &observations {
+                    live += replay.live_cells() as f64;
+                    let start = Instant::now();
+                    replay.step_into(obs, &mut command)?;
+                    times.push(start.elapsed().as_secs_f64() * 1e3);
+                }
+                let allocations = crate::allocations() - allocations_before;
+                times.sort_by(f64::total_cmp);
+                let median = percentile(&times, 0.5);
+                let mib = |b: usize| b as f64 / (1024.0 * 1024.0);
+                let data = model.data_bytes();
+                let state = replay.state_bytes();
+                let reference = data + cells * std::mem::size_of::<f64>();
+                rows.push(Row {
+                    scenario,
+                    demos,
+                    samples,
+                    sensors,
+                    threads,
+                    steps: times.len(),
+                    live_cells: live / (times.len() as f64 * replay.cell_count() as f64),
+                    median_ms: median,
+                    p99_ms: percentile(&times, 0.99),
+                    max_ms: *times.last().unwrap(),
+                    baseline_median_ms: baseline,
+                    speedup: baseline.map(|b| b / median),
+                    data_mib: mib(data),
+                    state_mib: mib(state),
+                    memory_ratio: (data + state) as f64 / reference as f64,
+                    allocations_per_step: allocations as f64 / times.len() as f64,
+                });
             }
-            let mut times = Vec::with_capacity(steps);
-            let allocations_before = crate::allocations();
-            for obs in observations.iter().skip(10).take(steps) {
-                let start = Instant::now();
-                replay.step_into(obs, &mut command)?;
-                times.push(start.elapsed().as_secs_f64() * 1e3);
-            }
-            let allocations = crate::allocations() - allocations_before;
-            times.sort_by(f64::total_cmp);
-            let median = percentile(&times, 0.5);
-            let mib = |b: usize| b as f64 / (1024.0 * 1024.0);
-            let data = model.data_bytes();
-            let state = replay.state_bytes();
-            let reference = data + cells * std::mem::size_of::<f64>();
-            rows.push(Row {
-                demos,
-                samples,
-                sensors,
-                threads,
-                steps: times.len(),
-                median_ms: median,
-                p99_ms: percentile(&times, 0.99),
-                max_ms: *times.last().unwrap(),
-                baseline_median_ms: baseline,
-                speedup: baseline.map(|b| b / median),
-                data_mib: mib(data),
-                state_mib: mib(state),
-                memory_ratio: (data + state) as f64 / reference as f64,
-                allocations_per_step: allocations as f64 / times.len() as f64,
-            });
         }
     }
     if args.json {
@@ -142,10 +166,12 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
         );
     } else {
         println!(
-            "{:>16} {:>4} {:>6} {:>10} {:>10} {:>10} {:>12} {:>8} {:>9} {:>9} {:>7} {:>7}",
+            "{:>8} {:>16} {:>4} {:>6} {:>6} {:>10} {:>10} {:>10} {:>12} {:>8} {:>9} {:>9} {:>7} {:>7}",
+            "scenario",
             "demos×len×sens",
             "thr",
             "steps",
+            "live",
             "median ms",
             "p99 ms",
             "max ms",
@@ -160,10 +186,12 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
             let opt =
                 |v: Option<f64>, p: usize| v.map_or("—".to_string(), |v| format!("{v:.p$}"));
             println!(
-                "{:>16} {:>4} {:>6} {:>10.3} {:>10.3} {:>10.3} {:>12} {:>8} {:>9.1} {:>9.1} {:>7.2} {:>7.1}",
+                "{:>8} {:>16} {:>4} {:>6} {:>5.1}% {:>10.3} {:>10.3} {:>10.3} {:>12} {:>8} {:>9.1} {:>9.1} {:>7.2} {:>7.1}",
+                format!("{:?}", r.scenario).to_lowercase(),
                 format!("{}×{}×{}", r.demos, r.samples, r.sensors),
                 r.threads,
                 r.steps,
+                100.0 * r.live_cells,
                 r.median_ms,
                 r.p99_ms,
                 r.max_ms,

@@ -1,0 +1,126 @@
+//! The tracker against the straightforward transcription of SPEC §4–§7
+//! (`btr::baseline`), cell by cell, on arbitrary well-conditioned models (α > 0, readings
+//! in range, so the plain products of the transcription stay in the range of `f64`).
+//!
+//! The replays run longer than the demonstrations, so the mass passes through every
+//! cell and piles up at the ends: the cells the tracker skips (exactly zero, outside
+//! the band that mass can have reached) must be exactly zero in the transcription too.
+
+use btr::baseline::BaselineReplay;
+use btr::{Channel, Demonstration, Model, ObservationModel, Params};
+use proptest::collection::vec;
+use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
+
+#[derive(Clone, Debug)]
+struct Setup {
+    params: Params,
+    /// σ of each sensor (range [0, 1]).
+    sigmas: Vec<f64>,
+    /// Per demonstration, per sample: the sensor values then one motor value, in [0, 1].
+    demos: Vec<Vec<Vec<f64>>>,
+    /// Per step, per sensor: a reading in [0, 1] or missing.
+    observations: Vec<Vec<Option<f64>>>,
+}
+
+impl Setup {
+    fn model(&self) -> Model {
+        let mut channels: Vec<Channel> = self
+            .sigmas
+            .iter()
+            .enumerate()
+            .map(|(k, &s)| Channel::sensor(&format!("s{k}"), 0.0, 1.0, s))
+            .collect();
+        channels.push(Channel::motor("u", 0.0, 1.0));
+        let mut model = Model::new(channels, self.params.clone()).unwrap();
+        let ns = self.sigmas.len();
+        for demo in &self.demos {
+            let sensors = demo.iter().map(|row| row[..ns].to_vec()).collect();
+            let motors = demo.iter().map(|row| row[ns..].to_vec()).collect();
+            model
+                .add_demonstration(Demonstration::new(sensors, motors))
+                .unwrap();
+        }
+        model
+    }
+}
+
+fn setup() -> impl Strategy<Value = Setup> {
+    let params = (
+        0.05..1.5f64,
+        1usize..=4,
+        prop_oneof![Just(0.0), 1e-10..0.2f64],
+        1e-3..0.5f64,
+        prop::bool::ANY,
+    )
+        .prop_map(|(theta_tau, oversampling, theta_i, alpha, cauchy)| Params {
+            theta_tau,
+            oversampling,
+            theta_i,
+            alpha,
+            observation_model: if cauchy {
+                ObservationModel::Cauchy
+            } else {
+                ObservationModel::Gaussian
+            },
+            ..Params::default()
+        });
+    (params, 1usize..=3, 1usize..=5)
+        .prop_flat_map(|(params, sensors, demos)| {
+            let row = vec(0.0..1.0f64, sensors + 1);
+            let demo = (2usize..=25).prop_flat_map(move |len| vec(row.clone(), len));
+            let reading = prop_oneof![9 => (0.0..1.0f64).prop_map(Some), 1 => Just(None)];
+            (
+                Just(params),
+                vec(0.03..0.3f64, sensors),
+                vec(demo, demos),
+                vec(vec(reading, sensors), 1..=70),
+            )
+        })
+        .prop_map(|(params, sigmas, demos, observations)| Setup {
+            params,
+            sigmas,
+            demos,
+            observations,
+        })
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()) + 1e-300
+}
+
+proptest! {
+    #![proptest_config({
+        let mut config = ProptestConfig { cases: 256, failure_persistence: None, ..ProptestConfig::default() };
+        if std::env::var_os("PROPTEST_RNG_SEED").is_none() {
+            config.rng_seed = RngSeed::Fixed(0x6f72_6163_6c65);
+        }
+        config
+    })]
+
+    /// Every cell, p(I), p_end and the command agree with the transcription at every step,
+    /// and a cell is exactly zero in one exactly when it is in the other.
+    #[test]
+    fn every_cell_agrees_with_the_transcription(setup in setup()) {
+        let model = setup.model();
+        let mut replay = model.replay().unwrap();
+        let mut baseline = BaselineReplay::new(&model).unwrap();
+        for (t, readings) in setup.observations.iter().enumerate() {
+            let obs: Vec<f64> = readings.iter().map(|r| r.unwrap_or(f64::NAN)).collect();
+            let step = replay.step(&obs).unwrap();
+            let (command, p_end) = baseline.step(&obs).unwrap();
+            prop_assert!(close(step.p_end, p_end), "step {}: p_end {} vs {}", t, step.p_end, p_end);
+            prop_assert!(close(step.command[0], command[0]), "step {}: command {} vs {}", t, step.command[0], command[0]);
+            for (i, (&a, b)) in replay.trajectory_probabilities().iter().zip(baseline.trajectory_probabilities()).enumerate() {
+                prop_assert!(close(a, b), "step {}: p(I = {}) {} vs {}", t, i, a, b);
+            }
+            for (i, want) in baseline.cells.iter().enumerate() {
+                let got = replay.cells(i).unwrap();
+                for (c, (&a, &b)) in got.iter().zip(want).enumerate() {
+                    prop_assert!(close(a, b), "step {}: cell ({}, {}) {:e} vs {:e}", t, i, c, a, b);
+                    prop_assert_eq!(a == 0.0, b == 0.0, "step {}: cell ({}, {}) {:e} vs {:e}", t, i, c, a, b);
+                }
+            }
+        }
+    }
+}
