@@ -11,7 +11,8 @@ fn stages(c: &mut Criterion) {
     for demos in [12, 120] {
         let model = synthetic::model(demos, 300, 7, Params::default(), 7).unwrap();
         let observations = synthetic::observations(200, 7, 11);
-        // A replay some way into its run, where every cell carries mass.
+        // A replay a third into its run (about 15 % of the cells can hold mass there;
+        // `btr bench` reports that share over whole replays).
         let mut warm = model.replay().unwrap();
         for obs in &observations[..100] {
             warm.step(obs).unwrap();

@@ -4,9 +4,9 @@
 #         committed corpus file and every golden case through the fuzz targets'
 #         bodies, and proptest-generated inputs (random bytes, mutated documents,
 #         models stepped with ±inf, NaN, huge and subnormal readings);
-#   soak: `btr soak`, short: 20,000 steps (Gaussian) and 10,000 steps (Cauchy), one
-#         thread each (with a worker pool steps allocate now and then: see
-#         fuzz/tests/findings.rs), every step checked.
+#   soak: `btr soak`, short: 20,000 steps (Gaussian) and 10,000 steps (Cauchy) on one
+#         thread, 10,000 (Gaussian) with two worker threads; every step checked, and
+#         none may allocate.
 # (The loader caps are tested by tests/limits.rs and tests/limits_memory.rs, part of
 # `cargo test`; the sanitizer and ABI steps are in scripts/test-c.sh.)
 # Ends with "N passed, M failed"; exits non-zero on any failure.
@@ -52,6 +52,7 @@ step fuzz-corpus-and-generated cargo fuzz_cargo test
 soak() { cargo run --release --locked --quiet -- soak "$@"; }
 step soak-gaussian 1 soak --steps 20000
 step soak-cauchy 1 soak --steps 10000 --observation-model cauchy
+step soak-threads 1 soak --steps 10000 --threads 2
 grep -h -E '^(soak:|largest|memory:|violations:)' "$out"/soak-*.log || true
 
 echo "hardening: $passed passed, $failed failed"

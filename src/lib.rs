@@ -50,6 +50,7 @@ pub mod replay;
 pub mod special;
 pub mod synthetic;
 pub mod window;
+pub mod workers;
 
 pub use channel::{Channel, ChannelKind, Normalization};
 pub use demonstration::Demonstration;

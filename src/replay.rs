@@ -14,7 +14,7 @@ use crate::model::Model;
 use crate::observation::{pow2_nonpositive, Buffers, SensorModel};
 use crate::params::{CommandMode, Params};
 use crate::window::TimeWindow;
-use rayon::prelude::*;
+use crate::workers::Workers;
 use std::ops::Range;
 use std::sync::Arc;
 
@@ -117,7 +117,7 @@ struct Block {
 pub struct Replay {
     store: Arc<DemoStore>,
     setup: Arc<Setup>,
-    pool: Option<Arc<rayon::ThreadPool>>,
+    pool: Option<Arc<Workers>>,
     blocks: Vec<Block>,
     /// (block, index in block) of every demonstration.
     locate: Vec<(usize, usize)>,
@@ -162,10 +162,7 @@ impl Replay {
             t => t,
         };
         let pool = if threads > 1 {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .thread_name(|i| format!("btr-replay-{i}"))
-                .build()
+            let pool = Workers::new(threads)
                 .map_err(|e| Error::invalid(format!("parameter 'threads' = {threads}: {e}")))?;
             Some(Arc::new(pool))
         } else {
@@ -287,7 +284,7 @@ impl Replay {
         let setup = &*self.setup;
         let run = |block: &mut Block| block.predict_all(setup);
         match &self.pool {
-            Some(pool) => pool.install(|| self.blocks.par_iter_mut().for_each(run)),
+            Some(pool) => pool.for_each_mut(&mut self.blocks, run),
             None => self.blocks.iter_mut().for_each(run),
         }
     }
@@ -449,7 +446,7 @@ impl Replay {
         // Pass 1 (reads the cells): likelihoods and Σ_c p · like per demonstration.
         let observe = |block: &mut Block| block.observe(store, setup, reading);
         match &self.pool {
-            Some(pool) => pool.install(|| self.blocks.par_iter_mut().for_each(observe)),
+            Some(pool) => pool.for_each_mut(&mut self.blocks, observe),
             None => self.blocks.iter_mut().for_each(observe),
         }
         // Demonstration i contributes (T·m)_i · Σ_c (p / m_i) · like (SPEC §5, §7.1): its
@@ -505,7 +502,7 @@ impl Replay {
         // Pass 2 (reads and writes the cells): normalise, sums for steps 2–3, predict.
         let normalise = |block: &mut Block| block.normalise(store, setup, then_predict);
         match &self.pool {
-            Some(pool) => pool.install(|| self.blocks.par_iter_mut().for_each(normalise)),
+            Some(pool) => pool.for_each_mut(&mut self.blocks, normalise),
             None => self.blocks.iter_mut().for_each(normalise),
         }
         let mut p_end = 0.0;

@@ -88,12 +88,11 @@ fn a_heavy_weight_keeps_the_posterior_normalised() {
     }
 }
 
-/// The real-time promise (`btr_replay_step` allocates nothing) with a worker pool
-/// (`threads` = 2): every hand-off of work to the pool goes through its injection
-/// queue, which allocates a new block every 63 jobs, so about one step in 32
-/// allocates, on the calling thread.
+/// The real-time promise (`btr_replay_step` allocates nothing) with worker threads
+/// (`threads` = 2). (A general-purpose pool whose job queue allocated a block every
+/// 63 jobs made one step in 32 allocate; the replay's own workers hand passes over
+/// without allocating.)
 #[test]
-#[ignore = "the worker pool's job queue allocates (src/replay.rs, rayon)"]
 fn stepping_with_a_worker_pool_allocates_nothing() {
     let params = Params {
         threads: 2,

@@ -1,0 +1,63 @@
+//! Real-time promise with worker threads (`threads` ≥ 2): a step allocates nothing on
+//! any thread. A counting global allocator watches the whole process (this file holds
+//! a single test, so nothing else runs meanwhile).
+
+use btr::{synthetic, Params};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        System.realloc(ptr, layout, new_size)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_during(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    f();
+    ALLOCATIONS.load(Ordering::SeqCst) - before
+}
+
+#[test]
+fn stepping_with_worker_threads_allocates_nothing_on_any_thread() {
+    // Positive control: an allocation on another thread is counted.
+    let n = allocations_during(|| {
+        std::thread::scope(|s| {
+            s.spawn(|| std::hint::black_box(Vec::<u64>::with_capacity(8)));
+        })
+    });
+    assert!(n >= 1, "the counter missed another thread's allocation");
+    for threads in [2, 3, 4] {
+        let params = Params {
+            threads,
+            ..Params::default()
+        };
+        let model = synthetic::model(24, 400, 4, params, 3).unwrap();
+        let observations = synthetic::observations(400, 4, 5);
+        let mut replay = model.replay().unwrap();
+        let mut command = vec![0.0; replay.motor_count()];
+        replay.step_into(&observations[0], &mut command).unwrap();
+        let n = allocations_during(|| {
+            for obs in observations.iter().cycle().take(2000) {
+                replay.step_into(obs, &mut command).unwrap();
+            }
+            replay.reset();
+        });
+        assert_eq!(n, 0, "threads = {threads}: {n} allocations in 2000 steps");
+    }
+}
