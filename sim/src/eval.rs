@@ -114,12 +114,18 @@ impl Recording {
     }
 }
 
-/// Teleoperates one demonstration of `setup`; all its randomness comes from `rng`.
-pub fn demonstrate(setup: &Setup, noise: &SensorNoise, rng: &mut ChaCha8Rng) -> Recording {
+/// Teleoperates one demonstration of `setup` by `person` (0 or 1, see
+/// [`crate::demonstrators::Person`]); all its randomness comes from `rng`.
+pub fn demonstrate(
+    setup: &Setup,
+    person: usize,
+    noise: &SensorNoise,
+    rng: &mut ChaCha8Rng,
+) -> Recording {
     let maze = Maze::new(setup.config);
     let start = setup.place(rng);
-    let driver = Driver::sample(rng);
-    let script = tasks::script(setup, rng);
+    let driver = Driver::for_run(person, rng);
+    let script = tasks::script(setup, driver.habits(), rng);
     let mut operator = Teleoperator::new(driver, script);
     let mut hand = ChaCha8Rng::from_rng(&mut *rng);
     let episode = episode::run(&maze, start, noise, MAX_RECORDING_STEPS, rng, |_, pose| {
@@ -137,13 +143,21 @@ pub fn record(task: Task, seed: u64) -> Vec<Recording> {
     record_setups(&tasks::training_setups(task), seed)
 }
 
-/// Records one demonstration per setup, demonstration k from stream (seed, Record, k).
+/// Records one demonstration per setup, demonstration k from stream (seed,
+/// Record, k), driven by the two people alternately (k even: the first).
 pub fn record_setups(setups: &[Setup], seed: u64) -> Vec<Recording> {
     let noise = SensorNoise::default();
     setups
         .par_iter()
         .enumerate()
-        .map(|(k, s)| demonstrate(s, &noise, &mut stream_rng(seed, Stream::Record, k as u64)))
+        .map(|(k, s)| {
+            demonstrate(
+                s,
+                k % 2,
+                &noise,
+                &mut stream_rng(seed, Stream::Record, k as u64),
+            )
+        })
         .collect()
 }
 

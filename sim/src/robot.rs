@@ -88,12 +88,17 @@ impl Robot {
 
     /// Applies the wheel command for one control period, with noise on each
     /// wheel, and returns whether the body touched a wall during it. A body
-    /// pushing into a wall is stopped at the wall and slides along it.
+    /// pushing into a wall is stopped at the wall and slides along it. As in
+    /// Enki's differential-drive robots, the noise multiplies the commanded
+    /// speed and the result is then limited to the top speed, so a wheel
+    /// commanded at full speed can only be slowed by the noise.
     pub fn drive(&mut self, maze: &Maze, command: WheelSpeeds, rng: &mut impl Rng) -> bool {
-        let c = command.clamped();
         let n = self.wheel_noise;
-        let left = c.left * (1.0 + rng.random_range(-n..=n));
-        let right = c.right * (1.0 + rng.random_range(-n..=n));
+        let mut noisy = |speed: f64| {
+            (speed * (1.0 + rng.random_range(-n..=n))).clamp(-MAX_WHEEL_SPEED, MAX_WHEEL_SPEED)
+        };
+        let left = noisy(command.left);
+        let right = noisy(command.right);
         let dt = PERIOD / SUBSTEPS as f64;
         let mut touched = false;
         for _ in 0..SUBSTEPS {
@@ -228,6 +233,34 @@ mod tests {
     }
 
     #[test]
+    fn full_speed_is_only_slowed_by_the_noise() {
+        let maze = Maze::new(PosterConfig::FIG2);
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let full = WheelSpeeds {
+            left: MAX_WHEEL_SPEED,
+            right: MAX_WHEEL_SPEED,
+        };
+        let (mut slower, mut at_top) = (0, 0);
+        for _ in 0..200 {
+            let mut robot = Robot::new(Pose::new(8.0, 0.0, 0.0));
+            robot.drive(&maze, full, &mut rng);
+            let dx = robot.pose.position.x - 8.0;
+            let top = MAX_WHEEL_SPEED * PERIOD;
+            assert!(dx <= top + 1e-9 && dx >= 0.95 * top - 1e-9, "{dx}");
+            if dx < top - 1e-9 {
+                slower += 1;
+            } else {
+                at_top += 1;
+            }
+        }
+        // each wheel keeps its top speed when its noise is positive (a quarter of the draws for both)
+        assert!(
+            slower > 100 && at_top > 20,
+            "{slower} slower, {at_top} at top speed"
+        );
+    }
+
+    #[test]
     fn commands_are_limited_and_noise_is_bounded() {
         let maze = Maze::new(PosterConfig::FIG2);
         let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -241,9 +274,20 @@ mod tests {
                 },
                 &mut rng,
             );
+            // far beyond the limit, the noise cannot bring it back below
             let dx = robot.pose.position.x - 8.0;
-            let v = MAX_WHEEL_SPEED * PERIOD;
-            assert!((v * 0.95 - 1e-9..=v * 1.05 + 1e-9).contains(&dx), "{dx}");
+            assert!((dx - MAX_WHEEL_SPEED * PERIOD).abs() < 1e-9, "{dx}");
+            let mut robot = Robot::new(Pose::new(8.0, 0.0, 0.0));
+            robot.drive(
+                &maze,
+                WheelSpeeds {
+                    left: 6.0,
+                    right: 6.0,
+                },
+                &mut rng,
+            );
+            let dx = robot.pose.position.x - 8.0;
+            assert!((0.57 - 1e-9..=0.63 + 1e-9).contains(&dx), "{dx}");
         }
     }
 }

@@ -1,7 +1,7 @@
 //! The four tasks of the paper's §4: their training and test protocols, the
 //! scripts the teleoperators follow, and how a run's outcome is classified.
 
-use crate::demonstrators::Manoeuvre;
+use crate::demonstrators::{Manoeuvre, Person};
 use crate::episode::Episode;
 use crate::robot::{wrap_angle, Pose, RADIUS};
 use crate::sensors::camera_view;
@@ -298,32 +298,42 @@ const LOOK_TURN_ERROR: f64 = 3.0 * PI / 180.0;
 /// The centre line of the corridors running east–west.
 const EAST_WEST: Vec2 = Vec2::new(0.0, 0.0);
 
+/// How far from their habitual place a person starts a turn at a landmark (sd, cm).
+const TURN_PLACE_SD: f64 = 0.7;
+/// How much a person's look at the poster varies around their habit (sd, s).
+const LOOK_TIME_SD: f64 = 0.15;
+
 /// A person's delay between "go" and the first stick movement.
-fn reaction(rng: &mut impl Rng) -> Manoeuvre {
-    Manoeuvre::Wait(rng.random_range(0.3..1.0))
+fn reaction(person: &Person, rng: &mut impl Rng) -> Manoeuvre {
+    Manoeuvre::Wait(person.reaction + rng.random_range(-0.15..0.15))
+}
+
+/// How long a person looks at the poster on one run.
+fn look(person: &Person, rng: &mut impl Rng) -> Manoeuvre {
+    Manoeuvre::Wait(person.look_time + gauss(rng, LOOK_TIME_SD))
 }
 
 /// Drive out of the left corridor to the poster, turn left to face it, look for about 2 s.
-fn look_at_poster(rng: &mut impl Rng, steps: &mut Vec<Manoeuvre>) {
-    let turn_at = poster_centre() + gauss(rng, 1.2);
+fn look_at_poster(person: &Person, rng: &mut impl Rng, steps: &mut Vec<Manoeuvre>) {
+    let turn_at = poster_centre() + person.turn_bias + gauss(rng, TURN_PLACE_SD);
     steps.push(Manoeuvre::Drive {
         heading: 0.0,
         through: EAST_WEST,
         until: turn_at,
     });
     steps.push(Manoeuvre::Turn(FRAC_PI_2 + gauss(rng, LOOK_TURN_ERROR)));
-    steps.push(Manoeuvre::Wait(2.0 + gauss(rng, 0.25)));
+    steps.push(look(person, rng));
 }
 
 /// From facing the poster: turn right, drive along the right corridor and into the room.
-fn go_to(room: Colour, rng: &mut impl Rng, steps: &mut Vec<Manoeuvre>) {
+fn go_to(room: Colour, person: &Person, rng: &mut impl Rng, steps: &mut Vec<Manoeuvre>) {
     steps.push(Manoeuvre::Turn(gauss(rng, TURN_ERROR)));
     let branch = (BRANCH_X.0 + BRANCH_X.1) / 2.0;
     if room == Colour::Green {
         steps.push(Manoeuvre::Drive {
             heading: 0.0,
             through: EAST_WEST,
-            until: branch + gauss(rng, 1.0),
+            until: branch + person.turn_bias + gauss(rng, TURN_PLACE_SD),
         });
         steps.push(Manoeuvre::Turn(FRAC_PI_2 + gauss(rng, TURN_ERROR)));
         let stop = (GREEN_ROOM.min.y + GREEN_ROOM.max.y) / 2.0 - 1.0 + gauss(rng, 2.0);
@@ -343,17 +353,17 @@ fn go_to(room: Colour, rng: &mut impl Rng, steps: &mut Vec<Manoeuvre>) {
     steps.push(Manoeuvre::Wait(rng.random_range(0.8..1.5)));
 }
 
-/// The manoeuvres a teleoperator follows to demonstrate `setup`, with the
-/// amounts a person varies from run to run drawn from `rng`.
-pub fn script(setup: &Setup, rng: &mut impl Rng) -> Vec<Manoeuvre> {
+/// The manoeuvres `person` follows to demonstrate `setup`, with the amounts
+/// they vary from run to run drawn from `rng`.
+pub fn script(setup: &Setup, person: &Person, rng: &mut impl Rng) -> Vec<Manoeuvre> {
     let mut steps = vec![];
     match setup.task {
         Task::Look => {
-            steps.push(reaction(rng));
-            look_at_poster(rng, &mut steps);
+            steps.push(reaction(person, rng));
+            look_at_poster(person, rng, &mut steps);
         }
         Task::DeadEnd => {
-            steps.push(reaction(rng));
+            steps.push(reaction(person, rng));
             let stop = DEAD_END_X + RADIUS + DEAD_END_TARGET + gauss(rng, 0.25);
             steps.push(Manoeuvre::Drive {
                 heading: PI,
@@ -364,13 +374,13 @@ pub fn script(setup: &Setup, rng: &mut impl Rng) -> Vec<Manoeuvre> {
         }
         Task::GoToRoom => {
             // already facing the poster: looking at it is the first part
-            steps.push(Manoeuvre::Wait(2.0 + gauss(rng, 0.25)));
-            go_to(setup.target_room(), rng, &mut steps);
+            steps.push(look(person, rng));
+            go_to(setup.target_room(), person, rng, &mut steps);
         }
         Task::Complex => {
-            steps.push(reaction(rng));
-            look_at_poster(rng, &mut steps);
-            go_to(setup.target_room(), rng, &mut steps);
+            steps.push(reaction(person, rng));
+            look_at_poster(person, rng, &mut steps);
+            go_to(setup.target_room(), person, rng, &mut steps);
         }
     }
     steps
@@ -421,7 +431,8 @@ mod tests {
         let maze = Maze::new(setup.config);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let start = setup.place(&mut rng);
-        let mut op = Teleoperator::new(Driver::sample(&mut rng), script(setup, &mut rng));
+        let driver = Driver::for_run(seed as usize, &mut rng);
+        let mut op = Teleoperator::new(driver, script(setup, driver.habits(), &mut rng));
         let mut hand = ChaCha8Rng::seed_from_u64(seed ^ 0xabcdef);
         let e = episode::run(
             &maze,

@@ -270,3 +270,25 @@ fn command_line_eval_prints_json() {
         String::from_utf8_lossy(&bad.stderr)
     );
 }
+
+#[test]
+fn every_training_demonstration_succeeds() {
+    // the paper's demonstrations were all successful runs; so are the recorded ones,
+    // driven by the two people in turn
+    for task in Task::ALL {
+        let recordings = eval::record(task, 1);
+        for (k, r) in recordings.iter().enumerate() {
+            let maze = btr_sim::world::Maze::new(r.setup.config);
+            assert!(
+                r.episode.finished,
+                "{task} demonstration {k} did not finish"
+            );
+            assert_eq!(
+                tasks::classify(&r.setup, &maze, &r.episode),
+                Outcome::Success,
+                "{task} demonstration {k} ({})",
+                r.setup.label()
+            );
+        }
+    }
+}
