@@ -3,7 +3,7 @@
 # parameter studies, and the comparison with the Gaussian-process baselines;
 # writes JSON summaries and pictures to sim/results/.
 # Usage: sim/scripts/evaluate.sh [eval|sweep|compare|all]   (default: all)
-# Takes about 10 minutes (eval), 30-60 minutes (sweep) and 15 minutes (compare) on 2 cores.
+# Takes about 10 minutes (eval), 1-11 minutes (sweep, 24-100 trials per point) and 10 minutes (compare) on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 what="${1:-all}"
