@@ -59,7 +59,7 @@ def _matrix(values, what: str) -> np.ndarray:
     return array
 
 
-class Model:
+class Model(_native.Handle):
     """Demonstrations, channels and parameters (owns a btr_model).
 
     ``Model(channels)`` makes a model without demonstrations (add them with
@@ -115,34 +115,10 @@ class Model:
 
     def _adopt(self, library: ctypes.CDLL, handle: ctypes.c_void_p) -> None:
         self._lib = library
-        self._free = library.btr_model_free
-        self._handle = handle
+        self._own(handle, library.btr_model_free)
 
-    def _live(self) -> ctypes.c_void_p:
-        if self._handle is None:
-            raise Error(Status.ERROR_NULL_ARGUMENT, "btr.Model: used after close()")
-        return self._handle
-
-    # Lifetime
-
-    def close(self) -> None:
-        """Frees the model now (replays made from it live on). Safe to call twice."""
-        handle, self._handle = getattr(self, "_handle", None), None
-        if handle is not None:
-            self._free(handle)
-
-    def __enter__(self) -> "Model":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        self.close()
-
-    @property
-    def closed(self) -> bool:
-        return self._handle is None
+    # Lifetime: close(), ``with``, ``closed`` (btr._native.Handle); replays made from
+    # a closed model live on.
 
     # Channels and demonstrations
 

@@ -203,3 +203,39 @@ def text(value: str, what: str) -> bytes:
     if "\0" in value:
         raise Error(Status.ERROR_INVALID_ARGUMENT, f"{what} {value!r} contains a NUL character")
     return value.encode("utf-8")
+
+
+class Handle:
+    """What Model and Replay share: one owned C object, freed by :meth:`close`, at the
+    end of a ``with`` block or when garbage-collected."""
+
+    _handle = None
+    _free = None
+
+    def _own(self, handle: ctypes.c_void_p, free) -> None:
+        self._free = free
+        self._handle = handle
+
+    def _live(self) -> ctypes.c_void_p:
+        if self._handle is None:
+            raise Error(Status.ERROR_NULL_ARGUMENT, f"btr.{type(self).__name__}: used after close()")
+        return self._handle
+
+    def close(self) -> None:
+        """Frees the C object now. Safe to call twice."""
+        handle, self._handle = self._handle, None
+        if handle is not None:
+            self._free(handle)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        self.close()
+
+    @property
+    def closed(self) -> bool:
+        return self._handle is None

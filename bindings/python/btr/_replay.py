@@ -13,7 +13,7 @@ from ._model import Model
 from ._native import Error, Status
 
 
-class Replay:
+class Replay(_native.Handle):
     """One replay's tracking state (owns a btr_replay), at the initial state.
 
     It holds the library's own reference to the model's current demonstrations and
@@ -29,9 +29,8 @@ class Replay:
         handle = ctypes.c_void_p()
         _native.check(library.btr_replay_new(model._live(), ctypes.byref(handle)))
         self._lib = library
-        self._free = library.btr_replay_free
         self._step = library.btr_replay_step
-        self._handle = handle
+        self._own(handle, library.btr_replay_free)
         self._sensors = library.btr_replay_sensor_count(handle)
         self._motors = library.btr_replay_motor_count(handle)
         # Buffers of every step, allocated once: the C call then only gets addresses.
@@ -40,31 +39,7 @@ class Replay:
         self._observation_address = ctypes.c_void_p(self._observation.ctypes.data)
         self._command_address = ctypes.c_void_p(self._command.ctypes.data)
 
-    def _live(self) -> ctypes.c_void_p:
-        if self._handle is None:
-            raise Error(Status.ERROR_NULL_ARGUMENT, "btr.Replay: used after close()")
-        return self._handle
-
-    # Lifetime
-
-    def close(self) -> None:
-        """Frees the replay now. Safe to call twice."""
-        handle, self._handle = getattr(self, "_handle", None), None
-        if handle is not None:
-            self._free(handle)
-
-    def __enter__(self) -> "Replay":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        self.close()
-
-    @property
-    def closed(self) -> bool:
-        return self._handle is None
+    # Lifetime: close(), ``with``, ``closed`` (btr._native.Handle).
 
     # Stepping
 
