@@ -5,6 +5,8 @@
 //! The replays run longer than the demonstrations, so the mass passes through every
 //! cell and piles up at the ends: the cells the tracker skips (exactly zero, outside
 //! the band that mass can have reached) must be exactly zero in the transcription too.
+//! Recorded values repeat now and then, so degenerate segments fall inside, at the
+//! edges of and outside the band.
 
 use btr::baseline::BaselineReplay;
 use btr::{Channel, Demonstration, Model, ObservationModel, Params};
@@ -67,8 +69,22 @@ fn setup() -> impl Strategy<Value = Setup> {
         });
     (params, 1usize..=3, 1usize..=5)
         .prop_flat_map(|(params, sensors, demos)| {
-            let row = vec(0.0..1.0f64, sensors + 1);
-            let demo = (2usize..=25).prop_flat_map(move |len| vec(row.clone(), len));
+            // A value is sometimes the previous sample's: a degenerate segment (SPEC §6).
+            let value = prop_oneof![3 => (0.0..1.0f64).prop_map(Some), 1 => Just(None)];
+            let row = vec(value, sensors + 1);
+            let demo = (2usize..=25)
+                .prop_flat_map(move |len| vec(row.clone(), len))
+                .prop_map(|rows| {
+                    let mut previous: Vec<f64> = rows[0].iter().map(|v| v.unwrap_or(0.5)).collect();
+                    rows.iter()
+                        .map(|row| {
+                            for (p, v) in previous.iter_mut().zip(row) {
+                                *p = v.unwrap_or(*p);
+                            }
+                            previous.clone()
+                        })
+                        .collect::<Vec<_>>()
+                });
             let reading = prop_oneof![9 => (0.0..1.0f64).prop_map(Some), 1 => Just(None)];
             (
                 Just(params),
