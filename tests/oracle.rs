@@ -140,3 +140,34 @@ proptest! {
         }
     }
 }
+
+/// `live_cells` counts the cells a step computes: every cell outside them is exactly 0,
+/// and a replay starts with C_r cells per demonstration.
+#[test]
+fn cells_outside_the_live_ones_are_zero() {
+    let model = btr::synthetic::model(5, 60, 3, Params::default(), 2).unwrap();
+    let mut replay = model.replay().unwrap();
+    assert_eq!(replay.live_cells(), 5 * 3);
+    assert_eq!(replay.cell_count(), 5 * 60 * 3);
+    for obs in btr::synthetic::observations(90, 3, 4) {
+        replay.step(&obs).unwrap();
+        let nonzero: usize = (0..5)
+            .map(|i| {
+                replay
+                    .cells(i)
+                    .unwrap()
+                    .iter()
+                    .filter(|&&p| p != 0.0)
+                    .count()
+            })
+            .sum();
+        assert!(
+            nonzero <= replay.live_cells(),
+            "{nonzero} non-zero cells, {} live",
+            replay.live_cells()
+        );
+        assert!(replay.live_cells() < replay.cell_count());
+    }
+    replay.reset();
+    assert_eq!(replay.live_cells(), 5 * 3);
+}
