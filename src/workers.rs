@@ -74,7 +74,9 @@ impl std::fmt::Debug for Workers {
 }
 
 impl Workers {
-    /// Starts `threads − 1` worker threads named `btr-replay-K`.
+    /// Starts `threads − 1` worker threads named `btr-replay-K` and returns once every
+    /// one of them is waiting for work, so that what a thread allocates as it starts
+    /// is done before the first step.
     pub fn new(threads: usize) -> std::io::Result<Workers> {
         let shared = Arc::new(Shared {
             state: Mutex::new(State {
@@ -101,6 +103,7 @@ impl Workers {
                 .spawn(move || work(&shared))?; // on error, drop stops those started
             workers.handles.push(handle);
         }
+        workers.run(0, &|_| {}); // every worker has run its loop once
         Ok(workers)
     }
 

@@ -51,7 +51,7 @@ fn stepping_with_worker_threads_allocates_nothing_on_any_thread() {
         let observations = synthetic::observations(400, 4, 5);
         let mut replay = model.replay().unwrap();
         let mut command = vec![0.0; replay.motor_count()];
-        replay.step_into(&observations[0], &mut command).unwrap();
+        // Counted from the first step: the worker threads have started by now.
         let n = allocations_during(|| {
             for obs in observations.iter().cycle().take(2000) {
                 replay.step_into(obs, &mut command).unwrap();
