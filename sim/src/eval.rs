@@ -9,6 +9,7 @@
 
 use crate::demonstrators::{Driver, Teleoperator};
 use crate::episode::{self, Decision, Episode};
+use crate::memory::{self, Memory, PosterGroups};
 use crate::robot::{WheelSpeeds, MAX_WHEEL_SPEED};
 use crate::sensors::{SensorNoise, CAMERA, PROXIMETERS, PROX_MAX};
 use crate::tasks::{self, Outcome, Setup, Task};
@@ -229,6 +230,10 @@ pub struct Trial {
     pub setup: Setup,
     pub episode: Episode,
     pub outcome: Outcome,
+    /// For a task with a poster: the mass on the target room's demonstrations
+    /// after each reading, and where it was lost ([`crate::memory`]).
+    pub target_mass: Vec<f64>,
+    pub memory: Option<Memory>,
 }
 
 /// Number of periods a replay may run for this model.
@@ -238,19 +243,27 @@ pub fn time_limit(model: &Model) -> usize {
 }
 
 /// Replays `model` once in `setup`, with the robot placed and the noise drawn from `rng`.
+/// With `groups` and a task with a poster, follows the memory of the poster too.
 pub fn replay(
     model: &Model,
     setup: &Setup,
+    groups: Option<&PosterGroups>,
     noise: &SensorNoise,
     rng: &mut ChaCha8Rng,
 ) -> Result<Trial> {
+    let groups = groups.filter(|_| memory::applies(setup.task));
+    let mut target_mass = Vec::new();
     let maze = Maze::new(setup.config);
     let start = setup.place(rng);
     let mut tracker = model.replay()?;
     let mut command = vec![0.0; 2];
     let mut failure = None;
     let episode = episode::run(&maze, start, noise, time_limit(model), rng, |reading, _| {
-        match tracker.step_into(reading, &mut command) {
+        let status = tracker.step_into(reading, &mut command);
+        if let (Some(g), Ok(_)) = (groups, &status) {
+            target_mass.push(g.mass_on(setup.target_room(), tracker.trajectory_probabilities()));
+        }
+        match status {
             // finished: the robot stops where it is
             Ok(status) if status.finished => Decision::Last(WheelSpeeds::default()),
             Ok(_) => Decision::Drive(WheelSpeeds {
@@ -271,10 +284,13 @@ pub fn replay(
         );
     }
     let outcome = tasks::classify(setup, &maze, &episode);
+    let memory = Memory::classify(&episode.trace, &target_mass);
     Ok(Trial {
         setup: *setup,
         episode,
         outcome,
+        target_mass,
+        memory,
     })
 }
 
@@ -287,6 +303,7 @@ pub fn run_trials(
     label: Option<&str>,
 ) -> Result<Vec<Trial>> {
     let noise = SensorNoise::default();
+    let groups = PosterGroups::of(model);
     let bar = progress(setups.len(), label);
     let trials = setups
         .par_iter()
@@ -295,6 +312,7 @@ pub fn run_trials(
             let t = replay(
                 model,
                 s,
+                groups.as_ref(),
                 &noise,
                 &mut stream_rng(seed, Stream::Evaluate, k as u64),
             );
@@ -355,6 +373,8 @@ pub fn replay_controller<C: Controller>(
         setup: *setup,
         episode,
         outcome,
+        target_mass: Vec::new(),
+        memory: None,
     })
 }
 

@@ -5,6 +5,7 @@ use anyhow::{bail, Context, Result};
 use btr::Model;
 use btr_sim::compare::{self, Protocol};
 use btr_sim::eval::{self, Summary};
+use btr_sim::memory::MemoryTable;
 use btr_sim::tasks::{self, Task};
 use btr_sim::{plots, posterior, sweep};
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -407,10 +408,18 @@ fn run_command(cli: Cli) -> Result<()> {
             let model = m.model()?;
             let trials = run(&model, task, &t)?;
             let summary = Summary::new(task, trials.iter().map(|x| x.outcome));
+            let memory = MemoryTable::of(task, &trials);
             if json {
-                println!("{}", json_summary(&summary, &trials, &model, &t, &m));
+                let mut v = json_summary(&summary, &trials, &model, &t, &m);
+                if let Some(memory) = &memory {
+                    v["memory"] = serde_json::to_value(memory).expect("counts serialise");
+                }
+                println!("{v}");
             } else {
                 print!("{}", summary.table());
+                if let Some(memory) = &memory {
+                    print!("{}", memory.table());
+                }
             }
             if let Some(path) = traces {
                 plots::traces(&path, task, &trials, &traces_title(task, &model, t.trials))?;
@@ -606,9 +615,14 @@ fn run_command(cli: Cli) -> Result<()> {
                     let setup = tasks::test_setups(task, trial + 1)[trial];
                     let noise = btr_sim::sensors::SensorNoise::default();
                     let mut rng = eval::stream_rng(seed, eval::Stream::Evaluate, trial as u64);
-                    let result = eval::replay(&model, &setup, &noise, &mut rng)?;
+                    let groups = btr_sim::memory::PosterGroups::of(&model);
+                    let result = eval::replay(&model, &setup, groups.as_ref(), &noise, &mut rng)?;
+                    let memory = result
+                        .memory
+                        .map(|m| format!(", memory of the poster {m}"))
+                        .unwrap_or_default();
                     let title = format!(
-                        "{task} trial {trial} ({}): {}",
+                        "{task} trial {trial} ({}): {}{memory}",
                         setup.label(),
                         result.outcome
                     );

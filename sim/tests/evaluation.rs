@@ -2,6 +2,7 @@
 //! pictures they produce (kept small so the suite runs in seconds).
 
 use btr_sim::eval::{self, Summary};
+use btr_sim::memory::{Memory, MemoryTable};
 use btr_sim::posterior;
 use btr_sim::tasks::{self, Outcome, Task};
 use btr_sim::{plots, sweep};
@@ -59,6 +60,32 @@ fn small_evaluation(task: Task, demos: usize, trials: usize) -> Vec<eval::Trial>
     let total: f64 = summary.outcomes.values().sum();
     assert!((total - 1.0).abs() < 1e-12, "fractions add up to {total}");
     assert_eq!(summary.counts.len(), task.outcomes().len());
+    // the memory of the poster is followed on every step of the tasks that have one
+    let memory = MemoryTable::of(task, &result);
+    assert_eq!(
+        memory.is_some(),
+        matches!(task, Task::GoToRoom | Task::Complex)
+    );
+    for t in &result {
+        if memory.is_some() {
+            assert_eq!(t.target_mass.len(), t.episode.len());
+            assert!(t
+                .target_mass
+                .iter()
+                .all(|m| (0.0..=1.0 + 1e-12).contains(m)));
+            assert!(t.memory.is_some());
+        } else {
+            assert!(t.target_mass.is_empty() && t.memory.is_none());
+        }
+    }
+    if let Some(memory) = &memory {
+        let counted: usize = Memory::ALL
+            .iter()
+            .flat_map(|m| task.outcomes().iter().map(move |o| memory.count(*m, *o)))
+            .sum();
+        assert_eq!(counted, trials);
+        assert_eq!(memory.table().lines().count(), 1 + Memory::ALL.len());
+    }
     // the same seed gives the same trials, whatever the thread scheduling
     let again = eval::run_trials(&model, &setups, 7, None).unwrap();
     assert!(result
@@ -135,6 +162,7 @@ fn posterior_picture_and_observation_log() {
     let trial = eval::replay(
         &model,
         &setup,
+        None,
         &btr_sim::sensors::SensorNoise::default(),
         &mut eval::stream_rng(3, eval::Stream::Evaluate, 0),
     )
@@ -258,6 +286,50 @@ fn command_line_eval_prints_json() {
     }
     let total: f64 = fractions.values().map(|x| x.as_f64().unwrap()).sum();
     assert!((total - 1.0).abs() < 1e-12);
+
+    assert!(
+        v.get("memory").is_none(),
+        "the look task has no poster to remember"
+    );
+
+    let out = Command::new(env!("CARGO_BIN_EXE_btr-sim"))
+        .args([
+            "eval",
+            "--task",
+            "go-to-room",
+            "--trials",
+            "4",
+            "--seed",
+            "9",
+            "--demos",
+            "8",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let memory = v["memory"].as_object().expect("a memory breakdown");
+    let keys: Vec<&str> = memory.keys().map(|k| k.as_str()).collect();
+    assert_eq!(
+        keys,
+        [
+            "held",
+            "lost_at_junction",
+            "lost_at_look",
+            "lost_in_corridor"
+        ]
+    );
+    let counted: u64 = memory
+        .values()
+        .flat_map(|row| row.as_object().unwrap().values())
+        .map(|c| c.as_u64().unwrap())
+        .sum();
+    assert_eq!(counted, 4);
 
     let bad = Command::new(env!("CARGO_BIN_EXE_btr-sim"))
         .args(["eval", "--task", "look", "--trials", "2", "--theta-tau=-1"])
