@@ -716,7 +716,8 @@ impl Block {
             let best = max_exponent(mantissa, exponent, |_| true);
             let mut sum = scale_and_sum(mantissa, exponent, best, relative, cells, cr);
             let mass: f64 = cells.iter().sum();
-            if sum < RESCALE_RATIO * mass {
+            // (as a ratio: RESCALE_RATIO · mass underflows to 0 for a tiny mass)
+            if mass > 0.0 && sum / mass < RESCALE_RATIO {
                 // The likeliest samples carry no mass: scale against those that do.
                 let with_mass = |t: usize| cells[t * cr..(t + 1) * cr].iter().any(|&p| p > 0.0);
                 let best = max_exponent(mantissa, exponent, with_mass);

@@ -242,6 +242,41 @@ fn a_demonstration_with_a_tiny_mass_can_still_receive_jumps() {
 }
 
 #[test]
+fn a_tiny_demonstration_whose_likeliest_samples_are_empty_keeps_its_jump_share() {
+    // Demonstration a ends the first step with a mass of ~2.5e-303, held by samples whose
+    // likelihood at the next reading is 1e-300 (ε² with weight 2), while its later,
+    // still-empty samples match that reading well. Σ p·like relative to the likeliest
+    // sample underflows to 0; the step must weigh a against the samples that hold its
+    // mass and give it (T·m)_a = θ_I / (N − 1), as SPEC §5 and §7 say, not drop it.
+    let channels = vec![
+        Channel::sensor("distance", 0.0, 10.0, 0.1).with_weight(2.0),
+        Channel::motor("speed", -1.0, 1.0),
+    ];
+    let params = Params {
+        alpha: 0.0,
+        theta_tau: 0.1,
+        ..Params::default()
+    };
+    let mut m = Model::new(channels, params).unwrap();
+    let a: Vec<Vec<f64>> = [7.0, 5.0, 4.0, 1.0].iter().map(|&x| vec![x]).collect();
+    m.add_demonstration(Demonstration::new(a, vec![vec![-1.0]; 4]))
+        .unwrap();
+    m.add_demonstration(Demonstration::new(vec![vec![10.0]; 2], vec![vec![1.0]; 2]))
+        .unwrap();
+    let mut replay = m.replay().unwrap();
+    replay.step(&[10.0]).unwrap();
+    let tiny = replay.trajectory_probabilities()[0];
+    assert!(tiny > 0.0 && tiny < 1e-300, "set-up: p(a) = {tiny:e}");
+    replay.step(&[2.0]).unwrap();
+    let p = replay.trajectory_probabilities();
+    assert!((p[0] - 1e-8).abs() < 1e-15, "p(a) after the jump: {p:?}");
+    check_posterior(&replay, "after the jump");
+    // The next reading matches a only: it takes over, and so does its command.
+    let step = replay.step(&[4.0]).unwrap();
+    assert!(step.command[0] < -0.999, "{:?}", step.command);
+}
+
+#[test]
 fn a_step_never_returns_nan_after_a_near_impossible_demonstration_wins() {
     // Reading 1 leaves demonstration 0 with mass e^−730 ≈ 5e-318 (subnormal, not 0).
     // Reading 2 sits on demonstration 0 and 40σ from demonstration 1: the posterior is
