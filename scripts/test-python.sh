@@ -2,7 +2,9 @@
 # Tests the Python binding the way a user gets it: libbtr installed by
 # scripts/install.sh under build/python/prefix, bindings/python pip-installed into a
 # fresh venv, then pytest (golden cases from $BTR_SHARED, default ../shared beside
-# the repository). Extra arguments go to pytest.
+# the repository). Also runs tests/spec_reference: a second reading of SPEC.md in plain
+# Python, checked on the golden cases and compared with the installed `btr replay` on
+# generated cases. Extra arguments go to pytest.
 # Usage: scripts/test-python.sh [pytest arguments]
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -20,6 +22,7 @@ python3 -m venv --clear "$venv"
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$root/bindings/python" pytest numpy
 
 export BTR_LIBRARY="$prefix/lib/libbtr.so"
+export BTR_BIN="$prefix/bin/btr"
 export BTR_SHARED="${BTR_SHARED:-$root/../shared}"
 cd "$root"
-"$venv/bin/python" -m pytest -q bindings/python/tests "$@"
+"$venv/bin/python" -m pytest -q bindings/python/tests tests/spec_reference "$@"
