@@ -57,19 +57,6 @@ def _p_trajectory(record, n):
     return p if isinstance(p, list) and len(p) == n else [math.nan] * n
 
 
-def _dropped_first(outcome):
-    """At or before the first difference, btr sets p(I = i) to 0 where the reference has a
-    normal value, one step after both gave demonstration i a tiny mass (below 1e-100)."""
-    want = [r["p_trajectory"] for r in outcome.reference]
-    got = [_p_trajectory(r, len(w)) for r, w in zip(outcome.tool, want)]
-    for t in range(1, min(outcome.first_step + 1, len(got))):
-        for i in range(len(want[t])):
-            tiny_before = 0 < got[t - 1][i] < 1e-100 and 0 < want[t - 1][i] < 1e-100
-            if tiny_before and got[t][i] == 0 and want[t][i] >= TINY:
-                return True
-    return False
-
-
 KNOWN_MISMATCHES = [
     {
         "name": "zero-likelihood",
@@ -79,19 +66,9 @@ KNOWN_MISMATCHES = [
         "what": "with α = 0 and ε = 0, a reading so far from a sample that the formula gives "
         "d_t = 0 (both erf round alike, or the density at a underflows) has factor 0; btr "
         "puts a positive tail value in its place, so such samples stay possible and a step "
-        "where every sample is that far succeeds instead of failing as degenerate",
+        "where every sample is that far succeeds instead of failing as degenerate "
+        "(deliberate: the exact density is positive; see README.md, Failure modes)",
         "applies": _zero_likelihood_first,
-    },
-    {
-        "name": "dropped-demonstration",
-        "spec": "§7 step 1: every cell (i, c) is multiplied by jump_i · like_i(c / C_r); then "
-        "the whole state is divided by its total. §5: its mass becomes (T·mass)_i while the "
-        "shape of its time distribution is kept",
-        "what": "a demonstration holding a tiny mass (2.5e-303) whose cells meet tiny "
-        "likelihoods (1e-300) is set to exactly 0 by btr, although jump_i (4e294 with "
-        "θ_I = 1e-8) scales it to (T·mass)_i and the SPEC's result is representable "
-        "(p(I = i) = 1e-8); from then on the demonstration can never be tracked again",
-        "applies": _dropped_first,
     },
 ]
 
@@ -876,9 +853,23 @@ def run_error_cases(binary, seed, keep):
     return failures == 0
 
 
+# Minimal cases of mismatches that were fixed in the library: they must now agree.
+REGRESSIONS = sorted(glob.glob(os.path.join(HERE, "regressions", "*.json")))
+
+
 def run_findings(binary):
-    """Each known mismatch on its own minimal case; returns True when all still mismatch."""
+    """Each known mismatch on its own minimal case (True when all still mismatch), and
+    each fixed one (True when it agrees)."""
     ok = True
+    for path in REGRESSIONS:
+        outcome = compare(path, binary)
+        if outcome.diffs:
+            ok = False
+            print(f"  fixed finding {os.path.relpath(path, REPO)} mismatches again:")
+            for line in outcome.lines()[:5]:
+                print(f"    {line}")
+        else:
+            print(f"  fixed finding {os.path.relpath(path, REPO)}: agrees")
     for entry in KNOWN_MISMATCHES:
         path = os.path.join(HERE, "findings", entry["name"], "case.json")
         outcome = compare(path, binary)
