@@ -6,8 +6,10 @@ use btr_baselines::{Controller, FitOptions};
 use btr_sim::compare::{self, Protocol, RunOptions, CONTROLLERS};
 use btr_sim::eval;
 use btr_sim::tasks::{Setup, Task, COMPLEX_STARTS};
+use common::{btr_sim, png_size, svg_document};
 use std::path::Path;
-use std::process::Command;
+
+mod common;
 
 /// Fitting caps small enough for a debug build (the command line's defaults are 1500 and 400).
 fn small_fit() -> FitOptions {
@@ -222,35 +224,11 @@ fn controller_failures_are_reported() {
     assert_eq!(ok[0].episode.len(), 10, "runs to the time limit");
 }
 
-fn btr_sim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_btr-sim"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-/// Decodes a PNG fully; returns its size.
-fn png_size(path: &Path) -> (u32, u32) {
-    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
-        .read_info()
-        .expect("a PNG header");
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).expect("PNG image data");
-    assert!(
-        buf.iter().any(|&b| b != buf[0]),
-        "{}: a blank picture",
-        path.display()
-    );
-    (info.width, info.height)
-}
-
 /// Parses an SVG file; returns its text elements' contents.
 fn svg_texts(path: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let doc = roxmltree::Document::parse(&text).expect("well-formed XML");
-    assert_eq!(doc.root_element().tag_name().name(), "svg");
-    doc.descendants()
+    svg_document(&text)
+        .descendants()
         .filter(|n| n.has_tag_name("text"))
         .filter_map(|n| n.text().map(|t| t.trim().to_string()))
         .collect()

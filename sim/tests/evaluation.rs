@@ -6,32 +6,19 @@ use btr_sim::memory::{Memory, MemoryTable};
 use btr_sim::posterior;
 use btr_sim::tasks::{self, Outcome, Task};
 use btr_sim::{plots, sweep};
+use common::{btr_sim, btr_sim_json, png_size, svg_document};
 use std::path::Path;
-use std::process::Command;
 
-/// Decodes a PNG file fully and returns its size.
-fn png_size(path: &Path) -> (u32, u32) {
-    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
-        .read_info()
-        .expect("a PNG header");
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).expect("PNG image data");
-    assert!(
-        buf.iter().any(|&b| b != buf[0]),
-        "{}: a blank picture",
-        path.display()
-    );
-    (info.width, info.height)
-}
+mod common;
 
 /// Parses an SVG file and returns the number of drawn elements under its root.
 fn svg_elements(path: &Path) -> usize {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let doc = roxmltree::Document::parse(&text).expect("well-formed XML");
-    let root = doc.root_element();
-    assert_eq!(root.tag_name().name(), "svg");
-    root.descendants().filter(|n| n.is_element()).count()
+    let doc = svg_document(&text);
+    doc.root_element()
+        .descendants()
+        .filter(|n| n.is_element())
+        .count()
 }
 
 /// Records the task's demonstrations (keeping `demos` of them, evenly across
@@ -266,18 +253,9 @@ fn sweep_pictures() {
 
 #[test]
 fn command_line_eval_prints_json() {
-    let out = Command::new(env!("CARGO_BIN_EXE_btr-sim"))
-        .args([
-            "eval", "--task", "look", "--trials", "3", "--seed", "9", "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let v = btr_sim_json(&[
+        "eval", "--task", "look", "--trials", "3", "--seed", "9", "--json",
+    ]);
     assert_eq!(v["task"], "look");
     assert_eq!(v["trials"], 3);
     let fractions = v["outcomes"].as_object().unwrap();
@@ -292,27 +270,18 @@ fn command_line_eval_prints_json() {
         "the look task has no poster to remember"
     );
 
-    let out = Command::new(env!("CARGO_BIN_EXE_btr-sim"))
-        .args([
-            "eval",
-            "--task",
-            "go-to-room",
-            "--trials",
-            "4",
-            "--seed",
-            "9",
-            "--demos",
-            "8",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let v = btr_sim_json(&[
+        "eval",
+        "--task",
+        "go-to-room",
+        "--trials",
+        "4",
+        "--seed",
+        "9",
+        "--demos",
+        "8",
+        "--json",
+    ]);
     let memory = v["memory"].as_object().expect("a memory breakdown");
     let keys: Vec<&str> = memory.keys().map(|k| k.as_str()).collect();
     assert_eq!(
@@ -331,10 +300,7 @@ fn command_line_eval_prints_json() {
         .sum();
     assert_eq!(counted, 4);
 
-    let bad = Command::new(env!("CARGO_BIN_EXE_btr-sim"))
-        .args(["eval", "--task", "look", "--trials", "2", "--theta-tau=-1"])
-        .output()
-        .unwrap();
+    let bad = btr_sim(&["eval", "--task", "look", "--trials", "2", "--theta-tau=-1"]);
     assert!(!bad.status.success());
     assert!(
         String::from_utf8_lossy(&bad.stderr).contains("theta_tau"),
