@@ -3,28 +3,10 @@
 //! `cargo test --manifest-path fuzz/Cargo.toml --no-default-features -- --ignored`.
 
 use btr::{Channel, Demonstration, Model, Params};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
 /// Counts the allocations of each thread (for the last finding).
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "../../src/alloc_count.rs"]
+mod alloc_count;
 
 /// 80 sharp sensors (a lidar's beams, σ = 0.5 % of the range), default parameters,
 /// the robot exactly on demonstration A: B's mass falls to about 1e-320 (subnormal),
@@ -103,11 +85,11 @@ fn stepping_with_a_worker_pool_allocates_nothing() {
     let mut replay = model.replay().unwrap();
     let mut command = vec![0.0; replay.motor_count()];
     replay.step_into(&observations[0], &mut command).unwrap();
-    let before = ALLOCATIONS.with(Cell::get);
+    let before = alloc_count::this_thread();
     for observation in observations.iter().cycle().take(2000) {
         replay.step_into(observation, &mut command).unwrap();
     }
-    let allocations = ALLOCATIONS.with(Cell::get) - before;
+    let allocations = alloc_count::this_thread() - before;
     assert_eq!(allocations, 0, "{allocations} allocations in 2000 steps");
 }
 

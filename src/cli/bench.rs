@@ -123,14 +123,14 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
                 replay.reset();
                 let mut times = Vec::with_capacity(steps);
                 let mut live = 0.0;
-                let allocations_before = crate::allocations();
+                let allocations_before = crate::alloc_count::all_threads();
                 for obs in &observations {
                     live += replay.live_cells() as f64;
                     let start = Instant::now();
                     replay.step_into(obs, &mut command)?;
                     times.push(start.elapsed().as_secs_f64() * 1e3);
                 }
-                let allocations = crate::allocations() - allocations_before;
+                let allocations = crate::alloc_count::all_threads() - allocations_before;
                 times.sort_by(f64::total_cmp);
                 let median = percentile(&times, 0.5);
                 let mib = |b: usize| b as f64 / (1024.0 * 1024.0);

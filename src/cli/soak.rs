@@ -271,9 +271,9 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
         per_phase[PHASES.iter().position(|&p| p == phase).expect("listed")] += 1;
         observation(phase, at, &run, &sensors, &mut rng, &mut z);
 
-        let before = crate::allocations();
+        let before = crate::alloc_count::all_threads();
         let result = replay.step_into(&z, &mut command);
-        let allocated = crate::allocations() - before;
+        let allocated = crate::alloc_count::all_threads() - before;
         allocations += allocated;
         let status = match result {
             Ok(status) => status,

@@ -1,0 +1,51 @@
+//! A global allocator that counts heap allocations (`alloc` and `realloc`), on all
+//! threads and on the calling thread. Including this module installs it: `btr bench` and
+//! `btr soak` use it to show that a step allocates nothing, and so do the allocation
+//! tests (`#[path]` to this file). It is not part of the library.
+
+#![allow(dead_code)] // each user reads one of the two counts
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+struct CountingAllocator;
+
+static ALL_THREADS: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    // const-initialised and without a destructor: usable inside the allocator
+    static THIS_THREAD: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count() {
+    ALL_THREADS.fetch_add(1, Ordering::SeqCst);
+    THIS_THREAD.with(|c| c.set(c.get() + 1));
+}
+
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        System.realloc(ptr, layout, new_size)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+/// Heap allocations so far, all threads.
+pub fn all_threads() -> u64 {
+    ALL_THREADS.load(Ordering::SeqCst)
+}
+
+/// Heap allocations so far by the calling thread.
+pub fn this_thread() -> u64 {
+    THIS_THREAD.with(Cell::get)
+}
