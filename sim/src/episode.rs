@@ -18,6 +18,8 @@ pub struct Episode {
     pub trace: Vec<Pose>,
     /// Whether the body touched a wall.
     pub collided: bool,
+    /// The pose at the end of the period in which the body first touched a wall.
+    pub first_contact: Option<Pose>,
     /// Whether the controller ended the run itself (false: the step limit was reached).
     pub finished: bool,
 }
@@ -75,7 +77,9 @@ where
         };
         episode.sensors.push(reading);
         episode.commands.push(command);
-        robot.drive(maze, command, rng);
+        if robot.drive(maze, command, rng) && episode.first_contact.is_none() {
+            episode.first_contact = Some(robot.pose);
+        }
         episode.trace.push(robot.pose);
         if last {
             episode.finished = true;

@@ -13,7 +13,7 @@ use crate::memory::{self, Memory, PosterGroups};
 use crate::robot::{WheelSpeeds, MAX_WHEEL_SPEED};
 use crate::sensors::{SensorNoise, CAMERA, PROXIMETERS, PROX_MAX};
 use crate::tasks::{self, Outcome, Setup, Task};
-use crate::world::Maze;
+use crate::world::{Maze, Place};
 use anyhow::{anyhow, bail, Context, Result};
 use btr::{Channel, Demonstration, Model, Params};
 use btr_baselines::Controller;
@@ -427,6 +427,36 @@ pub fn progress(len: usize, label: Option<&str>) -> ProgressBar {
         }
         _ => ProgressBar::hidden(),
     }
+}
+
+/// Where the trials' first contacts with a wall happened, in the order of
+/// [`Place::ALL`] (trials without contact are not counted).
+pub fn first_contacts(trials: &[Trial]) -> Vec<(Place, usize)> {
+    Place::ALL
+        .iter()
+        .map(|&place| {
+            let n = trials
+                .iter()
+                .filter_map(|t| t.episode.first_contact)
+                .filter(|p| Place::of(p.position) == place)
+                .count();
+            (place, n)
+        })
+        .collect()
+}
+
+/// One line: where the first contacts happened.
+pub fn first_contacts_line(trials: &[Trial]) -> String {
+    let contacts = first_contacts(trials);
+    let total: usize = contacts.iter().map(|(_, n)| n).sum();
+    let parts: Vec<String> = contacts
+        .iter()
+        .map(|(p, n)| format!("{} {n}", p.name()))
+        .collect();
+    format!(
+        "first contact with a wall ({total} runs): {}\n",
+        parts.join(", ")
+    )
 }
 
 /// Outcome counts of a set of trials.

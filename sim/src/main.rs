@@ -414,12 +414,18 @@ fn run_command(cli: Cli) -> Result<()> {
                 if let Some(memory) = &memory {
                     v["memory"] = serde_json::to_value(memory).expect("counts serialise");
                 }
+                v["first_contact"] = eval::first_contacts(&trials)
+                    .into_iter()
+                    .map(|(p, n)| (p.name().to_string(), n.into()))
+                    .collect::<serde_json::Map<_, _>>()
+                    .into();
                 println!("{v}");
             } else {
                 print!("{}", summary.table());
                 if let Some(memory) = &memory {
                     print!("{}", memory.table());
                 }
+                print!("{}", eval::first_contacts_line(&trials));
             }
             if let Some(path) = traces {
                 plots::traces(&path, task, &trials, &traces_title(task, &model, t.trials))?;

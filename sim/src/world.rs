@@ -337,9 +337,86 @@ impl Maze {
     }
 }
 
+/// The parts of the maze, from the start to the rooms, for saying where something
+/// happened (e.g. a replay's first contact with a wall).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Place {
+    LeftCorridor,
+    WiderArea,
+    RightCorridor,
+    /// The right corridor where the branch opens, up to the red room.
+    Junction,
+    /// The branch north to the green room, and the room.
+    BranchOrGreenRoom,
+    RedRoom,
+}
+
+impl Place {
+    pub const ALL: [Place; 6] = [
+        Place::LeftCorridor,
+        Place::WiderArea,
+        Place::RightCorridor,
+        Place::Junction,
+        Place::BranchOrGreenRoom,
+        Place::RedRoom,
+    ];
+
+    /// The part of the maze that holds `p` (a robot's centre).
+    pub fn of(p: Vec2) -> Place {
+        if p.x < AREA_WEST {
+            Place::LeftCorridor
+        } else if p.x < AREA_EAST {
+            Place::WiderArea
+        } else if p.y >= GREEN_ROOM_SOUTH {
+            Place::BranchOrGreenRoom
+        } else if p.x >= BRANCH_X.1 {
+            Place::RedRoom
+        } else if p.y > CORRIDOR_HALF_WIDTH {
+            Place::BranchOrGreenRoom
+        } else if p.x < BRANCH_X.0 {
+            Place::RightCorridor
+        } else {
+            Place::Junction
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Place::LeftCorridor => "left_corridor",
+            Place::WiderArea => "wider_area",
+            Place::RightCorridor => "right_corridor",
+            Place::Junction => "junction",
+            Place::BranchOrGreenRoom => "branch_or_green_room",
+            Place::RedRoom => "red_room",
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn places_follow_the_way_through_the_maze() {
+        let at = |x, y| Place::of(Vec2::new(x, y));
+        assert_eq!(at(10.0, 0.0), Place::LeftCorridor);
+        assert_eq!(at(60.0, 20.0), Place::WiderArea);
+        assert_eq!(at(90.0, -4.0), Place::RightCorridor);
+        assert_eq!(at(BRANCH_CENTRE, 4.0), Place::Junction);
+        assert_eq!(at(BRANCH_CENTRE, 15.0), Place::BranchOrGreenRoom);
+        assert_eq!(at(GREEN_ROOM.max.x - 1.0, 40.0), Place::BranchOrGreenRoom);
+        assert_eq!(at(140.0, -10.0), Place::RedRoom);
+        assert_eq!(
+            at(140.0, 10.0),
+            Place::RedRoom,
+            "the red room is wider than the corridor"
+        );
+        assert_eq!(
+            at(125.0, 25.0),
+            Place::BranchOrGreenRoom,
+            "the green room is wider than the branch"
+        );
+    }
     use std::f64::consts::FRAC_PI_2;
 
     #[test]

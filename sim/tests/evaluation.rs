@@ -73,6 +73,13 @@ fn small_evaluation(task: Task, demos: usize, trials: usize) -> Vec<eval::Trial>
         assert_eq!(counted, trials);
         assert_eq!(memory.table().lines().count(), 1 + Memory::ALL.len());
     }
+    // every run that touched a wall has one first contact, placed in one part of the maze
+    let contacts: usize = eval::first_contacts(&result).iter().map(|(_, n)| n).sum();
+    let collided = result.iter().filter(|t| t.episode.collided).count();
+    assert_eq!(contacts, collided);
+    assert!(result
+        .iter()
+        .all(|t| t.episode.collided == t.episode.first_contact.is_some()));
     // the same seed gives the same trials, whatever the thread scheduling
     let again = eval::run_trials(&model, &setups, 7, None).unwrap();
     assert!(result
@@ -265,6 +272,10 @@ fn command_line_eval_prints_json() {
     let total: f64 = fractions.values().map(|x| x.as_f64().unwrap()).sum();
     assert!((total - 1.0).abs() < 1e-12);
 
+    let contacts = v["first_contact"].as_object().expect("first contacts");
+    assert_eq!(contacts.len(), 6);
+    let touched: u64 = contacts.values().map(|n| n.as_u64().unwrap()).sum();
+    assert_eq!(touched, v["counts"]["collision"].as_u64().unwrap());
     assert!(
         v.get("memory").is_none(),
         "the look task has no poster to remember"
