@@ -207,11 +207,9 @@ fn a_first_reading_that_matches_only_a_later_sample_is_not_degenerate() {
     check_posterior(&replay, "after the step");
 }
 
-#[test]
-fn a_demonstration_with_a_tiny_mass_can_still_receive_jumps() {
-    // The first reading is 37.95σ from demonstration 1 (likelihood ratio e^−720): its mass
-    // becomes ~1e-313, an ordinary (subnormal) number. The next step's jump must give it
-    // (T·mass)_1 ≈ θ_I/(N−1) = 0.5, not overflow.
+/// One sharp probe (σ = 1 % of its range), α = ε = 0, raw units: two demonstrations
+/// of `samples` constant readings x, each with its constant command v.
+fn probe_model(theta_i: f64, samples: usize, demos: [(f64, f64); 2]) -> Model {
     let channels = vec![
         Channel::sensor("probe", 0.0, 1.0, 0.01),
         Channel::motor("v", -1.0, 1.0),
@@ -219,15 +217,24 @@ fn a_demonstration_with_a_tiny_mass_can_still_receive_jumps() {
     let params = Params {
         alpha: 0.0,
         obs_epsilon: 0.0,
-        theta_i: 0.5,
+        theta_i,
         normalization: Normalization::None,
         ..Params::default()
     };
     let mut m = Model::new(channels, params).unwrap();
-    for (x, v) in [(0.5, 1.0), (0.5 + 0.3795, -1.0)] {
-        m.add_demonstration(Demonstration::new(vec![vec![x]; 2], vec![vec![v]; 2]))
-            .unwrap();
+    for (x, v) in demos {
+        let demo = Demonstration::new(vec![vec![x]; samples], vec![vec![v]; samples]);
+        m.add_demonstration(demo).unwrap();
     }
+    m
+}
+
+#[test]
+fn a_demonstration_with_a_tiny_mass_can_still_receive_jumps() {
+    // The first reading is 37.95σ from demonstration 1 (likelihood ratio e^−720): its mass
+    // becomes ~1e-313, an ordinary (subnormal) number. The next step's jump must give it
+    // (T·mass)_1 ≈ θ_I/(N−1) = 0.5, not overflow.
+    let m = probe_model(0.5, 2, [(0.5, 1.0), (0.5 + 0.3795, -1.0)]);
     let mut replay = m.replay().unwrap();
     replay.step(&[0.5]).unwrap();
     let tiny = replay.trajectory_probabilities()[1];
@@ -281,22 +288,7 @@ fn a_step_never_returns_nan_after_a_near_impossible_demonstration_wins() {
     // Reading 1 leaves demonstration 0 with mass e^−730 ≈ 5e-318 (subnormal, not 0).
     // Reading 2 sits on demonstration 0 and 40σ from demonstration 1: the posterior is
     // ≈ 1 on demonstration 0 (5e-318 · 1 against 1 · e^−800).
-    let channels = vec![
-        Channel::sensor("probe", 0.0, 1.0, 0.01),
-        Channel::motor("v", -1.0, 1.0),
-    ];
-    let params = Params {
-        alpha: 0.0,
-        obs_epsilon: 0.0,
-        theta_i: 0.0,
-        normalization: Normalization::None,
-        ..Params::default()
-    };
-    let mut m = Model::new(channels, params).unwrap();
-    for (x, v) in [(0.2, 1.0), (0.6, -1.0)] {
-        m.add_demonstration(Demonstration::new(vec![vec![x]; 3], vec![vec![v]; 3]))
-            .unwrap();
-    }
+    let m = probe_model(0.0, 3, [(0.2, 1.0), (0.6, -1.0)]);
     let mut replay = m.replay().unwrap();
     replay.step(&[0.5825]).unwrap();
     let tiny = replay.trajectory_probabilities()[0];
