@@ -302,20 +302,27 @@ pub fn run_trials(
     seed: u64,
     label: Option<&str>,
 ) -> Result<Vec<Trial>> {
-    let noise = SensorNoise::default();
     let groups = PosterGroups::of(model);
+    in_parallel(setups, seed, label, |s, noise, rng| {
+        replay(model, s, groups.as_ref(), noise, rng)
+    })
+}
+
+/// Runs `trial` once per setup, in parallel; trial k draws from stream (seed, Evaluate,
+/// k). Shows a progress bar when `label` is given and stderr is a terminal.
+fn in_parallel(
+    setups: &[Setup],
+    seed: u64,
+    label: Option<&str>,
+    trial: impl Fn(&Setup, &SensorNoise, &mut ChaCha8Rng) -> Result<Trial> + Sync,
+) -> Result<Vec<Trial>> {
+    let noise = SensorNoise::default();
     let bar = progress(setups.len(), label);
     let trials = setups
         .par_iter()
         .enumerate()
         .map(|(k, s)| {
-            let t = replay(
-                model,
-                s,
-                groups.as_ref(),
-                &noise,
-                &mut stream_rng(seed, Stream::Evaluate, k as u64),
-            );
+            let t = trial(s, &noise, &mut stream_rng(seed, Stream::Evaluate, k as u64));
             bar.inc(1);
             t
         })
@@ -388,26 +395,9 @@ pub fn run_controller_trials<C: Controller + Clone + Sync>(
     seed: u64,
     label: Option<&str>,
 ) -> Result<Vec<Trial>> {
-    let noise = SensorNoise::default();
-    let bar = progress(setups.len(), label);
-    let trials = setups
-        .par_iter()
-        .enumerate()
-        .map(|(k, s)| {
-            let mut own = controller.clone();
-            let t = replay_controller(
-                &mut own,
-                limit,
-                s,
-                &noise,
-                &mut stream_rng(seed, Stream::Evaluate, k as u64),
-            );
-            bar.inc(1);
-            t
-        })
-        .collect::<Result<Vec<_>>>();
-    bar.finish_and_clear();
-    trials
+    in_parallel(setups, seed, label, |s, noise, rng| {
+        replay_controller(&mut controller.clone(), limit, s, noise, rng)
+    })
 }
 
 /// A progress bar on stderr if it is a terminal and a label is given, else a hidden one.
