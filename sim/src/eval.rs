@@ -42,6 +42,8 @@ pub enum Stream {
     Record = 1,
     Evaluate = 2,
     Select = 3,
+    /// The extra start spread of a diagnostic run ([`spread_starts`]).
+    Spread = 4,
 }
 
 /// The generator for item `index` of `stream` under `seed`; distinct
@@ -234,6 +236,9 @@ pub struct Trial {
     /// after each reading, and where it was lost ([`crate::memory`]).
     pub target_mass: Vec<f64>,
     pub memory: Option<Memory>,
+    /// The effective number of demonstrations 1/Σ p(I = i)² after each reading:
+    /// 1 when one demonstration carries all the mass, N when all carry the same.
+    pub effective_demos: Vec<f64>,
 }
 
 /// Number of periods a replay may run for this model.
@@ -253,6 +258,7 @@ pub fn replay(
 ) -> Result<Trial> {
     let groups = groups.filter(|_| memory::applies(setup.task));
     let mut target_mass = Vec::new();
+    let mut effective_demos = Vec::new();
     let maze = Maze::new(setup.config);
     let start = setup.place(rng);
     let mut tracker = model.replay()?;
@@ -260,8 +266,12 @@ pub fn replay(
     let mut failure = None;
     let episode = episode::run(&maze, start, noise, time_limit(model), rng, |reading, _| {
         let status = tracker.step_into(reading, &mut command);
-        if let (Some(g), Ok(_)) = (groups, &status) {
-            target_mass.push(g.mass_on(setup.target_room(), tracker.trajectory_probabilities()));
+        if status.is_ok() {
+            let p = tracker.trajectory_probabilities();
+            effective_demos.push(1.0 / p.iter().map(|x| x * x).sum::<f64>());
+            if let Some(g) = groups {
+                target_mass.push(g.mass_on(setup.target_room(), p));
+            }
         }
         match status {
             // finished: the robot stops where it is
@@ -291,7 +301,28 @@ pub fn replay(
         outcome,
         target_mass,
         memory,
+        effective_demos,
     })
+}
+
+/// Moves each setup's nominal start along the corridor (x) and turns it, by
+/// Gaussian amounts of standard deviation `along` (cm) and `heading` (rad),
+/// drawn from stream (seed, Spread, k) for setup k. A diagnostic: it puts a
+/// task's start where an earlier part of a longer task may leave the robot
+/// (e.g. go-to-room from where the look of the complex task ends).
+pub fn spread_starts(setups: &mut [Setup], along: f64, heading: f64, seed: u64) -> Result<()> {
+    let normal = |sd: f64| {
+        rand_distr::Normal::new(0.0, sd)
+            .map_err(|_| anyhow!("a start spread must be finite and ≥ 0, not {sd}"))
+    };
+    let (dx, dh) = (normal(along)?, normal(heading)?);
+    for (k, s) in setups.iter_mut().enumerate() {
+        let mut rng = stream_rng(seed, Stream::Spread, k as u64);
+        s.x += rand_distr::Distribution::sample(&dx, &mut rng);
+        s.heading =
+            crate::robot::wrap_angle(s.heading + rand_distr::Distribution::sample(&dh, &mut rng));
+    }
+    Ok(())
 }
 
 /// Replays `model` once per setup, in parallel; trial k draws from stream (seed, Evaluate, k).
@@ -382,6 +413,7 @@ pub fn replay_controller<C: Controller>(
         outcome,
         target_mass: Vec::new(),
         memory: None,
+        effective_demos: Vec::new(),
     })
 }
 
@@ -447,6 +479,63 @@ pub fn first_contacts_line(trials: &[Trial]) -> String {
         "first contact with a wall ({total} runs): {}\n",
         parts.join(", ")
     )
+}
+
+/// Where the replays faced the poster: mean and standard deviation of the
+/// position along the corridor (cm) and of the heading (degrees) at the
+/// greatest heading reached before leaving the wider area. For the tasks that
+/// turn to the poster after a drive (look, complex); `None` otherwise.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct LookPose {
+    pub trials: usize,
+    pub x_mean: f64,
+    pub x_sd: f64,
+    pub heading_mean_deg: f64,
+    pub heading_sd_deg: f64,
+}
+
+impl LookPose {
+    pub fn of(task: Task, trials: &[Trial]) -> Option<LookPose> {
+        if !matches!(task, Task::Look | Task::Complex) {
+            return None;
+        }
+        let poses: Vec<(f64, f64)> = trials
+            .iter()
+            .filter_map(|t| {
+                t.episode
+                    .trace
+                    .iter()
+                    .take_while(|p| p.position.x <= crate::world::AREA_EAST)
+                    .max_by(|a, b| a.heading.total_cmp(&b.heading))
+                    .map(|p| (p.position.x, p.heading.to_degrees()))
+            })
+            .collect();
+        let n = poses.len();
+        if n == 0 {
+            return None;
+        }
+        let mean_sd = |v: &dyn Fn(&(f64, f64)) -> f64| {
+            let m = poses.iter().map(v).sum::<f64>() / n as f64;
+            let var = poses.iter().map(|p| (v(p) - m).powi(2)).sum::<f64>() / n as f64;
+            (m, var.sqrt())
+        };
+        let (x_mean, x_sd) = mean_sd(&|p| p.0);
+        let (heading_mean_deg, heading_sd_deg) = mean_sd(&|p| p.1);
+        Some(LookPose {
+            trials: n,
+            x_mean,
+            x_sd,
+            heading_mean_deg,
+            heading_sd_deg,
+        })
+    }
+
+    pub fn line(&self) -> String {
+        format!(
+            "facing the poster ({} runs): x {:.1} ± {:.1} cm, heading {:.1} ± {:.1}° (mean ± sd)\n",
+            self.trials, self.x_mean, self.x_sd, self.heading_mean_deg, self.heading_sd_deg
+        )
+    }
 }
 
 /// Outcome counts of a set of trials.

@@ -5,7 +5,7 @@ use anyhow::{bail, Context, Result};
 use btr::Model;
 use btr_sim::compare::{self, Protocol};
 use btr_sim::eval::{self, Summary};
-use btr_sim::memory::MemoryTable;
+use btr_sim::memory::{Concentration, MemoryTable};
 use btr_sim::tasks::{self, Task};
 use btr_sim::{plots, posterior, sweep};
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -235,6 +235,29 @@ struct TrialArgs {
     /// Evaluation seed.
     #[arg(long, default_value_t = 2)]
     seed: u64,
+    /// Diagnosis: spread the test starts further, by Gaussian amounts of these
+    /// standard deviations along the corridor (cm) and of the heading (degrees),
+    /// e.g. `4.4,7`; the extra draws come from their own random stream.
+    #[arg(long, value_name = "CM,DEG", value_parser = parse_spread)]
+    start_spread: Option<(f64, f64)>,
+}
+
+fn parse_spread(s: &str) -> std::result::Result<(f64, f64), String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let value = |v: &str, what: &str| -> std::result::Result<f64, String> {
+        match v.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+            _ => Err(format!("{what} must be a number ≥ 0, not {v:?}")),
+        }
+    };
+    match parts[..] {
+        [along] => Ok((value(along, "the spread along the corridor (cm)")?, 0.0)),
+        [along, heading] => Ok((
+            value(along, "the spread along the corridor (cm)")?,
+            value(heading, "the heading spread (degrees)")?,
+        )),
+        _ => Err(format!("expected CM or CM,DEG, not {s:?}")),
+    }
 }
 
 impl ModelArgs {
@@ -298,7 +321,10 @@ fn run(model: &Model, task: Task, t: &TrialArgs) -> Result<Vec<eval::Trial>> {
     if t.trials == 0 {
         bail!("--trials must be at least 1");
     }
-    let setups = tasks::test_setups(task, t.trials);
+    let mut setups = tasks::test_setups(task, t.trials);
+    if let Some((along, heading)) = t.start_spread {
+        eval::spread_starts(&mut setups, along, heading.to_radians(), t.seed)?;
+    }
     eval::run_trials(model, &setups, t.seed, Some(&format!("{task} replays")))
 }
 
@@ -409,10 +435,21 @@ fn run_command(cli: Cli) -> Result<()> {
             let trials = run(&model, task, &t)?;
             let summary = Summary::new(task, trials.iter().map(|x| x.outcome));
             let memory = MemoryTable::of(task, &trials);
+            let concentration = Concentration::of(task, &trials);
             if json {
                 let mut v = json_summary(&summary, &trials, &model, &t, &m);
                 if let Some(memory) = &memory {
                     v["memory"] = serde_json::to_value(memory).expect("counts serialise");
+                }
+                if let Some(l) = eval::LookPose::of(task, &trials) {
+                    v["facing_the_poster"] = serde_json::to_value(l).expect("numbers serialise");
+                }
+                if let Some(c) = &concentration {
+                    v["effective_demos"] = serde_json::to_value(c).expect("numbers serialise");
+                }
+                if let Some((along, heading)) = t.start_spread {
+                    v["start_spread"] =
+                        serde_json::json!({"along_cm": along, "heading_deg": heading});
                 }
                 v["first_contact"] = eval::first_contacts(&trials)
                     .into_iter()
@@ -424,6 +461,12 @@ fn run_command(cli: Cli) -> Result<()> {
                 print!("{}", summary.table());
                 if let Some(memory) = &memory {
                     print!("{}", memory.table());
+                }
+                if let Some(l) = eval::LookPose::of(task, &trials) {
+                    print!("{}", l.line());
+                }
+                if let Some(c) = &concentration {
+                    print!("{}", c.line());
                 }
                 print!("{}", eval::first_contacts_line(&trials));
             }

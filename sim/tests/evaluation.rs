@@ -65,6 +65,15 @@ fn small_evaluation(task: Task, demos: usize, trials: usize) -> Vec<eval::Trial>
             assert!(t.target_mass.is_empty() && t.memory.is_none());
         }
     }
+    // the effective number of demonstrations is between 1 and N after every reading
+    let n = model.demo_count() as f64;
+    for t in &result {
+        assert_eq!(t.effective_demos.len(), t.episode.len());
+        assert!(t
+            .effective_demos
+            .iter()
+            .all(|e| (1.0 - 1e-9..=n + 1e-9).contains(e)));
+    }
     if let Some(memory) = &memory {
         let counted: usize = Memory::ALL
             .iter()
@@ -131,6 +140,34 @@ fn go_to_room_task() {
 fn complex_task() {
     let trials = small_evaluation(Task::Complex, 12, 1);
     pictures_of(Task::Complex, &trials);
+}
+
+#[test]
+fn start_spread_moves_the_starts_along_the_corridor_and_in_heading() {
+    let setups = tasks::test_setups(Task::GoToRoom, 400);
+    let mut spread = setups.clone();
+    eval::spread_starts(&mut spread, 4.0, 0.1, 3).unwrap();
+    let dx: Vec<f64> = spread.iter().zip(&setups).map(|(a, b)| a.x - b.x).collect();
+    let dh: Vec<f64> = spread
+        .iter()
+        .zip(&setups)
+        .map(|(a, b)| a.heading - b.heading)
+        .collect();
+    let sd = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+    assert!((sd(&dx) - 4.0).abs() < 0.5, "sd along {}", sd(&dx));
+    assert!((sd(&dh) - 0.1).abs() < 0.015, "sd of heading {}", sd(&dh));
+    assert!(spread
+        .iter()
+        .zip(&setups)
+        .all(|(a, b)| a.y == b.y && a.config == b.config));
+    // the same seed gives the same starts; no spread changes nothing
+    let mut again = setups.clone();
+    eval::spread_starts(&mut again, 4.0, 0.1, 3).unwrap();
+    assert_eq!(again, spread);
+    let mut none = setups.clone();
+    eval::spread_starts(&mut none, 0.0, 0.0, 3).unwrap();
+    assert_eq!(none, setups);
+    assert!(eval::spread_starts(&mut none, f64::NAN, 0.0, 3).is_err());
 }
 
 #[test]
@@ -310,6 +347,47 @@ fn command_line_eval_prints_json() {
         .map(|c| c.as_u64().unwrap())
         .sum();
     assert_eq!(counted, 4);
+    let concentration = v["effective_demos"].as_object().expect("effective numbers");
+    assert_eq!(concentration["leaving_left_corridor"]["trials"], 0);
+    let at_exit = &concentration["leaving_wider_area"];
+    assert!(at_exit["trials"].as_u64().unwrap() <= 4);
+    if let Some(e) = at_exit["mean_effective_demos"].as_f64() {
+        assert!((1.0 - 1e-9..=8.0 + 1e-9).contains(&e), "{e}");
+    }
+    assert!(v.get("facing_the_poster").is_none());
+    assert!(v.get("start_spread").is_none());
+
+    // a diagnostic start spread: said in the JSON, and where the look task faced the poster
+    let v = btr_sim_json(&[
+        "eval",
+        "--task",
+        "look",
+        "--trials",
+        "4",
+        "--seed",
+        "9",
+        "--start-spread",
+        "3,5",
+        "--json",
+    ]);
+    assert_eq!(v["start_spread"]["along_cm"], 3.0);
+    assert_eq!(v["start_spread"]["heading_deg"], 5.0);
+    let facing = &v["facing_the_poster"];
+    assert_eq!(facing["trials"], 4);
+    assert!(facing["x_sd"].as_f64().unwrap() >= 0.0);
+    for bad_spread in ["-1", "1,2,3", "x", "inf"] {
+        let bad = btr_sim(&[
+            "eval",
+            "--task",
+            "look",
+            "--trials",
+            "2",
+            &format!("--start-spread={bad_spread}"),
+        ]);
+        assert!(!bad.status.success(), "{bad_spread} accepted");
+        let err = String::from_utf8_lossy(&bad.stderr);
+        assert!(err.contains("start-spread"), "{bad_spread}: {err}");
+    }
 
     let bad = btr_sim(&["eval", "--task", "look", "--trials", "2", "--theta-tau=-1"]);
     assert!(!bad.status.success());
