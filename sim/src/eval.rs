@@ -95,25 +95,22 @@ pub struct Recording {
 
 impl Recording {
     pub fn demonstration(&self, name: &str) -> Demonstration {
-        let motors = self
-            .episode
-            .commands
-            .iter()
-            .map(|c| vec![c.left, c.right])
-            .collect();
-        Demonstration::new(self.episode.sensors.clone(), motors).with_name(name)
+        Demonstration::new(self.episode.sensors.clone(), self.wheel_rows()).with_name(name)
     }
 
     /// The same samples as training data of the Gaussian-process controllers:
     /// sensor rows and [left, right] wheel rows.
     pub fn gp_demonstration(&self) -> btr_baselines::Demonstration {
-        let motors = self
-            .episode
+        (self.episode.sensors.clone(), self.wheel_rows())
+    }
+
+    /// The commands as [left, right] rows, one per sample.
+    fn wheel_rows(&self) -> Vec<Vec<f64>> {
+        self.episode
             .commands
             .iter()
             .map(|c| vec![c.left, c.right])
-            .collect();
-        (self.episode.sensors.clone(), motors)
+            .collect()
     }
 }
 
