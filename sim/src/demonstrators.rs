@@ -82,20 +82,9 @@ impl Person {
 pub struct Driver {
     /// Who drives (index into [`Person::BOTH`]).
     pub person: usize,
-    /// Spot-turn rate (rad/s).
-    pub turn_rate: f64,
-    /// Time constant of the hand on the stick (s).
-    pub stick_lag: f64,
-    /// Heading correction per cm of lateral error (rad/cm).
-    pub steering_gain: f64,
-    /// Lateral error that goes uncorrected (cm).
-    pub deadband: f64,
-    /// Where the robot is kept, relative to a corridor's centre line (cm, + = left).
-    pub line_offset: f64,
-    /// Distance before a stop at which the driver starts braking (cm).
-    pub braking_distance: f64,
-    /// Standard deviation of the stick's tremor, relative to full deflection.
-    pub tremor: f64,
+    /// This run's habits: the person's, with turn rate, stick lag, line and
+    /// braking distance varied a little.
+    pub run: Person,
 }
 
 impl Driver {
@@ -103,18 +92,18 @@ impl Driver {
     pub fn for_run(person: usize, rng: &mut impl Rng) -> Self {
         let p = Person::BOTH[person % Person::BOTH.len()];
         let normal = |m: f64, s: f64| Normal::new(m, s).expect("finite sd");
+        let mut run = p;
+        run.turn_rate = p.turn_rate * normal(1.0, 0.05).sample(rng).clamp(0.85, 1.15);
+        run.stick_lag = p.stick_lag * rng.random_range(0.8..1.2);
+        run.line_offset = p.line_offset + normal(0.0, 0.3).sample(rng).clamp(-0.6, 0.6);
+        run.braking_distance = p.braking_distance * rng.random_range(0.85..1.15);
         Driver {
             person: person % Person::BOTH.len(),
-            turn_rate: p.turn_rate * normal(1.0, 0.05).sample(rng).clamp(0.85, 1.15),
-            stick_lag: p.stick_lag * rng.random_range(0.8..1.2),
-            steering_gain: p.steering_gain,
-            deadband: p.deadband,
-            line_offset: p.line_offset + normal(0.0, 0.3).sample(rng).clamp(-0.6, 0.6),
-            braking_distance: p.braking_distance * rng.random_range(0.85..1.15),
-            tremor: p.tremor,
+            run,
         }
     }
 
+    /// The person's habits, as they are from run to run.
     pub fn habits(&self) -> &'static Person {
         &Person::BOTH[self.person]
     }
@@ -227,10 +216,10 @@ impl Teleoperator {
             return Decision::Drive(WheelSpeeds::default());
         }
         // the hand follows the intended deflection with a lag, and shakes a little
-        let k = PERIOD / (self.driver.stick_lag + PERIOD);
+        let k = PERIOD / (self.driver.run.stick_lag + PERIOD);
         self.stick.0 += (target.0 - self.stick.0) * k;
         self.stick.1 += (target.1 - self.stick.1) * k;
-        let shake = Normal::new(0.0, self.driver.tremor).expect("finite sd");
+        let shake = Normal::new(0.0, self.driver.run.tremor).expect("finite sd");
         self.tremor.0 = 0.8 * self.tremor.0 + shake.sample(rng);
         self.tremor.1 = 0.8 * self.tremor.1 + shake.sample(rng);
         // a stick pushed fully forward rests against the rim and does not shake
@@ -245,7 +234,7 @@ impl Teleoperator {
 
     /// Intended (forward, turn) deflections for manoeuvre `m`, or None when it is complete.
     fn target(&self, m: Manoeuvre, pose: &Pose) -> Option<(f64, f64)> {
-        let d = &self.driver;
+        let d = &self.driver.run;
         match m {
             Manoeuvre::Wait(duration) => (self.elapsed + 1e-9 < duration).then_some((0.0, 0.0)),
             Manoeuvre::Drive {
@@ -363,8 +352,12 @@ mod tests {
             let p = Person::BOTH[k % 2];
             assert_eq!(d.person, k % 2);
             assert_eq!(d.habits(), &p);
-            assert!((d.turn_rate / p.turn_rate - 1.0).abs() <= 0.15 + 1e-12);
-            assert!((d.line_offset - p.line_offset).abs() <= 0.6 + 1e-12);
+            assert!((d.run.turn_rate / p.turn_rate - 1.0).abs() <= 0.15 + 1e-12);
+            assert!((d.run.line_offset - p.line_offset).abs() <= 0.6 + 1e-12);
+            assert_eq!(
+                (d.run.steering_gain, d.run.deadband),
+                (p.steering_gain, p.deadband)
+            );
         }
     }
 
