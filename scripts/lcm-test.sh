@@ -163,6 +163,16 @@ for case_file in "$golden"/*.json; do
   with_replay "golden-$case_name-stop-on-finish" --demos "$case_file" -- golden "$case_file"
 done
 
+# ---- reset -------------------------------------------------------------------
+
+# A finished replay (zero commands, latched) restarts from step 0 on btr.reset_t,
+# on the default channel and on a chosen one.
+with_replay "reset-after-finish" --demos "$golden/case-0.json" -- reset "$golden/case-0.json"
+with_replay "reset-keep-going" --demos "$golden/case-7.json" --keep-going -- \
+  reset "$golden/case-7.json" --keep-going
+with_replay "reset-custom-channel" --demos "$golden/case-12.json" --reset ROBOT_RESET -- \
+  reset "$golden/case-12.json" --reset ROBOT_RESET
+
 # ---- zero commands ---------------------------------------------------------
 
 with_replay "stale-sensors" --demos "$golden/case-0.json" --timeout 0.3 --keep-going -- \
@@ -256,6 +266,8 @@ check_error "replay-bad-timeout" "--timeout needs a positive number, got '-1'" \
   "${replay[@]}" --demos "$golden/case-0.json" --timeout -1
 check_error "replay-unknown-option" "unknown option --frobnicate" "${replay[@]}" --frobnicate
 check_error "replay-missing-value" "--sensors needs a value" "${replay[@]}" --demos "$golden/case-0.json" --sensors
+check_error "replay-same-channel" "--sensors and --reset are both SENSORS" \
+  "${replay[@]}" --demos "$golden/case-0.json" --reset SENSORS
 check_error "record-no-output" "--output OUT.csv is required" "$bin/btr-lcm-record" --demos "$work/live.json"
 check_error "record-missing-demos" "no-such-demos.json" \
   "$bin/btr-lcm-record" --demos "$work/no-such-demos.json" --output "$work/bad.csv" --log "$work/teleop.lcmlog"

@@ -24,7 +24,7 @@ set_target_properties(lcm::lcm PROPERTIES
   INTERFACE_INCLUDE_DIRECTORIES "${LCM_INCLUDE_DIR}")
 
 # C++ bindings of the message types, generated at build time.
-set(BTR_LCM_TYPES sensors_t command_t status_t)
+set(BTR_LCM_TYPES sensors_t command_t status_t reset_t)
 set(BTR_LCM_GEN_DIR "${CMAKE_CURRENT_BINARY_DIR}/lcmtypes")
 set(type_sources "")
 set(type_headers "")

@@ -5,7 +5,8 @@
 // A zero command is sent instead of the replayed one when the sensors are
 // stale, when the replay has finished (unless --keep-going), and when a library
 // call fails; while no sensors arrive, zero commands are repeated at 10 Hz
-// (or faster for short timeouts) with the current time as utime.
+// (or faster for short timeouts) with the current time as utime. A btr.reset_t
+// message restarts the replay from its initial state, as for a new run.
 #include <btr/btr.hpp>
 #include <getopt.h>
 #include <lcm/lcm-cpp.hpp>
@@ -14,9 +15,11 @@
 #include <cstdio>
 #include <iostream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "btr/command_t.hpp"
+#include "btr/reset_t.hpp"
 #include "btr/sensors_t.hpp"
 #include "btr/status_t.hpp"
 #include "btr_safety.hpp"
@@ -26,12 +29,14 @@ namespace {
 
 const char *const usage_text =
     "usage: btr-lcm-replay --demos PATH [--sensors CHANNEL] [--command CHANNEL]\n"
-    "                      [--status CHANNEL] [--timeout SECONDS] [--url URL] [--keep-going]\n"
+    "                      [--status CHANNEL] [--reset CHANNEL] [--timeout SECONDS] [--url URL]\n"
+    "                      [--keep-going]\n"
     "\n"
     "  --demos PATH        demo-set JSON file (channels, parameters, demonstrations)\n"
     "  --sensors CHANNEL   btr.sensors_t input channel (default SENSORS)\n"
     "  --command CHANNEL   btr.command_t output channel (default COMMAND)\n"
     "  --status CHANNEL    btr.status_t output channel (default BTR_STATUS)\n"
+    "  --reset CHANNEL     btr.reset_t input channel: restart the replay (default BTR_RESET)\n"
     "  --timeout SECONDS   sensors older than this are stale: zero command (default 0.5)\n"
     "  --url URL           LCM provider URL (default: LCM_DEFAULT_URL or liblcm's default)\n"
     "  --keep-going        keep sending the replayed command after the replay has finished\n";
@@ -41,16 +46,18 @@ struct Options {
   std::string sensors = "SENSORS";
   std::string command = "COMMAND";
   std::string status = "BTR_STATUS";
+  std::string reset = "BTR_RESET";
   std::string url;
   double timeout = 0.5;
   bool keep_going = false;
 };
 
 Options parse_options(int argc, char **argv) {
-  enum { demos = 1, sensors, command, status, timeout, url, keep_going, help };
+  enum { demos = 1, sensors, command, status, reset, timeout, url, keep_going, help };
   const option long_options[] = {
       {"demos", required_argument, nullptr, demos},     {"sensors", required_argument, nullptr, sensors},
       {"command", required_argument, nullptr, command}, {"status", required_argument, nullptr, status},
+      {"reset", required_argument, nullptr, reset},
       {"timeout", required_argument, nullptr, timeout}, {"url", required_argument, nullptr, url},
       {"keep-going", no_argument, nullptr, keep_going}, {"help", no_argument, nullptr, help},
       {nullptr, 0, nullptr, 0}};
@@ -63,6 +70,7 @@ Options parse_options(int argc, char **argv) {
       case sensors: o.sensors = btr_lcm::channel_name("sensors", optarg); break;
       case command: o.command = btr_lcm::channel_name("command", optarg); break;
       case status: o.status = btr_lcm::channel_name("status", optarg); break;
+      case reset: o.reset = btr_lcm::channel_name("reset", optarg); break;
       case timeout: o.timeout = btr_lcm::positive_number("timeout", optarg); break;
       case url: o.url = optarg; break;
       case keep_going: o.keep_going = true; break;
@@ -73,6 +81,13 @@ Options parse_options(int argc, char **argv) {
   }
   if (optind < argc) throw btr_lcm::UsageError(std::string("unexpected argument '") + argv[optind] + "'");
   if (o.demos.empty()) throw btr_lcm::UsageError("--demos PATH is required");
+  const std::pair<const char *, const std::string *> channels[] = {
+      {"--sensors", &o.sensors}, {"--command", &o.command}, {"--status", &o.status}, {"--reset", &o.reset}};
+  for (std::size_t i = 0; i < 4; ++i)
+    for (std::size_t j = i + 1; j < 4; ++j)
+      if (*channels[i].second == *channels[j].second)
+        throw btr_lcm::UsageError(std::string(channels[i].first) + " and " + channels[j].first + " are both " +
+                                  *channels[i].second + "; each channel carries one message type");
   return o;
 }
 
@@ -101,6 +116,21 @@ class ReplayNode {
     }  // else finished: the replay is no longer stepped, its final state is reported
     send_command(msg->utime, note(monitor_.zero_reason(now)), now);
     if (report) send_status(msg->utime);
+  }
+
+  // A new run: the replay starts again from its initial state and a finished
+  // replay drives again. Stale-sensor rules are unchanged (they follow the
+  // sensors, not the run).
+  void on_reset(const lcm::ReceiveBuffer *, const std::string &, const btr::reset_t *msg) {
+    try {  // inside liblcm's C code: nothing may throw out of it
+      replay_.reset();
+      monitor_.reset();
+      last_error_.clear();
+      std::cerr << "btr-lcm-replay: replay reset (" << options_.reset << " message, utime " << msg->utime
+                << ")\n";
+    } catch (const std::exception &e) {
+      std::cerr << "btr-lcm-replay: reset on " << options_.reset << " failed: " << e.what() << "\n";
+    }
   }
 
   // Called between messages: keeps the robot stopped while sensors are missing.
@@ -193,9 +223,11 @@ int run(const Options &options) {
   }
   ReplayNode node(lcm, model, options);
   lcm.subscribe(options.sensors, &ReplayNode::on_sensors, &node);
+  lcm.subscribe(options.reset, &ReplayNode::on_reset, &node);
   btr_lcm::install_stop_handlers();
   std::cerr << "btr-lcm-replay: " << model.demo_count() << " demonstrations, " << model.sensor_count()
-            << " sensors, " << model.motor_count() << " motors; listening on " << options.sensors << "\n";
+            << " sensors, " << model.motor_count() << " motors; listening on " << options.sensors
+            << " (reset: " << options.reset << ")\n";
 
   const int wait_ms = std::max(1, static_cast<int>(node.tick_period() * 1000.0 / 2.0));
   int status = 0;

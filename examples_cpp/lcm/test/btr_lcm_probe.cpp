@@ -8,6 +8,9 @@
 //                                   command and status against `expected`
 //   stale CASE --timeout S          stream a few observations, stop, and time
 //                                   the zero command
+//   reset CASE                      play CASE through (the replay finishes),
+//                                   send btr.reset_t, then play it again: the
+//                                   second run must match `expected` from step 0
 //   error CASE                      an infinite reading and a wrong-sized
 //                                   sensors message each get a zero command,
 //                                   and the replay then carries on unchanged
@@ -35,6 +38,7 @@
 #include <vector>
 
 #include "btr/command_t.hpp"
+#include "btr/reset_t.hpp"
 #include "btr/sensors_t.hpp"
 #include "btr/status_t.hpp"
 
@@ -47,6 +51,7 @@ struct Options {
   std::string sensors = "SENSORS";
   std::string command = "COMMAND";
   std::string status = "BTR_STATUS";
+  std::string reset = "BTR_RESET";
   bool keep_going = false;
   bool subset = false;
   double timeout = 0.5;
@@ -146,6 +151,12 @@ class Robot {
     lcm_.publish(o_.sensors, &msg);
   }
 
+  void send_reset(std::int64_t utime) {
+    btr::reset_t msg;
+    msg.utime = utime;
+    lcm_.publish(o_.reset, &msg);
+  }
+
   void send_command(std::int64_t utime, const Row &values) {
     btr::command_t msg;
     msg.utime = utime;
@@ -207,12 +218,12 @@ void check_command(const std::string &where, const btr::command_t &got, const Ro
   }
 }
 
-int golden(const Options &o) {
-  const std::string path = o.args.at(1);
-  const json c = read_json(path);
+// Feeds CASE's observations one at a time, with utimes first_utime, +1, …, and
+// checks every answer against `expected` as a replay started afresh. Returns
+// the number of steps answered.
+std::size_t play_case(Robot &robot, const json &c, const std::string &path, bool keep_going,
+                      std::int64_t first_utime) {
   const std::size_t motors = motor_count(c);
-  Robot robot(o);
-  robot.wait_for_replay();
   // Without --keep-going the replay stops stepping once it has finished: later
   // answers are zero commands and the status of the finishing step.
   std::size_t finished_at = c["observations"].size();
@@ -220,7 +231,7 @@ int golden(const Options &o) {
   for (std::size_t k = 0; k < c["observations"].size(); ++k) {
     const json &want = c["expected"][k];
     const std::string where = path + " step " + std::to_string(k);
-    const std::int64_t utime = static_cast<std::int64_t>(k) + 1;
+    const std::int64_t utime = first_utime + static_cast<std::int64_t>(k);
     const btr::command_t *command = robot.ask(utime, to_row(c["observations"][k]));
     const btr::status_t *status = robot.inbox_.status_for(utime);
     if (!command || !status) {
@@ -228,10 +239,10 @@ int golden(const Options &o) {
       continue;
     }
     ++steps;
-    if (!o.keep_going && finished_at > k && want["finished"].get<bool>()) finished_at = k;
+    if (!keep_going && finished_at > k && want["finished"].get<bool>()) finished_at = k;
     const std::size_t step = std::min(k, finished_at);  // the step the status reports
     const json &state = c["expected"][step];
-    if (o.keep_going || k < finished_at) {
+    if (keep_going || k < finished_at) {
       check_command(where, *command, to_row(want["command"]));
     } else if (!is_zero(*command, motors)) {
       fail(where + ": finished, but the command is " + show(command->values) + ", not zero");
@@ -258,9 +269,35 @@ int golden(const Options &o) {
       fail(where + ": status likely_demo " + std::to_string(status->likely_demo) + ", want " + std::to_string(best));
     }
   }
+  return steps;
+}
+
+int golden(const Options &o) {
+  const std::string path = o.args.at(1);
+  const json c = read_json(path);
+  Robot robot(o);
+  robot.wait_for_replay();
+  const std::size_t steps = play_case(robot, c, path, o.keep_going, 1);
   std::cout << path << (o.keep_going ? " (--keep-going)" : "") << ": " << steps << " of "
             << c["observations"].size() << " steps answered, " << failures << " mismatches\n";
   return failures == 0 && steps == c["observations"].size() ? 0 : 1;
+}
+
+int reset(const Options &o) {
+  const std::string path = o.args.at(1);
+  const json c = read_json(path);
+  const std::size_t n = c["observations"].size();
+  Robot robot(o);
+  robot.wait_for_replay();
+  const std::size_t first = play_case(robot, c, path + " (first run)", o.keep_going, 1);
+  robot.send_reset(wall_utime());
+  // The reset travels on its own channel: give the replay time to take it
+  // before the next run's first observation.
+  robot.pump_until([] { return false; }, 0.3);
+  const std::size_t second = play_case(robot, c, path + " (after reset)", o.keep_going, 1000);
+  std::cout << path << (o.keep_going ? " (--keep-going)" : "") << ": " << first << " + " << second << " of "
+            << n << " + " << n << " steps answered around a reset, " << failures << " mismatches\n";
+  return failures == 0 && first == n && second == n ? 0 : 1;
 }
 
 int stale(const Options &o) {
@@ -456,8 +493,9 @@ int demo_set(const Options &o) {
 }
 
 Options parse_options(int argc, char **argv) {
-  enum { sensors = 1, command, status, keep_going, subset, timeout, rate, demo };
+  enum { sensors = 1, command, status, reset, keep_going, subset, timeout, rate, demo };
   const option long_options[] = {{"sensors", required_argument, nullptr, sensors},
+                                 {"reset", required_argument, nullptr, reset},
                                  {"command", required_argument, nullptr, command},
                                  {"status", required_argument, nullptr, status},
                                  {"keep-going", no_argument, nullptr, keep_going},
@@ -473,6 +511,7 @@ Options parse_options(int argc, char **argv) {
       case sensors: o.sensors = optarg; break;
       case command: o.command = optarg; break;
       case status: o.status = optarg; break;
+      case reset: o.reset = optarg; break;
       case keep_going: o.keep_going = true; break;
       case subset: o.subset = true; break;
       case timeout: o.timeout = std::stod(optarg); break;
@@ -493,6 +532,7 @@ int main(int argc, char **argv) {
     const Options o = parse_options(argc, argv);
     const std::string &what = o.args[0];
     if (what == "golden") return golden(o);
+    if (what == "reset") return reset(o);
     if (what == "stale") return stale(o);
     if (what == "error") return errors(o);
     if (what == "teleop") return teleop(o);
