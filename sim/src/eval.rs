@@ -464,6 +464,42 @@ pub fn first_contacts(trials: &[Trial]) -> Vec<(Place, usize)> {
         .collect()
 }
 
+/// How the runs that touched a wall ended apart from the contact: the outcome
+/// each would have been given had the contact not counted, over the task's
+/// outcomes other than collision (zeros included). A brush after which a replay
+/// still reaches its goal shows up here as a success.
+pub fn collision_ends(task: Task, trials: &[Trial]) -> Vec<(Outcome, usize)> {
+    let mut counts: Vec<(Outcome, usize)> = task
+        .outcomes()
+        .iter()
+        .filter(|o| **o != Outcome::Collision)
+        .map(|o| (*o, 0))
+        .collect();
+    for t in trials.iter().filter(|t| t.episode.collided) {
+        let mut untouched = t.episode.clone();
+        untouched.collided = false;
+        let outcome = tasks::classify(&t.setup, &Maze::new(t.setup.config), &untouched);
+        if let Some(c) = counts.iter_mut().find(|(o, _)| *o == outcome) {
+            c.1 += 1;
+        }
+    }
+    counts
+}
+
+/// One line: how the runs that touched a wall ended otherwise.
+pub fn collision_ends_line(task: Task, trials: &[Trial]) -> String {
+    let ends = collision_ends(task, trials);
+    let total: usize = ends.iter().map(|(_, n)| n).sum();
+    let parts: Vec<String> = ends
+        .iter()
+        .map(|(o, n)| format!("{} {n}", o.name()))
+        .collect();
+    format!(
+        "runs that touched a wall ({total}), by how they ended otherwise: {}\n",
+        parts.join(", ")
+    )
+}
+
 /// One line: where the first contacts happened.
 pub fn first_contacts_line(trials: &[Trial]) -> String {
     let contacts = first_contacts(trials);

@@ -456,6 +456,11 @@ fn run_command(cli: Cli) -> Result<()> {
                     .map(|(p, n)| (p.name().to_string(), n.into()))
                     .collect::<serde_json::Map<_, _>>()
                     .into();
+                v["collision_ends"] = eval::collision_ends(task, &trials)
+                    .into_iter()
+                    .map(|(o, n)| (o.name().to_string(), n.into()))
+                    .collect::<serde_json::Map<_, _>>()
+                    .into();
                 println!("{v}");
             } else {
                 print!("{}", summary.table());
@@ -469,6 +474,7 @@ fn run_command(cli: Cli) -> Result<()> {
                     print!("{}", c.line());
                 }
                 print!("{}", eval::first_contacts_line(&trials));
+                print!("{}", eval::collision_ends_line(task, &trials));
             }
             if let Some(path) = traces {
                 plots::traces(&path, task, &trials, &traces_title(task, &model, t.trials))?;

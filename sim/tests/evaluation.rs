@@ -89,6 +89,11 @@ fn small_evaluation(task: Task, demos: usize, trials: usize) -> Vec<eval::Trial>
     assert!(result
         .iter()
         .all(|t| t.episode.collided == t.episode.first_contact.is_some()));
+    // each of them also ends in one of the task's other outcomes
+    let ends = eval::collision_ends(task, &result);
+    assert_eq!(ends.iter().map(|(_, n)| n).sum::<usize>(), collided);
+    assert!(ends.iter().all(|(o, _)| *o != Outcome::Collision));
+    assert_eq!(ends.len(), task.outcomes().len() - 1);
     // the same seed gives the same trials, whatever the thread scheduling
     let again = eval::run_trials(&model, &setups, 7, None).unwrap();
     assert!(result
@@ -313,6 +318,13 @@ fn command_line_eval_prints_json() {
     assert_eq!(contacts.len(), 6);
     let touched: u64 = contacts.values().map(|n| n.as_u64().unwrap()).sum();
     assert_eq!(touched, v["counts"]["collision"].as_u64().unwrap());
+    let ends = v["collision_ends"]
+        .as_object()
+        .expect("how the collisions ended");
+    let keys: Vec<&str> = ends.keys().map(|k| k.as_str()).collect();
+    assert_eq!(keys, ["not_in_front", "not_looking", "success"]);
+    let ended: u64 = ends.values().map(|n| n.as_u64().unwrap()).sum();
+    assert_eq!(ended, touched);
     assert!(
         v.get("memory").is_none(),
         "the look task has no poster to remember"
