@@ -518,55 +518,211 @@ pub fn first_contacts_line(trials: &[Trial]) -> String {
 /// position along the corridor (cm) and of the heading (degrees) at the
 /// greatest heading reached before leaving the wider area. For the tasks that
 /// turn to the poster after a drive (look, complex); `None` otherwise.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct LookPose {
     pub trials: usize,
     pub x_mean: f64,
     pub x_sd: f64,
     pub heading_mean_deg: f64,
     pub heading_sd_deg: f64,
+    /// Outcome counts by where the replay faced the poster, in 4 cm bands of
+    /// x around the poster's centre.
+    pub by_position: Vec<FacingBand>,
 }
+
+/// The replays that faced the poster within one band of x, and how they ended.
+#[derive(Clone, Debug, Serialize)]
+pub struct FacingBand {
+    /// The band, relative to the poster's centre (cm); open-ended at the ends.
+    pub from_cm: Option<f64>,
+    pub to_cm: Option<f64>,
+    pub trials: usize,
+    pub counts: BTreeMap<&'static str, usize>,
+}
+
+/// Edges of the bands of [`FacingBand`], relative to the poster's centre (cm).
+const FACING_BAND_EDGES: [f64; 3] = [-4.0, 0.0, 4.0];
 
 impl LookPose {
     pub fn of(task: Task, trials: &[Trial]) -> Option<LookPose> {
         if !matches!(task, Task::Look | Task::Complex) {
             return None;
         }
-        let poses: Vec<(f64, f64)> = trials
+        // (x, heading, outcome) where each replay faced the poster
+        let poses: Vec<(f64, f64, Outcome)> = trials
             .iter()
             .filter_map(|t| {
-                t.episode
-                    .trace
-                    .iter()
-                    .take_while(|p| p.position.x <= crate::world::AREA_EAST)
-                    .max_by(|a, b| a.heading.total_cmp(&b.heading))
-                    .map(|p| (p.position.x, p.heading.to_degrees()))
+                facing_the_poster(&t.episode.trace)
+                    .map(|p| (p.position.x, p.heading.to_degrees(), t.outcome))
             })
             .collect();
-        let n = poses.len();
-        if n == 0 {
+        if poses.is_empty() {
             return None;
         }
-        let mean_sd = |v: &dyn Fn(&(f64, f64)) -> f64| {
-            let m = poses.iter().map(v).sum::<f64>() / n as f64;
-            let var = poses.iter().map(|p| (v(p) - m).powi(2)).sum::<f64>() / n as f64;
-            (m, var.sqrt())
-        };
-        let (x_mean, x_sd) = mean_sd(&|p| p.0);
-        let (heading_mean_deg, heading_sd_deg) = mean_sd(&|p| p.1);
+        let (x_mean, x_sd) = mean_sd(poses.iter().map(|p| p.0));
+        let (heading_mean_deg, heading_sd_deg) = mean_sd(poses.iter().map(|p| p.1));
+        let centre = (crate::world::POSTER_X.0 + crate::world::POSTER_X.1) / 2.0;
+        let edges: Vec<Option<f64>> = std::iter::once(None)
+            .chain(FACING_BAND_EDGES.iter().map(|e| Some(*e)))
+            .chain(std::iter::once(None))
+            .collect();
+        let by_position = edges
+            .windows(2)
+            .map(|w| {
+                let (from, to) = (w[0], w[1]);
+                let inside = |x: f64| {
+                    let d = x - centre;
+                    from.is_none_or(|f| d >= f) && to.is_none_or(|t| d < t)
+                };
+                let mut counts: BTreeMap<&'static str, usize> =
+                    task.outcomes().iter().map(|o| (o.name(), 0)).collect();
+                let mut n = 0;
+                for p in poses.iter().filter(|p| inside(p.0)) {
+                    n += 1;
+                    *counts.entry(p.2.name()).or_insert(0) += 1;
+                }
+                FacingBand {
+                    from_cm: from,
+                    to_cm: to,
+                    trials: n,
+                    counts,
+                }
+            })
+            .collect();
         Some(LookPose {
-            trials: n,
+            trials: poses.len(),
             x_mean,
             x_sd,
             heading_mean_deg,
             heading_sd_deg,
+            by_position,
         })
     }
 
     pub fn line(&self) -> String {
+        let bands: Vec<String> = self
+            .by_position
+            .iter()
+            .map(|b| {
+                let band = match (b.from_cm, b.to_cm) {
+                    (None, Some(t)) => format!("< {t:+}"),
+                    (Some(f), None) => format!(">= {f:+}"),
+                    (Some(f), Some(t)) => format!("{f:+}..{t:+}"),
+                    (None, None) => "all".to_string(),
+                };
+                let success = b.counts.get("success").copied().unwrap_or(0);
+                format!("{band} cm: {success} of {}", b.trials)
+            })
+            .collect();
         format!(
-            "facing the poster ({} runs): x {:.1} ± {:.1} cm, heading {:.1} ± {:.1}° (mean ± sd)\n",
-            self.trials, self.x_mean, self.x_sd, self.heading_mean_deg, self.heading_sd_deg
+            "facing the poster ({} runs): x {:.1} ± {:.1} cm, heading {:.1} ± {:.1}° (mean ± sd); \
+             successes by x from the poster's centre: {}\n",
+            self.trials,
+            self.x_mean,
+            self.x_sd,
+            self.heading_mean_deg,
+            self.heading_sd_deg,
+            bands.join(", ")
+        )
+    }
+}
+
+/// The pose of greatest heading before the robot leaves the wider area: where
+/// a replay faced the poster.
+fn facing_the_poster(trace: &[crate::robot::Pose]) -> Option<crate::robot::Pose> {
+    trace
+        .iter()
+        .take_while(|p| p.position.x <= crate::world::AREA_EAST)
+        .max_by(|a, b| a.heading.total_cmp(&b.heading))
+        .copied()
+}
+
+/// Mean and (population) standard deviation.
+fn mean_sd(values: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
+    let n = values.clone().count() as f64;
+    let mean = values.clone().sum::<f64>() / n;
+    let var = values.map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    (mean, var.sqrt())
+}
+
+/// How the replays entered the right corridor (go-to-room and complex): mean
+/// and standard deviation of the lateral position (cm, + = north) and of the
+/// heading (degrees, + = to the left, towards the north wall) on first
+/// crossing x = 80, and how that heading follows the position along the
+/// corridor where the replay faced the poster.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct CorridorEntry {
+    pub trials: usize,
+    pub y_mean: f64,
+    pub y_sd: f64,
+    pub heading_mean_deg: f64,
+    pub heading_sd_deg: f64,
+    /// Least-squares slope of the heading against the x where the replay
+    /// faced the poster (degrees per cm); `None` if that x did not vary.
+    pub heading_per_facing_cm: Option<f64>,
+    /// Correlation of the heading with the x where the replay faced the poster.
+    pub heading_facing_correlation: Option<f64>,
+}
+
+impl CorridorEntry {
+    pub fn of(task: Task, trials: &[Trial]) -> Option<CorridorEntry> {
+        if !memory::applies(task) {
+            return None;
+        }
+        let x = crate::world::AREA_EAST;
+        // (x where it faced the poster, y and heading on entering)
+        let entries: Vec<(f64, f64, f64)> = trials
+            .iter()
+            .filter_map(|t| {
+                let facing = facing_the_poster(&t.episode.trace)?;
+                t.episode
+                    .trace
+                    .windows(2)
+                    .find(|w| w[0].position.x < x && w[1].position.x >= x)
+                    .map(|w| {
+                        (
+                            facing.position.x,
+                            w[1].position.y,
+                            w[1].heading.to_degrees(),
+                        )
+                    })
+            })
+            .collect();
+        if entries.is_empty() {
+            return None;
+        }
+        let (facing_mean, facing_sd) = mean_sd(entries.iter().map(|e| e.0));
+        let (y_mean, y_sd) = mean_sd(entries.iter().map(|e| e.1));
+        let (heading_mean_deg, heading_sd_deg) = mean_sd(entries.iter().map(|e| e.2));
+        let n = entries.len() as f64;
+        let covariance = entries
+            .iter()
+            .map(|e| (e.0 - facing_mean) * (e.2 - heading_mean_deg))
+            .sum::<f64>()
+            / n;
+        let spread = facing_sd > 1e-9;
+        Some(CorridorEntry {
+            trials: entries.len(),
+            y_mean,
+            y_sd,
+            heading_mean_deg,
+            heading_sd_deg,
+            heading_per_facing_cm: spread.then(|| covariance / (facing_sd * facing_sd)),
+            heading_facing_correlation: (spread && heading_sd_deg > 1e-9)
+                .then(|| covariance / (facing_sd * heading_sd_deg)),
+        })
+    }
+
+    pub fn line(&self) -> String {
+        let follows = match (self.heading_per_facing_cm, self.heading_facing_correlation) {
+            (Some(slope), Some(r)) => {
+                format!(", against the x where it faced the poster: {slope:+.2}°/cm (r = {r:.2})")
+            }
+            _ => String::new(),
+        };
+        format!(
+            "entering the right corridor ({} runs): y {:+.2} ± {:.2} cm, heading {:+.1} ± {:.1}° (mean ± sd){follows}\n",
+            self.trials, self.y_mean, self.y_sd, self.heading_mean_deg, self.heading_sd_deg
         )
     }
 }
@@ -625,5 +781,77 @@ impl Summary {
         }
         s += &format!("  {:<12}{:>8}\n", "trials", self.trials);
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::Pose;
+    use crate::world::PosterConfig;
+    use std::f64::consts::FRAC_PI_2;
+
+    /// A go-to-room trial that faces the poster at `x`, turns east and enters
+    /// the right corridor with `heading` degrees.
+    fn trial(x: f64, heading: f64, outcome: Outcome) -> Trial {
+        let h = heading.to_radians();
+        Trial {
+            setup: Setup::go_to_room(PosterConfig::FIG2),
+            episode: Episode {
+                trace: vec![
+                    Pose::new(x, 0.0, FRAC_PI_2),
+                    Pose::new(x, 0.0, h),
+                    Pose::new(79.0, 0.1, h),
+                    Pose::new(81.0, 0.3, h),
+                ],
+                ..Default::default()
+            },
+            outcome,
+            target_mass: vec![],
+            memory: None,
+            effective_demos: vec![],
+        }
+    }
+
+    #[test]
+    fn corridor_entry_heading_follows_where_the_poster_was_faced() {
+        // heading = 2 × (x − 60): slope 2°/cm, correlation 1
+        let trials: Vec<Trial> = [58.0, 60.0, 62.0, 63.0]
+            .iter()
+            .map(|&x| trial(x, 2.0 * (x - 60.0), Outcome::Success))
+            .collect();
+        let e = CorridorEntry::of(Task::GoToRoom, &trials).unwrap();
+        assert_eq!(e.trials, 4);
+        assert!((e.heading_per_facing_cm.unwrap() - 2.0).abs() < 1e-9);
+        assert!((e.heading_facing_correlation.unwrap() - 1.0).abs() < 1e-9);
+        assert!((e.y_mean - 0.3).abs() < 1e-12 && e.y_sd < 1e-12);
+        assert!(e.line().contains("+2.00°/cm (r = 1.00)"));
+        // all faced it at the same place: no slope to give
+        let same: Vec<Trial> = [1.0, 3.0]
+            .iter()
+            .map(|&h| trial(60.0, h, Outcome::Success))
+            .collect();
+        let e = CorridorEntry::of(Task::GoToRoom, &same).unwrap();
+        assert!(e.heading_per_facing_cm.is_none() && e.heading_facing_correlation.is_none());
+        assert!(CorridorEntry::of(Task::Look, &same).is_none());
+    }
+
+    #[test]
+    fn facing_bands_count_each_replay_once() {
+        let trials = [
+            trial(50.0, 0.0, Outcome::Collision),
+            trial(57.0, 0.0, Outcome::Success),
+            trial(60.0, 0.0, Outcome::Success),
+            trial(63.9, 0.0, Outcome::WrongRoom),
+            trial(64.0, 0.0, Outcome::Success),
+        ];
+        let l = LookPose::of(Task::Complex, &trials).unwrap();
+        let per_band: Vec<usize> = l.by_position.iter().map(|b| b.trials).collect();
+        assert_eq!(per_band, [1, 1, 2, 1]);
+        assert_eq!(l.by_position[2].counts["success"], 1);
+        assert_eq!(l.by_position[2].counts["wrong_room"], 1);
+        assert_eq!(l.by_position[0].counts["collision"], 1);
+        assert!(l.line().contains("+0..+4 cm: 1 of 2"));
+        assert!(LookPose::of(Task::GoToRoom, &trials).is_none());
     }
 }

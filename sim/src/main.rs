@@ -444,6 +444,10 @@ fn run_command(cli: Cli) -> Result<()> {
                 if let Some(l) = eval::LookPose::of(task, &trials) {
                     v["facing_the_poster"] = serde_json::to_value(l).expect("numbers serialise");
                 }
+                if let Some(e) = eval::CorridorEntry::of(task, &trials) {
+                    v["entering_right_corridor"] =
+                        serde_json::to_value(e).expect("numbers serialise");
+                }
                 if let Some(c) = &concentration {
                     v["effective_demos"] = serde_json::to_value(c).expect("numbers serialise");
                 }
@@ -469,6 +473,9 @@ fn run_command(cli: Cli) -> Result<()> {
                 }
                 if let Some(l) = eval::LookPose::of(task, &trials) {
                     print!("{}", l.line());
+                }
+                if let Some(e) = eval::CorridorEntry::of(task, &trials) {
+                    print!("{}", e.line());
                 }
                 if let Some(c) = &concentration {
                     print!("{}", c.line());

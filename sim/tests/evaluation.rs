@@ -368,6 +368,11 @@ fn command_line_eval_prints_json() {
     }
     assert!(v.get("facing_the_poster").is_none());
     assert!(v.get("start_spread").is_none());
+    let entry = &v["entering_right_corridor"];
+    assert!(entry["trials"].as_u64().unwrap() <= 4);
+    if let Some(r) = entry["heading_facing_correlation"].as_f64() {
+        assert!((-1.0 - 1e-9..=1.0 + 1e-9).contains(&r), "{r}");
+    }
 
     // a diagnostic start spread: said in the JSON, and where the look task faced the poster
     let v = btr_sim_json(&[
@@ -387,6 +392,22 @@ fn command_line_eval_prints_json() {
     let facing = &v["facing_the_poster"];
     assert_eq!(facing["trials"], 4);
     assert!(facing["x_sd"].as_f64().unwrap() >= 0.0);
+    // the bands cover every run once, and their counts add up
+    let bands = facing["by_position"].as_array().expect("bands");
+    assert_eq!(bands.len(), 4);
+    assert!(bands[0]["from_cm"].is_null() && bands[3]["to_cm"].is_null());
+    let in_bands: u64 = bands.iter().map(|b| b["trials"].as_u64().unwrap()).sum();
+    assert_eq!(in_bands, 4);
+    for b in bands {
+        let counted: u64 = b["counts"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|c| c.as_u64().unwrap())
+            .sum();
+        assert_eq!(counted, b["trials"].as_u64().unwrap());
+    }
+    assert!(v.get("entering_right_corridor").is_none());
     for bad_spread in ["-1", "1,2,3", "x", "inf"] {
         let bad = btr_sim(&[
             "eval",
