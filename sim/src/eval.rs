@@ -489,29 +489,25 @@ pub fn collision_ends(task: Task, trials: &[Trial]) -> Vec<(Outcome, usize)> {
 /// One line: how the runs that touched a wall ended otherwise.
 pub fn collision_ends_line(task: Task, trials: &[Trial]) -> String {
     let ends = collision_ends(task, trials);
-    let total: usize = ends.iter().map(|(_, n)| n).sum();
-    let parts: Vec<String> = ends
-        .iter()
-        .map(|(o, n)| format!("{} {n}", o.name()))
-        .collect();
-    format!(
-        "runs that touched a wall ({total}), by how they ended otherwise: {}\n",
-        parts.join(", ")
-    )
+    let (total, list) = list_counts(ends.iter().map(|(o, n)| (o.name(), *n)));
+    format!("runs that touched a wall ({total}), by how they ended otherwise: {list}\n")
 }
 
 /// One line: where the first contacts happened.
 pub fn first_contacts_line(trials: &[Trial]) -> String {
     let contacts = first_contacts(trials);
-    let total: usize = contacts.iter().map(|(_, n)| n).sum();
-    let parts: Vec<String> = contacts
-        .iter()
-        .map(|(p, n)| format!("{} {n}", p.name()))
-        .collect();
-    format!(
-        "first contact with a wall ({total} runs): {}\n",
-        parts.join(", ")
-    )
+    let (total, list) = list_counts(contacts.iter().map(|(p, n)| (p.name(), *n)));
+    format!("first contact with a wall ({total} runs): {list}\n")
+}
+
+/// The sum of named counts, and the counts as "name n, name n, …".
+fn list_counts<'a>(counts: impl Iterator<Item = (&'a str, usize)>) -> (usize, String) {
+    let (mut total, mut parts) = (0, vec![]);
+    for (name, n) in counts {
+        total += n;
+        parts.push(format!("{name} {n}"));
+    }
+    (total, parts.join(", "))
 }
 
 /// Where the replays faced the poster: mean and standard deviation of the

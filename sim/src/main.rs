@@ -370,6 +370,14 @@ fn json_summary(
     })
 }
 
+/// Named counts as a JSON object.
+fn counts_object<'a>(counts: impl Iterator<Item = (&'a str, usize)>) -> serde_json::Value {
+    counts
+        .map(|(name, n)| (name.to_string(), n.into()))
+        .collect::<serde_json::Map<_, _>>()
+        .into()
+}
+
 fn traces_title(task: Task, model: &Model, trials: usize) -> String {
     let p = model.params();
     format!(
@@ -455,16 +463,16 @@ fn run_command(cli: Cli) -> Result<()> {
                     v["start_spread"] =
                         serde_json::json!({"along_cm": along, "heading_deg": heading});
                 }
-                v["first_contact"] = eval::first_contacts(&trials)
-                    .into_iter()
-                    .map(|(p, n)| (p.name().to_string(), n.into()))
-                    .collect::<serde_json::Map<_, _>>()
-                    .into();
-                v["collision_ends"] = eval::collision_ends(task, &trials)
-                    .into_iter()
-                    .map(|(o, n)| (o.name().to_string(), n.into()))
-                    .collect::<serde_json::Map<_, _>>()
-                    .into();
+                v["first_contact"] = counts_object(
+                    eval::first_contacts(&trials)
+                        .iter()
+                        .map(|(p, n)| (p.name(), *n)),
+                );
+                v["collision_ends"] = counts_object(
+                    eval::collision_ends(task, &trials)
+                        .iter()
+                        .map(|(o, n)| (o.name(), *n)),
+                );
                 println!("{v}");
             } else {
                 print!("{}", summary.table());
