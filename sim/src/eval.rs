@@ -833,6 +833,36 @@ mod tests {
     }
 
     #[test]
+    fn a_brush_on_the_way_to_the_right_room_ends_as_a_success() {
+        // green poster: the green room is the target
+        let ended_at = |x: f64, y: f64, collided: bool| {
+            let mut t = trial(60.0, 0.0, Outcome::Collision);
+            t.episode.trace.push(Pose::new(x, y, FRAC_PI_2));
+            t.episode.collided = collided;
+            t
+        };
+        let trials = [
+            ended_at(113.0, 30.0, true),  // in the green room
+            ended_at(133.0, 0.0, true),   // in the red room
+            ended_at(100.0, 0.0, true),   // in the corridor
+            ended_at(113.0, 30.0, false), // no contact: not counted
+        ];
+        let ends = collision_ends(Task::GoToRoom, &trials);
+        assert_eq!(
+            ends,
+            [
+                (Outcome::Success, 1),
+                (Outcome::WrongRoom, 1),
+                (Outcome::Stopped, 1)
+            ]
+        );
+        assert_eq!(
+            collision_ends_line(Task::GoToRoom, &trials),
+            "runs that touched a wall (3), by how they ended otherwise: success 1, wrong_room 1, stopped 1\n"
+        );
+    }
+
+    #[test]
     fn facing_bands_count_each_replay_once() {
         let trials = [
             trial(50.0, 0.0, Outcome::Collision),
