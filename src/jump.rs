@@ -54,31 +54,6 @@ mod tests {
     }
 
     #[test]
-    fn factors_match_the_full_matrix() {
-        let theta = 0.2;
-        let mass = [0.5, 0.3, 0.15, 0.05];
-        let n = mass.len();
-        let mut f = [0.0; 4];
-        jump_factors(theta, &mass, &mut f);
-        for i in 0..n {
-            let tm: f64 = (0..n)
-                .map(|j| {
-                    let t = if i == j {
-                        1.0 - theta
-                    } else {
-                        theta / (n - 1) as f64
-                    };
-                    t * mass[j]
-                })
-                .sum();
-            assert!((f[i] * mass[i] - tm).abs() < 1e-15, "row {i}");
-        }
-        // T is stochastic: total mass is kept.
-        let after: f64 = f.iter().zip(&mass).map(|(f, m)| f * m).sum();
-        assert!((after - 1.0).abs() < 1e-15);
-    }
-
-    #[test]
     fn theta_zero_keeps_every_demonstration() {
         let mut f = [0.0; 3];
         jump_factors(0.0, &[0.2, 0.0, 0.8], &mut f);

@@ -595,6 +595,9 @@ fn jump_factors_apply_the_jump_matrix() {
                 .sum();
             assert!(close(f[i] * mass[i], tm, 1e-14), "θ_I {theta} row {i}");
         }
+        // T is stochastic: the total mass is kept.
+        let after: f64 = f.iter().zip(&mass).map(|(f, m)| f * m).sum();
+        assert!(close(after, 1.0, 1e-15), "θ_I {theta}: total {after}");
     }
     // Two demonstrations, θ_I = 1: the masses swap.
     let mut f = [0.0; 2];
