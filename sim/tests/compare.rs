@@ -6,7 +6,7 @@ use btr_baselines::{Controller, FitOptions};
 use btr_sim::compare::{self, Protocol, RunOptions, CONTROLLERS};
 use btr_sim::eval;
 use btr_sim::tasks::{Setup, Task, COMPLEX_STARTS};
-use common::{btr_sim, png_size, svg_document};
+use common::{btr_sim, png_size, sum_counts, sum_fractions, svg_document};
 use std::path::Path;
 
 mod common;
@@ -277,17 +277,8 @@ fn command_line_json_plot_and_traces() {
     for (name, c) in controllers {
         let counts = c["counts"].as_object().unwrap();
         assert_eq!(counts.len(), 4, "{name}: {c}");
-        assert_eq!(
-            counts.values().map(|x| x.as_u64().unwrap()).sum::<u64>(),
-            2,
-            "{name}"
-        );
-        let total: f64 = c["outcomes"]
-            .as_object()
-            .unwrap()
-            .values()
-            .map(|x| x.as_f64().unwrap())
-            .sum();
+        assert_eq!(sum_counts(&c["counts"]), 2, "{name}");
+        let total = sum_fractions(&c["outcomes"]);
         assert!((total - 1.0).abs() < 1e-12, "{name}");
         assert!(c["time_limit"].as_u64().unwrap() > 0);
         assert_eq!(c["by_condition"][0]["condition"], "start 12 cm");

@@ -6,7 +6,7 @@ use btr_sim::memory::{Memory, MemoryTable};
 use btr_sim::posterior;
 use btr_sim::tasks::{self, Outcome, Task};
 use btr_sim::{plots, sweep};
-use common::{btr_sim, btr_sim_json, png_size, svg_document};
+use common::{btr_sim, btr_sim_json, png_size, sum_counts, sum_fractions, svg_document};
 use std::path::Path;
 
 mod common;
@@ -311,19 +311,19 @@ fn command_line_eval_prints_json() {
     for key in ["success", "collision", "not_in_front", "not_looking"] {
         assert!(fractions.contains_key(key), "{key} missing from {v}");
     }
-    let total: f64 = fractions.values().map(|x| x.as_f64().unwrap()).sum();
+    let total = sum_fractions(&v["outcomes"]);
     assert!((total - 1.0).abs() < 1e-12);
 
     let contacts = v["first_contact"].as_object().expect("first contacts");
     assert_eq!(contacts.len(), 6);
-    let touched: u64 = contacts.values().map(|n| n.as_u64().unwrap()).sum();
+    let touched = sum_counts(&v["first_contact"]);
     assert_eq!(touched, v["counts"]["collision"].as_u64().unwrap());
     let ends = v["collision_ends"]
         .as_object()
         .expect("how the collisions ended");
     let keys: Vec<&str> = ends.keys().map(|k| k.as_str()).collect();
     assert_eq!(keys, ["not_in_front", "not_looking", "success"]);
-    let ended: u64 = ends.values().map(|n| n.as_u64().unwrap()).sum();
+    let ended = sum_counts(&v["collision_ends"]);
     assert_eq!(ended, touched);
     assert!(
         v.get("memory").is_none(),
@@ -353,11 +353,7 @@ fn command_line_eval_prints_json() {
             "lost_in_corridor"
         ]
     );
-    let counted: u64 = memory
-        .values()
-        .flat_map(|row| row.as_object().unwrap().values())
-        .map(|c| c.as_u64().unwrap())
-        .sum();
+    let counted: u64 = memory.values().map(sum_counts).sum();
     assert_eq!(counted, 4);
     let concentration = v["effective_demos"].as_object().expect("effective numbers");
     assert_eq!(concentration["leaving_left_corridor"]["trials"], 0);
@@ -399,12 +395,7 @@ fn command_line_eval_prints_json() {
     let in_bands: u64 = bands.iter().map(|b| b["trials"].as_u64().unwrap()).sum();
     assert_eq!(in_bands, 4);
     for b in bands {
-        let counted: u64 = b["counts"]
-            .as_object()
-            .unwrap()
-            .values()
-            .map(|c| c.as_u64().unwrap())
-            .sum();
+        let counted = sum_counts(&b["counts"]);
         assert_eq!(counted, b["trials"].as_u64().unwrap());
     }
     assert!(v.get("entering_right_corridor").is_none());

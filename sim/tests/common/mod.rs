@@ -1,5 +1,5 @@
-//! Helpers shared by the simulator's integration tests: running the binary and
-//! checking the pictures it writes.
+//! Helpers shared by the simulator's integration tests: running the binary,
+//! reading its JSON and checking the pictures it writes.
 
 #![allow(dead_code)] // each test file uses its own part
 
@@ -23,6 +23,28 @@ pub fn btr_sim_json(args: &[&str]) -> serde_json::Value {
         String::from_utf8_lossy(&out.stderr)
     );
     serde_json::from_slice(&out.stdout).expect("one JSON object")
+}
+
+/// The sum of a JSON object's values, which must all be counts.
+pub fn sum_counts(object: &serde_json::Value) -> u64 {
+    let values = object
+        .as_object()
+        .unwrap_or_else(|| panic!("not an object: {object}"));
+    values
+        .values()
+        .map(|c| c.as_u64().unwrap_or_else(|| panic!("not a count: {c}")))
+        .sum()
+}
+
+/// The sum of a JSON object's values, which must all be numbers (fractions).
+pub fn sum_fractions(object: &serde_json::Value) -> f64 {
+    let values = object
+        .as_object()
+        .unwrap_or_else(|| panic!("not an object: {object}"));
+    values
+        .values()
+        .map(|c| c.as_f64().unwrap_or_else(|| panic!("not a number: {c}")))
+        .sum()
 }
 
 /// Decodes a PNG file fully and returns its size; a blank picture fails.
