@@ -105,7 +105,7 @@ step "catkin_make builds btr_ros against the installed library" "$logs/catkin_ma
   catkin_make -C "$ws" -j2 -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_PREFIX_PATH="$prefix" \
   -DCMAKE_BUILD_TYPE=Release -DBTR_ROS_WERROR=ON
 node=$ws/devel/lib/btr_ros/btr_node
-if ldd "$node" | grep -q "$prefix/lib/libbtr.so"; then
+if ldd "$node" | grep "$prefix/lib/libbtr.so" >/dev/null; then
   pass "btr_node links the installed libbtr.so"
 else
   fail "btr_node does not link $prefix/lib/libbtr.so: $(ldd "$node" | grep btr)"
@@ -113,7 +113,7 @@ fi
 
 # catkin_make install: the node (finding libbtr.so through its RUNPATH), launch files and config.
 if catkin_make -C "$ws" install -j2 -DPYTHON_EXECUTABLE=/usr/bin/python3 >"$logs/catkin_install.log" 2>&1 &&
-  readelf -d "$ws/install/lib/btr_ros/btr_node" | grep -q "RUNPATH.*$prefix/lib" &&
+  readelf -d "$ws/install/lib/btr_ros/btr_node" | grep "RUNPATH.*$prefix/lib" >/dev/null &&
   [[ -f $ws/install/share/btr_ros/launch/replay.launch && -f $ws/install/share/btr_ros/launch/record.launch &&
     -f $ws/install/share/btr_ros/config/example.yaml ]]; then
   pass "catkin_make install: btr_node, launch files and config installed"
@@ -134,7 +134,7 @@ setsid roscore -p "$port" >"$logs/roscore.log" 2>&1 &
 roscore_pid=$!
 up=0
 for _ in $(seq 100); do
-  if rosparam get /run_id >/dev/null 2>&1 && rosnode list 2>/dev/null | grep -q /rosout; then
+  if rosparam get /run_id >/dev/null 2>&1 && rosnode list 2>/dev/null | grep /rosout >/dev/null; then
     up=1
     break
   fi

@@ -46,7 +46,7 @@ symbols() {
     echo "$(wc -l <"$BTR_ROOT/abi/btr.symbols") passed, 0 failed"
 }
 run exported-symbols symbols
-soname() { readelf -d "$prefix/lib/libbtr.so" | grep -q 'SONAME.*libbtr\.so\.0' && echo "1 passed, 0 failed"; }
+soname() { readelf -d "$prefix/lib/libbtr.so" | grep 'SONAME.*libbtr\.so\.0' >/dev/null && echo "1 passed, 0 failed"; }
 run soname soname
 
 # (Test steps run inside `if`, where `set -e` does not apply: chain with &&.)

@@ -32,7 +32,7 @@ part() { # part NAME COMMAND...
 }
 
 rust() {
-  rustup component list --installed 2>/dev/null | grep -q clippy || rustup component add clippy rustfmt || true
+  rustup component list --installed 2>/dev/null | grep clippy >/dev/null || rustup component add clippy rustfmt || true
   apt_install fonts-dejavu-core # text in the simulator's pictures
   if cargo fmt --version >/dev/null 2>&1; then
     cargo fmt --all -- --check
