@@ -25,24 +25,24 @@ pub fn btr_sim_json(args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("one JSON object")
 }
 
+/// The values of a JSON object; anything else fails the test.
+fn object_values(object: &serde_json::Value) -> impl Iterator<Item = &serde_json::Value> {
+    object
+        .as_object()
+        .unwrap_or_else(|| panic!("not an object: {object}"))
+        .values()
+}
+
 /// The sum of a JSON object's values, which must all be counts.
 pub fn sum_counts(object: &serde_json::Value) -> u64 {
-    let values = object
-        .as_object()
-        .unwrap_or_else(|| panic!("not an object: {object}"));
-    values
-        .values()
+    object_values(object)
         .map(|c| c.as_u64().unwrap_or_else(|| panic!("not a count: {c}")))
         .sum()
 }
 
 /// The sum of a JSON object's values, which must all be numbers (fractions).
 pub fn sum_fractions(object: &serde_json::Value) -> f64 {
-    let values = object
-        .as_object()
-        .unwrap_or_else(|| panic!("not an object: {object}"));
-    values
-        .values()
+    object_values(object)
         .map(|c| c.as_f64().unwrap_or_else(|| panic!("not a number: {c}")))
         .sum()
 }
