@@ -18,18 +18,29 @@ struct Header {
 }
 
 impl Header {
-    /// Column index of every name, or an error naming the first missing one.
+    /// Column index of every name, or an error naming the first missing one or the
+    /// first one given twice (with both 1-based column numbers).
     fn columns(&self, names: &[&str]) -> Result<Vec<usize>> {
         names
             .iter()
             .map(|name| {
-                self.names.iter().position(|h| h == name).ok_or_else(|| {
+                let mut at = self.names.iter().enumerate().filter(|(_, h)| h == name);
+                let (first, _) = at.next().ok_or_else(|| {
                     Error::parse(format!(
                         "{}: no column '{name}' in the header ({})",
                         self.origin,
                         self.names.join(", ")
                     ))
-                })
+                })?;
+                if let Some((second, _)) = at.next() {
+                    return Err(Error::parse(format!(
+                        "{}: header: column '{name}' is given twice (columns {} and {})",
+                        self.origin,
+                        first + 1,
+                        second + 1
+                    )));
+                }
+                Ok(first)
             })
             .collect()
     }
