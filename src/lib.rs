@@ -42,6 +42,7 @@ pub mod error;
 pub mod ffi;
 pub mod io;
 pub mod jump;
+pub mod keys;
 pub mod limits;
 pub mod model;
 pub mod observation;

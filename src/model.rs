@@ -41,19 +41,8 @@ impl Model {
     /// A model without demonstrations. Checks the channels (SPEC §2: unique names, at
     /// least one sensor and one motor, valid ranges) and the parameters (SPEC §8).
     pub fn new(channels: Vec<Channel>, params: Params) -> Result<Self> {
-        for (index, channel) in channels.iter().enumerate() {
-            channel
-                .validate()
-                .map_err(|e| e.context(format!("channels[{index}]")))?;
-            if let Some(first) = channels[..index]
-                .iter()
-                .position(|c| c.name == channel.name)
-            {
-                return Err(Error::invalid(format!(
-                    "channels[{index}]: duplicate channel name '{}' (also channels[{first}])",
-                    channel.name
-                )));
-            }
+        if let Some(problem) = channel_problems(&channels).into_iter().next() {
+            return Err(problem);
         }
         let of_kind = |kind| {
             channels
@@ -65,12 +54,6 @@ impl Model {
         };
         let sensor_channels = of_kind(ChannelKind::Sensor);
         let motor_channels = of_kind(ChannelKind::Motor);
-        if sensor_channels.is_empty() {
-            return Err(Error::invalid("channels: no sensor channel"));
-        }
-        if motor_channels.is_empty() {
-            return Err(Error::invalid("channels: no motor channel"));
-        }
         check_params(&params)?;
         let store = DemoStore::new(sensor_channels.len(), motor_channels.len());
         Ok(Model {
@@ -201,6 +184,35 @@ impl Model {
     pub(crate) fn store(&self) -> &Arc<DemoStore> {
         &self.store
     }
+}
+
+/// Every problem of a model's channels (SPEC §2), in order: each channel's own rules,
+/// unique names, at least one sensor and one motor.
+pub(crate) fn channel_problems(channels: &[Channel]) -> Vec<Error> {
+    let mut problems = Vec::new();
+    for (index, channel) in channels.iter().enumerate() {
+        if let Err(e) = channel.validate() {
+            problems.push(e.context(format!("channels[{index}]")));
+        }
+        if let Some(first) = channels[..index]
+            .iter()
+            .position(|c| c.name == channel.name)
+        {
+            problems.push(Error::invalid(format!(
+                "channels[{index}]: duplicate channel name '{}' (also channels[{first}])",
+                channel.name
+            )));
+        }
+    }
+    for (kind, name) in [
+        (ChannelKind::Sensor, "sensor"),
+        (ChannelKind::Motor, "motor"),
+    ] {
+        if !channels.iter().any(|c| c.kind == kind) {
+            problems.push(Error::invalid(format!("channels: no {name} channel")));
+        }
+    }
+    problems
 }
 
 fn check_params(params: &Params) -> Result<()> {

@@ -240,9 +240,10 @@ impl Params {
                 }
             }
             _ => {
-                return Err(Error::invalid(format!(
-                    "unknown parameter '{name}' (known: {})",
-                    PARAMETER_NAMES.join(", ")
+                return Err(Error::invalid(crate::keys::unknown(
+                    "parameter",
+                    name,
+                    &PARAMETER_NAMES,
                 )))
             }
         }
@@ -251,18 +252,41 @@ impl Params {
         Ok(())
     }
 
-    /// Builds parameters from a JSON object of SPEC §8 keys (every key optional,
-    /// unknown keys ignored); errors name the parameter and the value.
+    /// Builds parameters from a JSON object of SPEC §8 keys (every key optional); an
+    /// unknown key is an error naming the closest known one (SPEC §9), an invalid value
+    /// one naming the parameter and the value. The first problem is returned.
     pub fn from_json_object(object: &serde_json::Map<String, serde_json::Value>) -> Result<Self> {
+        let (params, problems) = Self::from_json_object_all(object);
+        match problems.into_iter().next() {
+            Some(problem) => Err(problem),
+            None => Ok(params),
+        }
+    }
+
+    /// [`Params::from_json_object`] with every problem: the parameters that are valid
+    /// set, the others left at their defaults, and one error per key refused.
+    pub fn from_json_object_all(
+        object: &serde_json::Map<String, serde_json::Value>,
+    ) -> (Self, Vec<Error>) {
         // Every rule of SPEC §8 concerns one parameter alone, so setting them one by one
-        // onto the (valid) defaults reports the first invalid one by name.
+        // onto the (valid) defaults finds each invalid one by name.
         let mut params = Params::default();
-        for name in PARAMETER_NAMES {
-            if let Some(value) = object.get(name) {
-                params.set(name, value)?;
+        let mut problems = Vec::new();
+        for (name, value) in object {
+            let result = if PARAMETER_NAMES.contains(&name.as_str()) {
+                params.set(name, value)
+            } else {
+                Err(Error::parse(crate::keys::unknown(
+                    "parameter",
+                    name,
+                    &PARAMETER_NAMES,
+                )))
+            };
+            if let Err(problem) = result {
+                problems.push(problem);
             }
         }
-        Ok(params)
+        (params, problems)
     }
 
     /// The parameters as a JSON object with every key.

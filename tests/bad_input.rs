@@ -848,15 +848,15 @@ fn observation_log_empty_fields_are_missing_readings() {
 // ---------------------------------------------------------------- accepted inputs
 
 #[test]
-fn unknown_keys_are_ignored() {
+fn the_case_file_keys_and_free_text_are_accepted_at_the_top_level() {
+    // Unknown keys elsewhere are refused: tests/unknown_keys.rs.
     let files = Files::new();
     let plain = files.load(&demo_set()).unwrap();
     let mut set = demo_set();
-    set["comment"] = json!("recorded in the lab");
-    set["version"] = json!(3);
-    set["channels"][0]["unit"] = json!("m");
-    set["demos"][0]["operator"] = json!("kim");
-    set["params"]["future_option"] = json!({"a": 1});
+    set["name"] = json!("corridor");
+    set["description"] = json!("recorded in the lab");
+    set["observations"] = json!([[4.0, 1.0], [null, 1.1]]);
+    set["expected"] = json!([]);
     let extended = files.load(&set).unwrap();
     assert_eq!(extended.channels(), plain.channels());
     assert_eq!(extended.params(), plain.params());

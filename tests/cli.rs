@@ -353,14 +353,24 @@ fn check_rejects_what_cannot_be_summarised() {
         "{}",
         stdout(&output)
     );
-    // A channel error stops everything: a message on stderr.
+    // A channel error leaves no model to summarise: the problems alone.
     let mut duplicate = empty.clone();
     duplicate["channels"][1]["name"] = json!("d");
     std::fs::write(&path, duplicate.to_string()).unwrap();
     let output = btr(&["check", path_str(&path)]);
     assert!(!output.status.success());
+    let text = stdout(&output);
     assert!(
-        stderr(&output).contains("duplicate channel name 'd'"),
+        text.contains("problem: ") && text.contains("duplicate channel name 'd'"),
+        "{text}"
+    );
+    assert!(!text.contains("channels: "), "{text}");
+    // JSON that is not a demo set stops everything: a message on stderr.
+    std::fs::write(&path, "{\"channels\": [}").unwrap();
+    let output = btr(&["check", path_str(&path)]);
+    assert!(!output.status.success());
+    assert!(
+        stderr(&output).contains("demos.json"),
         "{}",
         stderr(&output)
     );

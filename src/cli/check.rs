@@ -26,9 +26,28 @@ fn bytes(n: usize) -> String {
 }
 
 pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
-    let (model, mut problems) = btr::io::demo_set::load_file_lenient(&args.file)?;
-    let params = model.params();
+    let checked = btr::io::demo_set::check_file(&args.file)?;
+    let mut problems = checked.problems;
     println!("demo set: {}", args.file.display());
+    if let Some(model) = &checked.model {
+        summary(model, &mut problems)?;
+    }
+    if problems.is_empty() {
+        println!("ok");
+        Ok(ExitCode::SUCCESS)
+    } else {
+        for problem in &problems {
+            println!("problem: {problem}");
+        }
+        println!("{} problem(s)", problems.len());
+        Ok(ExitCode::FAILURE)
+    }
+}
+
+/// The channels, parameters, demonstrations and sizes of `model`, and its warnings;
+/// a model without demonstrations adds a problem.
+fn summary(model: &Model, problems: &mut Vec<btr::Error>) -> Result<(), btr::Error> {
+    let params = model.params();
     println!(
         "channels: {} sensors, {} motors",
         model.sensor_count(),
@@ -96,19 +115,10 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
             "the demo set lists no demonstrations: a replay needs at least one",
         ));
     }
-    for warning in warnings(&model) {
+    for warning in warnings(model) {
         println!("warning: {warning}");
     }
-    if problems.is_empty() {
-        println!("ok");
-        Ok(ExitCode::SUCCESS)
-    } else {
-        for problem in &problems {
-            println!("problem: {problem}");
-        }
-        println!("{} problem(s)", problems.len());
-        Ok(ExitCode::FAILURE)
-    }
+    Ok(())
 }
 
 /// Things that load but may not be what was meant.

@@ -14,35 +14,79 @@ use serde::de::{self, DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor
 use serde::Deserialize;
 use serde_json::{json, Map, Value};
 use std::cell::Cell;
+use std::collections::BTreeMap;
 use std::fmt;
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
+/// The keys of a demo-set document (SPEC §9): its own, and those of a case file.
+pub const TOP_LEVEL_KEYS: [&str; 7] = [
+    "channels",
+    "params",
+    "demos",
+    "observations",
+    "expected",
+    "name",
+    "description",
+];
+
+/// The keys of one channel (SPEC §2, §9).
+pub const CHANNEL_KEYS: [&str; 6] = ["name", "kind", "min", "max", "sigma", "weight"];
+
+/// The keys of one demonstration, inline or a file reference (SPEC §9).
+pub const DEMO_KEYS: [&str; 4] = ["name", "sensors", "motors", "file"];
+
 struct DemoSetFile {
-    channels: Vec<ChannelEntry>,
+    channels: Option<Vec<ChannelEntry>>,
     params: Map<String, Value>,
     demos: Vec<DemoEntry>,
+    /// Top-level keys not in [`TOP_LEVEL_KEYS`], in document order.
+    unknown: Vec<String>,
 }
 
+/// One channel as written; a key left out is a problem reported after the unknown
+/// keys, which may be the reason it is missing (`"knd"` for `"kind"`).
 #[derive(Deserialize)]
 struct ChannelEntry {
-    name: String,
-    kind: String,
-    min: f64,
-    max: f64,
+    name: Option<String>,
+    kind: Option<String>,
+    min: Option<f64>,
+    max: Option<f64>,
     sigma: Option<f64>,
     weight: Option<f64>,
+    /// Keys not in [`CHANNEL_KEYS`].
+    #[serde(flatten)]
+    unknown: BTreeMap<String, IgnoredAny>,
 }
 
-enum DemoEntry {
-    File {
-        file: String,
-    },
+struct DemoEntry {
+    source: DemoSource,
+    /// Keys not in [`DEMO_KEYS`], in document order.
+    unknown: Vec<String>,
+}
+
+enum DemoSource {
+    /// A CSV file; named by `name`, else by the file's stem.
+    File { file: String, name: Option<String> },
+    /// Rows given inline; one left out is a problem reported after the unknown keys.
     Inline {
         name: Option<String>,
-        sensors: Vec<Vec<f64>>,
-        motors: Vec<Vec<f64>>,
+        sensors: Option<Vec<Vec<f64>>>,
+        motors: Option<Vec<Vec<f64>>>,
     },
+}
+
+impl DemoEntry {
+    /// How errors name the entry: `demos[1] ('left')`, `demos[2] (run-3.csv)`.
+    fn describe(&self, index: usize) -> String {
+        match &self.source {
+            DemoSource::Inline {
+                name: Some(name), ..
+            } => format!("demos[{index}] ('{name}')"),
+            DemoSource::Inline { name: None, .. } => format!("demos[{index}]"),
+            DemoSource::File { file, .. } => format!("demos[{index}] ({file})"),
+        }
+    }
 }
 
 /// Samples counted so far in one demo set, against its limits.
@@ -131,20 +175,45 @@ pub fn load_str_with_limits(
     dir: &Path,
     limits: &Limits,
 ) -> Result<Model> {
-    let (model, mut problems) = load(text, origin, dir, true, limits)?;
-    match problems.pop() {
-        Some(problem) => Err(problem),
-        None => Ok(model),
+    let checked = load(text, origin, dir, true, limits)?;
+    match (checked.problems.into_iter().next(), checked.model) {
+        (Some(problem), _) => Err(problem),
+        (None, Some(model)) => Ok(model),
+        (None, None) => unreachable!("a demo set without problems makes a model"),
     }
 }
 
-/// Reads a demo-set file, keeping every demonstration that loads and returning the
-/// problems of the others (for `btr check`); channel and parameter errors stay fatal.
-pub fn load_file_lenient(path: &Path) -> Result<(Model, Vec<Error>)> {
+/// A demo set read to the end (for `btr check`): every problem found, and the model
+/// with every demonstration that loads, when the channels and parameters make one.
+#[derive(Debug)]
+pub struct Checked {
+    /// The model; `None` when the channels (or the parameters together) are invalid.
+    pub model: Option<Model>,
+    /// Every unknown key, invalid channel or parameter and refused demonstration, in
+    /// document order: top level, channels, params, demos.
+    pub problems: Vec<Error>,
+}
+
+/// Reads a demo-set file to the end, collecting every problem instead of stopping at
+/// the first. Only a file that cannot be read, or is not JSON of the demo-set shape,
+/// is an error.
+pub fn check_file(path: &Path) -> Result<Checked> {
     let limits = Limits::default();
     let text = limits.read_text(path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     load(&text, Some(path), dir, false, &limits)
+}
+
+/// Problems found so far; in strict mode the first one ends the reading.
+struct Problems {
+    strict: bool,
+    list: Vec<Error>,
+}
+
+impl Problems {
+    fn stop(&self) -> bool {
+        self.strict && !self.list.is_empty()
+    }
 }
 
 fn load(
@@ -153,42 +222,113 @@ fn load(
     dir: &Path,
     strict: bool,
     limits: &Limits,
-) -> Result<(Model, Vec<Error>)> {
+) -> Result<Checked> {
     let origin_name = origin.map_or("demo set".to_string(), |p| p.display().to_string());
     limits.check_text_size(&origin_name, text.len())?;
     let tally = Tally::new(limits);
     let file = parse_json_seed(text, &origin_name, DemoSetSeed { tally: &tally })?;
     let here = |e: Error| e.context(&origin_name);
-    let mut channels = Vec::with_capacity(file.channels.len());
-    for (index, c) in file.channels.iter().enumerate() {
-        let kind = match c.kind.as_str() {
-            "sensor" => crate::ChannelKind::Sensor,
-            "motor" => crate::ChannelKind::Motor,
-            other => {
-                return Err(here(Error::parse(format!(
-                    "channels[{index}] ('{}'): unknown kind '{other}' (expected \"sensor\" or \"motor\")",
-                    c.name
-                ))))
-            }
-        };
-        channels.push(Channel {
-            name: c.name.clone(),
-            kind,
-            min: c.min,
-            max: c.max,
-            sigma: c.sigma,
-            weight: c.weight.unwrap_or(1.0),
-        });
+    let unknown_key = |at: &str, key: &str, known: &[&str]| {
+        here(Error::parse(format!(
+            "{at}: {}",
+            crate::keys::unknown("key", key, known)
+        )))
+    };
+    let mut problems = Problems {
+        strict,
+        list: Vec::new(),
+    };
+    let done = |model, problems: Problems| {
+        Ok(Checked {
+            model,
+            problems: problems.list,
+        })
+    };
+    for key in &file.unknown {
+        problems
+            .list
+            .push(unknown_key("top level", key, &TOP_LEVEL_KEYS));
     }
-    let params = Params::from_json_object(&file.params).map_err(|e| here(e.context("params")))?;
+    if problems.stop() {
+        return done(None, problems);
+    }
+
+    let mut channels_read = file.channels.is_some();
+    if !channels_read {
+        problems
+            .list
+            .push(here(Error::parse("top level: missing key 'channels'")));
+    }
+    let entries = file.channels.unwrap_or_default();
+    let mut channels = Vec::with_capacity(entries.len());
+    for (index, c) in entries.into_iter().enumerate() {
+        let at = match &c.name {
+            Some(name) => format!("channels[{index}] ('{name}')"),
+            None => format!("channels[{index}]"),
+        };
+        for key in c.unknown.keys() {
+            problems.list.push(unknown_key(&at, key, &CHANNEL_KEYS));
+        }
+        match read_channel(c) {
+            Ok(channel) => channels.push(channel),
+            Err(problem) => {
+                problems.list.push(here(problem.context(&at)));
+                channels_read = false;
+            }
+        }
+    }
+    // With a channel unread (its kind unknown, say), which channel is which is not
+    // known: the rules across channels (unique names, a sensor and a motor) wait.
+    let channels_valid = channels_read && {
+        let found = crate::model::channel_problems(&channels);
+        let valid = found.is_empty();
+        problems.list.extend(found.into_iter().map(here));
+        valid
+    };
+    if problems.stop() {
+        return done(None, problems);
+    }
+
+    let (params, found) = Params::from_json_object_all(&file.params);
+    problems
+        .list
+        .extend(found.into_iter().map(|e| here(e.context("params"))));
     // Before the model is built: its time window is as long as `oversampling`.
-    check_cells(2, params.oversampling, limits)
-        .map_err(|e| here(e.context("params: parameter 'oversampling'")))?;
-    let mut model = Model::new(channels, params).map_err(here)?;
-    let mut problems = Vec::new();
+    let window_fits = check_cells(2, params.oversampling, limits)
+        .map_err(|e| {
+            problems
+                .list
+                .push(here(e.context("params: parameter 'oversampling'")))
+        })
+        .is_ok();
+    if problems.stop() {
+        return done(None, problems);
+    }
+    let mut model = match (channels_valid && window_fits).then(|| Model::new(channels, params)) {
+        Some(Ok(model)) => Some(model),
+        Some(Err(problem)) => {
+            problems.list.push(here(problem));
+            None
+        }
+        None => None,
+    };
+    if problems.stop() {
+        return done(None, problems);
+    }
+
     let mut samples = 0;
     for (index, entry) in file.demos.into_iter().enumerate() {
-        let result = read_demo(&model, index, entry, dir, &tally)
+        let at = entry.describe(index);
+        for key in &entry.unknown {
+            problems.list.push(unknown_key(&at, key, &DEMO_KEYS));
+        }
+        if problems.stop() {
+            return done(None, problems);
+        }
+        let Some(model) = model.as_mut() else {
+            continue;
+        };
+        let added = read_demo(model, index, entry.source, dir, &tally)
             .and_then(|demo| {
                 check_cells(
                     samples + demo.samples(),
@@ -198,24 +338,43 @@ fn load(
                 .map_err(|e| e.context(format!("demos[{index}]")))?;
                 Ok(demo)
             })
-            .map_err(here);
-        let added = result.and_then(|demo| {
-            let length = demo.samples();
-            model.add_demonstration(demo).map_err(here)?;
-            samples += length;
-            Ok(())
-        });
-        match added {
-            Ok(()) => {}
-            Err(problem) => {
-                problems.push(problem);
-                if strict {
-                    break;
-                }
+            .and_then(|demo| {
+                let length = demo.samples();
+                model.add_demonstration(demo)?;
+                samples += length;
+                Ok(())
+            });
+        if let Err(problem) = added {
+            problems.list.push(here(problem));
+            if problems.stop() {
+                return done(None, problems);
             }
         }
     }
-    Ok((model, problems))
+    done(model, problems)
+}
+
+/// A channel from its entry: every required key there, a known kind.
+fn read_channel(c: ChannelEntry) -> Result<Channel> {
+    let missing = |key: &str| Error::parse(format!("missing key '{key}'"));
+    let kind = match c.kind.as_deref() {
+        Some("sensor") => crate::ChannelKind::Sensor,
+        Some("motor") => crate::ChannelKind::Motor,
+        Some(other) => {
+            return Err(Error::parse(format!(
+                "unknown kind '{other}' (expected \"sensor\" or \"motor\")"
+            )))
+        }
+        None => return Err(missing("kind")),
+    };
+    Ok(Channel {
+        name: c.name.ok_or_else(|| missing("name"))?,
+        kind,
+        min: c.min.ok_or_else(|| missing("min"))?,
+        max: c.max.ok_or_else(|| missing("max"))?,
+        sigma: c.sigma,
+        weight: c.weight.unwrap_or(1.0),
+    })
 }
 
 /// Refuses `samples` × `oversampling` latent cells above `max_latent_cells`.
@@ -234,12 +393,12 @@ fn check_cells(samples: usize, oversampling: usize, limits: &Limits) -> Result<(
 fn read_demo(
     model: &Model,
     index: usize,
-    entry: DemoEntry,
+    source: DemoSource,
     dir: &Path,
     tally: &Tally,
 ) -> Result<Demonstration> {
-    let (demo, what) = match entry {
-        DemoEntry::Inline {
+    let (demo, what) = match source {
+        DemoSource::Inline {
             name,
             sensors,
             motors,
@@ -248,6 +407,9 @@ fn read_demo(
                 Some(name) => format!("demos[{index}] ('{name}')"),
                 None => format!("demos[{index}]"),
             };
+            let missing = |key: &str| Error::parse(format!("{what}: missing key '{key}'"));
+            let sensors = sensors.ok_or_else(|| missing("sensors"))?;
+            let motors = motors.ok_or_else(|| missing("motors"))?;
             (
                 Demonstration {
                     name,
@@ -257,15 +419,18 @@ fn read_demo(
                 what,
             )
         }
-        DemoEntry::File { file } => {
+        DemoSource::File { file, name } => {
             let path: PathBuf = dir.join(&file);
             let before = tally.sensor_rows.get().max(tally.motor_rows.get());
-            let demo =
+            let mut demo =
                 crate::io::csv::read_demonstration_counted(&path, model, &tally.limits, before)
                     .map_err(|e| e.context(format!("demos[{index}]")))?;
             let rows = demo.samples();
             tally.sensor_rows.set(tally.sensor_rows.get() + rows);
             tally.motor_rows.set(tally.motor_rows.get() + rows);
+            if name.is_some() {
+                demo.name = name;
+            }
             (demo, format!("demos[{index}] ({file})"))
         }
     };
@@ -300,6 +465,7 @@ impl<'de> Visitor<'de> for DemoSetSeed<'_> {
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<DemoSetFile, A::Error> {
         let limits = &self.tally.limits;
         let (mut channels, mut params, mut demos) = (None, None, None);
+        let mut unknown = Vec::new();
         while let Some(key) = map.next_key::<String>()? {
             match key.as_str() {
                 "channels" => {
@@ -318,15 +484,21 @@ impl<'de> Visitor<'de> for DemoSetSeed<'_> {
                     once(&demos, "demos")?;
                     demos = Some(map.next_value_seed(DemosSeed { tally: self.tally })?);
                 }
+                // A case file's keys (read by `io::case`) and free text.
+                "observations" | "expected" | "name" | "description" => {
+                    map.next_value::<IgnoredAny>()?;
+                }
                 _ => {
                     map.next_value::<IgnoredAny>()?;
+                    unknown.push(key);
                 }
             }
         }
         Ok(DemoSetFile {
-            channels: channels.ok_or_else(|| de::Error::missing_field("channels"))?,
+            channels,
             params: params.unwrap_or_default(),
             demos: demos.unwrap_or_default(),
+            unknown,
         })
     }
 }
@@ -444,6 +616,7 @@ impl<'de> Visitor<'de> for DemoSeed<'_> {
 
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<DemoEntry, A::Error> {
         let (mut file, mut name, mut sensors, mut motors) = (None, None, None, None);
+        let mut unknown = Vec::new();
         while let Some(key) = map.next_key::<String>()? {
             match key.as_str() {
                 "file" => {
@@ -470,17 +643,25 @@ impl<'de> Visitor<'de> for DemoSeed<'_> {
                 }
                 _ => {
                     map.next_value::<IgnoredAny>()?;
+                    unknown.push(key);
                 }
             }
         }
-        if let Some(file) = file {
-            return Ok(DemoEntry::File { file });
-        }
-        Ok(DemoEntry::Inline {
-            name: name.flatten(),
-            sensors: sensors.ok_or_else(|| de::Error::missing_field("sensors"))?,
-            motors: motors.ok_or_else(|| de::Error::missing_field("motors"))?,
-        })
+        let name = name.flatten();
+        let source = match file {
+            Some(_) if sensors.is_some() || motors.is_some() => {
+                return Err(de::Error::custom(
+                    "a demonstration is either {\"file\": …} or inline \"sensors\" and \"motors\", not both",
+                ))
+            }
+            Some(file) => DemoSource::File { file, name },
+            None => DemoSource::Inline {
+                name,
+                sensors,
+                motors,
+            },
+        };
+        Ok(DemoEntry { source, unknown })
     }
 }
 
