@@ -258,8 +258,12 @@ pub unsafe extern "C" fn btr_model_get_param(
                 *value = v;
                 BTR_OK
             }
+            None if crate::params::PARAMETER_NAMES.contains(&name) => fail(&Error::invalid(
+                format!("{F}: parameter '{name}' is not a number (it is set as a string)"),
+            )),
             None => fail(&Error::invalid(format!(
-                "{F}: no numeric parameter named '{name}'"
+                "{F}: {}",
+                crate::keys::unknown("parameter", name, &crate::params::PARAMETER_NAMES)
             ))),
         }
     })

@@ -105,6 +105,17 @@ static void test_model_building(void) {
   CHECK_STATUS(btr_model_set_param(model, "alpha", NAN), BTR_ERROR_INVALID_ARGUMENT);
   CHECK_STATUS(btr_model_set_param(model, "no_such_parameter", 1.0), BTR_ERROR_INVALID_ARGUMENT);
   CHECK(contains(btr_last_error(), "no_such_parameter"));
+  /* A typo names the closest parameter; nothing changes. */
+  CHECK_STATUS(btr_model_set_param(model, "theta_I", 0.5), BTR_ERROR_INVALID_ARGUMENT);
+  CHECK(contains(btr_last_error(), "btr_model_set_param"));
+  CHECK(contains(btr_last_error(), "unknown parameter 'theta_I'; did you mean 'theta_i'?"));
+  CHECK_STATUS(btr_model_set_param_string(model, "observaton_model", "gaussian"),
+               BTR_ERROR_INVALID_ARGUMENT);
+  CHECK(contains(btr_last_error(), "did you mean 'observation_model'?"));
+  CHECK_STATUS(btr_model_get_param(model, "thetatau", &value), BTR_ERROR_INVALID_ARGUMENT);
+  CHECK(contains(btr_last_error(), "did you mean 'theta_tau'?"));
+  CHECK_STATUS(btr_model_get_param(model, "theta_i", &value), BTR_OK);
+  CHECK(value == 1e-8);
   CHECK_STATUS(btr_model_set_param_string(model, "observation_model", "laplace"), BTR_ERROR_INVALID_ARGUMENT);
   CHECK(contains(btr_last_error(), "laplace"));
   CHECK_STATUS(btr_model_get_param(model, "normalization", &value), BTR_ERROR_INVALID_ARGUMENT);
