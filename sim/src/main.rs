@@ -389,6 +389,42 @@ fn traces_title(task: Task, model: &Model, trials: usize) -> String {
     )
 }
 
+/// Checks, before anything is simulated, that a picture can be written at `path`: a
+/// .png or .svg name, not a folder, and a folder for it that exists or can be made
+/// (pictures make their folders) and in which files can be created.
+fn check_picture_path(path: &Path) -> Result<()> {
+    plots::Format::of(path)?;
+    if path.is_dir() {
+        bail!("{}: is a folder, not a picture file", path.display());
+    }
+    check_output_dir(path.parent().unwrap_or(Path::new("")))
+        .with_context(|| format!("picture {}", path.display()))
+}
+
+/// Checks that files can be written in `dir`: it is a writable folder, or the
+/// nearest part of it that exists is one (the rest is made when writing).
+fn check_output_dir(dir: &Path) -> Result<()> {
+    let mut existing = dir;
+    while !existing.as_os_str().is_empty() && !existing.exists() {
+        existing = existing.parent().unwrap_or(Path::new(""));
+    }
+    let existing = if existing.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        existing
+    };
+    if !existing.is_dir() {
+        bail!(
+            "{}: cannot write there: {} is not a folder",
+            dir.display(),
+            existing.display()
+        );
+    }
+    tempfile::tempfile_in(existing)
+        .with_context(|| format!("{}: cannot write in {}", dir.display(), existing.display()))?;
+    Ok(())
+}
+
 fn demo(out: &Path) -> Result<()> {
     let start = Instant::now();
     let plan = [
@@ -431,13 +467,19 @@ fn main() -> ExitCode {
 
 fn run_command(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Demo { out } => demo(&out)?,
+        Command::Demo { out } => {
+            check_output_dir(&out)?;
+            demo(&out)?
+        }
         Command::Eval {
             model: m,
             trials: t,
             json,
             traces,
         } => {
+            if let Some(path) = &traces {
+                check_picture_path(path)?;
+            }
             let task = m.task()?;
             let model = m.model()?;
             let trials = run(&model, task, &t)?;
@@ -500,6 +542,7 @@ fn run_command(cli: Cli) -> Result<()> {
             trials: t,
             output,
         } => {
+            check_picture_path(&output)?;
             let task = m.task()?;
             let model = m.model()?;
             let trials = run(&model, task, &t)?;
@@ -536,6 +579,7 @@ fn run_command(cli: Cli) -> Result<()> {
             if trials == 0 || selections == 0 {
                 bail!("--trials and --selections must be at least 1");
             }
+            check_output_dir(&out)?;
             let size = sweep::SweepSize { trials, selections };
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
             let want = |f: Figure| figure == Figure::All || figure == f;
@@ -631,7 +675,10 @@ fn run_command(cli: Cli) -> Result<()> {
             }
             // check the picture paths before the long run
             for path in &plot {
-                plots::Format::of(path)?;
+                check_picture_path(path)?;
+            }
+            if let Some(dir) = &traces {
+                check_output_dir(dir)?;
             }
             let mut results = vec![];
             for (protocol, n) in protocols.iter().zip(trials) {
@@ -671,6 +718,10 @@ fn run_command(cli: Cli) -> Result<()> {
             save_observations,
             output,
         } => {
+            check_picture_path(&output)?;
+            if let Some(path) = &save_observations {
+                check_output_dir(path.parent().unwrap_or(Path::new("")))?;
+            }
             let model = m.model_for(observations.is_none())?;
             let (obs, title) = match observations {
                 Some(path) => {
