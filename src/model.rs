@@ -166,6 +166,13 @@ impl Model {
         self.store.demos.iter().map(|d| d.samples).collect()
     }
 
+    /// The name of every demonstration (`None` for one without), in the order of
+    /// [`Replay::trajectory_probabilities`]. A CSV demonstration is named by its
+    /// entry's `name`, else by its file's stem.
+    pub fn demo_names(&self) -> Vec<Option<&str>> {
+        self.store.demos.iter().map(|d| d.name.as_deref()).collect()
+    }
+
     /// Demonstration `index` (values clamped to their channels' ranges), if it exists.
     pub fn demonstration(&self, index: usize) -> Option<Demonstration> {
         (index < self.demo_count()).then(|| self.store.demonstration(index))

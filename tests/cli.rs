@@ -566,3 +566,130 @@ fn bench_reports_every_scenario_and_thread_count() {
     assert!(!bad.status.success());
     assert!(stderr(&bad).contains("lucky"), "{}", stderr(&bad));
 }
+
+#[test]
+fn replay_without_observations_says_what_to_add() {
+    // The corridor demo set has no `observations`; no log is given.
+    let output = btr_in(&corridor(), &["replay", "demos.json"]);
+    assert!(!output.status.success());
+    assert!(stdout(&output).is_empty(), "{}", stdout(&output));
+    let message = stderr(&output);
+    for part in [
+        "demos.json",
+        "no observations",
+        "--observations OBS.csv",
+        "\"observations\"",
+        "3 readings",
+    ] {
+        assert!(message.contains(part), "'{part}' not in: {message}");
+    }
+    // An empty list is observations all the same: nothing to print, success.
+    let dir = tempfile::tempdir().unwrap();
+    let mut case = read_json(&golden_cases()[0]);
+    case["observations"] = json!([]);
+    case.as_object_mut().unwrap().remove("expected");
+    let path = dir.path().join("empty.json");
+    std::fs::write(&path, case.to_string()).unwrap();
+    let output = btr(&["replay", path_str(&path)]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(stdout(&output).is_empty());
+}
+
+#[test]
+fn replay_names_the_demonstrations_once_when_asked() {
+    let output = btr_in(
+        &corridor(),
+        &[
+            "replay",
+            "demos.json",
+            "--observations",
+            "run-left.csv",
+            "--names",
+        ],
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    let (first, rest) = text.split_once('\n').unwrap();
+    let names: Value = serde_json::from_str(first).unwrap();
+    // CSV demonstrations are named by their file's stem, in the file's order.
+    let set = read_json(&corridor().join("demos.json"));
+    let stems: Vec<Value> = set["demos"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| {
+            let file = d["file"].as_str().unwrap();
+            json!(Path::new(file).file_stem().unwrap().to_str().unwrap())
+        })
+        .collect();
+    assert_eq!(names, json!({ "names": stems }));
+    // The records after it are those without --names, one per step.
+    let plain = btr_in(
+        &corridor(),
+        &["replay", "demos.json", "--observations", "run-left.csv"],
+    );
+    assert_eq!(rest, stdout(&plain));
+    assert!(!stdout(&plain).contains("names"));
+    for line in rest.lines() {
+        let record: Value = serde_json::from_str(line).unwrap();
+        assert_eq!(
+            record["p_trajectory"].as_array().unwrap().len(),
+            stems.len()
+        );
+    }
+
+    // Inline demonstrations: their `name`, null for one without.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("case.json");
+    let case = json!({
+        "channels": [
+            {"name": "d", "kind": "sensor", "min": 0.0, "max": 1.0, "sigma": 0.1},
+            {"name": "v", "kind": "motor", "min": -1.0, "max": 1.0}
+        ],
+        "demos": [
+            {"name": "up", "sensors": [[0.0], [1.0]], "motors": [[1.0], [0.0]]},
+            {"sensors": [[1.0], [0.0]], "motors": [[0.0], [1.0]]}
+        ],
+        "observations": [[0.2]]
+    });
+    std::fs::write(&path, case.to_string()).unwrap();
+    let output = btr(&["replay", "--names", path_str(&path)]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 2, "{text}");
+    assert_eq!(lines[0], r#"{"names":["up",null]}"#);
+}
+
+#[test]
+fn check_reports_every_unknown_key_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("demos.json");
+    let set = json!({
+        "channels": [
+            {"name": "d", "kind": "sensor", "min": 0.0, "max": 1.0, "sigma": 0.1, "wieght": 1},
+            {"name": "v", "kind": "motor", "min": -1.0, "max": 1.0}
+        ],
+        "params": {"theta_I": 0.001, "thetatau": 0.4},
+        "demos": [{"sensors": [[0.0], [1.0]], "motors": [[1.0], [0.0]], "nmae": "x"}],
+        "descripton": "typo at the top"
+    });
+    std::fs::write(&path, set.to_string()).unwrap();
+    let output = btr(&["check", path_str(&path)]);
+    assert_eq!(output.status.code(), Some(1));
+    let text = stdout(&output);
+    let problems: Vec<&str> = text.lines().filter(|l| l.starts_with("problem:")).collect();
+    let expected = [
+        "top level: unknown key 'descripton'; did you mean 'description'?",
+        "channels[0] ('d'): unknown key 'wieght'; did you mean 'weight'?",
+        "params: unknown parameter 'theta_I'; did you mean 'theta_i'?",
+        "params: unknown parameter 'thetatau'; did you mean 'theta_tau'?",
+        "demos[0]: unknown key 'nmae'; did you mean 'name'?",
+    ];
+    assert_eq!(problems.len(), expected.len(), "{text}");
+    for (problem, part) in problems.iter().zip(expected) {
+        assert!(problem.contains(part), "'{part}' not in: {problem}");
+    }
+    assert!(text.contains("5 problem(s)"), "{text}");
+    assert!(!text.lines().any(|l| l == "ok"), "{text}");
+}

@@ -1,4 +1,4 @@
-//! `btr replay`: SPEC §10.
+//! `btr replay`: SPEC §10 (§ numbers refer to docs/SPEC.md).
 
 use btr::{Case, Model};
 use std::io::Write;
@@ -13,6 +13,11 @@ pub struct Args {
     /// an empty field for a missing reading. Default: the file's `observations`.
     #[arg(long, value_name = "OBS.csv")]
     observations: Option<PathBuf>,
+    /// Print first a line `{"names": [...]}`: the demonstrations' names in the order
+    /// of `p_trajectory` (a CSV demonstration is named by its file's stem, a
+    /// demonstration without a name is null).
+    #[arg(long)]
+    names: bool,
 }
 
 /// One output line of SPEC §10, keys in this order.
@@ -34,6 +39,18 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
         }
         None => {
             let case = Case::from_file(&args.file)?;
+            if !case.has_observations {
+                return Err(btr::Error::new(
+                    btr::ErrorKind::InvalidArgument,
+                    format!(
+                        "{}: no observations to replay: give a log with --observations OBS.csv \
+                         (a header of sensor names, one row per step), or add to the file an \
+                         \"observations\" list with one list of {} readings per step",
+                        args.file.display(),
+                        case.model.sensor_count()
+                    ),
+                ));
+            }
             (case.model, case.observations)
         }
     };
@@ -41,6 +58,10 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
     let io = |e: std::io::Error| btr::Error::new(btr::ErrorKind::Io, format!("stdout: {e}"));
+    if args.names {
+        let names = serde_json::json!({ "names": model.demo_names() });
+        writeln!(out, "{names}").map_err(io)?;
+    }
     for (step, observation) in observations.iter().enumerate() {
         let result = replay
             .step(observation)

@@ -26,7 +26,7 @@ pub struct Expected {
 #[derive(Deserialize)]
 struct CaseExtras {
     #[serde(default)]
-    observations: Vec<Vec<Option<f64>>>,
+    observations: Option<Vec<Vec<Option<f64>>>>,
     #[serde(default)]
     expected: Vec<Expected>,
 }
@@ -38,6 +38,8 @@ pub struct Case {
     pub model: Model,
     /// One vector per step, NaN = missing reading (`null` in the file).
     pub observations: Vec<Vec<f64>>,
+    /// Whether the file has an `observations` key (a plain demo set has none).
+    pub has_observations: bool,
     /// Expected records (empty for a plain demo set).
     pub expected: Vec<Expected>,
 }
@@ -55,14 +57,17 @@ impl Case {
         let dir = path.parent().unwrap_or(Path::new("."));
         let model = load_str_with_limits(&text, Some(path), dir, limits)?;
         let extras: CaseExtras = parse_json(&text, &path.display().to_string())?;
+        let has_observations = extras.observations.is_some();
         let observations = extras
             .observations
+            .unwrap_or_default()
             .into_iter()
             .map(|o| o.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
             .collect();
         Ok(Case {
             model,
             observations,
+            has_observations,
             expected: extras.expected,
         })
     }
