@@ -5,13 +5,12 @@
 # loopback only). Prints "N passed, M failed" last; exits non-zero on failure.
 #
 #   bash scripts/lcm-test.sh
-# Environment: BTR_SHARED (default: the shared/ folder beside the clone),
-# BTR_LCM_BUILD (default: build/lcm-test in the clone).
+# Golden cases: tests/golden of the repository.
+# Environment: BTR_LCM_BUILD (default: build/lcm-test in the clone).
 set -uo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-shared=${BTR_SHARED:-$repo/../shared}
-golden=$shared/golden
+golden=$repo/tests/golden
 build=${BTR_LCM_BUILD:-$repo/build/lcm-test}
 prefix=$build/prefix
 work=$build/run
@@ -143,7 +142,7 @@ wait_for_file() {  # FILE TEXT: until FILE exists (and contains TEXT), 10 s at m
 # ---- setup -----------------------------------------------------------------
 
 setup "dependencies" bash "$repo/scripts/lcm-deps.sh"
-[[ -d $golden ]] || { echo "no golden cases in $golden (set BTR_SHARED)"; failed=1; summary; exit 1; }
+[[ -d $golden ]] || { echo "no golden cases in $golden"; failed=1; summary; exit 1; }
 rm -rf "$work" "$bin"
 mkdir -p "$work"
 setup "install the library and the btr tool to $prefix" \

@@ -1,10 +1,10 @@
 # Shared helpers of the test scripts (sourced).
 
-# The repository root and the shared folder (golden cases): $BTR_SHARED or ../shared.
+# The repository root, its golden cases (docs/SPEC.md §12) and the build folder.
 BTR_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-BTR_SHARED="${BTR_SHARED:-$BTR_ROOT/../shared}"
+BTR_GOLDEN="$BTR_ROOT/tests/golden"
 BTR_BUILD="${BTR_BUILD:-$BTR_ROOT/build}"
-export BTR_ROOT BTR_SHARED BTR_BUILD
+export BTR_ROOT BTR_GOLDEN BTR_BUILD
 
 # apt_need COMMAND PACKAGE...: installs the Debian packages when COMMAND is missing.
 apt_need() {

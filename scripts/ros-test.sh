@@ -6,14 +6,14 @@
 # Ends with the line "N passed, M failed"; exit status 0 only if all passed.
 #
 #   bash scripts/ros-test.sh
-# Environment: BTR_SHARED (default: <repo>/../shared, holding golden/),
-#              BTR_BUILD (default: <repo>/build; this test works in BTR_BUILD/ros).
+# Golden cases: tests/golden of the repository.
+# Environment: BTR_BUILD (default: <repo>/build; this test works in BTR_BUILD/ros).
 set -uo pipefail
 
 # shellcheck source=lib.sh
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 repo=$BTR_ROOT
-shared=$BTR_SHARED
+golden=$BTR_GOLDEN
 build=$BTR_BUILD/ros
 prefix=$BTR_BUILD/prefix
 ws=$build/catkin_ws
@@ -76,8 +76,8 @@ step() {  # step NAME LOGFILE COMMAND...
 }
 
 mkdir -p "$build" "$logs"
-if [[ ! -d $shared/golden ]]; then
-  fail "golden cases not found in $shared/golden (set BTR_SHARED)"
+if [[ ! -d $golden ]]; then
+  fail "golden cases not found in $golden"
   summary
 fi
 
@@ -148,7 +148,7 @@ else
   summary
 fi
 
-setsid /usr/bin/python3 "$package/test/node_test.py" --node "$node" --btr "$btr_cli" --shared "$shared" \
+setsid /usr/bin/python3 "$package/test/node_test.py" --node "$node" --btr "$btr_cli" --golden "$golden" \
   --work "$build/node_test" >"$logs/node_test.log" 2>&1 &
 tests_pid=$!
 wait "$tests_pid"

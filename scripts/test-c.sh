@@ -33,7 +33,7 @@ run() { # run NAME COMMAND...: runs a test step, counting failures
   fi
 }
 
-python3 "$BTR_ROOT/tests/c/golden_to_text.py" "$BTR_SHARED/golden" "$out/golden" >/dev/null
+python3 "$BTR_ROOT/tests/c/golden_to_text.py" "$BTR_GOLDEN" "$out/golden" >/dev/null
 cases="$out/golden/cases.txt"
 inc="-I$prefix/include"
 rpath="-Wl,-rpath,$prefix/lib"

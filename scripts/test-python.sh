@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Tests the Python binding the way a user gets it: libbtr installed by
 # scripts/install.sh under build/python/prefix, bindings/python pip-installed into a
-# fresh venv, then pytest (golden cases from $BTR_SHARED, default ../shared beside
-# the repository). Also runs tests/spec_reference: a second reading of SPEC.md in plain
+# fresh venv, then pytest (golden cases from tests/golden). Also runs
+# tests/spec_reference: a second reading of docs/SPEC.md in plain
 # Python, checked on the golden cases and compared with the installed `btr replay` on
 # generated cases. Extra arguments go to pytest.
 # Usage: scripts/test-python.sh [pytest arguments]
@@ -23,6 +23,5 @@ python3 -m venv --clear "$venv"
 
 export BTR_LIBRARY="$prefix/lib/libbtr.so"
 export BTR_BIN="$prefix/bin/btr"
-export BTR_SHARED="${BTR_SHARED:-$root/../shared}"
 cd "$root"
 "$venv/bin/python" -m pytest -q bindings/python/tests tests/spec_reference "$@"

@@ -26,8 +26,8 @@ part() { # part NAME COMMAND...
   echo "== $name: ok ($((SECONDS - start)) s)"
 }
 
-[ -d "$BTR_SHARED/golden" ] || {
-  echo "golden cases not found in $BTR_SHARED/golden (set BTR_SHARED)" >&2
+compgen -G "$BTR_GOLDEN/*.json" >/dev/null || {
+  echo "golden cases not found in $BTR_GOLDEN" >&2
   exit 1
 }
 

@@ -7,6 +7,9 @@
 //! (Magnenat & Colas, *Autonomous Robots* 2021). There is no training: the
 //! demonstrations are the model; n_s + 3 parameters set its behaviour.
 //!
+//! "SPEC §N" in these docs, in the C header and in the bindings is section N of
+//! `docs/SPEC.md` in the repository, the specification this crate implements.
+//!
 //! Modules follow the model: [`channel`] (SPEC §2), [`demonstration`] (§3),
 //! [`window`] (time transition, §4), [`jump`] (§5), [`observation`] (§6),
 //! [`replay`] (the tracker, §7), [`params`] (§8), [`io`] (files, §9).

@@ -14,11 +14,8 @@ fn allocations_during(f: impl FnOnce()) -> u64 {
 
 fn golden_replay(name: &str) -> *mut btr_replay {
     let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/golden")
+        .join("tests/golden")
         .join(name);
-    let path = std::env::var_os("BTR_SHARED")
-        .map(|s| std::path::PathBuf::from(s).join("golden").join(name))
-        .unwrap_or(path);
     let c_path = std::ffi::CString::new(path.to_str().unwrap()).unwrap();
     let mut model = std::ptr::null_mut();
     let mut replay = std::ptr::null_mut();

@@ -306,8 +306,8 @@ fn csv_paths_resolve_relative_to_the_demo_set_file() {
     let files = Files::new();
     files.write("robot/runs/first.csv", GOOD_CSV);
     let mut set = with_csv_demo("runs/first.csv");
-    set["demos"] = json!([{"file": "runs/first.csv"}, {"file": "../shared.csv"}]);
-    files.write("shared.csv", GOOD_CSV);
+    set["demos"] = json!([{"file": "runs/first.csv"}, {"file": "../common.csv"}]);
+    files.write("common.csv", GOOD_CSV);
     let path = files.write("robot/demos.json", &set.to_string());
     // The current directory of the tests is the package root, where neither file is.
     assert!(!Path::new("runs/first.csv").exists());

@@ -7,6 +7,8 @@
 //! 1 within 1e-12, NaN, a command outside the motor ranges, a model that does not
 //! survive its own JSON, or a result that differs from the straightforward
 //! transcription of the SPEC (`btr::baseline`) where that one is exact enough.
+//!
+//! "SPEC §N" is section N of `docs/SPEC.md` in the repository.
 
 use arbitrary::Arbitrary;
 use btr::baseline::BaselineReplay;

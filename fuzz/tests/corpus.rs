@@ -1,6 +1,7 @@
 //! Every committed corpus file through its fuzz target's body, on stable: the inputs
 //! the fuzzer found interesting (and any crash it found, once fixed) keep being run.
-//! The golden cases of the shared folder go through the demo-set target as well.
+//! The golden cases (`tests/golden` of the repository) go through the demo-set target
+//! as well.
 
 use std::path::{Path, PathBuf};
 
@@ -48,14 +49,12 @@ fn step_corpus() {
 
 #[test]
 fn golden_cases_through_the_demo_set_target() {
-    let shared = std::env::var_os("BTR_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"));
-    let cases: Vec<PathBuf> = files(&shared.join("golden"))
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/golden");
+    let cases: Vec<PathBuf> = files(&golden)
         .into_iter()
         .filter(|p| p.extension().is_some_and(|e| e == "json"))
         .collect();
-    assert!(!cases.is_empty(), "no golden cases in {}", shared.display());
+    assert!(!cases.is_empty(), "no golden cases in {}", golden.display());
     for case in &cases {
         let data = std::fs::read(case).unwrap();
         btr_fuzz::demo_set_json(&data);

@@ -1,4 +1,4 @@
-//! `btr replay`: SPEC §10 (§ numbers refer to docs/SPEC.md).
+//! `btr replay`: SPEC §10.
 
 use btr::{Case, Model};
 use std::io::Write;

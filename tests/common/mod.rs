@@ -1,21 +1,18 @@
-//! Shared helpers of the integration tests: where the golden cases are, and the
-//! SPEC §12 tolerance.
+//! Helpers of the integration tests: where the golden cases are, and the SPEC §12
+//! tolerance (§ numbers refer to docs/SPEC.md).
 
 #![allow(dead_code)]
 
 use std::path::PathBuf;
 
-/// The shared folder (SPEC, golden cases): `$BTR_SHARED`, else `../shared` beside the repo.
-pub fn shared_dir() -> PathBuf {
-    match std::env::var_os("BTR_SHARED") {
-        Some(dir) => PathBuf::from(dir),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"),
-    }
+/// The golden cases' folder: `tests/golden` of the repository.
+pub fn golden_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
 }
 
 /// Every golden case file, sorted; panics if there are none.
 pub fn golden_cases() -> Vec<PathBuf> {
-    let dir = shared_dir().join("golden");
+    let dir = golden_dir();
     let mut cases: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| panic!("cannot list golden cases in {}: {e}", dir.display()))
         .map(|entry| entry.unwrap().path())

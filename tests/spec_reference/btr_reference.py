@@ -1,4 +1,4 @@
-"""A second, independent reading of SPEC.md: Bayesian Trajectory Replay in plain Python.
+"""A second, independent reading of docs/SPEC.md: Bayesian Trajectory Replay in plain Python.
 
 Written from the specification alone (standard library only), to be compared with the
 library step by step (`differential.py`) and with the golden cases. Every function names
@@ -67,6 +67,14 @@ def _integer(value):
     return _is_number(value) and math.isfinite(value) and float(value).is_integer()
 
 
+def _known_keys(raw, known, where):
+    """§9: a key the loader does not know is an error (the closest key is the library's
+    courtesy; the reference only refuses)."""
+    for key in raw:
+        if key not in known:
+            raise SpecError(f"{where}: unknown key {key!r}")
+
+
 # ---------------------------------------------------------------------------
 # §8 Parameters
 
@@ -76,9 +84,8 @@ def validate_params(raw):
     if not isinstance(raw, dict):
         raise SpecError(f"params: expected an object, got {raw!r}")
     params = dict(DEFAULT_PARAMS)
-    for name, value in raw.items():
-        if name in params:
-            params[name] = value  # unknown keys are ignored (§9)
+    _known_keys(raw, params, "params")
+    params.update(raw)
 
     def bad(name):
         raise SpecError(f"params.{name}: invalid value {params[name]!r}")
@@ -127,6 +134,7 @@ class Channel:
     def __init__(self, raw, where):
         if not isinstance(raw, dict):
             raise SpecError(f"{where}: expected an object")
+        _known_keys(raw, ("name", "kind", "min", "max", "sigma", "weight"), where)
         self.name = raw.get("name")
         if not isinstance(self.name, str):
             raise SpecError(f"{where}.name: expected a string")
@@ -210,6 +218,8 @@ def _demo_from_csv(path, sensor_names, motor_names):
     for name in sensor_names + motor_names:
         if name not in header:
             raise SpecError(f"{path}: no column for channel {name!r}")
+        if header.count(name) > 1:
+            raise SpecError(f"{path}: two columns for channel {name!r}")
         columns[name] = header.index(name)
     sensors, motors = [], []
     for line, row in enumerate(table[1:], start=2):
@@ -249,6 +259,11 @@ def load_demo_set(path):
         raise SpecError(f"{path}: {e}") from e
     if not isinstance(raw, dict):
         raise SpecError(f"{path}: expected a JSON object")
+    _known_keys(
+        raw,
+        ("channels", "params", "demos", "observations", "expected", "name", "description"),
+        path,
+    )
     if not isinstance(raw.get("channels"), list):
         raise SpecError(f"{path}: channels: expected a list")
     channels = [Channel(c, f"{path}: channels[{k}]") for k, c in enumerate(raw["channels"])]
@@ -264,6 +279,8 @@ def load_demo_set(path):
     demos = []
     for i, d in enumerate(raw.get("demos", [])):
         where = f"{path}: demos[{i}]"
+        if isinstance(d, dict):
+            _known_keys(d, ("name", "sensors", "motors", "file"), where)
         if isinstance(d, dict) and "file" in d:
             csv_path = os.path.join(os.path.dirname(os.path.abspath(path)), d["file"])
             demos.append(_demo_from_csv(csv_path, sensor_names, motor_names))

@@ -1,4 +1,4 @@
-"""Differential test: `btr replay` against the reference reading of SPEC.md.
+"""Differential test: `btr replay` against the reference reading of docs/SPEC.md.
 
 Generates cases with a fixed seed (demo sets in the formats of SPEC §9, inline and
 CSV demonstrations, observations with missing readings and readings outside the
@@ -15,7 +15,7 @@ do not fail the run, as long as their own minimal cases still show them.
 
 Usage: python3 tests/spec_reference/differential.py [--cases N] [--seed S] [--keep DIR]
 The binary is $BTR_BIN, default target/release/btr (built when missing). Golden cases
-are in $BTR_SHARED/golden (default ../shared beside the repository).
+are in tests/golden of the repository.
 """
 
 import argparse
@@ -120,10 +120,10 @@ def write_case(case, directory):
         if demo.get("csv"):
             name = f"demo-{i}.csv"
             write_demo_csv(case, demo, os.path.join(directory, name))
-            demos.append({"file": name})
+            demos.append({"file": name, **demo.get("keys", {})})
         else:
-            entry = {k: v for k, v in demo.items() if k in ("name", "sensors", "motors", "note")}
-            demos.append(entry)
+            entry = {k: v for k, v in demo.items() if k in ("name", "sensors", "motors")}
+            demos.append({**entry, **demo.get("keys", {})})
     doc = dict(case.get("extra", {}))
     doc.update({"channels": case["channels"], "demos": demos, "observations": case["observations"]})
     if case.get("params") is not None:
@@ -195,8 +195,6 @@ def random_params(rng):
     for name, values in choices.items():
         if rng.random() < share.get(name, 0.75):
             params[name] = rng.choice(values)
-    if rng.random() < 0.1:
-        params["comment"] = "unknown keys are ignored"
     return params
 
 
@@ -267,8 +265,6 @@ def random_case(rng):
         else:
             if rng.random() < 0.5:
                 demo["name"] = f"run-{i}"
-            if rng.random() < 0.1:
-                demo["note"] = "unknown keys are ignored"
         demos.append(demo)
 
     longest = max(len(d["sensors"]) for d in demos)
@@ -639,6 +635,25 @@ def error_cases(rng):
         lambda c: c["demos"][FROM_CSV].update(header=["time", "right", "speed"])
     )
     error("CSV file missing", ["demo-1.csv"])(lambda c: c.update(remove=["demo-1.csv"]))
+    # §9 unknown keys: refused, naming the key and the closest known one.
+    error("unknown parameter", ["{file}", "params", "theta_I", "theta_i"])(
+        lambda c: c["params"].update(theta_I=0.001)
+    )
+    error("unknown channel key", ["{file}", "channels[1]", "sigam", "sigma"])(
+        lambda c: c["channels"][1].update(sigam=0.1)
+    )
+    error("unknown inline demo key", ["{file}", "demos[0]", "motor", "motors"])(
+        lambda c: c["demos"][INLINE].update(keys={"motor": [[0.0]]})
+    )
+    error("unknown CSV demo key", ["{file}", "demos[1]", "fiel", "file"])(
+        lambda c: c["demos"][FROM_CSV].update(keys={"fiel": "other.csv"})
+    )
+    error("unknown top-level key", ["{file}", "param", "params"])(
+        lambda c: c.update(extra={"param": {}})
+    )
+    error("CSV with two columns of one channel", ["demo-1.csv", "right"])(
+        lambda c: c["demos"][FROM_CSV].update(header=["left", "right", "speed", "right"])
+    )
     error("unknown channel kind", ["{file}", "actuator"])(
         lambda c: c["channels"][2].update(kind="actuator")
     )
@@ -742,8 +757,7 @@ def check_error_case(name, case, words, binary, directory):
 
 
 def golden_dir():
-    shared = os.environ.get("BTR_SHARED") or os.path.join(os.path.dirname(REPO), "shared")
-    return os.path.join(shared, "golden")
+    return os.path.join(REPO, "tests", "golden")
 
 
 def check_golden():

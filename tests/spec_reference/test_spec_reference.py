@@ -1,4 +1,4 @@
-"""SPEC.md read a second time: the reference on the golden cases, and `btr replay`
+"""docs/SPEC.md read a second time: the reference on the golden cases, and `btr replay`
 compared with it on generated cases (differential.py; the binary is $BTR_BIN, default
 target/release/btr)."""
 
@@ -9,7 +9,7 @@ import differential
 
 def test_reference_reproduces_every_golden_case():
     cases, steps, failures = differential.check_golden()
-    assert cases > 0, f"no golden cases in {differential.golden_dir()} (set BTR_SHARED)"
+    assert cases > 0, f"no golden cases in {differential.golden_dir()} "
     assert not failures, "\n".join(failures)
     assert steps > 0
 

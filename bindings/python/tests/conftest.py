@@ -3,7 +3,6 @@ small two-demonstration model built in code."""
 
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -14,13 +13,13 @@ import btr
 REPO = Path(__file__).resolve().parents[3]
 
 
-def shared_dir() -> Path:
-    """$BTR_SHARED, else <repo>/../shared."""
-    return Path(os.environ.get("BTR_SHARED", REPO.parent / "shared"))
+def golden_dir() -> Path:
+    """The golden cases: tests/golden of the repository."""
+    return REPO / "tests" / "golden"
 
 
 def golden_cases():
-    return sorted((shared_dir() / "golden").glob("*.json"))
+    return sorted(golden_dir().glob("*.json"))
 
 
 def assert_close(got, want, what):

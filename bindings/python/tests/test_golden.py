@@ -3,13 +3,13 @@
 import pytest
 
 import btr
-from conftest import assert_close, golden_cases, load_case, observations_of, shared_dir
+from conftest import assert_close, golden_cases, golden_dir, load_case, observations_of
 
 CASES = golden_cases()
 
 
 def test_golden_cases_are_there():
-    assert CASES, f"no golden cases in {shared_dir() / 'golden'} (set BTR_SHARED)"
+    assert CASES, f"no golden cases in {golden_dir()}"
 
 
 @pytest.mark.parametrize("path", CASES, ids=[p.stem for p in CASES])

@@ -139,7 +139,7 @@ class Env:
     def __init__(self, args):
         self.node = args.node
         self.btr = args.btr
-        self.shared = args.shared
+        self.golden = args.golden
         self.work = args.work
         os.makedirs(self.work, exist_ok=True)
 
@@ -147,11 +147,11 @@ class Env:
         return os.path.join(self.work, name)
 
     def case(self, name):
-        with open(os.path.join(self.shared, "golden", name)) as f:
+        with open(os.path.join(self.golden, name)) as f:
             return json.load(f)
 
     def case_path(self, name):
-        return os.path.join(self.shared, "golden", name)
+        return os.path.join(self.golden, name)
 
     def run_node(self, ns, name, params, tag):
         """btr_node started directly, its private parameters set first."""
@@ -688,7 +688,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--node", required=True, help="btr_node executable")
     parser.add_argument("--btr", required=True, help="btr command-line tool (for btr check)")
-    parser.add_argument("--shared", required=True, help="directory holding golden/")
+    parser.add_argument("--golden", required=True, help="directory of the golden case files")
     parser.add_argument("--work", required=True, help="scratch directory")
     parser.add_argument("--case", action="append", help="golden case(s) to replay (default case-7, original-test)")
     args = parser.parse_args()
