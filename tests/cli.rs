@@ -417,6 +417,7 @@ fn help_works_for_every_sub_command() {
     }
     let replay = stdout(&btr(&["replay", "--help"]));
     assert!(replay.contains("--observations"), "{replay}");
+    assert!(replay.contains("--names"), "{replay}");
     for args in [vec!["--help"], vec!["help"], vec!["-h"]] {
         let output = btr(&args);
         assert!(output.status.success(), "{args:?}");
