@@ -176,11 +176,13 @@ pub fn load_str_with_limits(
     limits: &Limits,
 ) -> Result<Model> {
     let checked = load(text, origin, dir, true, limits)?;
-    match (checked.problems.into_iter().next(), checked.model) {
-        (Some(problem), _) => Err(problem),
-        (None, Some(model)) => Ok(model),
-        (None, None) => unreachable!("a demo set without problems makes a model"),
+    if let Some(problem) = checked.problems.into_iter().next() {
+        return Err(problem);
     }
+    // Every path that leaves the model out records a problem first.
+    checked
+        .model
+        .ok_or_else(|| Error::parse("the demo set makes no model"))
 }
 
 /// A demo set read to the end (for `btr check`): every problem found, and the model
@@ -189,8 +191,8 @@ pub fn load_str_with_limits(
 pub struct Checked {
     /// The model; `None` when the channels (or the parameters together) are invalid.
     pub model: Option<Model>,
-    /// Every unknown key, invalid channel or parameter and refused demonstration, in
-    /// document order: top level, channels, params, demos.
+    /// Every unknown key, invalid channel or parameter and refused demonstration, part
+    /// by part: top level, channels, params, demos.
     pub problems: Vec<Error>,
 }
 
