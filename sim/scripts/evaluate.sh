@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Full-size evaluations of the four tasks at the paper's defaults, the
 # parameter studies, and the comparison with the Gaussian-process baselines;
-# writes JSON summaries and pictures to sim/results/.
+# writes JSON summaries and pictures to sim/results/ (eval also prints the
+# outcome table of the README).
 # Usage: sim/scripts/evaluate.sh [eval|sweep|compare|all]   (default: all)
-# Takes about 10 minutes (eval), 1-11 minutes (sweep, 24-100 trials per point) and 10 minutes (compare) on 2 cores.
+# Takes about 5 minutes (eval), 1-11 minutes (sweep, 24-100 trials per point) and 10 minutes (compare) on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 what="${1:-all}"
@@ -11,6 +12,7 @@ seed="${SEED:-100}"           # evaluation seed; demonstrations use --record-see
 out=sim/results
 mkdir -p "$out"
 command -v cargo >/dev/null || { echo "cargo is required (https://rustup.rs)" >&2; exit 1; }
+command -v python3 >/dev/null || { echo "python3 is required (for the outcome table)" >&2; exit 1; }
 # the pictures' text needs a TrueType font
 if [[ -z "${BTR_SIM_FONT:-}" && ! -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ]]; then
   if command -v apt-get >/dev/null; then
@@ -26,8 +28,21 @@ if [[ "$what" == eval || "$what" == all ]]; then
     task="${spec%%:*}"; trials="${spec##*:}"
     "$sim" eval --task "$task" --trials "$trials" --seed "$seed" --json \
       --traces "$out/traces-$task.png" > "$out/eval-$task.json"
-    cat "$out/eval-$task.json"
   done
+  # the outcome table of the README, from the JSON summaries
+  python3 - "$out" <<'PY'
+import json, sys
+print("| task | demos | trials | success | collision | other failures |")
+print("|---|---|---|---|---|---|")
+for task in ["look", "dead-end", "go-to-room", "complex"]:
+    with open(f"{sys.argv[1]}/eval-{task}.json") as f:
+        r = json.load(f)
+    pct = lambda name: f"{round(100 * r['outcomes'][name], 2):g} %"
+    others = ", ".join(f"{name.replace('_', ' ')} {pct(name)}"
+                       for name in ["not_in_front", "not_looking", "wrong_room", "stopped"]
+                       if name in r["outcomes"])
+    print(f"| {task} | {r['demos']} | {r['trials']} | **{pct('success')}** | {pct('collision')} | {others} |")
+PY
 fi
 if [[ "$what" == sweep || "$what" == all ]]; then
   "$sim" sweep --trials "${SWEEP_TRIALS:-24}" --selections "${SWEEP_SELECTIONS:-5}" --seed "$seed" --out "$out"
