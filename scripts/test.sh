@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The whole test suite, on a fresh machine: installs what it needs, then runs
-#   Rust: formatting, clippy, unit + integration + doc tests (golden cases included)
+#   Rust: formatting, clippy, unit + integration + doc tests (golden cases included), rustdoc warnings
 #   bench-smoke: a seconds-long `btr bench`
 #   C and C++: scripts/test-c.sh (valgrind, sanitizers, examples, ABI guard)
 #   hardening: scripts/test-hardening.sh (fuzz corpus and generated inputs, short soak)
@@ -41,6 +41,8 @@ rust() {
     cargo clippy --workspace --all-targets --locked -- -D warnings
   fi
   cargo test --workspace --locked
+  # broken or private intra-doc links are errors
+  RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked
 }
 
 # A few seconds of `btr bench` on the smallest set, so the benchmark keeps building and

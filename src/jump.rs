@@ -1,6 +1,6 @@
 //! Jumps between demonstrations (SPEC §5).
 //!
-//! T[i][i] = 1 − θ_I and T[i][j] = θ_I / (N − 1) for j ≠ i (T = [1] when N = 1).
+//! `T[i][i] = 1 − θ_I` and `T[i][j] = θ_I / (N − 1)` for j ≠ i (`T = [1]` when N = 1).
 //! It acts on the mass of each demonstration; the observation update scales every
 //! cell of demonstration i by jump_i = (T·mass)_i / mass_i, so that the mass of
 //! demonstration i becomes (T·mass)_i and the shape of its time distribution is kept.

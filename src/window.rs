@@ -66,7 +66,7 @@ impl TimeWindow {
         Ok(TimeWindow { weights, tail })
     }
 
-    /// The weights, w[0] = 0, summing to 1.
+    /// The weights, `w[0]` = 0, summing to 1.
     pub fn weights(&self) -> &[f64] {
         &self.weights
     }
@@ -76,12 +76,12 @@ impl TimeWindow {
         self.weights.len()
     }
 
-    /// Always false: a window has at least w[0] and w[1].
+    /// Always false: a window has at least `w[0]` and `w[1]`.
     pub fn is_empty(&self) -> bool {
         self.weights.is_empty()
     }
 
-    /// Prediction inside one demonstration (SPEC §4): cell c sends p·w[j] to cell
+    /// Prediction inside one demonstration (SPEC §4): cell c sends `p·w[j]` to cell
     /// min(c + j, n − 1), so mass that would pass the end piles up in the last cell.
     /// `scratch` must be at least as long as `cells`.
     #[inline(always)]

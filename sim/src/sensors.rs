@@ -25,7 +25,7 @@ pub const PROX_MIN: f64 = 1.0;
 pub const PROX_MAX: f64 = 5.0;
 /// Range of a proximeter ray (cm); beyond it nothing reflects at all (Enki: 12 cm).
 pub const PROX_RAY_RANGE: f64 = 12.0;
-/// Largest sensor value, reached closer than [`IR_X0`] (Enki's m).
+/// Largest sensor value, reached closer than `IR_X0` (Enki's m).
 pub const IR_MAX_VALUE: f64 = 3731.0;
 /// Distance (cm) below which a ray's response is flat at the maximum (Enki's x0).
 const IR_X0: f64 = 0.3;

@@ -1,7 +1,7 @@
 //! The C ABI (SPEC §11): `extern "C"` functions over opaque `btr_model` and
 //! `btr_replay` handles. `include/btr.h` is generated from this module by cbindgen.
 //!
-//! Every export runs inside [`boundary`]: a panic becomes `BTR_ERROR_PANIC` with a
+//! Every export runs inside `boundary`: a panic becomes `BTR_ERROR_PANIC` with a
 //! message, never an unwind into C. Out-parameters are written only on success, and a
 //! failed call changes no state.
 
