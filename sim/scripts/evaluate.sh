@@ -16,7 +16,8 @@ command -v python3 >/dev/null || { echo "python3 is required (for the outcome ta
 # the pictures' text needs a TrueType font
 if [[ -z "${BTR_SIM_FONT:-}" && ! -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ]]; then
   if command -v apt-get >/dev/null; then
-    apt-get update -qq && apt-get install -y -qq fonts-dejavu-core
+    sudo=""; [[ $(id -u) -eq 0 ]] || sudo=sudo
+    $sudo apt-get update -qq && $sudo apt-get install -y -qq fonts-dejavu-core
   else
     echo "install the DejaVu fonts or set BTR_SIM_FONT to a .ttf file" >&2; exit 1
   fi
