@@ -103,6 +103,17 @@ fn small_evaluation(task: Task, demos: usize, trials: usize) -> Vec<eval::Trial>
     result
 }
 
+/// The texts written in an SVG picture, in document order.
+fn svg_texts(path: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let doc = svg_document(&text);
+    doc.root_element()
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .map(|n| n.text().unwrap_or("").trim().to_string())
+        .collect()
+}
+
 fn pictures_of(task: Task, trials: &[eval::Trial]) {
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join(format!("{task}.png"));
@@ -113,6 +124,59 @@ fn pictures_of(task: Task, trials: &[eval::Trial]) {
     assert!(w > 800 && h > 300, "{w}×{h}");
     // walls, floors, one trace and one arrow per trial at least
     assert!(svg_elements(&svg) > 20 + 2 * trials.len());
+    // the legend names every outcome of the task with its share of the trials
+    let texts = svg_texts(&svg);
+    let has = |t: &str| texts.iter().any(|x| x == t);
+    let summary = Summary::new(task, trials.iter().map(|t| t.outcome));
+    for &o in task.outcomes() {
+        let entry = format!(
+            "{} {:.0} %",
+            o.name().replace('_', " "),
+            100.0 * summary.rate(o)
+        );
+        assert!(
+            has(&entry),
+            "{task}: no legend entry {entry:?} in {texts:?}"
+        );
+    }
+    assert!(has(&format!(
+        "{} replays; line colour = how the replay ended:",
+        trials.len()
+    )));
+    assert!(has("final pose"), "{texts:?}");
+    // a scale bar in cm
+    assert!(has("10 cm") || has("5 cm"), "{texts:?}");
+    // which poster and background are drawn: the legend when one pair, panel titles otherwise
+    let mut configs = vec![];
+    for t in trials {
+        if !configs.contains(&t.setup.config) {
+            configs.push(t.setup.config);
+        }
+    }
+    match task {
+        Task::DeadEnd => {
+            assert!(has("body at the end"), "{texts:?}");
+            assert!(texts
+                .iter()
+                .any(|t| t.starts_with("success: the body ends 1.5 ± 1 cm")));
+        }
+        _ if configs.len() == 1 => {
+            assert!(has(&format!("poster: {}", configs[0].poster)), "{texts:?}");
+            assert!(has(&format!("its background: {}", configs[0].background)));
+        }
+        _ => {
+            for c in &configs {
+                let title = format!("{} poster on {} background:", c.poster, c.background);
+                assert!(
+                    texts.iter().any(|t| t.starts_with(&title)),
+                    "no panel {title:?} in {texts:?}"
+                );
+            }
+        }
+    }
+    if matches!(task, Task::Look | Task::Complex) {
+        assert!(has("zone where the look must end"));
+    }
 }
 
 #[test]
@@ -226,8 +290,39 @@ fn posterior_picture_and_observation_log() {
     assert_eq!(h.p_time[0].len(), model.demo_lengths()[h.demo]);
     assert!(png_size(&png).0 >= 1000);
     let svg = dir.path().join("posterior.svg");
-    posterior::draw(&model, &back, Some(0), &svg, "test").unwrap();
+    let h = posterior::draw(&model, &back, Some(0), &svg, "test").unwrap();
     assert!(svg_elements(&svg) > 100);
+    // every line is explained, each panel has a colour bar, the demonstrations are named
+    let texts = svg_texts(&svg);
+    let has = |t: &str| texts.iter().any(|x| x == t);
+    assert!(
+        has("demonstration 0, whose p(τ | I) is drawn below"),
+        "{texts:?}"
+    );
+    assert!(has("p_end: the replay's end probability (right axis)"));
+    assert!(has("p_end"), "the p_end axis has its title");
+    if let Some(t) = h.finished_at {
+        assert!(has(&format!(
+            "step {t}: the replay reported it had finished (light line)"
+        )));
+    }
+    assert!(
+        has("p(I = i)") && has("p(τ | I) / max"),
+        "colour bars: {texts:?}"
+    );
+    for (i, name) in h.demo_names.iter().enumerate() {
+        assert!(has(&format!("{i}: {name}")), "demonstration {i} not named");
+    }
+    // tick labels of steps, demonstrations and samples are integers; only the
+    // probability axes (0 to 1) have decimals
+    for t in &texts {
+        if let Ok(v) = t.parse::<f64>() {
+            assert!(
+                v.fract() == 0.0 || v <= 1.0,
+                "tick label {t:?} is not an integer"
+            );
+        }
+    }
 
     // bad input names the problem
     let err = posterior::draw(&model, &back, Some(99), &png, "t")
