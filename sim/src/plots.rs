@@ -926,7 +926,7 @@ const CHOSEN: RGBColor = RGBColor(230, 30, 30);
 const FINISHED: RGBColor = RGBColor(235, 235, 235);
 
 /// Width (pixels) of the column naming demonstrations beside the p(I) panel.
-const NAMES_WIDTH: u32 = 360;
+const NAMES_WIDTH: u32 = 400;
 /// Width (pixels) of a colour bar with its labels.
 const COLOUR_BAR_WIDTH: u32 = 110;
 
@@ -1010,8 +1010,8 @@ pub fn posterior(path: &Path, history: &PosteriorHistory, title: &str) -> Result
             .get(i)
             .cloned()
             .unwrap_or_else(|| format!("#{i}"));
-        if n.chars().count() > 44 {
-            format!("{}…", n.chars().take(43).collect::<String>())
+        if n.chars().count() > 52 {
+            format!("{}…", n.chars().take(51).collect::<String>())
         } else {
             n
         }
@@ -1088,7 +1088,7 @@ pub fn posterior(path: &Path, history: &PosteriorHistory, title: &str) -> Result
                 .configure_mesh()
                 .disable_mesh()
                 .x_label_formatter(&integer_label)
-                .y_labels(demos.min(25))
+                .y_labels(demos.min(13))
                 .y_label_formatter(&integer_label)
                 .x_desc("replay step")
                 .y_desc("demonstration i")
@@ -1123,7 +1123,7 @@ pub fn posterior(path: &Path, history: &PosteriorHistory, title: &str) -> Result
                 .map_err(plot_err)?;
             // names beside the rows, pushed apart where rows are close
             let (nx, ny) = names_area.get_base_pixel();
-            let font = ("sans-serif", 14)
+            let font = ("sans-serif", 13)
                 .into_font()
                 .color(&BLACK)
                 .pos(left_centre());
