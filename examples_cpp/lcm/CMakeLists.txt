@@ -52,12 +52,15 @@ endfunction()
 
 btr_lcm_program(btr-lcm-replay src/btr_lcm_replay.cpp btr::btr)
 btr_lcm_program(btr-lcm-record src/btr_lcm_record.cpp btr::btr)
-foreach(program btr-lcm-replay btr-lcm-record)
+# The simulated robot's bridge (btr-sim robot on LCM); it makes no btr call,
+# the library's headers come with cli.hpp.
+btr_lcm_program(btr-lcm-sim src/btr_lcm_sim.cpp btr::btr)
+foreach(program btr-lcm-replay btr-lcm-record btr-lcm-sim)
   target_include_directories(${program} PRIVATE
     "${CMAKE_CURRENT_SOURCE_DIR}/src"
     "${CMAKE_CURRENT_SOURCE_DIR}/../common")
 endforeach()
-install(TARGETS btr-lcm-replay btr-lcm-record RUNTIME DESTINATION bin)
+install(TARGETS btr-lcm-replay btr-lcm-record btr-lcm-sim RUNTIME DESTINATION bin)
 
 if(BTR_LCM_TEST_TOOLS)
   btr_lcm_program(btr-lcm-probe test/btr_lcm_probe.cpp)

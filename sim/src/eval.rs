@@ -122,14 +122,31 @@ pub fn demonstrate(
     noise: &SensorNoise,
     rng: &mut ChaCha8Rng,
 ) -> Recording {
+    demonstrate_observed(setup, person, noise, rng, |_, _| true)
+}
+
+/// [`demonstrate`], showing every sample (reading, command) to `observe` as it
+/// is taken, before the robot drives; `observe` returning false ends the run
+/// there, without that sample.
+pub fn demonstrate_observed(
+    setup: &Setup,
+    person: usize,
+    noise: &SensorNoise,
+    rng: &mut ChaCha8Rng,
+    mut observe: impl FnMut(&[f64], WheelSpeeds) -> bool,
+) -> Recording {
     let maze = Maze::new(setup.config);
     let start = setup.place(rng);
     let driver = Driver::for_run(person, rng);
     let script = tasks::script(setup, driver.habits(), rng);
     let mut operator = Teleoperator::new(driver, script);
     let mut hand = ChaCha8Rng::from_rng(&mut *rng);
-    let episode = episode::run(&maze, start, noise, MAX_RECORDING_STEPS, rng, |_, pose| {
-        operator.decide(pose, &mut hand)
+    let episode = episode::run(&maze, start, noise, MAX_RECORDING_STEPS, rng, |reading, pose| {
+        match operator.decide(pose, &mut hand) {
+            Decision::Drive(c) if !observe(reading, c) => Decision::Stop,
+            Decision::Last(c) if !observe(reading, c) => Decision::Stop,
+            d => d,
+        }
     });
     Recording {
         setup: *setup,

@@ -6,6 +6,7 @@ pub mod compare;
 pub mod demonstrators;
 pub mod episode;
 pub mod eval;
+pub mod link;
 pub mod memory;
 pub mod plots;
 pub mod posterior;

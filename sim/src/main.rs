@@ -117,6 +117,8 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         traces: Option<PathBuf>,
     },
+    /// The simulated robot on a pipe for a middleware bridge: JSON lines on stdin/stdout (link.rs).
+    Robot(btr_sim::link::RobotArgs),
     /// Draw the posterior of one replay: p(I) per demonstration and p(τ | I) over time.
     Posterior {
         #[command(flatten)]
@@ -432,6 +434,7 @@ fn main() -> ExitCode {
 fn run_command(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Demo { out } => demo(&out)?,
+        Command::Robot(args) => btr_sim::link::run(&args)?,
         Command::Eval {
             model: m,
             trials: t,
@@ -463,6 +466,7 @@ fn run_command(cli: Cli) -> Result<()> {
                     v["start_spread"] =
                         serde_json::json!({"along_cm": along, "heading_deg": heading});
                 }
+                v["trial_outcomes"] = trials.iter().map(|x| x.outcome.name()).collect();
                 v["first_contact"] = counts_object(
                     eval::first_contacts(&trials)
                         .iter()
