@@ -7,6 +7,7 @@
 # trial's outcome) with the measured rates and latencies.
 #
 #   scripts/sim-closed-loop.sh ros|lcm TASK TRIALS SEED [--realtime] [--demos K] [--record-seed R]
+#                              [--traces FILE.png|svg]
 #
 # Lockstep by default (the world waits for each command; ROS nodes run on the
 # simulated /clock); --realtime runs at 10 Hz on the wall clock. It installs
@@ -20,18 +21,19 @@ source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 repo=$BTR_ROOT
 
 usage() {
-  echo "usage: $0 ros|lcm TASK TRIALS SEED [--realtime] [--demos K] [--record-seed R]" >&2
+  echo "usage: $0 ros|lcm TASK TRIALS SEED [--realtime] [--demos K] [--record-seed R] [--traces FILE]" >&2
   exit 2
 }
 (($# >= 4)) || usage
 middleware=$1 task=$2 trials=$3 seed=$4
 shift 4
-clock=lockstep demos_arg=() record_seed=1
+clock=lockstep demos_arg=() record_seed=1 traces_arg=()
 while (($#)); do
   case $1 in
     --realtime) clock=realtime ;;
     --demos) (($# >= 2)) || usage; demos_arg=(--demos "$2"); shift ;;
     --record-seed) (($# >= 2)) || usage; record_seed=$2; shift ;;
+    --traces) (($# >= 2)) || usage; traces_arg=(--traces "$(realpath -m "$2")"); shift ;;
     *) echo "unknown argument: $1" >&2; usage ;;
   esac
   shift
@@ -188,7 +190,8 @@ fi
 "${helper[@]}" demo-set "$channels" "$work/demos.json" "${csvs[@]}"
 limit=$("${helper[@]}" time-limit "${csvs[@]}")
 log "${#csvs[@]} demonstrations recorded in $record_dir; replaying $trials trials (at most $limit periods each)"
-replay_args=(robot replay "${sim_args[@]}" --trials "$trials" --seed "$seed" --time-limit "$limit" -o "$work/summary.json")
+replay_args=(robot replay "${sim_args[@]}" --trials "$trials" --seed "$seed" --time-limit "$limit" -o "$work/summary.json"
+  "${traces_arg[@]}")
 
 # ---- replay ----------------------------------------------------------------------
 if [[ $middleware == ros ]]; then

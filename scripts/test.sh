@@ -6,6 +6,7 @@
 #   hardening: scripts/test-hardening.sh (fuzz corpus and generated inputs, short soak)
 #   Python: scripts/test-python.sh
 #   ROS 1 and LCM: scripts/ros-test.sh, scripts/lcm-test.sh
+#   closed loop: scripts/test-closed-loop.sh (the simulated robot over ROS and LCM, lockstep)
 # Each part prints its own results; the script stops at the first failing part.
 # Set BTR_SKIP="ros lcm" (space-separated part names) to leave parts out locally.
 set -euo pipefail
@@ -54,7 +55,7 @@ part rust rust
 part bench-smoke bench_smoke
 part c scripts/test-c.sh
 part hardening scripts/test-hardening.sh
-for extra in python ros lcm; do
+for extra in python ros lcm closed-loop; do
   if [ -x "scripts/test-$extra.sh" ]; then
     part "$extra" "scripts/test-$extra.sh"
   elif [ -x "scripts/$extra-test.sh" ]; then

@@ -103,6 +103,9 @@ pub struct RobotArgs {
     /// outcome of every trial; record: the demonstrations' lengths).
     #[arg(long, short)]
     pub output: Option<PathBuf>,
+    /// Replay: also draw the trials' traces to this PNG or SVG file.
+    #[arg(long)]
+    pub traces: Option<PathBuf>,
     /// Record: also write the demo-set skeleton (channels, parameters, no
     /// demonstrations) a recorder needs.
     #[arg(long)]
@@ -372,9 +375,13 @@ pub fn replay<R: BufRead, W: Write>(args: &RobotArgs, link: &mut Link<R, W>) -> 
         Some(n) => n,
         None => default_time_limit(args.task, args.record_seed, &chosen),
     };
+    if let Some(path) = &args.traces {
+        crate::plots::Format::of(path)?;
+    }
     let setups = tasks::test_setups(args.task, args.trials);
     let noise = SensorNoise::default();
     let mut clock = SimClock { periods: 0 };
+    let mut drawn = vec![];
     let mut h = hello(args, ("trials", args.trials));
     h["time_limit"] = limit.into();
     link.ask(&h)?;
@@ -427,8 +434,28 @@ pub fn replay<R: BufRead, W: Write>(args: &RobotArgs, link: &mut Link<R, W>) -> 
             missed,
             finished: episode.finished,
         });
+        if args.traces.is_some() {
+            drawn.push(eval::Trial {
+                setup: *setup,
+                episode,
+                outcome,
+                target_mass: vec![],
+                memory: None,
+                effective_demos: vec![],
+            });
+        }
     }
     link.ask(&json!({"event": "end"}))?;
+    if let Some(path) = &args.traces {
+        let title = format!(
+            "{}: {} replays over the middleware ({}), {} demonstrations",
+            args.task,
+            args.trials,
+            args.clock.name(),
+            chosen.len()
+        );
+        crate::plots::traces(path, args.task, &drawn, &title)?;
+    }
     Ok(summary(args, chosen.len(), &trials))
 }
 

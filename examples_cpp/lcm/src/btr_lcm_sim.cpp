@@ -173,7 +173,6 @@ class Bridge {
   Bridge(lcm::LCM &lcm, const Options &o) : lcm_(lcm), o_(o) {
     lcm_.subscribe(o.command, &Bridge::on_command, this);
     lcm_.subscribe(o.status, &Bridge::on_status, this);
-    lcm_.subscribe(o.sensors, &Bridge::on_sensors, this);
   }
 
   json handle(const json &e) {
@@ -199,9 +198,10 @@ class Bridge {
       teleop.values = e.at("teleop").get<std::vector<double>>();
       teleop.count = static_cast<std::int32_t>(teleop.values.size());
       lcm_.publish(o_.command, &teleop);
+      logged_ += event_bytes(o_.command, teleop.getEncodedSize());
       publish_sensors(e);
       if (lockstep_) {
-        wait_until([&] { return own_sensors_ >= last_utime_; }, o_.timeout);
+        wait_for_logger();
       } else {
         next_tick();
       }
@@ -259,6 +259,28 @@ class Bridge {
     sent_.push_back(btr_lcm::monotonic_seconds());
     sent_at_[msg.utime] = sent_.back();
     lcm_.publish(o_.sensors, &msg);
+    if (logger_ > 0) logged_ += event_bytes(o_.sensors, msg.getEncodedSize());
+  }
+
+  // Size of one event in an LCM log: sync word, event number, timestamp,
+  // channel and data lengths, then the channel name and the message.
+  static off_t event_bytes(const std::string &channel, int encoded) {
+    return 4 + 8 + 8 + 4 + 4 + static_cast<off_t>(channel.size()) + encoded;
+  }
+
+  // Lockstep recording: the logger has written everything sent (it flushes
+  // every event), so nothing waits in a socket buffer for a starved logger.
+  void wait_for_logger() {
+    const double end = btr_lcm::monotonic_seconds() + o_.timeout;
+    struct stat info {};
+    while (stat(log_path_.c_str(), &info) != 0 || info.st_size < logged_) {
+      if (btr_lcm::monotonic_seconds() > end) {
+        throw std::runtime_error("lcm-logger wrote " + std::to_string(info.st_size) + " of " +
+                                 std::to_string(logged_) + " bytes to " + log_path_ + " within " +
+                                 std::to_string(o_.timeout) + " s: messages were lost");
+      }
+      usleep(200);
+    }
   }
 
   json reading(const json &e) {
@@ -296,10 +318,6 @@ class Bridge {
     if (sent_at_.count(msg->utime)) latest_finished_ = msg->finished;
   }
 
-  void on_sensors(const lcm::ReceiveBuffer *, const std::string &, const btr::sensors_t *msg) {
-    own_sensors_ = std::max(own_sensors_, msg->utime);
-  }
-
   template <class Done>
   bool wait_until(Done done, double seconds) {
     const double end = btr_lcm::monotonic_seconds() + seconds;
@@ -320,12 +338,13 @@ class Bridge {
     if (btr_lcm::monotonic_seconds() - tick_ > period_) tick_ = btr_lcm::monotonic_seconds();
   }
 
-  // One lcm-logger per demonstration; it is ready once a probe message is in its file.
+  // One lcm-logger per demonstration, flushing every event; it is ready once a
+  // probe message (on a channel of its own) is in its file.
   void start_logger(const std::string &path) {
     logger_ = fork();
     if (logger_ < 0) throw std::runtime_error("fork failed");
     if (logger_ == 0) {
-      std::vector<std::string> args = {"lcm-logger", "--quiet", "--force", "--flush-interval=1", path};
+      std::vector<std::string> args = {"lcm-logger", "--quiet", "--force", "--flush-interval=0", path};
       if (!o_.url.empty()) args.insert(args.begin() + 1, "--lcm-url=" + o_.url);
       std::vector<char *> argv;
       for (auto &a : args) argv.push_back(a.data());
@@ -344,20 +363,20 @@ class Bridge {
       lcm_.publish(probe_channel_, &probe);
       usleep(5000);
     }
+    // the probes still on their way land before the demonstration's first event
+    usleep(50000);
+    stat(path.c_str(), &info);
+    logged_ = info.st_size;
   }
 
   // Stops the logger once it holds everything sent: a final probe is in its file.
+  // Stops the logger once it has written everything sent (at most 10 s later).
   void stop_logger() {
     if (logger_ <= 0) return;
     struct stat info {};
-    stat(log_path_.c_str(), &info);
-    const off_t before = info.st_size;
-    btr::reset_t probe;
-    probe.utime = 1;
     const double end = btr_lcm::monotonic_seconds() + 10.0;
-    while (stat(log_path_.c_str(), &info) == 0 && info.st_size <= before && btr_lcm::monotonic_seconds() < end) {
-      lcm_.publish(probe_channel_, &probe);
-      usleep(2000);
+    while (stat(log_path_.c_str(), &info) == 0 && info.st_size < logged_ && btr_lcm::monotonic_seconds() < end) {
+      usleep(1000);
     }
     kill(logger_, SIGINT);
     int status = 0;
@@ -370,7 +389,7 @@ class Bridge {
   bool lockstep_ = true;
   double period_ = 0.1, tick_ = 0.0;
   std::string phase_;
-  std::int64_t last_utime_ = 0, own_sensors_ = -1;
+  std::int64_t last_utime_ = 0;
   std::vector<double> sent_;
   std::map<std::int64_t, double> sent_at_;
   std::map<std::int64_t, std::vector<double>> commands_;
@@ -382,6 +401,7 @@ class Bridge {
   std::size_t late_ = 0;
   pid_t logger_ = -1;
   std::string log_path_;
+  off_t logged_ = 0;  // bytes the log file holds once the logger has written all we sent
   const std::string probe_channel_ = "BTR_SIM_LOGGER_PROBE";
 };
 

@@ -40,5 +40,5 @@ set_target_properties(btr_node PROPERTIES INSTALL_RPATH_USE_LINK_PATH TRUE)
 
 install(TARGETS btr_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # The simulated robot's bridge (sim_bridge.py, rospy), for sim_demo.launch and scripts/sim-closed-loop.sh.
-catkin_install_python(PROGRAMS scripts/sim_bridge.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+catkin_install_python(PROGRAMS scripts/sim_bridge.py scripts/sim_demo.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

@@ -52,11 +52,11 @@ def percentiles(values):
 
 
 class Bridge:
-    def __init__(self, sim_command):
-        unknown = [k for k in rospy.get_param("~", {}) if k not in KNOWN]
+    def __init__(self, known=KNOWN):
+        unknown = [k for k in rospy.get_param("~", {}) if k not in known]
         if unknown:
             raise ValueError("unknown parameter(s) %s; known: %s" % (", ".join("~" + k for k in unknown),
-                                                                      ", ".join(sorted(KNOWN))))
+                                                                      ", ".join(sorted(known))))
         self.recorder = rospy.get_param("~recorder", "/btr_record")
         self.replayer = rospy.get_param("~replayer", "/btr")
         self.stats_path = rospy.get_param("~stats", "")
@@ -65,7 +65,6 @@ class Bridge:
         self.verify = bool(rospy.get_param("~verify", True))
         if not self.timeout > 0 or not self.settle >= 0:
             raise ValueError("~timeout must be > 0 and ~settle >= 0 (seconds)")
-        self.sim = subprocess.Popen(sim_command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         self.lock = threading.Condition()
         self.answers = []        # (receive time, command) of every command message, in order
         self.finished = False
@@ -128,7 +127,11 @@ class Bridge:
 
     # ---- the session ------------------------------------------------------
 
-    def run(self):
+    def run(self, sim_command):
+        """One session of the simulator started with `sim_command`; returns its exit status."""
+        with self.lock:
+            self.answers, self.sensor_times, self.latencies, self.late = [], [], [], 0
+        self.sim = subprocess.Popen(sim_command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         try:
             while True:
                 line = self.sim.stdout.readline()
@@ -316,11 +319,11 @@ def main():
     command = argv[argv.index("--") + 1:]
     rospy.init_node("btr_sim_bridge", disable_signals=True)
     try:
-        bridge = Bridge(command)
+        bridge = Bridge()
+        status = bridge.run(command)
     except (ValueError, OSError) as e:
         rospy.logfatal("%s", e)
         return 2
-    status = bridge.run()
     rospy.signal_shutdown("simulation ended")
     return status
 
