@@ -157,11 +157,16 @@ setup "multicast route on the namespace's loopback" in_ns ip route add 224.0.0.0
 
 # ---- replay of the golden cases --------------------------------------------
 
+# The probe waits for each answer before the next message, as a simulator in
+# lockstep would: without a step-rate limit (--min-period 0), and once with the
+# default limit (one step per 0.1 s) to show that paced traffic is answered.
 for case_file in "$golden"/*.json; do
   case_name=$(basename "$case_file" .json)
-  with_replay "golden-$case_name-keep-going" --demos "$case_file" --keep-going -- golden "$case_file" --keep-going
-  with_replay "golden-$case_name-stop-on-finish" --demos "$case_file" -- golden "$case_file"
+  with_replay "golden-$case_name-keep-going" --demos "$case_file" --keep-going --min-period 0 -- \
+    golden "$case_file" --keep-going
+  with_replay "golden-$case_name-stop-on-finish" --demos "$case_file" --min-period 0 -- golden "$case_file"
 done
+with_replay "golden-case-7-default-step-rate" --demos "$golden/case-7.json" -- golden "$golden/case-7.json"
 
 # ---- reset -------------------------------------------------------------------
 
@@ -172,6 +177,36 @@ with_replay "reset-keep-going" --demos "$golden/case-7.json" --keep-going -- \
   reset "$golden/case-7.json" --keep-going
 with_replay "reset-custom-channel" --demos "$golden/case-12.json" --reset ROBOT_RESET -- \
   reset "$golden/case-12.json" --reset ROBOT_RESET
+
+# ---- forged and damaged messages ----------------------------------------------
+
+# Forged counts (-1, INT32_MIN, 2^31-1, 2^28), too many values, short, long,
+# foreign and empty messages on the sensors channel, forged resets: each is
+# dropped with a zero command, the program keeps running and the next valid
+# message is step 1.
+with_replay "forged-sensors" --demos "$golden/case-0.json" --keep-going --min-period 0 -- forged "$golden/case-0.json"
+with_replay "forged-sensors-custom-channels" --demos "$golden/case-7.json" --keep-going --min-period 0 \
+  --sensors ROBOT_SENSORS --reset ROBOT_RESET -- forged "$golden/case-7.json" --sensors ROBOT_SENSORS --reset ROBOT_RESET
+grep -qF "dropped a message on SENSORS" "$work/forged-sensors.log" &&
+  [[ $(grep -c "dropped a message on SENSORS" "$work/forged-sensors.log") -le 3 ]]
+status=$?
+echo "(log lines about dropped messages: $(grep -c "dropped a message" "$work/forged-sensors.log"); at most one a second)" \
+  >>"$work/forged-sensors.log"
+cp "$work/forged-sensors.log" "$work/forged-sensors-throttled-log.log"
+record "forged-sensors-throttled-log" $status
+
+# ---- step rate and blind steps -------------------------------------------------
+
+with_replay "flood-default-min-period" --demos "$golden/case-7.json" --keep-going -- flood "$golden/case-7.json" \
+  --min-period 0.1
+with_replay "flood-min-period-0.3" --demos "$golden/case-7.json" --keep-going --min-period 0.3 -- \
+  flood "$golden/case-7.json" --min-period 0.3
+with_replay "flood-no-limit" --demos "$golden/case-7.json" --keep-going --min-period 0 -- \
+  flood "$golden/case-7.json" --min-period 0
+with_replay "blind-steps" --demos "$golden/case-7.json" --keep-going --min-period 0 --max-blind-steps 4 -- \
+  blind "$golden/case-7.json" --max-blind-steps 4
+with_replay "blind-steps-default" --demos "$golden/case-7.json" --keep-going --min-period 0 -- \
+  blind "$golden/case-7.json" --max-blind-steps 20
 
 # ---- zero commands ---------------------------------------------------------
 
@@ -222,18 +257,46 @@ record "live-record-exit" "$recorder_status"
 check "live-record-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 --subset "$work/live.csv"
 check "live-record-btr-check" "$btr_cli" check "$work/live.json"
 
-# Traffic that does not fit the demo set stops a live recording with an error.
+# Live recording among forged messages on both channels: they are dropped and
+# reported, and the recording holds exactly the teleop samples.
+"${in_ns[@]}" "$bin/btr-lcm-record" --demos "$work/live.json" --output "$work/forged.csv" --rate 10 \
+  "${record_channels[@]}" 2>"$work/forged-record.log" &
+recorder_pid=$!
+pids+=("$recorder_pid")
+wait_for_file "$work/forged-record.log" "recording"
+"${in_ns[@]}" lcm-logger --quiet -f "$work/forged.lcmlog" 2>"$work/forged-logger.log" &
+forged_logger_pid=$!
+pids+=("$forged_logger_pid")
+wait_for_file "$work/forged.lcmlog" && sleep 0.5
+check "forged-teleop-for-recorder" "$bin/btr-lcm-probe" forged-record "$teleop_case" --demo 0 --rate 10 \
+  "${record_channels[@]}"
+sleep 0.3
+finish "$forged_logger_pid" INT
+finish "$recorder_pid" INT
+recorder_status=$?
+cp "$work/forged-record.log" "$work/live-record-forged.log"
+echo "(exit status $recorder_status)" >>"$work/live-record-forged.log"
+[[ $recorder_status == 0 ]] && grep -qF "dropped" "$work/forged-record.log"
+record "live-record-forged" $?
+check "live-record-forged-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 --subset "$work/forged.csv"
+
+# Traffic that does not fit the demo set is dropped and reported; the recording
+# goes on, and without a single sample that fits it ends with an error.
 "${in_ns[@]}" "$bin/btr-lcm-record" --demos "$golden/case-0.json" --output "$work/wrong.csv" \
   "${record_channels[@]}" 2>"$work/wrong-record.log" &
 recorder_pid=$!
 pids+=("$recorder_pid")
 wait_for_file "$work/wrong-record.log" "recording"
 in_ns "$bin/btr-lcm-probe" teleop "$teleop_case" --demo 0 --rate 20 "${record_channels[@]}" >/dev/null 2>&1
-finish "$recorder_pid" none 5
+sleep 0.3
+kill -0 "$recorder_pid" 2>/dev/null
+still_running=$?
+finish "$recorder_pid" INT
 recorder_status=$?
 cp "$work/wrong-record.log" "$work/live-record-wrong-width.log"
-echo "(exit status $recorder_status)" >>"$work/live-record-wrong-width.log"
-[[ $recorder_status == 1 ]] &&
+echo "(still running after the traffic: $still_running (0 = yes); exit status $recorder_status)" \
+  >>"$work/live-record-wrong-width.log"
+[[ $still_running == 0 && $recorder_status == 1 ]] &&
   grep -qF "btr.command_t on TELEOP has 2 values, the demo set has 1" "$work/wrong-record.log"
 record "live-record-wrong-width" $?
 
@@ -255,6 +318,9 @@ check_error "log-wrong-channel" "0 samples from 0 events on NOT_THERE" \
 check_error "log-wrong-width" "btr.sensors_t on TELEOP has 2 values, the demo set has 4" \
   "$bin/btr-lcm-record" --demos "$work/logged.json" --output "$work/bad.csv" --log "$work/teleop.lcmlog" \
   --sensors TELEOP --command ROBOT_SENSORS
+# A log holding forged messages: the conversion stops at the first one, naming
+# the event and what is wrong with it, without a huge allocation.
+check_error "log-forged" "is not a btr.sensors_t: btr.sensors_t with a negative count (-1)" "${convert[@]}" --log "$work/forged.lcmlog"
 check "log-errors-write-no-csv" test ! -e "$work/bad.csv"
 
 # ---- bad arguments -----------------------------------------------------------
@@ -264,7 +330,20 @@ check_error "replay-no-args" "--demos PATH is required" "${replay[@]}"
 check_error "replay-missing-demos" "no-such-demos.json" "${replay[@]}" --demos "$work/no-such-demos.json"
 check_error "replay-bad-timeout" "--timeout needs a positive number, got '-1'" \
   "${replay[@]}" --demos "$golden/case-0.json" --timeout -1
-check_error "replay-unknown-option" "unknown option --frobnicate" "${replay[@]}" --frobnicate
+check_error "replay-unknown-option" "unknown option '--frobnicate'" "${replay[@]}" --frobnicate
+check_error "replay-misspelt-option" "unknown option '--sensor'; did you mean '--sensors'?" \
+  "${replay[@]}" --demos "$golden/case-0.json" --sensor SENSORS
+check_error "replay-abbreviated-option" "unknown option '--time'; did you mean '--timeout'?" \
+  "${replay[@]}" --demos "$golden/case-0.json" --time 0.5
+check_error "replay-bad-min-period" "--min-period needs a number >= 0, got '-0.1'" \
+  "${replay[@]}" --demos "$golden/case-0.json" --min-period -0.1
+check_error "replay-bad-max-blind-steps" "--max-blind-steps needs a whole number >= 0, got '2.5'" \
+  "${replay[@]}" --demos "$golden/case-0.json" --max-blind-steps 2.5
+check_error "record-misspelt-option" "unknown option '--outptu'; did you mean '--output'?" \
+  "$bin/btr-lcm-record" --demos "$work/live.json" --outptu "$work/bad.csv"
+for program in btr-lcm-replay btr-lcm-record btr-lcm-probe; do
+  check "$program-help" bash -c '"$1" --help | grep -q "^usage: $2"' _ "$bin/$program" "$program"
+done
 check_error "replay-missing-value" "--sensors needs a value" "${replay[@]}" --demos "$golden/case-0.json" --sensors
 check_error "replay-same-channel" "--sensors and --reset are both SENSORS" \
   "${replay[@]}" --demos "$golden/case-0.json" --reset SENSORS

@@ -6,7 +6,6 @@
 // Offline (--log): reads an LCM log file written by lcm-logger and writes one
 // sample per sensors event, paired with the latest command event before it.
 // The CSV columns are named after the channels of the demo set (--demos).
-#include <getopt.h>
 #include <lcm/lcm-cpp.hpp>
 #include <sys/stat.h>
 
@@ -21,6 +20,7 @@
 #include "btr/sensors_t.hpp"
 #include "cli.hpp"
 #include "demo_csv.hpp"
+#include "wire.hpp"
 
 namespace {
 
@@ -40,7 +40,10 @@ const char *const usage_text =
     "  --rate HZ           sampling rate (default 10)\n"
     "  --duration SECONDS  stop after this long (default: until SIGINT or SIGTERM)\n"
     "  --timeout SECONDS   no sample while the sensors are older than this (default 0.5)\n"
-    "  --url URL           LCM provider URL (default: LCM_DEFAULT_URL or liblcm's default)\n";
+    "  --url URL           LCM provider URL (default: LCM_DEFAULT_URL or liblcm's default)\n"
+    "  --help              print this text\n"
+    "A live message that cannot be decoded or does not fit the demo set is dropped and\n"
+    "reported; the recording goes on.\n";
 
 struct Options {
   std::string demos;
@@ -56,34 +59,25 @@ struct Options {
 };
 
 Options parse_options(int argc, char **argv) {
-  enum { demos = 1, output, sensors, command, log, rate, duration, timeout, url, help };
-  const option long_options[] = {
-      {"demos", required_argument, nullptr, demos},       {"output", required_argument, nullptr, output},
-      {"sensors", required_argument, nullptr, sensors},   {"command", required_argument, nullptr, command},
-      {"log", required_argument, nullptr, log},           {"rate", required_argument, nullptr, rate},
-      {"duration", required_argument, nullptr, duration}, {"timeout", required_argument, nullptr, timeout},
-      {"url", required_argument, nullptr, url},           {"help", no_argument, nullptr, help},
-      {nullptr, 0, nullptr, 0}};
+  const std::vector<btr_lcm::OptionSpec> specs = {
+      {"demos", true}, {"output", true},   {"sensors", true}, {"command", true}, {"log", true},
+      {"rate", true},  {"duration", true}, {"timeout", true}, {"url", true},     {"help", false}};
   Options o;
-  opterr = 0;
-  int c;
-  while ((c = getopt_long(argc, argv, ":", long_options, nullptr)) != -1) {
-    switch (c) {
-      case demos: o.demos = optarg; break;
-      case output: o.output = optarg; break;
-      case sensors: o.sensors = btr_lcm::channel_name("sensors", optarg); break;
-      case command: o.command = btr_lcm::channel_name("command", optarg); break;
-      case log: o.log = optarg; break;
-      case rate: o.rate = btr_lcm::positive_number("rate", optarg); o.live_only_option = true; break;
-      case duration: o.duration = btr_lcm::positive_number("duration", optarg); o.live_only_option = true; break;
-      case timeout: o.timeout = btr_lcm::positive_number("timeout", optarg); o.live_only_option = true; break;
-      case url: o.url = optarg; o.live_only_option = true; break;
-      case help: std::cout << usage_text; std::exit(0);
-      case ':': throw btr_lcm::UsageError(std::string(argv[optind - 1]) + " needs a value");
-      default: throw btr_lcm::UsageError(std::string("unknown option ") + argv[optind - 1]);
+  btr_lcm::parse_command_line(argc, argv, specs, [&](const std::string &name, const char *value) {
+    if (name == "demos") o.demos = value;
+    else if (name == "output") o.output = value;
+    else if (name == "sensors") o.sensors = btr_lcm::channel_name("sensors", value);
+    else if (name == "command") o.command = btr_lcm::channel_name("command", value);
+    else if (name == "log") o.log = value;
+    else if (name == "rate") o.rate = btr_lcm::positive_number("rate", value), o.live_only_option = true;
+    else if (name == "duration") o.duration = btr_lcm::positive_number("duration", value), o.live_only_option = true;
+    else if (name == "timeout") o.timeout = btr_lcm::positive_number("timeout", value), o.live_only_option = true;
+    else if (name == "url") o.url = value, o.live_only_option = true;
+    else if (name == "help") {
+      std::cout << usage_text;
+      std::exit(0);
     }
-  }
-  if (optind < argc) throw btr_lcm::UsageError(std::string("unexpected argument '") + argv[optind] + "'");
+  });
   if (o.demos.empty()) throw btr_lcm::UsageError("--demos DEMOS.json is required");
   if (o.output.empty()) throw btr_lcm::UsageError("--output OUT.csv is required");
   if (!o.log.empty() && o.live_only_option) {
@@ -166,16 +160,20 @@ int convert_log(const Options &o, const btr_lcm::ChannelNames &names) {
     ++events;
     if (event->channel == o.command) {
       btr::command_t msg;
-      if (msg.decode(event->data, 0, event->datalen) < 0) {
-        throw std::runtime_error(where + ": the message on " + o.command + " is not a btr.command_t");
+      std::string why;
+      if (!btr_lcm::decode_vector(event->data, static_cast<std::size_t>(std::max(event->datalen, 0)), SIZE_MAX,
+                                  "btr.command_t", msg, why)) {
+        throw std::runtime_error(where + ": the message on " + o.command + " is not a btr.command_t: " + why);
       }
       check_width(msg.values, names.motors.size(), "btr.command_t", o.command, where);
       command = msg.values;
       ++command_events;
     } else if (event->channel == o.sensors) {
       btr::sensors_t msg;
-      if (msg.decode(event->data, 0, event->datalen) < 0) {
-        throw std::runtime_error(where + ": the message on " + o.sensors + " is not a btr.sensors_t");
+      std::string why;
+      if (!btr_lcm::decode_vector(event->data, static_cast<std::size_t>(std::max(event->datalen, 0)), SIZE_MAX,
+                                  "btr.sensors_t", msg, why)) {
+        throw std::runtime_error(where + ": the message on " + o.sensors + " is not a btr.sensors_t: " + why);
       }
       check_width(msg.values, names.sensors.size(), "btr.sensors_t", o.sensors, where);
       ++sensors_events;
@@ -218,21 +216,30 @@ class Recorder {
  public:
   Recorder(const Options &o, const btr_lcm::ChannelNames &names) : o_(o), names_(names), csv_(o.output, names) {}
 
-  // Handlers run inside liblcm's C code: they note errors instead of throwing.
-  void on_sensors(const lcm::ReceiveBuffer *, const std::string &, const btr::sensors_t *msg) {
-    if (!width_ok(msg->values, names_.sensors.size(), "btr.sensors_t", o_.sensors)) return;
-    sensors_ = msg->values;
-    sensors_utime_ = msg->utime;
-    sensors_time_ = btr_lcm::monotonic_seconds();
+  // Handlers run inside liblcm's C code: nothing may throw out of them. The
+  // raw bytes are decoded here, checked; a message that does not decode or
+  // does not fit the demo set is dropped and reported, and recording goes on.
+  void on_sensors(const lcm::ReceiveBuffer *rbuf, const std::string &) {
+    try {
+      btr::sensors_t msg;
+      if (!accept(rbuf, msg, names_.sensors.size(), "btr.sensors_t", o_.sensors)) return;
+      sensors_ = msg.values;
+      sensors_utime_ = msg.utime;
+      sensors_time_ = btr_lcm::monotonic_seconds();
+    } catch (...) {
+      note_drop("a message on " + o_.sensors + " could not be handled");
+    }
   }
 
-  void on_command(const lcm::ReceiveBuffer *, const std::string &, const btr::command_t *msg) {
-    if (!width_ok(msg->values, names_.motors.size(), "btr.command_t", o_.command)) return;
-    command_ = msg->values;
+  void on_command(const lcm::ReceiveBuffer *rbuf, const std::string &) {
+    try {
+      btr::command_t msg;
+      if (!accept(rbuf, msg, names_.motors.size(), "btr.command_t", o_.command)) return;
+      command_ = msg.values;
+    } catch (...) {
+      note_drop("a message on " + o_.command + " could not be handled");
+    }
   }
-
-  // The first message that did not fit the demo set, if any.
-  const std::string &error() const { return error_; }
 
   // One sampling tick.
   void sample(double now) {
@@ -248,17 +255,14 @@ class Recorder {
     }
   }
 
-  // Stops the recording on a message that does not fit the demo set.
-  [[noreturn]] void fail() {
-    csv_.close();
-    throw std::runtime_error(error_ + " (recording stopped; " + o_.output + " holds " +
-                             std::to_string(csv_.samples()) + " samples)");
-  }
-
   int finish() {
     csv_.close();
     std::cerr << "btr-lcm-record: wrote " << csv_.samples() << " samples to " << o_.output << skipped_.describe()
               << "\n";
+    if (dropped_ > 0) {
+      std::cerr << "btr-lcm-record: dropped " << dropped_ << " messages that did not decode or fit the demo set"
+                << " (the first: " << first_drop_ << ")\n";
+    }
     if (csv_.samples() < 2) {
       std::cerr << "btr-lcm-record: a demonstration needs at least 2 samples; is anything publishing on "
                 << o_.sensors << " and " << o_.command << "?\n";
@@ -268,14 +272,31 @@ class Recorder {
   }
 
  private:
-  bool width_ok(const std::vector<double> &values, std::size_t channels, const char *type,
-                const std::string &channel) {
-    try {
-      check_width(values, channels, type, channel, "live recording");
-      return true;
-    } catch (const std::runtime_error &e) {
-      if (error_.empty()) error_ = e.what();
+  template <class Msg>
+  bool accept(const lcm::ReceiveBuffer *rbuf, Msg &msg, std::size_t channels, const char *type,
+              const std::string &channel) {
+    std::string why;
+    if (!btr_lcm::decode_vector(rbuf->data, rbuf->data_size, SIZE_MAX, type, msg, why)) {
+      note_drop("a message on " + channel + " is not a " + type + ": " + why);
       return false;
+    }
+    if (msg.values.size() != channels) {
+      note_drop(std::string(type) + " on " + channel + " has " + std::to_string(msg.values.size()) +
+                " values, the demo set has " + std::to_string(channels) + " such channels");
+      return false;
+    }
+    return true;
+  }
+
+  // Reports a dropped message, at most once a second.
+  void note_drop(const std::string &what) {
+    ++dropped_;
+    if (first_drop_.empty()) first_drop_ = what;
+    std::uint64_t left_out = 0;
+    if (drop_log_.due(btr_lcm::monotonic_seconds(), left_out)) {
+      std::cerr << "btr-lcm-record: dropped: " << what;
+      if (left_out > 0) std::cerr << " (and " << left_out << " more since the last report)";
+      std::cerr << "\n";
     }
   }
 
@@ -286,7 +307,9 @@ class Recorder {
   std::int64_t sensors_utime_ = 0;
   double sensors_time_ = 0.0;
   Skipped skipped_;
-  std::string error_;
+  std::uint64_t dropped_ = 0;
+  std::string first_drop_;
+  btr_guards::Throttle drop_log_{1.0};
 };
 
 int record_live(const Options &o, const btr_lcm::ChannelNames &names) {
@@ -316,7 +339,6 @@ int record_live(const Options &o, const btr_lcm::ChannelNames &names) {
     }
     const int wait_ms = std::max(1, static_cast<int>((next_tick - now) * 1000.0));
     if (lcm.handleTimeout(wait_ms) < 0 && !btr_lcm::stop_requested) throw std::runtime_error("LCM receive failed");
-    if (!recorder.error().empty()) recorder.fail();
   }
   return recorder.finish();
 }
@@ -333,6 +355,9 @@ int main(int argc, char **argv) {
     return 2;
   } catch (const std::exception &e) {
     std::cerr << "btr-lcm-record: " << e.what() << "\n";
+    return 1;
+  } catch (...) {
+    std::cerr << "btr-lcm-record: unexpected failure\n";
     return 1;
   }
 }

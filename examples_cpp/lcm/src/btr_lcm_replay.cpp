@@ -3,17 +3,21 @@
 // Every btr.sensors_t message is one replay step: the program answers it with
 // a btr.command_t and a btr.status_t carrying the sensors message's utime.
 // A zero command is sent instead of the replayed one when the sensors are
-// stale, when the replay has finished (unless --keep-going), and when a library
-// call fails; while no sensors arrive, zero commands are repeated at 10 Hz
-// (or faster for short timeouts) with the current time as utime. A btr.reset_t
-// message restarts the replay from its initial state, as for a new run.
+// stale, when the replay has finished (unless --keep-going), when a library
+// call fails, when a message cannot be decoded, and when every reading has
+// been missing for more than --max-blind-steps steps; while no sensors arrive,
+// zero commands are repeated at 10 Hz (or faster for short timeouts) with the
+// current time as utime. Sensors messages closer together than --min-period
+// are coalesced: the latest is stepped once the period has passed. A
+// btr.reset_t message restarts the replay from its initial state, as for a
+// new run.
 #include <btr/btr.hpp>
-#include <getopt.h>
 #include <lcm/lcm-cpp.hpp>
 
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -22,24 +26,36 @@
 #include "btr/reset_t.hpp"
 #include "btr/sensors_t.hpp"
 #include "btr/status_t.hpp"
+#include "btr_guards.hpp"
 #include "btr_safety.hpp"
 #include "cli.hpp"
+#include "wire.hpp"
 
 namespace {
 
 const char *const usage_text =
     "usage: btr-lcm-replay --demos PATH [--sensors CHANNEL] [--command CHANNEL]\n"
     "                      [--status CHANNEL] [--reset CHANNEL] [--timeout SECONDS] [--url URL]\n"
-    "                      [--keep-going]\n"
+    "                      [--rate HZ] [--min-period SECONDS] [--max-blind-steps N] [--keep-going]\n"
     "\n"
-    "  --demos PATH        demo-set JSON file (channels, parameters, demonstrations)\n"
-    "  --sensors CHANNEL   btr.sensors_t input channel (default SENSORS)\n"
-    "  --command CHANNEL   btr.command_t output channel (default COMMAND)\n"
-    "  --status CHANNEL    btr.status_t output channel (default BTR_STATUS)\n"
-    "  --reset CHANNEL     btr.reset_t input channel: restart the replay (default BTR_RESET)\n"
-    "  --timeout SECONDS   sensors older than this are stale: zero command (default 0.5)\n"
-    "  --url URL           LCM provider URL (default: LCM_DEFAULT_URL or liblcm's default)\n"
-    "  --keep-going        keep sending the replayed command after the replay has finished\n";
+    "  --demos PATH          demo-set JSON file (channels, parameters, demonstrations)\n"
+    "  --sensors CHANNEL     btr.sensors_t input channel (default SENSORS)\n"
+    "  --command CHANNEL     btr.command_t output channel (default COMMAND)\n"
+    "  --status CHANNEL      btr.status_t output channel (default BTR_STATUS)\n"
+    "  --reset CHANNEL       btr.reset_t input channel: restart the replay (default BTR_RESET)\n"
+    "  --timeout SECONDS     sensors older than this are stale: zero command (default 0.5)\n"
+    "  --url URL             LCM provider URL (default: LCM_DEFAULT_URL or liblcm's default)\n"
+    "  --rate HZ             the robot's sensor rate, the recording rate (default 10); sets the\n"
+    "                        defaults of --min-period and --max-blind-steps\n"
+    "  --min-period SECONDS  step at most once per this many seconds (steady clock); a sensors\n"
+    "                        message that comes sooner is held and stepped when the period has\n"
+    "                        passed, a later one replacing it (default 1/rate; 0 = no limit,\n"
+    "                        e.g. for a simulator stepping faster than real time)\n"
+    "  --max-blind-steps N   after N steps in a row with every reading missing, send zero\n"
+    "                        commands and stop stepping until a reading returns (default: two\n"
+    "                        seconds' worth at --rate; 0 = no limit)\n"
+    "  --keep-going          keep sending the replayed command after the replay has finished\n"
+    "  --help                print this text\n";
 
 struct Options {
   std::string demos;
@@ -49,37 +65,35 @@ struct Options {
   std::string reset = "BTR_RESET";
   std::string url;
   double timeout = 0.5;
+  double rate = 10.0;
+  std::optional<double> min_period;            // default 1 / rate
+  std::optional<std::uint64_t> max_blind;      // default two seconds at rate
   bool keep_going = false;
 };
 
 Options parse_options(int argc, char **argv) {
-  enum { demos = 1, sensors, command, status, reset, timeout, url, keep_going, help };
-  const option long_options[] = {
-      {"demos", required_argument, nullptr, demos},     {"sensors", required_argument, nullptr, sensors},
-      {"command", required_argument, nullptr, command}, {"status", required_argument, nullptr, status},
-      {"reset", required_argument, nullptr, reset},
-      {"timeout", required_argument, nullptr, timeout}, {"url", required_argument, nullptr, url},
-      {"keep-going", no_argument, nullptr, keep_going}, {"help", no_argument, nullptr, help},
-      {nullptr, 0, nullptr, 0}};
+  const std::vector<btr_lcm::OptionSpec> specs = {
+      {"demos", true},  {"sensors", true}, {"command", true},    {"status", true},
+      {"reset", true},  {"timeout", true}, {"url", true},        {"rate", true},
+      {"min-period", true}, {"max-blind-steps", true}, {"keep-going", false}, {"help", false}};
   Options o;
-  opterr = 0;
-  int c;
-  while ((c = getopt_long(argc, argv, ":", long_options, nullptr)) != -1) {
-    switch (c) {
-      case demos: o.demos = optarg; break;
-      case sensors: o.sensors = btr_lcm::channel_name("sensors", optarg); break;
-      case command: o.command = btr_lcm::channel_name("command", optarg); break;
-      case status: o.status = btr_lcm::channel_name("status", optarg); break;
-      case reset: o.reset = btr_lcm::channel_name("reset", optarg); break;
-      case timeout: o.timeout = btr_lcm::positive_number("timeout", optarg); break;
-      case url: o.url = optarg; break;
-      case keep_going: o.keep_going = true; break;
-      case help: std::cout << usage_text; std::exit(0);
-      case ':': throw btr_lcm::UsageError(std::string(argv[optind - 1]) + " needs a value");
-      default: throw btr_lcm::UsageError(std::string("unknown option ") + argv[optind - 1]);
+  btr_lcm::parse_command_line(argc, argv, specs, [&](const std::string &name, const char *value) {
+    if (name == "demos") o.demos = value;
+    else if (name == "sensors") o.sensors = btr_lcm::channel_name("sensors", value);
+    else if (name == "command") o.command = btr_lcm::channel_name("command", value);
+    else if (name == "status") o.status = btr_lcm::channel_name("status", value);
+    else if (name == "reset") o.reset = btr_lcm::channel_name("reset", value);
+    else if (name == "timeout") o.timeout = btr_lcm::positive_number("timeout", value);
+    else if (name == "url") o.url = value;
+    else if (name == "rate") o.rate = btr_lcm::positive_number("rate", value);
+    else if (name == "min-period") o.min_period = btr_lcm::non_negative_number("min-period", value);
+    else if (name == "max-blind-steps") o.max_blind = btr_lcm::count_number("max-blind-steps", value);
+    else if (name == "keep-going") o.keep_going = true;
+    else if (name == "help") {
+      std::cout << usage_text;
+      std::exit(0);
     }
-  }
-  if (optind < argc) throw btr_lcm::UsageError(std::string("unexpected argument '") + argv[optind] + "'");
+  });
   if (o.demos.empty()) throw btr_lcm::UsageError("--demos PATH is required");
   const std::pair<const char *, const std::string *> channels[] = {
       {"--sensors", &o.sensors}, {"--command", &o.command}, {"--status", &o.status}, {"--reset", &o.reset}};
@@ -88,6 +102,8 @@ Options parse_options(int argc, char **argv) {
       if (*channels[i].second == *channels[j].second)
         throw btr_lcm::UsageError(std::string(channels[i].first) + " and " + channels[j].first + " are both " +
                                   *channels[i].second + "; each channel carries one message type");
+  if (!o.min_period) o.min_period = 1.0 / o.rate;
+  if (!o.max_blind) o.max_blind = btr_guards::default_max_blind_steps(o.rate);
   return o;
 }
 
@@ -98,65 +114,170 @@ class ReplayNode {
         options_(options),
         replay_(model),
         monitor_(options.timeout, !options.keep_going, 1, btr_lcm::monotonic_seconds()),
+        limiter_(*options.min_period),
+        blind_(*options.max_blind),
         zero_period_(std::min(options.timeout / 4.0, 0.1)) {}
 
-  void on_sensors(const lcm::ReceiveBuffer *, const std::string &, const btr::sensors_t *msg) {
-    const double now = btr_lcm::monotonic_seconds();
-    monitor_.sensors_received(now);
-    // This runs inside liblcm's C code: nothing may throw out of it.
-    bool report = true;
-    if (monitor_.can_step(now)) {
-      try {
-        monitor_.step_done(replay_.step(msg->values, command_));
-      } catch (const std::exception &e) {  // btr::Error, or running out of memory
-        monitor_.step_failed();
-        report_error(e.what(), msg->utime);
-        report = false;
+  // Handlers run inside liblcm's C code: nothing may throw out of them. The
+  // raw bytes are decoded here, checked, never by liblcm's typed handlers.
+  void on_sensors(const lcm::ReceiveBuffer *rbuf, const std::string &) {
+    try {
+      const double now = btr_lcm::monotonic_seconds();
+      btr::sensors_t msg;
+      std::string why;
+      if (!btr_lcm::decode_vector(rbuf->data, rbuf->data_size, replay_.sensor_count(), "btr.sensors_t", msg, why)) {
+        drop(why, btr_lcm::peek_utime<btr::sensors_t>(rbuf->data, rbuf->data_size, btr_lcm::wall_utime()), now);
+        return;
       }
-    }  // else finished: the replay is no longer stepped, its final state is reported
-    send_command(msg->utime, note(monitor_.zero_reason(now)), now);
-    if (report) send_status(msg->utime);
+      monitor_.sensors_received(now);
+      if (!limiter_.allows(now)) {
+        limiter_.hold();
+        pending_ = std::move(msg);
+        std::uint64_t left_out = 0;
+        if (rate_log_.due(now, left_out)) {
+          std::cerr << "btr-lcm-replay: sensors messages on " << options_.sensors << " come faster than one per "
+                    << limiter_.min_period() << " s (--min-period): the latest is stepped when the period has "
+                    << "passed (" << limiter_.held() << " held so far)\n";
+        }
+        return;
+      }
+      answer(msg, now);
+    } catch (...) {
+      emergency_stop("sensors message");
+    }
   }
 
   // A new run: the replay starts again from its initial state and a finished
   // replay drives again. Stale-sensor rules are unchanged (they follow the
   // sensors, not the run).
-  void on_reset(const lcm::ReceiveBuffer *, const std::string &, const btr::reset_t *msg) {
-    try {  // inside liblcm's C code: nothing may throw out of it
+  void on_reset(const lcm::ReceiveBuffer *rbuf, const std::string &) {
+    try {
+      btr::reset_t msg;
+      std::string why;
+      if (!btr_lcm::decode_reset(rbuf->data, rbuf->data_size, msg, why)) {
+        drop_reset(why, btr_lcm::monotonic_seconds());
+        return;
+      }
       replay_.reset();
       monitor_.reset();
       last_error_.clear();
-      std::cerr << "btr-lcm-replay: replay reset (" << options_.reset << " message, utime " << msg->utime
-                << ")\n";
+      std::cerr << "btr-lcm-replay: replay reset (" << options_.reset << " message, utime " << msg.utime << ")\n";
     } catch (const std::exception &e) {
       std::cerr << "btr-lcm-replay: reset on " << options_.reset << " failed: " << e.what() << "\n";
+    } catch (...) {
+      std::cerr << "btr-lcm-replay: reset on " << options_.reset << " failed\n";
     }
   }
 
-  // Called between messages: keeps the robot stopped while sensors are missing.
+  // Called between messages: steps a held message once its period has
+  // passed, and keeps the robot stopped while sensors are missing.
   void tick() {
     const double now = btr_lcm::monotonic_seconds();
+    if (pending_ && limiter_.allows(now)) {
+      const btr::sensors_t msg = std::move(*pending_);
+      pending_.reset();
+      answer(msg, now);
+    }
     const btr_safety::Reason reason = monitor_.zero_reason(now);
     if ((reason == btr_safety::Reason::no_data || reason == btr_safety::Reason::stale) &&
         now - last_zero_ >= zero_period_) {
-      send_command(btr_lcm::wall_utime(), note(reason), now);
+      if (pending_) {  // a held message from before the sensors went stale is not stepped
+        pending_.reset();
+        limiter_.clear();
+      }
+      send_command(btr_lcm::wall_utime(), note(btr_safety::describe(reason), reason != btr_safety::Reason::none), now);
     }
   }
 
   // On exit the robot is always left with a zero command.
-  void send_stop() { send_command(btr_lcm::wall_utime(), true, btr_lcm::monotonic_seconds()); }
+  void send_stop() {
+    try {
+      send_command(btr_lcm::wall_utime(), true, btr_lcm::monotonic_seconds());
+    } catch (...) {
+      std::cerr << "btr-lcm-replay: could not send the final zero command\n";
+    }
+  }
 
-  double tick_period() const { return zero_period_; }
+  // What was dropped or held back, for the exit message.
+  std::string counts() const {
+    return std::to_string(dropped_) + " undecodable messages dropped, " + std::to_string(limiter_.held()) +
+           " sensors messages held by --min-period (" + std::to_string(limiter_.dropped()) +
+           " of them replaced by a later one), " + std::to_string(blind_.refused()) +
+           " blind steps refused";
+  }
+
+  // How often tick() must run: for the zero commands, and for held messages.
+  double tick_period() const {
+    if (limiter_.min_period() == 0.0) return zero_period_;
+    return std::min(zero_period_, std::max(limiter_.min_period() / 4.0, 0.002));
+  }
 
  private:
-  // Logs changes of the zero-command reason; true when a zero command is due.
-  bool note(btr_safety::Reason reason) {
-    if (reason != reason_) {
-      std::cerr << "btr-lcm-replay: " << btr_safety::describe(reason)
-                << (reason == btr_safety::Reason::none ? "" : ": sending zero commands") << "\n";
-      reason_ = reason;
+  // Steps the replay with one decoded sensors message and answers it.
+  void answer(const btr::sensors_t &msg, double now) {
+    limiter_.stepped(now);
+    bool report = true, blind_stop = false;
+    if (monitor_.can_step(now)) {
+      if (msg.values.size() == replay_.sensor_count() && !blind_.admit(msg.values)) {
+        blind_stop = true;  // the replay keeps its state until a reading returns
+      } else {
+        try {
+          monitor_.step_done(replay_.step(msg.values, command_));
+        } catch (const std::exception &e) {  // btr::Error, or running out of memory
+          monitor_.step_failed();
+          report_error(e.what(), msg.utime);
+          report = false;
+        }
+      }
+    }  // else finished: the replay is no longer stepped, its final state is reported
+    const btr_safety::Reason reason = monitor_.zero_reason(now);
+    const bool zero = blind_stop ? note("all readings missing for more than " + std::to_string(blind_.limit()) +
+                                            " steps (--max-blind-steps)", true)
+                                 : note(btr_safety::describe(reason), reason != btr_safety::Reason::none);
+    send_command(msg.utime, zero, now);
+    if (report) send_status(msg.utime);
+  }
+
+  // A sensors message that cannot be decoded: dropped, logged (at most once a
+  // second) and answered with a zero command, as a failed step.
+  void drop(const std::string &why, std::int64_t utime, double now) {
+    ++dropped_;
+    monitor_.step_failed();
+    std::uint64_t left_out = 0;
+    if (drop_log_.due(now, left_out)) {
+      std::cerr << "btr-lcm-replay: dropped a message on " << options_.sensors << ": " << why;
+      if (left_out > 0) std::cerr << " (and " << left_out << " more since the last report)";
+      std::cerr << "; sending a zero command\n";
     }
-    return reason != btr_safety::Reason::none;
+    send_command(utime, note(btr_safety::describe(btr_safety::Reason::error), true), now);
+  }
+
+  void drop_reset(const std::string &why, double now) {
+    ++dropped_;
+    std::uint64_t left_out = 0;
+    if (drop_log_.due(now, left_out)) {
+      std::cerr << "btr-lcm-replay: dropped a message on " << options_.reset << ": " << why;
+      if (left_out > 0) std::cerr << " (and " << left_out << " more since the last report)";
+      std::cerr << "; the replay is not reset\n";
+    }
+  }
+
+  // Anything unexpected inside a handler: the robot is stopped, the program goes on.
+  void emergency_stop(const char *what) {
+    std::cerr << "btr-lcm-replay: unexpected failure while handling a " << what << "; sending a zero command\n";
+    monitor_.step_failed();
+    send_stop();
+  }
+
+  // Logs changes of the zero-command reason; returns `zero`.
+  bool note(const std::string &reason, bool zero) {
+    const std::string text = zero ? reason : "";
+    if (text != reason_) {
+      std::cerr << "btr-lcm-replay: " << (zero ? reason + ": sending zero commands" : std::string("running"))
+                << "\n";
+      reason_ = text;
+    }
+    return zero;
   }
 
   void send_command(std::int64_t utime, bool zero, double now) {
@@ -199,11 +320,16 @@ class ReplayNode {
   const Options &options_;
   btr::Replay replay_;
   btr_safety::Monitor monitor_;
+  btr_guards::StepLimiter limiter_;
+  btr_guards::BlindSteps blind_;
+  std::optional<btr::sensors_t> pending_;  // held by the step limiter
   std::vector<double> command_;
   double zero_period_;
   double last_zero_ = -1e300;
-  btr_safety::Reason reason_ = btr_safety::Reason::none;
+  std::string reason_;  // why the last command was zero, "" = the replay's command
   std::string last_error_;
+  std::uint64_t dropped_ = 0;
+  btr_guards::Throttle drop_log_{1.0}, rate_log_{5.0};
 };
 
 int run(const Options &options) {
@@ -231,15 +357,22 @@ int run(const Options &options) {
 
   const int wait_ms = std::max(1, static_cast<int>(node.tick_period() * 1000.0 / 2.0));
   int status = 0;
-  while (!btr_lcm::stop_requested) {
-    if (lcm.handleTimeout(wait_ms) < 0 && !btr_lcm::stop_requested) {
-      std::cerr << "btr-lcm-replay: LCM receive failed\n";
-      status = 1;
-      break;
+  try {
+    while (!btr_lcm::stop_requested) {
+      if (lcm.handleTimeout(wait_ms) < 0 && !btr_lcm::stop_requested) {
+        std::cerr << "btr-lcm-replay: LCM receive failed\n";
+        status = 1;
+        break;
+      }
+      node.tick();
     }
-    node.tick();
+  } catch (...) {  // whatever ends the loop, the robot is left stopped
+    node.send_stop();
+    std::cerr << "btr-lcm-replay: " << node.counts() << "\n";
+    throw;
   }
   node.send_stop();
+  std::cerr << "btr-lcm-replay: " << node.counts() << "\n";
   return status;
 }
 
@@ -253,6 +386,9 @@ int main(int argc, char **argv) {
     return 2;
   } catch (const std::exception &e) {
     std::cerr << "btr-lcm-replay: " << e.what() << "\n";
+    return 1;
+  } catch (...) {
+    std::cerr << "btr-lcm-replay: unexpected failure\n";
     return 1;
   }
 }

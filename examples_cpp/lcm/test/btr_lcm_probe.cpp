@@ -20,6 +20,18 @@
 //                                   I's samples (--subset: each row is one of them)
 //   demo-set CASE OUT.json CSV...   write a demo set with CASE's channels and
 //                                   parameters listing the CSV files
+//   forged CASE                     forged and damaged sensors and reset messages
+//                                   (counts of -1, INT32_MIN, 2^31-1, too many
+//                                   values, short, long, foreign fingerprint, empty)
+//                                   each get a zero command and no status; the
+//                                   replay then answers the next valid message
+//                                   as step 1
+//   forged-record CASE --demo I     teleop traffic of demonstration I with forged
+//                                   messages between the samples (for btr-lcm-record)
+//   flood CASE --min-period S       a burst of sensors messages: at most one step
+//                                   per S seconds, the latest message is answered
+//   blind CASE --max-blind-steps N  all-missing observations: N steps, then zero
+//                                   commands without stepping until a reading
 // Every sub-command prints what it checked and exits non-zero on a mismatch.
 #include <getopt.h>
 #include <lcm/lcm-cpp.hpp>
@@ -27,6 +39,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -56,6 +69,8 @@ struct Options {
   bool subset = false;
   double timeout = 0.5;
   double rate = 20.0;
+  double min_period = 0.1;
+  int max_blind = 20;
   int demo = 0;
   std::vector<std::string> args;  // sub-command and its positional arguments
 };
@@ -155,6 +170,10 @@ class Robot {
     btr::reset_t msg;
     msg.utime = utime;
     lcm_.publish(o_.reset, &msg);
+  }
+
+  void send_raw(const std::string &channel, const std::vector<std::uint8_t> &bytes) {
+    lcm_.publish(channel, bytes.data(), static_cast<unsigned int>(bytes.size()));
   }
 
   void send_command(std::int64_t utime, const Row &values) {
@@ -492,8 +511,221 @@ int demo_set(const Options &o) {
   return 0;
 }
 
+
+// The encoded bytes of a message.
+template <class Msg>
+std::vector<std::uint8_t> encode(const Msg &msg) {
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(msg.getEncodedSize()));
+  msg.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+  return bytes;
+}
+
+std::vector<std::uint8_t> sensors_bytes(std::int64_t utime, const Row &values) {
+  btr::sensors_t msg;
+  msg.utime = utime;
+  msg.count = static_cast<std::int32_t>(values.size());
+  msg.values = values;
+  return encode(msg);
+}
+
+// Writes `value` big-endian into bytes 16-19, the `count` of sensors_t / command_t.
+void forge_count(std::vector<std::uint8_t> &bytes, std::uint32_t value) {
+  for (int i = 0; i < 4; ++i) bytes[16 + i] = static_cast<std::uint8_t>(value >> (24 - 8 * i));
+}
+
+struct Forgery {
+  std::string name;
+  std::vector<std::uint8_t> bytes;
+  bool keeps_utime;  // the zero command carries the forged message's utime
+};
+
+std::vector<Forgery> forgeries(std::int64_t utime, const Row &valid) {
+  std::vector<Forgery> out;
+  const std::vector<std::uint8_t> good = sensors_bytes(utime, valid);
+  for (std::uint32_t count : {0xFFFFFFFFu, 0x80000000u, 0x7FFFFFFFu, 0x10000000u}) {
+    std::vector<std::uint8_t> b = good;
+    forge_count(b, count);
+    out.push_back({"count " + std::to_string(static_cast<std::int32_t>(count)), b, true});
+  }
+  Row wide = valid;
+  wide.push_back(0.5);
+  out.push_back({"one value more than the demo set has channels", sensors_bytes(utime, wide), true});
+  std::vector<std::uint8_t> b = good;
+  forge_count(b, static_cast<std::uint32_t>(valid.size() + 1));  // count one more, payload unchanged
+  out.push_back({"count one more than the payload holds", b, true});
+  b = good;
+  b.resize(b.size() - 3);
+  out.push_back({"truncated", b, true});
+  b = good;
+  b.insert(b.end(), {1, 2, 3, 4, 5, 6, 7, 8});
+  out.push_back({"8 bytes of trailing garbage", b, true});
+  b = good;
+  b[0] ^= 0x5a;
+  out.push_back({"foreign type fingerprint", b, false});
+  out.push_back({"empty", {}, false});
+  out.push_back({"12 bytes", std::vector<std::uint8_t>(good.begin(), good.begin() + 12), false});
+  return out;
+}
+
+int forged(const Options &o) {
+  const json c = read_json(o.args.at(1));
+  const std::size_t motors = motor_count(c);
+  Robot robot(o);
+  robot.wait_for_replay();
+  const Row first = to_row(c["observations"][0]);
+  const btr::command_t *reply = robot.ask(1, first);
+  if (!reply) {
+    fail("no answer to the first observation");
+    return 1;
+  }
+  check_command("first observation", *reply, to_row(c["expected"][0]["command"]));
+
+  std::int64_t utime = 100;
+  for (const Forgery &f : forgeries(utime, to_row(c["observations"][1]))) {
+    ++utime;
+    std::vector<std::uint8_t> bytes = f.bytes;
+    if (bytes.size() >= 16) {  // a fresh utime per forgery
+      for (int i = 0; i < 8; ++i) bytes[8 + i] = static_cast<std::uint8_t>(static_cast<std::uint64_t>(utime) >> (56 - 8 * i));
+    }
+    const std::size_t seen = robot.inbox_.commands.size();
+    robot.send_raw(o.sensors, bytes);
+    const bool answered = robot.pump_until(
+        [&] {
+          for (std::size_t i = seen; i < robot.inbox_.commands.size(); ++i) {
+            const auto &cmd = robot.inbox_.commands[i].msg;
+            if ((!f.keeps_utime || cmd.utime == utime) && is_zero(cmd, motors)) return true;
+          }
+          return false;
+        },
+        2.0);
+    if (!answered) fail(f.name + ": no zero command");
+    if (robot.inbox_.status_for(utime)) fail(f.name + ": status sent for a message that was dropped");
+    std::cout << "forged sensors message (" << f.name << "): " << (answered ? "zero command" : "NO zero command")
+              << "\n";
+  }
+  // A forged reset (wrong size) is dropped: the replay is not restarted.
+  btr::reset_t reset;
+  reset.utime = 7;
+  std::vector<std::uint8_t> bad_reset = encode(reset);
+  bad_reset.push_back(0);
+  robot.send_raw(o.reset, bad_reset);
+  robot.send_raw(o.reset, {});
+  robot.pump_until([] { return false; }, 0.3);
+
+  // The program is still running and its state unchanged: the next valid
+  // observation is step 1.
+  reply = robot.ask(1000, to_row(c["observations"][1]));
+  if (!reply) {
+    fail("no answer after the forged messages");
+    return 1;
+  }
+  check_command("after the forged messages", *reply, to_row(c["expected"][1]["command"]));
+  const btr::status_t *status = robot.inbox_.status_for(1000);
+  if (!status || status->step != 1) fail("after the forged messages: status step is not 1");
+  std::cout << "forged messages: " << failures << " mismatches\n";
+  return failures == 0 ? 0 : 1;
+}
+
+// Teleop traffic with forged messages on both channels between the samples.
+int forged_record(const Options &o) {
+  const json c = read_json(o.args.at(1));
+  const json &demo = demo_of(c, o.demo);
+  Robot robot(o);
+  const auto period = std::chrono::duration<double>(1.0 / o.rate);
+  auto next = std::chrono::steady_clock::now();
+  for (std::size_t k = 0; k < demo["sensors"].size(); ++k) {
+    const std::int64_t utime = wall_utime();
+    for (const Forgery &f : forgeries(utime, to_row(demo["sensors"][k]))) {
+      robot.send_raw(o.sensors, f.bytes);
+      robot.send_raw(o.command, f.bytes);
+    }
+    robot.send_command(utime, to_row(demo["motors"][k]));
+    robot.send_sensors(utime, to_row(demo["sensors"][k]));
+    next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
+    std::this_thread::sleep_until(next);
+  }
+  std::cout << "published " << demo["sensors"].size() << " samples of demonstration " << o.demo
+            << " among forged messages\n";
+  return 0;
+}
+
+int flood(const Options &o) {
+  const json c = read_json(o.args.at(1));
+  Robot robot(o);
+  robot.wait_for_replay();
+  const Row obs = to_row(c["observations"][0]);
+  const int burst = 500;
+  const double start = now_s();
+  for (int k = 1; k <= burst; ++k) robot.send_sensors(k, obs);
+  robot.pump_until([&] { return robot.inbox_.status_for(burst) != nullptr; }, 5.0);
+  const double took = now_s() - start;
+  robot.pump_until([] { return false; }, 0.3);
+  std::size_t statuses = robot.inbox_.statuses.size();
+  std::int64_t last_step = -1;
+  for (const auto &st : robot.inbox_.statuses) last_step = std::max(last_step, st.step);
+  std::printf("burst of %d sensors messages in %.3f s: %zu answered (steps 0..%lld), min period %.3f s\n", burst,
+              took, statuses, static_cast<long long>(last_step), o.min_period);
+  if (!robot.inbox_.status_for(burst)) fail("the latest message of the burst was not answered");
+  if (o.min_period > 0) {
+    const double allowed = took / o.min_period + 2;
+    if (static_cast<double>(statuses) > allowed) {
+      fail(std::to_string(statuses) + " steps in " + std::to_string(took) + " s, more than one per min period");
+    }
+    if (statuses < 2) fail("fewer than 2 steps");
+  } else if (statuses != static_cast<std::size_t>(burst)) {
+    // Without a limit every message is a step (LCM over loopback may lose a few under a burst).
+    if (statuses < static_cast<std::size_t>(burst) * 9 / 10) fail("without a limit, fewer than 90 % of the messages were stepped");
+  }
+  return failures == 0 ? 0 : 1;
+}
+
+int blind(const Options &o) {
+  const json c = read_json(o.args.at(1));
+  const std::size_t motors = motor_count(c);
+  Robot robot(o);
+  robot.wait_for_replay();
+  const Row missing(to_row(c["observations"][0]).size(), std::numeric_limits<double>::quiet_NaN());
+  std::int64_t utime = 1;
+  for (int k = 0; k < o.max_blind + 3; ++k, ++utime) {
+    const btr::command_t *reply = robot.ask(utime, missing);
+    const btr::status_t *status = robot.inbox_.status_for(utime);
+    if (!reply || !status) {
+      fail("blind step " + std::to_string(k) + ": no answer");
+      continue;
+    }
+    const std::int64_t want_step = std::min(k, o.max_blind - 1);
+    if (status->step != want_step) {
+      fail("blind step " + std::to_string(k) + ": status step " + std::to_string(status->step) + ", want " +
+           std::to_string(want_step));
+    }
+    if (k >= o.max_blind && !is_zero(*reply, motors)) {
+      fail("blind step " + std::to_string(k) + ": command " + show(reply->values) + " is not zero");
+    }
+  }
+  // A reading returns: the replay steps again, from where it stopped.
+  const btr::command_t *reply = robot.ask(utime, to_row(c["observations"][0]));
+  const btr::status_t *status = robot.inbox_.status_for(utime);
+  if (!reply || !status) {
+    fail("no answer once readings returned");
+  } else if (status->step != o.max_blind) {
+    fail("once readings returned: status step " + std::to_string(status->step) + ", want " +
+         std::to_string(o.max_blind));
+  }
+  std::cout << "blind steps (limit " << o.max_blind << "): " << failures << " mismatches\n";
+  return failures == 0 ? 0 : 1;
+}
+
+const char *const usage_text =
+    "usage: btr-lcm-probe SUBCOMMAND CASE.json [ARGS] [OPTIONS]\n"
+    "Test driver of scripts/lcm-test.sh: plays the robot's side against btr-lcm-replay\n"
+    "and btr-lcm-record over real LCM.\n"
+    "sub-commands: golden, reset, stale, error, forged, flood, blind, teleop, forged-record,\n"
+    "              same-demo, demo-set (see the top of test/btr_lcm_probe.cpp)\n"
+    "options: --sensors/--command/--status/--reset CHANNEL, --keep-going, --subset,\n"
+    "         --timeout S, --rate HZ, --demo I, --min-period S, --max-blind-steps N, --help\n";
+
 Options parse_options(int argc, char **argv) {
-  enum { sensors = 1, command, status, reset, keep_going, subset, timeout, rate, demo };
+  enum { sensors = 1, command, status, reset, keep_going, subset, timeout, rate, demo, min_period, max_blind, help };
   const option long_options[] = {{"sensors", required_argument, nullptr, sensors},
                                  {"reset", required_argument, nullptr, reset},
                                  {"command", required_argument, nullptr, command},
@@ -503,6 +735,9 @@ Options parse_options(int argc, char **argv) {
                                  {"timeout", required_argument, nullptr, timeout},
                                  {"rate", required_argument, nullptr, rate},
                                  {"demo", required_argument, nullptr, demo},
+                                 {"min-period", required_argument, nullptr, min_period},
+                                 {"max-blind-steps", required_argument, nullptr, max_blind},
+                                 {"help", no_argument, nullptr, help},
                                  {nullptr, 0, nullptr, 0}};
   Options o;
   int c;
@@ -517,7 +752,10 @@ Options parse_options(int argc, char **argv) {
       case timeout: o.timeout = std::stod(optarg); break;
       case rate: o.rate = std::stod(optarg); break;
       case demo: o.demo = std::stoi(optarg); break;
-      default: throw std::runtime_error("bad option");
+      case min_period: o.min_period = std::stod(optarg); break;
+      case max_blind: o.max_blind = std::stoi(optarg); break;
+      case help: std::cout << usage_text; std::exit(0);
+      default: throw std::runtime_error(std::string("bad option (see --help)"));
     }
   }
   for (int i = optind; i < argc; ++i) o.args.push_back(argv[i]);
@@ -538,6 +776,10 @@ int main(int argc, char **argv) {
     if (what == "teleop") return teleop(o);
     if (what == "same-demo") return same_demo(o);
     if (what == "demo-set") return demo_set(o);
+    if (what == "forged") return forged(o);
+    if (what == "forged-record") return forged_record(o);
+    if (what == "flood") return flood(o);
+    if (what == "blind") return blind(o);
     throw std::runtime_error("unknown sub-command " + what);
   } catch (const std::exception &e) {
     std::cerr << "btr-lcm-probe: " << e.what() << "\n";
