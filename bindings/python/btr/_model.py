@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import ctypes
-import numbers
 import operator
 import os
 from dataclasses import dataclass
@@ -33,26 +32,29 @@ class Channel:
                 Status.ERROR_INVALID_ARGUMENT,
                 f"channel {self.name!r}: kind must be 'sensor' or 'motor', not {self.kind!r}",
             )
+        # Bounds, sigma and weight are real numbers (no bools, complex numbers or
+        # numeric strings); stored as floats.
+        for field in ("min", "max", "sigma", "weight"):
+            value = getattr(self, field)
+            if value is not None or field != "sigma":
+                object.__setattr__(self, field, _native.real(value, f"channel {self.name!r}: {field}"))
 
     @classmethod
     def sensor(cls, name: str, min: float, max: float, sigma: float, weight: float = 1.0) -> "Channel":
         """A sensor read at replay: range [min, max], noise scale sigma (raw units, > 0)
         and likelihood exponent weight (>= 0; 0 ignores the sensor)."""
-        return cls(name, "sensor", float(min), float(max), float(sigma), float(weight))
+        return cls(name, "sensor", min, max, sigma, weight)
 
     @classmethod
     def motor(cls, name: str, min: float, max: float) -> "Channel":
         """A motor commanded at replay, range [min, max]."""
-        return cls(name, "motor", float(min), float(max))
+        return cls(name, "motor", min, max)
 
 
 def _matrix(values, what: str) -> np.ndarray:
-    """A samples × channels float64 C-order array from an array or nested lists."""
-    try:
-        array = np.ascontiguousarray(values, dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        raise Error(Status.ERROR_INVALID_ARGUMENT,
-                    f"{what} is not a rectangular array of numbers: {e}") from None
+    """A samples × channels float64 C-order array from an array or nested lists of
+    real numbers (None = NaN, which the library then judges)."""
+    array = _native.real_array(values, what, missing_allowed=True)
     if array.ndim != 2:
         raise Error(Status.ERROR_SIZE_MISMATCH,
                     f"{what} must be two-dimensional (samples × channels), got shape {array.shape}")
@@ -96,7 +98,8 @@ class Model(_native.Handle):
         beside it). A golden case file is also a demo-set file."""
         library = _native.lib()
         handle = ctypes.c_void_p()
-        _native.check(library.btr_model_from_file(os.fsencode(path), ctypes.byref(handle)))
+        _native.check(library.btr_model_from_file(_native.path(path, "Model.from_file: path"),
+                                                   ctypes.byref(handle)))
         model = cls.__new__(cls)
         model._adopt(library, handle)
         return model
@@ -105,7 +108,15 @@ class Model(_native.Handle):
     def from_json(cls, document: Union[str, bytes]) -> "Model":
         """Parses a demo-set JSON document; ``{"file": ...}`` demonstrations resolve
         relative to the current directory."""
-        data = document.encode("utf-8") if isinstance(document, str) else bytes(document)
+        if isinstance(document, str):
+            data = document.encode("utf-8")
+        elif isinstance(document, (bytes, bytearray, memoryview)):
+            data = bytes(document)
+        else:
+            raise TypeError(f"Model.from_json: document must be a str or bytes, not {type(document).__name__}")
+        if b"\0" in data:
+            raise Error(Status.ERROR_INVALID_ARGUMENT,
+                        f"Model.from_json: the document contains a NUL character (at byte {data.index(0)})")
         library = _native.lib()
         handle = ctypes.c_void_p()
         _native.check(library.btr_model_from_json(data, len(data), ctypes.byref(handle)))
@@ -124,49 +135,56 @@ class Model(_native.Handle):
 
     @property
     def sensor_count(self) -> int:
-        return self._lib.btr_model_sensor_count(self._live())
+        with self._using() as handle:
+            return self._lib.btr_model_sensor_count(handle)
 
     @property
     def motor_count(self) -> int:
-        return self._lib.btr_model_motor_count(self._live())
+        with self._using() as handle:
+            return self._lib.btr_model_motor_count(handle)
 
     @property
     def demo_count(self) -> int:
-        return self._lib.btr_model_demo_count(self._live())
+        with self._using() as handle:
+            return self._lib.btr_model_demo_count(handle)
 
     def demo_length(self, demo: int) -> int:
         """Number of samples of demonstration ``demo``."""
         demo = operator.index(demo)
-        if not 0 <= demo < self.demo_count:
-            raise IndexError(f"demonstration {demo} out of range (the model has {self.demo_count})")
-        return self._lib.btr_model_demo_length(self._live(), demo)
+        with self._using() as handle:
+            count = self._lib.btr_model_demo_count(handle)
+            if not 0 <= demo < count:
+                raise IndexError(f"demonstration {demo} out of range (the model has {count})")
+            return self._lib.btr_model_demo_length(handle, demo)
 
     @property
     def sensor_names(self) -> List[str]:
-        handle = self._live()
-        return [self._lib.btr_model_sensor_name(handle, i).decode() for i in range(self.sensor_count)]
+        with self._using() as handle:
+            count = self._lib.btr_model_sensor_count(handle)
+            return [self._lib.btr_model_sensor_name(handle, i).decode() for i in range(count)]
 
     @property
     def motor_names(self) -> List[str]:
-        handle = self._live()
-        return [self._lib.btr_model_motor_name(handle, i).decode() for i in range(self.motor_count)]
+        with self._using() as handle:
+            count = self._lib.btr_model_motor_count(handle)
+            return [self._lib.btr_model_motor_name(handle, i).decode() for i in range(count)]
 
     def add_demo(self, sensors, motors) -> None:
         """Adds a demonstration: ``sensors`` is samples × sensor_count and ``motors``
         samples × motor_count, raw units (numpy arrays or nested lists); both are
         copied. Replays made before keep the demonstrations they had."""
-        handle = self._live()
         sensors = _matrix(sensors, "Model.add_demo: sensors")
         motors = _matrix(motors, "Model.add_demo: motors")
-        ns, nm = self.sensor_count, self.motor_count
-        if sensors.shape[1] != ns or motors.shape[1] != nm or sensors.shape[0] != motors.shape[0]:
-            raise Error(
-                Status.ERROR_SIZE_MISMATCH,
-                f"Model.add_demo: sensors has shape {sensors.shape} and motors {motors.shape}; "
-                f"the model needs (samples, {ns}) and (samples, {nm})",
-            )
-        _native.check(self._lib.btr_model_add_demo(
-            handle, sensors.ctypes.data, motors.ctypes.data, sensors.shape[0]))
+        with self._using() as handle:
+            ns, nm = self._lib.btr_model_sensor_count(handle), self._lib.btr_model_motor_count(handle)
+            if sensors.shape[1] != ns or motors.shape[1] != nm or sensors.shape[0] != motors.shape[0]:
+                raise Error(
+                    Status.ERROR_SIZE_MISMATCH,
+                    f"Model.add_demo: sensors has shape {sensors.shape} and motors {motors.shape}; "
+                    f"the model needs (samples, {ns}) and (samples, {nm})",
+                )
+            _native.check(self._lib.btr_model_add_demo(
+                handle, sensors.ctypes.data, motors.ctypes.data, sensors.shape[0]))
 
     # Parameters
 
@@ -174,22 +192,25 @@ class Model(_native.Handle):
         """Sets a SPEC §8 parameter by name: a number (``"theta_tau"``, ``"oversampling"``,
         ...) or a string (``"normalization"``, ``"observation_model"``, ``"command_mode"``).
         Replays made before keep their parameters."""
-        handle = self._live()
         key = _native.text(name, "parameter name")
         if isinstance(value, str):
-            status = self._lib.btr_model_set_param_string(handle, key, _native.text(value, f"parameter {name!r}"))
-        elif isinstance(value, numbers.Real) and not isinstance(value, bool):
-            status = self._lib.btr_model_set_param(handle, key, float(value))
+            encoded = _native.text(value, f"parameter {name!r}")
+            with self._using() as handle:
+                _native.check(self._lib.btr_model_set_param_string(handle, key, encoded))
+        elif _native.is_real(value):
+            number = _native.real(value, f"parameter {name!r}")
+            with self._using() as handle:
+                _native.check(self._lib.btr_model_set_param(handle, key, number))
         else:
             raise Error(Status.ERROR_INVALID_ARGUMENT,
                         f"parameter {name!r}: value must be a number or a str, not {type(value).__name__}")
-        _native.check(status)
 
     def param(self, name: str) -> float:
         """Reads a numeric parameter by name (integer parameters come back as floats)."""
         value = ctypes.c_double()
-        _native.check(self._lib.btr_model_get_param(
-            self._live(), _native.text(name, "parameter name"), ctypes.byref(value)))
+        key = _native.text(name, "parameter name")
+        with self._using() as handle:
+            _native.check(self._lib.btr_model_get_param(handle, key, ctypes.byref(value)))
         return value.value
 
     def __repr__(self) -> str:

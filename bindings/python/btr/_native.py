@@ -7,11 +7,15 @@ machine without it and the first call says what to set.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
 import enum
+import numbers
 import os
 import threading
+
+import numpy as np
 
 # The ABI this binding is written against (btr.h); 0.x releases break on the minor.
 ABI_VERSION = (0, 1)
@@ -205,27 +209,111 @@ def text(value: str, what: str) -> bytes:
     return value.encode("utf-8")
 
 
+def path(value, what: str) -> bytes:
+    """A file path (str, bytes or os.PathLike) as bytes; NUL inside it is an error (the
+    C library would see the path cut at the NUL)."""
+    try:
+        encoded = os.fsencode(value)
+    except TypeError:
+        raise TypeError(f"{what} must be a str, bytes or os.PathLike, not {type(value).__name__}") from None
+    if b"\0" in encoded:
+        raise Error(Status.ERROR_INVALID_ARGUMENT, f"{what} {os.fsdecode(encoded)!r} contains a NUL character")
+    return encoded
+
+
+# What a reading, a bound or a parameter value may be: a real number (int, float,
+# fractions.Fraction, numpy integers and floats). Not a bool, a complex number or a
+# string holding a number. None stands for a missing reading where one is allowed.
+def is_real(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def real(value, what: str) -> float:
+    """One real number as a float; btr.Error otherwise (also for ints too large)."""
+    if not is_real(value):
+        raise Error(Status.ERROR_INVALID_ARGUMENT, f"{what} must be a real number, not {type(value).__name__} "
+                                                   f"{_short(value)}")
+    try:
+        return float(value)
+    except (OverflowError, ValueError, TypeError) as e:
+        raise Error(Status.ERROR_INVALID_ARGUMENT, f"{what} {_short(value)} is not a float: {e}") from None
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def real_array(values, what: str, missing_allowed: bool) -> np.ndarray:
+    """A float64 C-order array of real numbers from an array or nested sequences
+    (None is NaN when ``missing_allowed``); btr.Error naming the first element that is
+    not a real number (bool, complex, str, ...)."""
+    if isinstance(values, np.ndarray) and values.dtype.kind in "iuf":
+        return np.ascontiguousarray(values, dtype=np.float64)
+    if isinstance(values, np.ndarray) and values.dtype.kind != "O":
+        raise Error(Status.ERROR_INVALID_ARGUMENT,
+                    f"{what} has dtype {values.dtype}: the values must be real numbers")
+    if isinstance(values, (str, bytes)):
+        raise Error(Status.ERROR_INVALID_ARGUMENT, f"{what} must be a sequence of real numbers, not a string")
+    try:
+        cells = np.asarray(values, dtype=object)
+    except (TypeError, ValueError) as e:
+        raise Error(Status.ERROR_INVALID_ARGUMENT,
+                    f"{what} is not a rectangular array of numbers: {e}") from None
+    out = np.empty(cells.shape, dtype=np.float64)
+    for index, cell in np.ndenumerate(cells):
+        where = what + "".join(f"[{i}]" for i in index)
+        if cell is None and missing_allowed:
+            out[index] = np.nan
+        elif isinstance(cell, (list, tuple, np.ndarray)):
+            raise Error(Status.ERROR_INVALID_ARGUMENT, f"{what} is not a rectangular array of numbers")
+        else:
+            out[index] = real(cell, where)
+    return out
+
+
 class Handle:
     """What Model and Replay share: one owned C object, freed by :meth:`close`, at the
-    end of a ``with`` block or when garbage-collected."""
+    end of a ``with`` block or when garbage-collected.
+
+    Every library call on the object runs under the object's lock (:meth:`_using`), so
+    :meth:`close` on one thread waits for a call in flight on another (ctypes releases
+    the GIL during the call) instead of freeing the object under it."""
 
     _handle = None
     _free = None
+    _lock = None
 
     def _own(self, handle: ctypes.c_void_p, free) -> None:
+        self._lock = threading.RLock()
         self._free = free
         self._handle = handle
 
     def _live(self) -> ctypes.c_void_p:
+        """The handle; only to be called with the lock held (inside :meth:`_using`)."""
         if self._handle is None:
             raise Error(Status.ERROR_NULL_ARGUMENT, f"btr.{type(self).__name__}: used after close()")
         return self._handle
 
+    @contextlib.contextmanager
+    def _using(self):
+        """Holds the object's lock for one or more library calls; yields the live handle."""
+        lock = self._lock
+        if lock is None:
+            raise Error(Status.ERROR_NULL_ARGUMENT, f"btr.{type(self).__name__}: used after close()")
+        with lock:
+            yield self._live()
+
     def close(self) -> None:
-        """Frees the C object now. Safe to call twice."""
-        handle, self._handle = self._handle, None
-        if handle is not None:
-            self._free(handle)
+        """Frees the C object now, after a call in flight on another thread has
+        returned. Safe to call twice, and from several threads."""
+        lock = self._lock
+        if lock is None:
+            return
+        with lock:
+            handle, self._handle = self._handle, None
+            if handle is not None:
+                self._free(handle)
 
     def __enter__(self):
         return self

@@ -55,7 +55,7 @@ def test_wrong_observation_length_is_a_size_mismatch(model):
         assert _state(replay) == before
     with pytest.raises(btr.Error) as e:
         replay.step([0.4, 0.5])
-    assert "2 sensors" in str(e.value)
+    assert "observation has 2 values" in str(e.value) and "motor" not in str(e.value)
 
 
 @pytest.mark.parametrize("value", [math.inf, -math.inf])
