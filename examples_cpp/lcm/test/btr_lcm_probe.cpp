@@ -28,7 +28,7 @@
 //                                   as step 1
 //   forged-record CASE --demo I     teleop traffic of demonstration I with forged
 //                                   messages between the samples (for btr-lcm-record)
-//   flood CASE --min-period S       a burst of sensors messages: at most one step
+//   flood CASE --min-period S       sensors messages at ~1 kHz: at most one step
 //                                   per S seconds, the latest message is answered
 //   blind CASE --max-blind-steps N  all-missing observations: N steps, then zero
 //                                   commands without stepping until a reading
@@ -654,9 +654,14 @@ int flood(const Options &o) {
   Robot robot(o);
   robot.wait_for_replay();
   const Row obs = to_row(c["observations"][0]);
-  const int burst = 500;
+  // 300 messages at about 1 kHz: far above the replay's rate, but paced so that
+  // UDP over loopback does not drop them (the replies are read in between).
+  const int burst = 300;
   const double start = now_s();
-  for (int k = 1; k <= burst; ++k) robot.send_sensors(k, obs);
+  for (int k = 1; k <= burst; ++k) {
+    robot.send_sensors(k, obs);
+    robot.pump_until([] { return false; }, 0.001);
+  }
   robot.pump_until([&] { return robot.inbox_.status_for(burst) != nullptr; }, 5.0);
   const double took = now_s() - start;
   robot.pump_until([] { return false; }, 0.3);
