@@ -30,9 +30,19 @@ static size_t parse_row(char *line, double *values, size_t max) {
   return count;
 }
 
+static const char usage[] =
+    "usage: %s DEMOS.json OBS.csv\n"
+    "Replays the observation log OBS.csv (a header naming the sensor channels, one row per\n"
+    "step, an empty field for a missing reading) on the demo set DEMOS.json and prints the\n"
+    "command of every step.\n";
+
 int main(int argc, char **argv) {
+  if (argc == 2 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0)) {
+    printf(usage, argv[0]);
+    return 0;
+  }
   if (argc != 3) {
-    fprintf(stderr, "usage: %s DEMOS.json OBS.csv\n", argv[0]);
+    fprintf(stderr, usage, argv[0]);
     return 2;
   }
   btr_model *model = NULL;

@@ -32,8 +32,17 @@ std::vector<std::string> split(const std::string &line) {
 }  // namespace
 
 int main(int argc, char **argv) {
+  const std::string usage = std::string("usage: ") + argv[0] +
+                            " DEMOS.json OBS.csv\n"
+                            "Replays the observation log OBS.csv (a header naming sensor channels, one row per\n"
+                            "step, an empty field for a missing reading) on the demo set DEMOS.json and prints\n"
+                            "the command and the most likely demonstration of every step.\n";
+  if (argc == 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
+    std::cout << usage;
+    return 0;
+  }
   if (argc != 3) {
-    std::cerr << "usage: " << argv[0] << " DEMOS.json OBS.csv\n";
+    std::cerr << usage;
     return 2;
   }
   try {
