@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -82,8 +83,14 @@ class StepLimiter {
     }
   }
 
-  // True when a step may be taken at `now_s`.
-  bool allows(double now_s) const { return min_period_ == 0.0 || !stepped_ || now_s - last_ >= min_period_; }
+  // True when a step may be taken at `now_s`. Rounding errors of the clock's
+  // value do not count (5.1 - 5.0 is one period of 0.1, and so is the
+  // difference of two epoch times a period apart).
+  bool allows(double now_s) const {
+    if (min_period_ == 0.0 || !stepped_) return true;
+    const double rounding = 1e-6 * min_period_ + 8.0 * std::numeric_limits<double>::epsilon() * std::fabs(now_s);
+    return now_s - last_ >= min_period_ - rounding;
+  }
 
   // A step was taken at `now_s` (clears the pending message).
   void stepped(double now_s) {
