@@ -240,7 +240,11 @@ def real(value, what: str) -> float:
 
 
 def _short(value) -> str:
-    text = repr(value)
+    """repr(value), cut to 40 characters (an int too long for repr is described)."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int beyond sys.get_int_max_str_digits()
+        return f"<int of {value.bit_length()} bits>"
     return text if len(text) <= 40 else text[:37] + "..."
 
 

@@ -145,6 +145,7 @@ def test_nul_in_names_and_string_parameters_is_refused(model):
     (np.array([True]), "bool"),
     ([np.bool_(False)], "bool"),
     ([10 ** 400], "float"),
+    ([10 ** 5000], "bits"),
     ("0", "string"),
     ([object()], "object"),
 ])
@@ -172,9 +173,10 @@ def test_real_numbers_of_every_kind_are_readings(model):
 
 
 def test_huge_integers_are_btr_errors_everywhere(model):
-    with pytest.raises(btr.Error) as e:
-        model.set_param("theta_tau", 10 ** 400)
-    assert e.value.status == btr.Status.ERROR_INVALID_ARGUMENT
+    for huge in (10 ** 400, -10 ** 400, 10 ** 5000):
+        with pytest.raises(btr.Error) as e:
+            model.set_param("theta_tau", huge)
+        assert e.value.status == btr.Status.ERROR_INVALID_ARGUMENT
     with pytest.raises(btr.Error):
         btr.Channel.sensor("d", 0, 10 ** 400, 0.1)
     with pytest.raises(btr.Error):
