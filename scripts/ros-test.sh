@@ -98,6 +98,14 @@ else
   cat "$logs/safety.log"
 fi
 
+if c++ -std=c++17 -Wall -Wextra -Werror -o "$build/btr_guards_test" "$repo/examples_cpp/common/btr_guards_test.cpp" \
+  >"$logs/guards.log" 2>&1 && "$build/btr_guards_test" >>"$logs/guards.log" 2>&1; then
+  pass "shared input rules (examples_cpp/common/btr_guards_test: $(tail -n 1 "$logs/guards.log"))"
+else
+  fail "shared input rules (see $logs/guards.log)"
+  cat "$logs/guards.log"
+fi
+
 # A catkin workspace holding the package (linked, as a user would).
 mkdir -p "$ws/src"
 ln -sfn "$package" "$ws/src/btr_ros"

@@ -39,7 +39,8 @@ SensorInputs::SensorInputs(ros::NodeHandle &nh, const ros::NodeHandle &pnh,
       } else if (type == "imu_tilt") {
         add_imu(nh, config, where);
       } else {
-        throw ConfigError(where + ".type must be laser_sectors or imu_tilt, got '" + type + "'");
+        throw ConfigError(where + ".type must be laser_sectors or imu_tilt, got '" + type + "'; did you mean '" +
+                          btr_guards::closest_name(type, {"laser_sectors", "imu_tilt"}) + "'?");
       }
     }
   }
@@ -96,6 +97,7 @@ std::size_t SensorInputs::claim(const std::string &channel, const std::string &w
 }
 
 void SensorInputs::add_laser(ros::NodeHandle &nh, const XmlRpc::XmlRpcValue &config, const std::string &where) {
+  refuse_unknown_keys(config, {"type", "topic", "max_range", "max_beams", "sectors"}, where + " (laser_sectors)");
   Source src;
   const std::string topic = xml_has(config, "topic") ? xml_string(config["topic"], where + ".topic") : "scan";
   src.topic = nh.resolveName(topic);
@@ -105,6 +107,14 @@ void SensorInputs::add_laser(ros::NodeHandle &nh, const XmlRpc::XmlRpcValue &con
   if (!(src.clip > 0.0) || !std::isfinite(src.clip)) {
     throw ConfigError(where + ".max_range must be a positive number of metres");
   }
+  src.max_beams = kDefaultMaxBeams;
+  if (xml_has(config, "max_beams")) {
+    const XmlRpc::XmlRpcValue &beams = config["max_beams"];
+    if (beams.getType() != XmlRpc::XmlRpcValue::TypeInt || static_cast<int>(beams) < 1) {
+      throw ConfigError(where + ".max_beams must be a whole number >= 1");
+    }
+    src.max_beams = static_cast<std::size_t>(static_cast<int>(beams));
+  }
   if (!xml_has(config, "sectors") || config["sectors"].getType() != XmlRpc::XmlRpcValue::TypeArray ||
       config["sectors"].size() == 0) {
     throw ConfigError(where + " (laser_sectors) needs 'sectors', a list of {channel, from, to}");
@@ -113,6 +123,7 @@ void SensorInputs::add_laser(ros::NodeHandle &nh, const XmlRpc::XmlRpcValue &con
   for (int j = 0; j < sectors.size(); ++j) {
     const std::string w = where + ".sectors[" + std::to_string(j) + "]";
     const XmlRpc::XmlRpcValue &sector = sectors[j];
+    refuse_unknown_keys(sector, {"channel", "from", "to"}, w);
     for (const char *key : {"channel", "from", "to"}) {
       if (!xml_has(sector, key)) throw ConfigError(w + " needs '" + key + "'");
     }
@@ -130,6 +141,7 @@ void SensorInputs::add_laser(ros::NodeHandle &nh, const XmlRpc::XmlRpcValue &con
 }
 
 void SensorInputs::add_imu(ros::NodeHandle &nh, const XmlRpc::XmlRpcValue &config, const std::string &where) {
+  refuse_unknown_keys(config, {"type", "topic", "roll", "pitch"}, where + " (imu_tilt)");
   Source src;
   const std::string topic = xml_has(config, "topic") ? xml_string(config["topic"], where + ".topic") : "imu";
   src.topic = nh.resolveName(topic);
@@ -149,6 +161,7 @@ void SensorInputs::add_imu(ros::NodeHandle &nh, const XmlRpc::XmlRpcValue &confi
 void SensorInputs::on_array(std::size_t source, const std_msgs::Float64MultiArray::ConstPtr &msg) {
   const Source &src = sources_[source];
   if (msg->data.size() != src.channels.size()) {
+    ++faults_.wrong_width;
     std::vector<std::string> expected;
     for (std::size_t k : src.channels) expected.push_back(names_[k]);
     ROS_WARN_THROTTLE(1.0, "%s: message with %zu values ignored, expected %zu (%s)", src.name.c_str(),
@@ -161,13 +174,19 @@ void SensorInputs::on_array(std::size_t source, const std_msgs::Float64MultiArra
 
 void SensorInputs::on_laser(std::size_t source, const sensor_msgs::LaserScan::ConstPtr &msg) {
   const Source &src = sources_[source];
-  if (!(msg->angle_increment != 0.0f) || msg->ranges.empty()) {
-    ROS_WARN_THROTTLE(1.0, "%s: scan without beams or with zero angle_increment ignored", src.name.c_str());
-    return;
-  }
-  for (const Sector &sec : src.sectors) {
-    observation_[sec.channel] = sector_mean(msg->ranges, msg->angle_min, msg->angle_increment, msg->range_min,
-                                            msg->range_max, sec.from, sec.to, src.clip);
+  const char *fault = scan_fault(msg->angle_min, msg->angle_increment, msg->range_min, msg->range_max,
+                                 msg->ranges.size(), src.max_beams);
+  if (fault != nullptr) {
+    // A missing reading for every sector of this scan (not the previous scan's values).
+    ++faults_.invalid_scans;
+    ROS_WARN_THROTTLE(1.0, "%s: unusable scan (%s, %zu beams): a missing reading for its sectors", src.name.c_str(),
+                      fault, msg->ranges.size());
+    for (const Sector &sec : src.sectors) observation_[sec.channel] = NAN;
+  } else {
+    for (const Sector &sec : src.sectors) {
+      observation_[sec.channel] = sector_mean(msg->ranges, msg->angle_min, msg->angle_increment, msg->range_min,
+                                              msg->range_max, sec.from, sec.to, src.clip);
+    }
   }
   on_message_(source);
 }
@@ -180,6 +199,12 @@ void SensorInputs::on_imu(std::size_t source, const sensor_msgs::Imu::ConstPtr &
     return;
   }
   const Tilt tilt = roll_pitch(msg->orientation.x, msg->orientation.y, msg->orientation.z, msg->orientation.w);
+  if (std::isnan(tilt.roll)) {
+    ++faults_.invalid_orientations;
+    ROS_WARN_THROTTLE(1.0, "%s: orientation (%g, %g, %g, %g) is no rotation (norm outside [%g, %g]): a missing "
+                      "reading", src.name.c_str(), msg->orientation.x, msg->orientation.y, msg->orientation.z,
+                      msg->orientation.w, kMinQuaternionNorm, kMaxQuaternionNorm);
+  }
   if (src.roll >= 0) observation_[static_cast<std::size_t>(src.roll)] = tilt.roll;
   if (src.pitch >= 0) observation_[static_cast<std::size_t>(src.pitch)] = tilt.pitch;
   on_message_(source);

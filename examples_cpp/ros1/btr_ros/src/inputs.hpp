@@ -9,6 +9,7 @@
 #include <std_msgs/Float64MultiArray.h>
 
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -33,6 +34,14 @@ class SensorInputs {
   // and NaN for a reading that its input could not compute.
   const std::vector<double> &observation() const { return observation_; }
 
+  // Messages that gave no reading or missing readings, for the diagnostics.
+  struct Faults {
+    std::uint64_t wrong_width = 0;           // `sensors` arrays of the wrong size, ignored
+    std::uint64_t invalid_scans = 0;         // scans whose geometry is unusable: missing readings
+    std::uint64_t invalid_orientations = 0;  // IMU quaternions that are no rotation: missing readings
+  };
+  const Faults &faults() const { return faults_; }
+
  private:
   struct Sector {
     std::size_t channel;
@@ -44,6 +53,7 @@ class SensorInputs {
     std::vector<std::size_t> channels; // observation indices this input writes
     std::vector<Sector> sectors;       // laser sectors
     double clip = 0.0;                 // laser: ranges are clipped here
+    std::size_t max_beams = 0;         // laser: a scan with more beams is refused
     long roll = -1, pitch = -1;        // imu: observation indices or -1
     ros::Subscriber subscriber;
   };
@@ -61,6 +71,7 @@ class SensorInputs {
   std::vector<Source> sources_;
   std::vector<double> observation_;
   Callback on_message_;
+  Faults faults_;
 };
 
 // Human-readable list "a, b, c".

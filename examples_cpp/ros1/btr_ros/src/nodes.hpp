@@ -9,6 +9,7 @@
 #include <std_msgs/Float64MultiArray.h>
 #include <std_srvs/Trigger.h>
 
+#include <btr_guards.hpp>
 #include <btr_safety.hpp>
 #include <cstdint>
 #include <fstream>
@@ -62,6 +63,8 @@ class ReplayNode {
   bool running_;
   std::unique_ptr<SensorInputs> inputs_;
   std::unique_ptr<btr_safety::Monitor> monitor_;
+  std::unique_ptr<btr_guards::StepLimiter> limiter_;  // ~step_on_message: at most one step per period
+  std::unique_ptr<btr_guards::BlindSteps> blind_;     // ~max_blind_steps
   std::vector<double> command_, zeros_;
 
   ros::Publisher command_pub_, cmd_vel_pub_, finished_pub_;

@@ -4,6 +4,8 @@
 #include <ros/ros.h>
 #include <xmlrpcpp/XmlRpcValue.h>
 
+#include <btr_guards.hpp>
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -30,6 +32,13 @@ template <class T> T param(const ros::NodeHandle &pnh, const std::string &name, 
   if (!pnh.getParam(name, value)) {
     throw ConfigError("parameter ~" + name + " must be " + type_name<T>());
   }
+  return value;
+}
+
+// A whole number >= 0 of ~name (default `fallback`).
+inline int count_param(const ros::NodeHandle &pnh, const std::string &name, int fallback) {
+  const int value = param<int>(pnh, name, fallback);
+  if (value < 0) throw ConfigError("parameter ~" + name + " must be a whole number >= 0, got " + std::to_string(value));
   return value;
 }
 
@@ -71,17 +80,31 @@ inline std::size_t channel_index(const std::vector<std::string> &names, const st
                     " channels: " + choices + ")");
 }
 
+// Refuses a member of the structure `value` (a ~adapters element) that is not
+// in `known`, naming it and the closest known key.
+inline void refuse_unknown_keys(const XmlRpc::XmlRpcValue &value, const std::vector<std::string> &known,
+                                const std::string &where) {
+  if (value.getType() != XmlRpc::XmlRpcValue::TypeStruct) throw ConfigError(where + " must be a map of keys");
+  XmlRpc::XmlRpcValue members = value;  // iteration needs a non-const value
+  for (auto it = members.begin(); it != members.end(); ++it) {
+    bool found = false;
+    for (const auto &k : known) found = found || k == it->first;
+    if (!found) throw ConfigError(where + ": " + btr_guards::unknown_name_message("key", it->first, known));
+  }
+}
+
 // Every private parameter of btr_node, in either mode (one YAML file serves both).
 inline const std::vector<std::string> &known_params() {
   static const std::vector<std::string> names = {
       "mode", "demos", "rate", "step_on_message", "sensor_timeout", "twist_linear", "twist_angular",
       "stop_on_finish", "autostart", "adapters", "sensor_channels", "record_path", "teleop_input",
-      "diagnostic_period"};
+      "diagnostic_period", "max_blind_steps"};
   return names;
 }
 
-// Warn about private parameters the node does not know (typos).
-inline void warn_unknown_params(const std::vector<std::string> &known = known_params()) {
+// Refuses private parameters the node does not know (typos), naming the
+// closest known one: "unknown parameter 'sensor_timout'; did you mean 'sensor_timeout'?".
+inline void refuse_unknown_params(const std::vector<std::string> &known = known_params()) {
   std::vector<std::string> names;
   if (!ros::param::getParamNames(names)) return;
   const std::string prefix = ros::this_node::getName() + "/";
@@ -90,7 +113,10 @@ inline void warn_unknown_params(const std::vector<std::string> &known = known_pa
     const std::string key = full.substr(prefix.size(), full.find('/', prefix.size()) - prefix.size());
     bool found = false;
     for (const auto &k : known) found = found || k == key;
-    if (!found) ROS_WARN("unknown parameter ~%s is ignored", key.c_str());
+    if (!found) {
+      throw ConfigError(btr_guards::unknown_name_message("parameter", key, known) + " (private parameter ~" + key +
+                        " of " + ros::this_node::getName() + ")");
+    }
   }
 }
 

@@ -28,7 +28,7 @@ void check_csv_name(const std::string &name) {
 }  // namespace
 
 RecordNode::RecordNode(ros::NodeHandle &nh, ros::NodeHandle &pnh) : updater_(nh, pnh) {
-  warn_unknown_params();
+  refuse_unknown_params();
   const std::string demos = demos_param(pnh);
   {
     const btr::Model model = load_demo_set(demos);  // only its channels are needed

@@ -11,6 +11,10 @@ namespace {
 
 double now() { return ros::Time::now().toSec(); }
 
+// With ~step_on_message, the shortest time between two steps as a share of
+// the ~rate period.
+constexpr double kStepPeriodShare = 0.9;
+
 btr::Replay make_replay(const btr::Model &model, const std::string &path) {
   try {
     return btr::Replay(model);
@@ -61,9 +65,14 @@ ReplayNode::ReplayNode(ros::NodeHandle &nh, ros::NodeHandle &pnh)
       step_on_message_(param<bool>(pnh, "step_on_message", false)),
       running_(param<bool>(pnh, "autostart", true)),
       updater_(nh, pnh) {
-  warn_unknown_params();
+  refuse_unknown_params();
   const double timeout = positive_param(pnh, "sensor_timeout", 0.5);
   const bool stop_on_finish = param<bool>(pnh, "stop_on_finish", true);
+  const int max_blind = count_param(pnh, "max_blind_steps", static_cast<int>(btr_guards::default_max_blind_steps(rate_)));
+  blind_ = std::make_unique<btr_guards::BlindSteps>(static_cast<std::uint64_t>(max_blind));
+  // ~step_on_message steps at most once per 0.9 / ~rate seconds of ROS time
+  // (simulated time under /use_sim_time); the tenth is left for a driver's jitter.
+  limiter_ = std::make_unique<btr_guards::StepLimiter>(step_on_message_ ? kStepPeriodShare / rate_ : 0.0);
   inputs_ = std::make_unique<SensorInputs>(nh, pnh, model_.sensor_names(), [this](std::size_t s) { on_input(s); });
   monitor_ = std::make_unique<btr_safety::Monitor>(timeout, stop_on_finish, inputs_->source_count(), now());
   zeros_.assign(model_.motor_count(), 0.0);
@@ -96,12 +105,28 @@ ReplayNode::ReplayNode(ros::NodeHandle &nh, ros::NodeHandle &pnh)
 void ReplayNode::on_input(std::size_t source) {
   const double t = now();
   monitor_->sensors_received(t, source);
-  if (step_on_message_ && source == 0) cycle(t);
+  if (step_on_message_ && source == 0) {
+    limiter_->rewind_if_before(t);  // simulated time restarted
+    if (limiter_->allows(t)) {
+      limiter_->stepped(t);
+      cycle(t);
+    } else {
+      // Too soon after the last step: the latest readings are kept and
+      // stepped by the timer once the period has passed.
+      limiter_->hold();
+      ROS_WARN_THROTTLE(5.0, "messages on %s come faster than one per %.3g s: coalesced (latest kept), %llu so far",
+                        inputs_->source_name(0).c_str(), limiter_->min_period(),
+                        static_cast<unsigned long long>(limiter_->held()));
+    }
+  }
 }
 
 void ReplayNode::on_timer(const ros::TimerEvent &) {
   const double t = now();
   if (!step_on_message_) {
+    cycle(t);
+  } else if (limiter_->pending() && limiter_->allows(t)) {
+    limiter_->stepped(t);
     cycle(t);
   } else if (!running_ || monitor_->zero_reason(t) == btr_safety::Reason::stale) {
     note_reason(zero_reason(t));
@@ -114,20 +139,28 @@ void ReplayNode::cycle(double t) {
   if (running_ && monitor_->can_step(t)) {
     const std::vector<double> &observation = inputs_->observation();
     for (double v : observation) missing_readings_ += std::isnan(v) ? 1 : 0;
-    try {
-      const bool finished = replay_.step(observation, command_);
-      monitor_->step_done(finished);
-      step_rate_->tick();
-      publish_finished(finished);
-    } catch (const btr::Error &e) {
-      monitor_->step_failed();
-      ++errors_;
-      if (last_error_ != e.what()) {
-        ROS_ERROR("replay step failed, sending zero commands: %s", e.what());
-      } else {
-        ROS_ERROR_THROTTLE(5.0, "replay step failed, sending zero commands: %s", e.what());
+    if (!blind_->admit(observation)) {
+      // Every reading missing for too long: zero commands, and the replay
+      // keeps its state until a reading returns.
+      ROS_WARN_THROTTLE(5.0, "every reading missing for %llu steps (~max_blind_steps %llu): not stepping",
+                        static_cast<unsigned long long>(blind_->run()),
+                        static_cast<unsigned long long>(blind_->limit()));
+    } else {
+      try {
+        const bool finished = replay_.step(observation, command_);
+        monitor_->step_done(finished);
+        step_rate_->tick();
+        publish_finished(finished);
+      } catch (const std::exception &e) {  // btr::Error, or running out of memory
+        monitor_->step_failed();
+        ++errors_;
+        if (last_error_ != e.what()) {
+          ROS_ERROR("replay step failed, sending zero commands: %s", e.what());
+        } else {
+          ROS_ERROR_THROTTLE(5.0, "replay step failed, sending zero commands: %s", e.what());
+        }
+        last_error_ = e.what();
       }
-      last_error_ = e.what();
     }
   }
   const std::string reason = zero_reason(t);
@@ -138,7 +171,12 @@ void ReplayNode::cycle(double t) {
 std::string ReplayNode::zero_reason(double t) const {
   if (!running_) return "paused by ~stop";
   const btr_safety::Reason r = monitor_->zero_reason(t);
-  if (r == btr_safety::Reason::none) return "";
+  if (r == btr_safety::Reason::none) {
+    if (blind_->blind()) {
+      return "all readings missing for more than " + std::to_string(blind_->limit()) + " steps (~max_blind_steps)";
+    }
+    return "";
+  }
   if (r == btr_safety::Reason::stale) {
     return std::string("sensors stale: ") + inputs_->source_name(monitor_->stale_source(t));
   }
@@ -202,6 +240,12 @@ void ReplayNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper &status) {
   status.add("most likely demonstration", likely.first);
   status.add("most likely sample", likely.second);
   status.add("missing readings", missing_readings_);
+  status.add("blind steps refused", blind_->refused());
+  status.add("messages coalesced by the step rate limit", limiter_->held());
+  const SensorInputs::Faults &faults = inputs_->faults();
+  status.add("sensors messages of the wrong width", faults.wrong_width);
+  status.add("invalid laser scans", faults.invalid_scans);
+  status.add("invalid IMU orientations", faults.invalid_orientations);
   status.add("zero commands", zero_commands_);
   status.add("errors", errors_);
   status.add("last error", last_error_);

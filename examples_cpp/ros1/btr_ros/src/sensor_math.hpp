@@ -43,16 +43,42 @@ inline double sector_mean(const std::vector<float> &ranges, double angle_min, do
   return count == 0 ? NAN : sum / static_cast<double>(count);
 }
 
+// Beams per scan above which a scan is refused (a real scanner has a few
+// thousand; the cost of a scan is beams x sectors). Adapter key max_beams.
+constexpr std::size_t kDefaultMaxBeams = 100000;
+
+// Why a scan's geometry is unusable, or nullptr when it is fine: angle_min or
+// angle_increment not finite, a zero angle_increment, range_min or range_max
+// NaN, no beams, or more than `max_beams` beams. Such a scan is a missing
+// reading for every sector it feeds.
+inline const char *scan_fault(double angle_min, double angle_increment, double range_min, double range_max,
+                              std::size_t beams, std::size_t max_beams) {
+  if (!std::isfinite(angle_min)) return "angle_min is not finite";
+  if (!std::isfinite(angle_increment)) return "angle_increment is not finite";
+  if (angle_increment == 0.0) return "angle_increment is zero";
+  if (std::isnan(range_min) || std::isnan(range_max)) return "range_min or range_max is NaN";
+  if (beams == 0) return "no beams";
+  if (beams > max_beams) return "more beams than max_beams";
+  return nullptr;
+}
+
+// Quaternions with a norm in [kMinQuaternionNorm, kMaxQuaternionNorm] are
+// normalised (drivers round, and some publish float32); outside it (zero,
+// NaN, infinite, or far from a rotation) the orientation is a missing reading.
+constexpr double kMinQuaternionNorm = 0.5;
+constexpr double kMaxQuaternionNorm = 2.0;
+
 struct Tilt {
   double roll;
   double pitch;
 };
 
 // Roll and pitch (radians, Z-Y-X Euler convention as in tf) of the rotation
-// given by quaternion (x, y, z, w); NaN for a zero or non-finite quaternion.
+// given by quaternion (x, y, z, w), normalised first; NaN for a quaternion
+// whose norm is outside [kMinQuaternionNorm, kMaxQuaternionNorm] or not finite.
 inline Tilt roll_pitch(double x, double y, double z, double w) {
   const double n = std::sqrt(x * x + y * y + z * z + w * w);
-  if (!(n > 0.0) || !std::isfinite(n)) return {NAN, NAN};
+  if (!(n >= kMinQuaternionNorm && n <= kMaxQuaternionNorm)) return {NAN, NAN};
   x /= n;
   y /= n;
   z /= n;

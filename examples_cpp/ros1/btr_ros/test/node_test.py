@@ -640,6 +640,293 @@ def test_example_config(env):
 
 
 # --------------------------------------------------------------------------
+# Hostile sensor messages: scans of unusable geometry or 10^7 beams, IMU
+# quaternions that are no rotation, a sensors array of absurd width. The node
+# keeps running; each is counted in the diagnostics, and a bad scan is a
+# missing reading for its sectors (not the whole scan's mean).
+def replay_diagnostics(diagnostics, ns):
+    """The latest replay status of the node in namespace ns, as a dict, or None."""
+    for _, msg in reversed(diagnostics.items):
+        for st in msg.status:
+            if ns in st.name and "replay" in st.name and any(kv.key == "steps" for kv in st.values):
+                return {kv.key: kv.value for kv in st.values}
+    return None
+
+
+def diag_after(diagnostics, ns, t, timeout=3.0):
+    """The first replay status of ns published after monotonic time t."""
+    found = []
+
+    def newer():
+        for at, msg in diagnostics.items:
+            if at <= t:
+                continue
+            for st in msg.status:
+                if ns in st.name and "replay" in st.name and any(kv.key == "steps" for kv in st.values):
+                    found.append({kv.key: kv.value for kv in st.values})
+                    return True
+        return False
+    wait_until(newer, timeout)
+    return found[0] if found else None
+
+
+def scan(angle_min=-1.0, angle_increment=0.1, range_min=0.05, range_max=10.0, beams=21, value=1.0):
+    return LaserScan(angle_min=angle_min, angle_max=angle_min + angle_increment * (beams - 1),
+                     angle_increment=angle_increment, range_min=range_min, range_max=range_max,
+                     ranges=[value] * beams)
+
+
+def imu(x, y, z, w):
+    msg = Imu()
+    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = x, y, z, w
+    return msg
+
+
+def test_hostile_inputs(env):
+    case_name = "case-7.json"
+    case = env.case(case_name)
+    ns = "hostile"
+    commands = Collector("/%s/command" % ns, Float64MultiArray)
+    diagnostics = Collector("/diagnostics", DiagnosticArray)
+    scan_pub = rospy.Publisher("/%s/scan" % ns, LaserScan, queue_size=10)
+    imu_pub = rospy.Publisher("/%s/imu" % ns, Imu, queue_size=10)
+    pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=10)
+    adapters = [{"type": "laser_sectors", "topic": "scan", "max_range": 3.0,
+                 "sectors": [{"channel": "s0", "from": -0.5, "to": 0.5}]},
+                {"type": "imu_tilt", "topic": "imu", "roll": "s1", "pitch": "s2"}]
+    node = env.run_node(ns, "btr", {"demos": env.case_path(case_name), "rate": 10.0, "sensor_timeout": 30.0,
+                                    "stop_on_finish": False, "adapters": adapters, "diagnostic_period": 0.1,
+                                    "max_blind_steps": 0}, ns)
+    obs = case["demos"][0]["sensors"][0]
+    try:
+        service(ns, "btr", "reset")
+        if not check("hostile inputs: node up", connected(pub) and connected(scan_pub) and connected(imu_pub) and
+                     connected(commands.sub), node.output()):
+            return
+        scan_pub.publish(scan())
+        imu_pub.publish(imu(0.0, 0.0, 0.0, 1.0))
+        pub.publish(array([obs[3]]))
+        time.sleep(0.5)
+        base = diag_after(diagnostics, ns, time.monotonic())
+        check("hostile inputs: diagnostics list the fault counters",
+              base is not None and all(k in base for k in ("invalid laser scans", "invalid IMU orientations",
+                                                           "sensors messages of the wrong width")), base)
+        bad_scans = [("NaN angle_min", scan(angle_min=float("nan"))),
+                     ("infinite angle_increment", scan(angle_increment=float("inf"))),
+                     ("NaN angle_increment", scan(angle_increment=float("nan"))),
+                     ("NaN range_min", scan(range_min=float("nan"))),
+                     ("NaN range_max", scan(range_max=float("nan"))),
+                     ("zero angle_increment", scan(angle_increment=0.0))]
+        huge_pub, huge = scan_pub, scan(angle_increment=1e-7, beams=10 ** 7)
+        for k, (what, msg) in enumerate(bad_scans):
+            t = time.monotonic()
+            scan_pub.publish(msg)
+            time.sleep(0.3)
+            scan_pub.publish(scan())  # a good scan between the bad ones
+            d = diag_after(diagnostics, ns, t + 0.25)
+            check("hostile inputs: scan with %s counted as invalid" % what,
+                  d is not None and int(d["invalid laser scans"]) == k + 1 and node.proc.poll() is None,
+                  "diagnostics %s" % d)
+        huge_pub.publish(huge)
+        got = wait_until(lambda: (replay_diagnostics(diagnostics, ns) or {}).get("invalid laser scans") ==
+                         str(len(bad_scans) + 1), 30.0)
+        check("hostile inputs: scan of %d beams counted as invalid, node alive" % len(huge.ranges),
+              got and node.proc.poll() is None, "diagnostics %s" % replay_diagnostics(diagnostics, ns))
+
+        # A bad scan is a missing reading for its sector at every step until the next scan.
+        scan_pub.publish(scan(angle_min=float("nan")))
+        time.sleep(0.3)
+        t0 = time.monotonic()
+        d0 = diag_after(diagnostics, ns, t0)
+        time.sleep(0.6)
+        d1 = diag_after(diagnostics, ns, time.monotonic())
+        scan_pub.publish(scan())
+        time.sleep(0.3)
+        d2 = diag_after(diagnostics, ns, time.monotonic())
+        time.sleep(0.6)
+        d3 = diag_after(diagnostics, ns, time.monotonic())
+        ok = None not in (d0, d1, d2, d3)
+        grew = ok and int(d1["missing readings"]) - int(d0["missing readings"]) >= 3
+        still = ok and int(d3["missing readings"]) == int(d2["missing readings"])
+        check("hostile inputs: a bad scan makes its sector a missing reading, a good scan ends it", grew and still,
+              "missing readings %s" % [d and d["missing readings"] for d in (d0, d1, d2, d3)])
+
+        for q in ((0.0, 0.0, 0.0, 0.0), (float("nan"), 0.0, 0.0, 1.0), (0.0, 0.0, 0.0, float("inf")),
+                  (0.0, 0.0, 0.0, 1e-9), (0.0, 0.0, 0.0, 5.0), (0.0, 0.0, 0.0, 1.3), (0.1, 0.0, 0.0, 0.99)):
+            imu_pub.publish(imu(*q))
+            time.sleep(0.05)
+        got = wait_until(lambda: (replay_diagnostics(diagnostics, ns) or {}).get("invalid IMU orientations") == "5",
+                         3.0)
+        time.sleep(0.3)
+        got = got and replay_diagnostics(diagnostics, ns).get("invalid IMU orientations") == "5"
+        check("hostile inputs: 5 quaternions that are no rotation counted, 2 near-unit ones normalised",
+              got, "diagnostics %s" % replay_diagnostics(diagnostics, ns))
+
+        pub.publish(Float64MultiArray(data=[0.5] * 10 ** 6))
+        got = wait_until(lambda: (replay_diagnostics(diagnostics, ns) or {}).get(
+            "sensors messages of the wrong width") == "1", 10.0)
+        count = commands.count()
+        time.sleep(0.5)
+        check("hostile inputs: a sensors array of 10^6 values is counted and ignored; commands go on",
+              got and commands.count() > count and node.proc.poll() is None,
+              "diagnostics %s" % replay_diagnostics(diagnostics, ns))
+        status = node.stop()
+        check("hostile inputs: exit status 0", status == 0, "status %s" % status)
+    finally:
+        node.stop()
+        commands.close()
+        diagnostics.close()
+        for p in (scan_pub, imu_pub, pub):
+            p.unregister()
+
+
+# --------------------------------------------------------------------------
+# A driver publishing only NaN: after ~max_blind_steps, zero commands and no
+# stepping, until a reading returns.
+def test_blind_steps(env):
+    case_name = "case-7.json"
+    case = env.case(case_name)
+    ns = "blind"
+    twists = Collector("/%s/cmd_vel" % ns, Twist)
+    diagnostics = Collector("/diagnostics", DiagnosticArray)
+    pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    node = env.run_node(ns, "btr", {"demos": env.case_path(case_name), "rate": 10.0, "sensor_timeout": 0.5,
+                                    "stop_on_finish": False, "twist_linear": "m0", "twist_angular": "m1",
+                                    "max_blind_steps": 5, "diagnostic_period": 0.1}, ns)
+    obs = case["demos"][0]["sensors"][0]
+
+    def moving(msg):
+        return msg is not None and (msg.linear.x != 0.0 or msg.angular.z != 0.0)
+
+    def feed(values, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            pub.publish(array(values))
+            time.sleep(0.05)
+        return time.monotonic()
+
+    try:
+        service(ns, "btr", "reset")
+        connected(pub)
+        connected(twists.sub)
+        time.sleep(0.3)
+        feed(obs, 1.0)
+        was_moving = moving(twists.last())
+        t = time.monotonic()
+        feed([None] * len(obs), 2.0)
+        late = twists.since(t + 1.0)  # 5 blind steps take 0.5 s
+        d0 = diag_after(diagnostics, ns, time.monotonic())
+        time.sleep(0.5)
+        feed([None] * len(obs), 0.5)
+        d1 = diag_after(diagnostics, ns, time.monotonic())
+        check("blind steps: zero cmd_vel once every reading has been missing for ~max_blind_steps",
+              was_moving and late and not any(moving(m) for m in late),
+              "moving before: %s, moving after 1 s blind: %s" % (was_moving, [moving(m) for m in late][:5]))
+        check("blind steps: the replay is not stepped while blind, refusals counted",
+              d0 and d1 and d0["steps"] == d1["steps"] and int(d1["blind steps refused"]) > 0,
+              "before %s, after %s" % (d0, d1))
+        feed(obs, 0.5)
+        check("blind steps: commands resume when a reading returns", moving(twists.last()),
+              "last cmd_vel %s" % twists.last())
+    finally:
+        node.stop()
+        twists.close()
+        diagnostics.close()
+        pub.unregister()
+
+
+# --------------------------------------------------------------------------
+# ~step_on_message: a burst steps at most once per 0.9 / ~rate s; the latest
+# message is stepped once the period has passed.
+def test_step_rate_limit(env):
+    case_name = "case-7.json"
+    case = env.case(case_name)
+    ns = "burst"
+    commands = Collector("/%s/command" % ns, Float64MultiArray)
+    diagnostics = Collector("/diagnostics", DiagnosticArray)
+    pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=10000)
+    node = env.run_node(ns, "btr", {"demos": env.case_path(case_name), "rate": 10.0, "sensor_timeout": 5.0,
+                                    "step_on_message": True, "stop_on_finish": False,
+                                    "diagnostic_period": 0.1}, ns)
+    obs = case["demos"][0]["sensors"][0]
+    try:
+        service(ns, "btr", "reset")
+        connected(pub)
+        connected(commands.sub)
+        time.sleep(0.3)
+        d0 = diag_after(diagnostics, ns, time.monotonic())
+        start = time.monotonic()
+        sent = 0
+        while time.monotonic() - start < 1.0:
+            pub.publish(array(obs))
+            sent += 1
+        took = time.monotonic() - start
+        time.sleep(0.5)
+        d1 = diag_after(diagnostics, ns, time.monotonic())
+        steps = int(d1["steps"]) - int(d0["steps"]) if d0 and d1 else -1
+        allowed = (took + 0.5) / 0.09 + 2
+        check("step rate: %d messages in %.2f s gave %d steps (at most %.0f)" % (sent, took, steps, allowed),
+              0 < steps <= allowed and int(d1["messages coalesced by the step rate limit"]) > 0,
+              "before %s, after %s" % (d0, d1))
+    finally:
+        node.stop()
+        commands.close()
+        diagnostics.close()
+        pub.unregister()
+
+
+# --------------------------------------------------------------------------
+# Under /use_sim_time the rate limit follows /clock: a simulator stepping in
+# lockstep faster than real time gets one command per sensors message.
+def test_sim_time_lockstep(env):
+    from rosgraph_msgs.msg import Clock
+    case_name = "case-7.json"
+    case = env.case(case_name)
+    ns = "simtime"
+    clock = rospy.Publisher("/clock", Clock, queue_size=10)
+    commands = Collector("/%s/command" % ns, Float64MultiArray)
+    pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    rospy.set_param("/use_sim_time", True)
+    node = env.run_node(ns, "btr", {"demos": env.case_path(case_name), "rate": 10.0, "sensor_timeout": 0.5,
+                                    "step_on_message": True, "stop_on_finish": False}, ns)
+    sim = 1000.0
+
+    def tick(t):
+        clock.publish(Clock(clock=rospy.Time.from_sec(t)))
+
+    try:
+        end = time.monotonic() + 15
+        while time.monotonic() < end and not (pub.get_num_connections() and commands.sub.get_num_connections()
+                                                and clock.get_num_connections()):
+            tick(sim)
+            time.sleep(0.05)
+        tick(sim)
+        time.sleep(0.5)
+        base = commands.count()
+        start = time.monotonic()
+        n = len(case["observations"])
+        answered = 0
+        for i, obs in enumerate(case["observations"]):
+            sim += 0.1
+            tick(sim)
+            pub.publish(array(obs))
+            if not wait_until(lambda: commands.count() > base + i, 3.0):
+                break
+            answered += 1
+        took = time.monotonic() - start
+        time.sleep(0.3)
+        check("sim time: %d lockstep steps of 0.1 s simulated time in %.2f s of wall time, one command each"
+              % (answered, took), answered == n and commands.count() - base == n and took < n * 0.1,
+              "%d answered of %d, %d commands" % (answered, n, commands.count() - base))
+    finally:
+        node.stop()
+        rospy.delete_param("/use_sim_time")
+        commands.close()
+        pub.unregister()
+        clock.unregister()
+
+
+# --------------------------------------------------------------------------
 # Bad parameters and bad demo sets: non-zero exit with a message naming the problem.
 def test_bad_parameters(env):
     case = env.case_path("case-7.json")
@@ -667,6 +954,21 @@ def test_bad_parameters(env):
         ("adapter channel not a sensor", {"demos": case, "adapters": [
             {"type": "imu_tilt", "roll": "m0"}]}, ["~adapters[0].roll", "'m0'", "not a sensor channel"]),
         ("record mode without ~record_path", {"demos": case, "mode": "record"}, ["~record_path"]),
+        ("misspelt private parameter", {"demos": case, "sensor_timout": 1.0},
+         ["unknown parameter 'sensor_timout'; did you mean 'sensor_timeout'?"]),
+        ("misspelt parameter in record mode", {"demos": case, "mode": "record", "record_path": env.path("x.csv"),
+                                               "teleop_inptu": "teleop"},
+         ["unknown parameter 'teleop_inptu'; did you mean 'teleop_input'?"]),
+        ("misspelt laser adapter key", {"demos": case, "adapters": [dict(laser, max_rnage=3.0)]},
+         ["~adapters[0]", "unknown key 'max_rnage'; did you mean 'max_range'?"]),
+        ("misspelt sector key", {"demos": case, "adapters": [
+            dict(laser, sectors=[{"channel": "s0", "from": -0.5, "too": 0.5}])]},
+         ["~adapters[0].sectors[0]", "unknown key 'too'; did you mean 'to'?"]),
+        ("misspelt imu adapter key", {"demos": case, "adapters": [{"type": "imu_tilt", "rol": "s0"}]},
+         ["~adapters[0]", "unknown key 'rol'; did you mean 'roll'?"]),
+        ("misspelt adapter type", {"demos": case, "adapters": [{"type": "laser_sector"}]},
+         ["did you mean 'laser_sectors'?"]),
+        ("negative ~max_blind_steps", {"demos": case, "max_blind_steps": -1}, ["~max_blind_steps"]),
         ("record from cmd_vel with unmapped motors", {"demos": case, "mode": "record", "record_path": env.path("x.csv"),
                                                       "teleop_input": "cmd_vel", "twist_linear": "m0"},
          ["unmapped: m1"]),
@@ -682,6 +984,13 @@ def test_bad_parameters(env):
         check("bad input: %s -> exit %s with a message" % (what, status),
               status not in (None, 0) and not missing_words,
               "status %s, missing %s in output:\n%s" % (status, missing_words, text.strip()))
+
+
+def test_node_help(env):
+    out = subprocess.run([env.node, "--help"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=10)
+    text = out.stdout.decode()
+    check("btr_node --help: exit 0 and the parameters listed", out.returncode == 0 and "~max_blind_steps" in text,
+          "status %s: %s" % (out.returncode, text))
 
 
 def main():
@@ -709,6 +1018,11 @@ def main():
               lambda: test_record_live(env),
               lambda: test_record_rosbag(env),
               lambda: test_example_config(env),
+              lambda: test_hostile_inputs(env),
+              lambda: test_blind_steps(env),
+              lambda: test_step_rate_limit(env),
+              lambda: test_sim_time_lockstep(env),
+              lambda: test_node_help(env),
               lambda: test_bad_parameters(env)]
     try:
         for test in tests:
