@@ -204,7 +204,12 @@ if [[ $middleware == ros ]]; then
   stop_pid "$replayer_pid" INT || { log "btr_node (replay) did not exit cleanly"; tail -n 20 "$logs/replayer.log" >&2; exit 1; }
   stop_pid "$roscore_pid" INT || true
 else
-  "${in_ns[@]}" "$build/btr-lcm-replay" --demos "$work/demos.json" --timeout 0.5 2>"$logs/replayer.log" &
+  # lockstep: readings come as fast as they are answered, so no step-rate limit; real
+  # time: at most one step per 0.09 s, as btr_node's 0.9 / ~rate
+  min_period=0
+  [[ $clock == realtime ]] && min_period=0.09
+  "${in_ns[@]}" "$build/btr-lcm-replay" --demos "$work/demos.json" --timeout 0.5 --min-period "$min_period" \
+    2>"$logs/replayer.log" &
   replayer_pid=$!
   pids+=("$replayer_pid")
   wait_for 30 grep -q "listening on" "$logs/replayer.log" || { log "btr-lcm-replay did not start"; cat "$logs/replayer.log" >&2; exit 1; }

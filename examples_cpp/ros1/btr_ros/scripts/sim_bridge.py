@@ -111,7 +111,9 @@ class Bridge:
 
     def publish_clock(self, t):
         msg = Clock()
-        msg.clock = rospy.Time.from_sec(t)
+        # whole nanoseconds, rounded: btr_node's timers expire on exact multiples of the period
+        ns = int(round(t * 1e9))
+        msg.clock = rospy.Time(ns // 1000000000, ns % 1000000000)
         self.clock_pub.publish(msg)
 
     def wait_for_peers(self, publishers, subscribers):
