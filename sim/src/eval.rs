@@ -141,13 +141,18 @@ pub fn demonstrate_observed(
     let script = tasks::script(setup, driver.habits(), rng);
     let mut operator = Teleoperator::new(driver, script);
     let mut hand = ChaCha8Rng::from_rng(&mut *rng);
-    let episode = episode::run(&maze, start, noise, MAX_RECORDING_STEPS, rng, |reading, pose| {
-        match operator.decide(pose, &mut hand) {
+    let episode = episode::run(
+        &maze,
+        start,
+        noise,
+        MAX_RECORDING_STEPS,
+        rng,
+        |reading, pose| match operator.decide(pose, &mut hand) {
             Decision::Drive(c) if !observe(reading, c) => Decision::Stop,
             Decision::Last(c) if !observe(reading, c) => Decision::Stop,
             d => d,
-        }
-    });
+        },
+    );
     Recording {
         setup: *setup,
         episode,

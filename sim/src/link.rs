@@ -150,7 +150,9 @@ impl<R: BufRead, W: Write> Link<R, W> {
         if let Some(e) = answer.get("error") {
             bail!(
                 "the bridge reported an error at the {what} event: {}",
-                e.as_str().map(str::to_string).unwrap_or_else(|| e.to_string())
+                e.as_str()
+                    .map(str::to_string)
+                    .unwrap_or_else(|| e.to_string())
             );
         }
         if !answer.is_object() {
@@ -334,7 +336,9 @@ fn parse_answer(answer: &Value) -> Result<(Option<WheelSpeeds>, bool)> {
         Some(v) => bail!("\"finished\" must be true or false, not {v}"),
     };
     let command = match answer.get("command") {
-        None => bail!("the answer to a reading needs \"command\" ([left, right] or null): {answer}"),
+        None => {
+            bail!("the answer to a reading needs \"command\" ([left, right] or null): {answer}")
+        }
         Some(Value::Null) => None,
         Some(Value::Array(values)) => {
             let wheels: Vec<f64> = values

@@ -43,7 +43,9 @@ fn recording_over_the_pipe_is_the_in_process_recording() {
     assert!(ok);
     let all = eval::record(Task::GoToRoom, 1);
     let reference = eval::select_even(&all, 3);
-    let mut demos: Vec<(Vec<Vec<f64>>, Vec<Vec<f64>>)> = vec![];
+    // (readings, teleoperator's commands) of each demonstration
+    type Rows = Vec<Vec<f64>>;
+    let mut demos: Vec<(Rows, Rows)> = vec![];
     let mut times = vec![];
     for e in &events {
         match e["event"].as_str().unwrap() {
@@ -80,13 +82,22 @@ fn a_replay_answered_over_the_pipe_ends_as_in_process() {
     let (task, trials, seed) = (Task::GoToRoom, 6, 5);
     let chosen = eval::select_even(&eval::record(task, 1), 8);
     let model = eval::build_model(&chosen, &eval::paper_params()).unwrap();
-    let reference = eval::run_trials(&model, &tasks::test_setups(task, trials), seed, None).unwrap();
+    let reference =
+        eval::run_trials(&model, &tasks::test_setups(task, trials), seed, None).unwrap();
 
     let mut replay = model.replay().unwrap();
     let mut command = vec![0.0; 2];
     let (events, ok) = session(
         &[
-            "replay", "--task", "go-to-room", "--demos", "8", "--trials", "6", "--seed", "5",
+            "replay",
+            "--task",
+            "go-to-room",
+            "--demos",
+            "8",
+            "--trials",
+            "6",
+            "--seed",
+            "5",
         ],
         |e| match e["event"].as_str().unwrap() {
             "trial_start" => {
@@ -106,10 +117,18 @@ fn a_replay_answered_over_the_pipe_ends_as_in_process() {
         },
     );
     assert!(ok);
-    let ends: Vec<&Value> = events.iter().filter(|e| e["event"] == "trial_end").collect();
+    let ends: Vec<&Value> = events
+        .iter()
+        .filter(|e| e["event"] == "trial_end")
+        .collect();
     assert_eq!(ends.len(), trials);
     for (end, want) in ends.iter().zip(&reference) {
-        assert_eq!(end["outcome"], want.outcome.name(), "trial {}", end["trial"]);
+        assert_eq!(
+            end["outcome"],
+            want.outcome.name(),
+            "trial {}",
+            end["trial"]
+        );
         assert_eq!(end["steps"], want.episode.len(), "trial {}", end["trial"]);
         assert_eq!(end["missed"], 0);
     }
@@ -120,7 +139,15 @@ fn missed_periods_keep_the_command_in_force_and_bad_answers_end_the_session() {
     // every other reading unanswered: counted as missed
     let mut n = 0;
     let (events, ok) = session(
-        &["replay", "--task", "look", "--trials", "1", "--time-limit", "10"],
+        &[
+            "replay",
+            "--task",
+            "look",
+            "--trials",
+            "1",
+            "--time-limit",
+            "10",
+        ],
         |e| match e["event"].as_str().unwrap() {
             "sensors" => {
                 n += 1;
@@ -144,7 +171,15 @@ fn missed_periods_keep_the_command_in_force_and_bad_answers_end_the_session() {
         json!({"error": "the node died"}),
     ] {
         let (_, ok) = session(
-            &["replay", "--task", "look", "--trials", "1", "--time-limit", "5"],
+            &[
+                "replay",
+                "--task",
+                "look",
+                "--trials",
+                "1",
+                "--time-limit",
+                "5",
+            ],
             |e| match e["event"].as_str().unwrap() {
                 "sensors" => bad.clone(),
                 _ => json!({"ok": true}),

@@ -268,18 +268,28 @@ class Bridge {
     return 4 + 8 + 8 + 4 + 4 + static_cast<off_t>(channel.size()) + encoded;
   }
 
-  // Lockstep recording: the logger has written everything sent (it flushes
-  // every event), so nothing waits in a socket buffer for a starved logger.
+  // Lockstep recording: the logger has written everything sent, so nothing
+  // waits in a socket buffer for a starved logger. It flushes on an event more
+  // than 1 ms after its last flush: probes on a channel of their own make it
+  // flush, and all but the latest probe must be in the file too.
   void wait_for_logger() {
     const double end = btr_lcm::monotonic_seconds() + o_.timeout;
+    btr::reset_t probe;
+    probe.utime = 0;
+    const off_t probe_bytes = event_bytes(probe_channel_, probe.getEncodedSize());
+    off_t slack = 0;
     struct stat info {};
-    while (stat(log_path_.c_str(), &info) != 0 || info.st_size < logged_) {
+    while (stat(log_path_.c_str(), &info) != 0 || info.st_size < logged_ - slack) {
       if (btr_lcm::monotonic_seconds() > end) {
         throw std::runtime_error("lcm-logger wrote " + std::to_string(info.st_size) + " of " +
                                  std::to_string(logged_) + " bytes to " + log_path_ + " within " +
                                  std::to_string(o_.timeout) + " s: messages were lost");
       }
-      usleep(200);
+      usleep(1500);
+      if (stat(log_path_.c_str(), &info) == 0 && info.st_size >= logged_ - slack) break;
+      lcm_.publish(probe_channel_, &probe);
+      logged_ += probe_bytes;
+      slack = probe_bytes;
     }
   }
 
@@ -338,13 +348,13 @@ class Bridge {
     if (btr_lcm::monotonic_seconds() - tick_ > period_) tick_ = btr_lcm::monotonic_seconds();
   }
 
-  // One lcm-logger per demonstration, flushing every event; it is ready once a
+  // One lcm-logger per demonstration, flushing every millisecond; it is ready once a
   // probe message (on a channel of its own) is in its file.
   void start_logger(const std::string &path) {
     logger_ = fork();
     if (logger_ < 0) throw std::runtime_error("fork failed");
     if (logger_ == 0) {
-      std::vector<std::string> args = {"lcm-logger", "--quiet", "--force", "--flush-interval=0", path};
+      std::vector<std::string> args = {"lcm-logger", "--quiet", "--force", "--flush-interval=1", path};
       if (!o_.url.empty()) args.insert(args.begin() + 1, "--lcm-url=" + o_.url);
       std::vector<char *> argv;
       for (auto &a : args) argv.push_back(a.data());
@@ -370,13 +380,13 @@ class Bridge {
   }
 
   // Stops the logger once it holds everything sent: a final probe is in its file.
-  // Stops the logger once it has written everything sent (at most 10 s later).
+  // Stops the logger once it has written everything sent.
   void stop_logger() {
     if (logger_ <= 0) return;
-    struct stat info {};
-    const double end = btr_lcm::monotonic_seconds() + 10.0;
-    while (stat(log_path_.c_str(), &info) == 0 && info.st_size < logged_ && btr_lcm::monotonic_seconds() < end) {
-      usleep(1000);
+    try {
+      wait_for_logger();
+    } catch (const std::exception &e) {
+      std::cerr << "btr-lcm-sim: " << e.what() << "\n";
     }
     kill(logger_, SIGINT);
     int status = 0;

@@ -23,11 +23,16 @@ import subprocess
 import sys
 import threading
 import time
+import warnings
 
 import rospy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool, Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import Trigger
+
+# Publishing without a queue is deliberate: publish() returns once the message
+# is written, so a teleoperation command leaves before the reading that follows it.
+warnings.filterwarnings("ignore", message="The publisher should be created with an explicit keyword argument")
 
 KNOWN = {"recorder", "replayer", "stats", "timeout", "settle", "verify"}
 
