@@ -268,28 +268,40 @@ class Bridge {
     return 4 + 8 + 8 + 4 + 4 + static_cast<off_t>(channel.size()) + encoded;
   }
 
-  // Lockstep recording: the logger has written everything sent, so nothing
-  // waits in a socket buffer for a starved logger. It flushes on an event more
-  // than 1 ms after its last flush: probes on a channel of their own make it
-  // flush, and all but the latest probe must be in the file too.
+  // Lockstep recording: waits until the logger has written everything sent,
+  // so that nothing piles up in its socket buffer while it is starved of CPU
+  // (and lost when the buffer is full). lcm-logger flushes on an event that
+  // comes more than 1 ms after its last flush: while its file stops growing, a
+  // probe on a channel of its own (at most one per 20 ms) makes it flush.
+  // Probes only add to the file; a lost message still shows as a demonstration
+  // shorter than recorded, which sim-closed-loop.sh checks.
   void wait_for_logger() {
-    const double end = btr_lcm::monotonic_seconds() + o_.timeout;
+    const double end = btr_lcm::monotonic_seconds() + std::max(o_.timeout, 30.0);
     btr::reset_t probe;
     probe.utime = 0;
-    const off_t probe_bytes = event_bytes(probe_channel_, probe.getEncodedSize());
-    off_t slack = 0;
+    off_t last_size = -1;
+    double last_growth = btr_lcm::monotonic_seconds(), last_probe = -1e300;
     struct stat info {};
-    while (stat(log_path_.c_str(), &info) != 0 || info.st_size < logged_ - slack) {
-      if (btr_lcm::monotonic_seconds() > end) {
-        throw std::runtime_error("lcm-logger wrote " + std::to_string(info.st_size) + " of " +
-                                 std::to_string(logged_) + " bytes to " + log_path_ + " within " +
-                                 std::to_string(o_.timeout) + " s: messages were lost");
+    while (true) {
+      const off_t size = stat(log_path_.c_str(), &info) == 0 ? info.st_size : 0;
+      const double now = btr_lcm::monotonic_seconds();
+      if (size >= logged_) {
+        logged_ = size;  // probes that landed
+        return;
       }
-      usleep(1500);
-      if (stat(log_path_.c_str(), &info) == 0 && info.st_size >= logged_ - slack) break;
-      lcm_.publish(probe_channel_, &probe);
-      logged_ += probe_bytes;
-      slack = probe_bytes;
+      if (size != last_size) {
+        last_size = size;
+        last_growth = now;
+      }
+      if (now > end) {
+        throw std::runtime_error("lcm-logger wrote " + std::to_string(size) + " of " + std::to_string(logged_) +
+                                 " bytes to " + log_path_ + " in time: messages were lost");
+      }
+      if (now - last_growth > 0.003 && now - last_probe > 0.02) {
+        lcm_.publish(probe_channel_, &probe);
+        last_probe = now;
+      }
+      usleep(500);
     }
   }
 
