@@ -14,7 +14,7 @@
 # what is missing (scripts/ros-deps.sh or lcm-deps.sh, the library into
 # BTR_BUILD/prefix), starts what it needs (roscore on a free loopback port, or
 # a network namespace of its own for LCM) and stops everything on exit.
-# The run's files stay in BTR_BUILD/closed-loop/MIDDLEWARE-TASK.
+# The run's files stay in BTR_BUILD/closed-loop/MIDDLEWARE-TASK (-realtime).
 set -euo pipefail
 # shellcheck source=lib.sh
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
@@ -45,6 +45,7 @@ case $task in look | dead-end | go-to-room | complex) ;; *) echo "unknown task '
 [[ $record_seed =~ ^[0-9]+$ ]] || { echo "--record-seed must be a non-negative integer" >&2; usage; }
 
 work=$BTR_BUILD/closed-loop/$middleware-$task
+[[ $clock == realtime ]] && work=$work-realtime
 logs=$work/logs
 rm -rf "$work"
 mkdir -p "$logs"

@@ -197,11 +197,11 @@ class Bridge {
       teleop.utime = utime(e);
       teleop.values = e.at("teleop").get<std::vector<double>>();
       teleop.count = static_cast<std::int32_t>(teleop.values.size());
-      lcm_.publish(o_.command, &teleop);
+      publish(o_.command, teleop);
       logged_ += event_bytes(o_.command, teleop.getEncodedSize());
       publish_sensors(e);
       if (lockstep_) {
-        wait_for_logger();
+        wait_for_logger(false);
       } else {
         next_tick();
       }
@@ -258,7 +258,7 @@ class Bridge {
     last_utime_ = msg.utime;
     sent_.push_back(btr_lcm::monotonic_seconds());
     sent_at_[msg.utime] = sent_.back();
-    lcm_.publish(o_.sensors, &msg);
+    publish(o_.sensors, msg);
     if (logger_ > 0) logged_ += event_bytes(o_.sensors, msg.getEncodedSize());
   }
 
@@ -268,40 +268,63 @@ class Bridge {
     return 4 + 8 + 8 + 4 + 4 + static_cast<off_t>(channel.size()) + encoded;
   }
 
-  // Lockstep recording: waits until the logger has written everything sent,
-  // so that nothing piles up in its socket buffer while it is starved of CPU
-  // (and lost when the buffer is full). lcm-logger flushes on an event that
-  // comes more than 1 ms after its last flush: while its file stops growing, a
-  // probe on a channel of its own (at most one per 20 ms) makes it flush.
-  // Probes only add to the file; a lost message still shows as a demonstration
-  // shorter than recorded, which sim-closed-loop.sh checks.
-  void wait_for_logger() {
+  // Recording: waits until the logger has written what was sent, so that
+  // nothing piles up in its socket buffer while it is starved of CPU (and is
+  // lost when the buffer is full). `logged_` counts the bytes of the
+  // demonstration's events. lcm-logger flushes on an event that comes more
+  // than 1 ms after its last flush: while its file stops growing, a probe on a
+  // channel of its own (at most one per 20 ms) makes it flush. Probes only add
+  // to the file; with `exact` (at the end of a demonstration) the file's
+  // probes are counted out, so that a lost message shows.
+  void wait_for_logger(bool exact) {
     const double end = btr_lcm::monotonic_seconds() + std::max(o_.timeout, 30.0);
     btr::reset_t probe;
     probe.utime = 0;
+    const off_t probe_bytes = event_bytes(probe_channel_, probe.getEncodedSize());
     off_t last_size = -1;
     double last_growth = btr_lcm::monotonic_seconds(), last_probe = -1e300;
     struct stat info {};
     while (true) {
       const off_t size = stat(log_path_.c_str(), &info) == 0 ? info.st_size : 0;
       const double now = btr_lcm::monotonic_seconds();
-      if (size >= logged_) {
-        logged_ = size;  // probes that landed
-        return;
+      if (size >= logged_ + probe_bytes) {  // at least the probe that showed the logger ready
+        if (!exact) return;
+        std::ifstream in(log_path_, std::ios::binary);
+        const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        off_t probes = 0;
+        for (std::size_t at = bytes.find(probe_channel_); at != std::string::npos;
+             at = bytes.find(probe_channel_, at + 1)) {
+          ++probes;
+        }
+        const off_t demo = static_cast<off_t>(bytes.size()) - probes * probe_bytes;
+        if (demo == logged_) return;
+        if (demo > logged_) {
+          throw std::runtime_error(log_path_ + " holds " + std::to_string(demo) + " bytes of messages, " +
+                                   std::to_string(logged_) + " were sent: something else is on this LCM network");
+        }
       }
       if (size != last_size) {
         last_size = size;
         last_growth = now;
       }
       if (now > end) {
-        throw std::runtime_error("lcm-logger wrote " + std::to_string(size) + " of " + std::to_string(logged_) +
-                                 " bytes to " + log_path_ + " in time: messages were lost");
+        throw std::runtime_error("lcm-logger wrote " + std::to_string(size) + " bytes to " + log_path_ +
+                                 ", short of the " + std::to_string(logged_) + " bytes sent: messages were lost");
       }
       if (now - last_growth > 0.003 && now - last_probe > 0.02) {
-        lcm_.publish(probe_channel_, &probe);
+        publish(probe_channel_, probe);
         last_probe = now;
       }
       usleep(500);
+    }
+  }
+
+  // Publishes, retrying a send the kernel refused for lack of buffers.
+  template <class Message>
+  void publish(const std::string &channel, const Message &msg) {
+    for (int attempt = 0; lcm_.publish(channel, &msg) != 0; ++attempt) {
+      if (attempt == 100) throw std::runtime_error("cannot publish on " + channel);
+      usleep(1000);
     }
   }
 
@@ -378,25 +401,21 @@ class Bridge {
     log_path_ = path;
     btr::reset_t probe;
     probe.utime = 0;
+    logged_ = 0;
     const double end = btr_lcm::monotonic_seconds() + 10.0;
     struct stat info {};
     while (stat(path.c_str(), &info) != 0 || info.st_size == 0) {
       if (btr_lcm::monotonic_seconds() > end) throw std::runtime_error("lcm-logger did not start logging " + path);
-      lcm_.publish(probe_channel_, &probe);
+      publish(probe_channel_, probe);
       usleep(5000);
     }
-    // the probes still on their way land before the demonstration's first event
-    usleep(50000);
-    stat(path.c_str(), &info);
-    logged_ = info.st_size;
   }
 
-  // Stops the logger once it holds everything sent: a final probe is in its file.
   // Stops the logger once it has written everything sent.
   void stop_logger() {
     if (logger_ <= 0) return;
     try {
-      wait_for_logger();
+      wait_for_logger(true);
     } catch (const std::exception &e) {
       std::cerr << "btr-lcm-sim: " << e.what() << "\n";
     }
