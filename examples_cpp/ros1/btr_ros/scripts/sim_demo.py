@@ -15,6 +15,7 @@ import shutil
 import subprocess
 import sys
 
+import roslib.packages
 import rospy
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -64,7 +65,11 @@ def main():
     longest = max(sum(1 for _ in open(f)) - 1 for f in files)
     rospy.loginfo("%d demonstrations in %s; replaying %d trials", len(files), demo_set, trials)
 
-    replayer = subprocess.Popen(["rosrun", "btr_ros", "btr_node", "__name:=btr", "_mode:=replay",
+    node = roslib.packages.find_node("btr_ros", "btr_node")
+    if not node:
+        rospy.logfatal("btr_node of package btr_ros not found (is the workspace's setup.bash sourced?)")
+        return 1
+    replayer = subprocess.Popen([node[0], "__name:=btr", "_mode:=replay",
                                  "_demos:=" + demo_set, "_step_on_message:=true", "_sensor_timeout:=0.5"])
     traces = os.path.join(out, "traces-%s.png" % task)
     try:
