@@ -36,8 +36,8 @@ leftovers() {
   local dir=$1 pid
   for pid in $(ls /proc | grep -E '^[0-9]+$'); do
     [[ $pid == "$$" || $pid == "$BASHPID" ]] && continue
-    if tr '\0' ' ' <"/proc/$pid/cmdline" 2>/dev/null | grep -qF -- "$dir" ||
-      tr '\0' '\n' <"/proc/$pid/environ" 2>/dev/null | grep -qF -- "$dir"; then
+    if { tr '\0' ' ' <"/proc/$pid/cmdline" | grep -qF -- "$dir"; } 2>/dev/null ||
+      { tr '\0' '\n' <"/proc/$pid/environ" | grep -qF -- "$dir"; } 2>/dev/null; then
       echo "$pid $(tr '\0' ' ' <"/proc/$pid/cmdline" 2>/dev/null)"
     fi
   done
