@@ -155,6 +155,12 @@ setup "network namespace $ns" ip netns add "$ns"
 setup "loopback up in the namespace" in_ns ip link set lo up
 setup "multicast route on the namespace's loopback" in_ns ip route add 224.0.0.0/4 dev lo
 
+# ---- checked decoding ------------------------------------------------------------
+
+# Every truncation, extension and forged count of valid messages, and random
+# bytes, through the programs' decoder, under AddressSanitizer and UBSan.
+check "wire-decoding" "$bin/btr-lcm-wire-test"
+
 # ---- replay of the golden cases --------------------------------------------
 
 # The probe waits for each answer before the next message, as a simulator in
