@@ -21,7 +21,13 @@ void expect(bool ok, const std::string &what) {
 }
 }  // namespace
 
-int main() {
+int main(int argc, char **argv) {
+  if (argc > 1) {  // no arguments: --help prints this, anything else is an error
+    const std::string arg = argv[1];
+    std::printf("usage: %s\n%s\nPrints \"N passed, M failed\"; exit status 0 when all pass.\n", argv[0],
+                "Checks of the shared rules in btr_guards.hpp (closest names, step limit, blind steps, throttle).");
+    return arg == "--help" || arg == "-h" ? 0 : 2;
+  }
   using namespace btr_guards;
 
   // Closest names.

@@ -3,6 +3,7 @@
 #include "btr_safety.hpp"
 
 #include <cstdio>
+#include <string>
 #include <stdexcept>
 
 namespace {
@@ -18,7 +19,13 @@ void expect(bool ok, const char *what) {
 }
 }  // namespace
 
-int main() {
+int main(int argc, char **argv) {
+  if (argc > 1) {  // no arguments: --help prints this, anything else is an error
+    const std::string arg = argv[1];
+    std::printf("usage: %s\n%s\nPrints \"N passed, M failed\"; exit status 0 when all pass.\n", argv[0],
+                "Checks of the zero-command rules in btr_safety.hpp.");
+    return arg == "--help" || arg == "-h" ? 0 : 2;
+  }
   using btr_safety::Monitor;
   using btr_safety::Reason;
 

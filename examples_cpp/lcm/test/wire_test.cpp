@@ -60,7 +60,13 @@ void check(const std::vector<std::uint8_t> &bytes, std::size_t max_count, const 
 
 }  // namespace
 
-int main() {
+int main(int argc, char **argv) {
+  if (argc > 1) {  // no arguments: --help prints this, anything else is an error
+    const std::string arg = argv[1];
+    std::printf("usage: %s\n%s\nPrints \"N passed, M failed\"; exit status 0 when all pass.\n", argv[0],
+                "Checks of the LCM programs' checked decoding on generated hostile inputs.");
+    return arg == "--help" || arg == "-h" ? 0 : 2;
+  }
   const std::size_t channels = 4;
   // Valid messages of 0..6 values, against a demo set of 4 channels.
   for (std::size_t n = 0; n <= 6; ++n) {
