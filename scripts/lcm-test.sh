@@ -347,7 +347,7 @@ check_error "replay-bad-max-blind-steps" "--max-blind-steps needs a whole number
   "${replay[@]}" --demos "$golden/case-0.json" --max-blind-steps 2.5
 check_error "record-misspelt-option" "unknown option '--outptu'; did you mean '--output'?" \
   "$bin/btr-lcm-record" --demos "$work/live.json" --outptu "$work/bad.csv"
-for program in btr-lcm-replay btr-lcm-record btr-lcm-probe; do
+for program in btr-lcm-replay btr-lcm-record btr-lcm-probe btr-lcm-wire-test; do
   check "$program-help" bash -c '"$1" --help | grep -q "^usage: $2"' _ "$bin/$program" "$program"
 done
 check_error "replay-missing-value" "--sensors needs a value" "${replay[@]}" --demos "$golden/case-0.json" --sensors
