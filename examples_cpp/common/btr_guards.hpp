@@ -175,7 +175,7 @@ class BlindSteps {
 
 // Default of the blind-step limit: two seconds' worth of steps at `rate_hz`.
 inline std::uint64_t default_max_blind_steps(double rate_hz) {
-  return static_cast<std::uint64_t>(std::max(1.0, std::round(2.0 * rate_hz)));
+  return static_cast<std::uint64_t>(std::clamp(std::round(2.0 * rate_hz), 1.0, 1e18));
 }
 
 // ---- log throttling ----------------------------------------------------------

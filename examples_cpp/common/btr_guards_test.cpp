@@ -93,6 +93,7 @@ int main(int argc, char **argv) {
   expect(unlimited.admit(none_read) && !unlimited.blind(), "0 means no limit");
   expect(BlindSteps::all_missing({}), "an empty observation has no reading");
   expect(default_max_blind_steps(10.0) == 20 && default_max_blind_steps(0.1) == 1, "two seconds' worth, at least 1");
+  expect(default_max_blind_steps(1e300) == 1000000000000000000u, "and at most 10^18");
 
   // Throttle.
   Throttle throttle(1.0);

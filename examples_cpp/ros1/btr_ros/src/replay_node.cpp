@@ -1,6 +1,8 @@
 #include <std_msgs/Bool.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "nodes.hpp"
 #include "params.hpp"
@@ -68,7 +70,9 @@ ReplayNode::ReplayNode(ros::NodeHandle &nh, ros::NodeHandle &pnh)
   refuse_unknown_params();
   const double timeout = positive_param(pnh, "sensor_timeout", 0.5);
   const bool stop_on_finish = param<bool>(pnh, "stop_on_finish", true);
-  const int max_blind = count_param(pnh, "max_blind_steps", static_cast<int>(btr_guards::default_max_blind_steps(rate_)));
+  const std::uint64_t default_blind =
+      std::min<std::uint64_t>(btr_guards::default_max_blind_steps(rate_), std::numeric_limits<int>::max());
+  const int max_blind = count_param(pnh, "max_blind_steps", static_cast<int>(default_blind));
   blind_ = std::make_unique<btr_guards::BlindSteps>(static_cast<std::uint64_t>(max_blind));
   // ~step_on_message steps at most once per 0.9 / ~rate seconds of ROS time
   // (simulated time under /use_sim_time); the tenth is left for a driver's jitter.
