@@ -63,7 +63,7 @@ void check(const std::vector<std::uint8_t> &bytes, std::size_t max_count, const 
 int main(int argc, char **argv) {
   if (argc > 1) {  // no arguments: --help prints this, anything else is an error
     const std::string arg = argv[1];
-    std::printf("usage: %s\n%s\nPrints \"N passed, M failed\"; exit status 0 when all pass.\n", argv[0],
+    std::printf("usage: btr-lcm-wire-test\n%s\nPrints \"N passed, M failed\"; exit status 0 when all pass.\n",
                 "Checks of the LCM programs' checked decoding on generated hostile inputs.");
     return arg == "--help" || arg == "-h" ? 0 : 2;
   }
