@@ -227,8 +227,20 @@ impl Replay {
         })
     }
 
-    /// [`Replay::step`] writing the command into `command` (length n_m); allocates nothing.
+    /// [`Replay::step`] writing the command into `command` (length n_m); allocates
+    /// nothing when it succeeds (the error, when it fails, holds a message on the heap;
+    /// the C ABI's step allocates in neither case).
     pub fn step_into(&mut self, observation: &[f64], command: &mut [f64]) -> Result<StepStatus> {
+        self.try_step_into(observation, command)
+            .map_err(|fault| self.fault_error(fault))
+    }
+
+    /// [`Replay::step_into`] with the fault as a value that needs no heap to describe.
+    pub(crate) fn try_step_into(
+        &mut self,
+        observation: &[f64],
+        command: &mut [f64],
+    ) -> Result<StepStatus, StepFault> {
         self.check_command(command.len())?;
         self.update(observation, true)?;
         self.mix_command(command);
@@ -243,6 +255,20 @@ impl Replay {
     /// and normalise. On error (bad observation, degenerate posterior) nothing changes.
     pub fn observe(&mut self, observation: &[f64]) -> Result<()> {
         self.update(observation, false)
+            .map_err(|fault| self.fault_error(fault))
+    }
+
+    /// The error of a failed step.
+    pub(crate) fn fault_error(&self, fault: StepFault) -> Error {
+        Error::new(fault.kind(), self.describe(fault).to_string())
+    }
+
+    /// The message of a failed step, formatted without allocating.
+    pub(crate) fn describe(&self, fault: StepFault) -> impl std::fmt::Display + '_ {
+        FaultText {
+            fault,
+            replay: self,
+        }
     }
 
     /// Stage 2 alone (SPEC §7 step 2) on the current state.
@@ -264,7 +290,8 @@ impl Replay {
 
     /// Stage 3 alone (SPEC §7 step 3): the command of the current state into `command`.
     pub fn command_into(&self, command: &mut [f64]) -> Result<()> {
-        self.check_command(command.len())?;
+        self.check_command(command.len())
+            .map_err(|fault| self.fault_error(fault))?;
         let m = self.motor_count();
         let cr = self.setup.params.oversampling;
         let mut per_demo = vec![0.0; self.demo_count() * m];
@@ -396,12 +423,9 @@ impl Replay {
         blocks + (self.mass.len() + self.transferred.len()) * f
     }
 
-    fn check_command(&self, len: usize) -> Result<()> {
+    fn check_command(&self, len: usize) -> Result<(), StepFault> {
         if len != self.motor_count() {
-            return Err(Error::size(format!(
-                "command has room for {len} values, the model has {} motor channels",
-                self.motor_count()
-            )));
+            return Err(StepFault::Command { len });
         }
         Ok(())
     }
@@ -413,21 +437,16 @@ impl Replay {
     }
 
     /// Reads and checks one observation into `self.reading` (clamped, None = missing).
-    fn read(&mut self, observation: &[f64]) -> Result<()> {
+    fn read(&mut self, observation: &[f64]) -> Result<(), StepFault> {
         if observation.len() != self.sensor_count() {
-            return Err(Error::size(format!(
-                "observation has {} values, the model has {} sensor channels",
-                observation.len(),
-                self.sensor_count()
-            )));
+            return Err(StepFault::Observation {
+                len: observation.len(),
+            });
         }
         let channels = &self.setup.sensor_channels;
-        for (k, (&z, channel)) in observation.iter().zip(channels).enumerate() {
-            if z.is_infinite() {
-                return Err(Error::invalid(format!(
-                    "observation[{k}] (sensor '{}') is {z}; use NaN for a missing reading",
-                    channel.name
-                )));
+        for (sensor, &value) in observation.iter().enumerate() {
+            if value.is_infinite() {
+                return Err(StepFault::Infinite { sensor, value });
             }
         }
         for ((slot, &z), channel) in self.reading.iter_mut().zip(observation).zip(channels) {
@@ -438,7 +457,7 @@ impl Replay {
 
     /// SPEC §7 step 1 (and step 4 when `then_predict`), with the end test and the
     /// per-demonstration commands of steps 2–3 computed in the same pass over the cells.
-    fn update(&mut self, observation: &[f64], then_predict: bool) -> Result<()> {
+    fn update(&mut self, observation: &[f64], then_predict: bool) -> Result<(), StepFault> {
         self.read(observation)?;
         let setup = &*self.setup;
         let store = &*self.store;
@@ -465,13 +484,11 @@ impl Replay {
             if mantissa > 0.0 && mantissa.is_finite() {
                 top = top.max(Some(e));
             } else if mantissa != 0.0 {
-                return Err(
-                    self.degenerate(&format!("demonstration {i} has likelihood {mantissa}"))
-                );
+                return Err(self.degenerate(Degenerate::Likelihood { demo: i, mantissa }));
             }
         }
         let Some(top) = top else {
-            return Err(self.degenerate("every state has likelihood 0"));
+            return Err(self.degenerate(Degenerate::AllZero));
         };
         // Σ of mantissas in [0.5, 1) scaled by 2^(e − top) ≤ 1: between 0.5 and N.
         let mut total = 0.0;
@@ -480,7 +497,7 @@ impl Replay {
             total += mantissa * pow2_nonpositive(e - top);
         }
         if !(total.is_finite() && total > 0.0) {
-            return Err(self.degenerate(&format!("posterior total is {total}")));
+            return Err(self.degenerate(Degenerate::Total(total)));
         }
         // Nothing has changed so far; from here on the step succeeds.
         // Cells of demonstration i are multiplied by like · (T·m)_i / (m_i · total) · 2^(ref − top),
@@ -515,15 +532,11 @@ impl Replay {
         Ok(())
     }
 
-    fn degenerate(&self, what: &str) -> Error {
-        Error::new(
-            ErrorKind::Degenerate,
-            format!(
-                "degenerate posterior at step {}: {what}; the observation matches no \
-                 possible state, the state is unchanged",
-                self.steps
-            ),
-        )
+    fn degenerate(&self, why: Degenerate) -> StepFault {
+        StepFault::Degenerate {
+            step: self.steps,
+            why,
+        }
     }
 
     /// The command of the last observation (SPEC §7 step 3, `command_mode`).
@@ -561,6 +574,77 @@ impl Replay {
                             .for_each(|(u, d)| *u = d / mass);
                     }
                 }
+            }
+        }
+    }
+}
+
+/// Why a step failed, as plain values: describing it ([`Replay::describe`]) needs no
+/// heap, so that a failed step can report itself without allocating.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum StepFault {
+    /// The command buffer has room for `len` values, not n_m.
+    Command { len: usize },
+    /// The observation has `len` values, not n_s.
+    Observation { len: usize },
+    /// Observation `sensor` is ±∞.
+    Infinite { sensor: usize, value: f64 },
+    /// The posterior cannot be normalised at step `step`.
+    Degenerate { step: u64, why: Degenerate },
+}
+
+/// What made the posterior degenerate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Degenerate {
+    Likelihood { demo: usize, mantissa: f64 },
+    AllZero,
+    Total(f64),
+}
+
+impl StepFault {
+    pub(crate) fn kind(self) -> ErrorKind {
+        match self {
+            StepFault::Command { .. } | StepFault::Observation { .. } => ErrorKind::SizeMismatch,
+            StepFault::Infinite { .. } => ErrorKind::InvalidArgument,
+            StepFault::Degenerate { .. } => ErrorKind::Degenerate,
+        }
+    }
+}
+
+struct FaultText<'a> {
+    fault: StepFault,
+    replay: &'a Replay,
+}
+
+impl std::fmt::Display for FaultText<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let replay = self.replay;
+        match self.fault {
+            StepFault::Command { len } => write!(
+                f,
+                "command has room for {len} values, the model has {} motor channels",
+                replay.motor_count()
+            ),
+            StepFault::Observation { len } => write!(
+                f,
+                "observation has {len} values, the model has {} sensor channels",
+                replay.sensor_count()
+            ),
+            StepFault::Infinite { sensor, value } => write!(
+                f,
+                "observation[{sensor}] (sensor '{}') is {value}; use NaN for a missing reading",
+                replay.setup.sensor_channels[sensor].name
+            ),
+            StepFault::Degenerate { step, why } => {
+                write!(f, "degenerate posterior at step {step}: ")?;
+                match why {
+                    Degenerate::Likelihood { demo, mantissa } => {
+                        write!(f, "demonstration {demo} has likelihood {mantissa:?}")?
+                    }
+                    Degenerate::AllZero => f.write_str("every state has likelihood 0")?,
+                    Degenerate::Total(total) => write!(f, "posterior total is {total:?}")?,
+                }
+                f.write_str("; the observation matches no possible state, the state is unchanged")
             }
         }
     }

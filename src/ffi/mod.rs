@@ -12,7 +12,8 @@
 
 use crate::error::{Error, ErrorKind};
 use std::cell::RefCell;
-use std::ffi::{c_char, CStr, CString};
+use std::ffi::{c_char, CStr};
+use std::fmt::{self, Write as _};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 mod model;
@@ -52,8 +53,72 @@ pub const BTR_VERSION_MINOR: u32 = 1;
 /// Library version, patch part.
 pub const BTR_VERSION_PATCH: u32 = 0;
 
+/// Bytes of a last-error message, the terminating NUL included; a longer message is
+/// cut at a character boundary and ends in "…".
+const MESSAGE_BYTES: usize = 4096;
+
+/// A thread's last-error message: a fixed buffer written with `core::fmt`, so that
+/// recording an error allocates nothing (a failed `btr_replay_step` stays heap-free).
+struct Message {
+    bytes: [u8; MESSAGE_BYTES],
+    len: usize,
+    cut: bool,
+}
+
+impl Message {
+    const EMPTY: Message = Message {
+        bytes: [0; MESSAGE_BYTES],
+        len: 0,
+        cut: false,
+    };
+
+    fn record(&mut self, args: fmt::Arguments) {
+        self.len = 0;
+        self.cut = false;
+        // `write_str` never fails: a message too long is cut.
+        let _ = self.write_fmt(args);
+        if self.cut {
+            const MORE: &str = "…";
+            // Back to a character boundary that leaves room for the mark and the NUL.
+            let mut end = self.len.min(MESSAGE_BYTES - 1 - MORE.len());
+            while end < self.len && (self.bytes[end] as i8) < -0x40 {
+                end -= 1;
+            }
+            self.bytes[end..end + MORE.len()].copy_from_slice(MORE.as_bytes());
+            self.len = end + MORE.len();
+        }
+        self.bytes[self.len] = 0;
+    }
+}
+
+impl fmt::Write for Message {
+    fn write_str(&mut self, s: &str) -> fmt::Result {
+        if self.cut {
+            return Ok(());
+        }
+        // Room for the terminating NUL.
+        let room = MESSAGE_BYTES - 1 - self.len;
+        let take = if s.len() <= room {
+            s.len()
+        } else {
+            self.cut = true;
+            (0..=room)
+                .rev()
+                .find(|&i| s.is_char_boundary(i))
+                .unwrap_or(0)
+        };
+        let out = &mut self.bytes[self.len..self.len + take];
+        out.copy_from_slice(&s.as_bytes()[..take]);
+        // C reads up to the first NUL: one inside the message would hide the rest.
+        out.iter_mut().filter(|b| **b == 0).for_each(|b| *b = b' ');
+        self.len += take;
+        Ok(())
+    }
+}
+
 thread_local! {
-    static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
+    // const-initialised and without a destructor: no allocation on first use either.
+    static LAST_ERROR: RefCell<Message> = const { RefCell::new(Message::EMPTY) };
 }
 
 fn status_of(kind: ErrorKind) -> btr_status {
@@ -67,20 +132,27 @@ fn status_of(kind: ErrorKind) -> btr_status {
     }
 }
 
-fn set_last_error(message: &str) {
-    let text = CString::new(message.replace('\0', " ")).unwrap_or_default();
-    LAST_ERROR.with(|slot| *slot.borrow_mut() = text);
+/// Records the formatted message as this thread's last error, without allocating.
+pub(crate) fn set_last_error(args: fmt::Arguments) {
+    LAST_ERROR.with(|slot| slot.borrow_mut().record(args));
 }
 
 /// Records `error` as this thread's last error and returns its status.
 pub(crate) fn fail(error: &Error) -> btr_status {
-    set_last_error(error.message());
+    set_last_error(format_args!("{}", error.message()));
     status_of(error.kind())
+}
+
+/// Records a failure of `kind` with the formatted message (no allocation) and returns
+/// its status.
+pub(crate) fn fail_with(kind: ErrorKind, args: fmt::Arguments) -> btr_status {
+    set_last_error(args);
+    status_of(kind)
 }
 
 /// A null-argument failure naming the argument.
 pub(crate) fn null(function: &str, argument: &str) -> btr_status {
-    set_last_error(&format!("{function}: argument '{argument}' is NULL"));
+    set_last_error(format_args!("{function}: argument '{argument}' is NULL"));
     BTR_ERROR_NULL_ARGUMENT
 }
 
@@ -94,7 +166,7 @@ pub(crate) fn boundary<T>(function: &str, fallback: T, body: impl FnOnce() -> T)
                 .map(|s| s.to_string())
                 .or_else(|| payload.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown panic".to_string());
-            set_last_error(&format!("{function}: internal error: {what}"));
+            set_last_error(format_args!("{function}: internal error: {what}"));
             fallback
         }
     }
@@ -172,5 +244,5 @@ pub extern "C" fn btr_status_string(status: btr_status) -> *const c_char {
 /// until the next failing call on the same thread; copy it to keep it.
 #[no_mangle]
 pub extern "C" fn btr_last_error() -> *const c_char {
-    LAST_ERROR.with(|slot| slot.borrow().as_ptr())
+    LAST_ERROR.with(|slot| slot.borrow().bytes.as_ptr().cast())
 }

@@ -1,8 +1,8 @@
 //! `btr_replay_*`: stepping a replay from C.
 
 use super::model::btr_model;
-use super::{btr_status, fail, ffi_status, null, values, BTR_FINISHED, BTR_OK};
-use crate::error::Error;
+use super::{btr_status, fail, fail_with, ffi_status, null, values, BTR_FINISHED, BTR_OK};
+use crate::error::{Error, ErrorKind};
 use crate::replay::Replay;
 
 /// One replay's tracking state. Create with `btr_replay_new`, free with
@@ -56,9 +56,12 @@ pub unsafe extern "C" fn btr_replay_step(
         };
         let (ns, nm) = (r.replay.sensor_count(), r.replay.motor_count());
         if sensors != ns || motors != nm {
-            return fail(&Error::size(format!(
-                "{F}: got {sensors} sensors and {motors} motors, the model has {ns} and {nm}"
-            )));
+            return fail_with(
+                ErrorKind::SizeMismatch,
+                format_args!(
+                    "{F}: got {sensors} sensors and {motors} motors, the model has {ns} and {nm}"
+                ),
+            );
         }
         let observation = match values(observation, sensors, F, "observation") {
             Ok(v) => v,
@@ -68,10 +71,14 @@ pub unsafe extern "C" fn btr_replay_step(
             return null(F, "command");
         }
         let command = std::slice::from_raw_parts_mut(command, motors);
-        match r.replay.step_into(observation, command) {
+        // Failures are described into the preallocated message: no allocation either way.
+        match r.replay.try_step_into(observation, command) {
             Ok(status) if status.finished => BTR_FINISHED,
             Ok(_) => BTR_OK,
-            Err(e) => fail(&e.context(F)),
+            Err(fault) => fail_with(
+                fault.kind(),
+                format_args!("{F}: {}", r.replay.describe(fault)),
+            ),
         }
     })
 }
