@@ -160,7 +160,17 @@ fn failed_steps_allocate_nothing() {
     let step = |observation: *const f64, sensors: usize, command: *mut f64, motors: usize| unsafe {
         btr_replay_step(replay, observation, sensors, command, motors)
     };
-    let cases: [(&str, [f64; 2], usize, usize, bool, i32, &str); 7] = [
+    // (what, observation, sensors, motors, NULL observation, status, message part)
+    type Case = (
+        &'static str,
+        [f64; 2],
+        usize,
+        usize,
+        bool,
+        i32,
+        &'static str,
+    );
+    let cases: [Case; 7] = [
         (
             "+inf",
             [f64::INFINITY, 0.5],
