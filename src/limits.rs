@@ -49,8 +49,19 @@ pub struct Limits {
     /// Most channels in a demo set; also the most values in one inline row and the
     /// most columns in a CSV file.
     pub max_channels: usize,
-    /// Most latent cells (samples × oversampling, SPEC §3) of a replay of the demo set.
+    /// Most latent cells (samples × oversampling, SPEC §3) of a replay of the demo set;
+    /// checked by the loader and again by every replay made (after parameter changes).
     pub max_latent_cells: usize,
+    /// Most work of one step in the worst case: latent cells × time-window length W
+    /// (SPEC §4: each cell's mass moves over the W cells of the window), checked when a
+    /// replay is made.
+    pub max_step_work: u64,
+    /// Longest line of a CSV file (the header included) and longest string in a JSON
+    /// document, in bytes.
+    pub max_line_bytes: usize,
+    /// Refuse `{"file": …}` demonstrations that resolve (after following symbolic links)
+    /// outside the folder of the demo-set file.
+    pub confine_files: bool,
 }
 
 impl Limits {
@@ -63,7 +74,34 @@ impl Limits {
             max_total_samples: usize::MAX,
             max_channels: usize::MAX,
             max_latent_cells: usize::MAX,
+            max_step_work: u64::MAX,
+            max_line_bytes: usize::MAX,
+            confine_files: false,
         }
+    }
+
+    /// Refuses a replay of `samples` samples in all, at `oversampling` cells per sample
+    /// and a time window of `window` cells, beyond `max_latent_cells` or
+    /// `max_step_work`.
+    pub fn check_replay(&self, samples: usize, oversampling: usize, window: usize) -> Result<()> {
+        let cells = samples.saturating_mul(oversampling);
+        if cells > self.max_latent_cells {
+            return Err(Error::invalid(format!(
+                "a replay of {samples} samples × oversampling {oversampling} has {cells} latent \
+                 cells, more than the limit max_latent_cells = {}",
+                self.max_latent_cells
+            )));
+        }
+        let work = step_work(cells, window);
+        if work > self.max_step_work {
+            return Err(Error::invalid(format!(
+                "a replay of {cells} latent cells (samples × oversampling {oversampling}) with \
+                 a time window of W = {window} cells does up to {work} cell updates a step, \
+                 more than the limit max_step_work = {}",
+                self.max_step_work
+            )));
+        }
+        Ok(())
     }
 
     /// The error for a count above a cap: `what` is counted, `cap` names the field.
@@ -158,8 +196,17 @@ impl Default for Limits {
             max_total_samples: 20_000_000,
             max_channels: 1_024,
             max_latent_cells: 100_000_000,
+            max_step_work: 1_000_000_000,
+            max_line_bytes: 1 << 20,
+            confine_files: false,
         }
     }
+}
+
+/// Worst-case cell updates of one step: every latent cell live, each spreading its mass
+/// over the W cells of the time window (SPEC §4).
+pub fn step_work(cells: usize, window: usize) -> u64 {
+    (cells as u64).saturating_mul(window as u64)
 }
 
 fn cannot_read(path: &Path, e: &std::io::Error) -> Error {

@@ -3,6 +3,7 @@
 use crate::channel::{Channel, ChannelKind};
 use crate::demonstration::{DemoStore, Demonstration};
 use crate::error::{Error, Result};
+use crate::limits::Limits;
 use crate::params::Params;
 use crate::replay::Replay;
 use crate::window::TimeWindow;
@@ -35,6 +36,7 @@ pub struct Model {
     sensor_channels: Vec<usize>,
     motor_channels: Vec<usize>,
     store: Arc<DemoStore>,
+    limits: Limits,
 }
 
 impl Model {
@@ -79,6 +81,7 @@ impl Model {
             sensor_channels,
             motor_channels,
             store: Arc::new(store),
+            limits: Limits::default(),
         })
     }
 
@@ -116,9 +119,22 @@ impl Model {
         Ok(())
     }
 
-    /// A new replay of this model's current demonstrations (fails without demonstrations).
+    /// A new replay of this model's current demonstrations (fails without
+    /// demonstrations, and beyond the model's [`Limits`]: `max_latent_cells`,
+    /// `max_step_work`).
     pub fn replay(&self) -> Result<Replay> {
         Replay::new(self)
+    }
+
+    /// The caps this model's replays are made under: [`Limits::default`] for a model
+    /// made with [`Model::new`], the loader's limits for a loaded one.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// Replaces the caps that replays of this model are made under.
+    pub fn set_limits(&mut self, limits: Limits) {
+        self.limits = limits;
     }
 
     /// Every channel, in file order.

@@ -144,6 +144,11 @@ impl Replay {
         }
         let params = model.params().clone();
         let window = TimeWindow::new(params.theta_tau, params.oversampling, params.window_cut)?;
+        // Parameters may have changed since the demonstrations were loaded: the caps are
+        // checked on what this replay would allocate and compute.
+        model
+            .limits()
+            .check_replay(store.total_samples, params.oversampling, window.len())?;
         let sensor_channels: Vec<Channel> = model.sensor_channels().into_iter().cloned().collect();
         let sensors: Vec<SensorModel> = sensor_channels
             .iter()
@@ -171,7 +176,7 @@ impl Replay {
         let blocks = split_blocks(&store, threads)
             .into_iter()
             .map(|demos| Block::new(&store, demos, &sensors, params.oversampling))
-            .collect::<Vec<_>>();
+            .collect::<Result<Vec<_>>>()?;
         let mut locate = Vec::with_capacity(n);
         for (b, block) in blocks.iter().enumerate() {
             locate.extend((0..block.demos.len()).map(|i| (b, i)));
@@ -579,6 +584,20 @@ impl Replay {
     }
 }
 
+/// `len` copies of `value`, or an error if the memory cannot be had.
+fn filled<T: Clone>(len: usize, value: T) -> Result<Vec<T>> {
+    let mut out = Vec::new();
+    out.try_reserve_exact(len).map_err(|_| {
+        Error::invalid(format!(
+            "cannot allocate {len} values of {} bytes for the replay's state; lower \
+             'oversampling' or use fewer demonstrations",
+            std::mem::size_of::<T>()
+        ))
+    })?;
+    out.resize(len, value);
+    Ok(out)
+}
+
 /// Why a step failed, as plain values: describing it ([`Replay::describe`]) needs no
 /// heap, so that a failed step can report itself without allocating.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -675,7 +694,13 @@ fn split_blocks(store: &DemoStore, threads: usize) -> Vec<Range<usize>> {
 }
 
 impl Block {
-    fn new(store: &DemoStore, demos: Range<usize>, sensors: &[SensorModel], cr: usize) -> Block {
+    /// The block of `demos`; an allocation that fails is an error, not an abort.
+    fn new(
+        store: &DemoStore,
+        demos: Range<usize>,
+        sensors: &[SensorModel],
+        cr: usize,
+    ) -> Result<Block> {
         let count = demos.len();
         let mut cell_start = vec![0];
         let mut sample_start = vec![0];
@@ -693,9 +718,10 @@ impl Block {
             }
         }
         let m = store.motor_count;
-        Block {
-            cells: vec![0.0; *cell_start.last().unwrap()],
-            relative: vec![0.0; *sample_start.last().unwrap()],
+        let (cells, samples) = (*cell_start.last().unwrap(), *sample_start.last().unwrap());
+        Ok(Block {
+            cells: filled(cells, 0.0)?,
+            relative: filled(samples, 0.0)?,
             cell_start,
             sample_start,
             band: vec![(0, 1); count],
@@ -712,9 +738,9 @@ impl Block {
             segments: vec![0.0; longest],
             mantissa: vec![0.0; longest],
             exponent: vec![0; longest],
-            predicted: vec![0.0; longest * cr],
+            predicted: filled(longest.saturating_mul(cr), 0.0)?,
             demos,
-        }
+        })
     }
 
     fn bytes(&self) -> usize {
