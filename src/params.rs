@@ -119,8 +119,15 @@ fn bad(name: &str, value: impl std::fmt::Display, rule: &str) -> Error {
     Error::invalid(format!("parameter '{name}' = {value} is invalid: {rule}"))
 }
 
-/// A number for a message: short (1e-150, not 150 digits), whole numbers without ".0".
-pub(crate) fn shown(x: f64) -> String {
+/// A number for a message, in shortest round-trip form: `1e-300`, not 300 digits;
+/// whole numbers without ".0".
+///
+/// ```
+/// assert_eq!(btr::params::shown(1e-300), "1e-300");
+/// assert_eq!(btr::params::shown(0.25), "0.25");
+/// assert_eq!(btr::params::shown(3.0), "3");
+/// ```
+pub fn shown(x: f64) -> String {
     if x.fract() == 0.0 && x.abs() < 1e16 {
         format!("{x}")
     } else {
@@ -161,7 +168,7 @@ impl Params {
         if !(p.end_probability > 0.0 && p.end_probability <= 1.0) {
             return Err(bad(
                 "end_probability",
-                p.end_probability,
+                shown(p.end_probability),
                 "must be in (0, 1]",
             ));
         }

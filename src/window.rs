@@ -1,6 +1,7 @@
 //! The time transition (SPEC §4): a log-normal window over latent cells, and the
 //! prediction that moves mass forward inside each demonstration.
 
+use crate::params::shown;
 use crate::error::{Error, Result};
 
 /// Longest window accepted; longer ones come only from extreme `theta_tau`/`window_cut`.
@@ -46,8 +47,10 @@ impl TimeWindow {
         while *weights.last().expect("not empty") > cut {
             if weights.len() >= MAX_WINDOW {
                 return Err(Error::invalid(format!(
-                    "parameters theta_tau = {theta_tau}, window_cut = {window_cut} give a time \
-                     window longer than {MAX_WINDOW} cells"
+                    "parameters theta_tau = {}, window_cut = {} give a time window longer \
+                     than {MAX_WINDOW} cells",
+                    shown(theta_tau),
+                    shown(window_cut)
                 )));
             }
             weights.push(f(weights.len()));
@@ -55,7 +58,8 @@ impl TimeWindow {
         let sum: f64 = weights.iter().sum();
         if !(sum.is_finite() && sum > 0.0) || weights.iter().any(|w| !w.is_finite()) {
             return Err(Error::invalid(format!(
-                "parameter theta_tau = {theta_tau} gives a time window that is not finite"
+                "parameter theta_tau = {} gives a time window that is not finite",
+                shown(theta_tau)
             )));
         }
         weights.iter_mut().for_each(|w| *w /= sum);

@@ -1,5 +1,6 @@
 //! `btr check`: a summary of a demo set and every problem found in it.
 
+use btr::params::shown;
 use btr::{ChannelKind, Model, TimeWindow};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -58,24 +59,29 @@ fn summary(model: &Model, problems: &mut Vec<btr::Error>) -> Result<(), btr::Err
             ChannelKind::Sensor => println!(
                 "  sensor {:<16} [{}, {}]  sigma {}  weight {}",
                 c.name,
-                c.min,
-                c.max,
-                c.sigma.unwrap_or(f64::NAN),
-                c.weight
+                shown(c.min),
+                shown(c.max),
+                shown(c.sigma.unwrap_or(f64::NAN)),
+                shown(c.weight)
             ),
-            ChannelKind::Motor => println!("  motor  {:<16} [{}, {}]", c.name, c.min, c.max),
+            ChannelKind::Motor => println!(
+                "  motor  {:<16} [{}, {}]",
+                c.name,
+                shown(c.min),
+                shown(c.max)
+            ),
         }
     }
     println!(
         "parameters: theta_tau {} theta_i {} alpha {} oversampling {} window_cut {} end_steps {} \
          end_probability {} obs_epsilon {:e} normalization {} observation_model {} command_mode {} threads {}",
-        params.theta_tau,
-        params.theta_i,
-        params.alpha,
+        shown(params.theta_tau),
+        shown(params.theta_i),
+        shown(params.alpha),
         params.oversampling,
-        params.window_cut,
+        shown(params.window_cut),
         params.end_steps,
-        params.end_probability,
+        shown(params.end_probability),
         params.obs_epsilon,
         params.normalization.name(),
         params.observation_model.name(),
@@ -102,8 +108,37 @@ fn summary(model: &Model, problems: &mut Vec<btr::Error>) -> Result<(), btr::Err
     }
     let window = TimeWindow::new(params.theta_tau, params.oversampling, params.window_cut)?;
     println!("time window: W = {} cells", window.len());
-    println!("latent cells: {}", total * params.oversampling);
-    let state = model.replay().map(|r| r.state_bytes()).unwrap_or(0);
+    let cells = total.saturating_mul(params.oversampling);
+    println!("latent cells: {cells}");
+    let work = btr::limits::step_work(cells, window.len());
+    let threads = match params.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        t => t,
+    };
+    // At best `threads` times faster than one thread (measured: 1.6–2 × for 2).
+    let seconds = work as f64 * SECONDS_PER_CELL_UPDATE / threads as f64;
+    println!(
+        "worst-case step work: {work} cell updates (latent cells × W; limit max_step_work = {}), \
+         about {} a step at best with {threads} thread(s)",
+        model.limits().max_step_work,
+        duration(seconds)
+    );
+    if seconds > PERIOD {
+        println!(
+            "warning: in the worst case (every cell live, a replay that has lost track) a step \
+             takes about {}, longer than the 100 ms period of 10 Hz on this machine kind: lower \
+             'oversampling' or 'theta_tau', or use fewer demonstrations",
+            duration(seconds)
+        );
+    }
+    let state = match model.replay() {
+        Ok(replay) => replay.state_bytes(),
+        Err(e) if e.kind() == btr::ErrorKind::NoDemonstrations => 0,
+        Err(e) => {
+            problems.push(e.context("replay"));
+            0
+        }
+    };
     println!(
         "memory: {} demonstrations + {} per replay",
         bytes(model.data_bytes()),
@@ -119,6 +154,24 @@ fn summary(model: &Model, problems: &mut Vec<btr::Error>) -> Result<(), btr::Err
         println!("warning: {warning}");
     }
     Ok(())
+}
+
+/// The period of a 10 Hz control loop, in seconds.
+const PERIOD: f64 = 0.1;
+
+/// Time of one cell update (one window weight applied to one live cell, with the
+/// observation's share per cell), in seconds: measured with one thread on this project's
+/// machine kind (2 cores of an AMD EPYC with AVX-512), release build, on the corridor
+/// example at `oversampling` 300 and on the 10,000×1,000×8 set of `btr bench` in the
+/// `lost` scenario (README, Performance), the larger of the two rounded up.
+const SECONDS_PER_CELL_UPDATE: f64 = 2.0e-9;
+
+fn duration(seconds: f64) -> String {
+    if seconds >= 1.0 {
+        format!("{seconds:.1} s")
+    } else {
+        format!("{:.1} ms", seconds * 1e3)
+    }
 }
 
 /// Things that load but may not be what was meant.

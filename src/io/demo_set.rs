@@ -305,7 +305,11 @@ fn load(
         return done(None, problems);
     }
     let mut model = match (channels_valid && window_fits).then(|| Model::new(channels, params)) {
-        Some(Ok(model)) => Some(model),
+        Some(Ok(mut model)) => {
+            // Its replays are made under the same caps (after any parameter change).
+            model.set_limits(*limits);
+            Some(model)
+        }
         Some(Err(problem)) => {
             problems.list.push(here(problem));
             None
