@@ -75,5 +75,59 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
+/// Most characters of file content an error message quotes.
+pub(crate) const EXCERPT_CHARS: usize = 80;
+
+/// File content for a message: at most [`EXCERPT_CHARS`] characters (then "…"), control
+/// characters escaped (`\0`, `\n`, `\u{1b}`), so that a message stays short and
+/// printable whatever the file held.
+pub(crate) fn excerpt(text: &str) -> String {
+    let mut out = String::new();
+    for (count, c) in text.chars().enumerate() {
+        if count == EXCERPT_CHARS {
+            out.push('…');
+            break;
+        }
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// A parser's message with every quoted part (`"…"` or `` `…` ``, which quote the input)
+/// cut to an [`excerpt`].
+pub(crate) fn clip_quotes(message: &str) -> String {
+    let mut out = String::new();
+    let mut rest = message;
+    while let Some(open) = rest.find(['"', '`']) {
+        let quote = rest.as_bytes()[open] as char;
+        out.push_str(&rest[..=open]);
+        rest = &rest[open + 1..];
+        // The closing quote: the next one not escaped by a backslash.
+        let mut end = None;
+        let mut escaped = false;
+        for (i, c) in rest.char_indices() {
+            match c {
+                _ if escaped => escaped = false,
+                '\\' => escaped = true,
+                c if c == quote => {
+                    end = Some(i);
+                    break;
+                }
+                _ => {}
+            }
+        }
+        let end = end.unwrap_or(rest.len());
+        out.push_str(&excerpt(&rest[..end]));
+        out.push_str(&rest[end..(end + quote.len_utf8()).min(rest.len())]);
+        rest = &rest[(end + quote.len_utf8()).min(rest.len())..];
+    }
+    out.push_str(rest);
+    out
+}
+
 /// Result with the library's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -110,8 +110,7 @@ impl Limits {
     }
 
     /// Reads a whole file as UTF-8 text, refusing it when it is larger than
-    /// `max_file_bytes`: first by its size on disk, then while reading (for pipes and
-    /// devices, whose size is not known before).
+    /// `max_file_bytes` or not a regular file (see [`Limits::open`]).
     pub fn read_text(&self, path: &Path) -> Result<String> {
         let bytes = self.read_bytes(path)?;
         String::from_utf8(bytes).map_err(|e| {
@@ -123,7 +122,8 @@ impl Limits {
         })
     }
 
-    /// Reads a whole file, refusing it when it is larger than `max_file_bytes`.
+    /// Reads a whole file, refusing it when it is larger than `max_file_bytes` or not a
+    /// regular file.
     pub fn read_bytes(&self, path: &Path) -> Result<Vec<u8>> {
         let mut file = self.open(path)?;
         let mut bytes = Vec::new();
@@ -133,21 +133,23 @@ impl Limits {
         Ok(bytes)
     }
 
-    /// Opens a file for reading after checking its size on disk; the reader stops one
-    /// byte past `max_file_bytes`, so a caller that counts what it read can tell a file
-    /// that is too long although its size was not known (a pipe, a device).
+    /// Opens a file for reading: a regular file only, of at most `max_file_bytes`.
+    ///
+    /// Anything else is refused with an [`ErrorKind::Io`](crate::ErrorKind::Io) error
+    /// before a byte is read: a directory, a FIFO or `/dev/stdin` (whose `open` or read
+    /// could wait forever for a writer), a character or block device (`/dev/zero` never
+    /// ends), a socket, and the kernel's `/proc` and `/sys` files (their size is not what
+    /// they give). The kind is checked on the path, then the file is opened without
+    /// blocking and checked again, so a file swapped in between is refused too. The
+    /// reader stops one byte past `max_file_bytes` in any case.
     pub fn open(&self, path: &Path) -> Result<std::io::Take<std::fs::File>> {
-        let file = std::fs::File::open(path).map_err(|e| cannot_read(path, &e))?;
+        let metadata = std::fs::metadata(path).map_err(|e| cannot_read(path, &e))?;
+        refuse_special(path, &metadata)?;
+        let file = open_nonblocking(path).map_err(|e| cannot_read(path, &e))?;
         let metadata = file.metadata().map_err(|e| cannot_read(path, &e))?;
-        if metadata.is_dir() {
-            return Err(Error::new(
-                crate::ErrorKind::Io,
-                format!("{}: cannot read: it is a directory", path.display()),
-            ));
-        }
-        if metadata.is_file() {
-            self.check_file_size(path, metadata.len())?;
-        }
+        refuse_special(path, &metadata)?;
+        refuse_kernel_file(path, &file)?;
+        self.check_file_size(path, metadata.len())?;
         Ok(file.take(self.max_file_bytes.saturating_add(1)))
     }
 
@@ -200,6 +202,233 @@ impl Default for Limits {
             max_line_bytes: 1 << 20,
             confine_files: false,
         }
+    }
+}
+
+fn io_error(path: &Path, what: impl std::fmt::Display) -> Error {
+    Error::new(
+        crate::ErrorKind::Io,
+        format!("{}: cannot read: {what}", path.display()),
+    )
+}
+
+/// Refuses everything but a regular file, naming what it is.
+fn refuse_special(path: &Path, metadata: &std::fs::Metadata) -> Result<()> {
+    let kind = metadata.file_type();
+    if kind.is_file() {
+        return Ok(());
+    }
+    if kind.is_dir() {
+        return Err(io_error(path, "it is a directory"));
+    }
+    #[cfg(unix)]
+    let what = {
+        use std::os::unix::fs::FileTypeExt;
+        if kind.is_fifo() {
+            "a FIFO (named pipe)"
+        } else if kind.is_char_device() {
+            "a character device"
+        } else if kind.is_block_device() {
+            "a block device"
+        } else if kind.is_socket() {
+            "a socket"
+        } else {
+            "not a regular file"
+        }
+    };
+    #[cfg(not(unix))]
+    let what = "not a regular file";
+    Err(io_error(
+        path,
+        format_args!("it is {what}, not a regular file; only regular files are read"),
+    ))
+}
+
+/// Opens `path` for reading without waiting for a writer (a FIFO swapped in after the
+/// check would otherwise block `open`).
+fn open_nonblocking(path: &Path) -> std::io::Result<std::fs::File> {
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    options.open(path)
+}
+
+/// Refuses a file of the kernel's `/proc` or `/sys` file systems.
+#[cfg(target_os = "linux")]
+fn refuse_kernel_file(path: &Path, file: &std::fs::File) -> Result<()> {
+    use std::os::unix::io::AsRawFd;
+    const PROC_SUPER_MAGIC: i64 = 0x9fa0;
+    const SYSFS_MAGIC: i64 = 0x6265_6572;
+    // SAFETY: fstatfs writes into the zeroed struct it is given, for an open descriptor.
+    let mut info: libc::statfs = unsafe { std::mem::zeroed() };
+    if unsafe { libc::fstatfs(file.as_raw_fd(), &mut info) } != 0 {
+        return Ok(()); // no answer: the other checks still hold
+    }
+    #[allow(clippy::unnecessary_cast)] // f_type's width differs between targets
+    let kind = info.f_type as i64;
+    if kind == PROC_SUPER_MAGIC || kind == SYSFS_MAGIC {
+        return Err(io_error(
+            path,
+            "it is a file of the kernel's /proc or /sys interface, not a data file",
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(not(target_os = "linux"))]
+fn refuse_kernel_file(_path: &Path, _file: &std::fs::File) -> Result<()> {
+    Ok(())
+}
+
+/// Which limit a [`Guarded`] reader stopped at.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Tripped {
+    /// More than `max_file_bytes` bytes.
+    File,
+    /// A line (CSV) or a string or number (JSON) longer than `max_line_bytes`, on
+    /// this 1-based line.
+    Line(u64),
+}
+
+/// How a [`Guarded`] reader tells its units of text apart.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Syntax {
+    /// CSV: lines, a newline inside quotes belonging to the field.
+    Csv,
+    /// JSON: strings and numbers (the tokens a parser buffers).
+    Json,
+}
+
+/// A reader that counts bytes and the length of the current CSV line or JSON token as
+/// the bytes pass, and fails with an I/O error at the first byte past a limit, so that
+/// a parser never holds more than `max_line_bytes` of one field and never reads more
+/// than `max_file_bytes`. After a failure, [`Guarded::tripped`] says which limit.
+pub(crate) struct Guarded<R> {
+    inner: R,
+    syntax: Syntax,
+    max_bytes: u64,
+    max_run: usize,
+    bytes: u64,
+    run: usize,
+    line: u64,
+    quoted: bool,
+    escaped: bool,
+    tripped: Option<Tripped>,
+}
+
+impl<R: Read> Guarded<R> {
+    pub(crate) fn new(inner: R, syntax: Syntax, limits: &Limits) -> Self {
+        Guarded {
+            inner,
+            syntax,
+            max_bytes: limits.max_file_bytes,
+            max_run: limits.max_line_bytes,
+            bytes: 0,
+            run: 0,
+            line: 1,
+            quoted: false,
+            escaped: false,
+            tripped: None,
+        }
+    }
+
+    /// The error for a limit reached, naming `origin`.
+    pub(crate) fn limit_error(&self, origin: &str, limits: &Limits) -> Option<Error> {
+        let what = match self.syntax {
+            Syntax::Csv => "the line is",
+            Syntax::Json => "a string or number is",
+        };
+        self.tripped.map(|t| match t {
+            Tripped::File => Error::parse(format!(
+                "{origin}: the file is larger than the limit max_file_bytes = {} bytes",
+                limits.max_file_bytes
+            )),
+            Tripped::Line(line) => Error::parse(format!(
+                "{origin}: line {line}: {what} longer than the limit max_line_bytes = {} bytes",
+                limits.max_line_bytes
+            )),
+        })
+    }
+
+    fn trip(&mut self, tripped: Tripped) -> std::io::Error {
+        self.tripped = Some(tripped);
+        std::io::Error::other("input limit reached")
+    }
+
+    /// Scans `bytes`; Err with the limit when one is passed.
+    fn scan(&mut self, bytes: &[u8]) -> std::result::Result<(), Tripped> {
+        for &b in bytes {
+            let counted = match self.syntax {
+                Syntax::Csv => {
+                    if b == b'"' {
+                        self.quoted = !self.quoted; // "" inside quotes toggles twice
+                    }
+                    if b == b'\n' && !self.quoted {
+                        self.line += 1;
+                        false
+                    } else {
+                        if b == b'\n' {
+                            self.line += 1;
+                        }
+                        true
+                    }
+                }
+                Syntax::Json => {
+                    if b == b'\n' {
+                        self.line += 1;
+                    }
+                    if self.quoted {
+                        if self.escaped {
+                            self.escaped = false;
+                        } else if b == b'\\' {
+                            self.escaped = true;
+                        } else if b == b'"' {
+                            self.quoted = false;
+                        }
+                        self.quoted
+                    } else if b == b'"' {
+                        self.quoted = true;
+                        self.run = 0;
+                        false
+                    } else {
+                        !matches!(
+                            b,
+                            b' ' | b'\t' | b'\r' | b'\n' | b'{' | b'}' | b'[' | b']' | b',' | b':'
+                        )
+                    }
+                }
+            };
+            if counted {
+                self.run += 1;
+                if self.run > self.max_run {
+                    return Err(Tripped::Line(self.line));
+                }
+            } else {
+                self.run = 0;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<R: Read> Read for Guarded<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        if self.tripped.is_some() {
+            return Err(std::io::Error::other("input limit reached"));
+        }
+        let n = self.inner.read(buf)?;
+        self.bytes += n as u64;
+        if self.bytes > self.max_bytes {
+            return Err(self.trip(Tripped::File));
+        }
+        if let Err(tripped) = self.scan(&buf[..n]) {
+            return Err(self.trip(tripped));
+        }
+        Ok(n)
     }
 }
 

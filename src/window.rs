@@ -1,8 +1,8 @@
 //! The time transition (SPEC §4): a log-normal window over latent cells, and the
 //! prediction that moves mass forward inside each demonstration.
 
-use crate::params::shown;
 use crate::error::{Error, Result};
+use crate::params::shown;
 
 /// Longest window accepted; longer ones come only from extreme `theta_tau`/`window_cut`.
 const MAX_WINDOW: usize = 1 << 20;

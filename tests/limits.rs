@@ -1,6 +1,6 @@
 //! Loader caps (`btr::Limits`): each cap refuses one past it with a Parse error naming
 //! the file and the cap, and accepts exactly at it; the defaults hold the documented
-//! size; files whose size is not known in advance (devices, pipes) are cut off at the cap.
+//! size; files that are not regular files (devices, pipes) are refused before reading.
 
 use btr::io::demo_set::{load_file_with_limits, load_str_with_limits};
 use btr::{Error, ErrorKind, Limits, Model};
@@ -194,22 +194,18 @@ fn file_size_of_a_demonstration_csv() {
 }
 
 #[test]
-fn a_file_of_unknown_size_is_cut_off_at_the_cap() {
-    // /dev/zero has no size and no end: reading stops one byte past the cap.
-    let small = Limits {
-        max_file_bytes: 4096,
-        ..limits()
-    };
-    let error = load_file_with_limits(Path::new("/dev/zero"), &small).unwrap_err();
-    assert_eq!(error.kind(), ErrorKind::Parse, "{error}");
+fn a_device_is_refused_before_it_is_read() {
+    // /dev/zero has no size and no end: it is not a regular file, so it is not read.
+    let error = load_file_with_limits(Path::new("/dev/zero"), &limits()).unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::Io, "{error}");
     assert!(error.message().contains("/dev/zero"), "{error}");
-    assert!(error.message().contains("max_file_bytes = 4096"), "{error}");
+    assert!(error.message().contains("character device"), "{error}");
 }
 
 #[test]
-fn a_pipe_longer_than_the_cap_is_refused() {
-    // A named pipe fed by a writer that would go on for 64 MiB: the loader reads one
-    // byte past the cap and gives up, whatever the document looked like so far.
+fn a_named_pipe_is_refused_without_waiting_for_a_writer() {
+    // Nothing ever writes: opening it to read would wait forever. Run under a timeout
+    // so that a regression fails instead of hanging.
     let files = Files::new();
     let fifo = files.0.path().join("demos.json");
     let status = std::process::Command::new("mkfifo")
@@ -217,34 +213,16 @@ fn a_pipe_longer_than_the_cap_is_refused() {
         .status()
         .expect("mkfifo runs");
     assert!(status.success());
-    let writer_path = fifo.clone();
-    let writer = std::thread::spawn(move || {
-        use std::io::Write;
-        let mut pipe = std::fs::OpenOptions::new()
-            .write(true)
-            .open(&writer_path)
-            .unwrap();
-        let head = format!("{{\"channels\": {}, \"demos\": [", channels());
-        let _ = pipe.write_all(head.as_bytes());
-        let chunk = format!("{},", inline(100)).into_bytes();
-        let mut written = 0;
-        while written < 64 << 20 {
-            if pipe.write_all(&chunk).is_err() {
-                break; // the reader has closed its end
-            }
-            written += chunk.len();
-        }
-        written
+    let (done, result) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = done.send(load_file_with_limits(&fifo, &limits()).map(|m| m.demo_count()));
     });
-    let small = Limits {
-        max_file_bytes: 100_000,
-        ..limits()
-    };
-    let error = load_file_with_limits(&fifo, &small).unwrap_err();
-    let written = writer.join().unwrap();
-    assert_eq!(error.kind(), ErrorKind::Parse, "{error}");
-    assert!(error.message().contains("max_file_bytes"), "{error}");
-    assert!(written < 64 << 20, "the writer was not cut off");
+    let error = result
+        .recv_timeout(std::time::Duration::from_secs(10))
+        .expect("the loader returned within 10 s")
+        .unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::Io, "{error}");
+    assert!(error.message().contains("FIFO"), "{error}");
 }
 
 #[test]

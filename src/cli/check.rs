@@ -116,7 +116,8 @@ fn summary(model: &Model, problems: &mut Vec<btr::Error>) -> Result<(), btr::Err
         t => t,
     };
     // At best `threads` times faster than one thread (measured: 1.6–2 × for 2).
-    let seconds = work as f64 * SECONDS_PER_CELL_UPDATE / threads as f64;
+    let one_thread = cells as f64 * SECONDS_PER_CELL + work as f64 * SECONDS_PER_CELL_UPDATE;
+    let seconds = one_thread / threads as f64;
     println!(
         "worst-case step work: {work} cell updates (latent cells × W; limit max_step_work = {}), \
          about {} a step at best with {threads} thread(s)",
@@ -159,18 +160,25 @@ fn summary(model: &Model, problems: &mut Vec<btr::Error>) -> Result<(), btr::Err
 /// The period of a 10 Hz control loop, in seconds.
 const PERIOD: f64 = 0.1;
 
-/// Time of one cell update (one window weight applied to one live cell, with the
-/// observation's share per cell), in seconds: measured with one thread on this project's
-/// machine kind (2 cores of an AMD EPYC with AVX-512), release build, on the corridor
-/// example at `oversampling` 300 and on the 10,000×1,000×8 set of `btr bench` in the
-/// `lost` scenario (README, Performance), the larger of the two rounded up.
-const SECONDS_PER_CELL_UPDATE: f64 = 2.0e-9;
+/// Worst-case time of a step with one thread: SECONDS_PER_CELL for every latent cell
+/// (its share of the likelihood, the normalisation, the end test and the command, and
+/// the memory traffic) plus SECONDS_PER_CELL_UPDATE for every window weight applied to
+/// it (SPEC §4). Fitted, with one thread and every cell live, on this project's machine
+/// kind (2 cores of an AMD EPYC with AVX-512, release build, 2026-12-17) to two
+/// measurements, rounded up: the corridor example at `oversampling` 300 (194,100 cells,
+/// W = 636) replaying readings that are all missing, 68 ms a step; and the
+/// 10,000×1,000×8 set of `btr bench` in the `lost` scenario (README, Performance), 180
+/// ms a step for 11.3 M live cells at W = 8.
+const SECONDS_PER_CELL: f64 = 12e-9;
+const SECONDS_PER_CELL_UPDATE: f64 = 0.6e-9;
 
 fn duration(seconds: f64) -> String {
     if seconds >= 1.0 {
         format!("{seconds:.1} s")
-    } else {
+    } else if seconds >= 1e-3 {
         format!("{:.1} ms", seconds * 1e3)
+    } else {
+        format!("{:.0} µs", (seconds * 1e6).ceil())
     }
 }
 

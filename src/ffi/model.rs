@@ -84,6 +84,36 @@ pub unsafe extern "C" fn btr_model_from_file(
     })
 }
 
+/// Loads a demo-set file as `btr_model_from_file` does, with its `{"file": …}`
+/// demonstrations confined to the demo-set file's folder: an entry that resolves
+/// (symbolic links followed, `..` included) outside that folder is refused with
+/// `BTR_ERROR_IO`. For programs that load a demo set named by someone else (a robot's
+/// configuration): the file cannot make them read other files on the machine.
+#[no_mangle]
+pub unsafe extern "C" fn btr_model_from_file_confined(
+    path: *const c_char,
+    out: *mut *mut btr_model,
+) -> btr_status {
+    ffi_status!("btr_model_from_file_confined", {
+        const F: &str = "btr_model_from_file_confined";
+        if out.is_null() {
+            return null(F, "out");
+        }
+        let path = match text(path, F, "path") {
+            Ok(p) => p,
+            Err(status) => return status,
+        };
+        let limits = crate::Limits {
+            confine_files: true,
+            ..crate::Limits::default()
+        };
+        match crate::io::demo_set::load_file_with_limits(Path::new(path), &limits) {
+            Ok(model) => store(out, model),
+            Err(e) => fail(&e),
+        }
+    })
+}
+
 /// Parses a demo-set document of `len` bytes (UTF-8, no terminator needed).
 /// `{"file": …}` demonstrations resolve relative to the current directory.
 #[no_mangle]

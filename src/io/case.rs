@@ -1,7 +1,7 @@
 //! Case files (SPEC §9): a demo set plus `observations` and, for conformance, `expected`.
 
 use crate::error::Result;
-use crate::io::demo_set::{load_str_with_limits, parse_json};
+use crate::io::demo_set::load_case_file;
 use crate::limits::Limits;
 use crate::model::Model;
 use serde::Deserialize;
@@ -21,14 +21,6 @@ pub struct Expected {
     /// Mass in the very last cell of every demonstration, summed.
     #[serde(default)]
     pub p_last_cell: Option<f64>,
-}
-
-#[derive(Deserialize)]
-struct CaseExtras {
-    #[serde(default)]
-    observations: Vec<Vec<Option<f64>>>,
-    #[serde(default)]
-    expected: Vec<Expected>,
 }
 
 /// A demo set with the observations to replay and, possibly, the expected records.
@@ -51,19 +43,11 @@ impl Case {
 
     /// [`Case::from_file`] under `limits`.
     pub fn from_file_with_limits(path: &Path, limits: &Limits) -> Result<Case> {
-        let text = limits.read_text(path)?;
-        let dir = path.parent().unwrap_or(Path::new("."));
-        let model = load_str_with_limits(&text, Some(path), dir, limits)?;
-        let extras: CaseExtras = parse_json(&text, &path.display().to_string())?;
-        let observations = extras
-            .observations
-            .into_iter()
-            .map(|o| o.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
-            .collect();
+        let (model, observations, expected) = load_case_file(path, limits)?;
         Ok(Case {
             model,
             observations,
-            expected: extras.expected,
+            expected,
         })
     }
 }

@@ -5,8 +5,8 @@
 //! columns that are used are kept.
 
 use crate::demonstration::Demonstration;
-use crate::error::{Error, Result};
-use crate::limits::Limits;
+use crate::error::{excerpt, Error, ErrorKind, Result};
+use crate::limits::{Guarded, Limits, Syntax};
 use crate::model::Model;
 use std::io::Read;
 use std::path::Path;
@@ -29,7 +29,7 @@ impl Header {
                     Error::parse(format!(
                         "{}: no column '{name}' in the header ({})",
                         self.origin,
-                        self.names.join(", ")
+                        excerpt(&self.names.join(", "))
                     ))
                 })?;
                 if let Some((second, _)) = at.next() {
@@ -60,14 +60,16 @@ impl Header {
         }
         let value: f64 = text.parse().map_err(|_| {
             Error::parse(format!(
-                "{}: line {line}, column '{name}': '{text}' is not a number",
-                self.origin
+                "{}: line {line}, column '{name}': '{}' is not a number",
+                self.origin,
+                excerpt(text)
             ))
         })?;
         if !value.is_finite() {
             return Err(Error::parse(format!(
-                "{}: line {line}, column '{name}': '{text}' is not a finite number",
-                self.origin
+                "{}: line {line}, column '{name}': '{}' is not a finite number",
+                self.origin,
+                excerpt(text)
             )));
         }
         Ok(Some(value))
@@ -82,8 +84,9 @@ struct RowCap {
 
 /// Reads a CSV table with a header and returns, for every row, the values of the
 /// columns `names` in that order (NaN for an empty field when `allow_missing`).
-/// `caps` are checked as rows arrive, in order. The reader is expected to stop one
-/// byte past `limits.max_file_bytes` (see [`Limits::open`]).
+/// `caps` are checked as rows arrive, in order. Rows are read one at a time, through a
+/// reader that stops at `max_file_bytes` and at a line longer than `max_line_bytes`, so
+/// that what is held is the values kept and one line.
 fn read_columns<R: Read>(
     reader: R,
     origin: &str,
@@ -92,19 +95,32 @@ fn read_columns<R: Read>(
     limits: &Limits,
     caps: &[RowCap],
 ) -> Result<Vec<Vec<f64>>> {
-    let counted = Counted {
-        inner: reader,
-        bytes: 0,
-    };
+    let guarded = Guarded::new(reader, Syntax::Csv, limits);
     let mut csv = csv::ReaderBuilder::new()
         .has_headers(true)
         .trim(csv::Trim::All)
-        .from_reader(counted);
+        .from_reader(guarded);
     let result = read_records(&mut csv, origin, names, allow_missing, limits, caps);
-    // A file that grew past the cap while it was read (a pipe, say) is refused as
-    // such, whatever its truncated end looked like.
-    limits.check_bytes_read(origin, csv.get_ref().bytes)?;
-    result
+    // A limit reached is the reason, whatever the parser made of the cut-off input.
+    match csv.get_ref().limit_error(origin, limits) {
+        Some(error) => Err(error),
+        None => result,
+    }
+}
+
+/// A CSV reader's error as the library's: a read failure is Io, the rest Parse.
+fn csv_failure(e: &csv::Error, origin: &str, at: &str) -> Error {
+    let line = e.position().map_or(0, |p| p.line());
+    match e.kind() {
+        csv::ErrorKind::Io(io) => Error::new(ErrorKind::Io, format!("{origin}: cannot read: {io}")),
+        csv::ErrorKind::UnequalLengths {
+            expected_len, len, ..
+        } => Error::parse(format!(
+            "{origin}: line {line}: {len} fields, the header has {expected_len}"
+        )),
+        _ if at.is_empty() => Error::parse(format!("{origin}: line {line}: {e}")),
+        _ => Error::parse(format!("{origin}: {at}: {e}")),
+    }
 }
 
 fn read_records<R: Read>(
@@ -117,7 +133,7 @@ fn read_records<R: Read>(
 ) -> Result<Vec<Vec<f64>>> {
     let header = csv
         .headers()
-        .map_err(|e| Error::parse(format!("{origin}: header: {e}")))?;
+        .map_err(|e| csv_failure(&e, origin, "header"))?;
     if header.len() > limits.max_channels {
         return Err(Error::parse(format!(
             "{origin}: header: {}",
@@ -138,17 +154,7 @@ fn read_records<R: Read>(
         match csv.read_record(&mut record) {
             Ok(true) => {}
             Ok(false) => break,
-            Err(e) => {
-                let line = e.position().map_or(0, |p| p.line());
-                return Err(Error::parse(match e.kind() {
-                    csv::ErrorKind::UnequalLengths {
-                        expected_len, len, ..
-                    } => format!(
-                        "{origin}: line {line}: {len} fields, the header has {expected_len}"
-                    ),
-                    _ => format!("{origin}: line {line}: {e}"),
-                }));
-            }
+            Err(e) => return Err(csv_failure(&e, origin, "")),
         }
         let line = record.position().map_or(0, |p| p.line());
         for cap in caps {
@@ -170,20 +176,6 @@ fn read_records<R: Read>(
         rows.push(values);
     }
     Ok(rows)
-}
-
-/// A reader that counts the bytes it passes on.
-struct Counted<R> {
-    inner: R,
-    bytes: u64,
-}
-
-impl<R: Read> Read for Counted<R> {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        let n = self.inner.read(buf)?;
-        self.bytes += n as u64;
-        Ok(n)
-    }
 }
 
 /// Reads a demonstration CSV under the default [`Limits`]: columns matched to the
@@ -289,7 +281,9 @@ pub fn read_observations(path: &Path, model: &Model) -> Result<Vec<Vec<f64>>> {
     read_observations_with_limits(path, model, &Limits::default())
 }
 
-/// [`read_observations`] under `limits` (file size and columns; a log has no sample cap).
+/// [`read_observations`] under `limits`: the file (`max_file_bytes`, a regular file),
+/// its lines (`max_line_bytes`), columns (`max_channels`) and rows: at most
+/// `max_samples_per_demo`, as a demonstration (a log is one run).
 pub fn read_observations_with_limits(
     path: &Path,
     model: &Model,
@@ -297,7 +291,24 @@ pub fn read_observations_with_limits(
 ) -> Result<Vec<Vec<f64>>> {
     let reader = limits.open(path)?;
     let origin = path.display().to_string();
-    read_columns(reader, &origin, &model.sensor_names(), true, limits, &[])
+    observations_from_reader(reader, &origin, model, limits)
+}
+
+fn observations_from_reader<R: Read>(
+    reader: R,
+    origin: &str,
+    model: &Model,
+    limits: &Limits,
+) -> Result<Vec<Vec<f64>>> {
+    let caps = [RowCap {
+        max: limits.max_samples_per_demo,
+        message: Limits::exceeded(
+            "rows in an observation log",
+            limits.max_samples_per_demo,
+            "max_samples_per_demo",
+        ),
+    }];
+    read_columns(reader, origin, &model.sensor_names(), true, limits, &caps)
 }
 
 /// Parses an observation log held in memory (`origin` names it in errors).
@@ -308,7 +319,7 @@ pub fn parse_observations(
     limits: &Limits,
 ) -> Result<Vec<Vec<f64>>> {
     limits.check_text_size(origin, bytes.len())?;
-    read_columns(bytes, origin, &model.sensor_names(), true, limits, &[])
+    observations_from_reader(bytes, origin, model, limits)
 }
 
 /// Writes a demonstration as CSV with the channel-name header (sensors, then motors).

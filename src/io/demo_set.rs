@@ -6,8 +6,9 @@
 
 use crate::channel::Channel;
 use crate::demonstration::Demonstration;
-use crate::error::{Error, Result};
-use crate::limits::Limits;
+use crate::error::{clip_quotes, excerpt, Error, ErrorKind, Result};
+use crate::io::case::Expected;
+use crate::limits::{Guarded, Limits, Syntax};
 use crate::model::Model;
 use crate::params::Params;
 use serde::de::{self, DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor};
@@ -42,6 +43,9 @@ struct DemoSetFile {
     demos: Vec<DemoEntry>,
     /// Top-level keys not in [`TOP_LEVEL_KEYS`], in document order.
     unknown: Vec<String>,
+    /// A case file's `observations` and `expected`, when read as a case.
+    observations: Option<Vec<Vec<Option<f64>>>>,
+    expected: Option<Vec<Expected>>,
 }
 
 /// One channel as written; a key left out is a problem reported after the unknown
@@ -82,9 +86,9 @@ impl DemoEntry {
         match &self.source {
             DemoSource::Inline {
                 name: Some(name), ..
-            } => format!("demos[{index}] ('{name}')"),
+            } => format!("demos[{index}] ('{}')", excerpt(name)),
             DemoSource::Inline { name: None, .. } => format!("demos[{index}]"),
-            DemoSource::File { file, .. } => format!("demos[{index}] ({file})"),
+            DemoSource::File { file, .. } => format!("demos[{index}] ({})", excerpt(file)),
         }
     }
 }
@@ -106,31 +110,71 @@ impl Tally {
     }
 }
 
-/// Parses `text` as JSON with `seed`; errors give the field path, line and column.
-fn parse_json_seed<'de, S: DeserializeSeed<'de>>(
-    text: &'de str,
+/// Runs `seed` over the whole document in `de`; errors give the field path, line and
+/// column, a read failure is Io, and file content is quoted short.
+fn run_seed<'de, R: serde_json::de::Read<'de>, S: DeserializeSeed<'de>>(
+    de: &mut serde_json::Deserializer<R>,
     origin: &str,
     seed: S,
 ) -> Result<S::Value> {
-    let mut de = serde_json::Deserializer::from_str(text);
     let mut track = serde_path_to_error::Track::new();
     let value = seed
-        .deserialize(serde_path_to_error::Deserializer::new(&mut de, &mut track))
+        .deserialize(serde_path_to_error::Deserializer::new(&mut *de, &mut track))
         .and_then(|value| de.end().map(|()| value));
     value.map_err(|inner| {
         let path = track.path().to_string();
         let at = if path == "." || path.is_empty() {
             String::new()
         } else {
-            format!(" (at {path})")
+            format!(" (at {})", excerpt(&path))
         };
-        Error::parse(format!("{origin}: {inner}{at}"))
+        if inner.is_io() {
+            return Error::new(ErrorKind::Io, format!("{origin}: cannot read: {inner}"));
+        }
+        let mut message = inner.to_string();
+        // A streaming parser has looked one byte ahead: an error at column 0 of a line is
+        // at the end of the line before.
+        let peeked = format!(" at line {} column 0", inner.line());
+        if inner.line() > 1 && message.ends_with(&peeked) {
+            message.truncate(message.len() - peeked.len());
+            message += &format!(" at the end of line {}", inner.line() - 1);
+        }
+        Error::parse(format!("{origin}: {}{at}", clip_quotes(&message)))
     })
 }
 
-/// Parses `text` as JSON of type `T`; errors give the field path, line and column.
-pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(text: &str, origin: &str) -> Result<T> {
-    parse_json_seed(text, origin, PhantomData::<T>)
+/// Parses `text` as JSON with `seed`.
+fn parse_json_seed<'de, S: DeserializeSeed<'de>>(
+    text: &'de str,
+    origin: &str,
+    seed: S,
+) -> Result<S::Value> {
+    run_seed(&mut serde_json::Deserializer::from_str(text), origin, seed)
+}
+
+/// Parses the file at `path` as JSON with `seed`, streaming: the document is never held
+/// whole, and the reader stops at `max_file_bytes` and at a string or number longer
+/// than `max_line_bytes` (the parser's buffer), so memory follows what is kept.
+fn parse_file_seed<'a, S: DeserializeSeed<'a>>(
+    path: &Path,
+    limits: &Limits,
+    seed: S,
+) -> Result<S::Value> {
+    let origin = path.display().to_string();
+    let mut guarded = Guarded::new(limits.open(path)?, Syntax::Json, limits);
+    let result = {
+        let reader = std::io::BufReader::new(&mut guarded);
+        run_seed(
+            &mut serde_json::Deserializer::from_reader(reader),
+            &origin,
+            seed,
+        )
+    };
+    // A limit reached is the reason, whatever the parser made of the cut-off input.
+    match guarded.limit_error(&origin, limits) {
+        Some(error) => Err(error),
+        None => result,
+    }
 }
 
 /// Reads a demo-set file with the default [`Limits`]; `{"file": …}` entries resolve
@@ -157,9 +201,44 @@ pub fn load_file(path: &Path) -> Result<Model> {
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn load_file_with_limits(path: &Path, limits: &Limits) -> Result<Model> {
-    let text = limits.read_text(path)?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    load_str_with_limits(&text, Some(path), dir, limits)
+    let tally = Tally::new(limits);
+    let file = parse_file_seed(path, limits, DemoSetSeed::new(&tally, false))?;
+    strict_model(build(file, &tally, Some(path), folder(path), true, limits)?)
+}
+
+/// The folder `{"file": …}` entries of the demo set at `path` resolve in.
+fn folder(path: &Path) -> &Path {
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    }
+}
+
+/// A case file: the model, its observations (NaN for `null`) and expected records, read
+/// in one streaming pass under `limits`.
+pub(crate) fn load_case_file(
+    path: &Path,
+    limits: &Limits,
+) -> Result<(Model, Vec<Vec<f64>>, Vec<Expected>)> {
+    let tally = Tally::new(limits);
+    let mut file = parse_file_seed(path, limits, DemoSetSeed::new(&tally, true))?;
+    let observations = file.observations.take().unwrap_or_default();
+    let expected = file.expected.take().unwrap_or_default();
+    let model = strict_model(build(file, &tally, Some(path), folder(path), true, limits)?)?;
+    let observations = observations
+        .into_iter()
+        .map(|o| o.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+        .collect();
+    Ok((model, observations, expected))
+}
+
+/// The model of a strict reading, or its first problem.
+fn strict_model(checked: Checked) -> Result<Model> {
+    match (checked.problems.into_iter().next(), checked.model) {
+        (Some(problem), _) => Err(problem),
+        (None, Some(model)) => Ok(model),
+        (None, None) => unreachable!("a demo set without problems makes a model"),
+    }
 }
 
 /// Parses a demo-set document with the default [`Limits`]. `origin` names it in errors;
@@ -175,12 +254,7 @@ pub fn load_str_with_limits(
     dir: &Path,
     limits: &Limits,
 ) -> Result<Model> {
-    let checked = load(text, origin, dir, true, limits)?;
-    match (checked.problems.into_iter().next(), checked.model) {
-        (Some(problem), _) => Err(problem),
-        (None, Some(model)) => Ok(model),
-        (None, None) => unreachable!("a demo set without problems makes a model"),
-    }
+    strict_model(load(text, origin, dir, true, limits)?)
 }
 
 /// A demo set read to the end (for `btr check`): every problem found, and the model
@@ -199,9 +273,9 @@ pub struct Checked {
 /// is an error.
 pub fn check_file(path: &Path) -> Result<Checked> {
     let limits = Limits::default();
-    let text = limits.read_text(path)?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    load(&text, Some(path), dir, false, &limits)
+    let tally = Tally::new(&limits);
+    let file = parse_file_seed(path, &limits, DemoSetSeed::new(&tally, false))?;
+    build(file, &tally, Some(path), folder(path), false, &limits)
 }
 
 /// Problems found so far; in strict mode the first one ends the reading.
@@ -226,7 +300,21 @@ fn load(
     let origin_name = origin.map_or("demo set".to_string(), |p| p.display().to_string());
     limits.check_text_size(&origin_name, text.len())?;
     let tally = Tally::new(limits);
-    let file = parse_json_seed(text, &origin_name, DemoSetSeed { tally: &tally })?;
+    let file = parse_json_seed(text, &origin_name, DemoSetSeed::new(&tally, false))?;
+    build(file, &tally, origin, dir, strict, limits)
+}
+
+/// The model of a parsed document, with every problem found (all of them, or the first
+/// when `strict`).
+fn build(
+    file: DemoSetFile,
+    tally: &Tally,
+    origin: Option<&Path>,
+    dir: &Path,
+    strict: bool,
+    limits: &Limits,
+) -> Result<Checked> {
+    let origin_name = origin.map_or("demo set".to_string(), |p| p.display().to_string());
     let here = |e: Error| e.context(&origin_name);
     let unknown_key = |at: &str, key: &str, known: &[&str]| {
         here(Error::parse(format!(
@@ -263,7 +351,7 @@ fn load(
     let mut channels = Vec::with_capacity(entries.len());
     for (index, c) in entries.into_iter().enumerate() {
         let at = match &c.name {
-            Some(name) => format!("channels[{index}] ('{name}')"),
+            Some(name) => format!("channels[{index}] ('{}')", excerpt(name)),
             None => format!("channels[{index}]"),
         };
         for key in c.unknown.keys() {
@@ -332,7 +420,7 @@ fn load(
         let Some(model) = model.as_mut() else {
             continue;
         };
-        let added = read_demo(model, index, entry.source, dir, &tally)
+        let added = read_demo(model, index, entry.source, dir, tally)
             .and_then(|demo| {
                 check_cells(
                     samples + demo.samples(),
@@ -408,7 +496,7 @@ fn read_demo(
             motors,
         } => {
             let what = match &name {
-                Some(name) => format!("demos[{index}] ('{name}')"),
+                Some(name) => format!("demos[{index}] ('{}')", excerpt(name)),
                 None => format!("demos[{index}]"),
             };
             let missing = |key: &str| Error::parse(format!("{what}: missing key '{key}'"));
@@ -424,7 +512,10 @@ fn read_demo(
             )
         }
         DemoSource::File { file, name } => {
-            let path: PathBuf = dir.join(&file);
+            let mut path: PathBuf = dir.join(&file);
+            if tally.limits.confine_files {
+                path = confined(dir, &path).map_err(|e| e.context(format!("demos[{index}]")))?;
+            }
             let before = tally.sensor_rows.get().max(tally.motor_rows.get());
             let mut demo =
                 crate::io::csv::read_demonstration_counted(&path, model, &tally.limits, before)
@@ -435,7 +526,7 @@ fn read_demo(
             if name.is_some() {
                 demo.name = name;
             }
-            (demo, format!("demos[{index}] ({file})"))
+            (demo, format!("demos[{index}] ({})", excerpt(&file)))
         }
     };
     let sensors = model.sensor_channels();
@@ -445,11 +536,41 @@ fn read_demo(
     Ok(demo)
 }
 
+/// `path` resolved (symbolic links followed), if it lies inside `dir`; refused with an
+/// Io error otherwise ([`Limits::confine_files`]). The resolved path is the one read, so
+/// a link changed after the check is not followed.
+fn confined(dir: &Path, path: &Path) -> Result<PathBuf> {
+    let cannot = |p: &Path, e: std::io::Error| {
+        Error::new(ErrorKind::Io, format!("{}: cannot read: {e}", p.display()))
+    };
+    let root = dir.canonicalize().map_err(|e| cannot(dir, e))?;
+    let target = path.canonicalize().map_err(|e| cannot(path, e))?;
+    if !target.starts_with(&root) {
+        return Err(Error::new(
+            ErrorKind::Io,
+            format!(
+                "{}: refused: it is outside the demo set's folder {} (limit confine_files)",
+                path.display(),
+                dir.display()
+            ),
+        ));
+    }
+    Ok(target)
+}
+
 // ------------------------------------------------------------------ counted parsing
 
-/// The whole document: an object with `channels`, `params` and `demos`.
+/// The whole document: an object with `channels`, `params` and `demos` (and, read as a
+/// case, `observations` and `expected`).
 struct DemoSetSeed<'a> {
     tally: &'a Tally,
+    case: bool,
+}
+
+impl<'a> DemoSetSeed<'a> {
+    fn new(tally: &'a Tally, case: bool) -> Self {
+        DemoSetSeed { tally, case }
+    }
 }
 
 impl<'de> DeserializeSeed<'de> for DemoSetSeed<'_> {
@@ -469,6 +590,7 @@ impl<'de> Visitor<'de> for DemoSetSeed<'_> {
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<DemoSetFile, A::Error> {
         let limits = &self.tally.limits;
         let (mut channels, mut params, mut demos) = (None, None, None);
+        let (mut observations, mut expected) = (None, None);
         let mut unknown = Vec::new();
         while let Some(key) = map.next_key::<String>()? {
             match key.as_str() {
@@ -488,7 +610,19 @@ impl<'de> Visitor<'de> for DemoSetSeed<'_> {
                     once(&demos, "demos")?;
                     demos = Some(map.next_value_seed(DemosSeed { tally: self.tally })?);
                 }
-                // A case file's keys (read by `io::case`) and free text.
+                // A case file's keys, kept when the document is read as a case.
+                "observations" if self.case => {
+                    once(&observations, "observations")?;
+                    observations = Some(map.next_value_seed(ObservationsSeed { limits })?);
+                }
+                "expected" if self.case => {
+                    once(&expected, "expected")?;
+                    expected = Some(map.next_value_seed(Capped::<Expected>::new(
+                        limits.max_samples_per_demo,
+                        "expected records",
+                        "max_samples_per_demo",
+                    ))?);
+                }
                 "observations" | "expected" | "name" | "description" => {
                     map.next_value::<IgnoredAny>()?;
                 }
@@ -503,6 +637,8 @@ impl<'de> Visitor<'de> for DemoSetSeed<'_> {
             params: params.unwrap_or_default(),
             demos: demos.unwrap_or_default(),
             unknown,
+            observations,
+            expected,
         })
     }
 }
@@ -557,6 +693,8 @@ impl<'de, T: Deserialize<'de>> Visitor<'de> for Capped<T> {
             }
             out.push(item);
         }
+        // Rows are many and short: no spare capacity left in each.
+        out.shrink_to_fit();
         Ok(out)
     }
 }
@@ -711,6 +849,45 @@ impl<'de> Visitor<'de> for RowsSeed<'_> {
                 )));
             }
             self.total.set(self.total.get() + 1);
+            rows.push(values);
+        }
+        Ok(rows)
+    }
+}
+
+/// A case file's `observations`: at most `max_samples_per_demo` rows (steps) of at most
+/// `max_channels` values, `null` for a missing reading.
+struct ObservationsSeed<'a> {
+    limits: &'a Limits,
+}
+
+impl<'de> DeserializeSeed<'de> for ObservationsSeed<'_> {
+    type Value = Vec<Vec<Option<f64>>>;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        d.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for ObservationsSeed<'_> {
+    type Value = Vec<Vec<Option<f64>>>;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a list of observations, one list of numbers (or null) per step")
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        let limits = self.limits;
+        let mut rows = Vec::new();
+        let row =
+            || Capped::<Option<f64>>::new(limits.max_channels, "values in a row", "max_channels");
+        while let Some(values) = seq.next_element_seed(row())? {
+            if rows.len() == limits.max_samples_per_demo {
+                return Err(de::Error::custom(Limits::exceeded(
+                    "observations",
+                    limits.max_samples_per_demo,
+                    "max_samples_per_demo",
+                )));
+            }
             rows.push(values);
         }
         Ok(rows)

@@ -1,0 +1,401 @@
+//! What the loaders do with files that are not plain data: FIFOs, devices, kernel
+//! files, `file` entries outside the demo set's folder, overlong lines, and file content
+//! in messages; and the caps a replay is made under after its parameters change.
+
+use btr::io::demo_set::load_file_with_limits;
+use btr::{ErrorKind, Limits, Model, Params};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::Duration;
+
+fn channels() -> Value {
+    json!([
+        {"name": "a", "kind": "sensor", "min": 0.0, "max": 1.0, "sigma": 0.1},
+        {"name": "v", "kind": "motor", "min": -1.0, "max": 1.0}
+    ])
+}
+
+const RUN: &str = "a,v\n0.1,0.5\n0.5,0\n0.9,-0.5\n";
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn demo_set(dir: &Path, demos: Value) -> PathBuf {
+    let set = json!({"channels": channels(), "demos": demos});
+    write(dir, "demos.json", &set.to_string())
+}
+
+fn mkfifo(path: &Path) {
+    let status = std::process::Command::new("mkfifo")
+        .arg(path)
+        .status()
+        .expect("mkfifo runs");
+    assert!(status.success());
+}
+
+/// Runs `f` on another thread and fails if it takes more than 10 s (a regression that
+/// blocks must not hang the tests).
+fn within_timeout<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> T {
+    let (done, result) = mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = done.send(f());
+    });
+    result
+        .recv_timeout(Duration::from_secs(10))
+        .expect("returned within 10 s")
+}
+
+fn load_error(path: PathBuf, limits: Limits) -> btr::Error {
+    within_timeout(move || load_file_with_limits(&path, &limits).map(|m| m.demo_count()))
+        .unwrap_err()
+}
+
+#[test]
+fn a_fifo_or_stdin_as_a_demonstration_file_is_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    mkfifo(&dir.path().join("run.csv"));
+    let path = demo_set(dir.path(), json!([{"file": "run.csv"}]));
+    let error = load_error(path, Limits::default());
+    assert_eq!(error.kind(), ErrorKind::Io, "{error}");
+    assert!(error.message().contains("FIFO"), "{error}");
+    assert!(error.message().contains("demos[0]"), "{error}");
+    let path = demo_set(dir.path(), json!([{"file": "/dev/stdin"}]));
+    let error = load_error(path, Limits::default());
+    assert_eq!(error.kind(), ErrorKind::Io, "{error}");
+    assert!(error.message().contains("not a regular file"), "{error}");
+}
+
+#[test]
+fn devices_and_kernel_files_are_refused_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    for (file, reason) in [
+        ("/dev/zero", "character device"),
+        ("/dev/null", "character device"),
+        ("/proc/self/mem", "/proc or /sys"),
+        ("/proc/self/status", "/proc or /sys"),
+        (
+            "/sys/kernel/mm/transparent_hugepage/enabled",
+            "/proc or /sys",
+        ),
+    ] {
+        if !Path::new(file).exists() {
+            continue;
+        }
+        let path = demo_set(dir.path(), json!([{"file": file}]));
+        let error = load_error(path, Limits::default());
+        assert_eq!(error.kind(), ErrorKind::Io, "{file}: {error}");
+        assert!(error.message().contains(reason), "{file}: {error}");
+        // The same as the demo set itself and as an observation log.
+        let error = load_error(PathBuf::from(file), Limits::default());
+        assert_eq!(error.kind(), ErrorKind::Io, "{file}: {error}");
+        write(dir.path(), "run.csv", RUN);
+        let model = Model::from_file(demo_set(dir.path(), json!([{"file": "run.csv"}]))).unwrap();
+        let error = btr::io::csv::read_observations(Path::new(file), &model).unwrap_err();
+        assert_eq!(error.kind(), ErrorKind::Io, "{file}: {error}");
+    }
+}
+
+#[test]
+fn confined_file_entries_stay_in_the_demo_set_folder() {
+    let outer = tempfile::tempdir().unwrap();
+    let dir = outer.path().join("set");
+    std::fs::create_dir(&dir).unwrap();
+    std::fs::create_dir(dir.join("runs")).unwrap();
+    write(&dir, "runs/inside.csv", RUN);
+    let outside = write(outer.path(), "outside.csv", RUN);
+    std::os::unix::fs::symlink(&outside, dir.join("link-out.csv")).unwrap();
+    std::os::unix::fs::symlink(dir.join("runs/inside.csv"), dir.join("link-in.csv")).unwrap();
+    let confined = Limits {
+        confine_files: true,
+        ..Limits::default()
+    };
+    let inside = [
+        "runs/inside.csv",
+        "link-in.csv",
+        "./runs/../runs/inside.csv",
+    ];
+    let escaping = [
+        "../outside.csv".to_string(),
+        outside.display().to_string(),
+        "link-out.csv".to_string(),
+        "runs/../../outside.csv".to_string(),
+    ];
+    for file in inside {
+        let path = demo_set(&dir, json!([{"file": file}]));
+        assert_eq!(
+            load_file_with_limits(&path, &confined)
+                .unwrap()
+                .demo_count(),
+            1
+        );
+    }
+    for file in &escaping {
+        let path = demo_set(&dir, json!([{"file": file}]));
+        // Not confined (the default): relative to the folder, absolute paths allowed.
+        assert_eq!(Model::from_file(&path).unwrap().demo_count(), 1, "{file}");
+        let error = load_file_with_limits(&path, &confined).unwrap_err();
+        assert_eq!(error.kind(), ErrorKind::Io, "{file}: {error}");
+        assert!(error.message().contains("confine_files"), "{file}: {error}");
+        assert!(
+            error.message().contains("outside the demo set's folder"),
+            "{error}"
+        );
+    }
+}
+
+#[test]
+fn messages_quote_at_most_a_short_sanitised_excerpt_of_a_file() {
+    let dir = tempfile::tempdir().unwrap();
+    // A first line like a password file's, long, with control characters.
+    let secret = format!("root:$6$x\u{1b}[31m\u{7}:{}\n", "s".repeat(10_000));
+    write(dir.path(), "secret", &secret);
+    let path = demo_set(dir.path(), json!([{"file": "secret"}]));
+    let error = Model::from_file(&path).unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::Parse, "{error}");
+    let message = error.message();
+    assert!(message.contains("no column 'a'"), "{message}");
+    assert!(message.len() < 400, "{} bytes: {message}", message.len());
+    assert!(!message.chars().any(char::is_control), "{message:?}");
+    assert!(message.contains("\\u{1b}"), "{message}");
+    assert!(message.contains('…'), "{message}");
+    // A field that is not a number.
+    let csv = format!("a,v\n0.1,0.5\n{},0\n", "9".repeat(5000) + "x\u{0}");
+    write(dir.path(), "bad.csv", &csv);
+    let path = demo_set(dir.path(), json!([{"file": "bad.csv"}]));
+    let message = Model::from_file(&path).unwrap_err().message().to_string();
+    assert!(message.contains("is not a number"), "{message}");
+    assert!(message.len() < 400, "{} bytes", message.len());
+    // A JSON string where a number belongs.
+    let set = json!({"channels": [{"name": "a", "kind": "sensor", "min": "x".repeat(5000),
+                     "max": 1, "sigma": 0.1}], "demos": []});
+    let path = write(dir.path(), "demos.json", &set.to_string());
+    let message = Model::from_file(&path).unwrap_err().message().to_string();
+    assert!(message.len() < 400, "{} bytes: {message}", message.len());
+}
+
+#[test]
+fn numbers_in_messages_are_in_shortest_round_trip_form() {
+    let mut model = Model::new(
+        vec![
+            btr::Channel::sensor("a", 0.0, 1.0, 0.1),
+            btr::Channel::motor("v", -1.0, 1.0),
+        ],
+        Params::default(),
+    )
+    .unwrap();
+    let error = model
+        .set_params(Params {
+            theta_tau: 1e-300,
+            ..Params::default()
+        })
+        .unwrap_err();
+    assert!(error.message().contains("theta_tau = 1e-300"), "{error}");
+    assert!(error.message().len() < 200, "{error}");
+    let error = btr::Channel::sensor("a", 0.0, 1e-300, -1e-300)
+        .validate()
+        .unwrap_err();
+    assert!(error.message().contains("sigma"), "{error}");
+    assert!(error.message().contains("-1e-300"), "{error}");
+    let error = model
+        .set_params(Params {
+            end_probability: 1.000_000_000_000_000_2e300,
+            ..Params::default()
+        })
+        .unwrap_err();
+    assert!(
+        error.message().contains("1.0000000000000002e300"),
+        "{error}"
+    );
+}
+
+#[test]
+fn a_line_or_string_longer_than_max_line_bytes_is_refused_early() {
+    let dir = tempfile::tempdir().unwrap();
+    let small = Limits {
+        max_line_bytes: 1000,
+        ..Limits::default()
+    };
+    write(
+        dir.path(),
+        "long.csv",
+        &format!("a,v\n0.1,0.5\n{},0\n", "1".repeat(2000)),
+    );
+    let path = demo_set(dir.path(), json!([{"file": "long.csv"}]));
+    let error = load_file_with_limits(&path, &small).unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::Parse, "{error}");
+    assert!(error.message().contains("line 3"), "{error}");
+    assert!(error.message().contains("max_line_bytes = 1000"), "{error}");
+    // A header line too.
+    write(
+        dir.path(),
+        "wide.csv",
+        &format!("a,v,{}\n0.1,0.5,1\n", "c".repeat(2000)),
+    );
+    let path = demo_set(dir.path(), json!([{"file": "wide.csv"}]));
+    let error = load_file_with_limits(&path, &small).unwrap_err();
+    assert!(error.message().contains("line 1"), "{error}");
+    // A JSON string and a JSON number.
+    for long in [
+        json!("n".repeat(2000)),
+        json!(format!("{}", "1".repeat(2000))),
+    ] {
+        let mut set = json!({"channels": channels(), "demos": [], "description": long});
+        let text = if long.as_str().is_some_and(|s| s.starts_with('1')) {
+            set["description"] = json!(0);
+            set.to_string().replace(
+                "\"description\":0",
+                &format!("\"description\":{}", "1".repeat(2000)),
+            )
+        } else {
+            set.to_string()
+        };
+        let path = write(dir.path(), "demos.json", &text);
+        let error = load_file_with_limits(&path, &small).unwrap_err();
+        assert_eq!(error.kind(), ErrorKind::Parse, "{error}");
+        assert!(error.message().contains("max_line_bytes"), "{error}");
+    }
+    // A file of NULs (no line ends) stops at the first max_line_bytes.
+    let path = dir.path().join("zeros.csv");
+    let file = std::fs::File::create(&path).unwrap();
+    file.set_len(64 << 20).unwrap();
+    let set = demo_set(dir.path(), json!([{"file": path.display().to_string()}]));
+    let error = load_file_with_limits(&set, &small).unwrap_err();
+    assert!(error.message().contains("max_line_bytes"), "{error}");
+    assert!(!error.message().contains('\0'), "{error:?}");
+}
+
+#[test]
+fn observation_logs_have_a_row_cap() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "run.csv", RUN);
+    let model = Model::from_file(demo_set(dir.path(), json!([{"file": "run.csv"}]))).unwrap();
+    let log = write(dir.path(), "log.csv", &format!("a\n{}", "0.5\n".repeat(11)));
+    let ten = Limits {
+        max_samples_per_demo: 10,
+        ..Limits::default()
+    };
+    let error = btr::io::csv::read_observations_with_limits(&log, &model, &ten).unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::Parse, "{error}");
+    assert!(
+        error.message().contains("max_samples_per_demo = 10"),
+        "{error}"
+    );
+    let eleven = Limits {
+        max_samples_per_demo: 11,
+        ..Limits::default()
+    };
+    let rows = btr::io::csv::read_observations_with_limits(&log, &model, &eleven).unwrap();
+    assert_eq!(rows.len(), 11);
+    // A case file's observations, the same.
+    let case = json!({"channels": channels(), "demos": [{"file": "run.csv"}],
+                      "observations": vec![json!([0.5]); 11]});
+    let path = write(dir.path(), "case.json", &case.to_string());
+    let error = btr::Case::from_file_with_limits(&path, &ten).unwrap_err();
+    assert!(error.message().contains("max_samples_per_demo"), "{error}");
+    assert_eq!(
+        btr::Case::from_file_with_limits(&path, &eleven)
+            .unwrap()
+            .observations
+            .len(),
+        11
+    );
+}
+
+// ---------------------------------------------------------------- replay caps
+
+fn long_model(samples: usize) -> Model {
+    let mut model = Model::new(
+        vec![
+            btr::Channel::sensor("a", 0.0, 1.0, 0.1),
+            btr::Channel::motor("v", -1.0, 1.0),
+        ],
+        Params::default(),
+    )
+    .unwrap();
+    let sensors = (0..samples)
+        .map(|t| vec![t as f64 / samples as f64])
+        .collect();
+    let motors = (0..samples).map(|_| vec![0.5]).collect();
+    model
+        .add_demonstration(btr::Demonstration::new(sensors, motors))
+        .unwrap();
+    model
+}
+
+#[test]
+fn a_replay_checks_its_latent_cells_after_the_parameters_change() {
+    let mut model = long_model(100_000);
+    model
+        .set_params(Params {
+            oversampling: 100_000,
+            ..Params::default()
+        })
+        .unwrap();
+    let error = model.replay().unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::InvalidArgument, "{error}");
+    for part in [
+        "max_latent_cells = 100000000",
+        "10000000000 latent cells",
+        "100000 samples",
+    ] {
+        assert!(error.message().contains(part), "no '{part}': {error}");
+    }
+}
+
+#[test]
+fn a_replay_checks_its_worst_case_work_per_step() {
+    let model = long_model(1000);
+    let window = model.replay().unwrap().window().len();
+    let work = 1000 * 3 * window as u64;
+    let mut at = model.clone();
+    at.set_limits(Limits {
+        max_step_work: work,
+        ..Limits::default()
+    });
+    assert!(at.replay().is_ok());
+    let mut below = model.clone();
+    below.set_limits(Limits {
+        max_step_work: work - 1,
+        ..Limits::default()
+    });
+    let error = below.replay().unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::InvalidArgument, "{error}");
+    assert!(
+        error
+            .message()
+            .contains(&format!("max_step_work = {}", work - 1)),
+        "{error}"
+    );
+    assert!(
+        error.message().contains(&format!("{work} cell updates")),
+        "{error}"
+    );
+    // The corridor example at oversampling 3000 (1.9 M cells, W ≈ 6,000): refused by
+    // the defaults, through the loader's model and through a case file.
+    let dir = tempfile::tempdir().unwrap();
+    let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/corridor");
+    let mut set: Value =
+        serde_json::from_str(&std::fs::read_to_string(example.join("demos.json")).unwrap())
+            .unwrap();
+    set["params"]["oversampling"] = json!(3000);
+    for entry in set["demos"].as_array_mut().unwrap() {
+        let file = entry["file"].as_str().unwrap().to_string();
+        entry["file"] = json!(example.join(file).display().to_string());
+    }
+    let path = write(dir.path(), "demos.json", &set.to_string());
+    let model = Model::from_file(&path).unwrap();
+    let error = model.replay().unwrap_err();
+    assert!(
+        error.message().contains("max_step_work = 1000000000"),
+        "{error}"
+    );
+    let case = btr::Case::from_file(&path).unwrap();
+    assert!(case.model.replay().is_err());
+    // The loader's limits travel with the model: unlimited, it replays.
+    let unlimited = load_file_with_limits(&path, &Limits::unlimited()).unwrap();
+    assert_eq!(unlimited.limits().max_step_work, u64::MAX);
+}
