@@ -185,6 +185,15 @@ const char *btr_last_error(void);
 btr_status btr_model_from_file(const char *path, struct btr_model **out);
 
 /**
+ * Loads a demo-set file as `btr_model_from_file` does, with its `{"file": …}`
+ * demonstrations confined to the demo-set file's folder: an entry that resolves
+ * (symbolic links followed, `..` included) outside that folder is refused with
+ * `BTR_ERROR_IO`. For programs that load a demo set named by someone else (a robot's
+ * configuration): the file cannot make them read other files on the machine.
+ */
+btr_status btr_model_from_file_confined(const char *path, struct btr_model **out);
+
+/**
  * Parses a demo-set document of `len` bytes (UTF-8, no terminator needed).
  * `{"file": …}` demonstrations resolve relative to the current directory.
  */

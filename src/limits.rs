@@ -2,9 +2,9 @@
 //! hostile file is refused with a clear error instead of exhausting memory.
 //!
 //! The caps are checked before the memory is allocated where that is possible: a
-//! file's size before it is read (and while it is read, for files whose size is not
-//! known in advance, such as pipes), the number of demonstrations, samples and
-//! channels while the document is parsed. Every refusal is an
+//! file's size before it is read (and the bytes while it is read, should it grow), the
+//! length of lines and tokens, the number of demonstrations, samples and channels while
+//! the document is parsed. Every refusal by a loader cap is an
 //! [`ErrorKind::Parse`](crate::ErrorKind::Parse) error naming the file and the cap
 //! (`max_file_bytes`, …): the file is what has to change, or the cap, through
 //! [`load_file_with_limits`](crate::io::demo_set::load_file_with_limits).
@@ -20,10 +20,28 @@
 //! | `max_total_samples` | 20,000,000 | rows of all demonstrations together (sensor rows and motor rows each) |
 //! | `max_channels` | 1,024 | entries of `channels`; values in one inline row; columns of a CSV file |
 //! | `max_latent_cells` | 100,000,000 | latent cells of a replay: all samples × `oversampling` (SPEC §3) |
+//! | `max_step_work` | 1,000,000,000 | worst-case cell updates of one step: latent cells × window length W (SPEC §4) |
+//! | `max_line_bytes` | 1 MiB | one CSV line (the header too); one JSON string or number |
+//! | `confine_files` | off | refuse `{"file": …}` entries outside the demo set's folder |
 //!
 //! `max_latent_cells` bounds what a replay of the demo set allocates (about 16 bytes
 //! per cell), which the other caps do not when `oversampling` is large; it also refuses
 //! an `oversampling` so large that even one demonstration of 2 samples would pass it.
+//! `max_step_work` bounds the time of a step (the 10,000×1,000×8 set at the default
+//! parameters does 2.4 × 10^8); a model carries its limits ([`Model::limits`](crate::Model::limits),
+//! the defaults for [`Model::new`](crate::Model::new)), and both are checked again each
+//! time a replay is made, as parameters may have changed
+//! ([`Limits::check_replay`]): that refusal is
+//! [`ErrorKind::InvalidArgument`](crate::ErrorKind::InvalidArgument).
+//!
+//! Only regular files are read ([`Limits::open`]): FIFOs, devices, sockets and the
+//! kernel's `/proc` and `/sys` files are refused with
+//! [`ErrorKind::Io`](crate::ErrorKind::Io) before a byte is read. Files are streamed,
+//! and `max_line_bytes` bounds what a parser holds of one field, so that the memory of
+//! a load follows what is kept (a few times the values' 8 bytes each), not the file.
+//! Observation logs (CSV, or a case file's `observations`) have at most
+//! `max_samples_per_demo` rows. `{"file": …}` paths are relative to the demo-set file's
+//! folder; absolute paths are followed unless `confine_files` is on.
 //!
 //! ```
 //! use btr::Limits;

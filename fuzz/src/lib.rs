@@ -27,6 +27,9 @@ pub fn fuzz_limits() -> Limits {
         max_total_samples: 16_384,
         max_channels: 32,
         max_latent_cells: 1 << 18,
+        max_step_work: 1 << 26,
+        max_line_bytes: 1 << 12,
+        confine_files: true,
     }
 }
 
@@ -841,4 +844,125 @@ fn compare_with_baseline(
             "step {t}: p[{i}] {got} vs baseline {want}"
         );
     }
+}
+
+// ------------------------------------------------------------------ set_param, then replay
+
+/// One parameter change: which parameter, how its value is drawn, the raw value.
+#[derive(Arbitrary, Clone, Copy, Debug)]
+pub struct ParamChange {
+    pub name: u8,
+    pub shape: u8,
+    pub raw: f64,
+}
+
+/// A model of `samples` samples (in up to 3 demonstrations), parameters changed through
+/// the C ABI, then a replay.
+#[derive(Arbitrary, Clone, Debug)]
+pub struct ParamInput {
+    pub samples: u16,
+    pub demos: u8,
+    pub changes: Vec<ParamChange>,
+}
+
+const NUMERIC_PARAMS: [&str; 8] = [
+    "theta_tau",
+    "theta_i",
+    "alpha",
+    "oversampling",
+    "window_cut",
+    "end_steps",
+    "end_probability",
+    "obs_epsilon",
+];
+
+impl ParamChange {
+    /// The value to set: the raw number, a whole number, a power of ten or of two.
+    pub fn value(self) -> f64 {
+        let r = self.raw;
+        match self.shape % 4 {
+            0 => r,
+            1 => (r.abs() % 16_777_216.0).floor(),
+            2 => 10f64.powi((r.abs() % 48.0) as i32 - 24),
+            _ => 2f64.powi((r.abs() % 70.0) as i32),
+        }
+    }
+}
+
+/// [`set_param_then_replay`] on the input `data` decodes to.
+pub fn set_param_replay_bytes(data: &[u8]) {
+    if let Ok(input) = ParamInput::arbitrary_take_rest(arbitrary::Unstructured::new(data)) {
+        set_param_then_replay(&input);
+    }
+}
+
+/// `btr_model_set_param` accepts any valid value (the model has no replay yet), but
+/// `btr_replay_new` then answers with a replay within the default caps, or a clean
+/// error without writing `out`: never an abort for memory, never a panic. A replay
+/// made steps once, and a failed step allocates nothing is checked in tests/alloc.rs.
+pub fn set_param_then_replay(input: &ParamInput) {
+    use btr::ffi::*;
+    let samples = (input.samples as usize % 400).max(2);
+    let demos = (input.demos as usize % 3) + 1;
+    let channels = [
+        btr_channel {
+            name: c"d".as_ptr(),
+            kind: BTR_CHANNEL_SENSOR,
+            min: 0.0,
+            max: 1.0,
+            sigma: 0.1,
+            weight: 1.0,
+        },
+        btr_channel {
+            name: c"v".as_ptr(),
+            kind: BTR_CHANNEL_MOTOR,
+            min: -1.0,
+            max: 1.0,
+            sigma: 0.0,
+            weight: 0.0,
+        },
+    ];
+    let mut model = std::ptr::null_mut();
+    assert_eq!(unsafe { btr_model_new(channels.as_ptr(), 2, &mut model) }, BTR_OK);
+    let sensors: Vec<f64> = (0..samples).map(|t| t as f64 / samples as f64).collect();
+    let motors: Vec<f64> = (0..samples).map(|t| 1.0 - t as f64 / samples as f64).collect();
+    for _ in 0..demos {
+        let status =
+            unsafe { btr_model_add_demo(model, sensors.as_ptr(), motors.as_ptr(), samples) };
+        assert_eq!(status, BTR_OK);
+    }
+    for change in input.changes.iter().take(8) {
+        let name = NUMERIC_PARAMS[change.name as usize % NUMERIC_PARAMS.len()];
+        let name = std::ffi::CString::new(name).unwrap();
+        let status = unsafe { btr_model_set_param(model, name.as_ptr(), change.value()) };
+        assert!(
+            status == BTR_OK || status == BTR_ERROR_INVALID_ARGUMENT,
+            "set_param status {status}"
+        );
+    }
+    let sentinel = std::ptr::NonNull::<btr_replay>::dangling().as_ptr();
+    let mut replay = sentinel;
+    let status = unsafe { btr_replay_new(model, &mut replay) };
+    if status == BTR_OK {
+        assert!(!replay.is_null() && replay != sentinel);
+        let limits = Limits::default();
+        let mut oversampling = 0.0;
+        let status =
+            unsafe { btr_model_get_param(model, c"oversampling".as_ptr(), &mut oversampling) };
+        assert_eq!(status, BTR_OK);
+        let cells = samples * demos * oversampling as usize;
+        assert!(cells <= limits.max_latent_cells, "{cells} cells made");
+        let (observation, mut command) = ([0.5], [0.0]);
+        let status = unsafe {
+            btr_replay_step(replay, observation.as_ptr(), 1, command.as_mut_ptr(), 1)
+        };
+        assert!(status >= 0 || status == BTR_ERROR_DEGENERATE, "step status {status}");
+        unsafe { btr_replay_free(replay) };
+    } else {
+        assert!(status < 0 && status != BTR_ERROR_PANIC, "replay_new status {status}");
+        assert_eq!(replay, sentinel, "a failed btr_replay_new wrote its output");
+        let message = unsafe { std::ffi::CStr::from_ptr(btr_last_error()) };
+        assert!(!message.to_bytes().is_empty(), "no message for status {status}");
+    }
+    unsafe { btr_model_free(model) };
 }

@@ -47,6 +47,12 @@ fn step_corpus() {
 }
 
 #[test]
+fn set_param_replay_corpus() {
+    let n = run_corpus("set_param_replay", btr_fuzz::set_param_replay_bytes);
+    assert!(n >= 2, "only {n} parameter seeds");
+}
+
+#[test]
 fn golden_cases_through_the_demo_set_target() {
     let shared = std::env::var_os("BTR_SHARED")
         .map(PathBuf::from)

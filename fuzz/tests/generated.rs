@@ -258,4 +258,40 @@ proptest! {
     fn models_stepped_with_any_observation(input in step_input()) {
         btr_fuzz::step(&input);
     }
+
+    #[test]
+    fn random_bytes_as_parameter_changes(data in prop::collection::vec(any::<u8>(), 0..256)) {
+        btr_fuzz::set_param_replay_bytes(&data);
+    }
+
+    #[test]
+    fn parameters_changed_then_a_replay(input in param_input()) {
+        btr_fuzz::set_param_then_replay(&input);
+    }
+}
+
+/// Parameter changes that reach the caps: oversampling and theta_tau large, or any value.
+fn param_input() -> impl Strategy<Value = btr_fuzz::ParamInput> {
+    let change = (any::<u8>(), any::<u8>(), prop_oneof![
+        special_f64(),
+        (1.0..2e6f64),
+        Just(1e5),
+        Just(3000.0),
+    ])
+        .prop_map(|(name, shape, raw)| btr_fuzz::ParamChange { name, shape, raw });
+    let oversampling = (1.0..1e6f64).prop_map(|raw| btr_fuzz::ParamChange {
+        name: 3,
+        shape: 0,
+        raw: raw.floor(),
+    });
+    (
+        any::<u16>(),
+        any::<u8>(),
+        prop::collection::vec(prop_oneof![change, oversampling], 0..6),
+    )
+        .prop_map(|(samples, demos, changes)| btr_fuzz::ParamInput {
+            samples,
+            demos,
+            changes,
+        })
 }

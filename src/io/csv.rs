@@ -343,3 +343,32 @@ pub fn write_demonstration(path: &Path, model: &Model, demo: &Demonstration) -> 
     }
     out.flush().map_err(|e| io(&e))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Gives `good`, then fails as a disk would (EIO).
+    struct FailsMidway(&'static [u8]);
+
+    impl Read for FailsMidway {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            if self.0.is_empty() {
+                return Err(std::io::Error::from_raw_os_error(5));
+            }
+            let n = self.0.len().min(buf.len());
+            buf[..n].copy_from_slice(&self.0[..n]);
+            self.0 = &self.0[n..];
+            Ok(n)
+        }
+    }
+
+    #[test]
+    fn a_read_failure_mid_file_is_an_io_error() {
+        let limits = Limits::default();
+        let reader = FailsMidway(b"a,v\n0.1,0.5\n0.2,");
+        let error = read_columns(reader, "run.csv", &["a", "v"], false, &limits, &[]).unwrap_err();
+        assert_eq!(error.kind(), ErrorKind::Io, "{error}");
+        assert!(error.message().contains("run.csv: cannot read"), "{error}");
+    }
+}

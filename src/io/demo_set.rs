@@ -912,3 +912,38 @@ pub fn to_json(model: &Model) -> Value {
         "demos": demos,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct FailsMidway(&'static [u8]);
+
+    impl std::io::Read for FailsMidway {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            if self.0.is_empty() {
+                return Err(std::io::Error::from_raw_os_error(5));
+            }
+            let n = self.0.len().min(buf.len());
+            buf[..n].copy_from_slice(&self.0[..n]);
+            self.0 = &self.0[n..];
+            Ok(n)
+        }
+    }
+
+    #[test]
+    fn a_read_failure_mid_document_is_an_io_error() {
+        let limits = Limits::default();
+        let tally = Tally::new(&limits);
+        let reader = FailsMidway(br#"{"channels": [{"name": "a", "kind": "sen"#);
+        let mut de = serde_json::Deserializer::from_reader(reader);
+        let error = run_seed(&mut de, "demos.json", DemoSetSeed::new(&tally, false))
+            .map(|_| ())
+            .unwrap_err();
+        assert_eq!(error.kind(), ErrorKind::Io, "{error}");
+        assert!(
+            error.message().contains("demos.json: cannot read"),
+            "{error}"
+        );
+    }
+}

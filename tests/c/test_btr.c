@@ -2,6 +2,7 @@
  * misuse (NULL, wrong sizes, inf, free order) and two replays stepping in parallel.
  * Usage: test_btr CASES.txt   (written by tests/c/golden_to_text.py)
  * Prints "N passed, M failed" and exits non-zero on any failure. */
+#define _POSIX_C_SOURCE 200809L /* mkdtemp, mkfifo */
 #include <btr.h>
 
 #include <math.h>
@@ -9,6 +10,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 static int passed = 0;
 static int failed = 0;
@@ -421,6 +424,111 @@ static void test_golden(const char *listing) {
   CHECK(cases > 0);
 }
 
+/* Writes `text` to `path`; 1 on success. */
+static int write_text(const char *path, const char *text) {
+  FILE *f = fopen(path, "w");
+  if (f == NULL) return 0;
+  int ok = fputs(text, f) >= 0;
+  return fclose(f) == 0 && ok;
+}
+
+/* Parameters cannot lift the caps: an oversampling that makes 10^10 latent cells is
+   accepted by set_param (the model has no replay yet) and refused by replay_new with
+   the cap's name, without writing `out`; an allocation failure would be a status too. */
+static void test_replay_caps(void) {
+  btr_channel channels[2] = {
+      {"d", BTR_CHANNEL_SENSOR, 0.0, 1.0, 0.1, 1.0},
+      {"v", BTR_CHANNEL_MOTOR, -1.0, 1.0, 0.0, 1.0},
+  };
+  btr_model *model = NULL;
+  CHECK_STATUS(btr_model_new(channels, 2, &model), BTR_OK);
+  enum { SAMPLES = 100000 };
+  double *sensors = malloc(SAMPLES * sizeof *sensors);
+  double *motors = malloc(SAMPLES * sizeof *motors);
+  for (int t = 0; t < SAMPLES; ++t) {
+    sensors[t] = (double)t / SAMPLES;
+    motors[t] = 0.5;
+  }
+  CHECK_STATUS(btr_model_add_demo(model, sensors, motors, SAMPLES), BTR_OK);
+  free(sensors);
+  free(motors);
+  CHECK_STATUS(btr_model_set_param(model, "oversampling", 1e5), BTR_OK);
+  btr_replay *replay = (btr_replay *)&replay; /* must stay as it is */
+  btr_replay *const untouched = replay;
+  CHECK_STATUS(btr_replay_new(model, &replay), BTR_ERROR_INVALID_ARGUMENT);
+  CHECK(replay == untouched);
+  CHECK(contains(btr_last_error(), "max_latent_cells = 100000000"));
+  CHECK(contains(btr_last_error(), "10000000000 latent cells"));
+  /* The worst-case work per step: 100,000 × 300 cells is under max_latent_cells, but
+     with a window of about 600 cells it is above max_step_work. */
+  CHECK_STATUS(btr_model_set_param(model, "oversampling", 300), BTR_OK);
+  CHECK_STATUS(btr_replay_new(model, &replay), BTR_ERROR_INVALID_ARGUMENT);
+  CHECK(replay == untouched);
+  CHECK(contains(btr_last_error(), "max_step_work = 1000000000"));
+  CHECK_STATUS(btr_model_set_param(model, "oversampling", 3), BTR_OK);
+  CHECK_STATUS(btr_replay_new(model, &replay), BTR_OK);
+  btr_replay_free(replay);
+  btr_model_free(model);
+}
+
+/* btr_model_from_file_confined: `file` entries inside the demo set's folder load, one
+   that leaves it (`..`, an absolute path) is BTR_ERROR_IO; btr_model_from_file still
+   follows them. */
+static void test_confined_files(void) {
+  char root[] = "/tmp/btr-c-confined-XXXXXX";
+  CHECK(mkdtemp(root) != NULL);
+  char set_dir[256], path[512], outside[512];
+  snprintf(set_dir, sizeof set_dir, "%s/set", root);
+  CHECK(mkdir(set_dir, 0700) == 0);
+  const char *run = "d,v\n0.1,0.5\n0.5,0\n0.9,-0.5\n";
+  snprintf(path, sizeof path, "%s/run.csv", set_dir);
+  CHECK(write_text(path, run));
+  snprintf(outside, sizeof outside, "%s/outside.csv", root);
+  CHECK(write_text(outside, run));
+  const char *head = "{\"channels\": [{\"name\": \"d\", \"kind\": \"sensor\", \"min\": 0, "
+                     "\"max\": 1, \"sigma\": 0.1}, {\"name\": \"v\", \"kind\": \"motor\", "
+                     "\"min\": -1, \"max\": 1}], \"demos\": [{\"file\": \"";
+  const char *files[3] = {"run.csv", "../outside.csv", outside};
+  for (int i = 0; i < 3; ++i) {
+    char json[2048];
+    snprintf(json, sizeof json, "%s%s\"}]}", head, files[i]);
+    snprintf(path, sizeof path, "%s/demos.json", set_dir);
+    CHECK(write_text(path, json));
+    btr_model *model = NULL;
+    CHECK_STATUS(btr_model_from_file(path, &model), BTR_OK);
+    btr_model_free(model);
+    model = NULL;
+    if (i == 0) {
+      CHECK_STATUS(btr_model_from_file_confined(path, &model), BTR_OK);
+      CHECK(model != NULL && btr_model_demo_count(model) == 1);
+      btr_model_free(model);
+    } else {
+      CHECK_STATUS(btr_model_from_file_confined(path, &model), BTR_ERROR_IO);
+      CHECK(model == NULL);
+      CHECK(contains(btr_last_error(), "outside the demo set's folder"));
+      CHECK(contains(btr_last_error(), "confine_files"));
+    }
+  }
+  btr_model *model = NULL;
+  CHECK_STATUS(btr_model_from_file_confined(NULL, &model), BTR_ERROR_NULL_ARGUMENT);
+  CHECK_STATUS(btr_model_from_file_confined(path, NULL), BTR_ERROR_NULL_ARGUMENT);
+  /* A FIFO as the demo set: refused at once, not waited on. */
+  char fifo[512];
+  snprintf(fifo, sizeof fifo, "%s/fifo.json", root);
+  CHECK(mkfifo(fifo, 0600) == 0);
+  CHECK_STATUS(btr_model_from_file(fifo, &model), BTR_ERROR_IO);
+  CHECK_STATUS(btr_model_from_file_confined(fifo, &model), BTR_ERROR_IO);
+  CHECK(contains(btr_last_error(), "FIFO"));
+  unlink(fifo);
+  unlink(outside);
+  snprintf(path, sizeof path, "%s/run.csv", set_dir);
+  unlink(path);
+  snprintf(path, sizeof path, "%s/demos.json", set_dir);
+  unlink(path);
+  rmdir(set_dir);
+  rmdir(root);
+}
+
 int main(int argc, char **argv) {
   if (argc != 2) {
     fprintf(stderr, "usage: %s CASES.txt\n", argv[0]);
@@ -433,6 +541,8 @@ int main(int argc, char **argv) {
   test_stepping_and_queries();
   test_lifetimes();
   test_threads();
+  test_replay_caps();
+  test_confined_files();
   test_golden(argv[1]);
   printf("%d passed, %d failed\n", passed, failed);
   return failed == 0 ? 0 : 1;
