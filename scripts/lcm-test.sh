@@ -246,6 +246,14 @@ check "log-convert" "$bin/btr-lcm-record" --log "$work/teleop.lcmlog" --demos "$
 check "log-convert-exact-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 "$work/logged.csv"
 check "log-convert-btr-check" "$btr_cli" check "$work/logged.json"
 
+# btr-lcm-replay loads demo sets confined to their folder: a `file` entry that
+# leaves it is refused (btr check, unconfined, reads the same file).
+mkdir -p "$work/confined"
+"$bin/btr-lcm-probe" demo-set "$teleop_case" "$work/confined/demos.json" ../logged.csv
+check "confined-demo-set-btr-check" "$btr_cli" check "$work/confined/demos.json"
+check_error "replay-file-outside-folder" "outside the demo set's folder" \
+  "$bin/btr-lcm-replay" --demos "$work/confined/demos.json"
+
 # Live recording of the same demonstration, published at the sampling rate,
 # stopped with SIGINT like an operator's Ctrl-C.
 "${in_ns[@]}" "$bin/btr-lcm-record" --demos "$work/live.json" --output "$work/live.csv" --rate 10 \

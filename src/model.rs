@@ -3,6 +3,7 @@
 use crate::channel::{Channel, ChannelKind};
 use crate::demonstration::{DemoStore, Demonstration};
 use crate::error::{Error, Result};
+use crate::limits::Limits;
 use crate::params::Params;
 use crate::replay::Replay;
 use crate::window::TimeWindow;
@@ -35,25 +36,15 @@ pub struct Model {
     sensor_channels: Vec<usize>,
     motor_channels: Vec<usize>,
     store: Arc<DemoStore>,
+    limits: Limits,
 }
 
 impl Model {
     /// A model without demonstrations. Checks the channels (SPEC §2: unique names, at
     /// least one sensor and one motor, valid ranges) and the parameters (SPEC §8).
     pub fn new(channels: Vec<Channel>, params: Params) -> Result<Self> {
-        for (index, channel) in channels.iter().enumerate() {
-            channel
-                .validate()
-                .map_err(|e| e.context(format!("channels[{index}]")))?;
-            if let Some(first) = channels[..index]
-                .iter()
-                .position(|c| c.name == channel.name)
-            {
-                return Err(Error::invalid(format!(
-                    "channels[{index}]: duplicate channel name '{}' (also channels[{first}])",
-                    channel.name
-                )));
-            }
+        if let Some(problem) = channel_problems(&channels).into_iter().next() {
+            return Err(problem);
         }
         let of_kind = |kind| {
             channels
@@ -65,12 +56,6 @@ impl Model {
         };
         let sensor_channels = of_kind(ChannelKind::Sensor);
         let motor_channels = of_kind(ChannelKind::Motor);
-        if sensor_channels.is_empty() {
-            return Err(Error::invalid("channels: no sensor channel"));
-        }
-        if motor_channels.is_empty() {
-            return Err(Error::invalid("channels: no motor channel"));
-        }
         check_params(&params)?;
         let store = DemoStore::new(sensor_channels.len(), motor_channels.len());
         Ok(Model {
@@ -79,6 +64,7 @@ impl Model {
             sensor_channels,
             motor_channels,
             store: Arc::new(store),
+            limits: Limits::default(),
         })
     }
 
@@ -116,9 +102,22 @@ impl Model {
         Ok(())
     }
 
-    /// A new replay of this model's current demonstrations (fails without demonstrations).
+    /// A new replay of this model's current demonstrations (fails without
+    /// demonstrations, and beyond the model's [`Limits`]: `max_latent_cells`,
+    /// `max_step_work`).
     pub fn replay(&self) -> Result<Replay> {
         Replay::new(self)
+    }
+
+    /// The caps this model's replays are made under: [`Limits::default`] for a model
+    /// made with [`Model::new`], the loader's limits for a loaded one.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// Replaces the caps that replays of this model are made under.
+    pub fn set_limits(&mut self, limits: Limits) {
+        self.limits = limits;
     }
 
     /// Every channel, in file order.
@@ -201,6 +200,35 @@ impl Model {
     pub(crate) fn store(&self) -> &Arc<DemoStore> {
         &self.store
     }
+}
+
+/// Every problem of a model's channels (SPEC §2), in order: each channel's own rules,
+/// unique names, at least one sensor and one motor.
+pub(crate) fn channel_problems(channels: &[Channel]) -> Vec<Error> {
+    let mut problems = Vec::new();
+    for (index, channel) in channels.iter().enumerate() {
+        if let Err(e) = channel.validate() {
+            problems.push(e.context(format!("channels[{index}]")));
+        }
+        if let Some(first) = channels[..index]
+            .iter()
+            .position(|c| c.name == channel.name)
+        {
+            problems.push(Error::invalid(format!(
+                "channels[{index}]: duplicate channel name '{}' (also channels[{first}])",
+                channel.name
+            )));
+        }
+    }
+    for (kind, name) in [
+        (ChannelKind::Sensor, "sensor"),
+        (ChannelKind::Motor, "motor"),
+    ] {
+        if !channels.iter().any(|c| c.kind == kind) {
+            problems.push(Error::invalid(format!("channels: no {name} channel")));
+        }
+    }
+    problems
 }
 
 fn check_params(params: &Params) -> Result<()> {

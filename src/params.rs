@@ -119,8 +119,15 @@ fn bad(name: &str, value: impl std::fmt::Display, rule: &str) -> Error {
     Error::invalid(format!("parameter '{name}' = {value} is invalid: {rule}"))
 }
 
-/// A number for a message: short (1e-150, not 150 digits), whole numbers without ".0".
-pub(crate) fn shown(x: f64) -> String {
+/// A number for a message, in shortest round-trip form: `1e-300`, not 300 digits;
+/// whole numbers without ".0".
+///
+/// ```
+/// assert_eq!(btr::params::shown(1e-300), "1e-300");
+/// assert_eq!(btr::params::shown(0.25), "0.25");
+/// assert_eq!(btr::params::shown(3.0), "3");
+/// ```
+pub fn shown(x: f64) -> String {
     if x.fract() == 0.0 && x.abs() < 1e16 {
         format!("{x}")
     } else {
@@ -161,7 +168,7 @@ impl Params {
         if !(p.end_probability > 0.0 && p.end_probability <= 1.0) {
             return Err(bad(
                 "end_probability",
-                p.end_probability,
+                shown(p.end_probability),
                 "must be in (0, 1]",
             ));
         }
@@ -240,9 +247,10 @@ impl Params {
                 }
             }
             _ => {
-                return Err(Error::invalid(format!(
-                    "unknown parameter '{name}' (known: {})",
-                    PARAMETER_NAMES.join(", ")
+                return Err(Error::invalid(crate::keys::unknown(
+                    "parameter",
+                    name,
+                    &PARAMETER_NAMES,
                 )))
             }
         }
@@ -251,18 +259,41 @@ impl Params {
         Ok(())
     }
 
-    /// Builds parameters from a JSON object of SPEC §8 keys (every key optional,
-    /// unknown keys ignored); errors name the parameter and the value.
+    /// Builds parameters from a JSON object of SPEC §8 keys (every key optional); an
+    /// unknown key is an error naming the closest known one (SPEC §9), an invalid value
+    /// one naming the parameter and the value. The first problem is returned.
     pub fn from_json_object(object: &serde_json::Map<String, serde_json::Value>) -> Result<Self> {
+        let (params, problems) = Self::from_json_object_all(object);
+        match problems.into_iter().next() {
+            Some(problem) => Err(problem),
+            None => Ok(params),
+        }
+    }
+
+    /// [`Params::from_json_object`] with every problem: the parameters that are valid
+    /// set, the others left at their defaults, and one error per key refused.
+    pub fn from_json_object_all(
+        object: &serde_json::Map<String, serde_json::Value>,
+    ) -> (Self, Vec<Error>) {
         // Every rule of SPEC §8 concerns one parameter alone, so setting them one by one
-        // onto the (valid) defaults reports the first invalid one by name.
+        // onto the (valid) defaults finds each invalid one by name.
         let mut params = Params::default();
-        for name in PARAMETER_NAMES {
-            if let Some(value) = object.get(name) {
-                params.set(name, value)?;
+        let mut problems = Vec::new();
+        for (name, value) in object {
+            let result = if PARAMETER_NAMES.contains(&name.as_str()) {
+                params.set(name, value)
+            } else {
+                Err(Error::parse(crate::keys::unknown(
+                    "parameter",
+                    name,
+                    &PARAMETER_NAMES,
+                )))
+            };
+            if let Err(problem) = result {
+                problems.push(problem);
             }
         }
-        Ok(params)
+        (params, problems)
     }
 
     /// The parameters as a JSON object with every key.

@@ -1,5 +1,6 @@
 //! `btr check`: a summary of a demo set and every problem found in it.
 
+use btr::params::shown;
 use btr::{ChannelKind, Model, TimeWindow};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -26,9 +27,28 @@ fn bytes(n: usize) -> String {
 }
 
 pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
-    let (model, mut problems) = btr::io::demo_set::load_file_lenient(&args.file)?;
-    let params = model.params();
+    let checked = btr::io::demo_set::check_file(&args.file)?;
+    let mut problems = checked.problems;
     println!("demo set: {}", args.file.display());
+    if let Some(model) = &checked.model {
+        summary(model, &mut problems)?;
+    }
+    if problems.is_empty() {
+        println!("ok");
+        Ok(ExitCode::SUCCESS)
+    } else {
+        for problem in &problems {
+            println!("problem: {problem}");
+        }
+        println!("{} problem(s)", problems.len());
+        Ok(ExitCode::FAILURE)
+    }
+}
+
+/// The channels, parameters, demonstrations and sizes of `model`, and its warnings;
+/// a model without demonstrations adds a problem.
+fn summary(model: &Model, problems: &mut Vec<btr::Error>) -> Result<(), btr::Error> {
+    let params = model.params();
     println!(
         "channels: {} sensors, {} motors",
         model.sensor_count(),
@@ -39,24 +59,29 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
             ChannelKind::Sensor => println!(
                 "  sensor {:<16} [{}, {}]  sigma {}  weight {}",
                 c.name,
-                c.min,
-                c.max,
-                c.sigma.unwrap_or(f64::NAN),
-                c.weight
+                shown(c.min),
+                shown(c.max),
+                shown(c.sigma.unwrap_or(f64::NAN)),
+                shown(c.weight)
             ),
-            ChannelKind::Motor => println!("  motor  {:<16} [{}, {}]", c.name, c.min, c.max),
+            ChannelKind::Motor => println!(
+                "  motor  {:<16} [{}, {}]",
+                c.name,
+                shown(c.min),
+                shown(c.max)
+            ),
         }
     }
     println!(
         "parameters: theta_tau {} theta_i {} alpha {} oversampling {} window_cut {} end_steps {} \
          end_probability {} obs_epsilon {:e} normalization {} observation_model {} command_mode {} threads {}",
-        params.theta_tau,
-        params.theta_i,
-        params.alpha,
+        shown(params.theta_tau),
+        shown(params.theta_i),
+        shown(params.alpha),
         params.oversampling,
-        params.window_cut,
+        shown(params.window_cut),
         params.end_steps,
-        params.end_probability,
+        shown(params.end_probability),
         params.obs_epsilon,
         params.normalization.name(),
         params.observation_model.name(),
@@ -83,8 +108,38 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
     }
     let window = TimeWindow::new(params.theta_tau, params.oversampling, params.window_cut)?;
     println!("time window: W = {} cells", window.len());
-    println!("latent cells: {}", total * params.oversampling);
-    let state = model.replay().map(|r| r.state_bytes()).unwrap_or(0);
+    let cells = total.saturating_mul(params.oversampling);
+    println!("latent cells: {cells}");
+    let work = btr::limits::step_work(cells, window.len());
+    let threads = match params.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        t => t,
+    };
+    // At best `threads` times faster than one thread (measured: 1.6–2 × for 2).
+    let one_thread = cells as f64 * SECONDS_PER_CELL + work as f64 * SECONDS_PER_CELL_UPDATE;
+    let seconds = one_thread / threads as f64;
+    println!(
+        "worst-case step work: {work} cell updates (latent cells × W; limit max_step_work = {}), \
+         about {} a step at best with {threads} thread(s)",
+        model.limits().max_step_work,
+        duration(seconds)
+    );
+    if seconds > PERIOD {
+        println!(
+            "warning: in the worst case (every cell live, a replay that has lost track) a step \
+             takes about {}, longer than the 100 ms period of 10 Hz on this machine kind: lower \
+             'oversampling' or 'theta_tau', or use fewer demonstrations",
+            duration(seconds)
+        );
+    }
+    let state = match model.replay() {
+        Ok(replay) => replay.state_bytes(),
+        Err(e) if e.kind() == btr::ErrorKind::NoDemonstrations => 0,
+        Err(e) => {
+            problems.push(e.context("replay"));
+            0
+        }
+    };
     println!(
         "memory: {} demonstrations + {} per replay",
         bytes(model.data_bytes()),
@@ -96,18 +151,34 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
             "the demo set lists no demonstrations: a replay needs at least one",
         ));
     }
-    for warning in warnings(&model) {
+    for warning in warnings(model) {
         println!("warning: {warning}");
     }
-    if problems.is_empty() {
-        println!("ok");
-        Ok(ExitCode::SUCCESS)
+    Ok(())
+}
+
+/// The period of a 10 Hz control loop, in seconds.
+const PERIOD: f64 = 0.1;
+
+/// Worst-case time of a step with one thread: SECONDS_PER_CELL for every latent cell
+/// (its share of the likelihood, the normalisation, the end test and the command, and
+/// the memory traffic) plus SECONDS_PER_CELL_UPDATE for every window weight applied to
+/// it (SPEC §4). Fitted, with one thread and every cell live, on this project's machine
+/// kind (2 cores of an AMD EPYC with AVX-512, release build, 2026-12-17) to two
+/// measurements, rounded up: the corridor example at `oversampling` 300 (194,100 cells,
+/// W = 636) replaying readings that are all missing, 68 ms a step; and the
+/// 10,000×1,000×8 set of `btr bench` in the `lost` scenario (README, Performance), 180
+/// ms a step for 11.3 M live cells at W = 8.
+const SECONDS_PER_CELL: f64 = 12e-9;
+const SECONDS_PER_CELL_UPDATE: f64 = 0.6e-9;
+
+fn duration(seconds: f64) -> String {
+    if seconds >= 1.0 {
+        format!("{seconds:.1} s")
+    } else if seconds >= 1e-3 {
+        format!("{:.1} ms", seconds * 1e3)
     } else {
-        for problem in &problems {
-            println!("problem: {problem}");
-        }
-        println!("{} problem(s)", problems.len());
-        Ok(ExitCode::FAILURE)
+        format!("{:.0} µs", (seconds * 1e6).ceil())
     }
 }
 

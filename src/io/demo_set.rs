@@ -6,43 +6,91 @@
 
 use crate::channel::Channel;
 use crate::demonstration::Demonstration;
-use crate::error::{Error, Result};
-use crate::limits::Limits;
+use crate::error::{clip_quotes, excerpt, Error, ErrorKind, Result};
+use crate::io::case::Expected;
+use crate::limits::{Guarded, Limits, Syntax};
 use crate::model::Model;
 use crate::params::Params;
 use serde::de::{self, DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
 use serde_json::{json, Map, Value};
 use std::cell::Cell;
+use std::collections::BTreeMap;
 use std::fmt;
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
+/// The keys of a demo-set document (SPEC §9): its own, and those of a case file.
+pub const TOP_LEVEL_KEYS: [&str; 7] = [
+    "channels",
+    "params",
+    "demos",
+    "observations",
+    "expected",
+    "name",
+    "description",
+];
+
+/// The keys of one channel (SPEC §2, §9).
+pub const CHANNEL_KEYS: [&str; 6] = ["name", "kind", "min", "max", "sigma", "weight"];
+
+/// The keys of one demonstration, inline or a file reference (SPEC §9).
+pub const DEMO_KEYS: [&str; 4] = ["name", "sensors", "motors", "file"];
+
 struct DemoSetFile {
-    channels: Vec<ChannelEntry>,
+    channels: Option<Vec<ChannelEntry>>,
     params: Map<String, Value>,
     demos: Vec<DemoEntry>,
+    /// Top-level keys not in [`TOP_LEVEL_KEYS`], in document order.
+    unknown: Vec<String>,
+    /// A case file's `observations` and `expected`, when read as a case.
+    observations: Option<Vec<Vec<Option<f64>>>>,
+    expected: Option<Vec<Expected>>,
 }
 
+/// One channel as written; a key left out is a problem reported after the unknown
+/// keys, which may be the reason it is missing (`"knd"` for `"kind"`).
 #[derive(Deserialize)]
 struct ChannelEntry {
-    name: String,
-    kind: String,
-    min: f64,
-    max: f64,
+    name: Option<String>,
+    kind: Option<String>,
+    min: Option<f64>,
+    max: Option<f64>,
     sigma: Option<f64>,
     weight: Option<f64>,
+    /// Keys not in [`CHANNEL_KEYS`].
+    #[serde(flatten)]
+    unknown: BTreeMap<String, IgnoredAny>,
 }
 
-enum DemoEntry {
-    File {
-        file: String,
-    },
+struct DemoEntry {
+    source: DemoSource,
+    /// Keys not in [`DEMO_KEYS`], in document order.
+    unknown: Vec<String>,
+}
+
+enum DemoSource {
+    /// A CSV file; named by `name`, else by the file's stem.
+    File { file: String, name: Option<String> },
+    /// Rows given inline; one left out is a problem reported after the unknown keys.
     Inline {
         name: Option<String>,
-        sensors: Vec<Vec<f64>>,
-        motors: Vec<Vec<f64>>,
+        sensors: Option<Vec<Vec<f64>>>,
+        motors: Option<Vec<Vec<f64>>>,
     },
+}
+
+impl DemoEntry {
+    /// How errors name the entry: `demos[1] ('left')`, `demos[2] (run-3.csv)`.
+    fn describe(&self, index: usize) -> String {
+        match &self.source {
+            DemoSource::Inline {
+                name: Some(name), ..
+            } => format!("demos[{index}] ('{}')", excerpt(name)),
+            DemoSource::Inline { name: None, .. } => format!("demos[{index}]"),
+            DemoSource::File { file, .. } => format!("demos[{index}] ({})", excerpt(file)),
+        }
+    }
 }
 
 /// Samples counted so far in one demo set, against its limits.
@@ -62,31 +110,71 @@ impl Tally {
     }
 }
 
-/// Parses `text` as JSON with `seed`; errors give the field path, line and column.
-fn parse_json_seed<'de, S: DeserializeSeed<'de>>(
-    text: &'de str,
+/// Runs `seed` over the whole document in `de`; errors give the field path, line and
+/// column, a read failure is Io, and file content is quoted short.
+fn run_seed<'de, R: serde_json::de::Read<'de>, S: DeserializeSeed<'de>>(
+    de: &mut serde_json::Deserializer<R>,
     origin: &str,
     seed: S,
 ) -> Result<S::Value> {
-    let mut de = serde_json::Deserializer::from_str(text);
     let mut track = serde_path_to_error::Track::new();
     let value = seed
-        .deserialize(serde_path_to_error::Deserializer::new(&mut de, &mut track))
+        .deserialize(serde_path_to_error::Deserializer::new(&mut *de, &mut track))
         .and_then(|value| de.end().map(|()| value));
     value.map_err(|inner| {
         let path = track.path().to_string();
         let at = if path == "." || path.is_empty() {
             String::new()
         } else {
-            format!(" (at {path})")
+            format!(" (at {})", excerpt(&path))
         };
-        Error::parse(format!("{origin}: {inner}{at}"))
+        if inner.is_io() {
+            return Error::new(ErrorKind::Io, format!("{origin}: cannot read: {inner}"));
+        }
+        let mut message = inner.to_string();
+        // A streaming parser has looked one byte ahead: an error at column 0 of a line is
+        // at the end of the line before.
+        let peeked = format!(" at line {} column 0", inner.line());
+        if inner.line() > 1 && message.ends_with(&peeked) {
+            message.truncate(message.len() - peeked.len());
+            message += &format!(" at the end of line {}", inner.line() - 1);
+        }
+        Error::parse(format!("{origin}: {}{at}", clip_quotes(&message)))
     })
 }
 
-/// Parses `text` as JSON of type `T`; errors give the field path, line and column.
-pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(text: &str, origin: &str) -> Result<T> {
-    parse_json_seed(text, origin, PhantomData::<T>)
+/// Parses `text` as JSON with `seed`.
+fn parse_json_seed<'de, S: DeserializeSeed<'de>>(
+    text: &'de str,
+    origin: &str,
+    seed: S,
+) -> Result<S::Value> {
+    run_seed(&mut serde_json::Deserializer::from_str(text), origin, seed)
+}
+
+/// Parses the file at `path` as JSON with `seed`, streaming: the document is never held
+/// whole, and the reader stops at `max_file_bytes` and at a string or number longer
+/// than `max_line_bytes` (the parser's buffer), so memory follows what is kept.
+fn parse_file_seed<'a, S: DeserializeSeed<'a>>(
+    path: &Path,
+    limits: &Limits,
+    seed: S,
+) -> Result<S::Value> {
+    let origin = path.display().to_string();
+    let mut guarded = Guarded::new(limits.open(path)?, Syntax::Json, limits);
+    let result = {
+        let reader = std::io::BufReader::new(&mut guarded);
+        run_seed(
+            &mut serde_json::Deserializer::from_reader(reader),
+            &origin,
+            seed,
+        )
+    };
+    // A limit reached is the reason, whatever the parser made of the cut-off input.
+    match guarded.limit_error(&origin, limits) {
+        Some(error) => Err(error),
+        None => result,
+    }
 }
 
 /// Reads a demo-set file with the default [`Limits`]; `{"file": …}` entries resolve
@@ -113,9 +201,44 @@ pub fn load_file(path: &Path) -> Result<Model> {
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn load_file_with_limits(path: &Path, limits: &Limits) -> Result<Model> {
-    let text = limits.read_text(path)?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    load_str_with_limits(&text, Some(path), dir, limits)
+    let tally = Tally::new(limits);
+    let file = parse_file_seed(path, limits, DemoSetSeed::new(&tally, false))?;
+    strict_model(build(file, &tally, Some(path), folder(path), true, limits)?)
+}
+
+/// The folder `{"file": …}` entries of the demo set at `path` resolve in.
+fn folder(path: &Path) -> &Path {
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    }
+}
+
+/// A case file: the model, its observations (NaN for `null`) and expected records, read
+/// in one streaming pass under `limits`.
+pub(crate) fn load_case_file(
+    path: &Path,
+    limits: &Limits,
+) -> Result<(Model, Vec<Vec<f64>>, Vec<Expected>)> {
+    let tally = Tally::new(limits);
+    let mut file = parse_file_seed(path, limits, DemoSetSeed::new(&tally, true))?;
+    let observations = file.observations.take().unwrap_or_default();
+    let expected = file.expected.take().unwrap_or_default();
+    let model = strict_model(build(file, &tally, Some(path), folder(path), true, limits)?)?;
+    let observations = observations
+        .into_iter()
+        .map(|o| o.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+        .collect();
+    Ok((model, observations, expected))
+}
+
+/// The model of a strict reading, or its first problem.
+fn strict_model(checked: Checked) -> Result<Model> {
+    match (checked.problems.into_iter().next(), checked.model) {
+        (Some(problem), _) => Err(problem),
+        (None, Some(model)) => Ok(model),
+        (None, None) => unreachable!("a demo set without problems makes a model"),
+    }
 }
 
 /// Parses a demo-set document with the default [`Limits`]. `origin` names it in errors;
@@ -131,20 +254,40 @@ pub fn load_str_with_limits(
     dir: &Path,
     limits: &Limits,
 ) -> Result<Model> {
-    let (model, mut problems) = load(text, origin, dir, true, limits)?;
-    match problems.pop() {
-        Some(problem) => Err(problem),
-        None => Ok(model),
-    }
+    strict_model(load(text, origin, dir, true, limits)?)
 }
 
-/// Reads a demo-set file, keeping every demonstration that loads and returning the
-/// problems of the others (for `btr check`); channel and parameter errors stay fatal.
-pub fn load_file_lenient(path: &Path) -> Result<(Model, Vec<Error>)> {
+/// A demo set read to the end (for `btr check`): every problem found, and the model
+/// with every demonstration that loads, when the channels and parameters make one.
+#[derive(Debug)]
+pub struct Checked {
+    /// The model; `None` when the channels (or the parameters together) are invalid.
+    pub model: Option<Model>,
+    /// Every unknown key, invalid channel or parameter and refused demonstration, in
+    /// document order: top level, channels, params, demos.
+    pub problems: Vec<Error>,
+}
+
+/// Reads a demo-set file to the end, collecting every problem instead of stopping at
+/// the first. Only a file that cannot be read, or is not JSON of the demo-set shape,
+/// is an error.
+pub fn check_file(path: &Path) -> Result<Checked> {
     let limits = Limits::default();
-    let text = limits.read_text(path)?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    load(&text, Some(path), dir, false, &limits)
+    let tally = Tally::new(&limits);
+    let file = parse_file_seed(path, &limits, DemoSetSeed::new(&tally, false))?;
+    build(file, &tally, Some(path), folder(path), false, &limits)
+}
+
+/// Problems found so far; in strict mode the first one ends the reading.
+struct Problems {
+    strict: bool,
+    list: Vec<Error>,
+}
+
+impl Problems {
+    fn stop(&self) -> bool {
+        self.strict && !self.list.is_empty()
+    }
 }
 
 fn load(
@@ -153,42 +296,131 @@ fn load(
     dir: &Path,
     strict: bool,
     limits: &Limits,
-) -> Result<(Model, Vec<Error>)> {
+) -> Result<Checked> {
     let origin_name = origin.map_or("demo set".to_string(), |p| p.display().to_string());
     limits.check_text_size(&origin_name, text.len())?;
     let tally = Tally::new(limits);
-    let file = parse_json_seed(text, &origin_name, DemoSetSeed { tally: &tally })?;
+    let file = parse_json_seed(text, &origin_name, DemoSetSeed::new(&tally, false))?;
+    build(file, &tally, origin, dir, strict, limits)
+}
+
+/// The model of a parsed document, with every problem found (all of them, or the first
+/// when `strict`).
+fn build(
+    file: DemoSetFile,
+    tally: &Tally,
+    origin: Option<&Path>,
+    dir: &Path,
+    strict: bool,
+    limits: &Limits,
+) -> Result<Checked> {
+    let origin_name = origin.map_or("demo set".to_string(), |p| p.display().to_string());
     let here = |e: Error| e.context(&origin_name);
-    let mut channels = Vec::with_capacity(file.channels.len());
-    for (index, c) in file.channels.iter().enumerate() {
-        let kind = match c.kind.as_str() {
-            "sensor" => crate::ChannelKind::Sensor,
-            "motor" => crate::ChannelKind::Motor,
-            other => {
-                return Err(here(Error::parse(format!(
-                    "channels[{index}] ('{}'): unknown kind '{other}' (expected \"sensor\" or \"motor\")",
-                    c.name
-                ))))
-            }
-        };
-        channels.push(Channel {
-            name: c.name.clone(),
-            kind,
-            min: c.min,
-            max: c.max,
-            sigma: c.sigma,
-            weight: c.weight.unwrap_or(1.0),
-        });
+    let unknown_key = |at: &str, key: &str, known: &[&str]| {
+        here(Error::parse(format!(
+            "{at}: {}",
+            crate::keys::unknown("key", key, known)
+        )))
+    };
+    let mut problems = Problems {
+        strict,
+        list: Vec::new(),
+    };
+    let done = |model, problems: Problems| {
+        Ok(Checked {
+            model,
+            problems: problems.list,
+        })
+    };
+    for key in &file.unknown {
+        problems
+            .list
+            .push(unknown_key("top level", key, &TOP_LEVEL_KEYS));
     }
-    let params = Params::from_json_object(&file.params).map_err(|e| here(e.context("params")))?;
+    if problems.stop() {
+        return done(None, problems);
+    }
+
+    let mut channels_read = file.channels.is_some();
+    if !channels_read {
+        problems
+            .list
+            .push(here(Error::parse("top level: missing key 'channels'")));
+    }
+    let entries = file.channels.unwrap_or_default();
+    let mut channels = Vec::with_capacity(entries.len());
+    for (index, c) in entries.into_iter().enumerate() {
+        let at = match &c.name {
+            Some(name) => format!("channels[{index}] ('{}')", excerpt(name)),
+            None => format!("channels[{index}]"),
+        };
+        for key in c.unknown.keys() {
+            problems.list.push(unknown_key(&at, key, &CHANNEL_KEYS));
+        }
+        match read_channel(c) {
+            Ok(channel) => channels.push(channel),
+            Err(problem) => {
+                problems.list.push(here(problem.context(&at)));
+                channels_read = false;
+            }
+        }
+    }
+    // With a channel unread (its kind unknown, say), which channel is which is not
+    // known: the rules across channels (unique names, a sensor and a motor) wait.
+    let channels_valid = channels_read && {
+        let found = crate::model::channel_problems(&channels);
+        let valid = found.is_empty();
+        problems.list.extend(found.into_iter().map(here));
+        valid
+    };
+    if problems.stop() {
+        return done(None, problems);
+    }
+
+    let (params, found) = Params::from_json_object_all(&file.params);
+    problems
+        .list
+        .extend(found.into_iter().map(|e| here(e.context("params"))));
     // Before the model is built: its time window is as long as `oversampling`.
-    check_cells(2, params.oversampling, limits)
-        .map_err(|e| here(e.context("params: parameter 'oversampling'")))?;
-    let mut model = Model::new(channels, params).map_err(here)?;
-    let mut problems = Vec::new();
+    let window_fits = check_cells(2, params.oversampling, limits)
+        .map_err(|e| {
+            problems
+                .list
+                .push(here(e.context("params: parameter 'oversampling'")))
+        })
+        .is_ok();
+    if problems.stop() {
+        return done(None, problems);
+    }
+    let mut model = match (channels_valid && window_fits).then(|| Model::new(channels, params)) {
+        Some(Ok(mut model)) => {
+            // Its replays are made under the same caps (after any parameter change).
+            model.set_limits(*limits);
+            Some(model)
+        }
+        Some(Err(problem)) => {
+            problems.list.push(here(problem));
+            None
+        }
+        None => None,
+    };
+    if problems.stop() {
+        return done(None, problems);
+    }
+
     let mut samples = 0;
     for (index, entry) in file.demos.into_iter().enumerate() {
-        let result = read_demo(&model, index, entry, dir, &tally)
+        let at = entry.describe(index);
+        for key in &entry.unknown {
+            problems.list.push(unknown_key(&at, key, &DEMO_KEYS));
+        }
+        if problems.stop() {
+            return done(None, problems);
+        }
+        let Some(model) = model.as_mut() else {
+            continue;
+        };
+        let added = read_demo(model, index, entry.source, dir, tally)
             .and_then(|demo| {
                 check_cells(
                     samples + demo.samples(),
@@ -198,24 +430,43 @@ fn load(
                 .map_err(|e| e.context(format!("demos[{index}]")))?;
                 Ok(demo)
             })
-            .map_err(here);
-        let added = result.and_then(|demo| {
-            let length = demo.samples();
-            model.add_demonstration(demo).map_err(here)?;
-            samples += length;
-            Ok(())
-        });
-        match added {
-            Ok(()) => {}
-            Err(problem) => {
-                problems.push(problem);
-                if strict {
-                    break;
-                }
+            .and_then(|demo| {
+                let length = demo.samples();
+                model.add_demonstration(demo)?;
+                samples += length;
+                Ok(())
+            });
+        if let Err(problem) = added {
+            problems.list.push(here(problem));
+            if problems.stop() {
+                return done(None, problems);
             }
         }
     }
-    Ok((model, problems))
+    done(model, problems)
+}
+
+/// A channel from its entry: every required key there, a known kind.
+fn read_channel(c: ChannelEntry) -> Result<Channel> {
+    let missing = |key: &str| Error::parse(format!("missing key '{key}'"));
+    let kind = match c.kind.as_deref() {
+        Some("sensor") => crate::ChannelKind::Sensor,
+        Some("motor") => crate::ChannelKind::Motor,
+        Some(other) => {
+            return Err(Error::parse(format!(
+                "unknown kind '{other}' (expected \"sensor\" or \"motor\")"
+            )))
+        }
+        None => return Err(missing("kind")),
+    };
+    Ok(Channel {
+        name: c.name.ok_or_else(|| missing("name"))?,
+        kind,
+        min: c.min.ok_or_else(|| missing("min"))?,
+        max: c.max.ok_or_else(|| missing("max"))?,
+        sigma: c.sigma,
+        weight: c.weight.unwrap_or(1.0),
+    })
 }
 
 /// Refuses `samples` × `oversampling` latent cells above `max_latent_cells`.
@@ -234,20 +485,23 @@ fn check_cells(samples: usize, oversampling: usize, limits: &Limits) -> Result<(
 fn read_demo(
     model: &Model,
     index: usize,
-    entry: DemoEntry,
+    source: DemoSource,
     dir: &Path,
     tally: &Tally,
 ) -> Result<Demonstration> {
-    let (demo, what) = match entry {
-        DemoEntry::Inline {
+    let (demo, what) = match source {
+        DemoSource::Inline {
             name,
             sensors,
             motors,
         } => {
             let what = match &name {
-                Some(name) => format!("demos[{index}] ('{name}')"),
+                Some(name) => format!("demos[{index}] ('{}')", excerpt(name)),
                 None => format!("demos[{index}]"),
             };
+            let missing = |key: &str| Error::parse(format!("{what}: missing key '{key}'"));
+            let sensors = sensors.ok_or_else(|| missing("sensors"))?;
+            let motors = motors.ok_or_else(|| missing("motors"))?;
             (
                 Demonstration {
                     name,
@@ -257,16 +511,22 @@ fn read_demo(
                 what,
             )
         }
-        DemoEntry::File { file } => {
-            let path: PathBuf = dir.join(&file);
+        DemoSource::File { file, name } => {
+            let mut path: PathBuf = dir.join(&file);
+            if tally.limits.confine_files {
+                path = confined(dir, &path).map_err(|e| e.context(format!("demos[{index}]")))?;
+            }
             let before = tally.sensor_rows.get().max(tally.motor_rows.get());
-            let demo =
+            let mut demo =
                 crate::io::csv::read_demonstration_counted(&path, model, &tally.limits, before)
                     .map_err(|e| e.context(format!("demos[{index}]")))?;
             let rows = demo.samples();
             tally.sensor_rows.set(tally.sensor_rows.get() + rows);
             tally.motor_rows.set(tally.motor_rows.get() + rows);
-            (demo, format!("demos[{index}] ({file})"))
+            if name.is_some() {
+                demo.name = name;
+            }
+            (demo, format!("demos[{index}] ({})", excerpt(&file)))
         }
     };
     let sensors = model.sensor_channels();
@@ -276,11 +536,41 @@ fn read_demo(
     Ok(demo)
 }
 
+/// `path` resolved (symbolic links followed), if it lies inside `dir`; refused with an
+/// Io error otherwise ([`Limits::confine_files`]). The resolved path is the one read, so
+/// a link changed after the check is not followed.
+fn confined(dir: &Path, path: &Path) -> Result<PathBuf> {
+    let cannot = |p: &Path, e: std::io::Error| {
+        Error::new(ErrorKind::Io, format!("{}: cannot read: {e}", p.display()))
+    };
+    let root = dir.canonicalize().map_err(|e| cannot(dir, e))?;
+    let target = path.canonicalize().map_err(|e| cannot(path, e))?;
+    if !target.starts_with(&root) {
+        return Err(Error::new(
+            ErrorKind::Io,
+            format!(
+                "{}: refused: it is outside the demo set's folder {} (limit confine_files)",
+                path.display(),
+                dir.display()
+            ),
+        ));
+    }
+    Ok(target)
+}
+
 // ------------------------------------------------------------------ counted parsing
 
-/// The whole document: an object with `channels`, `params` and `demos`.
+/// The whole document: an object with `channels`, `params` and `demos` (and, read as a
+/// case, `observations` and `expected`).
 struct DemoSetSeed<'a> {
     tally: &'a Tally,
+    case: bool,
+}
+
+impl<'a> DemoSetSeed<'a> {
+    fn new(tally: &'a Tally, case: bool) -> Self {
+        DemoSetSeed { tally, case }
+    }
 }
 
 impl<'de> DeserializeSeed<'de> for DemoSetSeed<'_> {
@@ -300,6 +590,8 @@ impl<'de> Visitor<'de> for DemoSetSeed<'_> {
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<DemoSetFile, A::Error> {
         let limits = &self.tally.limits;
         let (mut channels, mut params, mut demos) = (None, None, None);
+        let (mut observations, mut expected) = (None, None);
+        let mut unknown = Vec::new();
         while let Some(key) = map.next_key::<String>()? {
             match key.as_str() {
                 "channels" => {
@@ -318,15 +610,35 @@ impl<'de> Visitor<'de> for DemoSetSeed<'_> {
                     once(&demos, "demos")?;
                     demos = Some(map.next_value_seed(DemosSeed { tally: self.tally })?);
                 }
+                // A case file's keys, kept when the document is read as a case.
+                "observations" if self.case => {
+                    once(&observations, "observations")?;
+                    observations = Some(map.next_value_seed(ObservationsSeed { limits })?);
+                }
+                "expected" if self.case => {
+                    once(&expected, "expected")?;
+                    expected = Some(map.next_value_seed(Capped::<Expected>::new(
+                        limits.max_samples_per_demo,
+                        "expected records",
+                        "max_samples_per_demo",
+                    ))?);
+                }
+                "observations" | "expected" | "name" | "description" => {
+                    map.next_value::<IgnoredAny>()?;
+                }
                 _ => {
                     map.next_value::<IgnoredAny>()?;
+                    unknown.push(key);
                 }
             }
         }
         Ok(DemoSetFile {
-            channels: channels.ok_or_else(|| de::Error::missing_field("channels"))?,
+            channels,
             params: params.unwrap_or_default(),
             demos: demos.unwrap_or_default(),
+            unknown,
+            observations,
+            expected,
         })
     }
 }
@@ -381,6 +693,8 @@ impl<'de, T: Deserialize<'de>> Visitor<'de> for Capped<T> {
             }
             out.push(item);
         }
+        // Rows are many and short: no spare capacity left in each.
+        out.shrink_to_fit();
         Ok(out)
     }
 }
@@ -444,6 +758,7 @@ impl<'de> Visitor<'de> for DemoSeed<'_> {
 
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<DemoEntry, A::Error> {
         let (mut file, mut name, mut sensors, mut motors) = (None, None, None, None);
+        let mut unknown = Vec::new();
         while let Some(key) = map.next_key::<String>()? {
             match key.as_str() {
                 "file" => {
@@ -470,17 +785,25 @@ impl<'de> Visitor<'de> for DemoSeed<'_> {
                 }
                 _ => {
                     map.next_value::<IgnoredAny>()?;
+                    unknown.push(key);
                 }
             }
         }
-        if let Some(file) = file {
-            return Ok(DemoEntry::File { file });
-        }
-        Ok(DemoEntry::Inline {
-            name: name.flatten(),
-            sensors: sensors.ok_or_else(|| de::Error::missing_field("sensors"))?,
-            motors: motors.ok_or_else(|| de::Error::missing_field("motors"))?,
-        })
+        let name = name.flatten();
+        let source = match file {
+            Some(_) if sensors.is_some() || motors.is_some() => {
+                return Err(de::Error::custom(
+                    "a demonstration is either {\"file\": …} or inline \"sensors\" and \"motors\", not both",
+                ))
+            }
+            Some(file) => DemoSource::File { file, name },
+            None => DemoSource::Inline {
+                name,
+                sensors,
+                motors,
+            },
+        };
+        Ok(DemoEntry { source, unknown })
     }
 }
 
@@ -532,6 +855,45 @@ impl<'de> Visitor<'de> for RowsSeed<'_> {
     }
 }
 
+/// A case file's `observations`: at most `max_samples_per_demo` rows (steps) of at most
+/// `max_channels` values, `null` for a missing reading.
+struct ObservationsSeed<'a> {
+    limits: &'a Limits,
+}
+
+impl<'de> DeserializeSeed<'de> for ObservationsSeed<'_> {
+    type Value = Vec<Vec<Option<f64>>>;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        d.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for ObservationsSeed<'_> {
+    type Value = Vec<Vec<Option<f64>>>;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a list of observations, one list of numbers (or null) per step")
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        let limits = self.limits;
+        let mut rows = Vec::new();
+        let row =
+            || Capped::<Option<f64>>::new(limits.max_channels, "values in a row", "max_channels");
+        while let Some(values) = seq.next_element_seed(row())? {
+            if rows.len() == limits.max_samples_per_demo {
+                return Err(de::Error::custom(Limits::exceeded(
+                    "observations",
+                    limits.max_samples_per_demo,
+                    "max_samples_per_demo",
+                )));
+            }
+            rows.push(values);
+        }
+        Ok(rows)
+    }
+}
+
 /// The model as a demo-set document with inline demonstrations.
 pub fn to_json(model: &Model) -> Value {
     let demos: Vec<Value> = (0..model.demo_count())
@@ -549,4 +911,39 @@ pub fn to_json(model: &Model) -> Value {
         "params": model.params().to_json_object(),
         "demos": demos,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct FailsMidway(&'static [u8]);
+
+    impl std::io::Read for FailsMidway {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            if self.0.is_empty() {
+                return Err(std::io::Error::from_raw_os_error(5));
+            }
+            let n = self.0.len().min(buf.len());
+            buf[..n].copy_from_slice(&self.0[..n]);
+            self.0 = &self.0[n..];
+            Ok(n)
+        }
+    }
+
+    #[test]
+    fn a_read_failure_mid_document_is_an_io_error() {
+        let limits = Limits::default();
+        let tally = Tally::new(&limits);
+        let reader = FailsMidway(br#"{"channels": [{"name": "a", "kind": "sen"#);
+        let mut de = serde_json::Deserializer::from_reader(reader);
+        let error = run_seed(&mut de, "demos.json", DemoSetSeed::new(&tally, false))
+            .map(|_| ())
+            .unwrap_err();
+        assert_eq!(error.kind(), ErrorKind::Io, "{error}");
+        assert!(
+            error.message().contains("demos.json: cannot read"),
+            "{error}"
+        );
+    }
 }

@@ -38,7 +38,8 @@ const char *const usage_text =
     "                      [--status CHANNEL] [--reset CHANNEL] [--timeout SECONDS] [--url URL]\n"
     "                      [--rate HZ] [--min-period SECONDS] [--max-blind-steps N] [--keep-going]\n"
     "\n"
-    "  --demos PATH          demo-set JSON file (channels, parameters, demonstrations)\n"
+    "  --demos PATH          demo-set JSON file (channels, parameters, demonstrations); its\n"
+    "                        `file` demonstrations must lie in its folder\n"
     "  --sensors CHANNEL     btr.sensors_t input channel (default SENSORS)\n"
     "  --command CHANNEL     btr.command_t output channel (default COMMAND)\n"
     "  --status CHANNEL      btr.status_t output channel (default BTR_STATUS)\n"
@@ -335,7 +336,9 @@ class ReplayNode {
 int run(const Options &options) {
   btr::Model model = [&] {
     try {
-      return btr::Model::from_file(options.demos);
+      // Its `file` entries may not make the program read files outside the
+      // demo set's folder.
+      return btr::Model::from_file_confined(options.demos);
     } catch (const btr::Error &e) {
       throw std::runtime_error(std::string("cannot load demo set: ") + e.what());
     }

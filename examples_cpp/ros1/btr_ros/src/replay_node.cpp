@@ -35,7 +35,9 @@ std::string demos_param(const ros::NodeHandle &pnh) {
 
 btr::Model load_demo_set(const std::string &path) {
   try {
-    return btr::Model::from_file(path);
+    // A robot's configuration names the demo set: its `file` entries may not
+    // make the node read files outside the demo set's folder.
+    return btr::Model::from_file_confined(path);
   } catch (const btr::Error &e) {
     throw ConfigError(std::string("cannot load the demo set (~demos): ") + e.what());
   }

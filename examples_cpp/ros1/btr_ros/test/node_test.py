@@ -937,12 +937,20 @@ def test_bad_parameters(env):
     with open(empty, "w") as f:
         json.dump({"channels": env.case("case-7.json")["channels"], "demos": []}, f)
     missing = env.path("does-not-exist.json")
+    os.makedirs(env.path("confined"), exist_ok=True)
+    with open(env.path("outside.csv"), "w") as f:
+        f.write("s0,s1,s2,s3,m0,m1\n0,0,0,0,0,0\n0.1,0.1,0.1,0.1,0.1,0.1\n")
+    escaping = env.path("confined/demos.json")
+    with open(escaping, "w") as f:
+        json.dump({"channels": env.case("case-7.json")["channels"], "demos": [{"file": "../outside.csv"}]}, f)
     laser = {"type": "laser_sectors", "topic": "scan", "max_range": 3.0,
              "sectors": [{"channel": "s0", "from": -0.5}]}
     cases = [
         ("missing demo file", {"demos": missing}, ["cannot load the demo set (~demos)", missing]),
         ("unparsable demo file", {"demos": garbage}, ["cannot load the demo set (~demos)", garbage, "line 1"]),
         ("demo set without demonstrations", {"demos": empty}, ["cannot replay", empty]),
+        ("demo file outside the demo set's folder", {"demos": escaping},
+         ["cannot load the demo set (~demos)", "outside the demo set's folder"]),
         ("no ~demos", {}, ["~demos", "required"]),
         ("negative ~rate", {"demos": case, "rate": -1.0}, ["~rate", "positive"]),
         ("~rate not a number", {"demos": case, "rate": "fast"}, ["~rate must be a number"]),
