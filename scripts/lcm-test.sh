@@ -154,6 +154,12 @@ setup "network namespace $ns" ip netns add "$ns"
 setup "loopback up in the namespace" in_ns ip link set lo up
 setup "multicast route on the namespace's loopback" in_ns ip route add 224.0.0.0/4 dev lo
 
+# ---- checked decoding ------------------------------------------------------------
+
+# Every truncation, extension and forged count of valid messages, and random
+# bytes, through the programs' decoder, under AddressSanitizer and UBSan.
+check "wire-decoding" "$bin/btr-lcm-wire-test"
+
 # ---- replay of the golden cases --------------------------------------------
 
 # The probe waits for each answer before the next message, as a simulator in
@@ -238,6 +244,14 @@ check "log-convert" "$bin/btr-lcm-record" --log "$work/teleop.lcmlog" --demos "$
   --output "$work/logged.csv" "${record_channels[@]}"
 check "log-convert-exact-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 "$work/logged.csv"
 check "log-convert-btr-check" "$btr_cli" check "$work/logged.json"
+
+# btr-lcm-replay loads demo sets confined to their folder: a `file` entry that
+# leaves it is refused (btr check, unconfined, reads the same file).
+mkdir -p "$work/confined"
+"$bin/btr-lcm-probe" demo-set "$teleop_case" "$work/confined/demos.json" ../logged.csv
+check "confined-demo-set-btr-check" "$btr_cli" check "$work/confined/demos.json"
+check_error "replay-file-outside-folder" "outside the demo set's folder" \
+  "$bin/btr-lcm-replay" --demos "$work/confined/demos.json"
 
 # Live recording of the same demonstration, published at the sampling rate,
 # stopped with SIGINT like an operator's Ctrl-C.
@@ -340,7 +354,7 @@ check_error "replay-bad-max-blind-steps" "--max-blind-steps needs a whole number
   "${replay[@]}" --demos "$golden/case-0.json" --max-blind-steps 2.5
 check_error "record-misspelt-option" "unknown option '--outptu'; did you mean '--output'?" \
   "$bin/btr-lcm-record" --demos "$work/live.json" --outptu "$work/bad.csv"
-for program in btr-lcm-replay btr-lcm-record btr-lcm-probe; do
+for program in btr-lcm-replay btr-lcm-record btr-lcm-probe btr-lcm-wire-test; do
   check "$program-help" bash -c '"$1" --help | grep -q "^usage: $2"' _ "$bin/$program" "$program"
 done
 check_error "replay-missing-value" "--sensors needs a value" "${replay[@]}" --demos "$golden/case-0.json" --sensors

@@ -21,7 +21,13 @@ void expect(bool ok, const std::string &what) {
 }
 }  // namespace
 
-int main() {
+int main(int argc, char **argv) {
+  if (argc > 1) {  // no arguments: --help prints this, anything else is an error
+    const std::string arg = argv[1];
+    std::printf("usage: %s\n%s\nPrints \"N passed, M failed\"; exit status 0 when all pass.\n", argv[0],
+                "Checks of the shared rules in btr_guards.hpp (closest names, step limit, blind steps, throttle).");
+    return arg == "--help" || arg == "-h" ? 0 : 2;
+  }
   using namespace btr_guards;
 
   // Closest names.
@@ -87,6 +93,7 @@ int main() {
   expect(unlimited.admit(none_read) && !unlimited.blind(), "0 means no limit");
   expect(BlindSteps::all_missing({}), "an empty observation has no reading");
   expect(default_max_blind_steps(10.0) == 20 && default_max_blind_steps(0.1) == 1, "two seconds' worth, at least 1");
+  expect(default_max_blind_steps(1e300) == 1000000000000000000u, "and at most 10^18");
 
   // Throttle.
   Throttle throttle(1.0);

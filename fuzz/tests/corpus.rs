@@ -48,6 +48,12 @@ fn step_corpus() {
 }
 
 #[test]
+fn set_param_replay_corpus() {
+    let n = run_corpus("set_param_replay", btr_fuzz::set_param_replay_bytes);
+    assert!(n >= 2, "only {n} parameter seeds");
+}
+
+#[test]
 fn golden_cases_through_the_demo_set_target() {
     let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/golden");
     let cases: Vec<PathBuf> = files(&golden)

@@ -55,6 +55,14 @@ class Model {
     return Model(model);
   }
 
+  /// Loads a demo-set file as from_file does, with its `file` demonstrations
+  /// confined to the demo-set file's folder (btr_model_from_file_confined).
+  static Model from_file_confined(const std::string &path) {
+    btr_model *model = nullptr;
+    detail::check(btr_model_from_file_confined(path.c_str(), &model));
+    return Model(model);
+  }
+
   /// Parses a demo-set JSON document.
   static Model from_json(const std::string &json) {
     btr_model *model = nullptr;
