@@ -23,8 +23,10 @@ pub struct Args {
     /// demonstrations' length, i.e. a whole replay]
     #[arg(long)]
     steps: Option<usize>,
-    /// What the live sensors do: `tracking` (a new run like the demonstrations) or
-    /// `lost` (readings like no demonstration, drawn anew every step: the costly case).
+    /// What the live sensors do: `tracking` (a new run like the demonstrations),
+    /// `lost` (readings like no demonstration, drawn anew every step) or `unlike`
+    /// (demonstrations that are random walks unlike each other, the run following the
+    /// first: every cell stays live, the costly case).
     #[arg(long, value_enum, value_delimiter = ',', default_value = "tracking")]
     scenario: Vec<Scenario>,
     /// Steps of the baseline (0 to skip it).
@@ -43,6 +45,7 @@ pub struct Args {
 enum Scenario {
     Tracking,
     Lost,
+    Unlike,
 }
 
 #[derive(Serialize)]
@@ -56,6 +59,8 @@ struct Row {
     /// Mean fraction of the latent cells that the steps computed (the others were 0).
     live_cells: f64,
     median_ms: f64,
+    /// Median over the last quarter of the steps (where every band has grown).
+    tail_median_ms: f64,
     p99_ms: f64,
     max_ms: f64,
     baseline_median_ms: Option<f64>,
@@ -83,32 +88,56 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[index]
 }
 
+/// The baseline's median step on `model` (it computes every cell: its cost does not
+/// depend on the step), if it is to be run at this size.
+fn baseline_median(
+    args: &Args,
+    model: &btr::Model,
+    cells: usize,
+) -> Result<Option<f64>, btr::Error> {
+    if args.baseline_steps == 0 || cells > args.baseline_max_cells {
+        return Ok(None);
+    }
+    let observations = synthetic::observations(args.baseline_steps, model.sensor_count(), 11);
+    let mut replay = BaselineReplay::new(model)?;
+    let mut times = Vec::new();
+    for obs in &observations {
+        let start = Instant::now();
+        replay.step(obs)?;
+        times.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(Some(percentile(&times, 0.5)))
+}
+
 pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
     let mut rows = Vec::new();
     for size in &args.sizes {
         let (demos, samples, sensors) = parse_size(size)?;
         let cells = demos * samples * 3;
         let steps = args.steps.unwrap_or(samples).max(1);
-        let model = synthetic::model(demos, samples, sensors, Params::default(), 7)?;
-        // The baseline computes every cell: its cost does not depend on the step.
-        let baseline = if args.baseline_steps > 0 && cells <= args.baseline_max_cells {
-            let observations = synthetic::observations(args.baseline_steps, sensors, 11);
-            let mut replay = BaselineReplay::new(&model)?;
-            let mut times = Vec::new();
-            for obs in &observations {
-                let start = Instant::now();
-                replay.step(obs)?;
-                times.push(start.elapsed().as_secs_f64() * 1e3);
-            }
-            times.sort_by(f64::total_cmp);
-            Some(percentile(&times, 0.5))
-        } else {
-            None
-        };
+        // The smooth set (tracking, lost) is built once, the unlike set when asked for.
+        let mut smooth: Option<(btr::Model, Option<f64>)> = None;
         for &scenario in &args.scenario {
+            let unlike;
+            let (model, baseline) = if scenario == Scenario::Unlike {
+                let model = synthetic::unlike_model(demos, samples, sensors, Params::default(), 7)?;
+                let baseline = baseline_median(&args, &model, cells)?;
+                unlike = (model, baseline);
+                (&unlike.0, unlike.1)
+            } else {
+                if smooth.is_none() {
+                    let model = synthetic::model(demos, samples, sensors, Params::default(), 7)?;
+                    let baseline = baseline_median(&args, &model, cells)?;
+                    smooth = Some((model, baseline));
+                }
+                let (model, baseline) = smooth.as_ref().expect("built above");
+                (model, *baseline)
+            };
             let observations = match scenario {
                 Scenario::Tracking => synthetic::observations(steps, sensors, 11),
                 Scenario::Lost => synthetic::unmatched_observations(steps, sensors, 11),
+                Scenario::Unlike => synthetic::following_observations(model, steps, 11),
             };
             for &threads in &args.threads {
                 let params = Params {
@@ -131,6 +160,8 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
                     times.push(start.elapsed().as_secs_f64() * 1e3);
                 }
                 let allocations = crate::alloc_count::all_threads() - allocations_before;
+                let mut tail = times[times.len() - times.len().div_ceil(4)..].to_vec();
+                tail.sort_by(f64::total_cmp);
                 times.sort_by(f64::total_cmp);
                 let median = percentile(&times, 0.5);
                 let mib = |b: usize| b as f64 / (1024.0 * 1024.0);
@@ -146,6 +177,7 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
                     steps: times.len(),
                     live_cells: live / (times.len() as f64 * replay.cell_count() as f64),
                     median_ms: median,
+                    tail_median_ms: percentile(&tail, 0.5),
                     p99_ms: percentile(&times, 0.99),
                     max_ms: *times.last().unwrap(),
                     baseline_median_ms: baseline,
@@ -166,13 +198,14 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
         );
     } else {
         println!(
-            "{:>8} {:>16} {:>4} {:>6} {:>6} {:>10} {:>10} {:>10} {:>12} {:>8} {:>9} {:>9} {:>7} {:>7}",
+            "{:>8} {:>16} {:>4} {:>6} {:>6} {:>10} {:>10} {:>10} {:>10} {:>12} {:>8} {:>9} {:>9} {:>7} {:>7}",
             "scenario",
             "demos×len×sens",
             "thr",
             "steps",
             "live",
             "median ms",
+            "tail ms",
             "p99 ms",
             "max ms",
             "baseline ms",
@@ -186,13 +219,14 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
             let opt =
                 |v: Option<f64>, p: usize| v.map_or("—".to_string(), |v| format!("{v:.p$}"));
             println!(
-                "{:>8} {:>16} {:>4} {:>6} {:>5.1}% {:>10.3} {:>10.3} {:>10.3} {:>12} {:>8} {:>9.1} {:>9.1} {:>7.2} {:>7.1}",
+                "{:>8} {:>16} {:>4} {:>6} {:>5.1}% {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>12} {:>8} {:>9.1} {:>9.1} {:>7.2} {:>7.1}",
                 format!("{:?}", r.scenario).to_lowercase(),
                 format!("{}×{}×{}", r.demos, r.samples, r.sensors),
                 r.threads,
                 r.steps,
                 100.0 * r.live_cells,
                 r.median_ms,
+                r.tail_median_ms,
                 r.p99_ms,
                 r.max_ms,
                 opt(r.baseline_median_ms, 2),
