@@ -154,11 +154,25 @@ fn erf_with<const FUSED: bool>(x: f64) -> f64 {
     }
 }
 
-/// erf of every value, inlined into the caller's instruction set. Runs of 8 values
-/// that are all at |x| ≥ 6 (erf = ±1 exactly in f64) skip the polynomial: recorded
-/// samples far from the live reading come in runs, since trajectories are smooth.
+/// erf of every value, inlined into the caller's instruction set. With `FUSED` (the
+/// caller is compiled with AVX2 and FMA) four values at a time go through
+/// [`vector::erf4`], which gives the same bits as [`erf_with`] lane by lane; without,
+/// runs of 8 values all at |x| ≥ 6 (erf = ±1 exactly in f64) skip the polynomial.
 #[inline(always)]
 pub(crate) fn erf_slice<const FUSED: bool>(values: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if FUSED {
+        let mut chunks = values.chunks_exact_mut(4);
+        for chunk in &mut chunks {
+            // SAFETY: FUSED callers are compiled with (and run on) AVX2 and FMA; the
+            // chunk holds exactly four values.
+            unsafe { vector::erf4_in_place(chunk) }
+        }
+        for x in chunks.into_remainder() {
+            *x = erf_with::<FUSED>(*x);
+        }
+        return;
+    }
     // Plain loops, no closures: a closure that is not inlined would be compiled
     // without the caller's target features (and call a software fma).
     let mut chunks = values.chunks_exact_mut(8);
@@ -179,6 +193,152 @@ pub(crate) fn erf_slice<const FUSED: bool>(values: &mut [f64]) {
     }
     for x in chunks.into_remainder() {
         *x = erf_with::<FUSED>(*x);
+    }
+}
+
+/// [`erf_with`] on four lanes with AVX2 and FMA: the same operations in the same
+/// order, so the same bits. The compiler does not vectorise the scalar form on AVX2
+/// (the three polynomials' coefficients are chosen per lane), so it is written out.
+/// A vector whose lanes all lie in one piece (|x| < 1, [1, 2.5), [2.5, 6) or beyond)
+/// evaluates that piece alone; trajectories are smooth, so most vectors do.
+#[cfg(target_arch = "x86_64")]
+mod vector {
+    use super::{A, B1, B2};
+    use std::arch::x86_64::*;
+
+    #[inline(always)]
+    unsafe fn splat(v: f64) -> __m256d {
+        _mm256_set1_pd(v)
+    }
+
+    /// Σ c[k] t^k by Horner's rule with fused multiply-adds (as `erf_with`).
+    #[inline(always)]
+    unsafe fn horner(c: &[f64; 17], t: __m256d) -> __m256d {
+        let mut p = splat(c[16]); // = fma(0, t, c[16])
+        for k in (0..16).rev() {
+            p = _mm256_fmadd_pd(p, t, splat(c[k]));
+        }
+        p
+    }
+
+    /// Horner's rule with each lane's coefficients chosen from A, B1 or B2.
+    #[inline(always)]
+    unsafe fn horner_mixed(t: __m256d, in_a: __m256d, in_b1: __m256d) -> __m256d {
+        let mut p = pick(16, in_a, in_b1);
+        for k in (0..16).rev() {
+            p = _mm256_fmadd_pd(p, t, pick(k, in_a, in_b1));
+        }
+        p
+    }
+
+    /// Coefficient k of each lane's polynomial.
+    #[inline(always)]
+    unsafe fn pick(k: usize, in_a: __m256d, in_b1: __m256d) -> __m256d {
+        let b = _mm256_blendv_pd(splat(B2[k]), splat(B1[k]), in_b1);
+        _mm256_blendv_pd(b, splat(A[k]), in_a)
+    }
+
+    /// t of the piece |x| < 1: 2x² − 1.
+    #[inline(always)]
+    unsafe fn t_a(ax: __m256d) -> __m256d {
+        _mm256_sub_pd(_mm256_mul_pd(_mm256_mul_pd(splat(2.0), ax), ax), splat(1.0))
+    }
+
+    /// t of a piece of |x| ≥ 1: (2|x| − mid) / half.
+    #[inline(always)]
+    unsafe fn t_b(ax: __m256d, mid: f64, half: f64) -> __m256d {
+        _mm256_mul_pd(
+            _mm256_sub_pd(_mm256_mul_pd(splat(2.0), ax), splat(mid)),
+            splat(1.0 / half),
+        )
+    }
+
+    /// 1 − e^{−x²}·p for the lanes in `near` (|x| < 6), 1 for the others.
+    #[inline(always)]
+    unsafe fn tail(ax: __m256d, p: __m256d, near: __m256d) -> __m256d {
+        let e = exp_neg(_mm256_mul_pd(ax, ax));
+        _mm256_blendv_pd(splat(1.0), _mm256_fnmadd_pd(e, p, splat(1.0)), near)
+    }
+
+    /// `exp_neg::<true>` on four lanes.
+    #[inline(always)]
+    unsafe fn exp_neg(w: __m256d) -> __m256d {
+        const MAGIC: f64 = 6755399441055744.0;
+        const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+        const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+        let y = _mm256_xor_pd(splat(-0.0), _mm256_min_pd(w, splat(40.0)));
+        let kd = _mm256_add_pd(
+            _mm256_mul_pd(y, splat(std::f64::consts::LOG2_E)),
+            splat(MAGIC),
+        );
+        let n = _mm256_sub_pd(kd, splat(MAGIC));
+        let r = _mm256_fnmadd_pd(n, splat(LN2_LO), _mm256_fnmadd_pd(n, splat(LN2_HI), y));
+        let mut p = splat(1.0 / 6_227_020_800.0);
+        for inv_factorial in [
+            1.0 / 479_001_600.0,
+            1.0 / 39_916_800.0,
+            1.0 / 3_628_800.0,
+            1.0 / 362_880.0,
+            1.0 / 40_320.0,
+            1.0 / 5_040.0,
+            1.0 / 720.0,
+            1.0 / 120.0,
+            1.0 / 24.0,
+            1.0 / 6.0,
+            0.5,
+            1.0,
+            1.0,
+        ] {
+            p = _mm256_fmadd_pd(p, r, splat(inv_factorial));
+        }
+        let n_bits = _mm256_sub_epi64(
+            _mm256_castpd_si256(kd),
+            _mm256_set1_epi64x(MAGIC.to_bits() as i64),
+        );
+        let scale = _mm256_slli_epi64::<52>(_mm256_add_epi64(n_bits, _mm256_set1_epi64x(1023)));
+        _mm256_mul_pd(p, _mm256_castsi256_pd(scale))
+    }
+
+    /// erf of the four values of `chunk`, in place.
+    ///
+    /// # Safety
+    /// The processor must have AVX2 and FMA, and `chunk` hold at least four values.
+    #[inline(always)]
+    pub(super) unsafe fn erf4_in_place(chunk: &mut [f64]) {
+        debug_assert!(chunk.len() >= 4);
+        let x = _mm256_loadu_pd(chunk.as_ptr());
+        let sign = splat(-0.0);
+        let ax = _mm256_min_pd(_mm256_andnot_pd(sign, x), splat(6.0));
+        let in_a = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(1.0));
+        let in_b1 = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(2.5));
+        let near = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(6.0));
+        let (a, b1, near_mask) = (
+            _mm256_movemask_pd(in_a),
+            _mm256_movemask_pd(in_b1),
+            _mm256_movemask_pd(near),
+        );
+        let r = if near_mask == 0 {
+            splat(1.0)
+        } else if a == 0b1111 {
+            _mm256_mul_pd(ax, horner(&A, t_a(ax)))
+        } else if a == 0 && b1 == 0b1111 {
+            tail(ax, horner(&B1, t_b(ax, 3.5, 1.5)), near)
+        } else if b1 == 0 {
+            tail(ax, horner(&B2, t_b(ax, 8.5, 3.5)), near)
+        } else {
+            // lanes in different pieces: each takes its own t and coefficients
+            let t = _mm256_blendv_pd(
+                _mm256_blendv_pd(t_b(ax, 8.5, 3.5), t_b(ax, 3.5, 1.5), in_b1),
+                t_a(ax),
+                in_a,
+            );
+            let p = horner_mixed(t, in_a, in_b1);
+            _mm256_blendv_pd(tail(ax, p, near), _mm256_mul_pd(ax, p), in_a)
+        };
+        // copysign(r, x); NaN stays NaN
+        let r = _mm256_or_pd(r, _mm256_and_pd(sign, x));
+        let nan = _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x);
+        _mm256_storeu_pd(chunk.as_mut_ptr(), _mm256_blendv_pd(r, x, nan));
     }
 }
 
@@ -282,6 +442,55 @@ mod tests {
         erf_in_place(&mut values);
         for (a, b) in values.iter().zip(&scalar) {
             assert!((a - b).abs() <= 2.3e-16, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn vector_lanes_give_the_scalar_bits() {
+        if simd() == Simd::Portable {
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2,fma")]
+            unsafe fn scalar(values: &mut [f64]) {
+                for x in values {
+                    *x = erf_with::<true>(*x);
+                }
+            }
+            // In order (vectors mostly in one piece) and shuffled (lanes in different
+            // pieces), with the pieces' ends, zeros, NaN and huge values.
+            let mut values: Vec<f64> = (0..20_011)
+                .map(|i| (i as f64 - 10_000.0) / 1234.5)
+                .collect();
+            let mut rng = crate::synthetic::Rng::new(3);
+            let shuffled: Vec<f64> = (0..20_000).map(|_| 16.0 * rng.uniform() - 8.0).collect();
+            values.extend(shuffled);
+            values.extend([
+                0.0,
+                -0.0,
+                1.0,
+                -1.0,
+                2.5,
+                -2.5,
+                6.0,
+                -6.0,
+                f64::NAN,
+                1e-300,
+                40.0,
+                -1e300,
+            ]);
+            let mut vector = values.clone();
+            erf_in_place(&mut vector);
+            let mut expected = values.clone();
+            // SAFETY: the processor has AVX2 and FMA (`simd` is not Portable).
+            unsafe { scalar(&mut expected) };
+            for ((x, v), e) in values.iter().zip(&vector).zip(&expected) {
+                assert!(
+                    v.to_bits() == e.to_bits() || (v.is_nan() && e.is_nan()),
+                    "erf({x}): vector {v:e}, scalar {e:e}"
+                );
+            }
         }
     }
 

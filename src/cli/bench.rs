@@ -38,6 +38,10 @@ pub struct Args {
     /// Print one JSON document instead of a table.
     #[arg(long)]
     json: bool,
+    /// Measure the floor of an all-live step instead (one erf lane, one cell of the
+    /// prediction, the memory bus) and what it implies for each of `--sizes`.
+    #[arg(long)]
+    floor: bool,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -111,6 +115,9 @@ fn baseline_median(
 }
 
 pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
+    if args.floor {
+        return floor(&args);
+    }
     let mut rows = Vec::new();
     for size in &args.sizes {
         let (demos, samples, sensors) = parse_size(size)?;
@@ -235,6 +242,115 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
                 r.state_mib,
                 r.memory_ratio,
                 r.allocations_per_step
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The fastest of `repeats` timings of `f`, in seconds (the fastest run is the one the
+/// other programs of a shared machine disturbed least).
+fn fastest(repeats: usize, mut f: impl FnMut()) -> f64 {
+    (0..repeats)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Streaming read of `data` by `threads` threads (each sums a contiguous part).
+fn read_all(data: &[f64], threads: usize) -> f64 {
+    let part = data.len().div_ceil(threads);
+    std::thread::scope(|scope| {
+        let sums: Vec<_> = data
+            .chunks(part)
+            .map(|chunk| scope.spawn(move || chunk.iter().fold(0.0, |a, &b| a + b)))
+            .collect();
+        sums.into_iter().map(|s| s.join().expect("no panic")).sum()
+    })
+}
+
+/// `btr bench --floor`: the cost of the parts of a step where every cell is live.
+fn floor(args: &Args) -> Result<ExitCode, btr::Error> {
+    use std::hint::black_box;
+    let mut rng = synthetic::Rng::new(5);
+    let n = 4096;
+    // erf of arguments in [−6, 6] (every lane evaluates a polynomial): in order of a
+    // random walk like a recorded sensor's (a vector's lanes mostly in one piece), and
+    // drawn independently (lanes in different pieces).
+    let mut walk = Vec::with_capacity(n);
+    let mut x: f64 = 0.0;
+    for _ in 0..n {
+        x = (x + 1.2 * (rng.uniform() - 0.5)).clamp(-5.99, 5.99);
+        walk.push(x);
+    }
+    let independent: Vec<f64> = (0..n).map(|_| 11.98 * rng.uniform() - 5.99).collect();
+    let erf_ns = |values: &[f64]| {
+        let mut scratch = values.to_vec();
+        let seconds = fastest(400, || {
+            scratch.copy_from_slice(values);
+            btr::special::erf_in_place(black_box(&mut scratch));
+        });
+        seconds * 1e9 / n as f64
+    };
+    let (erf_walk, erf_mixed) = (erf_ns(&walk), erf_ns(&independent));
+    // one cell of the prediction (SPEC §4), default window, in cache
+    let params = Params::default();
+    let window = btr::TimeWindow::new(params.theta_tau, params.oversampling, params.window_cut)?;
+    let cells_n = 3000;
+    let mut cells: Vec<f64> = (0..cells_n).map(|_| rng.uniform()).collect();
+    let mut scratch = vec![0.0; cells_n];
+    let predict_ns =
+        fastest(400, || window.predict(black_box(&mut cells), &mut scratch)) * 1e9 / cells_n as f64;
+    // the memory bus: a streaming read of 512 MiB
+    let data: Vec<f64> = (0..64usize << 20).map(|i| i as f64).collect();
+    let bytes = (data.len() * 8) as f64;
+    let bandwidth: Vec<(usize, f64)> = [1, 2]
+        .iter()
+        .map(|&t| {
+            (
+                t,
+                bytes
+                    / fastest(5, || {
+                        black_box(read_all(black_box(&data), t));
+                    })
+                    / 1e9,
+            )
+        })
+        .collect();
+    drop(data);
+    println!("simd: {:?}", btr::special::simd());
+    println!("erf, one lane: {erf_walk:.2} ns (random-walk arguments), {erf_mixed:.2} ns (independent arguments)");
+    println!(
+        "prediction, one cell: {predict_ns:.2} ns (W = {} weights)",
+        window.len()
+    );
+    for (t, gb) in &bandwidth {
+        println!("streaming read, {t} thread(s): {gb:.1} GB/s");
+    }
+    println!(
+        "{:>16} {:>4} {:>12} {:>12} {:>12} {:>12}",
+        "demos×len×sens", "thr", "read MB", "bus ms", "erf ms", "predict ms"
+    );
+    for size in &args.sizes {
+        let (demos, samples, sensors) = parse_size(size)?;
+        let samples_all = (demos * samples) as f64;
+        let cr = params.oversampling as f64;
+        // every sensor value; the cells read and written; two motors per sample
+        let read = samples_all * 8.0 * (sensors as f64 + 2.0 * cr + 2.0);
+        for &(threads, gb) in &bandwidth {
+            let erf = samples_all * sensors as f64 * erf_walk / threads as f64 / 1e6;
+            let predict = samples_all * cr * predict_ns / threads as f64 / 1e6;
+            println!(
+                "{:>16} {:>4} {:>12.0} {:>12.1} {:>12.2} {:>12.2}",
+                format!("{demos}×{samples}×{sensors}"),
+                threads,
+                read / 1e6,
+                read / gb / 1e6,
+                erf,
+                predict
             );
         }
     }
