@@ -353,8 +353,11 @@ impl SensorModel {
             }
         };
         // seg(s_t, s_{t+1}) = (G(u_{t+1}) − G(u_t)) / (4 or 2π · (b − a)), normalised units
-        for (t, out) in seg.iter_mut().enumerate() {
-            *out = (g[t + 1] - g[t]) * k / (recorded[t + 1] - recorded[t]);
+        // (zipped slices, no indices: one vector loop)
+        let pairs = g[1..].iter().zip(&g[..n - 1]);
+        let lengths = recorded[1..].iter().zip(&recorded[..n - 1]);
+        for ((out, (&g1, &g0)), (&s1, &s0)) in seg.iter_mut().zip(pairs).zip(lengths) {
+            *out = (g1 - g0) * k / (s1 - s0);
         }
         for &t in degenerate {
             let t = t as usize - first;
@@ -363,8 +366,8 @@ impl SensorModel {
         // factor_k(t) from d_t = seg(t − 1) + seg(t), the one term doubled at the ends
         g[0] = self.factor(2.0 * seg[0]);
         g[n - 1] = self.factor(2.0 * seg[n - 2]);
-        for (f, pair) in g[1..n - 1].iter_mut().zip(seg.windows(2)) {
-            *f = self.factor(pair[0] + pair[1]);
+        for ((f, &before), &after) in g[1..n - 1].iter_mut().zip(&seg[..n - 2]).zip(&seg[1..]) {
+            *f = self.factor(before + after);
         }
         let (mantissa, exponent) = (&mut mantissa[..n], &mut exponent[..n]);
         if self.weight != 1.0 {

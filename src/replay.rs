@@ -713,15 +713,14 @@ impl Block {
             let start = self.sample_start[j];
             let relative = &mut self.relative[start + lo..start + hi];
             // Relative to the likeliest sample: it gets a value in [1, 2).
-            let best = max_exponent(mantissa, exponent, |_| true);
-            let mut sum = scale_and_sum(mantissa, exponent, best, relative, cells, cr);
-            let mass: f64 = cells.iter().sum();
+            let best = max_exponent_of_all(mantissa, exponent);
+            let (mut sum, mass) = scale_and_sum(mantissa, exponent, best, relative, cells, cr);
             // (as a ratio: RESCALE_RATIO · mass underflows to 0 for a tiny mass)
             if mass > 0.0 && sum / mass < RESCALE_RATIO {
                 // The likeliest samples carry no mass: scale against those that do.
                 let with_mass = |t: usize| cells[t * cr..(t + 1) * cr].iter().any(|&p| p > 0.0);
                 let best = max_exponent(mantissa, exponent, with_mass);
-                sum = scale_and_sum(mantissa, exponent, best, relative, cells, cr);
+                sum = scale_and_sum(mantissa, exponent, best, relative, cells, cr).0;
                 self.reference[j] = best;
             } else {
                 self.reference[j] = best;
@@ -865,6 +864,21 @@ fn split_power(mantissa: f64, d: i64) -> (f64, f64) {
     }
 }
 
+/// [`max_exponent`] of every sample, as one vector loop.
+fn max_exponent_of_all(mantissa: &[f64], exponent: &[i64]) -> i64 {
+    let best = mantissa
+        .iter()
+        .zip(exponent)
+        .fold(i64::MIN, |best, (&m, &e)| {
+            best.max(if m > 0.0 { e } else { i64::MIN })
+        });
+    if best == i64::MIN {
+        0
+    } else {
+        best
+    }
+}
+
 /// The largest exponent among non-zero likelihoods of the samples `keep` accepts.
 fn max_exponent(mantissa: &[f64], exponent: &[i64], keep: impl Fn(usize) -> bool) -> i64 {
     let mut best = i64::MIN;
@@ -880,7 +894,8 @@ fn max_exponent(mantissa: &[f64], exponent: &[i64], keep: impl Fn(usize) -> bool
     }
 }
 
-/// relative[t] = mantissa[t] · 2^(exponent[t] − reference); returns Σ_c p · relative.
+/// relative[t] = mantissa[t] · 2^(exponent[t] − reference); returns Σ_c p · relative
+/// and Σ_c p, summed in one pass over the cells.
 fn scale_and_sum(
     mantissa: &[f64],
     exponent: &[i64],
@@ -888,15 +903,17 @@ fn scale_and_sum(
     relative: &mut [f64],
     cells: &[f64],
     cr: usize,
-) -> f64 {
+) -> (f64, f64) {
     for ((r, &m), &e) in relative.iter_mut().zip(mantissa).zip(exponent) {
         *r = m * pow2_nonpositive((e - reference).min(0));
     }
-    relative
-        .iter()
-        .zip(cells.chunks_exact(cr))
-        .map(|(&r, sample)| r * sample.iter().sum::<f64>())
-        .sum()
+    let (mut sum, mut mass) = (0.0, 0.0);
+    for (&r, sample) in relative.iter().zip(cells.chunks_exact(cr)) {
+        let q: f64 = sample.iter().sum();
+        sum += r * q;
+        mass += q;
+    }
+    (sum, mass)
 }
 
 /// Index of the largest value (the first of equals).

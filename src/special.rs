@@ -155,20 +155,24 @@ fn erf_with<const FUSED: bool>(x: f64) -> f64 {
 }
 
 /// erf of every value, inlined into the caller's instruction set. With `FUSED` (the
-/// caller is compiled with AVX2 and FMA) four values at a time go through
-/// [`vector::erf4`], which gives the same bits as [`erf_with`] lane by lane; without,
+/// caller is compiled with AVX2 and FMA) sixteen values at a time go through
+/// [`vector::erf_in_place_n`], which gives the same bits as [`erf_with`] lane by lane; without,
 /// runs of 8 values all at |x| ≥ 6 (erf = ±1 exactly in f64) skip the polynomial.
 #[inline(always)]
 pub(crate) fn erf_slice<const FUSED: bool>(values: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     if FUSED {
-        let mut chunks = values.chunks_exact_mut(4);
-        for chunk in &mut chunks {
-            // SAFETY: FUSED callers are compiled with (and run on) AVX2 and FMA; the
-            // chunk holds exactly four values.
-            unsafe { vector::erf4_in_place(chunk) }
+        // SAFETY (both loops): FUSED callers are compiled with (and run on) AVX2 and
+        // FMA; each chunk holds exactly the values the call reads.
+        let mut sixteens = values.chunks_exact_mut(16);
+        for chunk in &mut sixteens {
+            unsafe { vector::erf_in_place_n::<4>(chunk) }
         }
-        for x in chunks.into_remainder() {
+        let mut fours = sixteens.into_remainder().chunks_exact_mut(4);
+        for chunk in &mut fours {
+            unsafe { vector::erf_in_place_n::<1>(chunk) }
+        }
+        for x in fours.into_remainder() {
             *x = erf_with::<FUSED>(*x);
         }
         return;
@@ -196,46 +200,67 @@ pub(crate) fn erf_slice<const FUSED: bool>(values: &mut [f64]) {
     }
 }
 
-/// [`erf_with`] on four lanes with AVX2 and FMA: the same operations in the same
-/// order, so the same bits. The compiler does not vectorise the scalar form on AVX2
-/// (the three polynomials' coefficients are chosen per lane), so it is written out.
-/// A vector whose lanes all lie in one piece (|x| < 1, [1, 2.5), [2.5, 6) or beyond)
-/// evaluates that piece alone; trajectories are smooth, so most vectors do.
+/// [`erf_with`] on vectors of four lanes with AVX2 and FMA: the same operations in the
+/// same order, so the same bits. The compiler does not vectorise the scalar form on
+/// AVX2 (the three polynomials' coefficients are chosen per lane), so it is written
+/// out. Vectors whose lanes all lie in one piece (|x| < 1, [1, 2.5), [2.5, 6) or
+/// beyond) evaluate that piece alone (trajectories are smooth, so most do), several
+/// vectors at once so the chains of dependent multiply-adds overlap.
 #[cfg(target_arch = "x86_64")]
 mod vector {
     use super::{A, B1, B2};
     use std::arch::x86_64::*;
+
+    /// Row k of the three polynomials: A[k], B1[k], B2[k] (and a pad), so that one
+    /// permutation gives every lane its piece's coefficient.
+    const ROWS: [[f64; 4]; 17] = {
+        let mut rows = [[0.0; 4]; 17];
+        let mut k = 0;
+        while k < 17 {
+            rows[k] = [A[k], B1[k], B2[k], 0.0];
+            k += 1;
+        }
+        rows
+    };
 
     #[inline(always)]
     unsafe fn splat(v: f64) -> __m256d {
         _mm256_set1_pd(v)
     }
 
-    /// Σ c[k] t^k by Horner's rule with fused multiply-adds (as `erf_with`).
+    /// Horner's rule on `N` vectors, each lane with the coefficients of its piece
+    /// (0: A, 1: B1, 2: B2), the steps interleaved over the vectors.
     #[inline(always)]
-    unsafe fn horner(c: &[f64; 17], t: __m256d) -> __m256d {
-        let mut p = splat(c[16]); // = fma(0, t, c[16])
+    unsafe fn horner_mixed_n<const N: usize>(
+        t: &[__m256d; N],
+        piece: &[__m256i; N],
+    ) -> [__m256d; N] {
+        // lane l of the result takes the 64-bit element piece[l] of the row: 32-bit
+        // indices 2·piece and 2·piece + 1
+        let mut index = [_mm256_setzero_si256(); N];
+        for v in 0..N {
+            let twice = _mm256_slli_epi64::<1>(piece[v]);
+            let high = _mm256_slli_epi64::<32>(_mm256_add_epi64(twice, _mm256_set1_epi64x(1)));
+            index[v] = _mm256_or_si256(twice, high);
+        }
+        let row = _mm256_loadu_pd(ROWS[16].as_ptr());
+        let mut p = [splat(0.0); N];
+        for v in 0..N {
+            p[v] = pick(row, index[v]); // = fma(0, t, c[16])
+        }
         for k in (0..16).rev() {
-            p = _mm256_fmadd_pd(p, t, splat(c[k]));
+            let row = _mm256_loadu_pd(ROWS[k].as_ptr());
+            for v in 0..N {
+                p[v] = _mm256_fmadd_pd(p[v], t[v], pick(row, index[v]));
+            }
         }
         p
     }
 
-    /// Horner's rule with each lane's coefficients chosen from A, B1 or B2.
+    /// The 64-bit elements of `row` that the 32-bit index pairs of `index` name.
     #[inline(always)]
-    unsafe fn horner_mixed(t: __m256d, in_a: __m256d, in_b1: __m256d) -> __m256d {
-        let mut p = pick(16, in_a, in_b1);
-        for k in (0..16).rev() {
-            p = _mm256_fmadd_pd(p, t, pick(k, in_a, in_b1));
-        }
-        p
-    }
-
-    /// Coefficient k of each lane's polynomial.
-    #[inline(always)]
-    unsafe fn pick(k: usize, in_a: __m256d, in_b1: __m256d) -> __m256d {
-        let b = _mm256_blendv_pd(splat(B2[k]), splat(B1[k]), in_b1);
-        _mm256_blendv_pd(b, splat(A[k]), in_a)
+    unsafe fn pick(row: __m256d, index: __m256i) -> __m256d {
+        _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(row), index))
     }
 
     /// t of the piece |x| < 1: 2x² − 1.
@@ -299,46 +324,114 @@ mod vector {
         _mm256_mul_pd(p, _mm256_castsi256_pd(scale))
     }
 
-    /// erf of the four values of `chunk`, in place.
+    /// Σ c[k] t^k on `N` vectors at once, the Horner steps interleaved so that the
+    /// chains of dependent multiply-adds overlap.
+    #[inline(always)]
+    unsafe fn horner_n<const N: usize>(c: &[f64; 17], t: &[__m256d; N]) -> [__m256d; N] {
+        let mut p = [splat(c[16]); N]; // = fma(0, t, c[16])
+        for k in (0..16).rev() {
+            let ck = splat(c[k]);
+            for v in 0..N {
+                p[v] = _mm256_fmadd_pd(p[v], t[v], ck);
+            }
+        }
+        p
+    }
+
+    /// erf of the `4·N` values of `chunk`, in place. The `N` vectors take one path:
+    /// one piece's polynomial if all their lanes lie in it, else each lane its own.
     ///
     /// # Safety
-    /// The processor must have AVX2 and FMA, and `chunk` hold at least four values.
+    /// The processor must have AVX2 and FMA, and `chunk` hold at least `4·N` values.
     #[inline(always)]
-    pub(super) unsafe fn erf4_in_place(chunk: &mut [f64]) {
-        debug_assert!(chunk.len() >= 4);
-        let x = _mm256_loadu_pd(chunk.as_ptr());
+    pub(super) unsafe fn erf_in_place_n<const N: usize>(chunk: &mut [f64]) {
+        debug_assert!(chunk.len() >= 4 * N);
         let sign = splat(-0.0);
-        let ax = _mm256_min_pd(_mm256_andnot_pd(sign, x), splat(6.0));
-        let in_a = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(1.0));
-        let in_b1 = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(2.5));
-        let near = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(6.0));
-        let (a, b1, near_mask) = (
-            _mm256_movemask_pd(in_a),
-            _mm256_movemask_pd(in_b1),
-            _mm256_movemask_pd(near),
-        );
-        let r = if near_mask == 0 {
-            splat(1.0)
-        } else if a == 0b1111 {
-            _mm256_mul_pd(ax, horner(&A, t_a(ax)))
-        } else if a == 0 && b1 == 0b1111 {
-            tail(ax, horner(&B1, t_b(ax, 3.5, 1.5)), near)
-        } else if b1 == 0 {
-            tail(ax, horner(&B2, t_b(ax, 8.5, 3.5)), near)
+        let zero = _mm256_setzero_pd();
+        let (mut x, mut ax) = ([zero; N], [zero; N]);
+        let (mut in_a, mut in_b1, mut near) = ([zero; N], [zero; N], [zero; N]);
+        // bits of the lanes in A, in A ∪ B1, below 6, over all N vectors
+        let (mut all_a, mut any_a, mut all_b1, mut any_b1, mut any_near) =
+            (true, false, true, false, false);
+        for v in 0..N {
+            x[v] = _mm256_loadu_pd(chunk.as_ptr().add(4 * v));
+            ax[v] = _mm256_min_pd(_mm256_andnot_pd(sign, x[v]), splat(6.0));
+            in_a[v] = _mm256_cmp_pd::<_CMP_LT_OQ>(ax[v], splat(1.0));
+            in_b1[v] = _mm256_cmp_pd::<_CMP_LT_OQ>(ax[v], splat(2.5));
+            near[v] = _mm256_cmp_pd::<_CMP_LT_OQ>(ax[v], splat(6.0));
+            let (a, b1, n) = (
+                _mm256_movemask_pd(in_a[v]),
+                _mm256_movemask_pd(in_b1[v]),
+                _mm256_movemask_pd(near[v]),
+            );
+            all_a &= a == 0b1111;
+            any_a |= a != 0;
+            all_b1 &= b1 == 0b1111;
+            any_b1 |= b1 != 0;
+            any_near |= n != 0;
+        }
+        let mut t = [zero; N];
+        let mut r = [splat(1.0); N];
+        if !any_near {
+            // every lane at |x| ≥ 6: ±1
+        } else if all_a {
+            for v in 0..N {
+                t[v] = t_a(ax[v]);
+            }
+            let p = horner_n(&A, &t);
+            for v in 0..N {
+                r[v] = _mm256_mul_pd(ax[v], p[v]);
+            }
+        } else if !any_a && all_b1 {
+            for v in 0..N {
+                t[v] = t_b(ax[v], 3.5, 1.5);
+            }
+            let p = horner_n(&B1, &t);
+            for v in 0..N {
+                r[v] = tail(ax[v], p[v], near[v]);
+            }
+        } else if !any_b1 {
+            for v in 0..N {
+                t[v] = t_b(ax[v], 8.5, 3.5);
+            }
+            let p = horner_n(&B2, &t);
+            for v in 0..N {
+                r[v] = tail(ax[v], p[v], near[v]);
+            }
         } else {
             // lanes in different pieces: each takes its own t and coefficients
-            let t = _mm256_blendv_pd(
-                _mm256_blendv_pd(t_b(ax, 8.5, 3.5), t_b(ax, 3.5, 1.5), in_b1),
-                t_a(ax),
-                in_a,
+            let mut piece = [_mm256_setzero_si256(); N];
+            for v in 0..N {
+                let (ax, in_a, in_b1) = (ax[v], in_a[v], in_b1[v]);
+                t[v] = _mm256_blendv_pd(
+                    _mm256_blendv_pd(t_b(ax, 8.5, 3.5), t_b(ax, 3.5, 1.5), in_b1),
+                    t_a(ax),
+                    in_a,
+                );
+                // 2 + (−1 if in A) + (−1 if in A ∪ B1)
+                piece[v] = _mm256_add_epi64(
+                    _mm256_set1_epi64x(2),
+                    _mm256_add_epi64(_mm256_castpd_si256(in_a), _mm256_castpd_si256(in_b1)),
+                );
+            }
+            let p = horner_mixed_n(&t, &piece);
+            for v in 0..N {
+                r[v] = _mm256_blendv_pd(
+                    tail(ax[v], p[v], near[v]),
+                    _mm256_mul_pd(ax[v], p[v]),
+                    in_a[v],
+                );
+            }
+        }
+        for v in 0..N {
+            // copysign(r, x); NaN stays NaN
+            let signed = _mm256_or_pd(r[v], _mm256_and_pd(sign, x[v]));
+            let nan = _mm256_cmp_pd::<_CMP_UNORD_Q>(x[v], x[v]);
+            _mm256_storeu_pd(
+                chunk.as_mut_ptr().add(4 * v),
+                _mm256_blendv_pd(signed, x[v], nan),
             );
-            let p = horner_mixed(t, in_a, in_b1);
-            _mm256_blendv_pd(tail(ax, p, near), _mm256_mul_pd(ax, p), in_a)
-        };
-        // copysign(r, x); NaN stays NaN
-        let r = _mm256_or_pd(r, _mm256_and_pd(sign, x));
-        let nan = _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x);
-        _mm256_storeu_pd(chunk.as_mut_ptr(), _mm256_blendv_pd(r, x, nan));
+        }
     }
 }
 

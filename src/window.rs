@@ -83,33 +83,44 @@ impl TimeWindow {
 
     /// Prediction inside one demonstration (SPEC §4): cell c sends p·w[j] to cell
     /// min(c + j, n − 1), so mass that would pass the end piles up in the last cell.
-    /// `scratch` must be at least as long as `cells`.
+    /// (`scratch` is no longer needed: the prediction runs in place.)
     #[inline(always)]
-    pub fn predict(&self, cells: &mut [f64], scratch: &mut [f64]) {
+    pub fn predict(&self, cells: &mut [f64], _scratch: &mut [f64]) {
         let n = cells.len();
         let last = n - 1;
-        let q = &mut scratch[..n];
-        q.fill(0.0);
-        // Inside the demonstration, a short convolution: q[c + j] += w[j] · p[c] for
-        // c + j < n − 1, one contiguous pass per j (w[0] = 0: nothing stays in place).
-        for (j, &wj) in self
-            .weights
-            .iter()
-            .enumerate()
-            .skip(1)
-            .take_while(|(j, _)| *j < last)
-        {
-            for (target, &p) in q[j..last].iter_mut().zip(&cells[..last - j]) {
-                *target += wj * p;
-            }
-        }
-        // Everything reaching the last cell or beyond lands on it:
-        // q[n − 1] += p[c] · Σ_{j ≥ max(1, n − 1 − c)} w[j].
-        let reach = self.weights.len().min(n);
+        let w = &self.weights;
+        // Everything reaching the last cell or beyond lands on it, read first:
+        // q[n − 1] = Σ_c p[c] · Σ_{j ≥ max(1, n − 1 − c)} w[j].
+        let reach = w.len().min(n);
+        let mut end = 0.0;
         for (c, &p) in cells.iter().enumerate().skip(n - reach) {
-            q[last] += p * self.tail[(last - c).max(1)];
+            end += p * self.tail[(last - c).max(1)];
         }
-        cells.copy_from_slice(q);
+        // Inside, q[c] = Σ_{j=1}^{min(W−1, c)} w[j] · p[c − j] (w[0] = 0: nothing stays),
+        // summed in order of j. q[c] reads only cells before c, so going from the end
+        // to the start the cells are overwritten in place, eight at a time.
+        const BLOCK: usize = 8;
+        let mut hi = last;
+        while hi >= BLOCK + w.len() - 1 {
+            let start = hi - BLOCK;
+            let mut q = [0.0; BLOCK];
+            for (j, &wj) in w.iter().enumerate().skip(1) {
+                let from = &cells[start - j..start - j + BLOCK];
+                for (q, &p) in q.iter_mut().zip(from) {
+                    *q += wj * p;
+                }
+            }
+            cells[start..hi].copy_from_slice(&q);
+            hi = start;
+        }
+        for c in (0..hi).rev() {
+            let mut q = 0.0;
+            for (j, &wj) in w.iter().enumerate().skip(1).take(c) {
+                q += wj * cells[c - j];
+            }
+            cells[c] = q;
+        }
+        cells[last] = end;
     }
 }
 

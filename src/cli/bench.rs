@@ -266,7 +266,19 @@ fn read_all(data: &[f64], threads: usize) -> f64 {
     std::thread::scope(|scope| {
         let sums: Vec<_> = data
             .chunks(part)
-            .map(|chunk| scope.spawn(move || chunk.iter().fold(0.0, |a, &b| a + b)))
+            .map(|chunk| {
+                scope.spawn(move || {
+                    // eight independent sums, so the loop is bound by the bus, not by
+                    // the latency of one addition
+                    let mut sums = [0.0; 8];
+                    for eight in chunk.chunks_exact(8) {
+                        for (s, &v) in sums.iter_mut().zip(eight) {
+                            *s += v;
+                        }
+                    }
+                    sums.iter().sum::<f64>()
+                })
+            })
             .collect();
         sums.into_iter().map(|s| s.join().expect("no panic")).sum()
     })
