@@ -1,5 +1,6 @@
 //! Criterion benchmarks of each stage of a step (SPEC §7) and of the whole step, on
-//! the paper's 12 and 120 demonstrations × 300 samples × 7 sensors, C_r = 3, θ_τ = 0.3.
+//! the paper's 12 and 120 demonstrations × 300 samples × 7 sensors, C_r = 3, θ_τ = 0.3;
+//! and of a step with every cell live (demonstrations unlike each other).
 //! `cargo bench --bench stages`; `btr bench` measures the larger sets.
 
 use btr::{synthetic, Params};
@@ -54,6 +55,38 @@ fn stages(c: &mut Criterion) {
             )
         });
     }
+    group.finish();
+    unlike(c);
+}
+
+/// A step where every cell is live: 120 demonstrations unlike each other, the run
+/// following the first, 200 steps in (every band covers its whole demonstration);
+/// and the erf of one recorded sensor's worth of arguments.
+fn unlike(c: &mut Criterion) {
+    let mut group = c.benchmark_group("unlike");
+    let model = synthetic::unlike_model(120, 300, 7, Params::default(), 7).unwrap();
+    let observations = synthetic::following_observations(&model, 201, 11);
+    let mut warm = model.replay().unwrap();
+    for obs in &observations[..200] {
+        warm.step(obs).unwrap();
+    }
+    let obs = &observations[200];
+    group.bench_function("step 120x300x7", |b| {
+        let mut command = [0.0; 2];
+        b.iter_batched_ref(
+            || warm.clone(),
+            |r| r.step_into(black_box(obs), &mut command).unwrap(),
+            BatchSize::LargeInput,
+        )
+    });
+    let arguments: Vec<f64> = (0..4096).map(|i| ((i as f64) * 0.37).sin() * 6.0).collect();
+    group.bench_function("erf 4096 lanes", |b| {
+        let mut values = arguments.clone();
+        b.iter(|| {
+            values.copy_from_slice(&arguments);
+            btr::special::erf_in_place(black_box(&mut values));
+        })
+    });
     group.finish();
 }
 

@@ -512,7 +512,8 @@ fn corridor_example_turns_left_and_finishes() {
 }
 
 /// `btr bench --json`: one row per (scenario, threads), a whole replay by default, the
-/// baseline beside it, no allocation per step; a bad scenario is named in the error.
+/// baseline beside it, no allocation per step; demonstrations unlike each other keep
+/// more cells live than a tracking run; a bad scenario is named in the error.
 #[test]
 fn bench_reports_every_scenario_and_thread_count() {
     let output = btr(&[
@@ -522,7 +523,7 @@ fn bench_reports_every_scenario_and_thread_count() {
         "--threads",
         "1,2",
         "--scenario",
-        "tracking,lost",
+        "tracking,lost,unlike",
         "--baseline-steps",
         "2",
         "--json",
@@ -539,16 +540,31 @@ fn bench_reports_every_scenario_and_thread_count() {
             )
         })
         .collect();
-    let want: Vec<(String, u64)> = [("tracking", 1), ("tracking", 2), ("lost", 1), ("lost", 2)]
-        .iter()
-        .map(|(s, t)| (s.to_string(), *t))
-        .collect();
+    let want: Vec<(String, u64)> = [
+        ("tracking", 1),
+        ("tracking", 2),
+        ("lost", 1),
+        ("lost", 2),
+        ("unlike", 1),
+        ("unlike", 2),
+    ]
+    .iter()
+    .map(|(s, t)| (s.to_string(), *t))
+    .collect();
     assert_eq!(seen, want);
+    let live = |i: usize| rows[i]["live_cells"].as_f64().unwrap();
+    assert!(
+        live(4) > live(0),
+        "unlike {} vs tracking {}",
+        live(4),
+        live(0)
+    );
     for r in rows {
         assert_eq!(r["steps"], 40, "a whole replay by default: {r}");
         let live = r["live_cells"].as_f64().unwrap();
         assert!(live > 0.0 && live <= 1.0, "{r}");
         assert!(r["median_ms"].as_f64().unwrap() > 0.0, "{r}");
+        assert!(r["tail_median_ms"].as_f64().unwrap() > 0.0, "{r}");
         assert!(r["baseline_median_ms"].as_f64().unwrap() > 0.0, "{r}");
         assert_eq!(r["allocations_per_step"].as_f64().unwrap(), 0.0, "{r}");
     }
