@@ -23,8 +23,10 @@ pub struct Args {
     /// demonstrations' length, i.e. a whole replay]
     #[arg(long)]
     steps: Option<usize>,
-    /// What the live sensors do: `tracking` (a new run like the demonstrations) or
-    /// `lost` (readings like no demonstration, drawn anew every step: the costly case).
+    /// What the live sensors do: `tracking` (a new run like the demonstrations),
+    /// `lost` (readings like no demonstration, drawn anew every step) or `unlike`
+    /// (demonstrations that are random walks unlike each other, the run following the
+    /// first: every cell stays live, the costly case).
     #[arg(long, value_enum, value_delimiter = ',', default_value = "tracking")]
     scenario: Vec<Scenario>,
     /// Steps of the baseline (0 to skip it).
@@ -36,6 +38,10 @@ pub struct Args {
     /// Print one JSON document instead of a table.
     #[arg(long)]
     json: bool,
+    /// Measure the floor of an all-live step instead (one erf lane, one cell of the
+    /// prediction, the memory bus) and what it implies for each of `--sizes`.
+    #[arg(long)]
+    floor: bool,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -43,6 +49,7 @@ pub struct Args {
 enum Scenario {
     Tracking,
     Lost,
+    Unlike,
 }
 
 #[derive(Serialize)]
@@ -56,6 +63,8 @@ struct Row {
     /// Mean fraction of the latent cells that the steps computed (the others were 0).
     live_cells: f64,
     median_ms: f64,
+    /// Median over the last quarter of the steps (where every band has grown).
+    tail_median_ms: f64,
     p99_ms: f64,
     max_ms: f64,
     baseline_median_ms: Option<f64>,
@@ -83,32 +92,59 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[index]
 }
 
+/// The baseline's median step on `model` (it computes every cell: its cost does not
+/// depend on the step), if it is to be run at this size.
+fn baseline_median(
+    args: &Args,
+    model: &btr::Model,
+    cells: usize,
+) -> Result<Option<f64>, btr::Error> {
+    if args.baseline_steps == 0 || cells > args.baseline_max_cells {
+        return Ok(None);
+    }
+    let observations = synthetic::observations(args.baseline_steps, model.sensor_count(), 11);
+    let mut replay = BaselineReplay::new(model)?;
+    let mut times = Vec::new();
+    for obs in &observations {
+        let start = Instant::now();
+        replay.step(obs)?;
+        times.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(Some(percentile(&times, 0.5)))
+}
+
 pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
+    if args.floor {
+        return floor(&args);
+    }
     let mut rows = Vec::new();
     for size in &args.sizes {
         let (demos, samples, sensors) = parse_size(size)?;
         let cells = demos * samples * 3;
         let steps = args.steps.unwrap_or(samples).max(1);
-        let model = synthetic::model(demos, samples, sensors, Params::default(), 7)?;
-        // The baseline computes every cell: its cost does not depend on the step.
-        let baseline = if args.baseline_steps > 0 && cells <= args.baseline_max_cells {
-            let observations = synthetic::observations(args.baseline_steps, sensors, 11);
-            let mut replay = BaselineReplay::new(&model)?;
-            let mut times = Vec::new();
-            for obs in &observations {
-                let start = Instant::now();
-                replay.step(obs)?;
-                times.push(start.elapsed().as_secs_f64() * 1e3);
-            }
-            times.sort_by(f64::total_cmp);
-            Some(percentile(&times, 0.5))
-        } else {
-            None
-        };
+        // The smooth set (tracking, lost) is built once, the unlike set when asked for.
+        let mut smooth: Option<(btr::Model, Option<f64>)> = None;
         for &scenario in &args.scenario {
+            let unlike;
+            let (model, baseline) = if scenario == Scenario::Unlike {
+                let model = synthetic::unlike_model(demos, samples, sensors, Params::default(), 7)?;
+                let baseline = baseline_median(&args, &model, cells)?;
+                unlike = (model, baseline);
+                (&unlike.0, unlike.1)
+            } else {
+                if smooth.is_none() {
+                    let model = synthetic::model(demos, samples, sensors, Params::default(), 7)?;
+                    let baseline = baseline_median(&args, &model, cells)?;
+                    smooth = Some((model, baseline));
+                }
+                let (model, baseline) = smooth.as_ref().expect("built above");
+                (model, *baseline)
+            };
             let observations = match scenario {
                 Scenario::Tracking => synthetic::observations(steps, sensors, 11),
                 Scenario::Lost => synthetic::unmatched_observations(steps, sensors, 11),
+                Scenario::Unlike => synthetic::following_observations(model, steps, 11),
             };
             for &threads in &args.threads {
                 let params = Params {
@@ -131,6 +167,8 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
                     times.push(start.elapsed().as_secs_f64() * 1e3);
                 }
                 let allocations = crate::alloc_count::all_threads() - allocations_before;
+                let mut tail = times[times.len() - times.len().div_ceil(4)..].to_vec();
+                tail.sort_by(f64::total_cmp);
                 times.sort_by(f64::total_cmp);
                 let median = percentile(&times, 0.5);
                 let mib = |b: usize| b as f64 / (1024.0 * 1024.0);
@@ -146,6 +184,7 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
                     steps: times.len(),
                     live_cells: live / (times.len() as f64 * replay.cell_count() as f64),
                     median_ms: median,
+                    tail_median_ms: percentile(&tail, 0.5),
                     p99_ms: percentile(&times, 0.99),
                     max_ms: *times.last().unwrap(),
                     baseline_median_ms: baseline,
@@ -166,13 +205,14 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
         );
     } else {
         println!(
-            "{:>8} {:>16} {:>4} {:>6} {:>6} {:>10} {:>10} {:>10} {:>12} {:>8} {:>9} {:>9} {:>7} {:>7}",
+            "{:>8} {:>16} {:>4} {:>6} {:>6} {:>10} {:>10} {:>10} {:>10} {:>12} {:>8} {:>9} {:>9} {:>7} {:>7}",
             "scenario",
             "demos×len×sens",
             "thr",
             "steps",
             "live",
             "median ms",
+            "tail ms",
             "p99 ms",
             "max ms",
             "baseline ms",
@@ -186,13 +226,14 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
             let opt =
                 |v: Option<f64>, p: usize| v.map_or("—".to_string(), |v| format!("{v:.p$}"));
             println!(
-                "{:>8} {:>16} {:>4} {:>6} {:>5.1}% {:>10.3} {:>10.3} {:>10.3} {:>12} {:>8} {:>9.1} {:>9.1} {:>7.2} {:>7.1}",
+                "{:>8} {:>16} {:>4} {:>6} {:>5.1}% {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>12} {:>8} {:>9.1} {:>9.1} {:>7.2} {:>7.1}",
                 format!("{:?}", r.scenario).to_lowercase(),
                 format!("{}×{}×{}", r.demos, r.samples, r.sensors),
                 r.threads,
                 r.steps,
                 100.0 * r.live_cells,
                 r.median_ms,
+                r.tail_median_ms,
                 r.p99_ms,
                 r.max_ms,
                 opt(r.baseline_median_ms, 2),
@@ -201,6 +242,127 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
                 r.state_mib,
                 r.memory_ratio,
                 r.allocations_per_step
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The fastest of `repeats` timings of `f`, in seconds (the fastest run is the one the
+/// other programs of a shared machine disturbed least).
+fn fastest(repeats: usize, mut f: impl FnMut()) -> f64 {
+    (0..repeats)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Streaming read of `data` by `threads` threads (each sums a contiguous part).
+fn read_all(data: &[f64], threads: usize) -> f64 {
+    let part = data.len().div_ceil(threads);
+    std::thread::scope(|scope| {
+        let sums: Vec<_> = data
+            .chunks(part)
+            .map(|chunk| {
+                scope.spawn(move || {
+                    // eight independent sums, so the loop is bound by the bus, not by
+                    // the latency of one addition
+                    let mut sums = [0.0; 8];
+                    for eight in chunk.chunks_exact(8) {
+                        for (s, &v) in sums.iter_mut().zip(eight) {
+                            *s += v;
+                        }
+                    }
+                    sums.iter().sum::<f64>()
+                })
+            })
+            .collect();
+        sums.into_iter().map(|s| s.join().expect("no panic")).sum()
+    })
+}
+
+/// `btr bench --floor`: the cost of the parts of a step where every cell is live.
+fn floor(args: &Args) -> Result<ExitCode, btr::Error> {
+    use std::hint::black_box;
+    let mut rng = synthetic::Rng::new(5);
+    let n = 4096;
+    // erf of arguments in [−6, 6] (every lane evaluates a polynomial): in order of a
+    // random walk like a recorded sensor's (a vector's lanes mostly in one piece), and
+    // drawn independently (lanes in different pieces).
+    let mut walk = Vec::with_capacity(n);
+    let mut x: f64 = 0.0;
+    for _ in 0..n {
+        x = (x + 1.2 * (rng.uniform() - 0.5)).clamp(-5.99, 5.99);
+        walk.push(x);
+    }
+    let independent: Vec<f64> = (0..n).map(|_| 11.98 * rng.uniform() - 5.99).collect();
+    let erf_ns = |values: &[f64]| {
+        let mut scratch = values.to_vec();
+        let seconds = fastest(400, || {
+            scratch.copy_from_slice(values);
+            btr::special::erf_in_place(black_box(&mut scratch));
+        });
+        seconds * 1e9 / n as f64
+    };
+    let (erf_walk, erf_mixed) = (erf_ns(&walk), erf_ns(&independent));
+    // one cell of the prediction (SPEC §4), default window, in cache
+    let params = Params::default();
+    let window = btr::TimeWindow::new(params.theta_tau, params.oversampling, params.window_cut)?;
+    let cells_n = 3000;
+    let mut cells: Vec<f64> = (0..cells_n).map(|_| rng.uniform()).collect();
+    let mut scratch = vec![0.0; cells_n];
+    let predict_ns =
+        fastest(400, || window.predict(black_box(&mut cells), &mut scratch)) * 1e9 / cells_n as f64;
+    // the memory bus: a streaming read of 512 MiB
+    let data: Vec<f64> = (0..64usize << 20).map(|i| i as f64).collect();
+    let bytes = (data.len() * 8) as f64;
+    let bandwidth: Vec<(usize, f64)> = [1, 2]
+        .iter()
+        .map(|&t| {
+            (
+                t,
+                bytes
+                    / fastest(5, || {
+                        black_box(read_all(black_box(&data), t));
+                    })
+                    / 1e9,
+            )
+        })
+        .collect();
+    drop(data);
+    println!("simd: {:?}", btr::special::simd());
+    println!("erf, one lane: {erf_walk:.2} ns (random-walk arguments), {erf_mixed:.2} ns (independent arguments)");
+    println!(
+        "prediction, one cell: {predict_ns:.2} ns (W = {} weights)",
+        window.len()
+    );
+    for (t, gb) in &bandwidth {
+        println!("streaming read, {t} thread(s): {gb:.1} GB/s");
+    }
+    println!(
+        "{:>16} {:>4} {:>12} {:>12} {:>12} {:>12}",
+        "demos×len×sens", "thr", "read MB", "bus ms", "erf ms", "predict ms"
+    );
+    for size in &args.sizes {
+        let (demos, samples, sensors) = parse_size(size)?;
+        let samples_all = (demos * samples) as f64;
+        let cr = params.oversampling as f64;
+        // every sensor value; the cells read and written; two motors per sample
+        let read = samples_all * 8.0 * (sensors as f64 + 2.0 * cr + 2.0);
+        for &(threads, gb) in &bandwidth {
+            let erf = samples_all * sensors as f64 * erf_walk / threads as f64 / 1e6;
+            let predict = samples_all * cr * predict_ns / threads as f64 / 1e6;
+            println!(
+                "{:>16} {:>4} {:>12.0} {:>12.1} {:>12.2} {:>12.2}",
+                format!("{demos}×{samples}×{sensors}"),
+                threads,
+                read / 1e6,
+                read / gb / 1e6,
+                erf,
+                predict
             );
         }
     }
