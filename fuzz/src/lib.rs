@@ -923,9 +923,14 @@ pub fn set_param_then_replay(input: &ParamInput) {
         },
     ];
     let mut model = std::ptr::null_mut();
-    assert_eq!(unsafe { btr_model_new(channels.as_ptr(), 2, &mut model) }, BTR_OK);
+    assert_eq!(
+        unsafe { btr_model_new(channels.as_ptr(), 2, &mut model) },
+        BTR_OK
+    );
     let sensors: Vec<f64> = (0..samples).map(|t| t as f64 / samples as f64).collect();
-    let motors: Vec<f64> = (0..samples).map(|t| 1.0 - t as f64 / samples as f64).collect();
+    let motors: Vec<f64> = (0..samples)
+        .map(|t| 1.0 - t as f64 / samples as f64)
+        .collect();
     for _ in 0..demos {
         let status =
             unsafe { btr_model_add_demo(model, sensors.as_ptr(), motors.as_ptr(), samples) };
@@ -953,16 +958,24 @@ pub fn set_param_then_replay(input: &ParamInput) {
         let cells = samples * demos * oversampling as usize;
         assert!(cells <= limits.max_latent_cells, "{cells} cells made");
         let (observation, mut command) = ([0.5], [0.0]);
-        let status = unsafe {
-            btr_replay_step(replay, observation.as_ptr(), 1, command.as_mut_ptr(), 1)
-        };
-        assert!(status >= 0 || status == BTR_ERROR_DEGENERATE, "step status {status}");
+        let status =
+            unsafe { btr_replay_step(replay, observation.as_ptr(), 1, command.as_mut_ptr(), 1) };
+        assert!(
+            status >= 0 || status == BTR_ERROR_DEGENERATE,
+            "step status {status}"
+        );
         unsafe { btr_replay_free(replay) };
     } else {
-        assert!(status < 0 && status != BTR_ERROR_PANIC, "replay_new status {status}");
+        assert!(
+            status < 0 && status != BTR_ERROR_PANIC,
+            "replay_new status {status}"
+        );
         assert_eq!(replay, sentinel, "a failed btr_replay_new wrote its output");
         let message = unsafe { std::ffi::CStr::from_ptr(btr_last_error()) };
-        assert!(!message.to_bytes().is_empty(), "no message for status {status}");
+        assert!(
+            !message.to_bytes().is_empty(),
+            "no message for status {status}"
+        );
     }
     unsafe { btr_model_free(model) };
 }

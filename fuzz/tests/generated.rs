@@ -272,12 +272,11 @@ proptest! {
 
 /// Parameter changes that reach the caps: oversampling and theta_tau large, or any value.
 fn param_input() -> impl Strategy<Value = btr_fuzz::ParamInput> {
-    let change = (any::<u8>(), any::<u8>(), prop_oneof![
-        special_f64(),
-        (1.0..2e6f64),
-        Just(1e5),
-        Just(3000.0),
-    ])
+    let change = (
+        any::<u8>(),
+        any::<u8>(),
+        prop_oneof![special_f64(), (1.0..2e6f64), Just(1e5), Just(3000.0),],
+    )
         .prop_map(|(name, shape, raw)| btr_fuzz::ParamChange { name, shape, raw });
     let oversampling = (1.0..1e6f64).prop_map(|raw| btr_fuzz::ParamChange {
         name: 3,

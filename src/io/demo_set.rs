@@ -208,10 +208,7 @@ pub fn load_file_with_limits(path: &Path, limits: &Limits) -> Result<Model> {
 
 /// The folder `{"file": …}` entries of the demo set at `path` resolve in.
 fn folder(path: &Path) -> &Path {
-    match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => dir,
-        _ => Path::new("."),
-    }
+    path.parent().unwrap_or(Path::new("."))
 }
 
 /// A case file: the model, its observations (NaN for `null`) and expected records, read
@@ -542,6 +539,11 @@ fn read_demo(
 fn confined(dir: &Path, path: &Path) -> Result<PathBuf> {
     let cannot = |p: &Path, e: std::io::Error| {
         Error::new(ErrorKind::Io, format!("{}: cannot read: {e}", p.display()))
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
     };
     let root = dir.canonicalize().map_err(|e| cannot(dir, e))?;
     let target = path.canonicalize().map_err(|e| cannot(path, e))?;
