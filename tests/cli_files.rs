@@ -104,7 +104,7 @@ fn check_prints_the_worst_case_step_work_and_flags_what_cannot_hold_10_hz() {
     );
     assert!(!text.contains("10 Hz"), "{text}");
     // Under max_step_work but far too slow: a warning, still ok.
-    let slow = corridor(300, dir.path());
+    let slow = corridor(600, dir.path());
     let out = btr_with_timeout(dir.path(), &["check", slow.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
