@@ -119,6 +119,9 @@ class StepLimiter {
 
   bool pending() const { return pending_; }
   double min_period() const { return min_period_; }
+  // The earliest time a step may follow the last one (the clock's own value
+  // before any step).
+  double next_allowed(double now_s) const { return stepped_ ? last_ + min_period_ : now_s; }
   std::uint64_t held() const { return held_; }        // messages not stepped on arrival
   std::uint64_t dropped() const { return dropped_; }  // held messages replaced by a later one
 

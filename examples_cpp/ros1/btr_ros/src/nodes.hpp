@@ -43,6 +43,8 @@ class ReplayNode {
  private:
   void on_input(std::size_t source);
   void on_timer(const ros::TimerEvent &);
+  void on_held(const ros::TimerEvent &);
+  void schedule_held(double t);
   void cycle(double now);  // step when allowed, then publish command or zeros
   std::string zero_reason(double now) const;  // why the output must be zero, "" = it need not
   void publish(const std::vector<double> &command);
@@ -70,6 +72,7 @@ class ReplayNode {
   ros::Publisher command_pub_, cmd_vel_pub_, finished_pub_;
   ros::ServiceServer reset_srv_, start_srv_, stop_srv_;
   ros::Timer timer_;
+  ros::Timer held_timer_;  // ~step_on_message: steps a held message as soon as the limit allows
   diagnostic_updater::Updater updater_;
   double min_rate_, max_rate_;
   std::unique_ptr<diagnostic_updater::FrequencyStatus> step_rate_;

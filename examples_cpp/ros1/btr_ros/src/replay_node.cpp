@@ -99,6 +99,7 @@ ReplayNode::ReplayNode(ros::NodeHandle &nh, ros::NodeHandle &pnh)
   updater_.add(*step_rate_);
   updater_.add("replay", this, &ReplayNode::diagnose);
   timer_ = nh.createTimer(ros::Duration(1.0 / rate_), &ReplayNode::on_timer, this);
+  held_timer_ = nh.createTimer(ros::Duration(1.0 / rate_), &ReplayNode::on_held, this, true, false);
 
   std::vector<std::string> sources;
   for (std::size_t s = 0; s < inputs_->source_count(); ++s) sources.push_back(inputs_->source_name(s));
@@ -118,12 +119,31 @@ void ReplayNode::on_input(std::size_t source) {
       cycle(t);
     } else {
       // Too soon after the last step: the latest readings are kept and
-      // stepped by the timer once the period has passed.
+      // stepped as soon as the period has passed (a one-shot timer on ROS
+      // time, so it follows /clock too).
       limiter_->hold();
+      schedule_held(t);
       ROS_WARN_THROTTLE(5.0, "messages on %s come faster than one per %.3g s: coalesced (latest kept), %llu so far",
                         inputs_->source_name(0).c_str(), limiter_->min_period(),
                         static_cast<unsigned long long>(limiter_->held()));
     }
+  }
+}
+
+void ReplayNode::schedule_held(double t) {
+  held_timer_.stop();
+  held_timer_.setPeriod(ros::Duration(std::max(1e-6, limiter_->next_allowed(t) - t)));
+  held_timer_.start();
+}
+
+void ReplayNode::on_held(const ros::TimerEvent &) {
+  const double t = now();
+  if (!limiter_->pending()) return;
+  if (limiter_->allows(t)) {
+    limiter_->stepped(t);
+    cycle(t);
+  } else {
+    schedule_held(t);
   }
 }
 
