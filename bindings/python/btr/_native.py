@@ -2,7 +2,8 @@
 into exceptions.
 
 The library is looked up on first use, not at import, so ``import btr`` works on a
-machine without it and the first call says what to set.
+machine without it and the first call says what to set. tests/test_header.py checks
+the prototypes and constants here against include/btr.h.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import ctypes
 import ctypes.util
 import enum
 import os
+import pathlib
 import threading
 
 # The ABI this binding is written against (btr.h); 0.x releases break on the minor.
@@ -118,23 +120,35 @@ _PROTOTYPES = {
 }
 
 _HOW_TO_FIX = (
-    "Install btr (scripts/install.sh PREFIX) and set BTR_LIBRARY=PREFIX/lib/libbtr.so, "
-    "or add PREFIX/lib to LD_LIBRARY_PATH."
+    "Reinstall the package from the btr repository (pip install ./bindings/python builds "
+    "and bundles libbtr), or install btr (scripts/install.sh PREFIX) and set "
+    "BTR_LIBRARY=PREFIX/lib/libbtr.so or add PREFIX/lib to LD_LIBRARY_PATH."
 )
+
+# The library bundled by `pip install` (setup.py): setuptools-rust names the copy after
+# the extension, libbtr.abi3.so, whichever crate builds it; the pattern also matches a
+# cargo artefact copied in by hand (libbtr.so, libbtr_capi.so).
+_BUNDLED = "libbtr*.so*"
 
 _lock = threading.Lock()
 _library: ctypes.CDLL | None = None
 
 
+def bundled_libraries() -> list[str]:
+    """The copies of libbtr inside this package (normally one, none in a source tree)."""
+    return sorted(str(p) for p in pathlib.Path(__file__).resolve().parent.glob(_BUNDLED))
+
+
 def _open() -> ctypes.CDLL:
-    """$BTR_LIBRARY, else what ctypes.util.find_library finds, else the soname."""
+    """$BTR_LIBRARY, else the copy bundled in the package, else what
+    ctypes.util.find_library finds, else the soname on the loader path."""
     path = os.environ.get("BTR_LIBRARY")
     if path:
         try:
             return ctypes.CDLL(path)
         except OSError as e:
             raise LibraryError(f"BTR_LIBRARY={path!r} could not be loaded: {e}") from None
-    candidates = []
+    candidates = bundled_libraries()
     found = ctypes.util.find_library("btr")
     if found:
         candidates.append(found)
@@ -147,8 +161,8 @@ def _open() -> ctypes.CDLL:
         except OSError as e:
             failures.append(str(e))
     raise LibraryError(
-        "libbtr.so not found: BTR_LIBRARY is not set and the loader found no "
-        f"{SONAME} ({'; '.join(failures)}). {_HOW_TO_FIX}"
+        "libbtr.so not found: BTR_LIBRARY is not set, the package carries no library and "
+        f"the loader found no {SONAME} ({'; '.join(failures)}). {_HOW_TO_FIX}"
     )
 
 
