@@ -59,6 +59,7 @@ void test_wrapper() {
   CHECK(!btr::version().empty());
   btr::Model model = small_model();
   CHECK(model.demo_count() == 2);
+  CHECK(model.demo_length(0) == 3 && model.demo_length(1) == 3 && model.demo_length(2) == 0);
   CHECK((model.sensor_names() == std::vector<std::string>{"left", "right"}));
   CHECK((model.motor_names() == std::vector<std::string>{"speed"}));
   model.set_param("theta_tau", 0.4);

@@ -84,6 +84,8 @@ class Model {
   std::size_t sensor_count() const { return btr_model_sensor_count(model_); }
   std::size_t motor_count() const { return btr_model_motor_count(model_); }
   std::size_t demo_count() const { return btr_model_demo_count(model_); }
+  /// Samples of demonstration `demo` (0 if there is no such demonstration).
+  std::size_t demo_length(std::size_t demo) const { return btr_model_demo_length(model_, demo); }
 
   std::vector<std::string> sensor_names() const {
     std::vector<std::string> names;
