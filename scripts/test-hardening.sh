@@ -45,7 +45,7 @@ fuzz_cargo() { cargo "$1" --manifest-path "$fuzz_manifest" --locked --no-default
 
 step fuzz-fmt 1 cargo fmt --manifest-path "$fuzz_manifest" -- --check
 if cargo clippy --version >/dev/null 2>&1; then
-  step fuzz-clippy 1 fuzz_cargo clippy --all-targets -- -D warnings
+  step fuzz-clippy 1 fuzz_cargo clippy --all-targets -- -D warnings -D clippy::incompatible_msrv
 fi
 step fuzz-corpus-and-generated cargo fuzz_cargo test
 

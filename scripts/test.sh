@@ -38,7 +38,7 @@ rust() {
     cargo fmt --all -- --check
   fi
   if cargo clippy --version >/dev/null 2>&1; then
-    cargo clippy --workspace --all-targets --locked -- -D warnings
+    cargo clippy --workspace --all-targets --locked -- -D warnings -D clippy::incompatible_msrv
   fi
   cargo test --workspace --locked
 }
