@@ -5,9 +5,9 @@
     with btr.Replay(model) as replay:
         command = replay.step(observation)   # NaN = missing reading
 
-The library is found through $BTR_LIBRARY (full path to libbtr.so), else
-ctypes.util.find_library("btr"), else libbtr.so.0 on the loader path; it is loaded on
-first use, so importing works without it.
+The library is found through $BTR_LIBRARY (full path to libbtr.so), else the copy
+bundled by pip install, else ctypes.util.find_library("btr"), else libbtr.so.0 on the
+loader path; it is loaded on first use, so importing works without it.
 """
 
 from ._model import Channel, Model
