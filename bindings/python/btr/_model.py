@@ -93,13 +93,15 @@ class Model(_native.Handle):
         self._adopt(library, handle)
 
     @classmethod
-    def from_file(cls, path: Union[str, os.PathLike]) -> "Model":
+    def from_file(cls, path: Union[str, os.PathLike], confined: bool = False) -> "Model":
         """Loads a demo-set file (SPEC §9: JSON, demonstrations inline or as CSV files
-        beside it). A golden case file is also a demo-set file."""
+        beside it). A golden case file is also a demo-set file. With ``confined``, a
+        ``{"file": ...}`` demonstration that resolves outside the demo set's folder
+        (``..``, an absolute path, a symbolic link out) is refused (``ERROR_IO``)."""
         library = _native.lib()
         handle = ctypes.c_void_p()
-        _native.check(library.btr_model_from_file(_native.path(path, "Model.from_file: path"),
-                                                   ctypes.byref(handle)))
+        load = library.btr_model_from_file_confined if confined else library.btr_model_from_file
+        _native.check(load(_native.path(path, "Model.from_file: path"), ctypes.byref(handle)))
         model = cls.__new__(cls)
         model._adopt(library, handle)
         return model

@@ -91,6 +91,7 @@ _PROTOTYPES = {
     "btr_status_string": (_text, [_status]),
     "btr_last_error": (_text, []),
     "btr_model_from_file": (_status, [_text, _out_handle]),
+    "btr_model_from_file_confined": (_status, [_text, _out_handle]),
     "btr_model_from_json": (_status, [_text, _size, _out_handle]),
     "btr_model_new": (_status, [ctypes.POINTER(_Channel), _size, _out_handle]),
     "btr_model_set_param": (_status, [_handle, _text, ctypes.c_double]),

@@ -129,3 +129,22 @@ def test_closed_model_refuses_use():
     assert e.value.status == btr.Status.ERROR_NULL_ARGUMENT
     with pytest.raises(btr.Error):
         btr.Replay(model)
+
+
+def test_confined_loading_refuses_a_file_outside_the_demo_set_folder(tmp_path):
+    outside = tmp_path / "outside.csv"
+    outside.write_text("d,speed\n1.0,0.5\n0.5,0.2\n")
+    folder = tmp_path / "set"
+    folder.mkdir()
+    (folder / "inside.csv").write_text("d,speed\n1.0,0.5\n0.5,0.2\n")
+    channels = [{"name": "d", "kind": "sensor", "min": 0, "max": 2, "sigma": 0.1},
+                {"name": "speed", "kind": "motor", "min": 0, "max": 1}]
+    (folder / "demos.json").write_text(json.dumps({"channels": channels, "demos": [{"file": "inside.csv"}]}))
+    (folder / "escape.json").write_text(json.dumps({"channels": channels, "demos": [{"file": "../outside.csv"}]}))
+
+    assert btr.Model.from_file(folder / "demos.json", confined=True).demo_count == 1
+    assert btr.Model.from_file(folder / "escape.json").demo_count == 1  # not confined: allowed
+    with pytest.raises(btr.Error) as refused:
+        btr.Model.from_file(folder / "escape.json", confined=True)
+    assert refused.value.status == btr.Status.ERROR_IO
+    assert "outside.csv" in str(refused.value)
