@@ -36,15 +36,18 @@ impl Error {
         }
     }
 
-    pub(crate) fn invalid(message: impl Into<String>) -> Self {
+    /// An [`ErrorKind::InvalidArgument`] error with `message`.
+    pub fn invalid(message: impl Into<String>) -> Self {
         Self::new(ErrorKind::InvalidArgument, message)
     }
 
-    pub(crate) fn size(message: impl Into<String>) -> Self {
+    /// An [`ErrorKind::SizeMismatch`] error with `message`.
+    pub fn size(message: impl Into<String>) -> Self {
         Self::new(ErrorKind::SizeMismatch, message)
     }
 
-    pub(crate) fn parse(message: impl Into<String>) -> Self {
+    /// An [`ErrorKind::Parse`] error with `message`.
+    pub fn parse(message: impl Into<String>) -> Self {
         Self::new(ErrorKind::Parse, message)
     }
 

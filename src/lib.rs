@@ -38,11 +38,9 @@
 
 #![warn(missing_docs)]
 
-pub mod baseline;
 pub mod channel;
 pub mod demonstration;
 pub mod error;
-pub mod ffi;
 pub mod io;
 pub mod jump;
 pub mod keys;
@@ -51,10 +49,12 @@ pub mod model;
 pub mod observation;
 pub mod params;
 pub mod replay;
+#[cfg(feature = "unstable-internals")]
 pub mod special;
-pub mod synthetic;
+#[cfg(not(feature = "unstable-internals"))]
+pub(crate) mod special;
 pub mod window;
-pub mod workers;
+pub(crate) mod workers;
 
 pub use channel::{Channel, ChannelKind, Normalization};
 pub use demonstration::Demonstration;
@@ -63,7 +63,7 @@ pub use io::case::{Case, Expected};
 pub use limits::Limits;
 pub use model::Model;
 pub use params::{CommandMode, ObservationModel, Params};
-pub use replay::{Replay, Step, StepStatus};
+pub use replay::{Replay, Step, StepFault, StepStatus};
 pub use window::TimeWindow;
 
 /// The library version (from Cargo.toml).

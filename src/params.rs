@@ -115,6 +115,81 @@ pub const PARAMETER_NAMES: [&str; 12] = [
     "threads",
 ];
 
+/// The value of one parameter, as [`Params::set`] takes it and [`Params::get`] gives it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ParamValue<'a> {
+    /// A whole number (integer parameters; real ones take it too).
+    Integer(u64),
+    /// A number (real parameters; integer ones take it when it is whole).
+    Number(f64),
+    /// A choice's spelling: "range", "cauchy", "most_likely", …
+    Text(&'a str),
+}
+
+impl From<f64> for ParamValue<'_> {
+    fn from(x: f64) -> Self {
+        ParamValue::Number(x)
+    }
+}
+
+impl From<u64> for ParamValue<'_> {
+    fn from(n: u64) -> Self {
+        ParamValue::Integer(n)
+    }
+}
+
+impl From<usize> for ParamValue<'_> {
+    fn from(n: usize) -> Self {
+        ParamValue::Integer(n as u64)
+    }
+}
+
+impl<'a> From<&'a str> for ParamValue<'a> {
+    fn from(text: &'a str) -> Self {
+        ParamValue::Text(text)
+    }
+}
+
+/// Written as in a demo-set file: `3`, `0.25`, `"cauchy"`.
+impl std::fmt::Display for ParamValue<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            ParamValue::Integer(n) => write!(f, "{n}"),
+            ParamValue::Number(x) => match serde_json::Number::from_f64(x) {
+                Some(number) => write!(f, "{number}"),
+                None => write!(f, "{x}"),
+            },
+            ParamValue::Text(text) => write!(f, "{}", serde_json::Value::from(text)),
+        }
+    }
+}
+
+/// What a parameter holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    Real,
+    Integer,
+    Choice,
+}
+
+/// The kind of the parameter `name`, or an error naming the closest known name.
+fn kind_of(name: &str) -> Result<Kind> {
+    Ok(match name {
+        "theta_tau" | "theta_i" | "alpha" | "window_cut" | "end_probability" | "obs_epsilon" => {
+            Kind::Real
+        }
+        "oversampling" | "end_steps" | "threads" => Kind::Integer,
+        "normalization" | "observation_model" | "command_mode" => Kind::Choice,
+        _ => {
+            return Err(Error::invalid(crate::keys::unknown(
+                "parameter",
+                name,
+                &PARAMETER_NAMES,
+            )))
+        }
+    })
+}
+
 fn bad(name: &str, value: impl std::fmt::Display, rule: &str) -> Error {
     Error::invalid(format!("parameter '{name}' = {value} is invalid: {rule}"))
 }
@@ -189,74 +264,162 @@ impl Params {
         Ok(())
     }
 
-    /// Sets one parameter from its SPEC §8 name and a JSON value; on error nothing changes.
+    /// Sets one parameter from its SPEC §8 name; on error nothing changes. Real
+    /// parameters take any finite number, integer parameters a non-negative whole
+    /// number (2.5 is refused), the three choices their file spelling.
     ///
     /// ```
     /// let mut params = btr::Params::default();
-    /// params.set("theta_tau", &serde_json::json!(0.5)).unwrap();
-    /// assert_eq!(params.theta_tau, 0.5);
-    /// assert!(params.set("oversampling", &serde_json::json!(2.5)).is_err());
+    /// params.set("theta_tau", 0.5).unwrap();
+    /// params.set("oversampling", 2.0).unwrap();
+    /// params.set("command_mode", "most_likely").unwrap();
+    /// assert_eq!((params.theta_tau, params.oversampling), (0.5, 2));
+    /// assert!(params.set("oversampling", 2.5).is_err());
+    /// assert!(params.set("command_mode", 1.0).is_err());
     /// ```
-    pub fn set(&mut self, name: &str, value: &serde_json::Value) -> Result<()> {
+    pub fn set<'a>(&mut self, name: &str, value: impl Into<ParamValue<'a>>) -> Result<()> {
+        let value = value.into();
+        let kind = kind_of(name)?;
+        if let ParamValue::Number(x) = value {
+            if !x.is_finite() {
+                return Err(bad(name, value, "must be a finite number"));
+            }
+        }
         let mut next = self.clone();
-        let number = || {
-            value
-                .as_f64()
-                .ok_or_else(|| bad(name, value, "must be a number"))
+        let real = || match value {
+            ParamValue::Integer(n) => Ok(n as f64),
+            ParamValue::Number(x) => Ok(x),
+            ParamValue::Text(_) => Err(bad(name, value, "must be a number")),
         };
-        let integer = || {
-            value
-                .as_u64()
-                .and_then(|v| usize::try_from(v).ok())
-                .ok_or_else(|| bad(name, value, "must be a non-negative integer"))
+        let integer = || match value {
+            ParamValue::Integer(n) => usize::try_from(n).ok(),
+            ParamValue::Number(x) if x.fract() == 0.0 && (0.0..9.0e15).contains(&x) => {
+                usize::try_from(x as u64).ok()
+            }
+            _ => None,
+        }
+        .ok_or_else(|| bad(name, value, "must be a non-negative integer"));
+        let text = || match value {
+            ParamValue::Text(t) => Ok(t),
+            _ => Err(bad(name, value, "must be a string")),
         };
-        let text = || {
-            value
-                .as_str()
-                .ok_or_else(|| bad(name, value, "must be a string"))
-        };
-        match name {
-            "theta_tau" => next.theta_tau = number()?,
-            "theta_i" => next.theta_i = number()?,
-            "alpha" => next.alpha = number()?,
-            "oversampling" => next.oversampling = integer()?,
-            "window_cut" => next.window_cut = number()?,
-            "end_steps" => next.end_steps = integer()?,
-            "end_probability" => next.end_probability = number()?,
-            "obs_epsilon" => next.obs_epsilon = number()?,
-            "threads" => next.threads = integer()?,
-            "normalization" => {
-                next.normalization = match text()? {
-                    "range" => Normalization::Range,
-                    "none" => Normalization::None,
-                    _ => return Err(bad(name, value, "must be \"range\" or \"none\"")),
+        match kind {
+            Kind::Real => *next.real_mut(name) = real()?,
+            Kind::Integer => *next.integer_mut(name) = integer()?,
+            Kind::Choice => match name {
+                "normalization" => {
+                    next.normalization = match text()? {
+                        "range" => Normalization::Range,
+                        "none" => Normalization::None,
+                        _ => return Err(bad(name, value, "must be \"range\" or \"none\"")),
+                    }
                 }
-            }
-            "observation_model" => {
-                next.observation_model = match text()? {
-                    "gaussian" => ObservationModel::Gaussian,
-                    "cauchy" => ObservationModel::Cauchy,
-                    _ => return Err(bad(name, value, "must be \"gaussian\" or \"cauchy\"")),
+                "observation_model" => {
+                    next.observation_model = match text()? {
+                        "gaussian" => ObservationModel::Gaussian,
+                        "cauchy" => ObservationModel::Cauchy,
+                        _ => return Err(bad(name, value, "must be \"gaussian\" or \"cauchy\"")),
+                    }
                 }
-            }
-            "command_mode" => {
-                next.command_mode = match text()? {
-                    "mean" => CommandMode::Mean,
-                    "most_likely" => CommandMode::MostLikely,
-                    _ => return Err(bad(name, value, "must be \"mean\" or \"most_likely\"")),
+                _ => {
+                    next.command_mode = match text()? {
+                        "mean" => CommandMode::Mean,
+                        "most_likely" => CommandMode::MostLikely,
+                        _ => {
+                            return Err(bad(name, value, "must be \"mean\" or \"most_likely\""))
+                        }
+                    }
                 }
-            }
-            _ => {
-                return Err(Error::invalid(crate::keys::unknown(
-                    "parameter",
-                    name,
-                    &PARAMETER_NAMES,
-                )))
-            }
+            },
         }
         next.validate()?;
         *self = next;
         Ok(())
+    }
+
+    /// Sets one parameter from its SPEC §8 name and its value in a demo-set file (SPEC
+    /// §9): there, integer parameters are written as integers (`3`, not `3.0`).
+    ///
+    /// ```
+    /// let mut params = btr::Params::default();
+    /// params.set_json("theta_tau", &serde_json::json!(0.5)).unwrap();
+    /// assert_eq!(params.theta_tau, 0.5);
+    /// assert!(params.set_json("oversampling", &serde_json::json!(3.0)).is_err());
+    /// ```
+    pub fn set_json(&mut self, name: &str, value: &serde_json::Value) -> Result<()> {
+        let kind = kind_of(name)?;
+        let refused = |rule| Err(bad(name, value, rule));
+        let value = match (kind, value) {
+            (_, serde_json::Value::String(text)) => ParamValue::Text(text),
+            (Kind::Integer, v) => match v.as_u64() {
+                Some(n) => ParamValue::Integer(n),
+                None => return refused("must be a non-negative integer"),
+            },
+            (_, v) => match (v.as_u64(), v.as_f64()) {
+                (Some(n), _) => ParamValue::Integer(n),
+                (None, Some(x)) => ParamValue::Number(x),
+                (None, None) if kind == Kind::Choice => return refused("must be a string"),
+                (None, None) => return refused("must be a number"),
+            },
+        };
+        self.set(name, value)
+    }
+
+    /// Reads one parameter by its SPEC §8 name: a number, a whole number or a choice's
+    /// spelling.
+    ///
+    /// ```
+    /// use btr::params::ParamValue;
+    /// let params = btr::Params::default();
+    /// assert_eq!(params.get("theta_tau").unwrap(), ParamValue::Number(0.3));
+    /// assert_eq!(params.get("oversampling").unwrap(), ParamValue::Integer(3));
+    /// assert_eq!(params.get("command_mode").unwrap(), ParamValue::Text("mean"));
+    /// assert!(params.get("theta").is_err());
+    /// ```
+    pub fn get(&self, name: &str) -> Result<ParamValue<'static>> {
+        Ok(match kind_of(name)? {
+            Kind::Real => ParamValue::Number(match name {
+                "theta_tau" => self.theta_tau,
+                "theta_i" => self.theta_i,
+                "alpha" => self.alpha,
+                "window_cut" => self.window_cut,
+                "end_probability" => self.end_probability,
+                _ => self.obs_epsilon,
+            }),
+            Kind::Integer => ParamValue::Integer(match name {
+                "oversampling" => self.oversampling,
+                "end_steps" => self.end_steps,
+                _ => self.threads,
+            } as u64),
+            Kind::Choice => ParamValue::Text(match name {
+                "normalization" => self.normalization.name(),
+                "observation_model" => self.observation_model.name(),
+                _ => self.command_mode.name(),
+            }),
+        })
+    }
+
+    /// The real parameter `name` (one of [`Kind::Real`]'s names).
+    fn real_mut(&mut self, name: &str) -> &mut f64 {
+        match name {
+            "theta_tau" => &mut self.theta_tau,
+            "theta_i" => &mut self.theta_i,
+            "alpha" => &mut self.alpha,
+            "window_cut" => &mut self.window_cut,
+            "end_probability" => &mut self.end_probability,
+            "obs_epsilon" => &mut self.obs_epsilon,
+            _ => unreachable!("{name} is not a real parameter"),
+        }
+    }
+
+    /// The integer parameter `name` (one of [`Kind::Integer`]'s names).
+    fn integer_mut(&mut self, name: &str) -> &mut usize {
+        match name {
+            "oversampling" => &mut self.oversampling,
+            "end_steps" => &mut self.end_steps,
+            "threads" => &mut self.threads,
+            _ => unreachable!("{name} is not an integer parameter"),
+        }
     }
 
     /// Builds parameters from a JSON object of SPEC §8 keys (every key optional); an
@@ -281,7 +444,7 @@ impl Params {
         let mut problems = Vec::new();
         for (name, value) in object {
             let result = if PARAMETER_NAMES.contains(&name.as_str()) {
-                params.set(name, value)
+                params.set_json(name, value)
             } else {
                 Err(Error::parse(crate::keys::unknown(
                     "parameter",

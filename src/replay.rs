@@ -236,16 +236,21 @@ impl Replay {
     /// nothing when it succeeds (the error, when it fails, holds a message on the heap;
     /// the C ABI's step allocates in neither case).
     pub fn step_into(&mut self, observation: &[f64], command: &mut [f64]) -> Result<StepStatus> {
-        self.try_step_into(observation, command)
+        self.try_step(observation, command)
             .map_err(|fault| self.fault_error(fault))
     }
 
-    /// [`Replay::step_into`] with the fault as a value that needs no heap to describe.
-    pub(crate) fn try_step_into(
+    /// [`Replay::step_into`] with the failure as a value that needs no heap to
+    /// describe ([`Replay::describe`]): allocates nothing, whether it succeeds or fails.
+    pub fn try_step_into(
         &mut self,
         observation: &[f64],
         command: &mut [f64],
     ) -> Result<StepStatus, StepFault> {
+        self.try_step(observation, command).map_err(StepFault)
+    }
+
+    fn try_step(&mut self, observation: &[f64], command: &mut [f64]) -> Result<StepStatus, Fault> {
         self.check_command(command.len())?;
         self.update(observation, true)?;
         self.mix_command(command);
@@ -264,14 +269,14 @@ impl Replay {
     }
 
     /// The error of a failed step.
-    pub(crate) fn fault_error(&self, fault: StepFault) -> Error {
-        Error::new(fault.kind(), self.describe(fault).to_string())
+    pub(crate) fn fault_error(&self, fault: Fault) -> Error {
+        Error::new(fault.kind(), self.describe(StepFault(fault)).to_string())
     }
 
     /// The message of a failed step, formatted without allocating.
-    pub(crate) fn describe(&self, fault: StepFault) -> impl std::fmt::Display + '_ {
+    pub fn describe(&self, fault: StepFault) -> impl std::fmt::Display + '_ {
         FaultText {
-            fault,
+            fault: fault.0,
             replay: self,
         }
     }
@@ -428,9 +433,9 @@ impl Replay {
         blocks + (self.mass.len() + self.transferred.len()) * f
     }
 
-    fn check_command(&self, len: usize) -> Result<(), StepFault> {
+    fn check_command(&self, len: usize) -> Result<(), Fault> {
         if len != self.motor_count() {
-            return Err(StepFault::Command { len });
+            return Err(Fault::Command { len });
         }
         Ok(())
     }
@@ -442,16 +447,16 @@ impl Replay {
     }
 
     /// Reads and checks one observation into `self.reading` (clamped, None = missing).
-    fn read(&mut self, observation: &[f64]) -> Result<(), StepFault> {
+    fn read(&mut self, observation: &[f64]) -> Result<(), Fault> {
         if observation.len() != self.sensor_count() {
-            return Err(StepFault::Observation {
+            return Err(Fault::Observation {
                 len: observation.len(),
             });
         }
         let channels = &self.setup.sensor_channels;
         for (sensor, &value) in observation.iter().enumerate() {
             if value.is_infinite() {
-                return Err(StepFault::Infinite { sensor, value });
+                return Err(Fault::Infinite { sensor, value });
             }
         }
         for ((slot, &z), channel) in self.reading.iter_mut().zip(observation).zip(channels) {
@@ -462,7 +467,7 @@ impl Replay {
 
     /// SPEC §7 step 1 (and step 4 when `then_predict`), with the end test and the
     /// per-demonstration commands of steps 2–3 computed in the same pass over the cells.
-    fn update(&mut self, observation: &[f64], then_predict: bool) -> Result<(), StepFault> {
+    fn update(&mut self, observation: &[f64], then_predict: bool) -> Result<(), Fault> {
         self.read(observation)?;
         let setup = &*self.setup;
         let store = &*self.store;
@@ -537,8 +542,8 @@ impl Replay {
         Ok(())
     }
 
-    fn degenerate(&self, why: Degenerate) -> StepFault {
-        StepFault::Degenerate {
+    fn degenerate(&self, why: Degenerate) -> Fault {
+        Fault::Degenerate {
             step: self.steps,
             why,
         }
@@ -601,7 +606,7 @@ fn filled<T: Clone>(len: usize, value: T) -> Result<Vec<T>> {
 /// Why a step failed, as plain values: describing it ([`Replay::describe`]) needs no
 /// heap, so that a failed step can report itself without allocating.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum StepFault {
+pub(crate) enum Fault {
     /// The command buffer has room for `len` values, not n_m.
     Command { len: usize },
     /// The observation has `len` values, not n_s.
@@ -612,6 +617,18 @@ pub(crate) enum StepFault {
     Degenerate { step: u64, why: Degenerate },
 }
 
+/// A failed [`Replay::try_step_into`]: its [`ErrorKind`], and its message through
+/// [`Replay::describe`], both without the heap.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepFault(Fault);
+
+impl StepFault {
+    /// The kind of error.
+    pub fn kind(self) -> ErrorKind {
+        self.0.kind()
+    }
+}
+
 /// What made the posterior degenerate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Degenerate {
@@ -620,18 +637,18 @@ pub(crate) enum Degenerate {
     Total(f64),
 }
 
-impl StepFault {
+impl Fault {
     pub(crate) fn kind(self) -> ErrorKind {
         match self {
-            StepFault::Command { .. } | StepFault::Observation { .. } => ErrorKind::SizeMismatch,
-            StepFault::Infinite { .. } => ErrorKind::InvalidArgument,
-            StepFault::Degenerate { .. } => ErrorKind::Degenerate,
+            Fault::Command { .. } | Fault::Observation { .. } => ErrorKind::SizeMismatch,
+            Fault::Infinite { .. } => ErrorKind::InvalidArgument,
+            Fault::Degenerate { .. } => ErrorKind::Degenerate,
         }
     }
 }
 
 struct FaultText<'a> {
-    fault: StepFault,
+    fault: Fault,
     replay: &'a Replay,
 }
 
@@ -639,22 +656,22 @@ impl std::fmt::Display for FaultText<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let replay = self.replay;
         match self.fault {
-            StepFault::Command { len } => write!(
+            Fault::Command { len } => write!(
                 f,
                 "command has room for {len} values, the model has {} motor channels",
                 replay.motor_count()
             ),
-            StepFault::Observation { len } => write!(
+            Fault::Observation { len } => write!(
                 f,
                 "observation has {len} values, the model has {} sensor channels",
                 replay.sensor_count()
             ),
-            StepFault::Infinite { sensor, value } => write!(
+            Fault::Infinite { sensor, value } => write!(
                 f,
                 "observation[{sensor}] (sensor '{}') is {value}; use NaN for a missing reading",
                 replay.setup.sensor_channels[sensor].name
             ),
-            StepFault::Degenerate { step, why } => {
+            Fault::Degenerate { step, why } => {
                 write!(f, "degenerate posterior at step {step}: ")?;
                 match why {
                     Degenerate::Likelihood { demo, mantissa } => {

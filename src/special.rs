@@ -112,6 +112,7 @@ fn exp_neg<const FUSED: bool>(w: f64) -> f64 {
 
 /// erf(x), branch-free so that loops over it vectorise.
 #[inline(always)]
+#[cfg_attr(not(feature = "unstable-internals"), allow(dead_code))]
 pub fn erf(x: f64) -> f64 {
     erf_with::<false>(x)
 }
@@ -495,6 +496,7 @@ macro_rules! with_simd {
 pub(crate) use with_simd;
 
 /// Replaces every value by its erf, with the widest vector instructions available.
+#[cfg_attr(not(feature = "unstable-internals"), allow(dead_code))]
 pub fn erf_in_place(values: &mut [f64]) {
     with_simd!(erf_slice; v: &mut [f64] = values)
 }
@@ -556,8 +558,15 @@ mod tests {
             let mut values: Vec<f64> = (0..20_011)
                 .map(|i| (i as f64 - 10_000.0) / 1234.5)
                 .collect();
-            let mut rng = crate::synthetic::Rng::new(3);
-            let shuffled: Vec<f64> = (0..20_000).map(|_| 16.0 * rng.uniform() - 8.0).collect();
+            // xorshift64*, uniform in [0, 1)
+            let mut state = 3u64.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+            let mut uniform = || {
+                state ^= state >> 12;
+                state ^= state << 25;
+                state ^= state >> 27;
+                (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let shuffled: Vec<f64> = (0..20_000).map(|_| 16.0 * uniform() - 8.0).collect();
             values.extend(shuffled);
             values.extend([
                 0.0,

@@ -2,10 +2,13 @@
 //! any thread. A counting global allocator watches the whole process (this file holds
 //! a single test, so nothing else runs meanwhile).
 
-use btr::{synthetic, Params};
+use btr::Params;
+use btr_testkit::synthetic;
 
-#[path = "../src/alloc_count.rs"]
-mod alloc_count;
+use btr_testkit::alloc_count;
+
+#[global_allocator]
+static ALLOCATOR: alloc_count::CountingAllocator = alloc_count::CountingAllocator;
 
 fn allocations_during(f: impl FnOnce()) -> u64 {
     let before = alloc_count::all_threads();

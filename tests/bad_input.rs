@@ -698,13 +698,13 @@ fn parameters_built_in_code_are_checked_too() {
     }
     // Params::set: unknown names and bad values, leaving the parameters unchanged.
     let mut params = Params::default();
-    let error = params.set("theta", &json!(0.5)).unwrap_err();
+    let error = params.set_json("theta", &json!(0.5)).unwrap_err();
     assert_error(
         &error,
         ErrorKind::InvalidArgument,
         &["unknown parameter 'theta'", "theta_tau"],
     );
-    let error = params.set("alpha", &json!(3)).unwrap_err();
+    let error = params.set_json("alpha", &json!(3)).unwrap_err();
     assert_error(
         &error,
         ErrorKind::InvalidArgument,

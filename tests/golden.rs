@@ -72,7 +72,7 @@ fn the_straightforward_transcription_agrees_with_the_golden_cases() {
     // prediction equals the mass after it).
     for path in golden_cases() {
         let case = Case::from_file(&path).unwrap();
-        let mut baseline = btr::baseline::BaselineReplay::new(&case.model).unwrap();
+        let mut baseline = btr_testkit::reference::ReferenceReplay::new(&case.model).unwrap();
         for (t, (obs, want)) in case.observations.iter().zip(&case.expected).enumerate() {
             let what = format!("{} step {t}", path.display());
             let (command, p_end) = baseline.step(obs).unwrap();

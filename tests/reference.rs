@@ -1,5 +1,5 @@
 //! The tracker against the straightforward transcription of SPEC §4–§7
-//! (`btr::baseline`), cell by cell, on arbitrary well-conditioned models (α > 0, readings
+//! (`btr_testkit::reference`), cell by cell, on arbitrary well-conditioned models (α > 0, readings
 //! in range, so the plain products of the transcription stay in the range of `f64`).
 //!
 //! The replays run longer than the demonstrations, so the mass passes through every
@@ -8,7 +8,7 @@
 //! Recorded values repeat now and then, so degenerate segments fall inside, at the
 //! edges of and outside the band.
 
-use btr::baseline::BaselineReplay;
+use btr_testkit::reference::ReferenceReplay;
 use btr::{Channel, Demonstration, Model, ObservationModel, Params};
 use proptest::collection::vec;
 use proptest::prelude::*;
@@ -120,7 +120,7 @@ proptest! {
     fn every_cell_agrees_with_the_transcription(setup in setup()) {
         let model = setup.model();
         let mut replay = model.replay().unwrap();
-        let mut baseline = BaselineReplay::new(&model).unwrap();
+        let mut baseline = ReferenceReplay::new(&model).unwrap();
         for (t, readings) in setup.observations.iter().enumerate() {
             let obs: Vec<f64> = readings.iter().map(|r| r.unwrap_or(f64::NAN)).collect();
             let step = replay.step(&obs).unwrap();
@@ -145,11 +145,11 @@ proptest! {
 /// and a replay starts with C_r cells per demonstration.
 #[test]
 fn cells_outside_the_live_ones_are_zero() {
-    let model = btr::synthetic::model(5, 60, 3, Params::default(), 2).unwrap();
+    let model = btr_testkit::synthetic::model(5, 60, 3, Params::default(), 2).unwrap();
     let mut replay = model.replay().unwrap();
     assert_eq!(replay.live_cells(), 5 * 3);
     assert_eq!(replay.cell_count(), 5 * 60 * 3);
-    for obs in btr::synthetic::observations(90, 3, 4) {
+    for obs in btr_testkit::synthetic::observations(90, 3, 4) {
         replay.step(&obs).unwrap();
         let nonzero: usize = (0..5)
             .map(|i| {

@@ -2,7 +2,8 @@
 //! demonstrations are split into blocks updated in parallel, and every sum over
 //! demonstrations is taken in demonstration order.
 
-use btr::{synthetic, Params, Replay};
+use btr::{Params, Replay};
+use btr_testkit::synthetic;
 
 fn run(threads: usize) -> (Vec<u64>, Vec<u64>) {
     let params = Params {

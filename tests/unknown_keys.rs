@@ -271,13 +271,13 @@ fn a_case_file_with_a_typo_is_refused_as_well() {
 #[test]
 fn set_by_name_names_the_closest_parameter() {
     let mut params = Params::default();
-    let error = params.set("Theta_Tau", &json!(0.5)).unwrap_err();
+    let error = params.set_json("Theta_Tau", &json!(0.5)).unwrap_err();
     assert_eq!(error.kind(), ErrorKind::InvalidArgument);
     assert_eq!(
         error.message(),
         "unknown parameter 'Theta_Tau'; did you mean 'theta_tau'?"
     );
-    let error = params.set("window", &json!(0.5)).unwrap_err();
+    let error = params.set_json("window", &json!(0.5)).unwrap_err();
     assert!(error.message().contains("(known: theta_tau,"), "{error}");
     assert_eq!(params, Params::default(), "a refused name changes nothing");
 }

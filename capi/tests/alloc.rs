@@ -1,10 +1,12 @@
 //! Real-time promise: after `btr_replay_new`, `btr_replay_step` allocates nothing.
 //! A counting global allocator watches this thread's allocations.
 
-use btr::ffi::*;
+use btr_capi::*;
 
-#[path = "../src/alloc_count.rs"]
-mod alloc_count;
+use btr_testkit::alloc_count;
+
+#[global_allocator]
+static ALLOCATOR: alloc_count::CountingAllocator = alloc_count::CountingAllocator;
 
 fn allocations_during(f: impl FnOnce()) -> u64 {
     let before = alloc_count::this_thread();
@@ -14,7 +16,7 @@ fn allocations_during(f: impl FnOnce()) -> u64 {
 
 fn golden_replay(name: &str) -> *mut btr_replay {
     let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/golden")
+        .join("../tests/golden")
         .join(name);
     let c_path = std::ffi::CString::new(path.to_str().unwrap()).unwrap();
     let mut model = std::ptr::null_mut();

@@ -3,6 +3,11 @@
 
 use std::path::PathBuf;
 
+/// The committed header: `include/btr.h` at the top of the repository.
+fn header_path() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../include/btr.h")
+}
+
 fn generate() -> String {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let config = cbindgen::Config::from_file(root.join("cbindgen.toml")).expect("cbindgen.toml");
@@ -18,7 +23,7 @@ fn generate() -> String {
 
 #[test]
 fn committed_header_is_up_to_date() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("include/btr.h");
+    let path = header_path();
     let fresh = generate();
     if std::env::var_os("BTR_UPDATE_HEADER").is_some() {
         std::fs::write(&path, &fresh).unwrap();
@@ -32,9 +37,7 @@ fn committed_header_is_up_to_date() {
 
 #[test]
 fn header_version_matches_cargo() {
-    let header =
-        std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("include/btr.h"))
-            .unwrap();
+    let header = std::fs::read_to_string(header_path()).unwrap();
     for (name, value) in [
         ("BTR_VERSION_MAJOR", env!("CARGO_PKG_VERSION_MAJOR")),
         ("BTR_VERSION_MINOR", env!("CARGO_PKG_VERSION_MINOR")),
@@ -43,6 +46,6 @@ fn header_version_matches_cargo() {
         let line = format!("#define {name} {value}");
         assert!(header.contains(&line), "header lacks `{line}`");
     }
-    let version = unsafe { std::ffi::CStr::from_ptr(btr::ffi::btr_version()) };
+    let version = unsafe { std::ffi::CStr::from_ptr(btr_capi::btr_version()) };
     assert_eq!(version.to_str().unwrap(), env!("CARGO_PKG_VERSION"));
 }

@@ -1,6 +1,7 @@
 //! The `btr` program, run as a separate process: `btr replay` (SPEC §10) on every golden
 //! case and on observation logs, `btr check`, errors, `--help`, and the bundled example.
 
+#[path = "../../tests/common/mod.rs"]
 mod common;
 
 use common::{close, golden_cases};
@@ -9,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn btr(args: &[&str]) -> Output {
-    btr_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
+    btr_in(&common::repository_root(), args)
 }
 
 fn btr_in(dir: &Path, args: &[&str]) -> Output {
@@ -430,7 +431,7 @@ fn help_works_for_every_sub_command() {
 // ---------------------------------------------------------------- the bundled example
 
 fn corridor() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/corridor")
+    common::repository_root().join("examples/corridor")
 }
 
 #[test]

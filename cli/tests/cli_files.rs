@@ -23,7 +23,7 @@ fn mkfifo(path: &Path) {
 }
 
 fn corridor(oversampling: u64, dir: &Path) -> std::path::PathBuf {
-    let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/corridor");
+    let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/corridor");
     let mut set: Value =
         serde_json::from_str(&std::fs::read_to_string(example.join("demos.json")).unwrap())
             .unwrap();

@@ -6,12 +6,12 @@
 //! message, a failed call that changed the replay, a posterior that does not sum to
 //! 1 within 1e-12, NaN, a command outside the motor ranges, a model that does not
 //! survive its own JSON, or a result that differs from the straightforward
-//! transcription of the SPEC (`btr::baseline`) where that one is exact enough.
+//! transcription of the SPEC (`btr_testkit::reference`) where that one is exact enough.
 //!
 //! "SPEC §N" is section N of `docs/SPEC.md` in the repository.
 
 use arbitrary::Arbitrary;
-use btr::baseline::BaselineReplay;
+use btr_testkit::reference::ReferenceReplay;
 use btr::io::{csv, demo_set};
 use btr::{
     Channel, CommandMode, Demonstration, Error, ErrorKind, Limits, Model, Normalization,
@@ -235,7 +235,7 @@ fn weight_beyond_exponents(model: &Model) -> bool {
     model.sensor_channels().iter().any(|c| c.weight > 1e6)
 }
 
-/// True when the plain transcription (`btr::baseline`) cannot follow the model in
+/// True when the plain transcription (`btr_testkit::reference`) cannot follow the model in
 /// `f64`: a sensor whose weighted factors ((1 − α)(d + ε) + α/R_k)^weight (SPEC §6)
 /// span more than about 250 decades between the density's peak (about 1/σ in
 /// normalised units) and its floor α/R_k, or a noise scale so small that the peak
@@ -305,7 +305,7 @@ fn check_state(replay: &Replay, what: &str) {
 
 /// The C entry point on the raw bytes: a status, a message on failure, no panic.
 fn ffi_from_json(data: &[u8]) {
-    use btr::ffi::*;
+    use btr_capi::*;
     let mut model = std::ptr::null_mut();
     let status = unsafe { btr_model_from_json(data.as_ptr().cast(), data.len(), &mut model) };
     if status == BTR_OK {
@@ -710,7 +710,7 @@ pub fn step(input: &StepInput) {
         }
     };
     check_state(&replay, "initial state");
-    let mut baseline = exact_enough(&model).then(|| BaselineReplay::new(&model).expect("baseline"));
+    let mut baseline = exact_enough(&model).then(|| ReferenceReplay::new(&model).expect("baseline"));
     for (t, spec) in input.steps.iter().take(64).enumerate() {
         let observation = |r: &[Reading; 4]| observation_of(&model, r);
         match spec {
@@ -719,7 +719,7 @@ pub fn step(input: &StepInput) {
                 check_state(&replay, "after reset");
                 assert_eq!(replay.step_count(), 0);
                 if let Some(b) = baseline.as_mut() {
-                    *b = BaselineReplay::new(&model).expect("baseline");
+                    *b = ReferenceReplay::new(&model).expect("baseline");
                 }
             }
             StepSpec::Step(r) => {
@@ -812,7 +812,7 @@ fn near_degenerate(model: &Model) -> bool {
 }
 
 fn compare_with_baseline(
-    baseline: &mut Option<BaselineReplay>,
+    baseline: &mut Option<ReferenceReplay>,
     replay: &Replay,
     z: &[f64],
     command: Option<&[f64]>,
@@ -903,7 +903,7 @@ pub fn set_param_replay_bytes(data: &[u8]) {
 /// error without writing `out`: never an abort for memory, never a panic. A replay
 /// made steps once, and a failed step allocates nothing is checked in tests/alloc.rs.
 pub fn set_param_then_replay(input: &ParamInput) {
-    use btr::ffi::*;
+    use btr_capi::*;
     let samples = (input.samples as usize % 400).max(2);
     let demos = (input.demos as usize % 3) + 1;
     let channels = [

@@ -5,8 +5,10 @@
 use btr::{Channel, Demonstration, Model, Params};
 
 /// Counts the allocations of each thread (for the last finding).
-#[path = "../../src/alloc_count.rs"]
-mod alloc_count;
+use btr_testkit::alloc_count;
+
+#[global_allocator]
+static ALLOCATOR: alloc_count::CountingAllocator = alloc_count::CountingAllocator;
 
 /// 80 sharp sensors (a lidar's beams, σ = 0.5 % of the range), default parameters,
 /// the robot exactly on demonstration A: B's mass falls to about 1e-320 (subnormal),
@@ -80,8 +82,8 @@ fn stepping_with_a_worker_pool_allocates_nothing() {
         threads: 2,
         ..Params::default()
     };
-    let model = btr::synthetic::model(4, 1000, 3, params, 1).unwrap();
-    let observations = btr::synthetic::observations(1000, 3, 1);
+    let model = btr_testkit::synthetic::model(4, 1000, 3, params, 1).unwrap();
+    let observations = btr_testkit::synthetic::observations(1000, 3, 1);
     let mut replay = model.replay().unwrap();
     let mut command = vec![0.0; replay.motor_count()];
     replay.step_into(&observations[0], &mut command).unwrap();

@@ -211,12 +211,12 @@ fn folder(path: &Path) -> &Path {
     path.parent().unwrap_or(Path::new("."))
 }
 
-/// A case file: the model, its observations (NaN for `null`) and expected records, read
-/// in one streaming pass under `limits`.
-pub(crate) fn load_case_file(
-    path: &Path,
-    limits: &Limits,
-) -> Result<(Model, Option<Vec<Vec<f64>>>, Vec<Expected>)> {
+/// What a case file holds: the model, its observations (NaN for `null`) and expected
+/// records.
+pub(crate) type CaseParts = (Model, Option<Vec<Vec<f64>>>, Vec<Expected>);
+
+/// A case file, read in one streaming pass under `limits`.
+pub(crate) fn load_case_file(path: &Path, limits: &Limits) -> Result<CaseParts> {
     let tally = Tally::new(limits);
     let mut file = parse_file_seed(path, limits, DemoSetSeed::new(&tally, true))?;
     let observations = file.observations.take();

@@ -3,7 +3,8 @@
 //! and of a step with every cell live (demonstrations unlike each other).
 //! `cargo bench --bench stages`; `btr bench` measures the larger sets.
 
-use btr::{synthetic, Params};
+use btr::Params;
+use btr_testkit::synthetic;
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 use std::hint::black_box;
 
@@ -47,7 +48,7 @@ fn stages(c: &mut Criterion) {
             )
         });
         group.bench_function(id("baseline step"), |b| {
-            let baseline = btr::baseline::BaselineReplay::new(&model).unwrap();
+            let baseline = btr_testkit::reference::ReferenceReplay::new(&model).unwrap();
             b.iter_batched_ref(
                 || baseline.clone(),
                 |r| r.step(black_box(obs)).unwrap(),

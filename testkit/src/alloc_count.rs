@@ -1,15 +1,21 @@
 //! A global allocator that counts heap allocations (`alloc` and `realloc`), on all
-//! threads and on the calling thread. Including this module installs it: `btr bench` and
-//! `btr soak` use it to show that a step allocates nothing, and so do the allocation
-//! tests (`#[path]` to this file). It is not part of the library.
-
-#![allow(dead_code)] // each user reads one of the two counts
+//! threads and on the calling thread. A program installs it with
+//!
+//! ```ignore
+//! #[global_allocator]
+//! static ALLOCATOR: btr_testkit::alloc_count::CountingAllocator =
+//!     btr_testkit::alloc_count::CountingAllocator;
+//! ```
+//!
+//! `btr bench` and `btr soak` use it to show that a step allocates nothing, and so do
+//! the allocation tests. The counts stay 0 in a program that does not install it.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-struct CountingAllocator;
+/// The system allocator, counting.
+pub struct CountingAllocator;
 
 static ALL_THREADS: AtomicU64 = AtomicU64::new(0);
 
@@ -36,9 +42,6 @@ unsafe impl GlobalAlloc for CountingAllocator {
         System.realloc(ptr, layout, new_size)
     }
 }
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// Heap allocations so far, all threads.
 pub fn all_threads() -> u64 {

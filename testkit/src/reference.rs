@@ -1,14 +1,14 @@
 //! A straightforward transcription of SPEC §4–§7, the way the authors' loops compute
 //! it: every latent cell evaluates its sample's likelihood afresh, two erf (or atan)
 //! per segment, as a plain product. It is the baseline of `btr bench` and an
-//! independent oracle for the tests; it has none of [`crate::Replay`]'s care for
+//! independent oracle for the tests; it has none of [`btr::Replay`]'s care for
 //! speed or for products that leave the range of `f64`.
 
-use crate::channel::Channel;
-use crate::error::{Error, ErrorKind, Result};
-use crate::model::Model;
-use crate::params::{ObservationModel, Params};
-use crate::window::TimeWindow;
+use btr::channel::Channel;
+use btr::error::{Error, ErrorKind, Result};
+use btr::model::Model;
+use btr::params::{ObservationModel, Params};
+use btr::window::TimeWindow;
 use std::f64::consts::PI;
 
 /// One demonstration's normalised sensor rows `[t][k]` and motor rows `[t][m]`.
@@ -16,7 +16,7 @@ type Rows = (Vec<Vec<f64>>, Vec<Vec<f64>>);
 
 /// The posterior over (demonstration, cell), computed the plain way.
 #[derive(Clone, Debug)]
-pub struct BaselineReplay {
+pub struct ReferenceReplay {
     params: Params,
     sensors: Vec<Channel>,
     /// Per demonstration: normalised sensor rows `[t][k]` and motor rows `[t][m]`.
@@ -26,7 +26,7 @@ pub struct BaselineReplay {
     pub cells: Vec<Vec<f64>>,
 }
 
-impl BaselineReplay {
+impl ReferenceReplay {
     /// The initial state of SPEC §3 for `model`.
     pub fn new(model: &Model) -> Result<Self> {
         let n = model.demo_count();
@@ -61,7 +61,7 @@ impl BaselineReplay {
                 c
             })
             .collect();
-        Ok(BaselineReplay {
+        Ok(ReferenceReplay {
             params,
             sensors,
             demos,

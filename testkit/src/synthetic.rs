@@ -4,11 +4,11 @@
 //! sensor a random walk of its own), the costly case where no demonstration's mass
 //! vanishes.
 
-use crate::channel::Channel;
-use crate::demonstration::Demonstration;
-use crate::error::Result;
-use crate::model::Model;
-use crate::params::Params;
+use btr::channel::Channel;
+use btr::demonstration::Demonstration;
+use btr::error::Result;
+use btr::model::Model;
+use btr::params::Params;
 
 /// A small deterministic generator (xorshift64*), so sets are the same everywhere.
 #[derive(Clone, Debug)]

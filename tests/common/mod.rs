@@ -5,9 +5,19 @@
 
 use std::path::PathBuf;
 
+/// The top of the repository (the crate running the test may be one of its members).
+pub fn repository_root() -> PathBuf {
+    let crate_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    crate_dir
+        .ancestors()
+        .find(|dir| dir.join("tests/golden").is_dir())
+        .unwrap_or_else(|| panic!("no tests/golden above {}", crate_dir.display()))
+        .to_path_buf()
+}
+
 /// The golden cases' folder: `tests/golden` of the repository.
 pub fn golden_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
+    repository_root().join("tests/golden")
 }
 
 /// Every golden case file, sorted; panics if there are none.

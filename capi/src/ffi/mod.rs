@@ -10,7 +10,7 @@
 // live objects of the stated type and length, made by this library where opaque.
 #![allow(clippy::missing_safety_doc)]
 
-use crate::error::{Error, ErrorKind};
+use btr::error::{Error, ErrorKind};
 use std::cell::RefCell;
 use std::ffi::{c_char, CStr};
 use std::fmt::{self, Write as _};

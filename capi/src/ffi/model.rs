@@ -1,11 +1,11 @@
 //! `btr_model_*`: building and querying a model from C.
 
 use super::{btr_status, fail, ffi_status, null, text, values, BTR_OK};
-use crate::channel::Channel;
-use crate::demonstration::Demonstration;
-use crate::error::Error;
-use crate::model::Model;
-use crate::params::Params;
+use btr::channel::Channel;
+use btr::demonstration::Demonstration;
+use btr::error::{Error, ErrorKind};
+use btr::model::Model;
+use btr::params::{ParamValue, Params};
 use std::ffi::{c_char, CString};
 use std::path::Path;
 
@@ -103,11 +103,11 @@ pub unsafe extern "C" fn btr_model_from_file_confined(
             Ok(p) => p,
             Err(status) => return status,
         };
-        let limits = crate::Limits {
+        let limits = btr::Limits {
             confine_files: true,
-            ..crate::Limits::default()
+            ..btr::Limits::default()
         };
-        match crate::io::demo_set::load_file_with_limits(Path::new(path), &limits) {
+        match btr::io::demo_set::load_file_with_limits(Path::new(path), &limits) {
             Ok(model) => store(out, model),
             Err(e) => fail(&e),
         }
@@ -191,7 +191,7 @@ unsafe fn set_param(
     function: &str,
     model: *mut btr_model,
     name: *const c_char,
-    value: serde_json::Value,
+    value: ParamValue,
 ) -> btr_status {
     let Some(model) = model.as_mut() else {
         return null(function, "model");
@@ -201,7 +201,7 @@ unsafe fn set_param(
         Err(status) => return status,
     };
     let mut params = model.model.params().clone();
-    if let Err(e) = params.set(name, &value) {
+    if let Err(e) = params.set(name, value) {
         return fail(&e.context(function));
     }
     match model.model.set_params(params) {
@@ -220,19 +220,7 @@ pub unsafe extern "C" fn btr_model_set_param(
     value: f64,
 ) -> btr_status {
     ffi_status!("btr_model_set_param", {
-        let json = if value.fract() == 0.0 && (0.0..9.0e15).contains(&value) {
-            serde_json::Value::from(value as u64)
-        } else {
-            match serde_json::Number::from_f64(value) {
-                Some(n) => serde_json::Value::Number(n),
-                None => {
-                    return fail(&Error::invalid(format!(
-                        "btr_model_set_param: value {value} is not a finite number"
-                    )))
-                }
-            }
-        };
-        set_param("btr_model_set_param", model, name, json)
+        set_param("btr_model_set_param", model, name, ParamValue::Number(value))
     })
 }
 
@@ -253,7 +241,7 @@ pub unsafe extern "C" fn btr_model_set_param_string(
             "btr_model_set_param_string",
             model,
             name,
-            serde_json::Value::from(value),
+            ParamValue::Text(value),
         )
     })
 }
@@ -277,24 +265,20 @@ pub unsafe extern "C" fn btr_model_get_param(
             Ok(n) => n,
             Err(status) => return status,
         };
-        match model
-            .model
-            .params()
-            .to_json_object()
-            .get(name)
-            .and_then(|v| v.as_f64())
-        {
-            Some(v) => {
-                *value = v;
+        match model.model.params().get(name) {
+            Ok(ParamValue::Number(x)) => {
+                *value = x;
                 BTR_OK
             }
-            None if crate::params::PARAMETER_NAMES.contains(&name) => fail(&Error::invalid(
+            Ok(ParamValue::Integer(n)) => {
+                *value = n as f64;
+                BTR_OK
+            }
+            Ok(ParamValue::Text(_)) => fail(&Error::new(
+                ErrorKind::InvalidArgument,
                 format!("{F}: parameter '{name}' is not a number (it is set as a string)"),
             )),
-            None => fail(&Error::invalid(format!(
-                "{F}: {}",
-                crate::keys::unknown("parameter", name, &crate::params::PARAMETER_NAMES)
-            ))),
+            Err(e) => fail(&e.context(F)),
         }
     })
 }

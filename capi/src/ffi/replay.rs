@@ -2,8 +2,8 @@
 
 use super::model::btr_model;
 use super::{btr_status, fail, fail_with, ffi_status, null, values, BTR_FINISHED, BTR_OK};
-use crate::error::{Error, ErrorKind};
-use crate::replay::Replay;
+use btr::error::{Error, ErrorKind};
+use btr::replay::Replay;
 
 /// One replay's tracking state. Create with `btr_replay_new`, free with
 /// `btr_replay_free`. It holds its own reference to the demonstrations.

@@ -1,8 +1,9 @@
 //! `btr bench`: time the tracker on synthetic demonstration sets, beside the
 //! straightforward transcription of SPEC §6–§7 measured in the same run.
 
-use btr::baseline::BaselineReplay;
-use btr::{synthetic, Params};
+use btr_testkit::reference::ReferenceReplay;
+use btr::Params;
+use btr_testkit::synthetic;
 use serde::Serialize;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -103,7 +104,7 @@ fn baseline_median(
         return Ok(None);
     }
     let observations = synthetic::observations(args.baseline_steps, model.sensor_count(), 11);
-    let mut replay = BaselineReplay::new(model)?;
+    let mut replay = ReferenceReplay::new(model)?;
     let mut times = Vec::new();
     for obs in &observations {
         let start = Instant::now();
@@ -159,14 +160,14 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
                 replay.reset();
                 let mut times = Vec::with_capacity(steps);
                 let mut live = 0.0;
-                let allocations_before = crate::alloc_count::all_threads();
+                let allocations_before = btr_testkit::alloc_count::all_threads();
                 for obs in &observations {
                     live += replay.live_cells() as f64;
                     let start = Instant::now();
                     replay.step_into(obs, &mut command)?;
                     times.push(start.elapsed().as_secs_f64() * 1e3);
                 }
-                let allocations = crate::alloc_count::all_threads() - allocations_before;
+                let allocations = btr_testkit::alloc_count::all_threads() - allocations_before;
                 let mut tail = times[times.len() - times.len().div_ceil(4)..].to_vec();
                 tail.sort_by(f64::total_cmp);
                 times.sort_by(f64::total_cmp);

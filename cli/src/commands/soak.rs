@@ -3,7 +3,7 @@
 //! 1e-12, a command inside the motor ranges, and constant memory (no allocation per
 //! step, the replay's state size unchanged, the process's resident memory flat).
 
-use btr::synthetic::{self, Rng};
+use btr_testkit::synthetic::{self, Rng};
 use btr::{Channel, ObservationModel, Params};
 use serde::Serialize;
 use std::process::ExitCode;
@@ -271,9 +271,9 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
         per_phase[PHASES.iter().position(|&p| p == phase).expect("listed")] += 1;
         observation(phase, at, &run, &sensors, &mut rng, &mut z);
 
-        let before = crate::alloc_count::all_threads();
+        let before = btr_testkit::alloc_count::all_threads();
         let result = replay.step_into(&z, &mut command);
-        let allocated = crate::alloc_count::all_threads() - before;
+        let allocated = btr_testkit::alloc_count::all_threads() - before;
         allocations += allocated;
         let status = match result {
             Ok(status) => status,
