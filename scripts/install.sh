@@ -16,14 +16,16 @@ prefix="$(cd "$1" && pwd)"
 version="$(sed -n 's/^version = "\(.*\)"/\1/p' "$root/Cargo.toml" | head -n 1)"
 major="${version%%.*}"
 
-(cd "$root" && cargo build --release --locked --lib --bin btr)
+(cd "$root" && cargo build --release --locked -p btr-capi -p btr-cli)
 target="${CARGO_TARGET_DIR:-$root/target}/release"
 
 install -d "$prefix/lib/pkgconfig" "$prefix/lib/cmake/btr" "$prefix/include/btr" "$prefix/bin"
-install -m 755 "$target/libbtr.so" "$prefix/lib/libbtr.so.$version"
+# The C library is the crate btr-capi (capi/): libbtr_capi.{so,a}, whose SONAME is
+# libbtr.so.MAJOR (capi/build.rs), installed under the names C programs link with.
+install -m 755 "$target/libbtr_capi.so" "$prefix/lib/libbtr.so.$version"
 ln -sf "libbtr.so.$version" "$prefix/lib/libbtr.so.$major"
 ln -sf "libbtr.so.$major" "$prefix/lib/libbtr.so"
-install -m 644 "$target/libbtr.a" "$prefix/lib/libbtr.a"
+install -m 644 "$target/libbtr_capi.a" "$prefix/lib/libbtr.a"
 install -m 644 "$root/include/btr.h" "$prefix/include/btr.h"
 install -m 644 "$root/bindings/cpp/include/btr/btr.hpp" "$prefix/include/btr/btr.hpp"
 install -m 755 "$target/btr" "$prefix/bin/btr"

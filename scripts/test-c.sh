@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # The C and C++ side of the test suite, against the installed library:
-#   exported symbols vs abi/btr.symbols; each header compiles alone (C and C++);
+#   exported symbols vs capi/abi/btr.symbols; each header compiles alone (C and C++);
 #   C tests (-std=c11 -Wall -Wextra -Wpedantic -Werror) plain, under valgrind, and under
 #   AddressSanitizer + UBSan; the same against the static archive through pkg-config;
 #   C++ tests (-Wall -Wextra -Werror) plain and under valgrind; two translation units;
 #   the numbered examples built with CMake find_package(btr) and run;
-#   the ABI guard: a program compiled against the 0.1.0 header (abi/v0.1.0/btr.h) run
+#   the ABI guard: a program compiled against the 0.1.0 header (capi/abi/v0.1.0/btr.h) run
 #   against this library; ThreadSanitizer on two replays stepping in parallel on one
 #   model, against the installed library and against one built with -Zsanitizer=thread
 #   (BTR_TSAN_INSTRUMENTED=0 leaves that build out).
@@ -42,8 +42,8 @@ cxxflags=(-std=c++17 -Wall -Wextra -Wpedantic -Werror -g)
 
 symbols() {
   nm -D --defined-only "$prefix/lib/libbtr.so" | awk '$2 == "T" {print $3}' | sort |
-    diff -u "$BTR_ROOT/abi/btr.symbols" - &&
-    echo "$(wc -l <"$BTR_ROOT/abi/btr.symbols") passed, 0 failed"
+    diff -u "$BTR_ROOT/capi/abi/btr.symbols" - &&
+    echo "$(wc -l <"$BTR_ROOT/capi/abi/btr.symbols") passed, 0 failed"
 }
 run exported-symbols symbols
 soname() { readelf -d "$prefix/lib/libbtr.so" | grep 'SONAME.*libbtr\.so\.0' >/dev/null && echo "1 passed, 0 failed"; }
@@ -105,7 +105,7 @@ run example-01_c_minimal example 01_c_minimal c_minimal
 run example-02_cpp_replay example 02_cpp_replay cpp_replay
 
 # The ABI guard: the previous release's header, the library of today.
-gcc "${cflags[@]}" -I"$BTR_ROOT/abi/v0.1.0" "$BTR_ROOT/tests/c/abi_v0_1_0.c" -o "$out/abi_v0_1_0" \
+gcc "${cflags[@]}" -I"$BTR_ROOT/capi/abi/v0.1.0" "$BTR_ROOT/tests/c/abi_v0_1_0.c" -o "$out/abi_v0_1_0" \
   -L"$prefix/lib" -lbtr -lm $rpath
 run abi-v0.1.0 "$out/abi_v0_1_0" "$cases"
 
@@ -135,9 +135,9 @@ if [ "${BTR_TSAN_INSTRUMENTED:-1}" != 0 ]; then
     local host target_dir="$BTR_BUILD/tsan-target"
     host="$(rustc -vV | sed -n 's/^host: //p')"
     (cd "$BTR_ROOT" && RUSTC_BOOTSTRAP=1 RUSTFLAGS="-Zsanitizer=thread -Cunsafe-allow-abi-mismatch=sanitizer" \
-      cargo build --locked --lib --target "$host" --target-dir "$target_dir" --quiet) &&
+      cargo build --locked -p btr-capi --target "$host" --target-dir "$target_dir" --quiet) &&
       mkdir -p "$out/tsan-lib" &&
-      cp "$target_dir/$host/debug/libbtr.so" "$out/tsan-lib/libbtr.so.0" &&
+      cp "$target_dir/$host/debug/libbtr_capi.so" "$out/tsan-lib/libbtr.so.0" &&
       ln -sf libbtr.so.0 "$out/tsan-lib/libbtr.so" &&
       gcc "${tsan_flags[@]}" $inc "$BTR_ROOT/tests/c/tsan_threads.c" -o "$out/tsan_threads_instrumented" \
         -L"$out/tsan-lib" -lbtr -lpthread -lm -Wl,-rpath,"$out/tsan-lib" &&
