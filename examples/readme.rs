@@ -18,7 +18,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ..Params::default()
         },
     )?;
-    model.add_demonstration(Demonstration::new(
+    model.add_demo(Demonstration::new(
         distance.iter().map(|&d| vec![d]).collect(), // sensor rows
         speed.iter().map(|&s| vec![s]).collect(),    // motor rows
     ))?;

@@ -159,8 +159,6 @@ typedef struct btr_channel {
  */
 #define BTR_CHANNEL_MOTOR 1
 
-
-
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus

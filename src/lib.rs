@@ -24,7 +24,7 @@
 //! ];
 //! let mut model = Model::new(channels, Params::default())?;
 //! // Drive fast while far from the wall, slow down, stop.
-//! model.add_demonstration(Demonstration::new(
+//! model.add_demo(Demonstration::new(
 //!     vec![vec![2.0], vec![1.5], vec![1.0], vec![0.5], vec![0.2]],
 //!     vec![vec![1.0], vec![1.0], vec![0.6], vec![0.2], vec![0.0]],
 //! ))?;

@@ -19,7 +19,7 @@ use std::sync::Arc;
 ///     vec![Channel::sensor("distance", 0.0, 1.0, 0.1), Channel::motor("speed", -1.0, 1.0)],
 ///     Params::default(),
 /// )?;
-/// model.add_demonstration(Demonstration::new(
+/// model.add_demo(Demonstration::new(
 ///     vec![vec![0.9], vec![0.5], vec![0.1]],
 ///     vec![vec![1.0], vec![0.5], vec![0.0]],
 /// ))?;
@@ -75,13 +75,25 @@ impl Model {
 
     /// Parses a demo-set JSON document (SPEC §9); `{"file": …}` demonstrations resolve
     /// relative to the current directory.
-    pub fn from_json_str(json: &str) -> Result<Self> {
+    pub fn from_json(json: &str) -> Result<Self> {
         crate::io::demo_set::load_str(json, None, Path::new("."))
+    }
+
+    /// The former name of [`Model::from_json`].
+    #[deprecated(since = "0.1.1", note = "renamed `from_json`, like the C `btr_model_from_json`")]
+    pub fn from_json_str(json: &str) -> Result<Self> {
+        Self::from_json(json)
+    }
+
+    /// The former name of [`Model::add_demo`].
+    #[deprecated(since = "0.1.1", note = "renamed `add_demo`, like the C `btr_model_add_demo`")]
+    pub fn add_demonstration(&mut self, demo: Demonstration) -> Result<()> {
+        self.add_demo(demo)
     }
 
     /// Adds one demonstration. Replays made before keep the demonstrations they had.
     /// On error the model is unchanged.
-    pub fn add_demonstration(&mut self, demo: Demonstration) -> Result<()> {
+    pub fn add_demo(&mut self, demo: Demonstration) -> Result<()> {
         let pick = |indices: &[usize]| -> Vec<Channel> {
             indices.iter().map(|&i| self.channels[i].clone()).collect()
         };

@@ -101,7 +101,7 @@ struct Block {
 /// # let mut model = Model::new(
 /// #     vec![Channel::sensor("d", 0.0, 1.0, 0.1), Channel::motor("v", -1.0, 1.0)],
 /// #     Params::default())?;
-/// # model.add_demonstration(Demonstration::new(
+/// # model.add_demo(Demonstration::new(
 /// #     vec![vec![0.9], vec![0.5], vec![0.1]], vec![vec![1.0], vec![0.5], vec![0.0]]))?;
 /// let mut replay = model.replay()?;
 /// let mut command = [0.0];

@@ -761,7 +761,7 @@ fn demonstrations_added_in_code_are_checked_and_leave_the_model_unchanged() {
     )
     .unwrap();
     model
-        .add_demonstration(Demonstration::new(vec![vec![1.0]; 3], vec![vec![0.0]; 3]))
+        .add_demo(Demonstration::new(vec![vec![1.0]; 3], vec![vec![0.0]; 3]))
         .unwrap();
     let cases: Vec<(Demonstration, ErrorKind, Vec<&str>)> = vec![
         (
@@ -786,7 +786,7 @@ fn demonstrations_added_in_code_are_checked_and_leave_the_model_unchanged() {
         ),
     ];
     for (demo, kind, parts) in cases {
-        let error = model.add_demonstration(demo).unwrap_err();
+        let error = model.add_demo(demo).unwrap_err();
         assert_error(&error, kind, &parts);
         assert_eq!(model.demo_count(), 1);
     }

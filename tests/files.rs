@@ -321,7 +321,7 @@ fn long_model(samples: usize) -> Model {
         .collect();
     let motors = (0..samples).map(|_| vec![0.5]).collect();
     model
-        .add_demonstration(btr::Demonstration::new(sensors, motors))
+        .add_demo(btr::Demonstration::new(sensors, motors))
         .unwrap();
     model
 }

@@ -97,7 +97,7 @@ fn defaults_hold_ten_thousand_demonstrations_of_a_thousand_samples_with_eight_se
             .collect()
     };
     model
-        .add_demonstration(btr::Demonstration::new(
+        .add_demo(btr::Demonstration::new(
             (0..samples).map(row).collect(),
             (0..samples)
                 .map(|t| vec![-0.987_654_321_098_765_4, t as f64 * 1e-7])
@@ -131,7 +131,7 @@ fn from_file_applies_the_defaults() {
     );
     // The same check through the string loader and the C entry point's path.
     let text = std::fs::read_to_string(&path).unwrap();
-    refused(Model::from_json_str(&text), &["max_channels"]);
+    refused(Model::from_json(&text), &["max_channels"]);
 }
 
 #[test]
@@ -470,11 +470,11 @@ fn text_after_the_document_is_refused() {
     let mut text = std::fs::read_to_string(&path).unwrap();
     text += "\n  \n";
     assert!(
-        Model::from_json_str(&text).is_ok(),
+        Model::from_json(&text).is_ok(),
         "trailing white space is fine"
     );
     text += "{\"demos\": []}";
-    let error = Model::from_json_str(&text).unwrap_err();
+    let error = Model::from_json(&text).unwrap_err();
     assert_eq!(error.kind(), ErrorKind::Parse);
     assert!(error.message().contains("trailing characters"), "{error}");
     assert!(error.message().contains("line 3"), "{error}");
@@ -486,7 +486,7 @@ fn duplicate_keys_are_refused() {
         "{{\"channels\": {0}, \"channels\": {0}, \"demos\": []}}",
         channels()
     );
-    let error = Model::from_json_str(&text).unwrap_err();
+    let error = Model::from_json(&text).unwrap_err();
     assert_eq!(error.kind(), ErrorKind::Parse);
     assert!(
         error.message().contains("duplicate field `channels`"),
@@ -496,7 +496,7 @@ fn duplicate_keys_are_refused() {
         "{{\"channels\": {}, \"demos\": [{{\"file\": \"a.csv\", \"file\": \"b.csv\"}}]}}",
         channels()
     );
-    let error = Model::from_json_str(&text).unwrap_err();
+    let error = Model::from_json(&text).unwrap_err();
     assert!(
         error.message().contains("duplicate field `file`"),
         "{error}"
@@ -511,7 +511,7 @@ fn unlimited_accepts_what_the_defaults_refuse() {
         .chain([json!({"name": "v", "kind": "motor", "min": 0, "max": 1})])
         .collect();
     let text = json!({"channels": many}).to_string();
-    assert!(Model::from_json_str(&text).is_err());
+    assert!(Model::from_json(&text).is_err());
     let model = load_str_with_limits(&text, None, Path::new("."), &Limits::unlimited()).unwrap();
     assert_eq!(model.sensor_count(), 1100);
 }

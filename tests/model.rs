@@ -41,7 +41,7 @@ fn three_demo_model(params: Params) -> Model {
             })
             .collect();
         model
-            .add_demonstration(Demonstration::new(sensors, motors).with_name(&format!("d{i}")))
+            .add_demo(Demonstration::new(sensors, motors).with_name(&format!("d{i}")))
             .unwrap();
     }
     model
@@ -744,7 +744,7 @@ fn end_probability_one_never_finishes() {
             .map(|t| vec![(t as f64 * 0.1 * k as f64 + 0.1) % 1.0])
             .collect();
         model
-            .add_demonstration(Demonstration::new(sensors, vec![vec![0.1]; 5]))
+            .add_demo(Demonstration::new(sensors, vec![vec![0.1]; 5]))
             .unwrap();
     }
     let mut replay = model.replay().unwrap();
@@ -803,7 +803,7 @@ fn a_replay_keeps_the_demonstrations_it_was_made_from() {
     let reference = model.clone();
     let mut replay = model.replay().unwrap();
     model
-        .add_demonstration(Demonstration::new(
+        .add_demo(Demonstration::new(
             vec![vec![0.5, 0.5]; 6],
             vec![vec![0.0, 0.0]; 6],
         ))
@@ -1059,11 +1059,11 @@ fn round_trip_models() -> Vec<Model> {
             let mut model = Model::new(channels, base.params().clone()).unwrap();
             for i in 0..base.demo_count() {
                 model
-                    .add_demonstration(base.demonstration(i).unwrap())
+                    .add_demo(base.demonstration(i).unwrap())
                     .unwrap();
             }
             model
-                .add_demonstration(Demonstration::new(
+                .add_demo(Demonstration::new(
                     vec![vec![9.0, -5.0], vec![-1.0, 5.0], vec![2.0, 0.0]],
                     vec![vec![3.0, -3.0], vec![0.0, 0.0], vec![-3.0, 3.0]],
                 ))
@@ -1084,7 +1084,7 @@ fn round_trip_observation(t: usize) -> [f64; 2] {
 fn json_round_trip_replays_identically() {
     for model in round_trip_models() {
         let text = model.to_json_string();
-        let back = Model::from_json_str(&text).unwrap();
+        let back = Model::from_json(&text).unwrap();
         assert_eq!(back.channels(), model.channels());
         assert_eq!(back.params(), model.params());
         assert_eq!(
@@ -1123,7 +1123,7 @@ fn mean_command_never_leaves_the_recorded_range() {
             .map(|t| vec![((t + k) as f64 * 0.37) % 1.0, (k as f64 * 0.21) % 1.0])
             .collect();
         model
-            .add_demonstration(Demonstration::new(sensors, vec![vec![1.0]; 9]))
+            .add_demo(Demonstration::new(sensors, vec![vec![1.0]; 9]))
             .unwrap();
     }
     let mut replay = model.replay().unwrap();

@@ -40,7 +40,7 @@ fn sixty_sensor_model(model: ObservationModel, far: impl Fn(usize, usize) -> f64
                     .collect()
             })
             .collect();
-        m.add_demonstration(Demonstration::new(sensors, vec![vec![turn]; SAMPLES]))
+        m.add_demo(Demonstration::new(sensors, vec![vec![turn]; SAMPLES]))
             .unwrap();
     }
     m
@@ -196,7 +196,7 @@ fn a_first_reading_that_matches_only_a_later_sample_is_not_degenerate() {
         ..Params::default()
     };
     let mut m = Model::new(channels, params).unwrap();
-    m.add_demonstration(Demonstration::new(
+    m.add_demo(Demonstration::new(
         vec![vec![0.0], vec![0.5], vec![1.0]],
         vec![vec![-1.0], vec![0.0], vec![1.0]],
     ))
@@ -224,7 +224,7 @@ fn probe_model(theta_i: f64, samples: usize, demos: [(f64, f64); 2]) -> Model {
     let mut m = Model::new(channels, params).unwrap();
     for (x, v) in demos {
         let demo = Demonstration::new(vec![vec![x]; samples], vec![vec![v]; samples]);
-        m.add_demonstration(demo).unwrap();
+        m.add_demo(demo).unwrap();
     }
     m
 }
@@ -266,9 +266,9 @@ fn a_tiny_demonstration_whose_likeliest_samples_are_empty_keeps_its_jump_share()
     };
     let mut m = Model::new(channels, params).unwrap();
     let a: Vec<Vec<f64>> = [7.0, 5.0, 4.0, 1.0].iter().map(|&x| vec![x]).collect();
-    m.add_demonstration(Demonstration::new(a, vec![vec![-1.0]; 4]))
+    m.add_demo(Demonstration::new(a, vec![vec![-1.0]; 4]))
         .unwrap();
-    m.add_demonstration(Demonstration::new(vec![vec![10.0]; 2], vec![vec![1.0]; 2]))
+    m.add_demo(Demonstration::new(vec![vec![10.0]; 2], vec![vec![1.0]; 2]))
         .unwrap();
     let mut replay = m.replay().unwrap();
     replay.step(&[10.0]).unwrap();
@@ -330,7 +330,7 @@ fn small_model(params: Params, weight: f64) -> Model {
             })
             .collect();
         let motors = (0..10).map(|t| vec![0.5 - 0.1 * t as f64]).collect();
-        m.add_demonstration(Demonstration::new(sensors, motors))
+        m.add_demo(Demonstration::new(sensors, motors))
             .unwrap();
     }
     m
@@ -453,7 +453,7 @@ fn tiny_sigma_model(model: ObservationModel, sigma: f64, epsilon: f64) -> Model 
     };
     let mut m = Model::new(channels, params).unwrap();
     for (values, v) in [([0.5, 0.6, 0.7], 1.0), ([0.8, 0.85, 0.9], -1.0)] {
-        m.add_demonstration(Demonstration::new(
+        m.add_demo(Demonstration::new(
             values.iter().map(|&x| vec![x]).collect(),
             vec![vec![v]; 3],
         ))

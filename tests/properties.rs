@@ -90,7 +90,7 @@ impl Setup {
                 })
                 .collect();
             model
-                .add_demonstration(Demonstration::new(sensors, motors))
+                .add_demo(Demonstration::new(sensors, motors))
                 .unwrap();
         }
         model

@@ -40,7 +40,7 @@ impl Setup {
             let sensors = demo.iter().map(|row| row[..ns].to_vec()).collect();
             let motors = demo.iter().map(|row| row[ns..].to_vec()).collect();
             model
-                .add_demonstration(Demonstration::new(sensors, motors))
+                .add_demo(Demonstration::new(sensors, motors))
                 .unwrap();
         }
         model

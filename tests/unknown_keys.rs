@@ -245,7 +245,7 @@ fn the_json_api_refuses_unknown_keys_too() {
     let mut set = demo_set();
     set["demos"] = json!([]);
     set["params"]["alpah"] = json!(0.1);
-    let error = Model::from_json_str(&set.to_string()).unwrap_err();
+    let error = Model::from_json(&set.to_string()).unwrap_err();
     assert_eq!(error.kind(), ErrorKind::Parse);
     assert!(
         error

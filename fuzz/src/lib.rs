@@ -66,7 +66,7 @@ pub fn fixtures_dir() -> &'static Path {
 fn fixed_model() -> &'static Model {
     static MODEL: OnceLock<Model> = OnceLock::new();
     MODEL.get_or_init(|| {
-        Model::from_json_str(&format!("{{\"channels\": {CHANNELS}}}")).expect("valid channels")
+        Model::from_json(&format!("{{\"channels\": {CHANNELS}}}")).expect("valid channels")
     })
 }
 
@@ -145,7 +145,7 @@ pub fn demo_set_json(data: &[u8]) {
 /// The model written as JSON loads back to the same model.
 fn round_trip(model: &Model) {
     let text = model.to_json_string();
-    let back = Model::from_json_str(&text)
+    let back = Model::from_json(&text)
         .unwrap_or_else(|e| panic!("a loaded model does not load back: {e}\n{text}"));
     assert_eq!(back.channels(), model.channels());
     assert_eq!(back.params(), model.params());
@@ -342,7 +342,7 @@ pub fn demo_csv(data: &[u8]) {
             assert!(demo.sensors.iter().all(|r| r.len() == 2));
             assert!(demo.motors.iter().all(|r| r.len() == 1));
             model
-                .add_demonstration(demo)
+                .add_demo(demo)
                 .unwrap_or_else(|e| panic!("a loaded demonstration is refused: {e}"));
         }
     }
@@ -670,7 +670,7 @@ pub fn model_of(input: &StepInput) -> Option<Model> {
             samples.iter().map(|s| rows(&motors, &s.motors)).collect(),
         );
         let count = model.demo_count();
-        if let Err(error) = model.add_demonstration(demo) {
+        if let Err(error) = model.add_demo(demo) {
             check_error(
                 &error,
                 &[ErrorKind::InvalidArgument, ErrorKind::SizeMismatch],

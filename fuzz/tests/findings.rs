@@ -24,7 +24,7 @@ fn many_sharp_sensors_do_not_stall_the_replay() {
     let mut model = Model::new(channels, Params::default()).unwrap();
     for (x, v) in [(0.2, 1.0), (0.8, -1.0)] {
         model
-            .add_demonstration(Demonstration::new(
+            .add_demo(Demonstration::new(
                 vec![vec![x; beams]; 20],
                 vec![vec![v]; 20],
             ))
@@ -59,7 +59,7 @@ fn a_heavy_weight_keeps_the_posterior_normalised() {
         let n = sensors.len();
         let rows = sensors.into_iter().map(|x| vec![x]).collect();
         model
-            .add_demonstration(Demonstration::new(rows, vec![vec![0.0]; n]))
+            .add_demo(Demonstration::new(rows, vec![vec![0.0]; n]))
             .unwrap();
     }
     let mut replay = model.replay().unwrap();
@@ -116,7 +116,7 @@ fn a_sample_one_unit_in_the_last_place_away_does_not_tilt_the_posterior() {
     for (second, v) in [(0.30000000000000004, 1.0), (0.3, -1.0)] {
         let sensors = [0.1, 0.3, second, 0.5].iter().map(|&x| vec![x]).collect();
         model
-            .add_demonstration(Demonstration::new(sensors, vec![vec![v]; 4]))
+            .add_demo(Demonstration::new(sensors, vec![vec![v]; 4]))
             .unwrap();
     }
     let mut replay = model.replay().unwrap();

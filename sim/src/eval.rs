@@ -225,7 +225,7 @@ pub fn build_model(recordings: &[Recording], params: &Params) -> Result<Model> {
     let mut model = Model::new(channels(), params.clone())?;
     for (k, r) in recordings.iter().enumerate() {
         model
-            .add_demonstration(r.demonstration(&format!(
+            .add_demo(r.demonstration(&format!(
                 "{}-{k:03} {}",
                 r.setup.task,
                 r.setup.label()

@@ -306,7 +306,7 @@ mod tests {
 
         let mut unnamed = btr::Model::new(crate::eval::channels(), params).unwrap();
         unnamed
-            .add_demonstration(recordings[0].demonstration("a run"))
+            .add_demo(recordings[0].demonstration("a run"))
             .unwrap();
         assert!(PosterGroups::of(&unnamed).is_none());
     }

@@ -431,7 +431,7 @@ fn build(
             })
             .and_then(|demo| {
                 let length = demo.samples();
-                model.add_demonstration(demo)?;
+                model.add_demo(demo)?;
                 samples += length;
                 Ok(())
             });

@@ -73,7 +73,7 @@ pub fn model(
             motor_rows.push(motor_row(&row));
             sensor_rows.push(row);
         }
-        model.add_demonstration(Demonstration::new(sensor_rows, motor_rows))?;
+        model.add_demo(Demonstration::new(sensor_rows, motor_rows))?;
     }
     Ok(model)
 }
@@ -135,7 +135,7 @@ pub fn unlike_model(
                 };
             }
         }
-        model.add_demonstration(Demonstration::new(sensor_rows, motor_rows))?;
+        model.add_demo(Demonstration::new(sensor_rows, motor_rows))?;
     }
     Ok(model)
 }

@@ -135,7 +135,7 @@ pub unsafe extern "C" fn btr_model_from_json(
                 "btr_model_from_json: the document is not valid UTF-8",
             ));
         };
-        match Model::from_json_str(text) {
+        match Model::from_json(text) {
             Ok(model) => store(out, model),
             Err(e) => fail(&e),
         }
@@ -316,7 +316,7 @@ pub unsafe extern "C" fn btr_model_add_demo(
             Ok(d) => d,
             Err(e) => return fail(&e.context(F)),
         };
-        match model.model.add_demonstration(demo) {
+        match model.model.add_demo(demo) {
             Ok(()) => BTR_OK,
             Err(e) => fail(&e.context(F)),
         }
