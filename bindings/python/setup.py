@@ -12,12 +12,11 @@ from setuptools_rust import Binding, RustExtension
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-# The Cargo manifest of the crate whose cdylib is the C library (btr.h's libbtr). Today
-# that is the root crate `btr`, whose cdylib is libbtr.so. When the C interface gets a
-# crate of its own this becomes "../../capi/Cargo.toml" (package btr-capi, cdylib
-# libbtr_capi.so); nothing else changes: the copy in the package is named after the
-# extension below, and the loader (btr/_native.py) looks for libbtr*.so* anyway.
-C_LIBRARY_MANIFEST = os.path.join(HERE, "..", "..", "Cargo.toml")
+# The Cargo manifest of the crate whose cdylib is the C library (btr.h's libbtr): the
+# C interface crate btr-capi, whose cdylib is libbtr_capi.so. The copy in the package is
+# named after the extension below (libbtr.abi3.so), and the loader (btr/_native.py)
+# looks for libbtr*.so*.
+C_LIBRARY_MANIFEST = os.path.join(HERE, "..", "..", "capi", "Cargo.toml")
 
 if not os.path.exists(C_LIBRARY_MANIFEST):
     raise SystemExit(

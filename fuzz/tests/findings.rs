@@ -5,8 +5,10 @@
 use btr::{Channel, Demonstration, Model, Params};
 
 /// Counts the allocations of each thread (for the last finding).
-#[path = "../../src/alloc_count.rs"]
-mod alloc_count;
+use btr_testkit::alloc_count;
+
+#[global_allocator]
+static ALLOCATOR: alloc_count::CountingAllocator = alloc_count::CountingAllocator;
 
 /// 80 sharp sensors (a lidar's beams, σ = 0.5 % of the range), default parameters,
 /// the robot exactly on demonstration A: B's mass falls to about 1e-320 (subnormal),
@@ -22,7 +24,7 @@ fn many_sharp_sensors_do_not_stall_the_replay() {
     let mut model = Model::new(channels, Params::default()).unwrap();
     for (x, v) in [(0.2, 1.0), (0.8, -1.0)] {
         model
-            .add_demonstration(Demonstration::new(
+            .add_demo(Demonstration::new(
                 vec![vec![x; beams]; 20],
                 vec![vec![v]; 20],
             ))
@@ -57,7 +59,7 @@ fn a_heavy_weight_keeps_the_posterior_normalised() {
         let n = sensors.len();
         let rows = sensors.into_iter().map(|x| vec![x]).collect();
         model
-            .add_demonstration(Demonstration::new(rows, vec![vec![0.0]; n]))
+            .add_demo(Demonstration::new(rows, vec![vec![0.0]; n]))
             .unwrap();
     }
     let mut replay = model.replay().unwrap();
@@ -80,8 +82,8 @@ fn stepping_with_a_worker_pool_allocates_nothing() {
         threads: 2,
         ..Params::default()
     };
-    let model = btr::synthetic::model(4, 1000, 3, params, 1).unwrap();
-    let observations = btr::synthetic::observations(1000, 3, 1);
+    let model = btr_testkit::synthetic::model(4, 1000, 3, params, 1).unwrap();
+    let observations = btr_testkit::synthetic::observations(1000, 3, 1);
     let mut replay = model.replay().unwrap();
     let mut command = vec![0.0; replay.motor_count()];
     replay.step_into(&observations[0], &mut command).unwrap();
@@ -114,7 +116,7 @@ fn a_sample_one_unit_in_the_last_place_away_does_not_tilt_the_posterior() {
     for (second, v) in [(0.30000000000000004, 1.0), (0.3, -1.0)] {
         let sensors = [0.1, 0.3, second, 0.5].iter().map(|&x| vec![x]).collect();
         model
-            .add_demonstration(Demonstration::new(sensors, vec![vec![v]; 4]))
+            .add_demo(Demonstration::new(sensors, vec![vec![v]; 4]))
             .unwrap();
     }
     let mut replay = model.replay().unwrap();

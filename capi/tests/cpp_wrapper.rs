@@ -7,7 +7,11 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 fn repository() -> PathBuf {
+    // capi/ is one folder below the repository root.
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("capi/ has a parent")
+        .to_path_buf()
 }
 
 fn read(path: &Path) -> String {

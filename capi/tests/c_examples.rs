@@ -9,7 +9,11 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn repository() -> PathBuf {
+    // capi/ is one folder below the repository root.
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("capi/ has a parent")
+        .to_path_buf()
 }
 
 /// Where this build's artefacts are: the test runs as `<target>/<profile>/deps/c_examples-…`,
@@ -29,7 +33,7 @@ fn artefact_dirs() -> [PathBuf; 2] {
 /// libbtr.so for `-lbtr` and its SONAME libbtr.so.0 for the loader.
 fn library_dir() -> PathBuf {
     let [deps, profile] = artefact_dirs();
-    // The C interface's cdylib: libbtr.so today, libbtr_capi.so once it is a crate of its own.
+    // The C interface's cdylib (installed as libbtr.so by scripts/install.sh).
     let cdylib = [&deps, &profile]
         .iter()
         .flat_map(|dir| ["libbtr.so", "libbtr_capi.so"].map(|name| dir.join(name)))
