@@ -3,8 +3,11 @@
 //! demonstrations and run on the same test setups with the same trial seeds,
 //! so that trial k starts from the same placement for every controller.
 
-use crate::eval::{self, Recording, Summary, Trial};
+use crate::analysis::summary::Summary;
 use crate::plots::{self, OutcomePanel};
+use crate::run::record::Recording;
+use crate::run::trial::Trial;
+use crate::run::{model, parallel, record, replay};
 use crate::tasks::{self, Outcome, Setup, Task, COMPLEX_STARTS, LOOK_START_X};
 use anyhow::{bail, Context, Result};
 use btr_baselines::{Controller, Dgp, FitOptions, Ragp, Rpgp};
@@ -308,7 +311,7 @@ fn gp_result<C: Controller + Clone + Sync>(
     o: &RunOptions,
 ) -> Result<ControllerResult> {
     let label = format!("{protocol}: {}", c.name());
-    let trials = eval::run_controller_trials(
+    let trials = parallel::run_controller_trials(
         c,
         limit,
         setups,
@@ -326,7 +329,7 @@ pub fn run(protocol: Protocol, o: &RunOptions) -> Result<Comparison> {
     }
     let recorded = {
         let _status = spinner(format!("{protocol}: recording demonstrations"), o.progress);
-        eval::record_setups(&protocol.training_setups(), o.record_seed)
+        record::record_setups(&protocol.training_setups(), o.record_seed)
     };
     let chosen = match o.demos {
         None => recorded,
@@ -337,20 +340,20 @@ pub fn run(protocol: Protocol, o: &RunOptions) -> Result<Comparison> {
                 recorded.len()
             )
         }
-        Some(k) => eval::select_even(&recorded, k),
+        Some(k) => record::select_even(&recorded, k),
     };
     let setups = protocol.test_setups(o.trials);
 
-    let model = eval::build_model(&chosen, &eval::paper_params())?;
+    let model = model::build_model(&chosen, &model::paper_params())?;
     let btr = {
         let label = format!("{protocol}: BTR");
-        let trials = eval::run_trials(
+        let trials = parallel::run_trials(
             &model,
             &setups,
             o.seed,
             o.progress.then_some(label.as_str()),
         )?;
-        o.result(protocol, "BTR", eval::time_limit(&model), &trials)?
+        o.result(protocol, "BTR", replay::time_limit(&model), &trials)?
     };
     let gps = {
         let _status = spinner(

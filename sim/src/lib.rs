@@ -2,15 +2,15 @@
 //! robot in a corridor maze, teleoperated by scripted drivers to record
 //! demonstrations, then driven by Bayesian Trajectory Replay.
 
+pub mod analysis;
 pub mod compare;
 pub mod demonstrators;
 pub mod episode;
-pub mod eval;
 pub mod link;
-pub mod memory;
 pub mod plots;
 pub mod posterior;
 pub mod robot;
+pub mod run;
 pub mod sensors;
 pub mod sweep;
 pub mod tasks;

@@ -23,14 +23,17 @@
 //! ends the session with that message. `time` is the simulated clock (s): it
 //! starts at one period and advances one period per sample or reading, through
 //! the whole session; a bridge in lockstep publishes it as the middleware's
-//! clock. Randomness is drawn exactly as in-process (`eval::demonstrate`,
-//! `eval::replay`): demonstration k from stream (record seed, Record, k), trial k
+//! clock. Randomness is drawn exactly as in-process (`run::record::demonstrate`,
+//! `run::replay::replay`): demonstration k from stream (record seed, Record, k), trial k
 //! from (seed, Evaluate, k), so a controller that answers every reading as the
 //! in-process replay does gives the same runs.
 
+use crate::analysis::summary::Summary;
 use crate::episode::{self, Decision};
-use crate::eval::{self, stream_rng, Stream, Summary};
 use crate::robot::{WheelSpeeds, PERIOD};
+use crate::run::streams::stream_rng;
+use crate::run::streams::Stream;
+use crate::run::{model, record, replay, trial};
 use crate::sensors::{self, SensorNoise};
 use crate::tasks::{self, Outcome, Setup, Task};
 use crate::world::Maze;
@@ -177,7 +180,7 @@ impl SimClock {
 }
 
 /// Indices into `setups` of `count` of them taken evenly across the
-/// conditions, in the order of [`eval::select_even`]: the first of each
+/// conditions, in the order of [`record::select_even`]: the first of each
 /// condition, then the second of each, and so on.
 pub fn select_even_indices(setups: &[Setup], count: usize) -> Vec<usize> {
     let mut groups: Vec<(Setup, Vec<usize>)> = vec![];
@@ -219,9 +222,9 @@ pub fn chosen_demos(task: Task, demos: Option<usize>) -> Result<Vec<usize>> {
 
 /// The demo-set skeleton of the simulator's channels and the paper's parameters.
 pub fn channel_layout() -> Value {
-    let p = eval::paper_params();
+    let p = model::paper_params();
     json!({
-        "channels": eval::channels(),
+        "channels": model::channels(),
         "params": {"theta_tau": p.theta_tau, "theta_i": p.theta_i, "alpha": p.alpha},
         "demos": [],
     })
@@ -279,7 +282,7 @@ pub fn record<R: BufRead, W: Write>(args: &RobotArgs, link: &mut Link<R, W>) -> 
         let mut failure = None;
         let mut step = 0usize;
         let recording =
-            eval::demonstrate_observed(setup, k % 2, &noise, &mut rng, |reading, command| {
+            record::demonstrate_observed(setup, k % 2, &noise, &mut rng, |reading, command| {
                 let sample = json!({
                     "event": "sample", "demo": i, "step": step, "time": clock.now(),
                     "sensors": reading, "teleop": [command.left, command.right],
@@ -320,11 +323,13 @@ pub fn default_time_limit(task: Task, record_seed: u64, chosen: &[usize]) -> usi
         .zip(&setups)
         .map(|(&k, s)| {
             let mut rng = stream_rng(record_seed, Stream::Record, k as u64);
-            eval::demonstrate(s, k % 2, &noise, &mut rng).episode.len()
+            record::demonstrate(s, k % 2, &noise, &mut rng)
+                .episode
+                .len()
         })
         .max()
         .unwrap_or(0);
-    (longest as f64 * eval::TIME_LIMIT_FACTOR).ceil() as usize
+    (longest as f64 * replay::TIME_LIMIT_FACTOR).ceil() as usize
 }
 
 /// The bridge's answer to a reading: the command (None: a missed period) and
@@ -391,7 +396,7 @@ pub fn replay<R: BufRead, W: Write>(args: &RobotArgs, link: &mut Link<R, W>) -> 
     link.ask(&h)?;
     let mut trials = vec![];
     for (k, setup) in setups.iter().enumerate() {
-        // as eval::replay: the placement first, then the readings and the wheels
+        // as replay::replay: the placement first, then the readings and the wheels
         let mut rng = stream_rng(args.seed, Stream::Evaluate, k as u64);
         let maze = Maze::new(setup.config);
         let start = setup.place(&mut rng);
@@ -439,7 +444,7 @@ pub fn replay<R: BufRead, W: Write>(args: &RobotArgs, link: &mut Link<R, W>) -> 
             finished: episode.finished,
         });
         if args.traces.is_some() {
-            drawn.push(eval::Trial {
+            drawn.push(trial::Trial {
                 setup: *setup,
                 episode,
                 outcome,
@@ -480,7 +485,7 @@ pub fn summary(args: &RobotArgs, demos: usize, trials: &[RemoteTrial]) -> Value 
             by_condition.insert(label, counts);
         }
     }
-    let p = eval::paper_params();
+    let p = model::paper_params();
     json!({
         "by_condition": by_condition,
         "task": s.task,
@@ -511,10 +516,10 @@ mod tests {
                 let idx = select_even_indices(&setups, count);
                 assert_eq!(idx.len(), count.min(setups.len()));
                 // the same conditions, in the same order, as select_even on recordings
-                let fake: Vec<eval::Recording> = setups
+                let fake: Vec<record::Recording> = setups
                     .iter()
                     .enumerate()
-                    .map(|(k, s)| eval::Recording {
+                    .map(|(k, s)| record::Recording {
                         setup: *s,
                         episode: episode::Episode {
                             sensors: vec![vec![k as f64]],
@@ -522,7 +527,7 @@ mod tests {
                         },
                     })
                     .collect();
-                let picked: Vec<usize> = eval::select_even(&fake, count)
+                let picked: Vec<usize> = record::select_even(&fake, count)
                     .iter()
                     .map(|r| r.episode.sensors[0][0] as usize)
                     .collect();

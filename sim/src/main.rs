@@ -3,9 +3,12 @@
 
 use anyhow::{bail, Context, Result};
 use btr::Model;
+use btr_sim::analysis::concentration::Concentration;
+use btr_sim::analysis::memory::MemoryTable;
+use btr_sim::analysis::summary::Summary;
+use btr_sim::analysis::{collisions, corridor, facing};
 use btr_sim::compare::{self, Protocol};
-use btr_sim::eval::{self, Summary};
-use btr_sim::memory::{Concentration, MemoryTable};
+use btr_sim::run::{model, parallel, record, replay, spread, streams, trial};
 use btr_sim::tasks::{self, Task};
 use btr_sim::{plots, posterior, sweep};
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -279,23 +282,23 @@ impl ModelArgs {
                 let m = Model::from_file(path)
                     .with_context(|| format!("loading {}", path.display()))?;
                 if simulated {
-                    eval::check_channels(&m).with_context(|| path.display().to_string())?;
+                    model::check_channels(&m).with_context(|| path.display().to_string())?;
                 }
                 m
             }
             None => {
                 let task = self.task()?;
-                let all = eval::record(task, self.record_seed);
+                let all = record::record(task, self.record_seed);
                 let chosen = match self.demos {
                     Some(0) => bail!("--demos must be at least 1"),
                     Some(k) if k > all.len() => bail!(
                         "--demos {k}: the {task} task has {} training demonstrations",
                         all.len()
                     ),
-                    Some(k) => eval::select_even(&all, k),
+                    Some(k) => record::select_even(&all, k),
                     None => all,
                 };
-                eval::build_model(&chosen, &eval::paper_params())?
+                model::build_model(&chosen, &model::paper_params())?
             }
         };
         let mut p = model.params().clone();
@@ -319,20 +322,20 @@ impl ModelArgs {
     }
 }
 
-fn run(model: &Model, task: Task, t: &TrialArgs) -> Result<Vec<eval::Trial>> {
+fn run(model: &Model, task: Task, t: &TrialArgs) -> Result<Vec<trial::Trial>> {
     if t.trials == 0 {
         bail!("--trials must be at least 1");
     }
     let mut setups = tasks::test_setups(task, t.trials);
     if let Some((along, heading)) = t.start_spread {
-        eval::spread_starts(&mut setups, along, heading.to_radians(), t.seed)?;
+        spread::spread_starts(&mut setups, along, heading.to_radians(), t.seed)?;
     }
-    eval::run_trials(model, &setups, t.seed, Some(&format!("{task} replays")))
+    parallel::run_trials(model, &setups, t.seed, Some(&format!("{task} replays")))
 }
 
 fn json_summary(
     s: &Summary,
-    trials: &[eval::Trial],
+    trials: &[trial::Trial],
     model: &Model,
     t: &TrialArgs,
     m: &ModelArgs,
@@ -438,10 +441,10 @@ fn demo(out: &Path) -> Result<()> {
     println!("Recording the paper's training demonstrations with scripted teleoperators, then replaying them with btr");
     println!("(θτ = 0.3, θI = 1e-8, α = 0.01; the full-size evaluations are in sim/README.md).\n");
     for (task, trials) in plan {
-        let recordings = eval::record(task, 1);
-        let model = eval::build_model(&recordings, &eval::paper_params())?;
+        let recordings = record::record(task, 1);
+        let model = model::build_model(&recordings, &model::paper_params())?;
         let setups = tasks::test_setups(task, trials);
-        let result = eval::run_trials(&model, &setups, 2, Some(&format!("{task} replays")))?;
+        let result = parallel::run_trials(&model, &setups, 2, Some(&format!("{task} replays")))?;
         let summary = Summary::new(task, result.iter().map(|t| t.outcome));
         println!(
             "{} demonstrations recorded, {} replays:",
@@ -494,10 +497,10 @@ fn run_command(cli: Cli) -> Result<()> {
                 if let Some(memory) = &memory {
                     v["memory"] = serde_json::to_value(memory).expect("counts serialise");
                 }
-                if let Some(l) = eval::LookPose::of(task, &trials) {
+                if let Some(l) = facing::LookPose::of(task, &trials) {
                     v["facing_the_poster"] = serde_json::to_value(l).expect("numbers serialise");
                 }
-                if let Some(e) = eval::CorridorEntry::of(task, &trials) {
+                if let Some(e) = corridor::CorridorEntry::of(task, &trials) {
                     v["entering_right_corridor"] =
                         serde_json::to_value(e).expect("numbers serialise");
                 }
@@ -510,12 +513,12 @@ fn run_command(cli: Cli) -> Result<()> {
                 }
                 v["trial_outcomes"] = trials.iter().map(|x| x.outcome.name()).collect();
                 v["first_contact"] = counts_object(
-                    eval::first_contacts(&trials)
+                    collisions::first_contacts(&trials)
                         .iter()
                         .map(|(p, n)| (p.name(), *n)),
                 );
                 v["collision_ends"] = counts_object(
-                    eval::collision_ends(task, &trials)
+                    collisions::collision_ends(task, &trials)
                         .iter()
                         .map(|(o, n)| (o.name(), *n)),
                 );
@@ -525,17 +528,17 @@ fn run_command(cli: Cli) -> Result<()> {
                 if let Some(memory) = &memory {
                     print!("{}", memory.table());
                 }
-                if let Some(l) = eval::LookPose::of(task, &trials) {
+                if let Some(l) = facing::LookPose::of(task, &trials) {
                     print!("{}", l.line());
                 }
-                if let Some(e) = eval::CorridorEntry::of(task, &trials) {
+                if let Some(e) = corridor::CorridorEntry::of(task, &trials) {
                     print!("{}", e.line());
                 }
                 if let Some(c) = &concentration {
                     print!("{}", c.line());
                 }
-                print!("{}", eval::first_contacts_line(&trials));
-                print!("{}", eval::collision_ends_line(task, &trials));
+                print!("{}", collisions::first_contacts_line(&trials));
+                print!("{}", collisions::collision_ends_line(task, &trials));
             }
             if let Some(path) = traces {
                 plots::traces(&path, task, &trials, &traces_title(task, &model, t.trials))?;
@@ -739,9 +742,10 @@ fn run_command(cli: Cli) -> Result<()> {
                     let task = m.task()?;
                     let setup = tasks::test_setups(task, trial + 1)[trial];
                     let noise = btr_sim::sensors::SensorNoise::default();
-                    let mut rng = eval::stream_rng(seed, eval::Stream::Evaluate, trial as u64);
-                    let groups = btr_sim::memory::PosterGroups::of(&model);
-                    let result = eval::replay(&model, &setup, groups.as_ref(), &noise, &mut rng)?;
+                    let mut rng =
+                        streams::stream_rng(seed, streams::Stream::Evaluate, trial as u64);
+                    let groups = btr_sim::run::poster::PosterGroups::of(&model);
+                    let result = replay::replay(&model, &setup, groups.as_ref(), &noise, &mut rng)?;
                     let memory = result
                         .memory
                         .map(|m| format!(", memory of the poster {m}"))

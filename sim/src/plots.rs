@@ -2,9 +2,10 @@
 //! traces (Figs. 3–4), the parameter studies (Figs. 5, 8, 10, 11, 13) and the
 //! posterior of one replay over time.
 
-use crate::eval::{Summary, Trial};
+use crate::analysis::summary::Summary;
 use crate::posterior::PosteriorHistory;
 use crate::robot::Pose;
+use crate::run::trial::Trial;
 use crate::tasks::{Outcome, Task};
 use crate::world::{self, Colour, Maze, PosterConfig, Rect, WallKind};
 use anyhow::{anyhow, bail, Context, Result};

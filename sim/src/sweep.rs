@@ -1,8 +1,13 @@
 //! The parameter studies of §4.3–§4.6: Figs. 5, 6, 8, 10, 11 and 13, scaled
 //! down in trial counts (the paper runs 100–4000 trials per point).
 
-use crate::eval::{self, paper_params, stream_rng, Recording, Stream, Summary};
+use crate::analysis::summary::Summary;
 use crate::plots::{self, OutcomePanel, Series};
+use crate::run::model::paper_params;
+use crate::run::record::Recording;
+use crate::run::streams::stream_rng;
+use crate::run::streams::Stream;
+use crate::run::{model, parallel, record, trial};
 use crate::tasks::{self, Outcome, Setup, Task};
 use anyhow::Result;
 use btr::Params;
@@ -41,7 +46,7 @@ fn with(base: &Params, f: impl FnOnce(&mut Params)) -> Params {
     p
 }
 
-fn success_rate(task: Task, trials: &[eval::Trial]) -> f64 {
+fn success_rate(task: Task, trials: &[trial::Trial]) -> f64 {
     Summary::new(task, trials.iter().map(|t| t.outcome)).rate(Outcome::Success)
 }
 
@@ -57,14 +62,14 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// Fig. 5: look-task success against the start offset, for several θ_τ (10 demonstrations).
 pub fn fig5(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result<Vec<Point>> {
-    let recordings = eval::record(Task::Look, record_seed);
+    let recordings = record::record(Task::Look, record_seed);
     let mut points = vec![];
-    let bar = eval::progress(THETA_TAU_VALUES.len(), Some("fig. 5 (look)"));
+    let bar = parallel::progress(THETA_TAU_VALUES.len(), Some("fig. 5 (look)"));
     for &tt in &THETA_TAU_VALUES {
-        let model = eval::build_model(&recordings, &with(&paper_params(), |p| p.theta_tau = tt))?;
+        let model = model::build_model(&recordings, &with(&paper_params(), |p| p.theta_tau = tt))?;
         for (j, &offset) in look_offsets().iter().enumerate() {
             let setups = vec![Setup::look(offset); size.trials];
-            let trials = eval::run_trials(&model, &setups, seed ^ ((j as u64) << 32), None)?;
+            let trials = parallel::run_trials(&model, &setups, seed ^ ((j as u64) << 32), None)?;
             points.push(Point {
                 series: format!("θτ = {tt}"),
                 x: offset,
@@ -98,15 +103,15 @@ fn dead_end_curve(
     let gaps = tasks::dead_end_test_gaps();
     let mut rates = vec![vec![]; gaps.len()];
     for s in 0..size.selections {
-        let chosen = eval::select_random(
+        let chosen = record::select_random(
             recordings,
             n,
             &mut stream_rng(seed, Stream::Select, s as u64),
         );
-        let model = eval::build_model(&chosen, params)?;
+        let model = model::build_model(&chosen, params)?;
         for (g, &gap) in gaps.iter().enumerate() {
             let setups = vec![Setup::dead_end(gap); size.trials];
-            let trials = eval::run_trials(
+            let trials = parallel::run_trials(
                 &model,
                 &setups,
                 seed ^ (((s * 1000 + g) as u64) << 32),
@@ -128,10 +133,10 @@ fn dead_end_curve(
 
 /// Fig. 6: dead-end success against the start gap for several numbers of demonstrations.
 pub fn fig6(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result<Vec<Point>> {
-    let recordings = eval::record(Task::DeadEnd, record_seed);
+    let recordings = record::record(Task::DeadEnd, record_seed);
     let mut points = vec![];
     let counts = [2, 5, 10, 20];
-    let bar = eval::progress(counts.len(), Some("fig. 6 (dead-end)"));
+    let bar = parallel::progress(counts.len(), Some("fig. 6 (dead-end)"));
     for (k, &n) in counts.iter().enumerate() {
         points.extend(dead_end_curve(
             &recordings,
@@ -158,9 +163,9 @@ pub fn fig6(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result<
 
 /// Fig. 8: dead-end success against the start gap for several θ_τ, 5 demonstrations.
 pub fn fig8(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result<Vec<Point>> {
-    let recordings = eval::record(Task::DeadEnd, record_seed);
+    let recordings = record::record(Task::DeadEnd, record_seed);
     let mut points = vec![];
-    let bar = eval::progress(THETA_TAU_VALUES.len(), Some("fig. 8 (dead-end)"));
+    let bar = parallel::progress(THETA_TAU_VALUES.len(), Some("fig. 8 (dead-end)"));
     for &tt in &THETA_TAU_VALUES {
         let params = with(&paper_params(), |p| p.theta_tau = tt);
         // the same selections of demonstrations for every θ_τ
@@ -195,19 +200,19 @@ pub struct Bar {
     pub summary: Summary,
 }
 
-fn summarise(task: Task, trials: &[eval::Trial]) -> Summary {
+fn summarise(task: Task, trials: &[trial::Trial]) -> Summary {
     Summary::new(task, trials.iter().map(|t| t.outcome))
 }
 
 /// Fig. 10: go-to-room outcomes against θ_I (120 demonstrations).
 pub fn fig10(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result<Vec<Bar>> {
-    let recordings = eval::record(Task::GoToRoom, record_seed);
+    let recordings = record::record(Task::GoToRoom, record_seed);
     let setups = tasks::test_setups(Task::GoToRoom, size.trials);
     let mut bars = vec![];
-    let bar = eval::progress(THETA_I_VALUES.len(), Some("fig. 10 (go-to-room)"));
+    let bar = parallel::progress(THETA_I_VALUES.len(), Some("fig. 10 (go-to-room)"));
     for &ti in &THETA_I_VALUES {
-        let model = eval::build_model(&recordings, &with(&paper_params(), |p| p.theta_i = ti))?;
-        let trials = eval::run_trials(&model, &setups, seed, None)?;
+        let model = model::build_model(&recordings, &with(&paper_params(), |p| p.theta_i = ti))?;
+        let trials = parallel::run_trials(&model, &setups, seed, None)?;
         bars.push(Bar {
             panel: "θI".into(),
             label: format!("{ti:e}"),
@@ -227,7 +232,7 @@ pub fn fig10(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result
 
 /// Fig. 11: complex-task outcomes against θ_τ, θ_I and α, one at a time (120 demonstrations).
 pub fn fig11(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result<Vec<Bar>> {
-    let recordings = eval::record(Task::Complex, record_seed);
+    let recordings = record::record(Task::Complex, record_seed);
     let setups = tasks::test_setups(Task::Complex, size.trials);
     let studies: Vec<(&str, Vec<Params>, Vec<String>)> = vec![
         (
@@ -260,12 +265,12 @@ pub fn fig11(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result
         ),
     ];
     let total: usize = studies.iter().map(|s| s.1.len()).sum();
-    let bar = eval::progress(total, Some("fig. 11 (complex)"));
+    let bar = parallel::progress(total, Some("fig. 11 (complex)"));
     let mut bars = vec![];
     for (panel, params, labels) in studies {
         for (p, label) in params.iter().zip(labels) {
-            let model = eval::build_model(&recordings, p)?;
-            let trials = eval::run_trials(&model, &setups, seed, None)?;
+            let model = model::build_model(&recordings, p)?;
+            let trials = parallel::run_trials(&model, &setups, seed, None)?;
             bars.push(Bar {
                 panel: panel.into(),
                 label,
@@ -289,13 +294,13 @@ pub fn fig11(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result
 
 /// Fig. 13: complex-task outcomes for 12, 36 and 120 demonstrations, chosen evenly or at random.
 pub fn fig13(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result<Vec<Bar>> {
-    let recordings = eval::record(Task::Complex, record_seed);
+    let recordings = record::record(Task::Complex, record_seed);
     let setups = tasks::test_setups(Task::Complex, size.trials);
     let mut bars = vec![];
-    let bar = eval::progress(2 + 2 * size.selections + 1, Some("fig. 13 (complex)"));
+    let bar = parallel::progress(2 + 2 * size.selections + 1, Some("fig. 13 (complex)"));
     for n in [12, 36] {
-        let model = eval::build_model(&eval::select_even(&recordings, n), &paper_params())?;
-        let trials = eval::run_trials(&model, &setups, seed, None)?;
+        let model = model::build_model(&record::select_even(&recordings, n), &paper_params())?;
+        let trials = parallel::run_trials(&model, &setups, seed, None)?;
         bars.push(Bar {
             panel: "evenly chosen".into(),
             label: n.to_string(),
@@ -303,10 +308,10 @@ pub fn fig13(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result
         });
         bar.inc(1);
     }
-    let model = eval::build_model(&recordings, &paper_params())?;
+    let model = model::build_model(&recordings, &paper_params())?;
     let all = summarise(
         Task::Complex,
-        &eval::run_trials(&model, &setups, seed, None)?,
+        &parallel::run_trials(&model, &setups, seed, None)?,
     );
     bar.inc(1);
     bars.push(Bar {
@@ -317,14 +322,14 @@ pub fn fig13(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result
     for n in [12, 36] {
         let mut outcomes = vec![];
         for s in 0..size.selections {
-            let chosen = eval::select_random(
+            let chosen = record::select_random(
                 &recordings,
                 n,
                 &mut stream_rng(seed, Stream::Select, (n * 1000 + s) as u64),
             );
-            let model = eval::build_model(&chosen, &paper_params())?;
+            let model = model::build_model(&chosen, &paper_params())?;
             outcomes.extend(
-                eval::run_trials(&model, &setups, seed + s as u64, None)?
+                parallel::run_trials(&model, &setups, seed + s as u64, None)?
                     .into_iter()
                     .map(|t| t.outcome),
             );

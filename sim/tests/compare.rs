@@ -4,7 +4,7 @@
 
 use btr_baselines::{Controller, FitOptions};
 use btr_sim::compare::{self, Protocol, RunOptions, CONTROLLERS};
-use btr_sim::eval;
+use btr_sim::run::{model, parallel, record, replay};
 use btr_sim::tasks::{Setup, Task, COMPLEX_STARTS};
 use common::{btr_sim, png_size, sum_counts, sum_fractions, svg_document};
 use std::path::Path;
@@ -41,8 +41,8 @@ fn small_comparison(protocol: Protocol, demos: usize, trials: usize) -> compare:
         CONTROLLERS
     );
     let task = protocol.task();
-    let recorded = eval::record_setups(&protocol.training_setups(), 1);
-    let longest = eval::select_even(&recorded, demos)
+    let recorded = record::record_setups(&protocol.training_setups(), 1);
+    let longest = record::select_even(&recorded, demos)
         .iter()
         .map(|r| r.episode.len())
         .max()
@@ -70,7 +70,7 @@ fn small_comparison(protocol: Protocol, demos: usize, trials: usize) -> compare:
         let by_condition: usize = r.by_condition.iter().flat_map(|c| c.counts.values()).sum();
         assert_eq!(by_condition, trials, "{name}");
         let factor = if *name == "BTR" {
-            eval::TIME_LIMIT_FACTOR
+            replay::TIME_LIMIT_FACTOR
         } else {
             btr_baselines::controllers::TIME_LIMIT_FACTOR
         };
@@ -143,8 +143,8 @@ fn protocols_of_section_5_2() {
     let paper: Vec<usize> = Protocol::ALL.iter().map(|p| p.paper_trials()).collect();
     assert_eq!(paper, [800, 13_600, 16_000, 800, 13_600]);
     // the look protocol's first ten recordings are the look task's training set of §4.3
-    let forty = eval::record_setups(&Protocol::Look.training_setups(), 1);
-    let ten = eval::record(Task::Look, 1);
+    let forty = record::record_setups(&Protocol::Look.training_setups(), 1);
+    let ten = record::record(Task::Look, 1);
     assert!(ten
         .iter()
         .zip(&forty)
@@ -154,14 +154,16 @@ fn protocols_of_section_5_2() {
 #[test]
 fn every_controller_starts_trial_k_from_the_same_placement() {
     let protocol = Protocol::GoToRoom;
-    let chosen = eval::select_even(&eval::record_setups(&protocol.training_setups(), 1), 4);
-    let model = eval::build_model(&chosen, &eval::paper_params()).unwrap();
+    let chosen = record::select_even(&record::record_setups(&protocol.training_setups(), 1), 4);
+    let model = model::build_model(&chosen, &model::paper_params()).unwrap();
     let gps = compare::train_baselines(&chosen, &small_fit()).unwrap();
     let setups = protocol.test_setups(4);
-    let btr = eval::run_trials(&model, &setups, 3, None).unwrap();
-    let dgp = eval::run_controller_trials(&gps.dgp, gps.time_limit, &setups, 3, None).unwrap();
-    let ragp = eval::run_controller_trials(&gps.ragp, gps.time_limit, &setups, 3, None).unwrap();
-    let rpgp = eval::run_controller_trials(&gps.rpgp, gps.time_limit, &setups, 3, None).unwrap();
+    let btr = parallel::run_trials(&model, &setups, 3, None).unwrap();
+    let dgp = parallel::run_controller_trials(&gps.dgp, gps.time_limit, &setups, 3, None).unwrap();
+    let ragp =
+        parallel::run_controller_trials(&gps.ragp, gps.time_limit, &setups, 3, None).unwrap();
+    let rpgp =
+        parallel::run_controller_trials(&gps.rpgp, gps.time_limit, &setups, 3, None).unwrap();
     for k in 0..setups.len() {
         let start = btr[k].episode.trace[0];
         for other in [&dgp, &ragp, &rpgp] {
@@ -176,7 +178,8 @@ fn every_controller_starts_trial_k_from_the_same_placement() {
         assert_eq!(t.episode.trace.len(), t.episode.len() + 1);
     }
     // same seed, same trials, whatever the thread scheduling
-    let again = eval::run_controller_trials(&gps.rpgp, gps.time_limit, &setups, 3, None).unwrap();
+    let again =
+        parallel::run_controller_trials(&gps.rpgp, gps.time_limit, &setups, 3, None).unwrap();
     assert!(again
         .iter()
         .zip(&rpgp)
@@ -209,18 +212,18 @@ impl Controller for Faulty {
 #[test]
 fn controller_failures_are_reported() {
     let setups = vec![Setup::look(0.0)];
-    let err = eval::run_controller_trials(&Faulty { values: 3 }, 10, &setups, 1, None)
+    let err = parallel::run_controller_trials(&Faulty { values: 3 }, 10, &setups, 1, None)
         .unwrap_err()
         .to_string();
     assert!(err.contains("Faulty") && err.contains("3 values"), "{err}");
-    let err = eval::run_controller_trials(&Faulty { values: 0 }, 10, &setups, 1, None)
+    let err = parallel::run_controller_trials(&Faulty { values: 0 }, 10, &setups, 1, None)
         .unwrap_err()
         .to_string();
     assert!(
         err.contains("Faulty") && err.contains("start 12 cm"),
         "{err}"
     );
-    let ok = eval::run_controller_trials(&Faulty { values: 2 }, 10, &setups, 1, None).unwrap();
+    let ok = parallel::run_controller_trials(&Faulty { values: 2 }, 10, &setups, 1, None).unwrap();
     assert_eq!(ok[0].episode.len(), 10, "runs to the time limit");
 }
 

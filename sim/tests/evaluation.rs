@@ -1,9 +1,12 @@
 //! Small-trial evaluations of every task through the btr library, and the
 //! pictures they produce (kept small so the suite runs in seconds).
 
-use btr_sim::eval::{self, Summary};
-use btr_sim::memory::{Memory, MemoryTable};
+use btr_sim::analysis::collisions;
+use btr_sim::analysis::memory::MemoryTable;
+use btr_sim::analysis::summary::Summary;
 use btr_sim::posterior;
+use btr_sim::run::poster::Memory;
+use btr_sim::run::{model, parallel, record, replay, spread, streams, trial};
 use btr_sim::tasks::{self, Outcome, Task};
 use btr_sim::{plots, sweep};
 use common::{btr_sim, btr_sim_json, png_size, sum_counts, sum_fractions, svg_document};
@@ -23,14 +26,14 @@ fn svg_elements(path: &Path) -> usize {
 
 /// Records the task's demonstrations (keeping `demos` of them, evenly across
 /// conditions), replays `trials` times and checks the summary's arithmetic.
-fn small_evaluation(task: Task, demos: usize, trials: usize) -> Vec<eval::Trial> {
-    let recordings = eval::record(task, 1);
+fn small_evaluation(task: Task, demos: usize, trials: usize) -> Vec<trial::Trial> {
+    let recordings = record::record(task, 1);
     assert_eq!(recordings.len(), task.paper_demo_count());
-    let chosen = eval::select_even(&recordings, demos);
+    let chosen = record::select_even(&recordings, demos);
     assert_eq!(chosen.len(), demos);
-    let model = eval::build_model(&chosen, &eval::paper_params()).unwrap();
+    let model = model::build_model(&chosen, &model::paper_params()).unwrap();
     let setups = tasks::test_setups(task, trials);
-    let result = eval::run_trials(&model, &setups, 7, None).unwrap();
+    let result = parallel::run_trials(&model, &setups, 7, None).unwrap();
     assert_eq!(result.len(), trials);
     for t in &result {
         assert!(
@@ -38,7 +41,7 @@ fn small_evaluation(task: Task, demos: usize, trials: usize) -> Vec<eval::Trial>
             "{task}: unexpected outcome {}",
             t.outcome
         );
-        assert!(!t.episode.is_empty() && t.episode.len() <= eval::time_limit(&model));
+        assert!(!t.episode.is_empty() && t.episode.len() <= replay::time_limit(&model));
         assert_eq!(t.episode.trace.len(), t.episode.len() + 1);
     }
     let summary = Summary::new(task, result.iter().map(|t| t.outcome));
@@ -83,19 +86,22 @@ fn small_evaluation(task: Task, demos: usize, trials: usize) -> Vec<eval::Trial>
         assert_eq!(memory.table().lines().count(), 1 + Memory::ALL.len());
     }
     // every run that touched a wall has one first contact, placed in one part of the maze
-    let contacts: usize = eval::first_contacts(&result).iter().map(|(_, n)| n).sum();
+    let contacts: usize = collisions::first_contacts(&result)
+        .iter()
+        .map(|(_, n)| n)
+        .sum();
     let collided = result.iter().filter(|t| t.episode.collided).count();
     assert_eq!(contacts, collided);
     assert!(result
         .iter()
         .all(|t| t.episode.collided == t.episode.first_contact.is_some()));
     // each of them also ends in one of the task's other outcomes
-    let ends = eval::collision_ends(task, &result);
+    let ends = collisions::collision_ends(task, &result);
     assert_eq!(ends.iter().map(|(_, n)| n).sum::<usize>(), collided);
     assert!(ends.iter().all(|(o, _)| *o != Outcome::Collision));
     assert_eq!(ends.len(), task.outcomes().len() - 1);
     // the same seed gives the same trials, whatever the thread scheduling
-    let again = eval::run_trials(&model, &setups, 7, None).unwrap();
+    let again = parallel::run_trials(&model, &setups, 7, None).unwrap();
     assert!(result
         .iter()
         .zip(&again)
@@ -114,7 +120,7 @@ fn svg_texts(path: &Path) -> Vec<String> {
         .collect()
 }
 
-fn pictures_of(task: Task, trials: &[eval::Trial]) {
+fn pictures_of(task: Task, trials: &[trial::Trial]) {
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join(format!("{task}.png"));
     let svg = dir.path().join(format!("{task}.svg"));
@@ -215,7 +221,7 @@ fn complex_task() {
 fn start_spread_moves_the_starts_along_the_corridor_and_in_heading() {
     let setups = tasks::test_setups(Task::GoToRoom, 400);
     let mut spread = setups.clone();
-    eval::spread_starts(&mut spread, 4.0, 0.1, 3).unwrap();
+    spread::spread_starts(&mut spread, 4.0, 0.1, 3).unwrap();
     let dx: Vec<f64> = spread.iter().zip(&setups).map(|(a, b)| a.x - b.x).collect();
     let dh: Vec<f64> = spread
         .iter()
@@ -231,40 +237,40 @@ fn start_spread_moves_the_starts_along_the_corridor_and_in_heading() {
         .all(|(a, b)| a.y == b.y && a.config == b.config));
     // the same seed gives the same starts; no spread changes nothing
     let mut again = setups.clone();
-    eval::spread_starts(&mut again, 4.0, 0.1, 3).unwrap();
+    spread::spread_starts(&mut again, 4.0, 0.1, 3).unwrap();
     assert_eq!(again, spread);
     let mut none = setups.clone();
-    eval::spread_starts(&mut none, 0.0, 0.0, 3).unwrap();
+    spread::spread_starts(&mut none, 0.0, 0.0, 3).unwrap();
     assert_eq!(none, setups);
-    assert!(eval::spread_starts(&mut none, f64::NAN, 0.0, 3).is_err());
+    assert!(spread::spread_starts(&mut none, f64::NAN, 0.0, 3).is_err());
 }
 
 #[test]
 fn recording_and_evaluation_streams_are_disjoint() {
     // the same number used as recording and evaluation seed draws different noise
-    let mut a = eval::stream_rng(5, eval::Stream::Record, 0);
-    let mut b = eval::stream_rng(5, eval::Stream::Evaluate, 0);
+    let mut a = streams::stream_rng(5, streams::Stream::Record, 0);
+    let mut b = streams::stream_rng(5, streams::Stream::Evaluate, 0);
     use rand::RngCore;
     assert_ne!(a.next_u64(), b.next_u64());
     // recordings depend on the recording seed only
-    let r1 = eval::record(Task::Look, 3);
-    let r2 = eval::record(Task::Look, 3);
-    let r3 = eval::record(Task::Look, 4);
+    let r1 = record::record(Task::Look, 3);
+    let r2 = record::record(Task::Look, 3);
+    let r3 = record::record(Task::Look, 4);
     assert_eq!(r1[0].episode.sensors, r2[0].episode.sensors);
     assert_ne!(r1[0].episode.sensors, r3[0].episode.sensors);
 }
 
 #[test]
 fn posterior_picture_and_observation_log() {
-    let recordings = eval::select_even(&eval::record(Task::GoToRoom, 1), 8);
-    let model = eval::build_model(&recordings, &eval::paper_params()).unwrap();
+    let recordings = record::select_even(&record::record(Task::GoToRoom, 1), 8);
+    let model = model::build_model(&recordings, &model::paper_params()).unwrap();
     let setup = tasks::test_setups(Task::GoToRoom, 1)[0];
-    let trial = eval::replay(
+    let trial = replay::replay(
         &model,
         &setup,
         None,
         &btr_sim::sensors::SensorNoise::default(),
-        &mut eval::stream_rng(3, eval::Stream::Evaluate, 0),
+        &mut streams::stream_rng(3, streams::Stream::Evaluate, 0),
     )
     .unwrap();
     let dir = tempfile::tempdir().unwrap();
@@ -344,12 +350,12 @@ fn posterior_picture_and_observation_log() {
 fn sweep_pictures() {
     let dir = tempfile::tempdir().unwrap();
     // success against the start offset of the look task, from real replays
-    let model = eval::build_model(&eval::record(Task::Look, 1), &eval::paper_params()).unwrap();
+    let model = model::build_model(&record::record(Task::Look, 1), &model::paper_params()).unwrap();
     let points: Vec<(f64, f64)> = [-6.0, 0.0, 6.0]
         .iter()
         .map(|&offset| {
             let setups = vec![tasks::Setup::look(offset); 2];
-            let trials = eval::run_trials(&model, &setups, 4, None).unwrap();
+            let trials = parallel::run_trials(&model, &setups, 4, None).unwrap();
             (
                 offset,
                 Summary::new(Task::Look, trials.iter().map(|t| t.outcome)).rate(Outcome::Success),
@@ -522,7 +528,7 @@ fn every_training_demonstration_succeeds() {
     // the paper's demonstrations were all successful runs; so are the recorded ones,
     // driven by the two people in turn
     for task in Task::ALL {
-        let recordings = eval::record(task, 1);
+        let recordings = record::record(task, 1);
         for (k, r) in recordings.iter().enumerate() {
             let maze = btr_sim::world::Maze::new(r.setup.config);
             assert!(

@@ -3,7 +3,7 @@
 //! btr_node, and the runs must be those of the in-process recording and
 //! evaluation.
 
-use btr_sim::eval;
+use btr_sim::run::{model, parallel, record};
 use btr_sim::tasks::{self, Task};
 use serde_json::{json, Value};
 use std::io::{BufRead, BufReader, Write};
@@ -41,8 +41,8 @@ fn recording_over_the_pipe_is_the_in_process_recording() {
         |_| json!({"ok": true}),
     );
     assert!(ok);
-    let all = eval::record(Task::GoToRoom, 1);
-    let reference = eval::select_even(&all, 3);
+    let all = record::record(Task::GoToRoom, 1);
+    let reference = record::select_even(&all, 3);
     // (readings, teleoperator's commands) of each demonstration
     type Rows = Vec<Vec<f64>>;
     let mut demos: Vec<(Rows, Rows)> = vec![];
@@ -80,10 +80,10 @@ fn recording_over_the_pipe_is_the_in_process_recording() {
 #[test]
 fn a_replay_answered_over_the_pipe_ends_as_in_process() {
     let (task, trials, seed) = (Task::GoToRoom, 6, 5);
-    let chosen = eval::select_even(&eval::record(task, 1), 8);
-    let model = eval::build_model(&chosen, &eval::paper_params()).unwrap();
+    let chosen = record::select_even(&record::record(task, 1), 8);
+    let model = model::build_model(&chosen, &model::paper_params()).unwrap();
     let reference =
-        eval::run_trials(&model, &tasks::test_setups(task, trials), seed, None).unwrap();
+        parallel::run_trials(&model, &tasks::test_setups(task, trials), seed, None).unwrap();
 
     let mut replay = model.replay().unwrap();
     let mut command = vec![0.0; 2];
