@@ -12,6 +12,6 @@ pub mod posterior;
 pub mod robot;
 pub mod run;
 pub mod sensors;
-pub mod sweep;
+pub mod studies;
 pub mod tasks;
 pub mod world;

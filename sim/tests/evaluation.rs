@@ -4,11 +4,12 @@
 use btr_sim::analysis::collisions;
 use btr_sim::analysis::memory::MemoryTable;
 use btr_sim::analysis::summary::Summary;
+use btr_sim::plots;
 use btr_sim::posterior;
 use btr_sim::run::poster::Memory;
 use btr_sim::run::{model, parallel, record, replay, spread, streams, trial};
+use btr_sim::studies::time_stretch;
 use btr_sim::tasks::{self, Outcome, Task};
-use btr_sim::{plots, sweep};
 use common::{btr_sim, btr_sim_json, png_size, sum_counts, sum_fractions, svg_document};
 use std::path::Path;
 
@@ -379,7 +380,7 @@ fn sweep_pictures() {
     }
     png_size(&dir.path().join("fig5.png"));
     assert!(svg_elements(&dir.path().join("fig5.svg")) > 10);
-    assert_eq!(sweep::look_offsets().len(), 13);
+    assert_eq!(time_stretch::look_offsets().len(), 13);
     // stacked outcome bars
     let bars = vec![
         (

@@ -3,7 +3,7 @@
 
 use super::args::check_output_dir;
 use anyhow::{bail, Context, Result};
-use btr_sim::sweep;
+use btr_sim::studies::{self, demo_count, jumps, parameters, time_stretch};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -60,7 +60,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
         bail!("--trials and --selections must be at least 1");
     }
     check_output_dir(&out)?;
-    let size = sweep::SweepSize { trials, selections };
+    let size = studies::SweepSize { trials, selections };
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let want = |f: Figure| figure == Figure::All || figure == f;
     let write = |name: &str, value: serde_json::Value| -> Result<()> {
@@ -71,42 +71,42 @@ pub fn run(args: SweepArgs) -> Result<()> {
     let meta = serde_json::json!({"trials": trials, "selections": selections, "seed": seed, "record_seed": record_seed});
     let started = Instant::now();
     if want(Figure::Fig5) {
-        let p = sweep::fig5(&out, record_seed, seed, size)?;
+        let p = time_stretch::look(&out, record_seed, seed, size)?;
         write(
             "fig5-look-theta-tau",
             serde_json::json!({"run": meta, "points": p}),
         )?;
     }
     if want(Figure::Fig6) {
-        let p = sweep::fig6(&out, record_seed, seed, size)?;
+        let p = demo_count::dead_end(&out, record_seed, seed, size)?;
         write(
             "fig6-dead-end-demos",
             serde_json::json!({"run": meta, "points": p}),
         )?;
     }
     if want(Figure::Fig8) {
-        let p = sweep::fig8(&out, record_seed, seed, size)?;
+        let p = time_stretch::dead_end(&out, record_seed, seed, size)?;
         write(
             "fig8-dead-end-theta-tau",
             serde_json::json!({"run": meta, "points": p}),
         )?;
     }
     if want(Figure::Fig10) {
-        let b = sweep::fig10(&out, record_seed, seed, size)?;
+        let b = jumps::go_to_room(&out, record_seed, seed, size)?;
         write(
             "fig10-go-to-room-theta-i",
             serde_json::json!({"run": meta, "bars": b}),
         )?;
     }
     if want(Figure::Fig11) {
-        let b = sweep::fig11(&out, record_seed, seed, size)?;
+        let b = parameters::complex(&out, record_seed, seed, size)?;
         write(
             "fig11-complex-parameters",
             serde_json::json!({"run": meta, "bars": b}),
         )?;
     }
     if want(Figure::Fig13) {
-        let b = sweep::fig13(&out, record_seed, seed, size)?;
+        let b = demo_count::complex(&out, record_seed, seed, size)?;
         write(
             "fig13-complex-demo-count",
             serde_json::json!({"run": meta, "bars": b}),

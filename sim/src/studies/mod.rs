@@ -1,0 +1,157 @@
+//! The parameter studies of §4.3–§4.6 (`btr-sim sweep`), one module per
+//! quantity studied, scaled down in trial counts (the paper runs 100–4000
+//! trials per point):
+//!
+//! - [`time_stretch`]: θ_τ, the time stretch (Figs. 5 and 8);
+//! - [`demo_count`]: the number of demonstrations (Figs. 6 and 13);
+//! - [`jumps`]: θ_I, the jumps between demonstrations (Fig. 10);
+//! - [`parameters`]: θ_τ, θ_I and α one at a time on the complex task (Fig. 11).
+//!
+//! This module holds what they share: the sizes of a run, the points and bars
+//! they write, and their pictures.
+
+use crate::analysis::summary::Summary;
+use crate::plots::{self, OutcomePanel, Series};
+use crate::run::record::Recording;
+use crate::run::streams::{stream_rng, Stream};
+use crate::run::trial::Trial;
+use crate::run::{model, parallel, record};
+use crate::tasks::{self, Outcome, Setup, Task};
+use anyhow::Result;
+use btr::Params;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+pub mod demo_count;
+pub mod jumps;
+pub mod parameters;
+pub mod time_stretch;
+
+/// Sizes of a sweep run.
+#[derive(Clone, Copy, Debug)]
+pub struct SweepSize {
+    /// Trials per plotted point.
+    pub trials: usize,
+    /// Random selections of training demonstrations per point (Figs. 6, 8, 13 right).
+    pub selections: usize,
+}
+
+/// A point of a rate curve, written to the sweep's JSON file too.
+#[derive(Clone, Debug, Serialize)]
+pub struct Point {
+    pub series: String,
+    pub x: f64,
+    pub rate: f64,
+}
+
+fn with(base: &Params, f: impl FnOnce(&mut Params)) -> Params {
+    let mut p = base.clone();
+    f(&mut p);
+    p
+}
+
+fn success_rate(task: Task, trials: &[Trial]) -> f64 {
+    Summary::new(task, trials.iter().map(|t| t.outcome)).rate(Outcome::Success)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
+
+/// Median over random selections of `n` dead-end demonstrations of the success rate at each test gap.
+fn dead_end_curve(
+    recordings: &[Recording],
+    n: usize,
+    params: &Params,
+    seed: u64,
+    size: SweepSize,
+    series: &str,
+) -> Result<Vec<Point>> {
+    let gaps = tasks::dead_end_test_gaps();
+    let mut rates = vec![vec![]; gaps.len()];
+    for s in 0..size.selections {
+        let chosen = record::select_random(
+            recordings,
+            n,
+            &mut stream_rng(seed, Stream::Select, s as u64),
+        );
+        let model = model::build_model(&chosen, params)?;
+        for (g, &gap) in gaps.iter().enumerate() {
+            let setups = vec![Setup::dead_end(gap); size.trials];
+            let trials = parallel::run_trials(
+                &model,
+                &setups,
+                seed ^ (((s * 1000 + g) as u64) << 32),
+                None,
+            )?;
+            rates[g].push(success_rate(Task::DeadEnd, &trials));
+        }
+    }
+    Ok(gaps
+        .iter()
+        .zip(rates)
+        .map(|(&x, r)| Point {
+            series: series.to_string(),
+            x,
+            rate: median(r),
+        })
+        .collect())
+}
+
+/// A bar of a stacked outcome chart, also written to the sweep's JSON file.
+#[derive(Clone, Debug, Serialize)]
+pub struct Bar {
+    pub panel: String,
+    pub label: String,
+    pub summary: Summary,
+}
+
+fn summarise(task: Task, trials: &[Trial]) -> Summary {
+    Summary::new(task, trials.iter().map(|t| t.outcome))
+}
+
+/// Writes `base`.png and `base`.svg.
+fn both(base: &Path) -> [PathBuf; 2] {
+    [base.with_extension("png"), base.with_extension("svg")]
+}
+
+fn draw_lines(base: &Path, title: &str, x_label: &str, points: &[Point]) -> Result<()> {
+    let mut series: Vec<Series> = vec![];
+    for p in points {
+        match series.iter_mut().find(|s| s.label == p.series) {
+            Some(s) => s.points.push((p.x, p.rate)),
+            None => series.push(Series {
+                label: p.series.clone(),
+                points: vec![(p.x, p.rate)],
+            }),
+        }
+    }
+    for path in both(base) {
+        plots::rate_lines(&path, title, x_label, "success rate", &series)?;
+    }
+    Ok(())
+}
+
+fn draw_bars(base: &Path, title: &str, x_label: Option<&str>, bars: &[Bar]) -> Result<()> {
+    let mut panels: Vec<OutcomePanel> = vec![];
+    for b in bars {
+        match panels.iter_mut().find(|p| p.title == b.panel) {
+            Some(p) => p.bars.push((b.label.clone(), b.summary.clone())),
+            None => panels.push(OutcomePanel {
+                title: b.panel.clone(),
+                x_label: x_label.unwrap_or(&b.panel).to_string(),
+                bars: vec![(b.label.clone(), b.summary.clone())],
+            }),
+        }
+    }
+    for path in both(base) {
+        plots::outcome_bars(&path, title, &panels)?;
+    }
+    Ok(())
+}
