@@ -1,7 +1,6 @@
 //! The posterior of one replay over time, for any model and observation log:
 //! p(I) of every demonstration and p(τ | I) of one of them, step by step.
 
-use crate::plots;
 use anyhow::{bail, Context, Result};
 use btr::Model;
 use std::path::Path;
@@ -166,17 +165,4 @@ pub fn write_observations(path: &Path, model: &Model, observations: &[Vec<f64>])
     }
     w.flush()?;
     Ok(())
-}
-
-/// Replays `observations` through `model` and draws the posterior picture to `path` (PNG or SVG).
-pub fn draw(
-    model: &Model,
-    observations: &[Vec<f64>],
-    demo: Option<usize>,
-    path: &Path,
-    title: &str,
-) -> Result<PosteriorHistory> {
-    let h = history(model, observations, demo)?;
-    plots::posterior(path, &h, title)?;
-    Ok(h)
 }

@@ -285,7 +285,7 @@ fn posterior_picture_and_observation_log() {
     assert!(back[3][6].is_nan() && back[3][5] == obs[3][5]);
 
     let png = dir.path().join("posterior.png");
-    let h = posterior::draw(&model, &back, None, &png, "test").unwrap();
+    let h = plots::draw_posterior(&model, &back, None, &png, "test").unwrap();
     assert_eq!(h.p_demo.len(), obs.len());
     assert_eq!(h.p_time.len(), obs.len());
     for row in &h.p_demo {
@@ -297,7 +297,7 @@ fn posterior_picture_and_observation_log() {
     assert_eq!(h.p_time[0].len(), model.demo_lengths()[h.demo]);
     assert!(png_size(&png).0 >= 1000);
     let svg = dir.path().join("posterior.svg");
-    let h = posterior::draw(&model, &back, Some(0), &svg, "test").unwrap();
+    let h = plots::draw_posterior(&model, &back, Some(0), &svg, "test").unwrap();
     assert!(svg_elements(&svg) > 100);
     // every line is explained, each panel has a colour bar, the demonstrations are named
     let texts = svg_texts(&svg);
@@ -332,7 +332,7 @@ fn posterior_picture_and_observation_log() {
     }
 
     // bad input names the problem
-    let err = posterior::draw(&model, &back, Some(99), &png, "t")
+    let err = plots::draw_posterior(&model, &back, Some(99), &png, "t")
         .unwrap_err()
         .to_string();
     assert!(err.contains("demonstration 99"), "{err}");

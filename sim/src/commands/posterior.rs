@@ -3,12 +3,12 @@
 
 use super::args::{check_output_dir, check_picture_path, ModelArgs};
 use anyhow::Result;
-use btr_sim::posterior;
 use btr_sim::run::poster::PosterGroups;
 use btr_sim::run::replay;
 use btr_sim::run::streams::{stream_rng, Stream};
 use btr_sim::sensors::SensorNoise;
 use btr_sim::tasks;
+use btr_sim::{plots, posterior};
 use clap::Args;
 use std::path::{Path, PathBuf};
 
@@ -82,7 +82,7 @@ pub fn run(args: PosteriorArgs) -> Result<()> {
     if let Some(path) = save_observations {
         posterior::write_observations(&path, &model, &obs)?;
     }
-    let h = posterior::draw(&model, &obs, demo, &output, &title)?;
+    let h = plots::draw_posterior(&model, &obs, demo, &output, &title)?;
     eprintln!(
         "wrote {} ({} steps, p(τ | I) of demonstration {}{})",
         output.display(),

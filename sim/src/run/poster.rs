@@ -9,7 +9,7 @@
 //! junction, and from one that remembered but still failed.
 //!
 //! This module follows that mass during one replay; the tables over many
-//! trials are in [`crate::analysis::memory`].
+//! trials are in `analysis/memory.rs`.
 
 use crate::robot::Pose;
 use crate::tasks::Task;
