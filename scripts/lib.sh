@@ -38,3 +38,41 @@ btr_prefix() {
   "$BTR_ROOT/scripts/install.sh" "$prefix" >&2
   echo "$prefix"
 }
+
+# Pass/fail counting shared by the test scripts: every check prints one line
+# ("PASS NAME" or "FAIL NAME"), and `summary` prints the closing line
+# "N passed, N failed".
+BTR_PASSED=0
+BTR_FAILED=0
+
+# pass NAME...: counts one passed check.
+pass() {
+  BTR_PASSED=$((BTR_PASSED + 1))
+  echo "PASS $*"
+}
+
+# fail NAME...: counts one failed check.
+fail() {
+  BTR_FAILED=$((BTR_FAILED + 1))
+  echo "FAIL $*"
+}
+
+# tally PASSED FAILED: adds the counts of checks that a test program ran and
+# reported itself (its own PASS/FAIL lines already printed).
+tally() {
+  BTR_PASSED=$((BTR_PASSED + $1))
+  BTR_FAILED=$((BTR_FAILED + $2))
+}
+
+# check NAME COMMAND...: runs COMMAND; one passed check when it exits 0, else one failed.
+check() {
+  local name="$1"
+  shift
+  if "$@"; then pass "$name"; else fail "$name"; fi
+}
+
+# summary: prints "N passed, N failed"; returns non-zero when a check failed or none ran.
+summary() {
+  echo "$BTR_PASSED passed, $BTR_FAILED failed"
+  ((BTR_FAILED == 0 && BTR_PASSED > 0))
+}

@@ -9,6 +9,7 @@
 #   against this library; ThreadSanitizer on two replays stepping in parallel on one
 #   model, against the installed library and against one built with -Zsanitizer=thread
 #   (BTR_TSAN_INSTRUMENTED=0 leaves that build out).
+# One check per step; ends with "N passed, N failed" and exits non-zero on a failure.
 set -euo pipefail
 source "$(dirname "$0")/lib.sh"
 apt_need cmake cmake
@@ -20,16 +21,14 @@ apt_need python3 python3
 prefix="$(btr_prefix)"
 out="$BTR_BUILD/c-tests"
 mkdir -p "$out"
-failures=0
-run() { # run NAME COMMAND...: runs a test step, counting failures
+run() { # run NAME COMMAND...: one check, its output in $out/NAME.log
   local name="$1"
   shift
   if "$@" >"$out/$name.log" 2>&1; then
-    echo "ok    $name ($(grep -E '^[0-9]+ passed' "$out/$name.log" | tail -n 1 || true))"
+    pass "$name ($(grep -E '^[0-9]+ passed' "$out/$name.log" | tail -n 1 || true))"
   else
-    echo "FAIL  $name (log: $out/$name.log)"
+    fail "$name (log: $out/$name.log)"
     tail -n 20 "$out/$name.log"
-    failures=$((failures + 1))
   fi
 }
 
@@ -148,5 +147,4 @@ if [ "${BTR_TSAN_INSTRUMENTED:-1}" != 0 ]; then
   run c-tsan-instrumented-sees-misuse tsan_sees_misuse "$out/tsan_threads_instrumented"
 fi
 
-echo "C/C++ suite: $failures failing step(s)"
-[ "$failures" -eq 0 ]
+summary

@@ -17,16 +17,13 @@ task=go-to-room trials=4 seed=11 demos=8
 work=$BTR_BUILD/closed-loop-test
 helper=(/usr/bin/python3 "$repo/sim/scripts/closed_loop.py")
 export PATH=/usr/bin:/bin:$PATH CARGO_BUILD_JOBS=${CARGO_BUILD_JOBS:-2}
-passed=0 failed=0
 mkdir -p "$work"
 
-record() {  # record NAME STATUS [LOG]
+record() {  # record NAME STATUS [LOG]: one check (lib.sh), with the log's tail on failure
   if [[ $2 == 0 ]]; then
-    passed=$((passed + 1))
-    echo "PASS $1"
+    pass "$1"
   else
-    failed=$((failed + 1))
-    echo "FAIL $1"
+    fail "$1"
     [[ -n ${3:-} && -f $3 ]] && sed 's/^/    /' "$3" | tail -n 30
   fi
 }
@@ -55,7 +52,7 @@ if cargo build --release --locked -p btr-sim --manifest-path "$repo/Cargo.toml" 
   record "in-process recording and evaluation" $? "$work/reference.log"
 else
   record "btr-sim builds" 1 "$work/build.log"
-  echo "$passed passed, $failed failed"
+  summary
   exit 1
 fi
 
@@ -89,5 +86,4 @@ for m in "${middlewares[@]}"; do
   record "$m: no network namespace left" $?
 done
 
-echo "$passed passed, $failed failed"
-((failed == 0 && passed > 0))
+summary

@@ -15,8 +15,6 @@ source "$(dirname "$0")/lib.sh"
 cd "$BTR_ROOT"
 out="$BTR_BUILD/hardening"
 mkdir -p "$out"
-passed=0
-failed=0
 
 # step NAME COUNT-FROM COMMAND...: runs COMMAND, logging to $out/NAME.log. COUNT-FROM is
 # "cargo" (sum the tests of cargo's result lines) or a number of checks the step stands for.
@@ -29,11 +27,10 @@ step() {
     if [ "$count" = cargo ]; then
       n=$(sed -n 's/^test result: ok\. \([0-9]*\) passed.*/\1/p' "$out/$name.log" | awk '{s += $1} END {print s + 0}')
     fi
-    passed=$((passed + n))
-    echo "ok    $name ($n passed, $((SECONDS - start)) s)"
+    tally "$((n - 1))" 0 # the step stands for n checks: one counted by `pass`
+    pass "$name ($n passed, $((SECONDS - start)) s)"
   else
-    failed=$((failed + 1))
-    echo "FAIL  $name (log: $out/$name.log)"
+    fail "$name (log: $out/$name.log)"
     tail -n 30 "$out/$name.log"
   fi
 }
@@ -55,5 +52,4 @@ step soak-cauchy 1 soak --steps 10000 --observation-model cauchy
 step soak-threads 1 soak --steps 10000 --threads 2
 grep -h -E '^(soak:|largest|memory:|violations:)' "$out"/soak-*.log || true
 
-echo "hardening: $passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+summary

@@ -4,11 +4,13 @@
 # fresh venv, then pytest (golden cases from tests/golden). Also runs
 # tests/spec_reference: a second reading of docs/SPEC.md in plain
 # Python, checked on the golden cases and compared with the installed `btr replay` on
-# generated cases. Extra arguments go to pytest.
+# generated cases. Extra arguments go to pytest. Ends with "N passed, N failed"
+# (pytest's tests run; failures and errors count as failed).
 # Usage: scripts/test-python.sh [pytest arguments]
 set -euo pipefail
-root="$(cd "$(dirname "$0")/.." && pwd)"
-work="$root/build/python"
+source "$(dirname "$0")/lib.sh"
+root="$BTR_ROOT"
+work="$BTR_BUILD/python"
 prefix="$work/prefix"
 venv="$work/venv"
 
@@ -24,4 +26,14 @@ python3 -m venv --clear "$venv"
 export BTR_LIBRARY="$prefix/lib/libbtr.so"
 export BTR_BIN="$prefix/bin/btr"
 cd "$root"
-"$venv/bin/python" -m pytest -q bindings/python/tests tests/spec_reference "$@"
+status=0
+"$venv/bin/python" -m pytest -q --junitxml="$work/pytest.xml" bindings/python/tests tests/spec_reference "$@" ||
+  status=$?
+# pytest's counts from its report: tests run (not skipped), and those that failed or erred.
+read -r ran bad < <("$venv/bin/python" -c 'import sys, xml.etree.ElementTree as ET
+suites = list(ET.parse(sys.argv[1]).getroot().iter("testsuite"))
+n = lambda key: sum(int(s.get(key, 0)) for s in suites)
+print(n("tests") - n("skipped"), n("failures") + n("errors"))' "$work/pytest.xml" || echo 0 0)
+tally "$((ran - bad))" "$bad"
+((status == 0 || bad > 0)) || fail "pytest exited with status $status"
+summary

@@ -5,9 +5,10 @@
 #   C and C++: scripts/test-c.sh (valgrind, sanitizers, examples, ABI guard)
 #   hardening: scripts/test-hardening.sh (fuzz corpus and generated inputs, short soak)
 #   Python: scripts/test-python.sh
-#   ROS 1 and LCM: scripts/ros-test.sh, scripts/lcm-test.sh
+#   ROS 1 and LCM: scripts/test-ros.sh, scripts/test-lcm.sh
 #   closed loop: scripts/test-closed-loop.sh (the simulated robot over ROS and LCM, lockstep)
-# Each part prints its own results; the script stops at the first failing part.
+# Each test script ends with its "N passed, N failed" line (scripts/lib.sh); this script
+# prints each part's time and stops at the first failing part.
 # Set BTR_SKIP="ros lcm" (space-separated part names) to leave parts out locally.
 set -euo pipefail
 source "$(dirname "$0")/lib.sh"
@@ -57,11 +58,8 @@ part rust rust
 part bench-smoke bench_smoke
 part c scripts/test-c.sh
 part hardening scripts/test-hardening.sh
-for extra in python ros lcm closed-loop; do
-  if [ -x "scripts/test-$extra.sh" ]; then
-    part "$extra" "scripts/test-$extra.sh"
-  elif [ -x "scripts/$extra-test.sh" ]; then
-    part "$extra" "scripts/$extra-test.sh"
-  fi
-done
+part python scripts/test-python.sh
+part ros scripts/test-ros.sh
+part lcm scripts/test-lcm.sh
+part closed-loop scripts/test-closed-loop.sh
 echo "all test parts passed"

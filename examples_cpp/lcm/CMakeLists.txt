@@ -8,7 +8,7 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 
-option(BTR_LCM_TEST_TOOLS "Build btr-lcm-probe, the test driver used by scripts/lcm-test.sh" ON)
+option(BTR_LCM_TEST_TOOLS "Build btr-lcm-probe, the test driver used by scripts/test-lcm.sh" ON)
 
 find_package(btr REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

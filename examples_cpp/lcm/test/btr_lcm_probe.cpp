@@ -1,4 +1,4 @@
-// btr-lcm-probe - test driver for the btr LCM programs (scripts/lcm-test.sh).
+// btr-lcm-probe - test driver for the btr LCM programs (scripts/test-lcm.sh).
 //
 // It plays the robot's side over real LCM, using golden case files
 // (SPEC §9, §12) for demonstrations, observations and expected results:
@@ -722,7 +722,7 @@ int blind(const Options &o) {
 
 const char *const usage_text =
     "usage: btr-lcm-probe SUBCOMMAND CASE.json [ARGS] [OPTIONS]\n"
-    "Test driver of scripts/lcm-test.sh: plays the robot's side against btr-lcm-replay\n"
+    "Test driver of scripts/test-lcm.sh: plays the robot's side against btr-lcm-replay\n"
     "and btr-lcm-record over real LCM.\n"
     "sub-commands: golden, reset, stale, error, forged, flood, blind, teleop, forged-record,\n"
     "              same-demo, demo-set (see the top of test/btr_lcm_probe.cpp)\n"

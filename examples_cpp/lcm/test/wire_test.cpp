@@ -2,7 +2,7 @@
 // generated hostile inputs: every truncation and extension of valid messages,
 // every count around the boundaries, foreign fingerprints and random bytes.
 // Built with AddressSanitizer and UBSan by CMake (BTR_LCM_TEST_TOOLS); run by
-// scripts/lcm-test.sh. Prints "N passed, M failed".
+// scripts/test-lcm.sh. Prints "N passed, M failed".
 #include <cstdint>
 #include <cstdio>
 #include <limits>

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """End-to-end tests of btr_node against a running roscore (ROS_MASTER_URI).
 
-Run by scripts/ros-test.sh with the catkin workspace's devel/setup.bash
+Run by scripts/test-ros.sh with the catkin workspace's devel/setup.bash
 sourced. Prints one line per check, "PASS: name" or "FAIL: name: why".
 """
 import argparse

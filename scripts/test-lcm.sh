@@ -4,14 +4,16 @@
 # runs the programs inside a private network namespace (multicast on its own
 # loopback only). Prints "N passed, M failed" last; exits non-zero on failure.
 #
-#   bash scripts/lcm-test.sh
+#   bash scripts/test-lcm.sh
 # Golden cases: tests/golden of the repository.
-# Environment: BTR_LCM_BUILD (default: build/lcm-test in the clone).
+# Environment: BTR_LCM_BUILD (default: BTR_BUILD/lcm-test, BTR_BUILD as in lib.sh).
 set -uo pipefail
 
-repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-golden=$repo/tests/golden
-build=${BTR_LCM_BUILD:-$repo/build/lcm-test}
+# shellcheck source=lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+repo=$BTR_ROOT
+golden=$BTR_GOLDEN
+build=${BTR_LCM_BUILD:-$BTR_BUILD/lcm-test}
 prefix=$build/prefix
 work=$build/run
 bin=$build/example
@@ -19,13 +21,7 @@ btr_cli=$prefix/bin/btr
 ns=btr-lcm-test-$$
 export LCM_DEFAULT_URL='udpm://239.255.76.67:7667?ttl=0'
 
-passed=0
-failed=0
 pids=()
-
-summary() {
-  echo "$passed passed, $failed failed"
-}
 
 cleanup() {
   local pid
@@ -43,8 +39,7 @@ setup() {
   shift
   echo "== $what"
   if ! "$@"; then
-    echo "FAIL setup: $what"
-    failed=$((failed + 1))
+    fail "setup: $what"
     summary
     exit 1
   fi
@@ -55,21 +50,19 @@ setup() {
 in_ns=(nsenter --net="/run/netns/$ns" --)
 in_ns() { "${in_ns[@]}" "$@"; }
 
-# record NAME STATUS: counts a result and shows the test's output on failure.
+# record NAME STATUS: counts a result (lib.sh) and shows the test's output on failure.
 record() {
   local name=$1 status=$2
   if [[ $status == 0 ]]; then
-    passed=$((passed + 1))
-    echo "PASS $name"
+    pass "$name"
   else
-    failed=$((failed + 1))
-    echo "FAIL $name"
+    fail "$name"
     sed 's/^/    /' "$work/$name.log" | tail -n 30
   fi
 }
 
-# check NAME CMD...: passes when CMD (run in the namespace) exits 0.
-check() {
+# check_ns NAME CMD...: passes when CMD (run in the namespace) exits 0.
+check_ns() {
   local name=$1
   shift
   in_ns "$@" >"$work/$name.log" 2>&1
@@ -142,7 +135,7 @@ wait_for_file() {  # FILE TEXT: until FILE exists (and contains TEXT), 10 s at m
 # ---- setup -----------------------------------------------------------------
 
 setup "dependencies" bash "$repo/scripts/lcm-deps.sh"
-[[ -d $golden ]] || { echo "no golden cases in $golden"; failed=1; summary; exit 1; }
+[[ -d $golden ]] || { fail "no golden cases in $golden"; summary; exit 1; }
 rm -rf "$work" "$bin"
 mkdir -p "$work"
 setup "install the library and the btr tool to $prefix" \
@@ -158,7 +151,7 @@ setup "multicast route on the namespace's loopback" in_ns ip route add 224.0.0.0
 
 # Every truncation, extension and forged count of valid messages, and random
 # bytes, through the programs' decoder, under AddressSanitizer and UBSan.
-check "wire-decoding" "$bin/btr-lcm-wire-test"
+check_ns "wire-decoding" "$bin/btr-lcm-wire-test"
 
 # ---- replay of the golden cases --------------------------------------------
 
@@ -236,20 +229,20 @@ record_channels=(--sensors ROBOT_SENSORS --command TELEOP)
 logger_pid=$!
 pids+=("$logger_pid")
 wait_for_file "$work/teleop.lcmlog" && sleep 0.5
-check "teleop-for-logger" "$bin/btr-lcm-probe" teleop "$teleop_case" --demo 0 --rate 20 "${record_channels[@]}"
+check_ns "teleop-for-logger" "$bin/btr-lcm-probe" teleop "$teleop_case" --demo 0 --rate 20 "${record_channels[@]}"
 sleep 0.3
 finish "$logger_pid" INT
 
-check "log-convert" "$bin/btr-lcm-record" --log "$work/teleop.lcmlog" --demos "$work/logged.json" \
+check_ns "log-convert" "$bin/btr-lcm-record" --log "$work/teleop.lcmlog" --demos "$work/logged.json" \
   --output "$work/logged.csv" "${record_channels[@]}"
-check "log-convert-exact-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 "$work/logged.csv"
-check "log-convert-btr-check" "$btr_cli" check "$work/logged.json"
+check_ns "log-convert-exact-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 "$work/logged.csv"
+check_ns "log-convert-btr-check" "$btr_cli" check "$work/logged.json"
 
 # btr-lcm-replay loads demo sets confined to their folder: a `file` entry that
 # leaves it is refused (btr check, unconfined, reads the same file).
 mkdir -p "$work/confined"
 "$bin/btr-lcm-probe" demo-set "$teleop_case" "$work/confined/demos.json" ../logged.csv
-check "confined-demo-set-btr-check" "$btr_cli" check "$work/confined/demos.json"
+check_ns "confined-demo-set-btr-check" "$btr_cli" check "$work/confined/demos.json"
 check_error "replay-file-outside-folder" "outside the demo set's folder" \
   "$bin/btr-lcm-replay" --demos "$work/confined/demos.json"
 
@@ -260,15 +253,15 @@ check_error "replay-file-outside-folder" "outside the demo set's folder" \
 recorder_pid=$!
 pids+=("$recorder_pid")
 wait_for_file "$work/live-record.log" "recording"
-check "teleop-for-recorder" "$bin/btr-lcm-probe" teleop "$teleop_case" --demo 0 --rate 10 "${record_channels[@]}"
+check_ns "teleop-for-recorder" "$bin/btr-lcm-probe" teleop "$teleop_case" --demo 0 --rate 10 "${record_channels[@]}"
 sleep 0.3
 finish "$recorder_pid" INT
 recorder_status=$?
 cp "$work/live-record.log" "$work/live-record-exit.log"
 echo "exit status $recorder_status" >>"$work/live-record-exit.log"
 record "live-record-exit" "$recorder_status"
-check "live-record-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 --subset "$work/live.csv"
-check "live-record-btr-check" "$btr_cli" check "$work/live.json"
+check_ns "live-record-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 --subset "$work/live.csv"
+check_ns "live-record-btr-check" "$btr_cli" check "$work/live.json"
 
 # Live recording among forged messages on both channels: they are dropped and
 # reported, and the recording holds exactly the teleop samples.
@@ -281,7 +274,7 @@ wait_for_file "$work/forged-record.log" "recording"
 forged_logger_pid=$!
 pids+=("$forged_logger_pid")
 wait_for_file "$work/forged.lcmlog" && sleep 0.5
-check "forged-teleop-for-recorder" "$bin/btr-lcm-probe" forged-record "$teleop_case" --demo 0 --rate 10 \
+check_ns "forged-teleop-for-recorder" "$bin/btr-lcm-probe" forged-record "$teleop_case" --demo 0 --rate 10 \
   "${record_channels[@]}"
 sleep 0.3
 finish "$forged_logger_pid" INT
@@ -291,7 +284,7 @@ cp "$work/forged-record.log" "$work/live-record-forged.log"
 echo "(exit status $recorder_status)" >>"$work/live-record-forged.log"
 [[ $recorder_status == 0 ]] && grep -qF "dropped" "$work/forged-record.log"
 record "live-record-forged" $?
-check "live-record-forged-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 --subset "$work/forged.csv"
+check_ns "live-record-forged-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 --subset "$work/forged.csv"
 
 # Traffic that does not fit the demo set is dropped and reported; the recording
 # goes on, and without a single sample that fits it ends with an error.
@@ -334,7 +327,7 @@ check_error "log-wrong-width" "btr.sensors_t on TELEOP has 2 values, the demo se
 # A log holding forged messages: the conversion stops at the first one, naming
 # the event and what is wrong with it, without a huge allocation.
 check_error "log-forged" "is not a btr.sensors_t: btr.sensors_t with a negative count (-1)" "${convert[@]}" --log "$work/forged.lcmlog"
-check "log-errors-write-no-csv" test ! -e "$work/bad.csv"
+check_ns "log-errors-write-no-csv" test ! -e "$work/bad.csv"
 
 # ---- bad arguments -----------------------------------------------------------
 
@@ -355,7 +348,7 @@ check_error "replay-bad-max-blind-steps" "--max-blind-steps needs a whole number
 check_error "record-misspelt-option" "unknown option '--outptu'; did you mean '--output'?" \
   "$bin/btr-lcm-record" --demos "$work/live.json" --outptu "$work/bad.csv"
 for program in btr-lcm-replay btr-lcm-record btr-lcm-probe btr-lcm-wire-test; do
-  check "$program-help" bash -c '"$1" --help | grep -q "^usage: $2"' _ "$bin/$program" "$program"
+  check_ns "$program-help" bash -c '"$1" --help | grep -q "^usage: $2"' _ "$bin/$program" "$program"
 done
 check_error "replay-missing-value" "--sensors needs a value" "${replay[@]}" --demos "$golden/case-0.json" --sensors
 check_error "replay-same-channel" "--sensors and --reset are both SENSORS" \
@@ -367,4 +360,3 @@ check_error "record-live-option-with-log" "apply to live recording" \
   "${convert[@]}" --log "$work/teleop.lcmlog" --rate 5
 
 summary
-[[ $failed == 0 ]]

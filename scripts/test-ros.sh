@@ -5,7 +5,7 @@
 # port and runs the node tests (examples_cpp/ros1/btr_ros/test/node_test.py).
 # Ends with the line "N passed, M failed"; exit status 0 only if all passed.
 #
-#   bash scripts/ros-test.sh
+#   bash scripts/test-ros.sh
 # Golden cases: tests/golden of the repository.
 # Environment: BTR_BUILD (default: <repo>/build; this test works in BTR_BUILD/ros).
 set -uo pipefail
@@ -20,18 +20,13 @@ ws=$build/catkin_ws
 logs=$build/logs
 package=$repo/examples_cpp/ros1/btr_ros
 
-passed=0
-failed=0
 roscore_pid=""
 tests_pid=""
 
-pass() { echo "PASS: $1"; passed=$((passed + 1)); }
-fail() { echo "FAIL: $1"; failed=$((failed + 1)); }
-
-summary() {
-  echo "$passed passed, $failed failed"
-  if ((failed > 0 || passed == 0)); then exit 1; fi
-  exit 0
+# The closing line (lib.sh), then the end of the script with its status.
+end_run() {
+  summary
+  exit
 }
 
 stop_group() {  # stop_group PID SIGNAL SECONDS: SIGNAL to PID (which ends its children), SIGKILL to its group after SECONDS
@@ -58,11 +53,11 @@ on_signal() {
   [[ -n $tests_pid && -f $logs/node_test.log ]] && cat "$logs/node_test.log"
   cleanup
   fail "interrupted"
-  summary
+  end_run
 }
 trap on_signal INT TERM
 
-# Fatal setup step: record it, and stop with the summary when it fails.
+# Fatal setup step: record it, and end the run when it fails.
 step() {  # step NAME LOGFILE COMMAND...
   local name=$1 log=$2
   shift 2
@@ -71,14 +66,14 @@ step() {  # step NAME LOGFILE COMMAND...
   else
     fail "$name (last lines of $log follow)"
     tail -n 40 "$log"
-    summary
+    end_run
   fi
 }
 
 mkdir -p "$build" "$logs"
 if [[ ! -d $golden ]]; then
   fail "golden cases not found in $golden"
-  summary
+  end_run
 fi
 
 # ROS tools are Debian's: its python3, not a pyenv one earlier in PATH.
@@ -153,7 +148,7 @@ if ((up)); then
 else
   fail "roscore did not start at $ROS_MASTER_URI"
   tail -n 20 "$logs/roscore.log"
-  summary
+  end_run
 fi
 
 setsid /usr/bin/python3 "$package/test/node_test.py" --node "$node" --btr "$btr_cli" --golden "$golden" \
@@ -165,12 +160,11 @@ tests_pid=""
 cat "$logs/node_test.log"
 n_pass=$(grep -c '^PASS: ' "$logs/node_test.log")
 n_fail=$(grep -c '^FAIL: ' "$logs/node_test.log")
-passed=$((passed + n_pass))
-failed=$((failed + n_fail))
+tally "$n_pass" "$n_fail" # node_test.py printed its own PASS:/FAIL: lines
 if ((n_pass + n_fail == 0)); then fail "node tests ran no check"; fi
 if ((tests_rc != 0 && n_fail == 0)); then fail "node tests exited with status $tests_rc"; fi
 
 core=$roscore_pid
 cleanup
 if kill -0 "$core" 2>/dev/null; then fail "roscore still running after the tests"; fi
-summary
+end_run
