@@ -153,6 +153,13 @@ setup "multicast route on the namespace's loopback" in_ns ip route add 224.0.0.0
 # bytes, through the programs' decoder, under AddressSanitizer and UBSan.
 check_ns "wire-decoding" "$bin/btr-lcm-wire-test"
 
+# The demo CSV rules shared with the ROS 1 recorder (examples_cpp/common), under
+# AddressSanitizer and UBSan.
+c++ -std=c++17 -Wall -Wextra -Werror -fsanitize=address,undefined -fno-sanitize-recover=all \
+  -o "$bin/btr_demo_csv_test" "$repo/examples_cpp/common/btr_demo_csv_test.cpp" >"$work/demo-csv-rules.log" 2>&1 &&
+  "$bin/btr_demo_csv_test" "$work" >>"$work/demo-csv-rules.log" 2>&1
+record "demo-csv-rules" $?
+
 # ---- replay of the golden cases --------------------------------------------
 
 # The probe waits for each answer before the next message, as a simulator in

@@ -101,6 +101,14 @@ else
   cat "$logs/guards.log"
 fi
 
+if c++ -std=c++17 -Wall -Wextra -Werror -o "$build/btr_demo_csv_test" "$repo/examples_cpp/common/btr_demo_csv_test.cpp" \
+  >"$logs/demo_csv.log" 2>&1 && "$build/btr_demo_csv_test" "$build" >>"$logs/demo_csv.log" 2>&1; then
+  pass "demo CSV rules shared with btr-lcm-record (examples_cpp/common/btr_demo_csv_test: $(tail -n 1 "$logs/demo_csv.log"))"
+else
+  fail "demo CSV rules (see $logs/demo_csv.log)"
+  cat "$logs/demo_csv.log"
+fi
+
 # A catkin workspace holding the package (linked, as a user would).
 mkdir -p "$ws/src"
 ln -sfn "$package" "$ws/src/btr_ros"

@@ -18,8 +18,8 @@
 
 #include "btr/command_t.hpp"
 #include "btr/sensors_t.hpp"
+#include "btr_demo_csv.hpp"
 #include "cli.hpp"
-#include "demo_csv.hpp"
 #include "wire.hpp"
 
 namespace {
@@ -202,7 +202,7 @@ int convert_log(const Options &o, const btr_lcm::ChannelNames &names) {
                              "; a demonstration needs at least 2" + skipped.describe());
   }
 
-  btr_lcm::DemoCsv csv(o.output, names);
+  btr_demo_csv::Writer csv(o.output, names.sensors, names.motors);
   for (const Sample &s : samples) csv.add(s.utime, s.sensors, s.motors);
   csv.close();
   std::cerr << "btr-lcm-record: wrote " << csv.samples() << " samples from " << events << " log events to "
@@ -214,7 +214,7 @@ int convert_log(const Options &o, const btr_lcm::ChannelNames &names) {
 
 class Recorder {
  public:
-  Recorder(const Options &o, const btr_lcm::ChannelNames &names) : o_(o), names_(names), csv_(o.output, names) {}
+  Recorder(const Options &o, const btr_lcm::ChannelNames &names) : o_(o), names_(names), csv_(o.output, names.sensors, names.motors) {}
 
   // Handlers run inside liblcm's C code: nothing may throw out of them. The
   // raw bytes are decoded here, checked; a message that does not decode or
@@ -251,7 +251,11 @@ class Recorder {
     } else if (!all_finite(*sensors_) || !all_finite(*command_)) {
       ++skipped_.not_finite;
     } else {
-      csv_.add(sensors_utime_, *sensors_, *command_);
+      try {
+        csv_.add(sensors_utime_, *sensors_, *command_);
+      } catch (const std::invalid_argument &e) {  // a forged utime, far from the first sample's
+        note_drop(std::string("a sample was not written: ") + e.what());
+      }
     }
   }
 
@@ -302,7 +306,7 @@ class Recorder {
 
   const Options &o_;
   const btr_lcm::ChannelNames &names_;
-  btr_lcm::DemoCsv csv_;
+  btr_demo_csv::Writer csv_;
   std::optional<std::vector<double>> sensors_, command_;
   std::int64_t sensors_utime_ = 0;
   double sensors_time_ = 0.0;

@@ -453,14 +453,14 @@ int same_demo(const Options &o) {
   const json &demo = demo_of(c, o.demo);
   std::vector<std::string> header;
   const std::vector<Row> rows = read_csv(o.args.at(2), header);
-  std::vector<std::string> want_header{"utime"};
+  std::vector<std::string> want_header{"time"};
   for (const json &channel : c["channels"])
     if (channel["kind"] == "sensor") want_header.push_back(channel["name"]);
   for (const json &channel : c["channels"])
     if (channel["kind"] == "motor") want_header.push_back(channel["name"]);
   if (header != want_header) fail("CSV header does not name the channels in order");
 
-  std::vector<Row> samples;  // sensors then motors, as in a CSV row without utime
+  std::vector<Row> samples;  // sensors then motors, as in a CSV row without its time
   for (std::size_t k = 0; k < demo["sensors"].size(); ++k) {
     Row s = to_row(demo["sensors"][k]);
     const Row m = to_row(demo["motors"][k]);

@@ -9,6 +9,7 @@
 #include <std_msgs/Float64MultiArray.h>
 #include <std_srvs/Trigger.h>
 
+#include <btr_demo_csv.hpp>
 #include <btr_guards.hpp>
 #include <btr_safety.hpp>
 #include <cstdint>
@@ -97,7 +98,6 @@ class RecordNode {
   std::string path_template_;
   double rate_;
   bool step_on_message_;
-  bool time_column_;
   TwistMap twist_;
   std::unique_ptr<SensorInputs> inputs_;
   std::unique_ptr<btr_safety::Monitor> monitor_;  // freshness of the sensor inputs
@@ -110,9 +110,8 @@ class RecordNode {
   ros::Timer timer_;
   diagnostic_updater::Updater updater_;
 
-  std::ofstream file_;
+  std::unique_ptr<btr_demo_csv::Writer> csv_;  // the recording, if one is open
   std::string path_;        // file being written, "" when not recording
-  double started_ = 0.0;    // ROS time of the recording's start
   std::uint64_t rows_ = 0, skipped_ = 0, idle_ = 0, recordings_ = 0;
   std::string last_path_;
 };

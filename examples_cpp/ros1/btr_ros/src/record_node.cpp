@@ -1,8 +1,8 @@
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
+#include <exception>
 #include <filesystem>
+#include <stdexcept>
 
 #include "nodes.hpp"
 #include "params.hpp"
@@ -19,12 +19,6 @@ std::string number(double v) {
   return buf;
 }
 
-void check_csv_name(const std::string &name) {
-  if (name.find_first_of(",\"\r\n") != std::string::npos) {
-    throw ConfigError("channel name '" + name + "' cannot be a CSV column (it holds a comma, quote or line break)");
-  }
-}
-
 }  // namespace
 
 RecordNode::RecordNode(ros::NodeHandle &nh, ros::NodeHandle &pnh) : updater_(nh, pnh) {
@@ -35,12 +29,10 @@ RecordNode::RecordNode(ros::NodeHandle &nh, ros::NodeHandle &pnh) : updater_(nh,
     sensor_names_ = model.sensor_names();
     motor_names_ = model.motor_names();
   }
-  time_column_ = true;
-  for (const auto *names : {&sensor_names_, &motor_names_}) {
-    for (const auto &name : *names) {
-      check_csv_name(name);
-      if (name == "time") time_column_ = false;
-    }
+  try {
+    btr_demo_csv::check_names(sensor_names_, motor_names_);
+  } catch (const std::invalid_argument &e) {
+    throw ConfigError(demos + ": " + e.what());
   }
   path_template_ = param<std::string>(pnh, "record_path", "");
   if (path_template_.empty()) {
@@ -162,18 +154,10 @@ void RecordNode::sample(double t) {
       return;
     }
   }
-  std::string row;
-  if (time_column_) {
-    char stamp[32];
-    std::snprintf(stamp, sizeof stamp, "%.6f", t - started_);
-    row = stamp;
-  }
-  for (double v : observation) row += (row.empty() ? "" : ",") + number(v);
-  for (double v : motors) row += "," + number(v);
-  file_ << row << '\n';
-  file_.flush();
-  if (!file_) {
-    ROS_ERROR("writing %s failed (%s): recording stopped", path_.c_str(), std::strerror(errno));
+  try {
+    csv_->add(btr_demo_csv::microseconds(t), observation, motors);
+  } catch (const std::exception &e) {
+    ROS_ERROR("writing %s failed (%s): recording stopped", path_.c_str(), e.what());
     std::string message;
     stop(message);
     return;
@@ -204,19 +188,13 @@ bool RecordNode::start(std::string &message) {
     message = "refusing to overwrite " + path + " (remove it, or put {n} in ~record_path for numbered files)";
     return false;
   }
-  file_.open(path, std::ios::out | std::ios::trunc);
-  if (!file_) {
-    message = "cannot open " + path + " for writing: " + std::strerror(errno);
-    file_.clear();
+  try {
+    csv_ = std::make_unique<btr_demo_csv::Writer>(path, sensor_names_, motor_names_);
+  } catch (const std::exception &e) {
+    message = e.what();
     return false;
   }
-  std::string header = time_column_ ? "time" : "";
-  for (const auto &name : sensor_names_) header += (header.empty() ? "" : ",") + name;
-  for (const auto &name : motor_names_) header += "," + name;
-  file_ << header << '\n';
-  file_.flush();
   path_ = path;
-  started_ = now();
   rows_ = 0;
   skipped_ = 0;
   idle_ = 0;
@@ -231,8 +209,15 @@ bool RecordNode::stop(std::string &message) {
     message = "not recording";
     return false;
   }
-  file_.close();
+  std::string failure;
+  try {
+    csv_->close();
+  } catch (const std::exception &e) {
+    failure = e.what();
+  }
+  csv_.reset();
   message = "wrote " + std::to_string(rows_) + " samples to " + path_;
+  if (!failure.empty()) message += "; " + failure;
   if (skipped_ > 0) message += "; " + std::to_string(skipped_) + " skipped (sensors stale or invalid)";
   if (idle_ > 0) message += "; " + std::to_string(idle_) + " without teleoperation (zero command)";
   ROS_INFO("%s", message.c_str());
