@@ -481,7 +481,7 @@ proptest! {
         mut setup in setup_with(2..=4),
         pick in any::<usize>(),
     ) {
-        // Near θ_I = 1 the jump's O(N) formula cancels (see `model.rs`,
+        // Near θ_I = 1 the jump's O(N) formula cancels (see `jumps.rs`,
         // `jump_with_theta_one_keeps_a_small_mass`): rounding differences would be magnified.
         setup.params.theta_i = setup.params.theta_i.min(0.99);
         let k = pick % setup.sensors.len();
