@@ -6,11 +6,13 @@
 # test sets BTR_LIBRARY to that prefix's libbtr.so (the override), one finds it on the
 # loader path, and tests/spec_reference (a second reading of docs/SPEC.md in plain
 # Python, checked on the golden cases) compares with the installed `btr replay` on
-# generated cases. Extra arguments go to pytest.
+# generated cases. Extra arguments go to pytest. Ends with "N passed, N failed"
+# (pytest's tests run; failures and errors count as failed).
 # Usage: scripts/test-python.sh [pytest arguments]
 set -euo pipefail
-root="$(cd "$(dirname "$0")/.." && pwd)"
-work="$root/build/python"
+source "$(dirname "$0")/lib.sh"
+root="$BTR_ROOT"
+work="$BTR_BUILD/python"
 prefix="$work/prefix"
 venv="$work/venv"
 
@@ -31,4 +33,14 @@ unset BTR_LIBRARY
 export BTR_PREFIX="$prefix"
 export BTR_BIN="$prefix/bin/btr"
 cd "$root"
-"$venv/bin/python" -m pytest -q -rs bindings/python/tests tests/spec_reference "$@"
+status=0
+"$venv/bin/python" -m pytest -q -rs --junitxml="$work/pytest.xml" bindings/python/tests tests/spec_reference "$@" ||
+  status=$?
+# pytest's counts from its report: tests run (not skipped), and those that failed or erred.
+read -r ran bad < <("$venv/bin/python" -c 'import sys, xml.etree.ElementTree as ET
+suites = list(ET.parse(sys.argv[1]).getroot().iter("testsuite"))
+n = lambda key: sum(int(s.get(key, 0)) for s in suites)
+print(n("tests") - n("skipped"), n("failures") + n("errors"))' "$work/pytest.xml" || echo 0 0)
+tally "$((ran - bad))" "$bad"
+((status == 0 || bad > 0)) || fail "pytest exited with status $status"
+summary

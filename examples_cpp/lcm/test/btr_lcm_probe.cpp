@@ -1,4 +1,4 @@
-// btr-lcm-probe - test driver for the btr LCM programs (scripts/lcm-test.sh).
+// btr-lcm-probe - test driver for the btr LCM programs (scripts/test-lcm.sh).
 //
 // It plays the robot's side over real LCM, using golden case files
 // (SPEC §9, §12) for demonstrations, observations and expected results:
@@ -453,14 +453,14 @@ int same_demo(const Options &o) {
   const json &demo = demo_of(c, o.demo);
   std::vector<std::string> header;
   const std::vector<Row> rows = read_csv(o.args.at(2), header);
-  std::vector<std::string> want_header{"utime"};
+  std::vector<std::string> want_header{"time"};
   for (const json &channel : c["channels"])
     if (channel["kind"] == "sensor") want_header.push_back(channel["name"]);
   for (const json &channel : c["channels"])
     if (channel["kind"] == "motor") want_header.push_back(channel["name"]);
   if (header != want_header) fail("CSV header does not name the channels in order");
 
-  std::vector<Row> samples;  // sensors then motors, as in a CSV row without utime
+  std::vector<Row> samples;  // sensors then motors, as in a CSV row without its time
   for (std::size_t k = 0; k < demo["sensors"].size(); ++k) {
     Row s = to_row(demo["sensors"][k]);
     const Row m = to_row(demo["motors"][k]);
@@ -722,7 +722,7 @@ int blind(const Options &o) {
 
 const char *const usage_text =
     "usage: btr-lcm-probe SUBCOMMAND CASE.json [ARGS] [OPTIONS]\n"
-    "Test driver of scripts/lcm-test.sh: plays the robot's side against btr-lcm-replay\n"
+    "Test driver of scripts/test-lcm.sh: plays the robot's side against btr-lcm-replay\n"
     "and btr-lcm-record over real LCM.\n"
     "sub-commands: golden, reset, stale, error, forged, flood, blind, teleop, forged-record,\n"
     "              same-demo, demo-set (see the top of test/btr_lcm_probe.cpp)\n"
