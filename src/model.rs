@@ -80,13 +80,19 @@ impl Model {
     }
 
     /// The former name of [`Model::from_json`].
-    #[deprecated(since = "0.1.1", note = "renamed `from_json`, like the C `btr_model_from_json`")]
+    #[deprecated(
+        since = "0.1.1",
+        note = "renamed `from_json`, like the C `btr_model_from_json`"
+    )]
     pub fn from_json_str(json: &str) -> Result<Self> {
         Self::from_json(json)
     }
 
     /// The former name of [`Model::add_demo`].
-    #[deprecated(since = "0.1.1", note = "renamed `add_demo`, like the C `btr_model_add_demo`")]
+    #[deprecated(
+        since = "0.1.1",
+        note = "renamed `add_demo`, like the C `btr_model_add_demo`"
+    )]
     pub fn add_demonstration(&mut self, demo: Demonstration) -> Result<()> {
         self.add_demo(demo)
     }

@@ -291,14 +291,16 @@ impl Params {
             ParamValue::Number(x) => Ok(x),
             ParamValue::Text(_) => Err(bad(name, value, "must be a number")),
         };
-        let integer = || match value {
-            ParamValue::Integer(n) => usize::try_from(n).ok(),
-            ParamValue::Number(x) if x.fract() == 0.0 && (0.0..9.0e15).contains(&x) => {
-                usize::try_from(x as u64).ok()
+        let integer = || {
+            match value {
+                ParamValue::Integer(n) => usize::try_from(n).ok(),
+                ParamValue::Number(x) if x.fract() == 0.0 && (0.0..9.0e15).contains(&x) => {
+                    usize::try_from(x as u64).ok()
+                }
+                _ => None,
             }
-            _ => None,
-        }
-        .ok_or_else(|| bad(name, value, "must be a non-negative integer"));
+            .ok_or_else(|| bad(name, value, "must be a non-negative integer"))
+        };
         let text = || match value {
             ParamValue::Text(t) => Ok(t),
             _ => Err(bad(name, value, "must be a string")),
@@ -325,9 +327,7 @@ impl Params {
                     next.command_mode = match text()? {
                         "mean" => CommandMode::Mean,
                         "most_likely" => CommandMode::MostLikely,
-                        _ => {
-                            return Err(bad(name, value, "must be \"mean\" or \"most_likely\""))
-                        }
+                        _ => return Err(bad(name, value, "must be \"mean\" or \"most_likely\"")),
                     }
                 }
             },

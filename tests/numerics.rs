@@ -330,8 +330,7 @@ fn small_model(params: Params, weight: f64) -> Model {
             })
             .collect();
         let motors = (0..10).map(|t| vec![0.5 - 0.1 * t as f64]).collect();
-        m.add_demo(Demonstration::new(sensors, motors))
-            .unwrap();
+        m.add_demo(Demonstration::new(sensors, motors)).unwrap();
     }
     m
 }

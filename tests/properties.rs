@@ -89,9 +89,7 @@ impl Setup {
                         .collect()
                 })
                 .collect();
-            model
-                .add_demo(Demonstration::new(sensors, motors))
-                .unwrap();
+            model.add_demo(Demonstration::new(sensors, motors)).unwrap();
         }
         model
     }

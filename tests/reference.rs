@@ -8,8 +8,8 @@
 //! Recorded values repeat now and then, so degenerate segments fall inside, at the
 //! edges of and outside the band.
 
-use btr_testkit::reference::ReferenceReplay;
 use btr::{Channel, Demonstration, Model, ObservationModel, Params};
+use btr_testkit::reference::ReferenceReplay;
 use proptest::collection::vec;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
@@ -39,9 +39,7 @@ impl Setup {
         for demo in &self.demos {
             let sensors = demo.iter().map(|row| row[..ns].to_vec()).collect();
             let motors = demo.iter().map(|row| row[ns..].to_vec()).collect();
-            model
-                .add_demo(Demonstration::new(sensors, motors))
-                .unwrap();
+            model.add_demo(Demonstration::new(sensors, motors)).unwrap();
         }
         model
     }

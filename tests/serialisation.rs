@@ -40,9 +40,7 @@ fn round_trip_models() -> Vec<Model> {
                 .collect();
             let mut model = Model::new(channels, base.params().clone()).unwrap();
             for i in 0..base.demo_count() {
-                model
-                    .add_demo(base.demonstration(i).unwrap())
-                    .unwrap();
+                model.add_demo(base.demonstration(i).unwrap()).unwrap();
             }
             model
                 .add_demo(Demonstration::new(

@@ -220,7 +220,12 @@ pub unsafe extern "C" fn btr_model_set_param(
     value: f64,
 ) -> btr_status {
     ffi_status!("btr_model_set_param", {
-        set_param("btr_model_set_param", model, name, ParamValue::Number(value))
+        set_param(
+            "btr_model_set_param",
+            model,
+            name,
+            ParamValue::Number(value),
+        )
     })
 }
 

@@ -1,8 +1,8 @@
 //! `btr bench`: time the tracker on synthetic demonstration sets, beside the
 //! straightforward transcription of SPEC §6–§7 measured in the same run.
 
-use btr_testkit::reference::ReferenceReplay;
 use btr::Params;
+use btr_testkit::reference::ReferenceReplay;
 use btr_testkit::synthetic;
 use serde::Serialize;
 use std::process::ExitCode;

@@ -3,8 +3,8 @@
 //! 1e-12, a command inside the motor ranges, and constant memory (no allocation per
 //! step, the replay's state size unchanged, the process's resident memory flat).
 
-use btr_testkit::synthetic::{self, Rng};
 use btr::{Channel, ObservationModel, Params};
+use btr_testkit::synthetic::{self, Rng};
 use serde::Serialize;
 use std::process::ExitCode;
 use std::time::Instant;

@@ -47,11 +47,7 @@ pub fn build_model(recordings: &[Recording], params: &Params) -> Result<Model> {
     let mut model = Model::new(channels(), params.clone())?;
     for (k, r) in recordings.iter().enumerate() {
         model
-            .add_demo(r.demonstration(&format!(
-                "{}-{k:03} {}",
-                r.setup.task,
-                r.setup.label()
-            )))
+            .add_demo(r.demonstration(&format!("{}-{k:03} {}", r.setup.task, r.setup.label())))
             .with_context(|| format!("demonstration {k}"))?;
     }
     Ok(model)
