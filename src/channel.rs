@@ -5,7 +5,7 @@
 //! weight (an exponent on that sensor's likelihood).
 
 use crate::error::{Error, Result};
-use crate::params::shown;
+use crate::format::shown;
 use serde::{Deserialize, Serialize};
 
 /// Whether a channel is read from the robot or sent to it.

@@ -41,6 +41,7 @@
 pub mod channel;
 pub mod demonstration;
 pub mod error;
+pub mod format;
 pub mod io;
 pub mod jump;
 pub mod keys;

@@ -5,7 +5,6 @@ use crate::demonstration::{DemoStore, Demonstration};
 use crate::error::{Error, Result};
 use crate::limits::Limits;
 use crate::params::Params;
-use crate::replay::Replay;
 use crate::window::TimeWindow;
 use std::path::Path;
 use std::sync::Arc;
@@ -120,13 +119,6 @@ impl Model {
         Ok(())
     }
 
-    /// A new replay of this model's current demonstrations (fails without
-    /// demonstrations, and beyond the model's [`Limits`]: `max_latent_cells`,
-    /// `max_step_work`).
-    pub fn replay(&self) -> Result<Replay> {
-        Replay::new(self)
-    }
-
     /// The caps this model's replays are made under: [`Limits::default`] for a model
     /// made with [`Model::new`], the loader's limits for a loaded one.
     pub fn limits(&self) -> &Limits {
@@ -201,7 +193,7 @@ impl Model {
     }
 
     /// The name of every demonstration (`None` for one without), in the order of
-    /// [`Replay::trajectory_probabilities`]. A CSV demonstration is named by its
+    /// [`Replay::trajectory_probabilities`](crate::Replay::trajectory_probabilities). A CSV demonstration is named by its
     /// entry's `name`, else by its file's stem.
     pub fn demo_names(&self) -> Vec<Option<&str>> {
         self.store.demos.iter().map(|d| d.name.as_deref()).collect()

@@ -2,6 +2,8 @@
 
 use crate::channel::Normalization;
 use crate::error::{Error, Result};
+/// The number formatting of messages, also reachable here (its former home).
+pub use crate::format::shown;
 use serde::{Deserialize, Serialize};
 
 /// The noise model of one sensor reading (SPEC §6).
@@ -192,22 +194,6 @@ fn kind_of(name: &str) -> Result<Kind> {
 
 fn bad(name: &str, value: impl std::fmt::Display, rule: &str) -> Error {
     Error::invalid(format!("parameter '{name}' = {value} is invalid: {rule}"))
-}
-
-/// A number for a message, in shortest round-trip form: `1e-300`, not 300 digits;
-/// whole numbers without ".0".
-///
-/// ```
-/// assert_eq!(btr::params::shown(1e-300), "1e-300");
-/// assert_eq!(btr::params::shown(0.25), "0.25");
-/// assert_eq!(btr::params::shown(3.0), "3");
-/// ```
-pub fn shown(x: f64) -> String {
-    if x.fract() == 0.0 && x.abs() < 1e16 {
-        format!("{x}")
-    } else {
-        format!("{x:?}")
-    }
 }
 
 impl Params {

@@ -93,6 +93,16 @@ struct Block {
     predicted: Vec<f64>,
 }
 
+// Made here rather than in `model.rs`, so that the model does not depend on its replay.
+impl Model {
+    /// A new replay of this model's current demonstrations (fails without
+    /// demonstrations, and beyond the model's [`Limits`](crate::Limits):
+    /// `max_latent_cells`, `max_step_work`).
+    pub fn replay(&self) -> Result<Replay> {
+        Replay::new(self)
+    }
+}
+
 /// One replay of a model's demonstrations: the tracking state and the buffers a step
 /// needs, all allocated here so that [`Replay::step_into`] allocates nothing.
 ///

@@ -2,7 +2,7 @@
 //! prediction that moves mass forward inside each demonstration.
 
 use crate::error::{Error, Result};
-use crate::params::shown;
+use crate::format::shown;
 
 /// Longest window accepted; longer ones come only from extreme `theta_tau`/`window_cut`.
 const MAX_WINDOW: usize = 1 << 20;

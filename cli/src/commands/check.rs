@@ -1,6 +1,6 @@
 //! `btr check`: a summary of a demo set and every problem found in it.
 
-use btr::params::shown;
+use btr::format::shown;
 use btr::{ChannelKind, Model, TimeWindow};
 use std::path::PathBuf;
 use std::process::ExitCode;
