@@ -163,3 +163,32 @@ impl Normalization {
         }
     }
 }
+
+/// Every problem of a model's channels (SPEC §2), in order: each channel's own rules,
+/// unique names, at least one sensor and one motor.
+pub(crate) fn channel_problems(channels: &[Channel]) -> Vec<Error> {
+    let mut problems = Vec::new();
+    for (index, channel) in channels.iter().enumerate() {
+        if let Err(e) = channel.validate() {
+            problems.push(e.context(format!("channels[{index}]")));
+        }
+        if let Some(first) = channels[..index]
+            .iter()
+            .position(|c| c.name == channel.name)
+        {
+            problems.push(Error::invalid(format!(
+                "channels[{index}]: duplicate channel name '{}' (also channels[{first}])",
+                channel.name
+            )));
+        }
+    }
+    for (kind, name) in [
+        (ChannelKind::Sensor, "sensor"),
+        (ChannelKind::Motor, "motor"),
+    ] {
+        if !channels.iter().any(|c| c.kind == kind) {
+            problems.push(Error::invalid(format!("channels: no {name} channel")));
+        }
+    }
+    problems
+}

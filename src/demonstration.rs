@@ -1,6 +1,6 @@
 //! Demonstrations: the recorded runs that are the model (SPEC §3, §9).
 
-use crate::channel::Channel;
+use crate::channel::{Channel, ChannelKind};
 use crate::error::{Error, Result};
 
 /// One recorded run: a sensor row and a motor row per sample, raw units.
@@ -65,6 +65,18 @@ impl Demonstration {
     /// Number of samples L.
     pub fn samples(&self) -> usize {
         self.sensors.len()
+    }
+
+    /// [`Demonstration::validate`] against a model's channels, all of them in file order
+    /// (the sensors and the motors picked out).
+    pub fn validate_for(&self, channels: &[Channel]) -> Result<()> {
+        let of_kind = |kind| {
+            channels
+                .iter()
+                .filter(|c| c.kind == kind)
+                .collect::<Vec<_>>()
+        };
+        self.validate(&of_kind(ChannelKind::Sensor), &of_kind(ChannelKind::Motor))
     }
 
     /// Checks SPEC §3/§9 against the model's channels: L ≥ 2, rows of the right width,

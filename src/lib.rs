@@ -38,6 +38,7 @@
 
 #![warn(missing_docs)]
 
+pub mod case;
 pub mod channel;
 pub mod demonstration;
 pub mod error;
@@ -57,10 +58,11 @@ pub(crate) mod special;
 pub mod window;
 pub(crate) mod workers;
 
+pub use case::Case;
 pub use channel::{Channel, ChannelKind, Normalization};
 pub use demonstration::Demonstration;
 pub use error::{Error, ErrorKind, Result};
-pub use io::case::{Case, Expected};
+pub use io::case::Expected;
 pub use limits::Limits;
 pub use model::Model;
 pub use params::{CommandMode, ObservationModel, Params};

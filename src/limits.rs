@@ -7,7 +7,7 @@
 //! the document is parsed. Every refusal by a loader cap is an
 //! [`ErrorKind::Parse`](crate::ErrorKind::Parse) error naming the file and the cap
 //! (`max_file_bytes`, …): the file is what has to change, or the cap, through
-//! [`load_file_with_limits`](crate::io::demo_set::load_file_with_limits).
+//! [`load_file_with_limits`](crate::model::load_file_with_limits).
 //!
 //! The defaults leave room for 10,000 demonstrations of 1,000 samples with 8 sensors
 //! and a few motors, inline in one JSON file or as CSV files, with a margin:

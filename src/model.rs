@@ -1,11 +1,11 @@
 //! The model: channels, parameters and demonstrations (SPEC §2, §3, §8).
 
-use crate::channel::{Channel, ChannelKind};
+use crate::channel::{channel_problems, Channel, ChannelKind};
 use crate::demonstration::{DemoStore, Demonstration};
 use crate::error::{Error, Result};
+use crate::io::demo_set::{self, DemoSet};
 use crate::limits::Limits;
 use crate::params::Params;
-use crate::window::TimeWindow;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -55,7 +55,7 @@ impl Model {
         };
         let sensor_channels = of_kind(ChannelKind::Sensor);
         let motor_channels = of_kind(ChannelKind::Motor);
-        check_params(&params)?;
+        params.check()?;
         let store = DemoStore::new(sensor_channels.len(), motor_channels.len());
         Ok(Model {
             channels,
@@ -67,15 +67,46 @@ impl Model {
         })
     }
 
+    /// The model of a demo set read from a file (or made in code): its channels and
+    /// parameters checked as by [`Model::new`], its demonstrations added in order as by
+    /// [`Model::add_demo`], replays made under its limits.
+    pub fn from_demo_set(demo_set: DemoSet) -> Result<Self> {
+        let DemoSet {
+            channels,
+            params,
+            demos,
+            limits,
+        } = demo_set;
+        let mut model = Model::new(channels, params)?;
+        model.set_limits(limits);
+        for demo in demos {
+            model.add_demo(demo)?;
+        }
+        Ok(model)
+    }
+
+    /// The model's channels, parameters, limits and demonstrations (values clamped to
+    /// their channels' ranges).
+    pub fn to_demo_set(&self) -> DemoSet {
+        DemoSet {
+            channels: self.channels.clone(),
+            params: self.params.clone(),
+            demos: (0..self.demo_count())
+                .map(|i| self.store.demonstration(i))
+                .collect(),
+            limits: self.limits,
+        }
+    }
+
     /// Loads a demo-set file (SPEC §9); CSV demonstrations resolve relative to it.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
-        crate::io::demo_set::load_file(path.as_ref())
+        load_file(path.as_ref())
     }
 
     /// Parses a demo-set JSON document (SPEC §9); `{"file": …}` demonstrations resolve
     /// relative to the current directory.
     pub fn from_json(json: &str) -> Result<Self> {
-        crate::io::demo_set::load_str(json, None, Path::new("."))
+        load_str(json, None, Path::new("."))
     }
 
     /// The former name of [`Model::from_json`].
@@ -105,7 +136,7 @@ impl Model {
         let (sensors, motors) = (pick(&self.sensor_channels), pick(&self.motor_channels));
         let (sensors, motors): (Vec<&Channel>, Vec<&Channel>) =
             (sensors.iter().collect(), motors.iter().collect());
-        demo.validate(&sensors, &motors)
+        demo.validate_for(&self.channels)
             .map_err(|e| e.context(format!("demonstration {}", self.store.demos.len())))?;
         Arc::make_mut(&mut self.store).push(&demo, &sensors, &motors);
         Ok(())
@@ -114,7 +145,7 @@ impl Model {
     /// Replaces the parameters (checked first; on error nothing changes). Existing
     /// replays keep theirs.
     pub fn set_params(&mut self, params: Params) -> Result<()> {
-        check_params(&params)?;
+        params.check()?;
         self.params = params;
         Ok(())
     }
@@ -211,7 +242,7 @@ impl Model {
 
     /// The model as a demo-set JSON document with inline demonstrations.
     pub fn to_json_string(&self) -> String {
-        crate::io::demo_set::to_json(self).to_string()
+        self.to_demo_set().to_json().to_string()
     }
 
     pub(crate) fn store(&self) -> &Arc<DemoStore> {
@@ -219,37 +250,57 @@ impl Model {
     }
 }
 
-/// Every problem of a model's channels (SPEC §2), in order: each channel's own rules,
-/// unique names, at least one sensor and one motor.
-pub(crate) fn channel_problems(channels: &[Channel]) -> Vec<Error> {
-    let mut problems = Vec::new();
-    for (index, channel) in channels.iter().enumerate() {
-        if let Err(e) = channel.validate() {
-            problems.push(e.context(format!("channels[{index}]")));
-        }
-        if let Some(first) = channels[..index]
-            .iter()
-            .position(|c| c.name == channel.name)
-        {
-            problems.push(Error::invalid(format!(
-                "channels[{index}]: duplicate channel name '{}' (also channels[{first}])",
-                channel.name
-            )));
-        }
+impl TryFrom<DemoSet> for Model {
+    type Error = Error;
+
+    /// [`Model::from_demo_set`].
+    fn try_from(demo_set: DemoSet) -> Result<Self> {
+        Model::from_demo_set(demo_set)
     }
-    for (kind, name) in [
-        (ChannelKind::Sensor, "sensor"),
-        (ChannelKind::Motor, "motor"),
-    ] {
-        if !channels.iter().any(|c| c.kind == kind) {
-            problems.push(Error::invalid(format!("channels: no {name} channel")));
-        }
-    }
-    problems
 }
 
-fn check_params(params: &Params) -> Result<()> {
-    params.validate()?;
-    TimeWindow::new(params.theta_tau, params.oversampling, params.window_cut)?;
-    Ok(())
+/// Reads the model of a demo-set file with the default [`Limits`]; `{"file": …}`
+/// entries resolve relative to its folder.
+pub fn load_file(path: &Path) -> Result<Model> {
+    Model::from_demo_set(demo_set::read_file(path)?)
+}
+
+/// Reads the model of a demo-set file, refusing it (and its CSV files) beyond `limits`
+/// ([`demo_set::read_file_with_limits`]); its replays are made under `limits` too.
+///
+/// ```
+/// use btr::{ErrorKind, Limits};
+/// let dir = tempfile::tempdir()?;
+/// let path = dir.path().join("demos.json");
+/// std::fs::write(&path, r#"{"channels": [
+///     {"name": "d", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1},
+///     {"name": "v", "kind": "motor", "min": 0, "max": 1}],
+///   "demos": [{"sensors": [[0], [1]], "motors": [[1], [0]]},
+///             {"sensors": [[1], [0]], "motors": [[0], [1]]}]}"#)?;
+/// let model = btr::model::load_file_with_limits(&path, &Limits::default())?;
+/// assert_eq!(model.demo_count(), 2);
+/// let one_demo = Limits { max_demos: 1, ..Limits::default() };
+/// let error = btr::model::load_file_with_limits(&path, &one_demo).unwrap_err();
+/// assert_eq!(error.kind(), ErrorKind::Parse);
+/// assert!(error.message().contains("max_demos"));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn load_file_with_limits(path: &Path, limits: &Limits) -> Result<Model> {
+    Model::from_demo_set(demo_set::read_file_with_limits(path, limits)?)
+}
+
+/// Parses the model of a demo-set document with the default [`Limits`]. `origin` names
+/// it in errors; `dir` resolves CSV files.
+pub fn load_str(text: &str, origin: Option<&Path>, dir: &Path) -> Result<Model> {
+    Model::from_demo_set(demo_set::read_str(text, origin, dir)?)
+}
+
+/// Parses the model of a demo-set document under `limits` (its CSV files too).
+pub fn load_str_with_limits(
+    text: &str,
+    origin: Option<&Path>,
+    dir: &Path,
+    limits: &Limits,
+) -> Result<Model> {
+    Model::from_demo_set(demo_set::read_str_with_limits(text, origin, dir, limits)?)
 }

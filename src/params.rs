@@ -4,6 +4,7 @@ use crate::channel::Normalization;
 use crate::error::{Error, Result};
 /// The number formatting of messages, also reachable here (its former home).
 pub use crate::format::shown;
+use crate::window::TimeWindow;
 use serde::{Deserialize, Serialize};
 
 /// The noise model of one sensor reading (SPEC §6).
@@ -197,6 +198,14 @@ fn bad(name: &str, value: impl std::fmt::Display, rule: &str) -> Error {
 }
 
 impl Params {
+    /// [`Params::validate`], and the time window the parameters make (SPEC §4, §8): the
+    /// checks of a model's parameters.
+    pub(crate) fn check(&self) -> Result<()> {
+        self.validate()?;
+        TimeWindow::new(self.theta_tau, self.oversampling, self.window_cut)?;
+        Ok(())
+    }
+
     /// Checks every parameter against SPEC §8; the error names the parameter and the value.
     pub fn validate(&self) -> Result<()> {
         let p = self;

@@ -803,7 +803,7 @@ fn demonstrations_added_in_code_are_checked_and_leave_the_model_unchanged() {
 fn read_log(files: &Files, text: &str) -> btr::Result<Vec<Vec<f64>>> {
     let model = files.load(&demo_set()).unwrap();
     let path = files.write("run.csv", text);
-    btr::io::csv::read_observations(&path, &model)
+    btr::io::csv::read_observations(&path, &model.sensor_names())
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //! files, `file` entries outside the demo set's folder, overlong lines, and file content
 //! in messages; and the caps a replay is made under after its parameters change.
 
-use btr::io::demo_set::load_file_with_limits;
+use btr::model::load_file_with_limits;
 use btr::{ErrorKind, Limits, Model, Params};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -94,7 +94,8 @@ fn devices_and_kernel_files_are_refused_with_the_reason() {
         assert_eq!(error.kind(), ErrorKind::Io, "{file}: {error}");
         write(dir.path(), "run.csv", RUN);
         let model = Model::from_file(demo_set(dir.path(), json!([{"file": "run.csv"}]))).unwrap();
-        let error = btr::io::csv::read_observations(Path::new(file), &model).unwrap_err();
+        let error =
+            btr::io::csv::read_observations(Path::new(file), &model.sensor_names()).unwrap_err();
         assert_eq!(error.kind(), ErrorKind::Io, "{file}: {error}");
     }
 }
@@ -278,7 +279,8 @@ fn observation_logs_have_a_row_cap() {
         max_samples_per_demo: 10,
         ..Limits::default()
     };
-    let error = btr::io::csv::read_observations_with_limits(&log, &model, &ten).unwrap_err();
+    let error =
+        btr::io::csv::read_observations_with_limits(&log, &model.sensor_names(), &ten).unwrap_err();
     assert_eq!(error.kind(), ErrorKind::Parse, "{error}");
     assert!(
         error.message().contains("max_samples_per_demo = 10"),
@@ -288,7 +290,8 @@ fn observation_logs_have_a_row_cap() {
         max_samples_per_demo: 11,
         ..Limits::default()
     };
-    let rows = btr::io::csv::read_observations_with_limits(&log, &model, &eleven).unwrap();
+    let rows =
+        btr::io::csv::read_observations_with_limits(&log, &model.sensor_names(), &eleven).unwrap();
     assert_eq!(rows.len(), 11);
     // A case file's observations, the same.
     let case = json!({"channels": channels(), "demos": [{"file": "run.csv"}],

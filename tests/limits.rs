@@ -2,7 +2,7 @@
 //! the file and the cap, and accepts exactly at it; the defaults hold the documented
 //! size; files that are not regular files (devices, pipes) are refused before reading.
 
-use btr::io::demo_set::{load_file_with_limits, load_str_with_limits};
+use btr::model::{load_file_with_limits, load_str_with_limits};
 use btr::{Error, ErrorKind, Limits, Model};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -419,11 +419,12 @@ fn observation_logs_and_case_files() {
         max_file_bytes: 10,
         ..limits()
     };
-    let error = btr::io::csv::read_observations_with_limits(&log, &model, &small).unwrap_err();
+    let error = btr::io::csv::read_observations_with_limits(&log, &model.sensor_names(), &small)
+        .unwrap_err();
     assert_eq!(error.kind(), ErrorKind::Parse);
     assert!(error.message().contains("obs.csv"), "{error}");
     assert!(error.message().contains("max_file_bytes"), "{error}");
-    let rows = btr::io::csv::read_observations(&log, &model).unwrap();
+    let rows = btr::io::csv::read_observations(&log, &model.sensor_names()).unwrap();
     assert_eq!(rows.len(), 2);
     assert!(rows[1][0].is_nan());
     // A case file goes through the same loader.
@@ -447,8 +448,10 @@ fn observation_logs_and_case_files() {
 fn in_memory_csv_readers_follow_the_same_rules() {
     let files = Files::new();
     let model = Model::from_file(files.demo_set(vec![])).unwrap();
+    let (sensors, motors) = (model.sensor_names(), model.motor_names());
     let demo =
-        btr::io::csv::parse_demonstration(csv(5).as_bytes(), "run", &model, &limits()).unwrap();
+        btr::io::csv::parse_demonstration(csv(5).as_bytes(), "run", &sensors, &motors, &limits())
+            .unwrap();
     assert_eq!(demo.samples(), 5);
     assert_eq!(demo.motors[4], [0.1]);
     let few = Limits {
@@ -456,10 +459,11 @@ fn in_memory_csv_readers_follow_the_same_rules() {
         ..limits()
     };
     let error =
-        btr::io::csv::parse_demonstration(csv(5).as_bytes(), "run", &model, &few).unwrap_err();
+        btr::io::csv::parse_demonstration(csv(5).as_bytes(), "run", &sensors, &motors, &few)
+            .unwrap_err();
     assert_eq!(error.kind(), ErrorKind::Parse);
     assert!(error.message().contains("max_samples_per_demo"), "{error}");
-    let obs = btr::io::csv::parse_observations(b"b,a\n1,\n", "log", &model, &limits()).unwrap();
+    let obs = btr::io::csv::parse_observations(b"b,a\n1,\n", "log", &sensors, &limits()).unwrap();
     assert!(obs[0][0].is_nan() && obs[0][1] == 1.0);
 }
 

@@ -3,7 +3,7 @@
 //! rows. A global allocator records the peak of live heap bytes. (One test in this
 //! binary, so nothing else allocates meanwhile.)
 
-use btr::io::demo_set::load_str_with_limits;
+use btr::model::load_str_with_limits;
 use btr::Limits;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::Path;

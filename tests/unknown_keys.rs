@@ -308,7 +308,7 @@ fn an_observation_log_column_given_twice_is_refused_with_both_positions() {
     let files = Files::new();
     let model = Model::from_file(files.path(&demo_set())).unwrap();
     let log = files.write("log.csv", "side,front,side\n1,4,1\n");
-    let error = btr::io::csv::read_observations(&log, &model).unwrap_err();
+    let error = btr::io::csv::read_observations(&log, &model.sensor_names()).unwrap_err();
     assert_eq!(error.kind(), ErrorKind::Parse, "{error}");
     assert!(error.message().contains("log.csv"), "{error}");
     assert!(
@@ -345,7 +345,7 @@ fn checking_collects_every_problem_in_one_pass() {
         assert!(problem.contains(part), "'{part}' not in: {problem}");
     }
     // The channels are invalid: no model, so the CSV file is not read.
-    assert!(checked.model.is_none());
+    assert!(checked.demo_set.is_none());
 
     // With valid channels the demonstrations are checked as well, and the valid
     // parameters are kept.
@@ -357,7 +357,8 @@ fn checking_collects_every_problem_in_one_pass() {
         problems[4].contains("demos[1]") && problems[4].contains("columns 2 and 4"),
         "{problems:#?}"
     );
-    let model = checked.model.expect("valid channels make a model");
+    let model = Model::from_demo_set(checked.demo_set.expect("valid channels make a model"))
+        .expect("a checked demo set makes a model");
     assert_eq!(model.params().theta_tau, 0.4);
     assert_eq!(model.demo_lengths(), [3]);
 }

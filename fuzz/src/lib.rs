@@ -12,7 +12,7 @@
 
 use arbitrary::Arbitrary;
 use btr_testkit::reference::ReferenceReplay;
-use btr::io::{csv, demo_set};
+use btr::io::csv;
 use btr::{
     Channel, CommandMode, Demonstration, Error, ErrorKind, Limits, Model, Normalization,
     ObservationModel, Params, Replay,
@@ -121,7 +121,7 @@ pub fn demo_set_json(data: &[u8]) {
     }
     let limits = fuzz_limits();
     let origin = Path::new("fuzz.json");
-    match demo_set::load_str_with_limits(text, Some(origin), fixtures_dir(), &limits) {
+    match btr::model::load_str_with_limits(text, Some(origin), fixtures_dir(), &limits) {
         Err(error) => check_error(
             &error,
             &[
@@ -329,7 +329,13 @@ fn ffi_from_json(data: &[u8]) {
 pub fn demo_csv(data: &[u8]) {
     let limits = fuzz_limits();
     let model = fixed_model();
-    let demo = csv::parse_demonstration(data, "fuzz.csv", model, &limits);
+    let demo = csv::parse_demonstration(
+        data,
+        "fuzz.csv",
+        &model.sensor_names(),
+        &model.motor_names(),
+        &limits,
+    );
     let mut model = model.clone();
     match demo {
         Err(error) => check_error(
@@ -346,7 +352,7 @@ pub fn demo_csv(data: &[u8]) {
                 .unwrap_or_else(|e| panic!("a loaded demonstration is refused: {e}"));
         }
     }
-    match csv::parse_observations(data, "fuzz.csv", &model, &limits) {
+    match csv::parse_observations(data, "fuzz.csv", &model.sensor_names(), &limits) {
         Err(error) => check_error(&error, &[ErrorKind::Parse], "observation log"),
         Ok(rows) => {
             assert!(rows.iter().all(|r| r.len() == 2));

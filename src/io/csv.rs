@@ -7,7 +7,6 @@
 use crate::demonstration::Demonstration;
 use crate::error::{excerpt, Error, ErrorKind, Result};
 use crate::limits::{Guarded, Limits, Syntax};
-use crate::model::Model;
 use std::io::Read;
 use std::path::Path;
 
@@ -179,25 +178,27 @@ fn read_records<R: Read>(
 }
 
 /// Reads a demonstration CSV under the default [`Limits`]: columns matched to the
-/// model's channels by name, other columns ignored, at least 2 rows.
-pub fn read_demonstration(path: &Path, model: &Model) -> Result<Demonstration> {
-    read_demonstration_with_limits(path, model, &Limits::default())
+/// sensor and motor channels named `sensors` and `motors`, other columns ignored, at least 2 rows.
+pub fn read_demonstration(path: &Path, sensors: &[&str], motors: &[&str]) -> Result<Demonstration> {
+    read_demonstration_with_limits(path, sensors, motors, &Limits::default())
 }
 
 /// [`read_demonstration`] under `limits`.
 pub fn read_demonstration_with_limits(
     path: &Path,
-    model: &Model,
+    sensors: &[&str],
+    motors: &[&str],
     limits: &Limits,
 ) -> Result<Demonstration> {
-    read_demonstration_counted(path, model, limits, 0)
+    read_demonstration_counted(path, sensors, motors, limits, 0)
 }
 
 /// [`read_demonstration_with_limits`] in a demo set whose other demonstrations have
 /// `samples_before` samples (for `max_total_samples`).
 pub(crate) fn read_demonstration_counted(
     path: &Path,
-    model: &Model,
+    sensors: &[&str],
+    motors: &[&str],
     limits: &Limits,
     samples_before: usize,
 ) -> Result<Demonstration> {
@@ -207,7 +208,8 @@ pub(crate) fn read_demonstration_counted(
         reader,
         &path.display().to_string(),
         name,
-        model,
+        sensors,
+        motors,
         limits,
         samples_before,
     )
@@ -218,23 +220,24 @@ pub(crate) fn read_demonstration_counted(
 pub fn parse_demonstration(
     bytes: &[u8],
     origin: &str,
-    model: &Model,
+    sensors: &[&str],
+    motors: &[&str],
     limits: &Limits,
 ) -> Result<Demonstration> {
     limits.check_text_size(origin, bytes.len())?;
-    demonstration_from_reader(bytes, origin, None, model, limits, 0)
+    demonstration_from_reader(bytes, origin, None, sensors, motors, limits, 0)
 }
 
 fn demonstration_from_reader<R: Read>(
     reader: R,
     origin: &str,
     name: Option<String>,
-    model: &Model,
+    sensors: &[&str],
+    motors: &[&str],
     limits: &Limits,
     samples_before: usize,
 ) -> Result<Demonstration> {
-    let sensors = model.sensor_names();
-    let names: Vec<&str> = sensors.iter().copied().chain(model.motor_names()).collect();
+    let names: Vec<&str> = sensors.iter().chain(motors).copied().collect();
     let total = limits.max_total_samples;
     let caps = [
         RowCap {
@@ -261,7 +264,7 @@ fn demonstration_from_reader<R: Read>(
         )));
     }
     let ns = sensors.len();
-    let (sensors, motors) = rows
+    let (sensor_rows, motor_rows) = rows
         .into_iter()
         .map(|mut row| {
             let motors = row.split_off(ns);
@@ -270,15 +273,15 @@ fn demonstration_from_reader<R: Read>(
         .unzip();
     Ok(Demonstration {
         name,
-        sensors,
-        motors,
+        sensors: sensor_rows,
+        motors: motor_rows,
     })
 }
 
 /// Reads an observation log under the default [`Limits`]: a header naming the sensor
-/// channels, one row per step, an empty field for a missing reading (returned as NaN).
-pub fn read_observations(path: &Path, model: &Model) -> Result<Vec<Vec<f64>>> {
-    read_observations_with_limits(path, model, &Limits::default())
+/// channels `sensors`, one row per step, an empty field for a missing reading (returned as NaN).
+pub fn read_observations(path: &Path, sensors: &[&str]) -> Result<Vec<Vec<f64>>> {
+    read_observations_with_limits(path, sensors, &Limits::default())
 }
 
 /// [`read_observations`] under `limits`: the file (`max_file_bytes`, a regular file),
@@ -286,18 +289,18 @@ pub fn read_observations(path: &Path, model: &Model) -> Result<Vec<Vec<f64>>> {
 /// `max_samples_per_demo`, as a demonstration (a log is one run).
 pub fn read_observations_with_limits(
     path: &Path,
-    model: &Model,
+    sensors: &[&str],
     limits: &Limits,
 ) -> Result<Vec<Vec<f64>>> {
     let reader = limits.open(path)?;
     let origin = path.display().to_string();
-    observations_from_reader(reader, &origin, model, limits)
+    observations_from_reader(reader, &origin, sensors, limits)
 }
 
 fn observations_from_reader<R: Read>(
     reader: R,
     origin: &str,
-    model: &Model,
+    sensors: &[&str],
     limits: &Limits,
 ) -> Result<Vec<Vec<f64>>> {
     let caps = [RowCap {
@@ -308,22 +311,27 @@ fn observations_from_reader<R: Read>(
             "max_samples_per_demo",
         ),
     }];
-    read_columns(reader, origin, &model.sensor_names(), true, limits, &caps)
+    read_columns(reader, origin, sensors, true, limits, &caps)
 }
 
 /// Parses an observation log held in memory (`origin` names it in errors).
 pub fn parse_observations(
     bytes: &[u8],
     origin: &str,
-    model: &Model,
+    sensors: &[&str],
     limits: &Limits,
 ) -> Result<Vec<Vec<f64>>> {
     limits.check_text_size(origin, bytes.len())?;
-    observations_from_reader(bytes, origin, model, limits)
+    observations_from_reader(bytes, origin, sensors, limits)
 }
 
-/// Writes a demonstration as CSV with the channel-name header (sensors, then motors).
-pub fn write_demonstration(path: &Path, model: &Model, demo: &Demonstration) -> Result<()> {
+/// Writes a demonstration as CSV with the channel-name header (`sensors`, then `motors`).
+pub fn write_demonstration(
+    path: &Path,
+    sensors: &[&str],
+    motors: &[&str],
+    demo: &Demonstration,
+) -> Result<()> {
     let io = |e: &dyn std::fmt::Display| {
         Error::new(
             crate::error::ErrorKind::Io,
@@ -331,11 +339,7 @@ pub fn write_demonstration(path: &Path, model: &Model, demo: &Demonstration) -> 
         )
     };
     let mut out = csv::Writer::from_path(path).map_err(|e| io(&e))?;
-    let header: Vec<&str> = model
-        .sensor_names()
-        .into_iter()
-        .chain(model.motor_names())
-        .collect();
+    let header: Vec<&str> = sensors.iter().chain(motors).copied().collect();
     out.write_record(&header).map_err(|e| io(&e))?;
     for (s, m) in demo.sensors.iter().zip(&demo.motors) {
         out.write_record(s.iter().chain(m).map(|v| v.to_string()))

@@ -4,12 +4,12 @@
 //! the channels, demonstrations, samples and row widths are counted while parsing, so an
 //! oversized document is refused before its values are stored.
 
-use crate::channel::Channel;
+use crate::channel::{channel_problems, Channel, ChannelKind};
 use crate::demonstration::Demonstration;
 use crate::error::{clip_quotes, excerpt, Error, ErrorKind, Result};
 use crate::io::case::Expected;
+use crate::io::csv::read_demonstration_counted;
 use crate::limits::{Guarded, Limits, Syntax};
-use crate::model::Model;
 use crate::params::Params;
 use serde::de::{self, DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
@@ -19,6 +19,21 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
+
+/// A demo set as read from its document (SPEC §9): checked channels and parameters,
+/// and demonstrations checked against the channels. The model is built from it
+/// (`Model::from_demo_set`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DemoSet {
+    /// Every channel, in file order.
+    pub channels: Vec<Channel>,
+    /// The parameters.
+    pub params: Params,
+    /// The demonstrations, in file order.
+    pub demos: Vec<Demonstration>,
+    /// The caps the demo set was read under, which its model's replays keep.
+    pub limits: Limits,
+}
 
 /// The keys of a demo-set document (SPEC §9): its own, and those of a case file.
 pub const TOP_LEVEL_KEYS: [&str; 7] = [
@@ -179,8 +194,8 @@ fn parse_file_seed<'a, S: DeserializeSeed<'a>>(
 
 /// Reads a demo-set file with the default [`Limits`]; `{"file": …}` entries resolve
 /// relative to its folder.
-pub fn load_file(path: &Path) -> Result<Model> {
-    load_file_with_limits(path, &Limits::default())
+pub fn read_file(path: &Path) -> Result<DemoSet> {
+    read_file_with_limits(path, &Limits::default())
 }
 
 /// Reads a demo-set file, refusing it (and its CSV files) beyond `limits`.
@@ -195,15 +210,15 @@ pub fn load_file(path: &Path) -> Result<Model> {
 ///   "demos": [{"sensors": [[0], [1]], "motors": [[1], [0]]},
 ///             {"sensors": [[1], [0]], "motors": [[0], [1]]}]}"#)?;
 /// let one_demo = Limits { max_demos: 1, ..Limits::default() };
-/// let error = btr::io::demo_set::load_file_with_limits(&path, &one_demo).unwrap_err();
+/// let error = btr::io::demo_set::read_file_with_limits(&path, &one_demo).unwrap_err();
 /// assert_eq!(error.kind(), ErrorKind::Parse);
 /// assert!(error.message().contains("max_demos"));
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
-pub fn load_file_with_limits(path: &Path, limits: &Limits) -> Result<Model> {
+pub fn read_file_with_limits(path: &Path, limits: &Limits) -> Result<DemoSet> {
     let tally = Tally::new(limits);
     let file = parse_file_seed(path, limits, DemoSetSeed::new(&tally, false))?;
-    strict_model(build(file, &tally, Some(path), folder(path), true, limits)?)
+    strict(build(file, &tally, Some(path), folder(path), true, limits)?)
 }
 
 /// The folder `{"file": …}` entries of the demo set at `path` resolve in.
@@ -211,30 +226,30 @@ fn folder(path: &Path) -> &Path {
     path.parent().unwrap_or(Path::new("."))
 }
 
-/// What a case file holds: the model, its observations (NaN for `null`) and expected
+/// What a case file holds: the demo set, its observations (NaN for `null`) and expected
 /// records.
-pub(crate) type CaseParts = (Model, Option<Vec<Vec<f64>>>, Vec<Expected>);
+pub type CaseParts = (DemoSet, Option<Vec<Vec<f64>>>, Vec<Expected>);
 
 /// A case file, read in one streaming pass under `limits`.
-pub(crate) fn load_case_file(path: &Path, limits: &Limits) -> Result<CaseParts> {
+pub fn read_case_file(path: &Path, limits: &Limits) -> Result<CaseParts> {
     let tally = Tally::new(limits);
     let mut file = parse_file_seed(path, limits, DemoSetSeed::new(&tally, true))?;
     let observations = file.observations.take();
     let expected = file.expected.take().unwrap_or_default();
-    let model = strict_model(build(file, &tally, Some(path), folder(path), true, limits)?)?;
+    let demo_set = strict(build(file, &tally, Some(path), folder(path), true, limits)?)?;
     let observations = observations.map(|rows| {
         rows.into_iter()
             .map(|o| o.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
             .collect()
     });
-    Ok((model, observations, expected))
+    Ok((demo_set, observations, expected))
 }
 
-/// The model of a strict reading, or its first problem.
-fn strict_model(checked: Checked) -> Result<Model> {
-    match (checked.problems.into_iter().next(), checked.model) {
+/// The demo set of a strict reading, or its first problem.
+fn strict(checked: Checked) -> Result<DemoSet> {
+    match (checked.problems.into_iter().next(), checked.demo_set) {
         (Some(problem), _) => Err(problem),
-        (None, Some(model)) => Ok(model),
+        (None, Some(demo_set)) => Ok(demo_set),
         // Every path that leaves the model out records a problem first.
         (None, None) => Err(Error::parse("the demo set makes no model")),
     }
@@ -242,26 +257,26 @@ fn strict_model(checked: Checked) -> Result<Model> {
 
 /// Parses a demo-set document with the default [`Limits`]. `origin` names it in errors;
 /// `dir` resolves CSV files.
-pub fn load_str(text: &str, origin: Option<&Path>, dir: &Path) -> Result<Model> {
-    load_str_with_limits(text, origin, dir, &Limits::default())
+pub fn read_str(text: &str, origin: Option<&Path>, dir: &Path) -> Result<DemoSet> {
+    read_str_with_limits(text, origin, dir, &Limits::default())
 }
 
 /// Parses a demo-set document under `limits` (its CSV files too).
-pub fn load_str_with_limits(
+pub fn read_str_with_limits(
     text: &str,
     origin: Option<&Path>,
     dir: &Path,
     limits: &Limits,
-) -> Result<Model> {
-    strict_model(load(text, origin, dir, true, limits)?)
+) -> Result<DemoSet> {
+    strict(load(text, origin, dir, true, limits)?)
 }
 
-/// A demo set read to the end (for `btr check`): every problem found, and the model
-/// with every demonstration that loads, when the channels and parameters make one.
+/// A demo set read to the end (for `btr check`): every problem found, and the demo set
+/// with every demonstration that loads, when the channels and parameters make a model.
 #[derive(Debug)]
 pub struct Checked {
-    /// The model; `None` when the channels (or the parameters together) are invalid.
-    pub model: Option<Model>,
+    /// The demo set; `None` when the channels (or the parameters together) are invalid.
+    pub demo_set: Option<DemoSet>,
     /// Every unknown key, invalid channel or parameter and refused demonstration, part
     /// by part: top level, channels, params, demos.
     pub problems: Vec<Error>,
@@ -303,7 +318,7 @@ fn load(
     build(file, &tally, origin, dir, strict, limits)
 }
 
-/// The model of a parsed document, with every problem found (all of them, or the first
+/// The demo set of a parsed document, with every problem found (all of them, or the first
 /// when `strict`).
 fn build(
     file: DemoSetFile,
@@ -325,9 +340,9 @@ fn build(
         strict,
         list: Vec::new(),
     };
-    let done = |model, problems: Problems| {
+    let done = |demo_set, problems: Problems| {
         Ok(Checked {
-            model,
+            demo_set,
             problems: problems.list,
         })
     };
@@ -367,7 +382,7 @@ fn build(
     // With a channel unread (its kind unknown, say), which channel is which is not
     // known: the rules across channels (unique names, a sensor and a motor) wait.
     let channels_valid = channels_read && {
-        let found = crate::model::channel_problems(&channels);
+        let found = channel_problems(&channels);
         let valid = found.is_empty();
         problems.list.extend(found.into_iter().map(here));
         valid
@@ -380,7 +395,7 @@ fn build(
     problems
         .list
         .extend(found.into_iter().map(|e| here(e.context("params"))));
-    // Before the model is built: its time window is as long as `oversampling`.
+    // Before the parameters are checked: their time window is as long as `oversampling`.
     let window_fits = check_cells(2, params.oversampling, limits)
         .map_err(|e| {
             problems
@@ -391,12 +406,14 @@ fn build(
     if problems.stop() {
         return done(None, problems);
     }
-    let mut model = match (channels_valid && window_fits).then(|| Model::new(channels, params)) {
-        Some(Ok(mut model)) => {
-            // Its replays are made under the same caps (after any parameter change).
-            model.set_limits(*limits);
-            Some(model)
-        }
+    let mut demo_set = match (channels_valid && window_fits).then(|| params.check()) {
+        Some(Ok(())) => Some(DemoSet {
+            channels,
+            params,
+            demos: Vec::new(),
+            // Its model's replays are made under the same caps.
+            limits: *limits,
+        }),
         Some(Err(problem)) => {
             problems.list.push(here(problem));
             None
@@ -416,23 +433,19 @@ fn build(
         if problems.stop() {
             return done(None, problems);
         }
-        let Some(model) = model.as_mut() else {
+        let Some(demo_set) = demo_set.as_mut() else {
             continue;
         };
-        let added = read_demo(model, index, entry.source, dir, tally)
-            .and_then(|demo| {
+        let added =
+            read_demo(&demo_set.channels, index, entry.source, dir, tally).and_then(|demo| {
                 check_cells(
                     samples + demo.samples(),
-                    model.params().oversampling,
+                    demo_set.params.oversampling,
                     limits,
                 )
                 .map_err(|e| e.context(format!("demos[{index}]")))?;
-                Ok(demo)
-            })
-            .and_then(|demo| {
-                let length = demo.samples();
-                model.add_demo(demo)?;
-                samples += length;
+                samples += demo.samples();
+                demo_set.demos.push(demo);
                 Ok(())
             });
         if let Err(problem) = added {
@@ -442,15 +455,15 @@ fn build(
             }
         }
     }
-    done(model, problems)
+    done(demo_set, problems)
 }
 
 /// A channel from its entry: every required key there, a known kind.
 fn read_channel(c: ChannelEntry) -> Result<Channel> {
     let missing = |key: &str| Error::parse(format!("missing key '{key}'"));
     let kind = match c.kind.as_deref() {
-        Some("sensor") => crate::ChannelKind::Sensor,
-        Some("motor") => crate::ChannelKind::Motor,
+        Some("sensor") => ChannelKind::Sensor,
+        Some("motor") => ChannelKind::Motor,
         Some(other) => {
             return Err(Error::parse(format!(
                 "unknown kind '{other}' (expected \"sensor\" or \"motor\")"
@@ -480,9 +493,9 @@ fn check_cells(samples: usize, oversampling: usize, limits: &Limits) -> Result<(
     Ok(())
 }
 
-/// One `demos[index]` entry, validated against the model's channels.
+/// One `demos[index]` entry, validated against the demo set's channels.
 fn read_demo(
-    model: &Model,
+    channels: &[Channel],
     index: usize,
     source: DemoSource,
     dir: &Path,
@@ -516,8 +529,16 @@ fn read_demo(
                 path = confined(dir, &path).map_err(|e| e.context(format!("demos[{index}]")))?;
             }
             let before = tally.sensor_rows.get().max(tally.motor_rows.get());
+            let names = |kind| {
+                channels
+                    .iter()
+                    .filter(|c| c.kind == kind)
+                    .map(|c| c.name.as_str())
+                    .collect::<Vec<_>>()
+            };
+            let (sensors, motors) = (names(ChannelKind::Sensor), names(ChannelKind::Motor));
             let mut demo =
-                crate::io::csv::read_demonstration_counted(&path, model, &tally.limits, before)
+                read_demonstration_counted(&path, &sensors, &motors, &tally.limits, before)
                     .map_err(|e| e.context(format!("demos[{index}]")))?;
             let rows = demo.samples();
             tally.sensor_rows.set(tally.sensor_rows.get() + rows);
@@ -528,10 +549,7 @@ fn read_demo(
             (demo, format!("demos[{index}] ({})", excerpt(&file)))
         }
     };
-    let sensors = model.sensor_channels();
-    let motors = model.motor_channels();
-    demo.validate(&sensors, &motors)
-        .map_err(|e| e.context(&what))?;
+    demo.validate_for(channels).map_err(|e| e.context(&what))?;
     Ok(demo)
 }
 
@@ -898,23 +916,27 @@ impl<'de> Visitor<'de> for ObservationsSeed<'_> {
     }
 }
 
-/// The model as a demo-set document with inline demonstrations.
-pub fn to_json(model: &Model) -> Value {
-    let demos: Vec<Value> = (0..model.demo_count())
-        .map(|i| {
-            let d = model.demonstration(i).expect("index in range");
-            let mut entry = json!({"sensors": d.sensors, "motors": d.motors});
-            if let Some(name) = d.name {
-                entry["name"] = json!(name);
-            }
-            entry
+impl DemoSet {
+    /// The demo set as a document with inline demonstrations (its limits are not part
+    /// of the document).
+    pub fn to_json(&self) -> Value {
+        let demos: Vec<Value> = self
+            .demos
+            .iter()
+            .map(|d| {
+                let mut entry = json!({"sensors": d.sensors, "motors": d.motors});
+                if let Some(name) = &d.name {
+                    entry["name"] = json!(name);
+                }
+                entry
+            })
+            .collect();
+        json!({
+            "channels": self.channels,
+            "params": self.params.to_json_object(),
+            "demos": demos,
         })
-        .collect();
-    json!({
-        "channels": model.channels(),
-        "params": model.params().to_json_object(),
-        "demos": demos,
-    })
+    }
 }
 
 #[cfg(test)]

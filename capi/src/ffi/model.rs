@@ -107,7 +107,7 @@ pub unsafe extern "C" fn btr_model_from_file_confined(
             confine_files: true,
             ..btr::Limits::default()
         };
-        match btr::io::demo_set::load_file_with_limits(Path::new(path), &limits) {
+        match btr::model::load_file_with_limits(Path::new(path), &limits) {
             Ok(model) => store(out, model),
             Err(e) => fail(&e),
         }

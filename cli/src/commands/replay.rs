@@ -34,7 +34,7 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
     let (model, observations): (Model, Vec<Vec<f64>>) = match &args.observations {
         Some(log) => {
             let model = Model::from_file(&args.file)?;
-            let observations = btr::io::csv::read_observations(log, &model)?;
+            let observations = btr::io::csv::read_observations(log, &model.sensor_names())?;
             (model, observations)
         }
         None => {
