@@ -118,7 +118,7 @@ fn check_prints_the_worst_case_step_work_and_flags_what_cannot_hold_10_hz() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(!out.status.success(), "{text}");
     assert!(text.contains("max_step_work = 1000000000"), "{text}");
-    let run = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/corridor/run-left.csv");
+    let run = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/corridor/run-left.csv");
     let out = btr_with_timeout(
         dir.path(),
         &[
