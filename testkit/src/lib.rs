@@ -1,6 +1,6 @@
 //! What the tests and the benchmarks of btr share, outside the library:
 //!
-//! - [`reference`]: the straightforward transcription of SPEC §4–§7 that the tracker
+//! - [`reference`](mod@reference): the straightforward transcription of SPEC §4–§7 that the tracker
 //!   is compared with (tests/reference.rs, the golden test, the fuzz targets) and timed
 //!   against (`btr bench`). Its Python twin is `tests/spec_reference/`.
 //! - [`synthetic`]: demonstration sets of any size and observations for them.

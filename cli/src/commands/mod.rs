@@ -23,7 +23,7 @@ enum Command {
     /// The observations come from the file itself (a case file's `observations`)
     /// or from `--observations OBS.csv`; a file without either is an error. Each
     /// line is {"step", "p_trajectory", "p_end", "finished", "command"} (SPEC §10);
-    /// p_trajectory[i] is demonstration i of the file, named by `--names`.
+    /// `p_trajectory[i]` is demonstration i of the file, named by `--names`.
     Replay(replay::Args),
     /// Check a demo set: print a summary and every problem found (exit 1 if any).
     Check(check::Args),

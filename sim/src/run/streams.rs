@@ -11,7 +11,7 @@ pub enum Stream {
     Record = 1,
     Evaluate = 2,
     Select = 3,
-    /// The extra start spread of a diagnostic run ([`spread_starts`]).
+    /// The extra start spread of a diagnostic run ([`spread_starts`](crate::run::spread::spread_starts)).
     Spread = 4,
 }
 

@@ -12,7 +12,7 @@ pub struct Trial {
     pub episode: Episode,
     pub outcome: Outcome,
     /// For a task with a poster: the mass on the target room's demonstrations
-    /// after each reading, and where it was lost ([`crate::memory`]).
+    /// after each reading, and where it was lost ([`Memory`]).
     pub target_mass: Vec<f64>,
     pub memory: Option<Memory>,
     /// The effective number of demonstrations 1/Σ p(I = i)² after each reading:
