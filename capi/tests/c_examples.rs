@@ -31,7 +31,13 @@ fn artefact_dirs() -> [PathBuf; 2] {
 
 /// A folder with the just-built cdylib under the names a C program links and loads:
 /// libbtr.so for `-lbtr` and its SONAME libbtr.so.0 for the loader.
+/// Made once per test run: the tests run in parallel and would race on the links.
 fn library_dir() -> PathBuf {
+    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(make_library_dir).clone()
+}
+
+fn make_library_dir() -> PathBuf {
     let [deps, profile] = artefact_dirs();
     // The C interface's cdylib (installed as libbtr.so by scripts/install.sh).
     let cdylib = [&deps, &profile]
