@@ -11,12 +11,12 @@
 //! "SPEC §N" is section N of `docs/SPEC.md` in the repository.
 
 use arbitrary::Arbitrary;
-use btr_testkit::reference::ReferenceReplay;
 use btr::io::csv;
 use btr::{
     Channel, CommandMode, Demonstration, Error, ErrorKind, Limits, Model, Normalization,
     ObservationModel, Params, Replay,
 };
+use btr_testkit::reference::ReferenceReplay;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -716,7 +716,8 @@ pub fn step(input: &StepInput) {
         }
     };
     check_state(&replay, "initial state");
-    let mut baseline = exact_enough(&model).then(|| ReferenceReplay::new(&model).expect("baseline"));
+    let mut baseline =
+        exact_enough(&model).then(|| ReferenceReplay::new(&model).expect("baseline"));
     for (t, spec) in input.steps.iter().take(64).enumerate() {
         let observation = |r: &[Reading; 4]| observation_of(&model, r);
         match spec {
