@@ -942,20 +942,7 @@ impl DemoSet {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    struct FailsMidway(&'static [u8]);
-
-    impl std::io::Read for FailsMidway {
-        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-            if self.0.is_empty() {
-                return Err(std::io::Error::from_raw_os_error(5));
-            }
-            let n = self.0.len().min(buf.len());
-            buf[..n].copy_from_slice(&self.0[..n]);
-            self.0 = &self.0[n..];
-            Ok(n)
-        }
-    }
+    use crate::io::FailsMidway;
 
     #[test]
     fn a_read_failure_mid_document_is_an_io_error() {
