@@ -28,6 +28,13 @@ part() { # part NAME COMMAND...
   echo "== $name: ok ($((SECONDS - start)) s)"
 }
 
+# The whole suite needs about 5 GB of disk beside the clone (builds, packages).
+free_mb=$(df -Pm "$BTR_ROOT" | awk 'NR == 2 { print $4 }')
+echo "== disk: ${free_mb} MB free in $(df -P "$BTR_ROOT" | awk 'NR == 2 { print $6 }')"
+if [ "${free_mb:-0}" -lt 6000 ]; then
+  echo "warning: less than 6 GB free; the builds of the suite may not fit" >&2
+fi
+
 compgen -G "$BTR_GOLDEN/*.json" >/dev/null || {
   echo "golden cases not found in $BTR_GOLDEN" >&2
   exit 1

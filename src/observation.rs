@@ -326,49 +326,14 @@ impl SensorModel {
         buffers: Buffers<'_>,
     ) {
         let n = recorded.len();
-        debug_assert!(n >= 2);
         let Buffers {
             factors,
             segments,
             mantissa,
             exponent,
         } = buffers;
-        let (g, seg) = (&mut factors[..n], &mut segments[..n - 1]);
-        // erf/atan argument of every recorded value, then erf/atan of it
-        let inv = match self.model {
-            ObservationModel::Gaussian => FRAC_1_SQRT_2 / self.sigma,
-            ObservationModel::Cauchy => 1.0 / self.sigma,
-        };
-        for (g, &s) in g.iter_mut().zip(recorded) {
-            *g = (s - z) * inv;
-        }
-        let k = match self.model {
-            ObservationModel::Gaussian => {
-                crate::special::erf_slice::<FUSED>(g);
-                0.25 / self.scale
-            }
-            ObservationModel::Cauchy => {
-                g.iter_mut().for_each(|v| *v = v.atan());
-                0.5 / (PI * self.scale)
-            }
-        };
-        // seg(s_t, s_{t+1}) = (G(u_{t+1}) − G(u_t)) / (4 or 2π · (b − a)), normalised units
-        // (zipped slices, no indices: one vector loop)
-        let pairs = g[1..].iter().zip(&g[..n - 1]);
-        let lengths = recorded[1..].iter().zip(&recorded[..n - 1]);
-        for ((out, (&g1, &g0)), (&s1, &s0)) in seg.iter_mut().zip(pairs).zip(lengths) {
-            *out = (g1 - g0) * k / (s1 - s0);
-        }
-        for &t in degenerate {
-            let t = t as usize - first;
-            seg[t] = 0.5 * self.density(self.argument(recorded[t], z));
-        }
-        // factor_k(t) from d_t = seg(t − 1) + seg(t), the one term doubled at the ends
-        g[0] = self.factor(2.0 * seg[0]);
-        g[n - 1] = self.factor(2.0 * seg[n - 2]);
-        for ((f, &before), &after) in g[1..n - 1].iter_mut().zip(&seg[..n - 2]).zip(&seg[1..]) {
-            *f = self.factor(before + after);
-        }
+        self.factors_with::<FUSED>(recorded, z, degenerate, first, factors, segments);
+        let g = &mut factors[..n];
         let (mantissa, exponent) = (&mut mantissa[..n], &mut exponent[..n]);
         if self.weight != 1.0 {
             for t in 0..n {
@@ -392,6 +357,118 @@ impl SensorModel {
         for ((m, e), &f) in mantissa.iter_mut().zip(exponent.iter_mut()).zip(g.iter()) {
             mul_normal(m, e, f);
         }
+    }
+
+    /// factor_k(t) of SPEC §6 (before the weight) of every sample of `recorded` into
+    /// `factors`, `segments` as scratch (both at least as long as `recorded`); the
+    /// arguments as for [`SensorModel::multiply_with`].
+    #[inline(always)]
+    pub(crate) fn factors_with<const FUSED: bool>(
+        &self,
+        recorded: &[f64],
+        z: f64,
+        degenerate: &[u32],
+        first: usize,
+        factors: &mut [f64],
+        segments: &mut [f64],
+    ) {
+        let n = recorded.len();
+        self.segments_with::<FUSED>(recorded, z, degenerate, first, factors, segments);
+        let (g, seg) = (&mut factors[..n], &segments[..n - 1]);
+        // factor_k(t) from d_t = seg(t − 1) + seg(t), the one term doubled at the ends
+        g[0] = self.factor(2.0 * seg[0]);
+        g[n - 1] = self.factor(2.0 * seg[n - 2]);
+        for ((f, &before), &after) in g[1..n - 1].iter_mut().zip(&seg[..n - 2]).zip(&seg[1..]) {
+            *f = self.factor(before + after);
+        }
+    }
+
+    /// seg(s_t, s_{t+1}) of SPEC §6 for every segment of `recorded` into `segments`,
+    /// `scratch` for the erf (or atan) values: one per sample, shared by the two
+    /// segments it bounds; the degenerate segments are fixed up after.
+    #[inline(always)]
+    fn segments_with<const FUSED: bool>(
+        &self,
+        recorded: &[f64],
+        z: f64,
+        degenerate: &[u32],
+        first: usize,
+        scratch: &mut [f64],
+        segments: &mut [f64],
+    ) {
+        let n = recorded.len();
+        debug_assert!(n >= 2);
+        let (g, seg) = (&mut scratch[..n], &mut segments[..n - 1]);
+        let k = match self.model {
+            ObservationModel::Gaussian => {
+                crate::special::erf_of_offsets::<FUSED>(recorded, z, FRAC_1_SQRT_2 / self.sigma, g);
+                0.25 / self.scale
+            }
+            ObservationModel::Cauchy => {
+                let inv = 1.0 / self.sigma;
+                for (g, &s) in g.iter_mut().zip(recorded) {
+                    *g = ((s - z) * inv).atan();
+                }
+                0.5 / (PI * self.scale)
+            }
+        };
+        // seg(s_t, s_{t+1}) = (G(u_{t+1}) − G(u_t)) / (4 or 2π · (b − a)), normalised units
+        // (zipped slices, no indices: one vector loop)
+        let pairs = g[1..].iter().zip(&g[..n - 1]);
+        let lengths = recorded[1..].iter().zip(&recorded[..n - 1]);
+        for ((out, (&g1, &g0)), (&s1, &s0)) in seg.iter_mut().zip(pairs).zip(lengths) {
+            *out = (g1 - g0) * k / (s1 - s0);
+        }
+        for &t in degenerate {
+            let t = t as usize - first;
+            seg[t] = 0.5 * self.density(self.argument(recorded[t], z));
+        }
+    }
+
+    /// Bounds on factor_k(t) (SPEC §6) whatever the reading: d_t lies between 0 and the
+    /// peak of the noise density (an average of the density, or the density itself on
+    /// a degenerate segment), widened by a margin for rounding.
+    pub fn factor_bounds(&self) -> (f64, f64) {
+        let peak = self.density(0.0);
+        (self.factor(0.0) * 0.5, self.factor(peak) * 2.0 + 1.0)
+    }
+
+    /// `like[t] *= factor_k(t)` for every sample, in plain arithmetic, for sensors of
+    /// weight 1 whose products of factors stay in the normal range of `f64` as long as
+    /// every factor lies in `bounds` (from [`SensorModel::factor_bounds`]). Returns
+    /// false if one does not (rounding on a segment of almost no length): `like` is then
+    /// unusable and the caller takes the scaled path, [`SensorModel::multiply_with`].
+    /// The other arguments are those of `multiply_with`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn multiply_plain<const FUSED: bool>(
+        &self,
+        recorded: &[f64],
+        z: f64,
+        degenerate: &[u32],
+        first: usize,
+        bounds: (f64, f64),
+        factors: &mut [f64],
+        segments: &mut [f64],
+        like: &mut [f64],
+    ) -> bool {
+        let n = recorded.len();
+        self.segments_with::<FUSED>(recorded, z, degenerate, first, factors, segments);
+        let (seg, like) = (&segments[..n - 1], &mut like[..n]);
+        let (lo, hi) = bounds;
+        let mut inside = true;
+        let mut apply = |l: &mut f64, d: f64| {
+            let f = self.factor(d);
+            inside &= (lo..=hi).contains(&f);
+            *l *= f;
+        };
+        // d_t = seg(t − 1) + seg(t), the one term doubled at the ends
+        apply(&mut like[0], 2.0 * seg[0]);
+        apply(&mut like[n - 1], 2.0 * seg[n - 2]);
+        for ((l, &before), &after) in like[1..n - 1].iter_mut().zip(&seg[..n - 2]).zip(&seg[1..]) {
+            apply(l, before + after);
+        }
+        inside
     }
 
     /// ln factor_k(t), exact also where the factor leaves the range of `f64`.

@@ -43,12 +43,15 @@ pub struct StepStatus {
 }
 
 /// The constants a step needs, shared by every block.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 struct Setup {
     params: Params,
     sensor_channels: Vec<Channel>,
     sensors: Vec<SensorModel>,
     window: TimeWindow,
+    /// Bounds of every sensor's factor when likelihoods can be multiplied in plain
+    /// arithmetic (see [`plain_bounds`]); `None` when they need the scaled form.
+    plain: Option<Vec<(f64, f64)>>,
 }
 
 /// Consecutive demonstrations with their cells and step buffers.
@@ -197,6 +200,7 @@ impl Replay {
             setup: Arc::new(Setup {
                 params,
                 sensor_channels,
+                plain: plain_bounds(&sensors),
                 sensors,
                 window,
             }),
@@ -703,7 +707,7 @@ fn split_blocks(store: &DemoStore, threads: usize) -> Vec<Range<usize>> {
     let count = if threads <= 1 {
         1
     } else {
-        (threads * 4).min(n)
+        (threads * 16).min(n)
     };
     let total = store.total_samples.max(1);
     let mut blocks = Vec::with_capacity(count);
@@ -808,6 +812,9 @@ impl Block {
         let ns = setup.sensors.len();
         for j in 0..self.demos.len() {
             let i = self.demos.start + j;
+            if j + 1 < self.demos.len() {
+                self.prefetch(store, j + 1, cr);
+            }
             let (lo, hi) = self.band[j];
             if lo >= hi {
                 (self.sum[j], self.reference[j]) = (0.0, 0); // no mass: nothing to weigh
@@ -816,6 +823,11 @@ impl Block {
             // like(t) for t in the band; the samples on either side bound its segments.
             let samples = store.demos[i].samples;
             let (from, to) = (lo.saturating_sub(1), (hi + 1).min(samples));
+            if let Some(bounds) = &setup.plain {
+                if self.observe_plain::<FUSED>(j, store, setup, reading, bounds) {
+                    continue;
+                }
+            }
             let (mantissa, exponent) = (
                 &mut self.mantissa[..to - from],
                 &mut self.exponent[..to - from],
@@ -866,6 +878,117 @@ impl Block {
         }
     }
 
+    /// Asks for the start of the data that observing demonstration `j` reads (each
+    /// sensor's recorded values in its band, and its cells), so that the memory's
+    /// latency is not paid at the start of every run: large sets do not fit in cache.
+    #[inline(always)]
+    fn prefetch(&self, store: &DemoStore, j: usize, cr: usize) {
+        let (lo, hi) = self.band[j];
+        if lo >= hi {
+            return;
+        }
+        let i = self.demos.start + j;
+        let (from, to) = (lo.saturating_sub(1), (hi + 1).min(store.demos[i].samples));
+        for k in 0..store.sensor_count {
+            let run = &store.sensor(i, k)[from..to];
+            // every 64-byte line of the run
+            (0..run.len())
+                .step_by(8)
+                .for_each(|t| prefetch_line(&run[t]));
+        }
+        let cells = &self.cells[self.cell_start[j] + lo * cr..self.cell_start[j] + hi * cr];
+        (0..cells.len())
+            .step_by(8)
+            .for_each(|c| prefetch_line(&cells[c]));
+    }
+
+    /// Asks for what weighing demonstration `j` reads: its cells (with the cells the
+    /// prediction can reach), likelihoods and recorded commands in its band.
+    #[inline(always)]
+    fn prefetch_weighing(&self, store: &DemoStore, j: usize, cr: usize) {
+        let (lo, hi) = self.band[j];
+        if lo >= hi {
+            return;
+        }
+        let i = self.demos.start + j;
+        let m = store.motor_count;
+        let cells = &self.cells[self.cell_start[j] + lo * cr..self.cell_start[j + 1]];
+        let cells = &cells[..cells.len().min((hi - lo) * cr + 8)];
+        let relative = &self.relative[self.sample_start[j] + lo..self.sample_start[j] + hi];
+        let motors = &store.motors(i)[lo * m..hi * m];
+        for run in [cells, relative, motors] {
+            (0..run.len())
+                .step_by(8)
+                .for_each(|t| prefetch_line(&run[t]));
+        }
+    }
+
+    /// [`Block::observe_with`] for demonstration `j` of the block with likelihoods in
+    /// plain arithmetic (every factor within `bounds`, so every product is a normal
+    /// number); the same results as the scaled form. Returns false, having changed
+    /// nothing that the scaled form does not overwrite, if a factor fell outside.
+    #[inline(always)]
+    fn observe_plain<const FUSED: bool>(
+        &mut self,
+        j: usize,
+        store: &DemoStore,
+        setup: &Setup,
+        reading: &[Option<f64>],
+        bounds: &[(f64, f64)],
+    ) -> bool {
+        let cr = setup.params.oversampling;
+        let ns = setup.sensors.len();
+        let i = self.demos.start + j;
+        let (lo, hi) = self.band[j];
+        let samples = store.demos[i].samples;
+        let (from, to) = (lo.saturating_sub(1), (hi + 1).min(samples));
+        let like = &mut self.mantissa[..to - from];
+        like.fill(1.0);
+        for (k, sensor) in setup.sensors.iter().enumerate() {
+            let Some(z) = reading[k] else { continue }; // a missing reading: no factor
+            if sensor.weight == 0.0 {
+                continue;
+            }
+            let d = j * ns + k;
+            let all = &self.degenerate[self.degenerate_start[d]..self.degenerate_start[d + 1]];
+            // segments t → t + 1 inside the run: from ≤ t and t + 1 < to
+            let a = all.partition_point(|&t| (t as usize) < from);
+            let b = all.partition_point(|&t| (t as usize) + 1 < to);
+            let recorded = &store.sensor(i, k)[from..to];
+            let inside = sensor.multiply_plain::<FUSED>(
+                recorded,
+                z,
+                &all[a..b],
+                from,
+                bounds[k],
+                &mut self.values,
+                &mut self.segments,
+                like,
+            );
+            if !inside {
+                return false;
+            }
+        }
+        let like = &like[lo - from..hi - from];
+        let start = self.cell_start[j];
+        let cells = &self.cells[start + lo * cr..start + hi * cr];
+        let start = self.sample_start[j];
+        let relative = &mut self.relative[start + lo..start + hi];
+        // Relative to the likeliest sample: it gets a value in [1, 2).
+        let best = exponent_of_largest(like, |_| true);
+        let (mut sum, mass) = scale_and_sum_plain(like, best, relative, cells, cr);
+        let mut reference = best;
+        if mass > 0.0 && sum / mass < RESCALE_RATIO {
+            // The likeliest samples carry no mass: scale against those that do.
+            let with_mass = |t: usize| cells[t * cr..(t + 1) * cr].iter().any(|&p| p > 0.0);
+            reference = exponent_of_largest(like, with_mass);
+            sum = scale_and_sum_plain(like, reference, relative, cells, cr).0;
+        }
+        self.reference[j] = reference;
+        self.sum[j] = sum;
+        true
+    }
+
     /// Pass 2: p ← p · like · factor for every cell; mass, end mass and Σ p·v per
     /// demonstration (SPEC §7 steps 1–3); then the prediction (step 4) if asked.
     fn normalise(&mut self, store: &DemoStore, setup: &Setup, then_predict: bool) {
@@ -892,6 +1015,9 @@ impl Block {
         let cr = params.oversampling;
         let m = store.motor_count;
         for j in 0..self.demos.len() {
+            if j + 1 < self.demos.len() {
+                self.prefetch_weighing(store, j + 1, cr);
+            }
             let i = self.demos.start + j;
             let samples = store.demos[i].samples;
             let command = &mut self.command[j * m..(j + 1) * m];
@@ -902,30 +1028,33 @@ impl Block {
             let relative = &self.relative[self.sample_start[j] + lo..self.sample_start[j] + hi];
             let (first, second) = self.factor[j];
             let end_from = samples - params.end_steps.min(samples);
-            let (mut mass, mut end) = (0.0, 0.0);
-            // The band shrinks to the samples that still have mass.
-            let (mut lowest, mut highest) = (usize::MAX, 0);
-            let rows = cells
-                .chunks_exact_mut(cr)
-                .zip(relative)
-                .zip(store.motors(i)[lo * m..hi * m].chunks_exact(m));
-            for (t, ((sample, &like), v)) in (lo..).zip(rows) {
-                let scale = like * first;
-                let mut q = 0.0;
-                for p in sample.iter_mut() {
-                    *p = *p * scale * second;
-                    q += *p;
-                }
+            // q_t, the mass of each sample after the update
+            let q = &mut self.values[..hi - lo];
+            match cr {
+                // the common oversamplings with a known count of cells per sample
+                1 => weigh_cells(cells, relative, first, second, 1, q),
+                2 => weigh_cells(cells, relative, first, second, 2, q),
+                3 => weigh_cells(cells, relative, first, second, 3, q),
+                4 => weigh_cells(cells, relative, first, second, 4, q),
+                _ => weigh_cells(cells, relative, first, second, cr, q),
+            }
+            let mut mass = 0.0;
+            for &q in q.iter() {
                 mass += q;
-                if t >= end_from {
-                    end += q;
-                }
-                if q > 0.0 {
-                    lowest = lowest.min(t);
-                    highest = t + 1;
-                }
+            }
+            let mut end: f64 = q[end_from.clamp(lo, hi) - lo..].iter().sum();
+            for (v, &q) in store.motors(i)[lo * m..hi * m]
+                .chunks_exact(m)
+                .zip(q.iter())
+            {
                 command.iter_mut().zip(v).for_each(|(u, v)| *u += q * v);
             }
+            // The band shrinks to the samples that still have mass.
+            let lowest = q
+                .iter()
+                .position(|&q| q > 0.0)
+                .map_or(usize::MAX, |t| lo + t);
+            let highest = q.iter().rposition(|&q| q > 0.0).map_or(0, |t| lo + t + 1);
             let target = self.target[j];
             if (mass - target).abs() > 1e-13 * target && mass > 0.0 {
                 // Cells that were subnormal carry few significant bits: their scaled sum can
@@ -1053,6 +1182,107 @@ fn scale_and_sum(
     (sum, mass)
 }
 
+/// Per-sensor factor bounds if the likelihood, a product of one factor per sensor with
+/// a reading, stays within [2^−1000, 2^1000] whatever the readings (and weights are 0
+/// or 1): then it is multiplied in plain arithmetic, with the same bits as the scaled
+/// form (scaling by a power of two is exact).
+fn plain_bounds(sensors: &[SensorModel]) -> Option<Vec<(f64, f64)>> {
+    let used = sensors.iter().filter(|s| s.weight != 0.0);
+    if used.clone().any(|s| s.weight != 1.0) {
+        return None;
+    }
+    let bounds: Vec<(f64, f64)> = sensors.iter().map(SensorModel::factor_bounds).collect();
+    let (mut ln_lo, mut ln_hi) = (0.0, 0.0);
+    for (sensor, &(lo, hi)) in sensors.iter().zip(&bounds) {
+        if sensor.weight != 0.0 {
+            // any subset of the sensors may have a reading
+            ln_lo += lo.min(1.0).ln();
+            ln_hi += hi.max(1.0).ln();
+        }
+    }
+    // each factor within the range the scaled form multiplies directly, too
+    let direct = bounds.iter().all(|&(lo, hi)| lo >= 1e-300 && hi <= 1e300);
+    let limit = 1000.0 * std::f64::consts::LN_2;
+    (direct && ln_lo > -limit && ln_hi < limit).then_some(bounds)
+}
+
+/// The power of two of the largest of the positive normal values `like[t]` whose
+/// sample `keep` accepts (0 if it accepts none).
+fn exponent_of_largest(like: &[f64], keep: impl Fn(usize) -> bool) -> i64 {
+    let mut largest = 0.0;
+    for (t, &l) in like.iter().enumerate() {
+        if l > largest && keep(t) {
+            largest = l;
+        }
+    }
+    if largest > 0.0 {
+        ((largest.to_bits() >> 52) & 0x7ff) as i64 - 1023
+    } else {
+        0
+    }
+}
+
+/// relative[t] = like[t] · 2^(−reference) (one rounding, as in [`scale_and_sum`]);
+/// returns Σ_c p · relative and Σ_c p.
+fn scale_and_sum_plain(
+    like: &[f64],
+    reference: i64,
+    relative: &mut [f64],
+    cells: &[f64],
+    cr: usize,
+) -> (f64, f64) {
+    // |reference| ≤ 1000: 2^(−reference) is a normal number
+    let scale = f64::from_bits(((1023 - reference) as u64) << 52);
+    for (r, &l) in relative.iter_mut().zip(like) {
+        *r = l * scale;
+    }
+    let (mut sum, mut mass) = (0.0, 0.0);
+    for (&r, sample) in relative.iter().zip(cells.chunks_exact(cr)) {
+        let q: f64 = sample.iter().sum();
+        sum += r * q;
+        mass += q;
+    }
+    (sum, mass)
+}
+
+/// p ← p · (like · first) · second for every cell of the samples of `cells` (`cr` cells
+/// each), and q_t = Σ of the sample's cells after, into `q`. Inlined with a constant `cr`
+/// where the caller has one, so the cells of a sample are one unrolled step.
+#[inline(always)]
+fn weigh_cells(
+    cells: &mut [f64],
+    relative: &[f64],
+    first: f64,
+    second: f64,
+    cr: usize,
+    q: &mut [f64],
+) {
+    for ((sample, &like), q) in cells.chunks_exact_mut(cr).zip(relative).zip(q) {
+        let scale = like * first;
+        let mut sum = 0.0;
+        for p in sample.iter_mut() {
+            *p = *p * scale * second;
+            sum += *p;
+        }
+        *q = sum;
+    }
+}
+
+/// Asks the processor to bring the 64-byte line holding `value` into cache (a hint: it
+/// reads nothing and cannot fault; nothing on other processors).
+#[inline(always)]
+fn prefetch_line(value: &f64) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: `_mm_prefetch` is SSE, in every x86-64 processor; a prefetch has no effect
+    // on memory or on the program's results.
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>((value as *const f64).cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
+}
+
 /// Index of the largest value (the first of equals).
 fn argmax(values: impl Iterator<Item = f64>) -> usize {
     let mut best = (0, f64::NEG_INFINITY);
@@ -1062,4 +1292,108 @@ fn argmax(values: impl Iterator<Item = f64>) -> usize {
         }
     }
     best.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Channel, Demonstration, Params};
+
+    /// A model whose demonstrations wander over the sensors' ranges, and readings that
+    /// follow none of them closely.
+    fn wandering(params: Params) -> (Model, Vec<Vec<f64>>) {
+        let channels = vec![
+            Channel::sensor("a", -1.0, 1.0, 0.1),
+            Channel::sensor("b", 0.0, 5.0, 0.4),
+            Channel::sensor("c", -2.0, 2.0, 0.05),
+            Channel::motor("u", -1.0, 1.0),
+        ];
+        let mut model = Model::new(channels, params).unwrap();
+        for d in 0..5 {
+            let rows = 40 + 7 * d;
+            let sensors = (0..rows)
+                .map(|t| {
+                    let x = t as f64 * (0.11 + 0.03 * d as f64);
+                    // a repeated value now and then: a degenerate segment
+                    let a = if t % 9 == 4 { 0.25 } else { x.sin() };
+                    vec![
+                        a,
+                        2.5 + 2.0 * (0.7 * x).cos(),
+                        1.5 * (1.3 * x + d as f64).sin(),
+                    ]
+                })
+                .collect();
+            let motors = (0..rows).map(|t| vec![(t as f64 * 0.05).sin()]).collect();
+            model.add_demo(Demonstration::new(sensors, motors)).unwrap();
+        }
+        let readings = (0..90)
+            .map(|t| {
+                let x = t as f64 * 0.13;
+                let b = if t % 11 == 3 {
+                    f64::NAN
+                } else {
+                    2.5 + 2.0 * (0.6 * x).cos()
+                };
+                vec![(1.1 * x).sin(), b, 1.4 * (1.2 * x).sin()]
+            })
+            .collect();
+        (model, readings)
+    }
+
+    #[test]
+    fn plain_likelihoods_give_the_bits_of_the_scaled_form() {
+        for cauchy in [false, true] {
+            let params = Params {
+                observation_model: if cauchy {
+                    crate::params::ObservationModel::Cauchy
+                } else {
+                    crate::params::ObservationModel::Gaussian
+                },
+                ..Params::default()
+            };
+            let (model, readings) = wandering(params);
+            let mut plain = model.replay().unwrap();
+            assert!(
+                plain.setup.plain.is_some(),
+                "default parameters take the plain form"
+            );
+            let mut scaled = plain.clone();
+            let mut setup = (*scaled.setup).clone();
+            setup.plain = None;
+            scaled.setup = Arc::new(setup);
+            for (t, obs) in readings.iter().enumerate() {
+                let (a, b) = (plain.step(obs).unwrap(), scaled.step(obs).unwrap());
+                assert_eq!(a.p_end.to_bits(), b.p_end.to_bits(), "step {t}");
+                assert_eq!(a.command[0].to_bits(), b.command[0].to_bits(), "step {t}");
+                for i in 0..plain.demo_count() {
+                    let (x, y) = (plain.cells(i).unwrap(), scaled.cells(i).unwrap());
+                    assert!(
+                        x.iter().zip(y).all(|(x, y)| x.to_bits() == y.to_bits()),
+                        "step {t}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn parameters_that_can_leave_the_range_of_f64_take_the_scaled_form() {
+        let sensor = |alpha: f64, epsilon: f64, weight: f64| SensorModel {
+            model: crate::params::ObservationModel::Gaussian,
+            sigma: 0.1,
+            scale: 1.0,
+            alpha,
+            epsilon,
+            range: 2.0,
+            weight,
+        };
+        assert!(plain_bounds(&vec![sensor(0.01, 1e-150, 1.0); 8]).is_some());
+        assert!(plain_bounds(&[sensor(0.01, 1e-150, 0.0), sensor(0.01, 1e-150, 1.0)]).is_some());
+        // α = 0: a factor can be as small as ε
+        assert!(plain_bounds(&vec![sensor(0.0, 1e-150, 1.0); 3]).is_none());
+        // a weight other than 0 or 1
+        assert!(plain_bounds(&[sensor(0.01, 1e-150, 0.5)]).is_none());
+        // many sensors whose smallest factors multiply below 2^−1000
+        assert!(plain_bounds(&vec![sensor(1e-30, 0.0, 1.0); 12]).is_none());
+    }
 }

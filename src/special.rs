@@ -4,8 +4,9 @@
 //!
 //! erf(x) for |x| < 1 is x·P_A(2x² − 1); for 1 ≤ |x| < 6 it is 1 − e^{−x²}·P_B(t) with
 //! P_B fitting erfcx on [1, 2.5] and [2.5, 6]; beyond, ±1 (erfc(6) < 2^−55). The
-//! polynomials are degree-16 Chebyshev interpolants (monomial form in t ∈ [−1, 1]);
-//! the absolute error is about one unit in the last place, as a libm erf.
+//! polynomials are degree-16 Chebyshev interpolants (monomial form in t ∈ [−1, 1]),
+//! evaluated by Estrin's scheme so that one value's multiply-adds do not wait on each
+//! other; the absolute error is about one unit in the last place, as a libm erf.
 
 const A: [f64; 17] = [
     0.9654687386698673,
@@ -76,37 +77,74 @@ fn mad<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
+/// Σ c[k] t^k for the 17 coefficients of a piece, by Estrin's scheme: pairs, then
+/// pairs of pairs, … (depth 5 instead of Horner's 16, so the multiply-adds of one value
+/// run side by side). The vector form below performs the same operations in the same
+/// order, so every lane gets these bits.
+#[inline(always)]
+fn poly16<const FUSED: bool>(c: &[f64; 17], t: f64) -> f64 {
+    let (t2, t4, t8, t16) = powers(t);
+    let e = |k: usize| mad::<FUSED>(c[2 * k + 1], t, c[2 * k]);
+    let f0 = mad::<FUSED>(e(1), t2, e(0));
+    let f1 = mad::<FUSED>(e(3), t2, e(2));
+    let f2 = mad::<FUSED>(e(5), t2, e(4));
+    let f3 = mad::<FUSED>(e(7), t2, e(6));
+    let g0 = mad::<FUSED>(f1, t4, f0);
+    let g1 = mad::<FUSED>(f3, t4, f2);
+    mad::<FUSED>(c[16], t16, mad::<FUSED>(g1, t8, g0))
+}
+
+/// t², t⁴, t⁸, t¹⁶.
+#[inline(always)]
+fn powers(t: f64) -> (f64, f64, f64, f64) {
+    let t2 = t * t;
+    let t4 = t2 * t2;
+    let t8 = t4 * t4;
+    (t2, t4, t8, t8 * t8)
+}
+
+/// 1/k! for k = 0 ..= 13: e^r by its Taylor series to r^13 (remainder below 2^−56
+/// relative for |r| ≤ ln 2 / 2).
+const EXP_TAYLOR: [f64; 14] = [
+    1.0,
+    1.0,
+    0.5,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5_040.0,
+    1.0 / 40_320.0,
+    1.0 / 362_880.0,
+    1.0 / 3_628_800.0,
+    1.0 / 39_916_800.0,
+    1.0 / 479_001_600.0,
+    1.0 / 6_227_020_800.0,
+];
+const EXP_MAGIC: f64 = 6755399441055744.0; // 1.5·2^52: adding it rounds to an integer
+const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+
 /// e^{−w} for w ≥ 0 (w above 40 is taken as 40: the callers only need it below 36).
+/// The Taylor polynomial is evaluated by Estrin's scheme, like [`poly16`].
 #[inline(always)]
 fn exp_neg<const FUSED: bool>(w: f64) -> f64 {
-    const MAGIC: f64 = 6755399441055744.0; // 1.5·2^52: adding it rounds to an integer
-    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     let y = -w.min(40.0);
-    let kd = y * std::f64::consts::LOG2_E + MAGIC;
-    let n = kd - MAGIC;
+    let kd = y * std::f64::consts::LOG2_E + EXP_MAGIC;
+    let n = kd - EXP_MAGIC;
     let r = mad::<FUSED>(-n, LN2_LO, mad::<FUSED>(-n, LN2_HI, y)); // |r| ≤ ln2 / 2
-                                                                   // e^r by its Taylor series to r^13 (remainder below 2^−56 relative)
-    let mut p = 1.0 / 6_227_020_800.0;
-    for inv_factorial in [
-        1.0 / 479_001_600.0,
-        1.0 / 39_916_800.0,
-        1.0 / 3_628_800.0,
-        1.0 / 362_880.0,
-        1.0 / 40_320.0,
-        1.0 / 5_040.0,
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        0.5,
-        1.0,
-        1.0,
-    ] {
-        p = mad::<FUSED>(p, r, inv_factorial);
-    }
+                                                                   // 1 + r(1 + r(1/2 + r·Q(r))): the last steps by Horner's rule (one rounding near
+                                                                   // the result), Q = Σ_{k≥3} r^{k−3}/k! by Estrin's scheme
+    let c = &EXP_TAYLOR[3..];
+    let (r2, r4, r8, _) = powers(r);
+    let e = |k: usize| mad::<FUSED>(c[2 * k + 1], r, c[2 * k]);
+    let f0 = mad::<FUSED>(e(1), r2, e(0));
+    let f1 = mad::<FUSED>(e(3), r2, e(2));
+    let f2 = mad::<FUSED>(c[10], r2, e(4));
+    let q = mad::<FUSED>(f2, r8, mad::<FUSED>(f1, r4, f0));
+    let p = mad::<FUSED>(mad::<FUSED>(mad::<FUSED>(q, r, 0.5), r, 1.0), r, 1.0);
     // 2^n from the integer sitting in kd's low bits
-    let n_bits = kd.to_bits().wrapping_sub(MAGIC.to_bits()) as i64;
+    let n_bits = kd.to_bits().wrapping_sub(EXP_MAGIC.to_bits()) as i64;
     p * f64::from_bits(((n_bits + 1023) as u64) << 52)
 }
 
@@ -122,24 +160,14 @@ fn erf_with<const FUSED: bool>(x: f64) -> f64 {
     let ax = x.abs().min(6.0);
     let in_a = ax < 1.0;
     let in_b1 = ax < 2.5;
-    let t = if in_a {
-        2.0 * ax * ax - 1.0
+    let (t, c) = if in_a {
+        (2.0 * ax * ax - 1.0, &A)
     } else if in_b1 {
-        (2.0 * ax - 3.5) * (1.0 / 1.5)
+        ((2.0 * ax - 3.5) * (1.0 / 1.5), &B1)
     } else {
-        (2.0 * ax - 8.5) * (1.0 / 3.5)
+        ((2.0 * ax - 8.5) * (1.0 / 3.5), &B2)
     };
-    let mut p = 0.0;
-    for k in (0..A.len()).rev() {
-        let c = if in_a {
-            A[k]
-        } else if in_b1 {
-            B1[k]
-        } else {
-            B2[k]
-        };
-        p = mad::<FUSED>(p, t, c);
-    }
+    let p = poly16::<FUSED>(c, t);
     let r = if in_a {
         ax * p
     } else if ax < 6.0 {
@@ -155,32 +183,34 @@ fn erf_with<const FUSED: bool>(x: f64) -> f64 {
     }
 }
 
-/// erf of every value, inlined into the caller's instruction set. With `FUSED` (the
-/// caller is compiled with AVX2 and FMA) sixteen values at a time go through
-/// [`vector::erf_in_place_n`], which gives the same bits as [`erf_with`] lane by lane; without,
-/// runs of 8 values all at |x| ≥ 6 (erf = ±1 exactly in f64) skip the polynomial.
+/// out[i] = erf((s[i] − z) · scale) for every i, inlined into the caller's instruction
+/// set (`out` at least as long as `s`). With `FUSED` (the caller is compiled with AVX2
+/// and FMA) four values at a time go through [`vector::erf4`], which gives the same
+/// bits as [`erf_with`] lane by lane; without, runs of 8 values all at |x| ≥ 6
+/// (erf = ±1 exactly in f64) skip the polynomial.
 #[inline(always)]
-pub(crate) fn erf_slice<const FUSED: bool>(values: &mut [f64]) {
+pub(crate) fn erf_of_offsets<const FUSED: bool>(s: &[f64], z: f64, scale: f64, out: &mut [f64]) {
+    let out = &mut out[..s.len()];
     #[cfg(target_arch = "x86_64")]
     if FUSED {
-        // SAFETY (both loops): FUSED callers are compiled with (and run on) AVX2 and
-        // FMA; each chunk holds exactly the values the call reads.
-        let mut sixteens = values.chunks_exact_mut(16);
-        for chunk in &mut sixteens {
-            unsafe { vector::erf_in_place_n::<4>(chunk) }
+        let mut fours = s.chunks_exact(4);
+        let mut outs = out.chunks_exact_mut(4);
+        for (s, out) in (&mut fours).zip(&mut outs) {
+            // SAFETY: FUSED callers are compiled with (and run on) AVX2 and FMA; both
+            // chunks hold four values.
+            unsafe { vector::erf4(s, z, scale, out) }
         }
-        let mut fours = sixteens.into_remainder().chunks_exact_mut(4);
-        for chunk in &mut fours {
-            unsafe { vector::erf_in_place_n::<1>(chunk) }
-        }
-        for x in fours.into_remainder() {
-            *x = erf_with::<FUSED>(*x);
+        for (o, &s) in outs.into_remainder().iter_mut().zip(fours.remainder()) {
+            *o = erf_with::<FUSED>((s - z) * scale);
         }
         return;
     }
+    for (o, &s) in out.iter_mut().zip(s) {
+        *o = (s - z) * scale;
+    }
     // Plain loops, no closures: a closure that is not inlined would be compiled
     // without the caller's target features (and call a software fma).
-    let mut chunks = values.chunks_exact_mut(8);
+    let mut chunks = out.chunks_exact_mut(8);
     for chunk in &mut chunks {
         let mut far = true;
         for x in chunk.iter() {
@@ -204,12 +234,11 @@ pub(crate) fn erf_slice<const FUSED: bool>(values: &mut [f64]) {
 /// [`erf_with`] on vectors of four lanes with AVX2 and FMA: the same operations in the
 /// same order, so the same bits. The compiler does not vectorise the scalar form on
 /// AVX2 (the three polynomials' coefficients are chosen per lane), so it is written
-/// out. Vectors whose lanes all lie in one piece (|x| < 1, [1, 2.5), [2.5, 6) or
-/// beyond) evaluate that piece alone (trajectories are smooth, so most do), several
-/// vectors at once so the chains of dependent multiply-adds overlap.
+/// out. A vector whose lanes all lie in one piece (|x| < 1, [1, 2.5), [2.5, 6) or
+/// beyond) evaluates that piece alone (trajectories are smooth, so most do).
 #[cfg(target_arch = "x86_64")]
 mod vector {
-    use super::{A, B1, B2};
+    use super::{A, B1, B2, EXP_MAGIC, EXP_TAYLOR, LN2_HI, LN2_LO};
     use std::arch::x86_64::*;
 
     /// Row k of the three polynomials: A[k], B1[k], B2[k] (and a pad), so that one
@@ -229,33 +258,26 @@ mod vector {
         _mm256_set1_pd(v)
     }
 
-    /// Horner's rule on `N` vectors, each lane with the coefficients of its piece
-    /// (0: A, 1: B1, 2: B2), the steps interleaved over the vectors.
     #[inline(always)]
-    unsafe fn horner_mixed_n<const N: usize>(
-        t: &[__m256d; N],
-        piece: &[__m256i; N],
-    ) -> [__m256d; N] {
-        // lane l of the result takes the 64-bit element piece[l] of the row: 32-bit
-        // indices 2·piece and 2·piece + 1
-        let mut index = [_mm256_setzero_si256(); N];
-        for v in 0..N {
-            let twice = _mm256_slli_epi64::<1>(piece[v]);
-            let high = _mm256_slli_epi64::<32>(_mm256_add_epi64(twice, _mm256_set1_epi64x(1)));
-            index[v] = _mm256_or_si256(twice, high);
-        }
-        let row = _mm256_loadu_pd(ROWS[16].as_ptr());
-        let mut p = [splat(0.0); N];
-        for v in 0..N {
-            p[v] = pick(row, index[v]); // = fma(0, t, c[16])
-        }
-        for k in (0..16).rev() {
-            let row = _mm256_loadu_pd(ROWS[k].as_ptr());
-            for v in 0..N {
-                p[v] = _mm256_fmadd_pd(p[v], t[v], pick(row, index[v]));
-            }
-        }
-        p
+    unsafe fn fma(a: __m256d, b: __m256d, c: __m256d) -> __m256d {
+        _mm256_fmadd_pd(a, b, c)
+    }
+
+    /// `super::poly16` on four lanes, coefficient k of every lane from `coef(k)`.
+    #[inline(always)]
+    unsafe fn poly16(coef: impl Fn(usize) -> __m256d, t: __m256d) -> __m256d {
+        let t2 = _mm256_mul_pd(t, t);
+        let t4 = _mm256_mul_pd(t2, t2);
+        let t8 = _mm256_mul_pd(t4, t4);
+        let t16 = _mm256_mul_pd(t8, t8);
+        let e = |k: usize| fma(coef(2 * k + 1), t, coef(2 * k));
+        let f0 = fma(e(1), t2, e(0));
+        let f1 = fma(e(3), t2, e(2));
+        let f2 = fma(e(5), t2, e(4));
+        let f3 = fma(e(7), t2, e(6));
+        let g0 = fma(f1, t4, f0);
+        let g1 = fma(f3, t4, f2);
+        fma(coef(16), t16, fma(g1, t8, g0))
     }
 
     /// The 64-bit elements of `row` that the 32-bit index pairs of `index` name.
@@ -286,153 +308,86 @@ mod vector {
         _mm256_blendv_pd(splat(1.0), _mm256_fnmadd_pd(e, p, splat(1.0)), near)
     }
 
-    /// `exp_neg::<true>` on four lanes.
+    /// `super::exp_neg::<true>` on four lanes.
     #[inline(always)]
     unsafe fn exp_neg(w: __m256d) -> __m256d {
-        const MAGIC: f64 = 6755399441055744.0;
-        const LN2_HI: f64 = 6.931_471_803_691_238e-1;
-        const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
         let y = _mm256_xor_pd(splat(-0.0), _mm256_min_pd(w, splat(40.0)));
         let kd = _mm256_add_pd(
             _mm256_mul_pd(y, splat(std::f64::consts::LOG2_E)),
-            splat(MAGIC),
+            splat(EXP_MAGIC),
         );
-        let n = _mm256_sub_pd(kd, splat(MAGIC));
+        let n = _mm256_sub_pd(kd, splat(EXP_MAGIC));
         let r = _mm256_fnmadd_pd(n, splat(LN2_LO), _mm256_fnmadd_pd(n, splat(LN2_HI), y));
-        let mut p = splat(1.0 / 6_227_020_800.0);
-        for inv_factorial in [
-            1.0 / 479_001_600.0,
-            1.0 / 39_916_800.0,
-            1.0 / 3_628_800.0,
-            1.0 / 362_880.0,
-            1.0 / 40_320.0,
-            1.0 / 5_040.0,
-            1.0 / 720.0,
-            1.0 / 120.0,
-            1.0 / 24.0,
-            1.0 / 6.0,
-            0.5,
-            1.0,
-            1.0,
-        ] {
-            p = _mm256_fmadd_pd(p, r, splat(inv_factorial));
-        }
+        let c = |k: usize| splat(EXP_TAYLOR[3 + k]);
+        let r2 = _mm256_mul_pd(r, r);
+        let r4 = _mm256_mul_pd(r2, r2);
+        let r8 = _mm256_mul_pd(r4, r4);
+        let e = |k: usize| fma(c(2 * k + 1), r, c(2 * k));
+        let f0 = fma(e(1), r2, e(0));
+        let f1 = fma(e(3), r2, e(2));
+        let f2 = fma(c(10), r2, e(4));
+        let q = fma(f2, r8, fma(f1, r4, f0));
+        let p = fma(fma(fma(q, r, splat(0.5)), r, splat(1.0)), r, splat(1.0));
         let n_bits = _mm256_sub_epi64(
             _mm256_castpd_si256(kd),
-            _mm256_set1_epi64x(MAGIC.to_bits() as i64),
+            _mm256_set1_epi64x(EXP_MAGIC.to_bits() as i64),
         );
         let scale = _mm256_slli_epi64::<52>(_mm256_add_epi64(n_bits, _mm256_set1_epi64x(1023)));
         _mm256_mul_pd(p, _mm256_castsi256_pd(scale))
     }
 
-    /// Σ c[k] t^k on `N` vectors at once, the Horner steps interleaved so that the
-    /// chains of dependent multiply-adds overlap.
-    #[inline(always)]
-    unsafe fn horner_n<const N: usize>(c: &[f64; 17], t: &[__m256d; N]) -> [__m256d; N] {
-        let mut p = [splat(c[16]); N]; // = fma(0, t, c[16])
-        for k in (0..16).rev() {
-            let ck = splat(c[k]);
-            for v in 0..N {
-                p[v] = _mm256_fmadd_pd(p[v], t[v], ck);
-            }
-        }
-        p
-    }
-
-    /// erf of the `4·N` values of `chunk`, in place. The `N` vectors take one path:
-    /// one piece's polynomial if all their lanes lie in it, else each lane its own.
+    /// out[l] = erf((s[l] − z) · scale) for the four lanes l.
     ///
     /// # Safety
-    /// The processor must have AVX2 and FMA, and `chunk` hold at least `4·N` values.
+    /// The processor must have AVX2 and FMA, and `s` and `out` hold at least 4 values.
     #[inline(always)]
-    pub(super) unsafe fn erf_in_place_n<const N: usize>(chunk: &mut [f64]) {
-        debug_assert!(chunk.len() >= 4 * N);
+    pub(super) unsafe fn erf4(s: &[f64], z: f64, scale: f64, out: &mut [f64]) {
+        debug_assert!(s.len() >= 4 && out.len() >= 4);
         let sign = splat(-0.0);
-        let zero = _mm256_setzero_pd();
-        let (mut x, mut ax) = ([zero; N], [zero; N]);
-        let (mut in_a, mut in_b1, mut near) = ([zero; N], [zero; N], [zero; N]);
-        // bits of the lanes in A, in A ∪ B1, below 6, over all N vectors
-        let (mut all_a, mut any_a, mut all_b1, mut any_b1, mut any_near) =
-            (true, false, true, false, false);
-        for v in 0..N {
-            x[v] = _mm256_loadu_pd(chunk.as_ptr().add(4 * v));
-            ax[v] = _mm256_min_pd(_mm256_andnot_pd(sign, x[v]), splat(6.0));
-            in_a[v] = _mm256_cmp_pd::<_CMP_LT_OQ>(ax[v], splat(1.0));
-            in_b1[v] = _mm256_cmp_pd::<_CMP_LT_OQ>(ax[v], splat(2.5));
-            near[v] = _mm256_cmp_pd::<_CMP_LT_OQ>(ax[v], splat(6.0));
-            let (a, b1, n) = (
-                _mm256_movemask_pd(in_a[v]),
-                _mm256_movemask_pd(in_b1[v]),
-                _mm256_movemask_pd(near[v]),
-            );
-            all_a &= a == 0b1111;
-            any_a |= a != 0;
-            all_b1 &= b1 == 0b1111;
-            any_b1 |= b1 != 0;
-            any_near |= n != 0;
-        }
-        let mut t = [zero; N];
-        let mut r = [splat(1.0); N];
-        if !any_near {
-            // every lane at |x| ≥ 6: ±1
-        } else if all_a {
-            for v in 0..N {
-                t[v] = t_a(ax[v]);
-            }
-            let p = horner_n(&A, &t);
-            for v in 0..N {
-                r[v] = _mm256_mul_pd(ax[v], p[v]);
-            }
-        } else if !any_a && all_b1 {
-            for v in 0..N {
-                t[v] = t_b(ax[v], 3.5, 1.5);
-            }
-            let p = horner_n(&B1, &t);
-            for v in 0..N {
-                r[v] = tail(ax[v], p[v], near[v]);
-            }
-        } else if !any_b1 {
-            for v in 0..N {
-                t[v] = t_b(ax[v], 8.5, 3.5);
-            }
-            let p = horner_n(&B2, &t);
-            for v in 0..N {
-                r[v] = tail(ax[v], p[v], near[v]);
-            }
+        let x = _mm256_mul_pd(
+            _mm256_sub_pd(_mm256_loadu_pd(s.as_ptr()), splat(z)),
+            splat(scale),
+        );
+        let ax = _mm256_min_pd(_mm256_andnot_pd(sign, x), splat(6.0));
+        let in_a = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(1.0));
+        let in_b1 = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(2.5));
+        let near = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(6.0));
+        let (a, b1, n) = (
+            _mm256_movemask_pd(in_a),
+            _mm256_movemask_pd(in_b1),
+            _mm256_movemask_pd(near),
+        );
+        let r = if n == 0 {
+            splat(1.0) // every lane at |x| ≥ 6 (or NaN, restored below)
+        } else if a == 0b1111 {
+            _mm256_mul_pd(ax, poly16(|k| splat(A[k]), t_a(ax)))
+        } else if a == 0 && b1 == 0b1111 {
+            tail(ax, poly16(|k| splat(B1[k]), t_b(ax, 3.5, 1.5)), near)
+        } else if b1 == 0 {
+            tail(ax, poly16(|k| splat(B2[k]), t_b(ax, 8.5, 3.5)), near)
         } else {
             // lanes in different pieces: each takes its own t and coefficients
-            let mut piece = [_mm256_setzero_si256(); N];
-            for v in 0..N {
-                let (ax, in_a, in_b1) = (ax[v], in_a[v], in_b1[v]);
-                t[v] = _mm256_blendv_pd(
-                    _mm256_blendv_pd(t_b(ax, 8.5, 3.5), t_b(ax, 3.5, 1.5), in_b1),
-                    t_a(ax),
-                    in_a,
-                );
-                // 2 + (−1 if in A) + (−1 if in A ∪ B1)
-                piece[v] = _mm256_add_epi64(
-                    _mm256_set1_epi64x(2),
-                    _mm256_add_epi64(_mm256_castpd_si256(in_a), _mm256_castpd_si256(in_b1)),
-                );
-            }
-            let p = horner_mixed_n(&t, &piece);
-            for v in 0..N {
-                r[v] = _mm256_blendv_pd(
-                    tail(ax[v], p[v], near[v]),
-                    _mm256_mul_pd(ax[v], p[v]),
-                    in_a[v],
-                );
-            }
-        }
-        for v in 0..N {
-            // copysign(r, x); NaN stays NaN
-            let signed = _mm256_or_pd(r[v], _mm256_and_pd(sign, x[v]));
-            let nan = _mm256_cmp_pd::<_CMP_UNORD_Q>(x[v], x[v]);
-            _mm256_storeu_pd(
-                chunk.as_mut_ptr().add(4 * v),
-                _mm256_blendv_pd(signed, x[v], nan),
+            let t = _mm256_blendv_pd(
+                _mm256_blendv_pd(t_b(ax, 8.5, 3.5), t_b(ax, 3.5, 1.5), in_b1),
+                t_a(ax),
+                in_a,
             );
-        }
+            // piece 2 + (−1 if in A) + (−1 if in A ∪ B1); lane l of a coefficient takes
+            // the 64-bit element `piece` of its row: 32-bit indices 2·piece, 2·piece + 1
+            let piece = _mm256_add_epi64(
+                _mm256_set1_epi64x(2),
+                _mm256_add_epi64(_mm256_castpd_si256(in_a), _mm256_castpd_si256(in_b1)),
+            );
+            let twice = _mm256_slli_epi64::<1>(piece);
+            let high = _mm256_slli_epi64::<32>(_mm256_add_epi64(twice, _mm256_set1_epi64x(1)));
+            let index = _mm256_or_si256(twice, high);
+            let p = poly16(|k| pick(_mm256_loadu_pd(ROWS[k].as_ptr()), index), t);
+            _mm256_blendv_pd(tail(ax, p, near), _mm256_mul_pd(ax, p), in_a)
+        };
+        // copysign(r, x); NaN stays NaN
+        let signed = _mm256_or_pd(r, _mm256_and_pd(sign, x));
+        let nan = _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x);
+        _mm256_storeu_pd(out.as_mut_ptr(), _mm256_blendv_pd(signed, x, nan));
     }
 }
 
@@ -498,7 +453,16 @@ pub(crate) use with_simd;
 /// Replaces every value by its erf, with the widest vector instructions available.
 #[cfg_attr(not(feature = "unstable-internals"), allow(dead_code))]
 pub fn erf_in_place(values: &mut [f64]) {
-    with_simd!(erf_slice; v: &mut [f64] = values)
+    #[inline(always)]
+    fn run<const FUSED: bool>(values: &mut [f64]) {
+        // in place: the arguments are read before the results are written
+        for chunk in values.chunks_mut(256) {
+            let mut copy = [0.0; 256];
+            copy[..chunk.len()].copy_from_slice(chunk);
+            erf_of_offsets::<FUSED>(&copy[..chunk.len()], 0.0, 1.0, chunk);
+        }
+    }
+    with_simd!(run; v: &mut [f64] = values)
 }
 
 #[cfg(test)]

@@ -167,13 +167,14 @@ const PERIOD: f64 = 0.1;
 /// Worst-case time of a step with one thread: SECONDS_PER_CELL for every latent cell
 /// (its share of the likelihood, the normalisation, the end test and the command, and
 /// the memory traffic) plus SECONDS_PER_CELL_UPDATE for every window weight applied to
-/// it (SPEC §4). Fitted, with one thread and every cell live, on this project's machine
-/// kind (2 cores of an AMD EPYC with AVX-512, release build, 2026-12-17) to two
-/// measurements, rounded up: the corridor example at `oversampling` 300 (194,100 cells,
-/// W = 636) replaying readings that are all missing, 68 ms a step; and the
-/// 10,000×1,000×8 set of `btr bench` in the `lost` scenario (README, Performance), 180
-/// ms a step for 11.3 M live cells at W = 8.
-const SECONDS_PER_CELL: f64 = 12e-9;
+/// it (SPEC §4). Measured with one thread on this project's machine kind (2 cores of an
+/// AMD EPYC with AVX2 and FMA, release build, 2026-12-17): the 1,000×1,000×8 set of
+/// `btr bench --scenario unlike` (demonstrations unlike each other, 8 sensors), 22.5 ms
+/// a step for 0.70 M live cells, rounded up. SECONDS_PER_CELL_UPDATE was fitted on the
+/// corridor example at `oversampling` 300 (194,100 cells, W = 636) with every reading
+/// missing, 68 ms a step (on an AVX-512 machine of the same kind; the prediction it
+/// times has not changed since, and ran at 1.6 ns a cell for W = 8 on the AVX2 one).
+const SECONDS_PER_CELL: f64 = 35e-9;
 const SECONDS_PER_CELL_UPDATE: f64 = 0.6e-9;
 
 fn duration(seconds: f64) -> String {
