@@ -321,10 +321,12 @@ impl Replay {
         let mut per_demo = vec![0.0; self.demo_count() * m];
         for (i, out) in per_demo.chunks_mut(m).enumerate() {
             let motors = self.store.motors(i);
-            for (sample, v) in self.demo_cells(i).chunks(cr).zip(motors.chunks(m)) {
-                let q: f64 = sample.iter().sum();
-                out.iter_mut().zip(v).for_each(|(u, v)| *u += q * v);
-            }
+            let q: Vec<f64> = self
+                .demo_cells(i)
+                .chunks(cr)
+                .map(|sample| sample.iter().sum())
+                .collect();
+            add_commands(&q, motors, m, 0, out);
         }
         self.combine_commands(per_demo.chunks(m), command);
         Ok(())
@@ -1038,17 +1040,9 @@ impl Block {
                 4 => weigh_cells(cells, relative, first, second, 4, q),
                 _ => weigh_cells(cells, relative, first, second, cr, q),
             }
-            let mut mass = 0.0;
-            for &q in q.iter() {
-                mass += q;
-            }
-            let mut end: f64 = q[end_from.clamp(lo, hi) - lo..].iter().sum();
-            for (v, &q) in store.motors(i)[lo * m..hi * m]
-                .chunks_exact(m)
-                .zip(q.iter())
-            {
-                command.iter_mut().zip(v).for_each(|(u, v)| *u += q * v);
-            }
+            let mut mass = sum4(q);
+            let mut end = sum4(&q[end_from.clamp(lo, hi) - lo..]);
+            add_commands(q, &store.motors(i)[lo * m..hi * m], m, lo, command);
             // The band shrinks to the samples that still have mass.
             let lowest = q
                 .iter()
@@ -1173,13 +1167,98 @@ fn scale_and_sum(
     for ((r, &m), &e) in relative.iter_mut().zip(mantissa).zip(exponent) {
         *r = m * pow2_nonpositive((e - reference).min(0));
     }
-    let (mut sum, mut mass) = (0.0, 0.0);
-    for (&r, sample) in relative.iter().zip(cells.chunks_exact(cr)) {
-        let q: f64 = sample.iter().sum();
-        sum += r * q;
-        mass += q;
+    weighted_sums(relative, cells, cr)
+}
+
+/// (Σ_t relative[t] · q_t, Σ_t q_t) with q_t the sum of sample t's `cr` cells, in four
+/// interleaved partial sums (so the additions do not wait on one another), combined in
+/// a fixed order.
+#[inline(always)]
+fn weighted_sums(relative: &[f64], cells: &[f64], cr: usize) -> (f64, f64) {
+    #[inline(always)]
+    fn sums(relative: &[f64], cells: &[f64], cr: usize) -> (f64, f64) {
+        let (mut sum, mut mass) = ([0.0; 4], [0.0; 4]);
+        let mut fours = relative.chunks_exact(4).zip(cells.chunks_exact(4 * cr));
+        for (r, c) in &mut fours {
+            for l in 0..4 {
+                let q: f64 = c[l * cr..(l + 1) * cr].iter().sum();
+                sum[l] += r[l] * q;
+                mass[l] += q;
+            }
+        }
+        let done = relative.len() / 4 * 4;
+        for (&r, sample) in relative[done..]
+            .iter()
+            .zip(cells[done * cr..].chunks_exact(cr))
+        {
+            let q: f64 = sample.iter().sum();
+            sum[0] += r * q;
+            mass[0] += q;
+        }
+        let total = |v: [f64; 4]| (v[0] + v[1]) + (v[2] + v[3]);
+        (total(sum), total(mass))
     }
-    (sum, mass)
+    match cr {
+        1 => sums(relative, cells, 1),
+        2 => sums(relative, cells, 2),
+        3 => sums(relative, cells, 3),
+        4 => sums(relative, cells, 4),
+        _ => sums(relative, cells, cr),
+    }
+}
+
+/// out[u] += Σ_t q_t · v_t[u] (SPEC §7 step 3) over the samples `first ..` of `q`,
+/// whose motor rows are `motors` (m values each): four samples at a time, in groups
+/// aligned on multiples of four, samples outside the range counting as 0. Any range
+/// that covers every sample with mass therefore gives the same bits (the fused step and
+/// [`Replay::command_into`] agree exactly).
+fn add_commands(q: &[f64], motors: &[f64], m: usize, first: usize, out: &mut [f64]) {
+    let n = q.len();
+    // samples before the first multiple of four: the end of a group
+    let head = ((4 - first % 4) % 4).min(n);
+    if head > 0 {
+        add_partial_group(&q[..head], &motors[..head * m], m, first % 4, out);
+    }
+    let body = (n - head) / 4 * 4;
+    let (q_body, v_body) = (&q[head..head + body], &motors[head * m..(head + body) * m]);
+    for (q, v) in q_body.chunks_exact(4).zip(v_body.chunks_exact(4 * m)) {
+        for (u, o) in out.iter_mut().enumerate() {
+            *o += (q[0] * v[u] + q[1] * v[m + u]) + (q[2] * v[2 * m + u] + q[3] * v[3 * m + u]);
+        }
+    }
+    if head + body < n {
+        add_partial_group(&q[head + body..], &motors[(head + body) * m..], m, 0, out);
+    }
+}
+
+/// [`add_commands`] for the samples of one group of four that lie in the range: they
+/// are its lanes `lane ..`, the others count as 0.
+fn add_partial_group(q: &[f64], motors: &[f64], m: usize, lane: usize, out: &mut [f64]) {
+    let term = |l: usize, u: usize| {
+        (lane..lane + q.len())
+            .contains(&l)
+            .then(|| q[l - lane] * motors[(l - lane) * m + u])
+            .unwrap_or(0.0)
+    };
+    for (u, o) in out.iter_mut().enumerate() {
+        *o += (term(0, u) + term(1, u)) + (term(2, u) + term(3, u));
+    }
+}
+
+/// Σ of `values` in four interleaved partial sums, combined in a fixed order.
+#[inline(always)]
+fn sum4(values: &[f64]) -> f64 {
+    let mut s = [0.0; 4];
+    let mut fours = values.chunks_exact(4);
+    for v in &mut fours {
+        for l in 0..4 {
+            s[l] += v[l];
+        }
+    }
+    for &v in fours.remainder() {
+        s[0] += v;
+    }
+    (s[0] + s[1]) + (s[2] + s[3])
 }
 
 /// Per-sensor factor bounds if the likelihood, a product of one factor per sensor with
@@ -1236,13 +1315,7 @@ fn scale_and_sum_plain(
     for (r, &l) in relative.iter_mut().zip(like) {
         *r = l * scale;
     }
-    let (mut sum, mut mass) = (0.0, 0.0);
-    for (&r, sample) in relative.iter().zip(cells.chunks_exact(cr)) {
-        let q: f64 = sample.iter().sum();
-        sum += r * q;
-        mass += q;
-    }
-    (sum, mass)
+    weighted_sums(relative, cells, cr)
 }
 
 /// p ← p · (like · first) · second for every cell of the samples of `cells` (`cr` cells
