@@ -105,8 +105,9 @@ pub fn unmatched_observations(steps: usize, sensors: usize, seed: u64) -> Vec<Ve
 /// of every demonstration is a random walk of its own over its whole range [−1, 1]
 /// (start uniform, steps uniform in ±0.08, reflected at the ends), as for robots whose
 /// demonstrations cover different routes or conditions. A run that follows one of
-/// them leaves the others' mass small but not zero, and their bands grow to the
-/// whole demonstration: every latent cell is live, the costly case for the tracker.
+/// them leaves the others' mass small but not zero, and their bands stay wide (about
+/// half of the cells live over a 120×300×7 replay, a quarter at 10,000×1,000×8): the
+/// costly case for the tracker.
 pub fn unlike_model(
     demos: usize,
     samples: usize,

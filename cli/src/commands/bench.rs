@@ -27,7 +27,7 @@ pub struct Args {
     /// What the live sensors do: `tracking` (a new run like the demonstrations),
     /// `lost` (readings like no demonstration, drawn anew every step) or `unlike`
     /// (demonstrations that are random walks unlike each other, the run following the
-    /// first: every cell stays live, the costly case).
+    /// first: wide bands of live cells, the costly case).
     #[arg(long, value_enum, value_delimiter = ',', default_value = "tracking")]
     scenario: Vec<Scenario>,
     /// Steps of the baseline (0 to skip it).
