@@ -1235,10 +1235,11 @@ fn add_commands(q: &[f64], motors: &[f64], m: usize, first: usize, out: &mut [f6
 /// are its lanes `lane ..`, the others count as 0.
 fn add_partial_group(q: &[f64], motors: &[f64], m: usize, lane: usize, out: &mut [f64]) {
     let term = |l: usize, u: usize| {
-        (lane..lane + q.len())
-            .contains(&l)
-            .then(|| q[l - lane] * motors[(l - lane) * m + u])
-            .unwrap_or(0.0)
+        if (lane..lane + q.len()).contains(&l) {
+            q[l - lane] * motors[(l - lane) * m + u]
+        } else {
+            0.0
+        }
     };
     for (u, o) in out.iter_mut().enumerate() {
         *o += (term(0, u) + term(1, u)) + (term(2, u) + term(3, u));
