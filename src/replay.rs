@@ -841,11 +841,13 @@ impl Block {
                 if sensor.weight == 0.0 {
                     continue;
                 }
-                let d = j * ns + k;
-                let all = &self.degenerate[self.degenerate_start[d]..self.degenerate_start[d + 1]];
-                // segments t → t + 1 inside the run: from ≤ t and t + 1 < to
-                let a = all.partition_point(|&t| (t as usize) < from);
-                let b = all.partition_point(|&t| (t as usize) + 1 < to);
+                let degenerate = degenerate_in(
+                    &self.degenerate,
+                    &self.degenerate_start,
+                    j * ns + k,
+                    from,
+                    to,
+                );
                 let buffers = Buffers {
                     factors: &mut self.values,
                     segments: &mut self.segments,
@@ -853,7 +855,7 @@ impl Block {
                     exponent,
                 };
                 let recorded = &store.sensor(i, k)[from..to];
-                sensor.multiply_with::<FUSED>(recorded, z, &all[a..b], from, buffers);
+                sensor.multiply_with::<FUSED>(recorded, z, degenerate, from, buffers);
             }
             let (mantissa, exponent) = (
                 &mantissa[lo - from..hi - from],
@@ -951,16 +953,18 @@ impl Block {
             if sensor.weight == 0.0 {
                 continue;
             }
-            let d = j * ns + k;
-            let all = &self.degenerate[self.degenerate_start[d]..self.degenerate_start[d + 1]];
-            // segments t → t + 1 inside the run: from ≤ t and t + 1 < to
-            let a = all.partition_point(|&t| (t as usize) < from);
-            let b = all.partition_point(|&t| (t as usize) + 1 < to);
+            let degenerate = degenerate_in(
+                &self.degenerate,
+                &self.degenerate_start,
+                j * ns + k,
+                from,
+                to,
+            );
             let recorded = &store.sensor(i, k)[from..to];
             let inside = sensor.multiply_plain::<FUSED>(
                 recorded,
                 z,
-                &all[a..b],
+                degenerate,
                 from,
                 bounds[k],
                 &mut self.values,
@@ -1342,6 +1346,21 @@ fn weigh_cells(
     }
 }
 
+/// The degenerate segments t → t + 1 of (demonstration, sensor) `d` of a block that lie
+/// inside the run of samples `from..to` (from ≤ t and t + 1 < to).
+fn degenerate_in<'a>(
+    degenerate: &'a [u32],
+    start: &[usize],
+    d: usize,
+    from: usize,
+    to: usize,
+) -> &'a [u32] {
+    let all = &degenerate[start[d]..start[d + 1]];
+    let a = all.partition_point(|&t| (t as usize) < from);
+    let b = all.partition_point(|&t| (t as usize) + 1 < to);
+    &all[a..b]
+}
+
 /// Asks the processor to bring the 64-byte line holding `value` into cache (a hint: it
 /// reads nothing and cannot fault; nothing on other processors).
 #[inline(always)]
@@ -1435,14 +1454,28 @@ mod tests {
             let mut setup = (*scaled.setup).clone();
             setup.plain = None;
             scaled.setup = Arc::new(setup);
+            // bounds no factor meets: every demonstration falls back to the scaled form
+            // after its first sensor, having multiplied part of its likelihoods
+            let mut fallback = plain.clone();
+            let mut setup = (*fallback.setup).clone();
+            setup.plain = Some(vec![(2.0, 1.0); setup.sensors.len()]);
+            fallback.setup = Arc::new(setup);
             for (t, obs) in readings.iter().enumerate() {
                 let (a, b) = (plain.step(obs).unwrap(), scaled.step(obs).unwrap());
+                let c = fallback.step(obs).unwrap();
+                assert_eq!(c.p_end.to_bits(), b.p_end.to_bits(), "step {t}");
+                assert_eq!(c.command[0].to_bits(), b.command[0].to_bits(), "step {t}");
                 assert_eq!(a.p_end.to_bits(), b.p_end.to_bits(), "step {t}");
                 assert_eq!(a.command[0].to_bits(), b.command[0].to_bits(), "step {t}");
                 for i in 0..plain.demo_count() {
                     let (x, y) = (plain.cells(i).unwrap(), scaled.cells(i).unwrap());
                     assert!(
                         x.iter().zip(y).all(|(x, y)| x.to_bits() == y.to_bits()),
+                        "step {t}"
+                    );
+                    let w = fallback.cells(i).unwrap();
+                    assert!(
+                        w.iter().zip(y).all(|(w, y)| w.to_bits() == y.to_bits()),
                         "step {t}"
                     );
                 }
