@@ -902,11 +902,19 @@ def test_sim_time_lockstep(env):
             time.sleep(0.05)
         tick(sim)
         time.sleep(0.5)
+        # A first reading before the counted steps: until the node has one, a /clock
+        # tick that reaches it before the sensors message finds the input stale, and
+        # the watchdog rightly sends a zero command of its own.
+        warm = commands.count()
+        pub.publish(array(case["observations"][0]))
+        wait_until(lambda: commands.count() > warm, 3.0)
+        time.sleep(0.2)
         base = commands.count()
         start = time.monotonic()
-        n = len(case["observations"])
+        observations = case["observations"][1:]
+        n = len(observations)
         answered = 0
-        for i, obs in enumerate(case["observations"]):
+        for i, obs in enumerate(observations):
             sim += 0.1
             tick(sim)
             pub.publish(array(obs))
