@@ -2,69 +2,93 @@
 //! over whole arrays with SIMD: `erf` of many arguments at once (SPEC §6 needs one per
 //! recorded sample and sensor every step).
 //!
-//! erf(x) for |x| < 1 is x·P_A(2x² − 1); for 1 ≤ |x| < 6 it is 1 − e^{−x²}·P_B(t) with
-//! P_B fitting erfcx on [1, 2.5] and [2.5, 6]; beyond, ±1 (erfc(6) < 2^−55). The
-//! polynomials are degree-16 Chebyshev interpolants (monomial form in t ∈ [−1, 1]),
-//! evaluated by Estrin's scheme so that one value's multiply-adds do not wait on each
-//! other; the absolute error is about one unit in the last place, as a libm erf.
+//! erf(x) is odd; for |x| < 3 it is x·P(2x²/9 − 1), for 3 ≤ |x| < 4.25 and
+//! 4.25 ≤ |x| < 6 it is 1 − P(t) with P fitting erfc itself (t affine in |x|), and beyond,
+//! ±1 (erfc(6) < 2^−55, so erf(6) rounds to 1). No exponential is needed. The polynomials
+//! are Chebyshev interpolants (degree 22, 16 and 16; monomial form in t ∈ [−1, 1]; made
+//! by `scripts/erf-coefficients.py`), evaluated by Estrin's scheme so that one value's
+//! multiply-adds do not wait on each other. The absolute error stays below 5e-16 (four
+//! units in the last place of values near 1), below the rounding of the erf differences
+//! that SPEC §6 divides by a segment's length.
 
-const A: [f64; 17] = [
-    0.9654687386698673,
-    -0.1405360890227171,
-    0.019852496688983708,
-    -0.0022854855611440673,
-    0.0002175171560415978,
-    -1.7537169441491903e-05,
-    1.2233827383720688e-06,
-    -7.511569160771852e-08,
-    4.115800541481921e-09,
-    -2.0352493691168155e-10,
-    9.167689121017383e-12,
-    -3.791123027886844e-13,
-    1.4488300749647308e-14,
-    -5.146069206724435e-16,
-    1.7072251628996824e-17,
-    -5.331309355077067e-19,
-    1.5617234398906542e-20,
+const NEAR: [f64; 23] = [
+    0.470131824721597,
+    -0.2287983322302542,
+    0.1574966938789657,
+    -0.11009416195854309,
+    0.07253517340556982,
+    -0.04386415958786844,
+    0.02414569059739015,
+    -0.012094705465010135,
+    0.00553024659401922,
+    -0.0023187407977760667,
+    0.0008958822948243093,
+    -0.00032051062079518764,
+    0.00010666243035946469,
+    -3.315856628163796e-05,
+    9.666528900849341e-06,
+    -2.651695399140697e-06,
+    6.868469434108184e-07,
+    -1.6877934867676765e-07,
+    3.928091183210497e-08,
+    -8.4733712116871e-09,
+    1.7986285665403995e-09,
+    -4.559415964354773e-10,
+    8.681285882530099e-11,
 ];
-const B1: [f64; 17] = [
-    0.2849722347374364,
-    -0.09823225913586156,
-    0.03136704192398616,
-    -0.009390935492573131,
-    0.0026591791242145998,
-    -0.0007168914440304803,
-    0.00018495607804611632,
-    -4.58561770872284e-05,
-    1.0962895454835647e-05,
-    -2.5344775849952646e-06,
-    5.6801057165092e-07,
-    -1.237231790892047e-07,
-    2.6211822611739873e-08,
-    -5.345855677247112e-09,
-    1.0788195417952996e-09,
-    -2.511594022852881e-10,
-    4.812336367757775e-11,
+const MID: [f64; 17] = [
+    2.951401925115699e-07,
+    -1.3849501776881915e-06,
+    3.1377777467577305e-06,
+    -4.559019760600585e-06,
+    4.755949752279759e-06,
+    -3.775819194958714e-06,
+    2.3561187690671146e-06,
+    -1.1739933863367638e-06,
+    4.677370881843076e-07,
+    -1.463191961197362e-07,
+    3.3819947765258025e-08,
+    -4.584264500391156e-09,
+    -2.717219796709983e-10,
+    3.5321726170900265e-10,
+    -9.94549635342329e-11,
+    9.550730890211442e-12,
+    1.4667367604550482e-12,
 ];
-const B2: [f64; 17] = [
-    0.12934527478598792,
-    -0.05065257997505813,
-    0.019391340463581565,
-    -0.007266954342301149,
-    0.002669003724448917,
-    -0.0009617326341446026,
-    0.0003403115108888953,
-    -0.00011835634003887862,
-    4.048691790079699e-05,
-    -1.3624659296851946e-05,
-    4.5184699008630915e-06,
-    -1.490554096698809e-06,
-    4.799778685654124e-07,
-    -1.376136771444552e-07,
-    4.340785233372781e-08,
-    -2.2011655755558453e-08,
-    6.672401239787541e-09,
+const FAR: [f64; 17] = [
+    4.234563376336224e-13,
+    -3.86752164770313e-12,
+    1.734397078751867e-11,
+    -5.0870386818055025e-11,
+    1.096218139182928e-10,
+    -1.8486359836639977e-10,
+    2.540665834771238e-10,
+    -2.923654319479394e-10,
+    2.855639172997531e-10,
+    -2.3924279217045354e-10,
+    1.770412611345357e-10,
+    -1.1778649601073598e-10,
+    6.54707967600765e-11,
+    -2.8779215749725978e-11,
+    1.3617922038854728e-11,
+    -7.511607738424935e-12,
+    2.137356614539885e-12,
 ];
+
+/// Where the pieces end: |x| below `NEAR_END`, below `MID_END`, below `FAR_END`, beyond.
+const NEAR_END: f64 = 3.0;
+const MID_END: f64 = 4.25;
+const FAR_END: f64 = 6.0;
+
+/// t = a·w + b of each piece (w = x² for the near piece, |x| for the tails), mapping the
+/// piece onto [−1, 1].
+const NEAR_T: (f64, f64) = (2.0 / (NEAR_END * NEAR_END), -1.0);
+const MID_T: (f64, f64) = tail_t(NEAR_END, MID_END);
+const FAR_T: (f64, f64) = tail_t(MID_END, FAR_END);
+
+const fn tail_t(lo: f64, hi: f64) -> (f64, f64) {
+    (2.0 / (hi - lo), -(hi + lo) / (hi - lo))
+}
 
 /// a·b + c: fused (one rounding) where the processor has FMA, else two roundings.
 /// `FUSED` is a compile-time choice so each variant is one straight loop.
@@ -77,75 +101,50 @@ fn mad<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
-/// Σ c[k] t^k for the 17 coefficients of a piece, by Estrin's scheme: pairs, then
-/// pairs of pairs, … (depth 5 instead of Horner's 16, so the multiply-adds of one value
-/// run side by side). The vector form below performs the same operations in the same
-/// order, so every lane gets these bits.
-#[inline(always)]
-fn poly16<const FUSED: bool>(c: &[f64; 17], t: f64) -> f64 {
-    let (t2, t4, t8, t16) = powers(t);
-    let e = |k: usize| mad::<FUSED>(c[2 * k + 1], t, c[2 * k]);
-    let f0 = mad::<FUSED>(e(1), t2, e(0));
-    let f1 = mad::<FUSED>(e(3), t2, e(2));
-    let f2 = mad::<FUSED>(e(5), t2, e(4));
-    let f3 = mad::<FUSED>(e(7), t2, e(6));
-    let g0 = mad::<FUSED>(f1, t4, f0);
-    let g1 = mad::<FUSED>(f3, t4, f2);
-    mad::<FUSED>(c[16], t16, mad::<FUSED>(g1, t8, g0))
+/// Σ_{k<17} c(k) t^k by Estrin's scheme: pairs c(2k) + c(2k+1)·t, then pairs of those
+/// with t², t⁴, …, the odd last value carried up (depth 5 instead of Horner's 16, so one
+/// value's multiply-adds run side by side). `mul(a, b)` and `mad(a, b, c)` = a·b + c are
+/// the arithmetic of one value or of a vector: a macro, so that the scalar and vector
+/// forms of erf run one sequence of operations, written once.
+macro_rules! estrin17 {
+    ($c:expr, $t:expr, $mul:expr, $mad:expr) => {{
+        let (c, t, mul, mad) = ($c, $t, $mul, $mad);
+        let t2 = mul(t, t);
+        let t4 = mul(t2, t2);
+        let t8 = mul(t4, t4);
+        let t16 = mul(t8, t8);
+        let e = |k: usize| mad(c(2 * k + 1), t, c(2 * k));
+        let f = |k: usize| mad(e(2 * k + 1), t2, e(2 * k));
+        let g0 = mad(f(1), t4, f(0));
+        let g1 = mad(f(3), t4, f(2));
+        mad(c(16), t16, mad(g1, t8, g0))
+    }};
 }
 
-/// t², t⁴, t⁸, t¹⁶.
-#[inline(always)]
-fn powers(t: f64) -> (f64, f64, f64, f64) {
-    let t2 = t * t;
-    let t4 = t2 * t2;
-    let t8 = t4 * t4;
-    (t2, t4, t8, t8 * t8)
+/// Σ_{k<23} c(k) t^k, the same scheme. With c(17..23) = 0 it gives the bits of
+/// `estrin17!` on c(0..17) (every extra step is an exact fma(0, ·, v) = v), which the
+/// vector form relies on when lanes of different pieces share one polynomial.
+macro_rules! estrin23 {
+    ($c:expr, $t:expr, $mul:expr, $mad:expr) => {{
+        let (c, t, mul, mad) = ($c, $t, $mul, $mad);
+        let t2 = mul(t, t);
+        let t4 = mul(t2, t2);
+        let t8 = mul(t4, t4);
+        let t16 = mul(t8, t8);
+        let e = |k: usize| mad(c(2 * k + 1), t, c(2 * k));
+        let f = |k: usize| mad(e(2 * k + 1), t2, e(2 * k));
+        let f5 = mad(c(22), t2, e(10));
+        let g0 = mad(f(1), t4, f(0));
+        let g1 = mad(f(3), t4, f(2));
+        let g2 = mad(f5, t4, f(4));
+        mad(g2, t16, mad(g1, t8, g0))
+    }};
 }
 
-/// 1/k! for k = 0 ..= 13: e^r by its Taylor series to r^13 (remainder below 2^−56
-/// relative for |r| ≤ ln 2 / 2).
-const EXP_TAYLOR: [f64; 14] = [
-    1.0,
-    1.0,
-    0.5,
-    1.0 / 6.0,
-    1.0 / 24.0,
-    1.0 / 120.0,
-    1.0 / 720.0,
-    1.0 / 5_040.0,
-    1.0 / 40_320.0,
-    1.0 / 362_880.0,
-    1.0 / 3_628_800.0,
-    1.0 / 39_916_800.0,
-    1.0 / 479_001_600.0,
-    1.0 / 6_227_020_800.0,
-];
-const EXP_MAGIC: f64 = 6755399441055744.0; // 1.5·2^52: adding it rounds to an integer
-const LN2_HI: f64 = 6.931_471_803_691_238e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-
-/// e^{−w} for w ≥ 0 (w above 40 is taken as 40: the callers only need it below 36).
-/// The Taylor polynomial is evaluated by Estrin's scheme, like [`poly16`].
+/// a·b, for the scalar form of `estrin17!` / `estrin23!`.
 #[inline(always)]
-fn exp_neg<const FUSED: bool>(w: f64) -> f64 {
-    let y = -w.min(40.0);
-    let kd = y * std::f64::consts::LOG2_E + EXP_MAGIC;
-    let n = kd - EXP_MAGIC;
-    let r = mad::<FUSED>(-n, LN2_LO, mad::<FUSED>(-n, LN2_HI, y)); // |r| ≤ ln2 / 2
-                                                                   // 1 + r(1 + r(1/2 + r·Q(r))): the last steps by Horner's rule (one rounding near
-                                                                   // the result), Q = Σ_{k≥3} r^{k−3}/k! by Estrin's scheme
-    let c = &EXP_TAYLOR[3..];
-    let (r2, r4, r8, _) = powers(r);
-    let e = |k: usize| mad::<FUSED>(c[2 * k + 1], r, c[2 * k]);
-    let f0 = mad::<FUSED>(e(1), r2, e(0));
-    let f1 = mad::<FUSED>(e(3), r2, e(2));
-    let f2 = mad::<FUSED>(c[10], r2, e(4));
-    let q = mad::<FUSED>(f2, r8, mad::<FUSED>(f1, r4, f0));
-    let p = mad::<FUSED>(mad::<FUSED>(mad::<FUSED>(q, r, 0.5), r, 1.0), r, 1.0);
-    // 2^n from the integer sitting in kd's low bits
-    let n_bits = kd.to_bits().wrapping_sub(EXP_MAGIC.to_bits()) as i64;
-    p * f64::from_bits(((n_bits + 1023) as u64) << 52)
+fn mul(a: f64, b: f64) -> f64 {
+    a * b
 }
 
 /// erf(x), branch-free so that loops over it vectorise.
@@ -157,21 +156,24 @@ pub fn erf(x: f64) -> f64 {
 
 #[inline(always)]
 fn erf_with<const FUSED: bool>(x: f64) -> f64 {
-    let ax = x.abs().min(6.0);
-    let in_a = ax < 1.0;
-    let in_b1 = ax < 2.5;
-    let (t, c) = if in_a {
-        (2.0 * ax * ax - 1.0, &A)
-    } else if in_b1 {
-        ((2.0 * ax - 3.5) * (1.0 / 1.5), &B1)
-    } else {
-        ((2.0 * ax - 8.5) * (1.0 / 3.5), &B2)
-    };
-    let p = poly16::<FUSED>(c, t);
-    let r = if in_a {
-        ax * p
-    } else if ax < 6.0 {
-        mad::<FUSED>(-exp_neg::<FUSED>(ax * ax), p, 1.0)
+    let ax = x.abs().min(FAR_END);
+    let r = if ax < NEAR_END {
+        let t = mad::<FUSED>(ax * ax, NEAR_T.0, NEAR_T.1);
+        ax * estrin23!(|k| NEAR[k], t, mul, mad::<FUSED>)
+    } else if ax < MID_END {
+        1.0 - estrin17!(
+            |k| MID[k],
+            mad::<FUSED>(ax, MID_T.0, MID_T.1),
+            mul,
+            mad::<FUSED>
+        )
+    } else if ax < FAR_END {
+        1.0 - estrin17!(
+            |k| FAR[k],
+            mad::<FUSED>(ax, FAR_T.0, FAR_T.1),
+            mul,
+            mad::<FUSED>
+        )
     } else {
         1.0
     };
@@ -233,25 +235,32 @@ pub(crate) fn erf_of_offsets<const FUSED: bool>(s: &[f64], z: f64, scale: f64, o
 
 /// [`erf_with`] on vectors of four lanes with AVX2 and FMA: the same operations in the
 /// same order, so the same bits. The compiler does not vectorise the scalar form on
-/// AVX2 (the three polynomials' coefficients are chosen per lane), so it is written
-/// out. A vector whose lanes all lie in one piece (|x| < 1, [1, 2.5), [2.5, 6) or
-/// beyond) evaluates that piece alone (trajectories are smooth, so most do).
+/// AVX2 (the pieces' coefficients are chosen per lane), so it is written out. A vector
+/// whose lanes all lie in one piece evaluates that piece alone (trajectories are smooth,
+/// so most do); the others take every lane's coefficients from a row of the three pieces.
 #[cfg(target_arch = "x86_64")]
 mod vector {
-    use super::{A, B1, B2, EXP_MAGIC, EXP_TAYLOR, LN2_HI, LN2_LO};
+    use super::{FAR, FAR_END, FAR_T, MID, MID_END, MID_T, NEAR, NEAR_END, NEAR_T};
     use std::arch::x86_64::*;
 
-    /// Row k of the three polynomials: A[k], B1[k], B2[k] (and a pad), so that one
+    /// Row k: NEAR[k], MID[k], FAR[k] (0 past a tail's degree) and a pad, so that one
     /// permutation gives every lane its piece's coefficient.
-    const ROWS: [[f64; 4]; 17] = {
-        let mut rows = [[0.0; 4]; 17];
+    static ROWS: [[f64; 4]; 23] = {
+        let mut rows = [[0.0; 4]; 23];
         let mut k = 0;
-        while k < 17 {
-            rows[k] = [A[k], B1[k], B2[k], 0.0];
+        while k < 23 {
+            rows[k][0] = NEAR[k];
+            if k < 17 {
+                rows[k][1] = MID[k];
+                rows[k][2] = FAR[k];
+            }
             k += 1;
         }
         rows
     };
+    /// The t of every piece, as rows like [`ROWS`]: (a, b) of t = a·w + b.
+    static T_SCALE: [f64; 4] = [NEAR_T.0, MID_T.0, FAR_T.0, 0.0];
+    static T_OFFSET: [f64; 4] = [NEAR_T.1, MID_T.1, FAR_T.1, 0.0];
 
     #[inline(always)]
     unsafe fn splat(v: f64) -> __m256d {
@@ -263,21 +272,9 @@ mod vector {
         _mm256_fmadd_pd(a, b, c)
     }
 
-    /// `super::poly16` on four lanes, coefficient k of every lane from `coef(k)`.
     #[inline(always)]
-    unsafe fn poly16(coef: impl Fn(usize) -> __m256d, t: __m256d) -> __m256d {
-        let t2 = _mm256_mul_pd(t, t);
-        let t4 = _mm256_mul_pd(t2, t2);
-        let t8 = _mm256_mul_pd(t4, t4);
-        let t16 = _mm256_mul_pd(t8, t8);
-        let e = |k: usize| fma(coef(2 * k + 1), t, coef(2 * k));
-        let f0 = fma(e(1), t2, e(0));
-        let f1 = fma(e(3), t2, e(2));
-        let f2 = fma(e(5), t2, e(4));
-        let f3 = fma(e(7), t2, e(6));
-        let g0 = fma(f1, t4, f0);
-        let g1 = fma(f3, t4, f2);
-        fma(coef(16), t16, fma(g1, t8, g0))
+    unsafe fn mul(a: __m256d, b: __m256d) -> __m256d {
+        _mm256_mul_pd(a, b)
     }
 
     /// The 64-bit elements of `row` that the 32-bit index pairs of `index` name.
@@ -286,103 +283,67 @@ mod vector {
         _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(row), index))
     }
 
-    /// t of the piece |x| < 1: 2x² − 1.
+    /// t = a·w + b of one piece for every lane.
     #[inline(always)]
-    unsafe fn t_a(ax: __m256d) -> __m256d {
-        _mm256_sub_pd(_mm256_mul_pd(_mm256_mul_pd(splat(2.0), ax), ax), splat(1.0))
-    }
-
-    /// t of a piece of |x| ≥ 1: (2|x| − mid) / half.
-    #[inline(always)]
-    unsafe fn t_b(ax: __m256d, mid: f64, half: f64) -> __m256d {
-        _mm256_mul_pd(
-            _mm256_sub_pd(_mm256_mul_pd(splat(2.0), ax), splat(mid)),
-            splat(1.0 / half),
-        )
-    }
-
-    /// 1 − e^{−x²}·p for the lanes in `near` (|x| < 6), 1 for the others.
-    #[inline(always)]
-    unsafe fn tail(ax: __m256d, p: __m256d, near: __m256d) -> __m256d {
-        let e = exp_neg(_mm256_mul_pd(ax, ax));
-        _mm256_blendv_pd(splat(1.0), _mm256_fnmadd_pd(e, p, splat(1.0)), near)
-    }
-
-    /// `super::exp_neg::<true>` on four lanes.
-    #[inline(always)]
-    unsafe fn exp_neg(w: __m256d) -> __m256d {
-        let y = _mm256_xor_pd(splat(-0.0), _mm256_min_pd(w, splat(40.0)));
-        let kd = _mm256_add_pd(
-            _mm256_mul_pd(y, splat(std::f64::consts::LOG2_E)),
-            splat(EXP_MAGIC),
-        );
-        let n = _mm256_sub_pd(kd, splat(EXP_MAGIC));
-        let r = _mm256_fnmadd_pd(n, splat(LN2_LO), _mm256_fnmadd_pd(n, splat(LN2_HI), y));
-        let c = |k: usize| splat(EXP_TAYLOR[3 + k]);
-        let r2 = _mm256_mul_pd(r, r);
-        let r4 = _mm256_mul_pd(r2, r2);
-        let r8 = _mm256_mul_pd(r4, r4);
-        let e = |k: usize| fma(c(2 * k + 1), r, c(2 * k));
-        let f0 = fma(e(1), r2, e(0));
-        let f1 = fma(e(3), r2, e(2));
-        let f2 = fma(c(10), r2, e(4));
-        let q = fma(f2, r8, fma(f1, r4, f0));
-        let p = fma(fma(fma(q, r, splat(0.5)), r, splat(1.0)), r, splat(1.0));
-        let n_bits = _mm256_sub_epi64(
-            _mm256_castpd_si256(kd),
-            _mm256_set1_epi64x(EXP_MAGIC.to_bits() as i64),
-        );
-        let scale = _mm256_slli_epi64::<52>(_mm256_add_epi64(n_bits, _mm256_set1_epi64x(1023)));
-        _mm256_mul_pd(p, _mm256_castsi256_pd(scale))
+    unsafe fn t_of(w: __m256d, (a, b): (f64, f64)) -> __m256d {
+        fma(w, splat(a), splat(b))
     }
 
     /// out[l] = erf((s[l] − z) · scale) for the four lanes l.
     ///
     /// # Safety
     /// The processor must have AVX2 and FMA, and `s` and `out` hold at least 4 values.
-    #[inline(always)]
+    // (a target-feature function, so that the closures of `estrin17!` / `estrin23!`
+    // are compiled with AVX2 and FMA too; inlined into its callers, which have both)
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn erf4(s: &[f64], z: f64, scale: f64, out: &mut [f64]) {
         debug_assert!(s.len() >= 4 && out.len() >= 4);
-        let sign = splat(-0.0);
+        let (sign, one) = (splat(-0.0), splat(1.0));
         let x = _mm256_mul_pd(
             _mm256_sub_pd(_mm256_loadu_pd(s.as_ptr()), splat(z)),
             splat(scale),
         );
-        let ax = _mm256_min_pd(_mm256_andnot_pd(sign, x), splat(6.0));
-        let in_a = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(1.0));
-        let in_b1 = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(2.5));
-        let near = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(6.0));
-        let (a, b1, n) = (
-            _mm256_movemask_pd(in_a),
-            _mm256_movemask_pd(in_b1),
+        let ax = _mm256_min_pd(_mm256_andnot_pd(sign, x), splat(FAR_END));
+        let near = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(NEAR_END));
+        let mid = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(MID_END));
+        let far = _mm256_cmp_pd::<_CMP_LT_OQ>(ax, splat(FAR_END));
+        let (n, m, f) = (
             _mm256_movemask_pd(near),
+            _mm256_movemask_pd(mid),
+            _mm256_movemask_pd(far),
         );
-        let r = if n == 0 {
-            splat(1.0) // every lane at |x| ≥ 6 (or NaN, restored below)
-        } else if a == 0b1111 {
-            _mm256_mul_pd(ax, poly16(|k| splat(A[k]), t_a(ax)))
-        } else if a == 0 && b1 == 0b1111 {
-            tail(ax, poly16(|k| splat(B1[k]), t_b(ax, 3.5, 1.5)), near)
-        } else if b1 == 0 {
-            tail(ax, poly16(|k| splat(B2[k]), t_b(ax, 8.5, 3.5)), near)
+        let r = if f == 0 {
+            one // every lane at |x| ≥ 6 (or NaN, restored below)
+        } else if n == 0b1111 {
+            let t = t_of(_mm256_mul_pd(ax, ax), NEAR_T);
+            _mm256_mul_pd(ax, estrin23!(|k| splat(NEAR[k]), t, mul, fma))
+        } else if n == 0 && m == 0b1111 {
+            _mm256_sub_pd(one, estrin17!(|k| splat(MID[k]), t_of(ax, MID_T), mul, fma))
+        } else if m == 0 {
+            let p = estrin17!(|k| splat(FAR[k]), t_of(ax, FAR_T), mul, fma);
+            _mm256_blendv_pd(one, _mm256_sub_pd(one, p), far)
         } else {
-            // lanes in different pieces: each takes its own t and coefficients
-            let t = _mm256_blendv_pd(
-                _mm256_blendv_pd(t_b(ax, 8.5, 3.5), t_b(ax, 3.5, 1.5), in_b1),
-                t_a(ax),
-                in_a,
-            );
-            // piece 2 + (−1 if in A) + (−1 if in A ∪ B1); lane l of a coefficient takes
-            // the 64-bit element `piece` of its row: 32-bit indices 2·piece, 2·piece + 1
+            // lanes in different pieces: piece 2 − [near] − [mid] (a true mask is −1);
+            // lane l takes the 64-bit element `piece` of a row: 32-bit indices 2·piece,
+            // 2·piece + 1
             let piece = _mm256_add_epi64(
                 _mm256_set1_epi64x(2),
-                _mm256_add_epi64(_mm256_castpd_si256(in_a), _mm256_castpd_si256(in_b1)),
+                _mm256_add_epi64(_mm256_castpd_si256(near), _mm256_castpd_si256(mid)),
             );
             let twice = _mm256_slli_epi64::<1>(piece);
             let high = _mm256_slli_epi64::<32>(_mm256_add_epi64(twice, _mm256_set1_epi64x(1)));
             let index = _mm256_or_si256(twice, high);
-            let p = poly16(|k| pick(_mm256_loadu_pd(ROWS[k].as_ptr()), index), t);
-            _mm256_blendv_pd(tail(ax, p, near), _mm256_mul_pd(ax, p), in_a)
+            let w = _mm256_blendv_pd(ax, _mm256_mul_pd(ax, ax), near);
+            let t = fma(
+                w,
+                pick(_mm256_loadu_pd(T_SCALE.as_ptr()), index),
+                pick(_mm256_loadu_pd(T_OFFSET.as_ptr()), index),
+            );
+            let row = |k: usize| pick(_mm256_loadu_pd(ROWS[k].as_ptr()), index);
+            let p = estrin23!(row, t, mul, fma);
+            let tails = _mm256_blendv_pd(one, _mm256_sub_pd(one, p), far);
+            _mm256_blendv_pd(tails, _mm256_mul_pd(ax, p), near)
         };
         // copysign(r, x); NaN stays NaN
         let signed = _mm256_or_pd(r, _mm256_and_pd(sign, x));
@@ -477,12 +438,54 @@ mod tests {
             worst = worst.max((erf(x) - libm::erf(x)).abs());
             x += 0.000_731;
         }
-        assert!(worst <= 3.0e-16, "max |erf − libm erf| = {worst:e}");
+        // four units in the last place near 1 (this erf) plus one (libm's)
+        assert!(worst <= 5.6e-16, "max |erf − libm erf| = {worst:e}");
         for x in [0.0, 1.0, 2.5, 6.0, -1.0, 1e-300, 40.0, -1e300] {
             assert!((erf(x) - libm::erf(x)).abs() <= 2.3e-16, "erf({x})");
         }
         assert!(erf(f64::NAN).is_nan());
         assert_eq!(erf(-0.0).to_bits(), (-0.0f64).to_bits());
+    }
+
+    #[test]
+    fn erf_is_within_four_units_of_the_true_value() {
+        // erf at 150 bits (mpmath), rounded to f64
+        let exact = [
+            (0.01, 0.011283415555849618),
+            (0.3, 0.3286267594591274),
+            (0.61, 0.6116812188758802),
+            (1.0, 0.8427007929497149),
+            (1.42, 0.9553761786408962),
+            (1.81, 0.9895245446219444),
+            (1.93, 0.9936556501704964),
+            (2.2, 0.9981371537020182),
+            (2.6, 0.9997639655834707),
+            (2.99, 0.9999764743969194),
+            (3.0, 0.9999779095030014),
+            (3.3, 0.9999969422902035),
+            (3.9, 0.9999999652077514),
+            (4.25, 0.9999999981494259),
+            (4.6, 0.999999999922504),
+            (5.2, 0.9999999999998075),
+            (5.8, 0.9999999999999998),
+            (5.95, 1.0),
+        ];
+        for (x, want) in exact {
+            for (x, want) in [(x, want), (-x, -want)] {
+                let got = erf(x);
+                assert!(
+                    (got - want).abs() <= 4.5e-16,
+                    "erf({x}) = {got:e}, want {want:e}"
+                );
+                let mut lane = [x; 4];
+                erf_in_place(&mut lane);
+                assert!(
+                    (lane[0] - want).abs() <= 4.5e-16,
+                    "vector erf({x}) = {:e}",
+                    lane[0]
+                );
+            }
+        }
     }
 
     #[test]
@@ -557,16 +560,6 @@ mod tests {
                     "erf({x}): vector {v:e}, scalar {e:e}"
                 );
             }
-        }
-    }
-
-    #[test]
-    fn exp_neg_is_accurate() {
-        let mut w = 0.0;
-        while w < 36.0 {
-            let rel = (exp_neg::<false>(w) - (-w).exp()).abs() / (-w).exp();
-            assert!(rel < 4e-16, "exp(−{w}) relative error {rel:e}");
-            w += 0.0173;
         }
     }
 }

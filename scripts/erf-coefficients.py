@@ -1,0 +1,63 @@
+#!/usr/bin/env python3
+"""Prints the erf polynomials of src/special.rs (needs mpmath: pip install mpmath).
+
+Three pieces of |x| < 6, each a Chebyshev interpolant in t in [-1, 1], written out
+as monomial coefficients (lowest degree first):
+
+  NEAR  |x| < 3:         erf(x) = x * P(t),   t = 2 x^2 / 9 - 1,   degree 22
+  MID   3 <= |x| < 4.25: erf(x) = 1 - P(t),   t affine in |x|,      degree 16
+  FAR   4.25 <= |x| < 6: erf(x) = 1 - P(t),   t affine in |x|,      degree 16
+
+The tails approximate erfc directly (no exponential), so their error is absolute:
+below 2e-17 before rounding, as for the near piece.
+"""
+import mpmath as mp
+
+mp.mp.prec = 200
+
+
+def chebyshev_monomials(f, degree):
+    """Monomial coefficients of the interpolant of f at the Chebyshev points."""
+    n = degree + 1
+    nodes = [mp.cos(mp.pi * (k + mp.mpf(1) / 2) / n) for k in range(n)]
+    values = [f(t) for t in nodes]
+    cheb = [
+        2 * sum(values[k] * mp.cos(mp.pi * j * (k + mp.mpf(1) / 2) / n) for k in range(n)) / n
+        for j in range(n)
+    ]
+    cheb[0] /= 2
+    # T_0 = 1, T_1 = t, T_{j+1} = 2t T_j - T_{j-1}, as monomial coefficient lists
+    basis = [[mp.mpf(1)], [mp.mpf(0), mp.mpf(1)]]
+    while len(basis) < n:
+        prev, last = basis[-2], basis[-1]
+        nxt = [mp.mpf(0)] + [2 * v for v in last]
+        nxt = [a - (prev[i] if i < len(prev) else 0) for i, a in enumerate(nxt)]
+        basis.append(nxt)
+    mono = [mp.mpf(0)] * n
+    for j in range(n):
+        for k, v in enumerate(basis[j]):
+            mono[k] += cheb[j] * v
+    return [float(v) for v in mono]
+
+
+def near(t):
+    x = mp.sqrt(9 * (t + 1) / 2)
+    return 2 / mp.sqrt(mp.pi) if x == 0 else mp.erf(x) / x
+
+
+def tail(lo, hi):
+    lo, hi = mp.mpf(lo), mp.mpf(hi)
+    return lambda t: mp.erfc((lo + hi) / 2 + t * (hi - lo) / 2)
+
+
+def show(name, coefficients):
+    print(f"const {name}: [f64; {len(coefficients)}] = [")
+    for c in coefficients:
+        print(f"    {c!r},")
+    print("];")
+
+
+if __name__ == "__main__":
+    show("NEAR", chebyshev_monomials(near, 22))
+    show("MID", chebyshev_monomials(tail(3, 4.25), 16))
+    show("FAR", chebyshev_monomials(tail(4.25, 6), 16))
