@@ -4,12 +4,14 @@
 Three pieces of |x| < 6, each a Chebyshev interpolant in t in [-1, 1], written out
 as monomial coefficients (lowest degree first):
 
-  NEAR  |x| < 3:         erf(x) = x * P(t),   t = 2 x^2 / 9 - 1,   degree 22
-  MID   3 <= |x| < 4.25: erf(x) = 1 - P(t),   t affine in |x|,      degree 16
-  FAR   4.25 <= |x| < 6: erf(x) = 1 - P(t),   t affine in |x|,      degree 16
+  NEAR  |x| < 3:      erf(x) = x * P(t),              t = 2 x^2 / 9 - 1,  degree 22
+  MID   3 <= |x| < 4: erf(x) = 1 - P(t),              t affine in |x|,     degree 16
+  FAR   4 <= |x| < 6: erf(x) = 1 - exp(-x^2) * P(t),  t affine in |x|,     degree 16
 
-The tails approximate erfc directly (no exponential), so their error is absolute:
-below 2e-17 before rounding, as for the near piece.
+NEAR and MID approximate erf and erfc directly, with an absolute error below 1e-16
+and 5e-19 before rounding. In FAR, P fits erfcx = exp(x^2) erfc(x), so the error is
+relative to erfc (below 1e-24 absolute): there erf is 1 minus a few units in the last
+place, and only a nearly exact erfc rounds as a libm erf does.
 """
 import mpmath as mp
 
@@ -50,6 +52,16 @@ def tail(lo, hi):
     return lambda t: mp.erfc((lo + hi) / 2 + t * (hi - lo) / 2)
 
 
+def scaled_tail(lo, hi):
+    lo, hi = mp.mpf(lo), mp.mpf(hi)
+
+    def f(t):
+        x = (lo + hi) / 2 + t * (hi - lo) / 2
+        return mp.exp(x * x) * mp.erfc(x)
+
+    return f
+
+
 def show(name, coefficients):
     print(f"const {name}: [f64; {len(coefficients)}] = [")
     for c in coefficients:
@@ -59,5 +71,5 @@ def show(name, coefficients):
 
 if __name__ == "__main__":
     show("NEAR", chebyshev_monomials(near, 22))
-    show("MID", chebyshev_monomials(tail(3, 4.25), 16))
-    show("FAR", chebyshev_monomials(tail(4.25, 6), 16))
+    show("MID", chebyshev_monomials(tail(3, 4), 16))
+    show("FAR", chebyshev_monomials(scaled_tail(4, 6), 16))

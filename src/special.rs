@@ -2,14 +2,16 @@
 //! over whole arrays with SIMD: `erf` of many arguments at once (SPEC §6 needs one per
 //! recorded sample and sensor every step).
 //!
-//! erf(x) is odd; for |x| < 3 it is x·P(2x²/9 − 1), for 3 ≤ |x| < 4.25 and
-//! 4.25 ≤ |x| < 6 it is 1 − P(t) with P fitting erfc itself (t affine in |x|), and beyond,
-//! ±1 (erfc(6) < 2^−55, so erf(6) rounds to 1). No exponential is needed. The polynomials
-//! are Chebyshev interpolants (degree 22, 16 and 16; monomial form in t ∈ [−1, 1]; made
-//! by `scripts/erf-coefficients.py`), evaluated by Estrin's scheme so that one value's
-//! multiply-adds do not wait on each other. The absolute error stays below 5e-16 (four
-//! units in the last place of values near 1), below the rounding of the erf differences
-//! that SPEC §6 divides by a segment's length.
+//! erf(x) is odd; for |x| < 3 it is x·P(2x²/9 − 1), for 3 ≤ |x| < 4 it is 1 − P(t) with
+//! P fitting erfc itself, for 4 ≤ |x| < 6 it is 1 − e^{−x²}·P(t) with P fitting erfcx (t
+//! affine in |x|), and beyond, ±1 (erfc(6) < 2^−55, so erf(6) rounds to 1). The first two
+//! pieces need no exponential (most arguments fall there); in the last, erf is 1 minus
+//! a few units in the last place, and the SPEC's differences of erf are made of those
+//! units, so erfc is computed to a relative accuracy and erf rounds as a libm erf does.
+//! The polynomials are Chebyshev interpolants (degree 22, 16 and 16; monomial form in
+//! t ∈ [−1, 1]; made by `scripts/erf-coefficients.py`), evaluated by Estrin's scheme so
+//! that one value's multiply-adds do not wait on each other. The absolute error stays
+//! below 4.5e-16 (four units in the last place of values near 1).
 
 const NEAR: [f64; 23] = [
     0.470131824721597,
@@ -37,47 +39,47 @@ const NEAR: [f64; 23] = [
     8.681285882530099e-11,
 ];
 const MID: [f64; 17] = [
-    2.951401925115699e-07,
-    -1.3849501776881915e-06,
-    3.1377777467577305e-06,
-    -4.559019760600585e-06,
-    4.755949752279759e-06,
-    -3.775819194958714e-06,
-    2.3561187690671146e-06,
-    -1.1739933863367638e-06,
-    4.677370881843076e-07,
-    -1.463191961197362e-07,
-    3.3819947765258025e-08,
-    -4.584264500391156e-09,
-    -2.717219796709983e-10,
-    3.5321726170900265e-10,
-    -9.94549635342329e-11,
-    9.550730890211442e-12,
-    1.4667367604550482e-12,
+    7.430983723414128e-07,
+    -2.699713388684737e-06,
+    4.724498430211108e-06,
+    -5.286938719890105e-06,
+    4.23236317709234e-06,
+    -2.566133814833159e-06,
+    1.2147538494624603e-06,
+    -4.546308966011726e-07,
+    1.3382490644838658e-07,
+    -2.9942798640112685e-08,
+    4.532235618936637e-09,
+    -2.173454458333863e-10,
+    -1.083275095678068e-10,
+    3.704656924408113e-11,
+    -5.65176296514455e-12,
+    4.7183739901332935e-14,
+    1.363407168932516e-13,
 ];
 const FAR: [f64; 17] = [
-    4.234563376336224e-13,
-    -3.86752164770313e-12,
-    1.734397078751867e-11,
-    -5.0870386818055025e-11,
-    1.096218139182928e-10,
-    -1.8486359836639977e-10,
-    2.540665834771238e-10,
-    -2.923654319479394e-10,
-    2.855639172997531e-10,
-    -2.3924279217045354e-10,
-    1.770412611345357e-10,
-    -1.1778649601073598e-10,
-    6.54707967600765e-11,
-    -2.8779215749725978e-11,
-    1.3617922038854728e-11,
-    -7.511607738424935e-12,
-    2.137356614539885e-12,
+    0.11070463773306863,
+    -0.021332789764826308,
+    0.004040688908937075,
+    -0.0007528968134274429,
+    0.00013810242090033954,
+    -2.4953883568128706e-05,
+    4.4443343492985714e-06,
+    -7.806319626987718e-07,
+    1.3529365302452254e-07,
+    -2.3147442750962905e-08,
+    3.911235575229903e-09,
+    -6.530435800013467e-10,
+    1.0775422677534866e-10,
+    -1.7487307640493828e-11,
+    2.8223551375217665e-12,
+    -5.033015540266547e-13,
+    7.935106373004748e-14,
 ];
 
 /// Where the pieces end: |x| below `NEAR_END`, below `MID_END`, below `FAR_END`, beyond.
 const NEAR_END: f64 = 3.0;
-const MID_END: f64 = 4.25;
+const MID_END: f64 = 4.0;
 const FAR_END: f64 = 6.0;
 
 /// t = a·w + b of each piece (w = x² for the near piece, |x| for the tails), mapping the
@@ -141,6 +143,53 @@ macro_rules! estrin23 {
     }};
 }
 
+/// 1/k! for k = 0 ..= 13: e^r by its Taylor series to r^13 (remainder below 2^−56
+/// relative for |r| ≤ ln 2 / 2).
+const EXP_TAYLOR: [f64; 14] = [
+    1.0,
+    1.0,
+    0.5,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5_040.0,
+    1.0 / 40_320.0,
+    1.0 / 362_880.0,
+    1.0 / 3_628_800.0,
+    1.0 / 39_916_800.0,
+    1.0 / 479_001_600.0,
+    1.0 / 6_227_020_800.0,
+];
+const EXP_MAGIC: f64 = 6755399441055744.0; // 1.5·2^52: adding it rounds to an integer
+const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+
+/// e^{−w} for w ≥ 0 (w above 40 is taken as 40: the callers only need it below 36).
+/// The Taylor polynomial is evaluated by Estrin's scheme, like [`poly16`].
+#[inline(always)]
+fn exp_neg<const FUSED: bool>(w: f64) -> f64 {
+    let y = -w.min(40.0);
+    let kd = y * std::f64::consts::LOG2_E + EXP_MAGIC;
+    let n = kd - EXP_MAGIC;
+    let r = mad::<FUSED>(-n, LN2_LO, mad::<FUSED>(-n, LN2_HI, y)); // |r| ≤ ln2 / 2
+                                                                   // 1 + r(1 + r(1/2 + r·Q(r))): the last steps by Horner's rule (one rounding near
+                                                                   // the result), Q = Σ_{k≥3} r^{k−3}/k! by Estrin's scheme
+    let c = &EXP_TAYLOR[3..];
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let e = |k: usize| mad::<FUSED>(c[2 * k + 1], r, c[2 * k]);
+    let f0 = mad::<FUSED>(e(1), r2, e(0));
+    let f1 = mad::<FUSED>(e(3), r2, e(2));
+    let f2 = mad::<FUSED>(c[10], r2, e(4));
+    let q = mad::<FUSED>(f2, r8, mad::<FUSED>(f1, r4, f0));
+    let p = mad::<FUSED>(mad::<FUSED>(mad::<FUSED>(q, r, 0.5), r, 1.0), r, 1.0);
+    // 2^n from the integer sitting in kd's low bits
+    let n_bits = kd.to_bits().wrapping_sub(EXP_MAGIC.to_bits()) as i64;
+    p * f64::from_bits(((n_bits + 1023) as u64) << 52)
+}
+
 /// a·b, for the scalar form of `estrin17!` / `estrin23!`.
 #[inline(always)]
 fn mul(a: f64, b: f64) -> f64 {
@@ -168,12 +217,9 @@ fn erf_with<const FUSED: bool>(x: f64) -> f64 {
             mad::<FUSED>
         )
     } else if ax < FAR_END {
-        1.0 - estrin17!(
-            |k| FAR[k],
-            mad::<FUSED>(ax, FAR_T.0, FAR_T.1),
-            mul,
-            mad::<FUSED>
-        )
+        let t = mad::<FUSED>(ax, FAR_T.0, FAR_T.1);
+        let p = estrin17!(|k| FAR[k], t, mul, mad::<FUSED>);
+        mad::<FUSED>(-exp_neg::<FUSED>(ax * ax), p, 1.0)
     } else {
         1.0
     };
@@ -202,8 +248,16 @@ pub(crate) fn erf_of_offsets<const FUSED: bool>(s: &[f64], z: f64, scale: f64, o
             // chunks hold four values.
             unsafe { vector::erf4(s, z, scale, out) }
         }
-        for (o, &s) in outs.into_remainder().iter_mut().zip(fours.remainder()) {
-            *o = erf_with::<FUSED>((s - z) * scale);
+        // the last one to three values as one more vector, padded with a copy of the
+        // last value (so it stays in one piece); the lanes are independent, so the
+        // values get the bits of the scalar form all the same
+        let (rest, outs) = (fours.remainder(), outs.into_remainder());
+        if let Some(&last) = rest.last() {
+            let (mut padded, mut result) = ([last; 4], [0.0; 4]);
+            padded[..rest.len()].copy_from_slice(rest);
+            // SAFETY: as above.
+            unsafe { vector::erf4(&padded, z, scale, &mut result) }
+            outs.copy_from_slice(&result[..rest.len()]);
         }
         return;
     }
@@ -240,6 +294,7 @@ pub(crate) fn erf_of_offsets<const FUSED: bool>(s: &[f64], z: f64, scale: f64, o
 /// so most do); the others take every lane's coefficients from a row of the three pieces.
 #[cfg(target_arch = "x86_64")]
 mod vector {
+    use super::{EXP_MAGIC, EXP_TAYLOR, LN2_HI, LN2_LO};
     use super::{FAR, FAR_END, FAR_T, MID, MID_END, MID_T, NEAR, NEAR_END, NEAR_T};
     use std::arch::x86_64::*;
 
@@ -283,6 +338,34 @@ mod vector {
         _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(row), index))
     }
 
+    /// `super::exp_neg::<true>` on four lanes.
+    #[inline(always)]
+    unsafe fn exp_neg(w: __m256d) -> __m256d {
+        let y = _mm256_xor_pd(splat(-0.0), _mm256_min_pd(w, splat(40.0)));
+        let kd = _mm256_add_pd(
+            _mm256_mul_pd(y, splat(std::f64::consts::LOG2_E)),
+            splat(EXP_MAGIC),
+        );
+        let n = _mm256_sub_pd(kd, splat(EXP_MAGIC));
+        let r = _mm256_fnmadd_pd(n, splat(LN2_LO), _mm256_fnmadd_pd(n, splat(LN2_HI), y));
+        let c = |k: usize| splat(EXP_TAYLOR[3 + k]);
+        let r2 = _mm256_mul_pd(r, r);
+        let r4 = _mm256_mul_pd(r2, r2);
+        let r8 = _mm256_mul_pd(r4, r4);
+        let e = |k: usize| fma(c(2 * k + 1), r, c(2 * k));
+        let f0 = fma(e(1), r2, e(0));
+        let f1 = fma(e(3), r2, e(2));
+        let f2 = fma(c(10), r2, e(4));
+        let q = fma(f2, r8, fma(f1, r4, f0));
+        let p = fma(fma(fma(q, r, splat(0.5)), r, splat(1.0)), r, splat(1.0));
+        let n_bits = _mm256_sub_epi64(
+            _mm256_castpd_si256(kd),
+            _mm256_set1_epi64x(EXP_MAGIC.to_bits() as i64),
+        );
+        let scale = _mm256_slli_epi64::<52>(_mm256_add_epi64(n_bits, _mm256_set1_epi64x(1023)));
+        _mm256_mul_pd(p, _mm256_castsi256_pd(scale))
+    }
+
     /// t = a·w + b of one piece for every lane.
     #[inline(always)]
     unsafe fn t_of(w: __m256d, (a, b): (f64, f64)) -> __m256d {
@@ -322,7 +405,8 @@ mod vector {
             _mm256_sub_pd(one, estrin17!(|k| splat(MID[k]), t_of(ax, MID_T), mul, fma))
         } else if m == 0 {
             let p = estrin17!(|k| splat(FAR[k]), t_of(ax, FAR_T), mul, fma);
-            _mm256_blendv_pd(one, _mm256_sub_pd(one, p), far)
+            let e = exp_neg(_mm256_mul_pd(ax, ax));
+            _mm256_blendv_pd(one, _mm256_fnmadd_pd(e, p, one), far)
         } else {
             // lanes in different pieces: piece 2 − [near] − [mid] (a true mask is −1);
             // lane l takes the 64-bit element `piece` of a row: 32-bit indices 2·piece,
@@ -342,7 +426,13 @@ mod vector {
             );
             let row = |k: usize| pick(_mm256_loadu_pd(ROWS[k].as_ptr()), index);
             let p = estrin23!(row, t, mul, fma);
-            let tails = _mm256_blendv_pd(one, _mm256_sub_pd(one, p), far);
+            // 1 − p for the mid piece, 1 − e^{−x²}·p for the far one (if any lane is there)
+            let scaled = if f & !m == 0 {
+                one
+            } else {
+                _mm256_blendv_pd(exp_neg(_mm256_mul_pd(ax, ax)), one, mid)
+            };
+            let tails = _mm256_blendv_pd(one, _mm256_fnmadd_pd(scaled, p, one), far);
             _mm256_blendv_pd(tails, _mm256_mul_pd(ax, p), near)
         };
         // copysign(r, x); NaN stays NaN
@@ -485,6 +575,32 @@ mod tests {
                     lane[0]
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_far_tail_rounds_as_one_minus_erfc() {
+        // There erf is 1 minus a few units in the last place, and the SPEC's erf
+        // differences are made of them: erfc must be nearly exact for erf to round as
+        // 1 − erfc does (libm's erfc: within an ulp of erfc, far below erf's rounding).
+        let mut x = 4.0;
+        while x < 6.5 {
+            let want = 1.0 - libm::erfc(x);
+            let mut lanes = [x, -x, x, -x];
+            erf_in_place(&mut lanes);
+            assert_eq!(erf(x), want, "erf({x})");
+            assert_eq!(lanes, [want, -want, want, -want], "vector erf({x})");
+            x += 0.000_377;
+        }
+    }
+
+    #[test]
+    fn exp_neg_is_accurate() {
+        let mut w = 0.0;
+        while w < 36.0 {
+            let rel = (exp_neg::<false>(w) - (-w).exp()).abs() / (-w).exp();
+            assert!(rel < 4e-16, "exp(−{w}) relative error {rel:e}");
+            w += 0.0173;
         }
     }
 
