@@ -166,7 +166,7 @@ const LN2_HI: f64 = 6.931_471_803_691_238e-1;
 const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 
 /// e^{−w} for w ≥ 0 (w above 40 is taken as 40: the callers only need it below 36).
-/// The Taylor polynomial is evaluated by Estrin's scheme, like [`poly16`].
+/// The Taylor polynomial is evaluated by Estrin's scheme, like `estrin17!`.
 #[inline(always)]
 fn exp_neg<const FUSED: bool>(w: f64) -> f64 {
     let y = -w.min(40.0);
