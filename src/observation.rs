@@ -146,6 +146,19 @@ pub fn pow2_nonpositive(d: i64) -> f64 {
     pow2(first) * pow2((d - first).max(-1022))
 }
 
+/// `each(&mut out[t], d_t)` for every sample t, d_t = seg(t − 1) + seg(t) of SPEC §6 (at
+/// either end the one segment there, doubled); `seg` holds one value fewer than `out`.
+/// Zipped slices, no indices, so that the loop vectorises.
+#[inline(always)]
+fn each_density(seg: &[f64], out: &mut [f64], mut each: impl FnMut(&mut f64, f64)) {
+    let n = out.len();
+    each(&mut out[0], 2.0 * seg[0]);
+    each(&mut out[n - 1], 2.0 * seg[n - 2]);
+    for ((o, &before), &after) in out[1..n - 1].iter_mut().zip(&seg[..n - 2]).zip(&seg[1..]) {
+        each(o, before + after);
+    }
+}
+
 /// ln(e^a + e^b), safe with −∞.
 fn ln_add(a: f64, b: f64) -> f64 {
     let (hi, lo) = if a > b { (a, b) } else { (b, a) };
@@ -375,12 +388,7 @@ impl SensorModel {
         let n = recorded.len();
         self.segments_with::<FUSED>(recorded, z, degenerate, first, factors, segments);
         let (g, seg) = (&mut factors[..n], &segments[..n - 1]);
-        // factor_k(t) from d_t = seg(t − 1) + seg(t), the one term doubled at the ends
-        g[0] = self.factor(2.0 * seg[0]);
-        g[n - 1] = self.factor(2.0 * seg[n - 2]);
-        for ((f, &before), &after) in g[1..n - 1].iter_mut().zip(&seg[..n - 2]).zip(&seg[1..]) {
-            *f = self.factor(before + after);
-        }
+        each_density(seg, g, |f, d| *f = self.factor(d));
     }
 
     /// seg(s_t, s_{t+1}) of SPEC §6 for every segment of `recorded` into `segments`,
@@ -457,17 +465,11 @@ impl SensorModel {
         let (seg, like) = (&segments[..n - 1], &mut like[..n]);
         let (lo, hi) = bounds;
         let mut inside = true;
-        let mut apply = |l: &mut f64, d: f64| {
+        each_density(seg, like, |l, d| {
             let f = self.factor(d);
             inside &= (lo..=hi).contains(&f);
             *l *= f;
-        };
-        // d_t = seg(t − 1) + seg(t), the one term doubled at the ends
-        apply(&mut like[0], 2.0 * seg[0]);
-        apply(&mut like[n - 1], 2.0 * seg[n - 2]);
-        for ((l, &before), &after) in like[1..n - 1].iter_mut().zip(&seg[..n - 2]).zip(&seg[1..]) {
-            apply(l, before + after);
-        }
+        });
         inside
     }
 

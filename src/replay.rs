@@ -811,7 +811,6 @@ impl Block {
         reading: &[Option<f64>],
     ) {
         let cr = setup.params.oversampling;
-        let ns = setup.sensors.len();
         for j in 0..self.demos.len() {
             let i = self.demos.start + j;
             if j + 1 < self.demos.len() {
@@ -836,25 +835,16 @@ impl Block {
             );
             mantissa.fill(1.0);
             exponent.fill(0);
-            for (k, sensor) in setup.sensors.iter().enumerate() {
-                let Some(z) = reading[k] else { continue }; // a missing reading: no factor
-                if sensor.weight == 0.0 {
-                    continue;
-                }
-                let degenerate = degenerate_in(
-                    &self.degenerate,
-                    &self.degenerate_start,
-                    j * ns + k,
-                    from,
-                    to,
-                );
+            let degenerate = (&self.degenerate[..], &self.degenerate_start[..]);
+            for (_, sensor, z, recorded, degenerate) in
+                observed_sensors(setup, store, reading, degenerate, (i, j), (from, to))
+            {
                 let buffers = Buffers {
                     factors: &mut self.values,
                     segments: &mut self.segments,
                     mantissa,
                     exponent,
                 };
-                let recorded = &store.sensor(i, k)[from..to];
                 sensor.multiply_with::<FUSED>(recorded, z, degenerate, from, buffers);
             }
             let (mantissa, exponent) = (
@@ -941,26 +931,16 @@ impl Block {
         bounds: &[(f64, f64)],
     ) -> bool {
         let cr = setup.params.oversampling;
-        let ns = setup.sensors.len();
         let i = self.demos.start + j;
         let (lo, hi) = self.band[j];
         let samples = store.demos[i].samples;
         let (from, to) = (lo.saturating_sub(1), (hi + 1).min(samples));
         let like = &mut self.mantissa[..to - from];
         like.fill(1.0);
-        for (k, sensor) in setup.sensors.iter().enumerate() {
-            let Some(z) = reading[k] else { continue }; // a missing reading: no factor
-            if sensor.weight == 0.0 {
-                continue;
-            }
-            let degenerate = degenerate_in(
-                &self.degenerate,
-                &self.degenerate_start,
-                j * ns + k,
-                from,
-                to,
-            );
-            let recorded = &store.sensor(i, k)[from..to];
+        let degenerate = (&self.degenerate[..], &self.degenerate_start[..]);
+        for (k, sensor, z, recorded, degenerate) in
+            observed_sensors(setup, store, reading, degenerate, (i, j), (from, to))
+        {
             let inside = sensor.multiply_plain::<FUSED>(
                 recorded,
                 z,
@@ -1348,6 +1328,31 @@ fn weigh_cells(
 
 /// The degenerate segments t → t + 1 of (demonstration, sensor) `d` of a block that lie
 /// inside the run of samples `from..to` (from ≤ t and t + 1 < to).
+/// The sensors that weigh on the likelihood of samples `from..to` of demonstration `i`
+/// (the block's `j`-th): each one's index, model, live reading, recorded values in the run and
+/// degenerate segments in it (`degenerate` and its per-sensor starts). A missing reading
+/// or a weight of 0 contributes no factor, so those sensors are left out.
+fn observed_sensors<'a>(
+    setup: &'a Setup,
+    store: &'a DemoStore,
+    reading: &'a [Option<f64>],
+    (degenerate, starts): (&'a [u32], &'a [usize]),
+    (i, j): (usize, usize),
+    (from, to): (usize, usize),
+) -> impl Iterator<Item = (usize, &'a SensorModel, f64, &'a [f64], &'a [u32])> + 'a {
+    let ns = setup.sensors.len();
+    setup
+        .sensors
+        .iter()
+        .enumerate()
+        .filter_map(move |(k, sensor)| {
+            let z = reading[k].filter(|_| sensor.weight != 0.0)?;
+            let recorded = &store.sensor(i, k)[from..to];
+            let degenerate = degenerate_in(degenerate, starts, j * ns + k, from, to);
+            Some((k, sensor, z, recorded, degenerate))
+        })
+}
+
 fn degenerate_in<'a>(
     degenerate: &'a [u32],
     start: &[usize],
