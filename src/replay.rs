@@ -961,7 +961,7 @@ impl Block {
         let start = self.sample_start[j];
         let relative = &mut self.relative[start + lo..start + hi];
         // Relative to the likeliest sample: it gets a value in [1, 2).
-        let best = exponent_of_largest(like, |_| true);
+        let best = exponent_of_largest_of_all(like);
         let (mut sum, mass) = scale_and_sum_plain(like, best, relative, cells, cr);
         let mut reference = best;
         if mass > 0.0 && sum / mass < RESCALE_RATIO {
@@ -1268,6 +1268,26 @@ fn plain_bounds(sensors: &[SensorModel]) -> Option<Vec<(f64, f64)>> {
     let direct = bounds.iter().all(|&(lo, hi)| lo >= 1e-300 && hi <= 1e300);
     let limit = 1000.0 * std::f64::consts::LN_2;
     (direct && ln_lo > -limit && ln_hi < limit).then_some(bounds)
+}
+
+/// [`exponent_of_largest`] of every sample: four running maxima (one vector), so that
+/// the comparisons do not wait on one another; the maximum is exact, whatever the order.
+fn exponent_of_largest_of_all(like: &[f64]) -> i64 {
+    let mut largest = [0.0f64; 4];
+    let mut fours = like.chunks_exact(4);
+    for l in &mut fours {
+        for (m, &l) in largest.iter_mut().zip(l) {
+            *m = if l > *m { l } else { *m };
+        }
+    }
+    let rest = fours
+        .remainder()
+        .iter()
+        .fold(0.0f64, |m, &l| if l > m { l } else { m });
+    exponent_of_largest(
+        &[largest[0], largest[1], largest[2], largest[3], rest],
+        |_| true,
+    )
 }
 
 /// The power of two of the largest of the positive normal values `like[t]` whose

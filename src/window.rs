@@ -102,8 +102,9 @@ impl TimeWindow {
         }
         // Inside, q[c] = Σ_{j=1}^{min(W−1, c)} w[j] · p[c − j] (w[0] = 0: nothing stays),
         // summed in order of j. q[c] reads only cells before c, so going from the end
-        // to the start the cells are overwritten in place, eight at a time.
-        const BLOCK: usize = 8;
+        // to the start the cells are overwritten in place, sixteen at a time (four
+        // vectors: enough independent sums to hide the additions' latency).
+        const BLOCK: usize = 16;
         let mut hi = last;
         while hi >= BLOCK + w.len() - 1 {
             let start = hi - BLOCK;
@@ -172,6 +173,32 @@ mod tests {
         assert!((cells[11] - 0.75 - 0.25 * w.weights().iter().skip(11).sum::<f64>()).abs() < 1e-15);
         for (j, (cell, weight)) in cells.iter().zip(w.weights()).enumerate().take(10).skip(1) {
             assert!((cell - 0.25 * weight).abs() < 1e-15, "cell {j}");
+        }
+    }
+
+    #[test]
+    fn prediction_follows_spec_at_every_length() {
+        // SPEC §4 as written (cell c sends p·w[j] to min(c + j, n − 1)), against the
+        // in-place blocks, for lengths below, at and across the block edges.
+        for (theta, cr) in [(0.3, 3), (0.05, 1), (1.5, 4)] {
+            let w = TimeWindow::new(theta, cr, 0.02).unwrap();
+            for n in 1..90 {
+                let cells: Vec<f64> = (0..n).map(|c| 1.0 + ((c * 7919) % 13) as f64).collect();
+                let mut want = vec![0.0; n];
+                for (c, &p) in cells.iter().enumerate() {
+                    for (j, &wj) in w.weights().iter().enumerate() {
+                        want[(c + j).min(n - 1)] += p * wj;
+                    }
+                }
+                let mut got = cells.clone();
+                w.predict(&mut got, &mut []);
+                for (c, (g, e)) in got.iter().zip(&want).enumerate() {
+                    assert!(
+                        (g - e).abs() <= 1e-13 * e.abs().max(1.0),
+                        "n {n} cell {c}: {g} vs {e}"
+                    );
+                }
+            }
         }
     }
 
