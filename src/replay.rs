@@ -52,7 +52,14 @@ struct Setup {
     /// Bounds of every sensor's factor when likelihoods can be multiplied in plain
     /// arithmetic (see [`plain_bounds`]); `None` when they need the scaled form.
     plain: Option<Vec<(f64, f64)>>,
+    /// Whether a step asks for the next demonstration's data ahead (see [`PREFETCH_ABOVE`]).
+    prefetch: bool,
 }
+
+/// Bytes a step may read (recorded values, commands and cells) above which it asks for
+/// the next demonstration's data ahead of use. Below, the data stays in the caches
+/// between steps and the requests only cost time (2 % of a 120×300×7 step).
+const PREFETCH_ABOVE: usize = 8 << 20;
 
 /// Consecutive demonstrations with their cells and step buffers.
 #[derive(Clone, Debug)]
@@ -194,6 +201,10 @@ impl Replay {
         for (b, block) in blocks.iter().enumerate() {
             locate.extend((0..block.demos.len()).map(|i| (b, i)));
         }
+        let prefetch = (store.total_samples)
+            .saturating_mul(store.sensor_count + store.motor_count + params.oversampling)
+            .saturating_mul(std::mem::size_of::<f64>())
+            > PREFETCH_ABOVE;
         let mut replay = Replay {
             reading: vec![None; store.sensor_count],
             store,
@@ -203,6 +214,7 @@ impl Replay {
                 plain: plain_bounds(&sensors),
                 sensors,
                 window,
+                prefetch,
             }),
             pool,
             blocks,
@@ -813,7 +825,7 @@ impl Block {
         let cr = setup.params.oversampling;
         for j in 0..self.demos.len() {
             let i = self.demos.start + j;
-            if j + 1 < self.demos.len() {
+            if setup.prefetch && j + 1 < self.demos.len() {
                 self.prefetch(store, j + 1, cr);
             }
             let (lo, hi) = self.band[j];
@@ -1001,7 +1013,7 @@ impl Block {
         let cr = params.oversampling;
         let m = store.motor_count;
         for j in 0..self.demos.len() {
-            if j + 1 < self.demos.len() {
+            if setup.prefetch && j + 1 < self.demos.len() {
                 self.prefetch_weighing(store, j + 1, cr);
             }
             let i = self.demos.start + j;
