@@ -55,10 +55,13 @@ rust() {
 }
 
 # A few seconds of `btr bench` on the smallest set, so the benchmark keeps building and
-# running; its numbers are not checked (timings on a shared machine are not tests).
+# running, and the floor (`--floor`) prints its line for the pieces of erf; the numbers
+# are not checked (timings on a shared machine are not tests).
 bench_smoke() {
   cargo run --release --locked --quiet -- bench --sizes 12x300x7 --threads 1,2 --steps 30 --baseline-steps 2 &&
-    cargo run --release --locked --quiet -- bench --sizes 12x100x3 --threads 1 --steps 5 --json >/dev/null
+    cargo run --release --locked --quiet -- bench --sizes 12x100x3 --threads 1 --steps 5 --json >/dev/null &&
+    cargo run --release --locked --quiet -- bench --floor --sizes 12x300x7 |
+    grep -E '^erf, one lane, every vector in one piece: \|x\| < 3 [0-9.]+ ns'
 }
 
 part rust rust

@@ -302,13 +302,29 @@ fn floor(args: &Args) -> Result<ExitCode, btr::Error> {
     let independent: Vec<f64> = (0..n).map(|_| 11.98 * rng.uniform() - 5.99).collect();
     let erf_ns = |values: &[f64]| {
         let mut scratch = values.to_vec();
-        let seconds = fastest(400, || {
-            scratch.copy_from_slice(values);
-            btr::special::erf_in_place(black_box(&mut scratch));
-        });
+        let seconds = (0..2000)
+            .map(|_| {
+                // the arguments restored outside the timed part
+                scratch.copy_from_slice(values);
+                let start = Instant::now();
+                btr::special::erf_in_place(black_box(&mut scratch));
+                start.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min);
         seconds * 1e9 / n as f64
     };
+    erf_ns(&walk); // the processor's clock and caches warmed up first
     let (erf_walk, erf_mixed) = (erf_ns(&walk), erf_ns(&independent));
+    // every vector's lanes in one piece of the polynomial (src/special.rs): the cost of
+    // each piece alone, what a lane would cost if no vector straddled two pieces
+    let pieces: Vec<(&str, f64)> = [("|x| < 3", 0.0, 2.99), ("[3, 4)", 3.0, 3.99)]
+        .into_iter()
+        .chain([("[4, 6)", 4.0, 5.99), ("beyond 6", 6.0, 7.0)])
+        .map(|(name, lo, hi)| {
+            let values: Vec<f64> = (0..n).map(|_| lo + (hi - lo) * rng.uniform()).collect();
+            (name, erf_ns(&values))
+        })
+        .collect();
     // one cell of the prediction (SPEC §4), default window, in cache
     let params = Params::default();
     let window = btr::TimeWindow::new(params.theta_tau, params.oversampling, params.window_cut)?;
@@ -336,6 +352,14 @@ fn floor(args: &Args) -> Result<ExitCode, btr::Error> {
     drop(data);
     println!("simd: {:?}", btr::special::simd());
     println!("erf, one lane: {erf_walk:.2} ns (random-walk arguments), {erf_mixed:.2} ns (independent arguments)");
+    let by_piece: Vec<String> = pieces
+        .iter()
+        .map(|(name, ns)| format!("{name} {ns:.2} ns"))
+        .collect();
+    println!(
+        "erf, one lane, every vector in one piece: {}",
+        by_piece.join(", ")
+    );
     println!(
         "prediction, one cell: {predict_ns:.2} ns (W = {} weights)",
         window.len()
