@@ -1292,14 +1292,10 @@ fn exponent_of_largest_of_all(like: &[f64]) -> i64 {
             *m = if l > *m { l } else { *m };
         }
     }
-    let rest = fours
-        .remainder()
-        .iter()
-        .fold(0.0f64, |m, &l| if l > m { l } else { m });
-    exponent_of_largest(
-        &[largest[0], largest[1], largest[2], largest[3], rest],
-        |_| true,
-    )
+    for (m, &l) in largest.iter_mut().zip(fours.remainder()) {
+        *m = if l > *m { l } else { *m };
+    }
+    exponent_of_largest(&largest, |_| true)
 }
 
 /// The power of two of the largest of the positive normal values `like[t]` whose

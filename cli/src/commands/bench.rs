@@ -251,9 +251,15 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
 
 /// The fastest of `repeats` timings of `f`, in seconds (the fastest run is the one the
 /// other programs of a shared machine disturbed least).
-fn fastest(repeats: usize, mut f: impl FnMut()) -> f64 {
+fn fastest(repeats: usize, f: impl FnMut()) -> f64 {
+    fastest_after(repeats, || {}, f)
+}
+
+/// [`fastest`] of `f`, each run preceded by `before`, which is not timed.
+fn fastest_after(repeats: usize, mut before: impl FnMut(), mut f: impl FnMut()) -> f64 {
     (0..repeats)
         .map(|_| {
+            before();
             let start = Instant::now();
             f();
             start.elapsed().as_secs_f64()
@@ -301,30 +307,31 @@ fn floor(args: &Args) -> Result<ExitCode, btr::Error> {
     }
     let independent: Vec<f64> = (0..n).map(|_| 11.98 * rng.uniform() - 5.99).collect();
     let erf_ns = |values: &[f64]| {
-        let mut scratch = values.to_vec();
-        let seconds = (0..2000)
-            .map(|_| {
-                // the arguments restored outside the timed part
-                scratch.copy_from_slice(values);
-                let start = Instant::now();
-                btr::special::erf_in_place(black_box(&mut scratch));
-                start.elapsed().as_secs_f64()
-            })
-            .fold(f64::INFINITY, f64::min);
+        let scratch = std::cell::RefCell::new(values.to_vec());
+        // the arguments restored before each run, outside the timed part
+        let seconds = fastest_after(
+            2000,
+            || scratch.borrow_mut().copy_from_slice(values),
+            || btr::special::erf_in_place(black_box(&mut scratch.borrow_mut())),
+        );
         seconds * 1e9 / n as f64
     };
     erf_ns(&walk); // the processor's clock and caches warmed up first
     let (erf_walk, erf_mixed) = (erf_ns(&walk), erf_ns(&independent));
     // every vector's lanes in one piece of the polynomial (src/special.rs): the cost of
     // each piece alone, what a lane would cost if no vector straddled two pieces
-    let pieces: Vec<(&str, f64)> = [("|x| < 3", 0.0, 2.99), ("[3, 4)", 3.0, 3.99)]
-        .into_iter()
-        .chain([("[4, 6)", 4.0, 5.99), ("beyond 6", 6.0, 7.0)])
-        .map(|(name, lo, hi)| {
-            let values: Vec<f64> = (0..n).map(|_| lo + (hi - lo) * rng.uniform()).collect();
-            (name, erf_ns(&values))
-        })
-        .collect();
+    let pieces: Vec<(&str, f64)> = [
+        ("|x| < 3", 0.0, 2.99),
+        ("[3, 4)", 3.0, 3.99),
+        ("[4, 6)", 4.0, 5.99),
+        ("beyond 6", 6.0, 7.0),
+    ]
+    .into_iter()
+    .map(|(name, lo, hi)| {
+        let values: Vec<f64> = (0..n).map(|_| lo + (hi - lo) * rng.uniform()).collect();
+        (name, erf_ns(&values))
+    })
+    .collect();
     // one cell of the prediction (SPEC §4), default window, in cache
     let params = Params::default();
     let window = btr::TimeWindow::new(params.theta_tau, params.oversampling, params.window_cut)?;
