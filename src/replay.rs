@@ -1517,6 +1517,57 @@ mod tests {
     }
 
     #[test]
+    fn prefetching_changes_no_bit_and_only_large_sets_prefetch() {
+        // A small set does not prefetch; forced to, on one and two threads, it gives the
+        // same bits (the requests read nothing into the state), through bands that grow,
+        // shrink and reach the demonstrations' ends.
+        for threads in [1, 2] {
+            let (model, readings) = wandering(Params {
+                threads,
+                ..Params::default()
+            });
+            let mut plain = model.replay().unwrap();
+            assert!(!plain.setup.prefetch, "a small set does not prefetch");
+            let mut ahead = plain.clone();
+            let mut setup = (*ahead.setup).clone();
+            setup.prefetch = true;
+            ahead.setup = Arc::new(setup);
+            for (t, obs) in readings.iter().enumerate() {
+                let (a, b) = (plain.step(obs).unwrap(), ahead.step(obs).unwrap());
+                assert_eq!(a.p_end.to_bits(), b.p_end.to_bits(), "step {t}");
+                assert_eq!(a.command[0].to_bits(), b.command[0].to_bits(), "step {t}");
+                for i in 0..plain.demo_count() {
+                    let (x, y) = (plain.cells(i).unwrap(), ahead.cells(i).unwrap());
+                    assert!(x.iter().zip(y).all(|(x, y)| x.to_bits() == y.to_bits()));
+                }
+            }
+        }
+        // 240,000 samples × (1 sensor + 1 motor + 3 cells) × 8 bytes > PREFETCH_ABOVE
+        let channels = vec![
+            Channel::sensor("a", -1.0, 1.0, 0.1),
+            Channel::motor("u", -1.0, 1.0),
+        ];
+        let mut model = Model::new(channels, Params::default()).unwrap();
+        for d in 0..2 {
+            let rows = 120_000;
+            let sensors = (0..rows)
+                .map(|t| vec![(t as f64 * 0.01 + d as f64).sin()])
+                .collect();
+            let motors = (0..rows).map(|t| vec![(t as f64 * 0.02).cos()]).collect();
+            model.add_demo(Demonstration::new(sensors, motors)).unwrap();
+        }
+        let mut large = model.replay().unwrap();
+        assert!(
+            large.setup.prefetch,
+            "a set above PREFETCH_ABOVE prefetches"
+        );
+        for t in 0..20 {
+            let step = large.step(&[(t as f64 * 0.01).sin()]).unwrap();
+            assert!(step.p_end.is_finite() && step.command[0].is_finite());
+        }
+    }
+
+    #[test]
     fn parameters_that_can_leave_the_range_of_f64_take_the_scaled_form() {
         let sensor = |alpha: f64, epsilon: f64, weight: f64| SensorModel {
             model: crate::params::ObservationModel::Gaussian,
