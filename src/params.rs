@@ -1,4 +1,6 @@
-//! Meta parameters (SPEC §8) and their validation.
+//! Meta parameters (SPEC §8) and their validation. One table, [`PARAMETERS`], holds each
+//! parameter's name, kind, default, bounds and field of [`Params`]; naming, reading,
+//! setting and checking a parameter by name all go by it.
 
 use crate::channel::Normalization;
 use crate::error::{Error, Result};
@@ -102,21 +104,347 @@ impl Default for Params {
 /// Most worker threads a replay may ask for (each is a real thread).
 pub const MAX_THREADS: usize = 256;
 
-/// The names of every parameter, in SPEC §8 order.
-pub const PARAMETER_NAMES: [&str; 12] = [
-    "theta_tau",
-    "theta_i",
-    "alpha",
-    "oversampling",
-    "window_cut",
-    "end_steps",
-    "end_probability",
-    "obs_epsilon",
-    "normalization",
-    "observation_model",
-    "command_mode",
-    "threads",
+/// The type of a choice parameter: its values and their spellings in a demo-set file.
+pub trait Choice: Copy + PartialEq + std::fmt::Debug + Sync + 'static {
+    /// Every value, in SPEC §8's order.
+    const ALL: &'static [Self];
+    /// The value's spelling.
+    fn spelling(self) -> &'static str;
+}
+
+impl Choice for Normalization {
+    const ALL: &'static [Self] = &[Normalization::Range, Normalization::None];
+    fn spelling(self) -> &'static str {
+        self.name()
+    }
+}
+
+impl Choice for ObservationModel {
+    const ALL: &'static [Self] = &[ObservationModel::Gaussian, ObservationModel::Cauchy];
+    fn spelling(self) -> &'static str {
+        self.name()
+    }
+}
+
+impl Choice for CommandMode {
+    const ALL: &'static [Self] = &[CommandMode::Mean, CommandMode::MostLikely];
+    fn spelling(self) -> &'static str {
+        self.name()
+    }
+}
+
+/// A choice parameter's field as the table reaches it, whatever its [`Choice`] type.
+pub trait ChoiceField: std::fmt::Debug + Sync {
+    /// The current value's spelling.
+    fn spelling(&self) -> &'static str;
+    /// Every spelling the parameter takes, in SPEC §8's order.
+    fn spellings(&self) -> Vec<&'static str>;
+    /// Takes the value spelled `text`; false, and unchanged, when no value is.
+    fn choose(&mut self, text: &str) -> bool;
+}
+
+impl<T: Choice> ChoiceField for T {
+    fn spelling(&self) -> &'static str {
+        Choice::spelling(*self)
+    }
+
+    fn spellings(&self) -> Vec<&'static str> {
+        T::ALL.iter().map(|value| value.spelling()).collect()
+    }
+
+    fn choose(&mut self, text: &str) -> bool {
+        match T::ALL.iter().find(|value| value.spelling() == text) {
+            Some(&value) => {
+                *self = value;
+                true
+            }
+            None => false,
+        }
+    }
+}
+
+/// How a row of [`PARAMETERS`] reaches its field of [`Params`].
+pub struct Field<T: ?Sized + 'static> {
+    read: fn(&Params) -> &T,
+    write: fn(&mut Params) -> &mut T,
+}
+
+impl<T: ?Sized> Clone for Field<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<T: ?Sized> Copy for Field<T> {}
+
+impl<T: ?Sized> std::fmt::Debug for Field<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Field")
+    }
+}
+
+/// One end of a real parameter's interval.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Bound {
+    /// The end excluded: `(a` or `b)`.
+    Open(f64),
+    /// The end included: `[a` or `b]`.
+    Closed(f64),
+    /// No end: the value need only be finite.
+    Unbounded,
+}
+
+use Bound::{Closed, Open, Unbounded};
+
+/// What a parameter holds, its SPEC §8 default and the values it takes.
+#[derive(Clone, Copy, Debug)]
+pub enum Domain {
+    /// A finite number between `low` and `high`.
+    Real {
+        /// The SPEC §8 default.
+        default: f64,
+        /// The lower end.
+        low: Bound,
+        /// The upper end.
+        high: Bound,
+        /// The field of [`Params`].
+        field: Field<f64>,
+    },
+    /// A whole number in `[least, most]` (`most` = `usize::MAX`: no upper end).
+    Integer {
+        /// The SPEC §8 default.
+        default: usize,
+        /// The least value taken.
+        least: usize,
+        /// The largest value taken.
+        most: usize,
+        /// The field of [`Params`].
+        field: Field<usize>,
+    },
+    /// One of the spellings of a [`Choice`] type.
+    Choice {
+        /// The SPEC §8 default.
+        default: &'static dyn ChoiceField,
+        /// The field of [`Params`].
+        field: Field<dyn ChoiceField>,
+    },
+}
+
+/// One parameter of SPEC §8: a row of [`PARAMETERS`].
+#[derive(Clone, Copy, Debug)]
+pub struct Parameter {
+    /// Its SPEC §8 name: the key in a demo-set file, the name in the C ABI, the field of
+    /// [`Params`].
+    pub name: &'static str,
+    /// What it holds, its default and its bounds.
+    pub domain: Domain,
+}
+
+/// A row of [`PARAMETERS`]: the parameter named as its field of [`Params`].
+macro_rules! row {
+    ($field:ident, $domain:ident { $($rule:tt)* }) => {
+        Parameter {
+            name: stringify!($field),
+            domain: Domain::$domain {
+                $($rule)*,
+                field: Field { read: |p| &p.$field, write: |p| &mut p.$field },
+            },
+        }
+    };
+}
+
+/// Every parameter, in SPEC §8's order: the one table that naming, reading, setting and
+/// checking a parameter go by. A new parameter is a field of [`Params`], its default
+/// there and one row here.
+#[rustfmt::skip]
+pub static PARAMETERS: &[Parameter] = &[
+    row!(theta_tau,         Real { default: 0.3,    low: Open(0.0),   high: Unbounded }),
+    row!(theta_i,           Real { default: 1e-8,   low: Closed(0.0), high: Closed(1.0) }),
+    row!(alpha,             Real { default: 0.01,   low: Closed(0.0), high: Closed(1.0) }),
+    row!(oversampling,      Integer { default: 3,   least: 1, most: usize::MAX }),
+    row!(window_cut,        Real { default: 0.02,   low: Open(0.0),   high: Open(1.0) }),
+    row!(end_steps,         Integer { default: 10,  least: 1, most: usize::MAX }),
+    row!(end_probability,   Real { default: 0.9,    low: Open(0.0),   high: Closed(1.0) }),
+    row!(obs_epsilon,       Real { default: 1e-150, low: Closed(0.0), high: Unbounded }),
+    row!(normalization,     Choice { default: &Normalization::Range }),
+    row!(observation_model, Choice { default: &ObservationModel::Gaussian }),
+    row!(command_mode,      Choice { default: &CommandMode::Mean }),
+    row!(threads,           Integer { default: 1,   least: 0, most: MAX_THREADS }),
 ];
+
+/// The names of every parameter, in SPEC §8 order (those of [`PARAMETERS`]).
+pub const PARAMETER_NAMES: [&str; PARAMETERS.len()] = {
+    let mut names = [""; PARAMETERS.len()];
+    let mut i = 0;
+    while i < names.len() {
+        names[i] = PARAMETERS[i].name;
+        i += 1;
+    }
+    names
+};
+
+/// The parameter `name`, or an error naming the closest known name.
+pub fn parameter(name: &str) -> Result<&'static Parameter> {
+    PARAMETERS
+        .iter()
+        .find(|row| row.name == name)
+        .ok_or_else(|| Error::invalid(crate::keys::unknown("parameter", name, &PARAMETER_NAMES)))
+}
+
+impl Bound {
+    /// Whether this lower end lets `x` through.
+    fn lower_admits(self, x: f64) -> bool {
+        match self {
+            Open(a) => a < x,
+            Closed(a) => a <= x,
+            Unbounded => true,
+        }
+    }
+
+    /// Whether this upper end lets `x` through.
+    fn upper_admits(self, x: f64) -> bool {
+        match self {
+            Open(b) => x < b,
+            Closed(b) => x <= b,
+            Unbounded => true,
+        }
+    }
+}
+
+impl Parameter {
+    /// The SPEC §8 default.
+    pub fn default_value(&self) -> ParamValue<'static> {
+        match self.domain {
+            Domain::Real { default, .. } => ParamValue::Number(default),
+            Domain::Integer { default, .. } => ParamValue::Integer(default as u64),
+            Domain::Choice { default, .. } => ParamValue::Text(default.spelling()),
+        }
+    }
+
+    /// The spellings a choice parameter takes; none for a number.
+    pub fn choices(&self) -> Vec<&'static str> {
+        match self.domain {
+            Domain::Choice { default, .. } => default.spellings(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// Whether SPEC §8 allows `value` (of this parameter's kind).
+    fn admits(&self, value: ParamValue) -> bool {
+        match (self.domain, value) {
+            (Domain::Real { low, high, .. }, ParamValue::Number(x)) => {
+                x.is_finite() && low.lower_admits(x) && high.upper_admits(x)
+            }
+            (Domain::Integer { least, most, .. }, ParamValue::Integer(n)) => {
+                usize::try_from(n).is_ok_and(|n| (least..=most).contains(&n))
+            }
+            (Domain::Choice { .. }, ParamValue::Text(text)) => self.choices().contains(&text),
+            _ => false,
+        }
+    }
+
+    /// What SPEC §8 asks of the value, as error messages say it: "must be in (0, 1]".
+    pub fn rule(&self) -> String {
+        match self.domain {
+            Domain::Real { low, high, .. } => match (low, high) {
+                (Open(a) | Closed(a), Open(b) | Closed(b)) => {
+                    let start = if matches!(low, Open(_)) { '(' } else { '[' };
+                    let end = if matches!(high, Open(_)) { ')' } else { ']' };
+                    format!("must be in {start}{}, {}{end}", shown(a), shown(b))
+                }
+                _ => {
+                    let mut rule = String::from("must be finite");
+                    match low {
+                        Open(a) => rule += &format!(" and > {}", shown(a)),
+                        Closed(a) => rule += &format!(" and >= {}", shown(a)),
+                        Unbounded => {}
+                    }
+                    match high {
+                        Open(b) => rule += &format!(" and < {}", shown(b)),
+                        Closed(b) => rule += &format!(" and <= {}", shown(b)),
+                        Unbounded => {}
+                    }
+                    rule
+                }
+            },
+            Domain::Integer { least, most, .. } => match (least, most) {
+                (least, usize::MAX) => format!("must be an integer >= {least}"),
+                (0, most) => format!("must be at most {most}"),
+                (least, most) => format!("must be an integer in [{least}, {most}]"),
+            },
+            Domain::Choice { default, .. } => {
+                let quoted: Vec<String> = default
+                    .spellings()
+                    .iter()
+                    .map(|s| format!("\"{s}\""))
+                    .collect();
+                match quoted.split_last() {
+                    Some((last, [])) => format!("must be {last}"),
+                    Some((last, rest)) => format!("must be {} or {last}", rest.join(", ")),
+                    None => "has no value".into(),
+                }
+            }
+        }
+    }
+
+    /// The parameter's value in `params`.
+    fn read(&self, params: &Params) -> ParamValue<'static> {
+        match self.domain {
+            Domain::Real { field, .. } => ParamValue::Number(*(field.read)(params)),
+            Domain::Integer { field, .. } => ParamValue::Integer(*(field.read)(params) as u64),
+            Domain::Choice { field, .. } => ParamValue::Text((field.read)(params).spelling()),
+        }
+    }
+
+    /// Checks the parameter's value in `params` against SPEC §8; the error names the
+    /// parameter and the value.
+    fn check(&self, params: &Params) -> Result<()> {
+        let value = self.read(params);
+        if self.admits(value) {
+            return Ok(());
+        }
+        let shown_value = match value {
+            ParamValue::Number(x) => shown(x),
+            other => other.to_string(),
+        };
+        Err(bad(self.name, shown_value, &self.rule()))
+    }
+
+    /// Writes `value` into the parameter's field of `params`, converted to its kind
+    /// (no bounds checked): a real takes any number, an integer a non-negative whole
+    /// number, a choice one of its spellings.
+    fn write(&self, params: &mut Params, value: ParamValue) -> Result<()> {
+        let name = self.name;
+        match self.domain {
+            Domain::Real { field, .. } => {
+                *(field.write)(params) = match value {
+                    ParamValue::Integer(n) => n as f64,
+                    ParamValue::Number(x) => x,
+                    ParamValue::Text(_) => return Err(bad(name, value, "must be a number")),
+                }
+            }
+            Domain::Integer { field, .. } => {
+                *(field.write)(params) = match value {
+                    ParamValue::Integer(n) => usize::try_from(n).ok(),
+                    ParamValue::Number(x) if x.fract() == 0.0 && (0.0..9.0e15).contains(&x) => {
+                        usize::try_from(x as u64).ok()
+                    }
+                    _ => None,
+                }
+                .ok_or_else(|| bad(name, value, "must be a non-negative integer"))?
+            }
+            Domain::Choice { field, .. } => match value {
+                ParamValue::Text(text) => {
+                    if !(field.write)(params).choose(text) {
+                        return Err(bad(name, value, &self.rule()));
+                    }
+                }
+                _ => return Err(bad(name, value, "must be a string")),
+            },
+        }
+        Ok(())
+    }
+}
 
 /// The value of one parameter, as [`Params::set`] takes it and [`Params::get`] gives it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -167,32 +495,6 @@ impl std::fmt::Display for ParamValue<'_> {
     }
 }
 
-/// What a parameter holds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Kind {
-    Real,
-    Integer,
-    Choice,
-}
-
-/// The kind of the parameter `name`, or an error naming the closest known name.
-fn kind_of(name: &str) -> Result<Kind> {
-    Ok(match name {
-        "theta_tau" | "theta_i" | "alpha" | "window_cut" | "end_probability" | "obs_epsilon" => {
-            Kind::Real
-        }
-        "oversampling" | "end_steps" | "threads" => Kind::Integer,
-        "normalization" | "observation_model" | "command_mode" => Kind::Choice,
-        _ => {
-            return Err(Error::invalid(crate::keys::unknown(
-                "parameter",
-                name,
-                &PARAMETER_NAMES,
-            )))
-        }
-    })
-}
-
 fn bad(name: &str, value: impl std::fmt::Display, rule: &str) -> Error {
     Error::invalid(format!("parameter '{name}' = {value} is invalid: {rule}"))
 }
@@ -206,57 +508,10 @@ impl Params {
         Ok(())
     }
 
-    /// Checks every parameter against SPEC §8; the error names the parameter and the value.
+    /// Checks every parameter against SPEC §8, in the table's order; the error names the
+    /// first invalid parameter and its value.
     pub fn validate(&self) -> Result<()> {
-        let p = self;
-        if !(p.theta_tau.is_finite() && p.theta_tau > 0.0) {
-            return Err(bad(
-                "theta_tau",
-                shown(p.theta_tau),
-                "must be finite and > 0",
-            ));
-        }
-        if !(0.0..=1.0).contains(&p.theta_i) {
-            return Err(bad("theta_i", shown(p.theta_i), "must be in [0, 1]"));
-        }
-        if !(0.0..=1.0).contains(&p.alpha) {
-            return Err(bad("alpha", shown(p.alpha), "must be in [0, 1]"));
-        }
-        if p.oversampling < 1 {
-            return Err(bad(
-                "oversampling",
-                p.oversampling,
-                "must be an integer >= 1",
-            ));
-        }
-        if !(p.window_cut > 0.0 && p.window_cut < 1.0) {
-            return Err(bad("window_cut", shown(p.window_cut), "must be in (0, 1)"));
-        }
-        if p.end_steps < 1 {
-            return Err(bad("end_steps", p.end_steps, "must be an integer >= 1"));
-        }
-        if !(p.end_probability > 0.0 && p.end_probability <= 1.0) {
-            return Err(bad(
-                "end_probability",
-                shown(p.end_probability),
-                "must be in (0, 1]",
-            ));
-        }
-        if p.threads > MAX_THREADS {
-            return Err(bad(
-                "threads",
-                p.threads,
-                &format!("must be at most {MAX_THREADS}"),
-            ));
-        }
-        if !(p.obs_epsilon.is_finite() && p.obs_epsilon >= 0.0) {
-            return Err(bad(
-                "obs_epsilon",
-                shown(p.obs_epsilon),
-                "must be finite and >= 0",
-            ));
-        }
-        Ok(())
+        PARAMETERS.iter().try_for_each(|row| row.check(self))
     }
 
     /// Sets one parameter from its SPEC §8 name; on error nothing changes. Real
@@ -274,59 +529,14 @@ impl Params {
     /// ```
     pub fn set<'a>(&mut self, name: &str, value: impl Into<ParamValue<'a>>) -> Result<()> {
         let value = value.into();
-        let kind = kind_of(name)?;
+        let row = parameter(name)?;
         if let ParamValue::Number(x) = value {
             if !x.is_finite() {
                 return Err(bad(name, value, "must be a finite number"));
             }
         }
         let mut next = self.clone();
-        let real = || match value {
-            ParamValue::Integer(n) => Ok(n as f64),
-            ParamValue::Number(x) => Ok(x),
-            ParamValue::Text(_) => Err(bad(name, value, "must be a number")),
-        };
-        let integer = || {
-            match value {
-                ParamValue::Integer(n) => usize::try_from(n).ok(),
-                ParamValue::Number(x) if x.fract() == 0.0 && (0.0..9.0e15).contains(&x) => {
-                    usize::try_from(x as u64).ok()
-                }
-                _ => None,
-            }
-            .ok_or_else(|| bad(name, value, "must be a non-negative integer"))
-        };
-        let text = || match value {
-            ParamValue::Text(t) => Ok(t),
-            _ => Err(bad(name, value, "must be a string")),
-        };
-        match kind {
-            Kind::Real => *next.real_mut(name) = real()?,
-            Kind::Integer => *next.integer_mut(name) = integer()?,
-            Kind::Choice => match name {
-                "normalization" => {
-                    next.normalization = match text()? {
-                        "range" => Normalization::Range,
-                        "none" => Normalization::None,
-                        _ => return Err(bad(name, value, "must be \"range\" or \"none\"")),
-                    }
-                }
-                "observation_model" => {
-                    next.observation_model = match text()? {
-                        "gaussian" => ObservationModel::Gaussian,
-                        "cauchy" => ObservationModel::Cauchy,
-                        _ => return Err(bad(name, value, "must be \"gaussian\" or \"cauchy\"")),
-                    }
-                }
-                _ => {
-                    next.command_mode = match text()? {
-                        "mean" => CommandMode::Mean,
-                        "most_likely" => CommandMode::MostLikely,
-                        _ => return Err(bad(name, value, "must be \"mean\" or \"most_likely\"")),
-                    }
-                }
-            },
-        }
+        row.write(&mut next, value)?;
         next.validate()?;
         *self = next;
         Ok(())
@@ -342,18 +552,20 @@ impl Params {
     /// assert!(params.set_json("oversampling", &serde_json::json!(3.0)).is_err());
     /// ```
     pub fn set_json(&mut self, name: &str, value: &serde_json::Value) -> Result<()> {
-        let kind = kind_of(name)?;
+        let domain = parameter(name)?.domain;
         let refused = |rule| Err(bad(name, value, rule));
-        let value = match (kind, value) {
+        let value = match (domain, value) {
             (_, serde_json::Value::String(text)) => ParamValue::Text(text),
-            (Kind::Integer, v) => match v.as_u64() {
+            (Domain::Integer { .. }, v) => match v.as_u64() {
                 Some(n) => ParamValue::Integer(n),
                 None => return refused("must be a non-negative integer"),
             },
             (_, v) => match (v.as_u64(), v.as_f64()) {
                 (Some(n), _) => ParamValue::Integer(n),
                 (None, Some(x)) => ParamValue::Number(x),
-                (None, None) if kind == Kind::Choice => return refused("must be a string"),
+                (None, None) if matches!(domain, Domain::Choice { .. }) => {
+                    return refused("must be a string")
+                }
                 (None, None) => return refused("must be a number"),
             },
         };
@@ -372,49 +584,7 @@ impl Params {
     /// assert!(params.get("theta").is_err());
     /// ```
     pub fn get(&self, name: &str) -> Result<ParamValue<'static>> {
-        Ok(match kind_of(name)? {
-            Kind::Real => ParamValue::Number(match name {
-                "theta_tau" => self.theta_tau,
-                "theta_i" => self.theta_i,
-                "alpha" => self.alpha,
-                "window_cut" => self.window_cut,
-                "end_probability" => self.end_probability,
-                _ => self.obs_epsilon,
-            }),
-            Kind::Integer => ParamValue::Integer(match name {
-                "oversampling" => self.oversampling,
-                "end_steps" => self.end_steps,
-                _ => self.threads,
-            } as u64),
-            Kind::Choice => ParamValue::Text(match name {
-                "normalization" => self.normalization.name(),
-                "observation_model" => self.observation_model.name(),
-                _ => self.command_mode.name(),
-            }),
-        })
-    }
-
-    /// The real parameter `name` (one of [`Kind::Real`]'s names).
-    fn real_mut(&mut self, name: &str) -> &mut f64 {
-        match name {
-            "theta_tau" => &mut self.theta_tau,
-            "theta_i" => &mut self.theta_i,
-            "alpha" => &mut self.alpha,
-            "window_cut" => &mut self.window_cut,
-            "end_probability" => &mut self.end_probability,
-            "obs_epsilon" => &mut self.obs_epsilon,
-            _ => unreachable!("{name} is not a real parameter"),
-        }
-    }
-
-    /// The integer parameter `name` (one of [`Kind::Integer`]'s names).
-    fn integer_mut(&mut self, name: &str) -> &mut usize {
-        match name {
-            "oversampling" => &mut self.oversampling,
-            "end_steps" => &mut self.end_steps,
-            "threads" => &mut self.threads,
-            _ => unreachable!("{name} is not an integer parameter"),
-        }
+        Ok(parameter(name)?.read(self))
     }
 
     /// Builds parameters from a JSON object of SPEC §8 keys (every key optional); an
