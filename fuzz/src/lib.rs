@@ -12,6 +12,7 @@
 
 use arbitrary::Arbitrary;
 use btr::io::csv;
+use btr::params::{Domain, PARAMETERS};
 use btr::{
     Channel, CommandMode, Demonstration, Error, ErrorKind, Limits, Model, Normalization,
     ObservationModel, Params, Replay,
@@ -874,16 +875,30 @@ pub struct ParamInput {
     pub changes: Vec<ParamChange>,
 }
 
-const NUMERIC_PARAMS: [&str; 8] = [
-    "theta_tau",
-    "theta_i",
-    "alpha",
-    "oversampling",
-    "window_cut",
-    "end_steps",
-    "end_probability",
-    "obs_epsilon",
-];
+/// The parameters a change may name: the numeric rows of the parameter table
+/// (`btr::params::PARAMETERS`), in its order, but `threads`, each of whose values would
+/// start that many real threads per input and none of which changes a result (the
+/// thread tests cover it).
+pub fn numeric_params() -> &'static [&'static str] {
+    static NAMES: OnceLock<Vec<&'static str>> = OnceLock::new();
+    NAMES.get_or_init(|| {
+        assert!(
+            btr::params::parameter("threads").is_ok(),
+            "the table has threads"
+        );
+        PARAMETERS
+            .iter()
+            .filter(|p| !matches!(p.domain, Domain::Choice { .. }) && p.name != "threads")
+            .map(|p| p.name)
+            .collect()
+    })
+}
+
+/// The [`ParamChange::name`] that picks the numeric parameter `name`.
+pub fn param_change_name(name: &str) -> u8 {
+    let index = numeric_params().iter().position(|&n| n == name);
+    index.unwrap_or_else(|| panic!("{name} is not a numeric parameter")) as u8
+}
 
 impl ParamChange {
     /// The value to set: the raw number, a whole number, a power of ten or of two.
@@ -946,7 +961,8 @@ pub fn set_param_then_replay(input: &ParamInput) {
         assert_eq!(status, BTR_OK);
     }
     for change in input.changes.iter().take(8) {
-        let name = NUMERIC_PARAMS[change.name as usize % NUMERIC_PARAMS.len()];
+        let names = numeric_params();
+        let name = names[change.name as usize % names.len()];
         let name = std::ffi::CString::new(name).unwrap();
         let status = unsafe { btr_model_set_param(model, name.as_ptr(), change.value()) };
         assert!(

@@ -279,7 +279,7 @@ fn param_input() -> impl Strategy<Value = btr_fuzz::ParamInput> {
     )
         .prop_map(|(name, shape, raw)| btr_fuzz::ParamChange { name, shape, raw });
     let oversampling = (1.0..1e6f64).prop_map(|raw| btr_fuzz::ParamChange {
-        name: 3,
+        name: btr_fuzz::param_change_name("oversampling"),
         shape: 0,
         raw: raw.floor(),
     });
