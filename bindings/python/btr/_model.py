@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import ctypes
-import operator
 import os
 from dataclasses import dataclass
 from typing import List, Optional, Sequence, Union
@@ -53,8 +52,9 @@ class Channel:
 
 def _matrix(values, what: str) -> np.ndarray:
     """A samples × channels float64 C-order array from an array or nested lists of
-    real numbers (None = NaN, which the library then judges)."""
-    array = _native.real_array(values, what, missing_allowed=True)
+    real numbers (None = NaN, which the library then judges; a masked entry of a numpy
+    masked array is refused: a recorded sample has every value)."""
+    array = _native.real_array(values, what, missing_allowed=True, masked_missing=False)
     if array.ndim != 2:
         raise Error(Status.ERROR_SIZE_MISMATCH,
                     f"{what} must be two-dimensional (samples × channels), got shape {array.shape}")
@@ -152,7 +152,7 @@ class Model(_native.Handle):
 
     def demo_length(self, demo: int) -> int:
         """Number of samples of demonstration ``demo``."""
-        demo = operator.index(demo)
+        demo = _native.index(demo, "Model.demo_length: demo")
         with self._using() as handle:
             count = self._lib.btr_model_demo_count(handle)
             if not 0 <= demo < count:
@@ -203,6 +203,9 @@ class Model(_native.Handle):
             number = _native.real(value, f"parameter {name!r}")
             with self._using() as handle:
                 _native.check(self._lib.btr_model_set_param(handle, key, number))
+        elif _native.is_masked(value):
+            raise Error(Status.ERROR_INVALID_ARGUMENT,
+                        f"parameter {name!r}: value is masked (numpy.ma): it needs a number or a str")
         else:
             raise Error(Status.ERROR_INVALID_ARGUMENT,
                         f"parameter {name!r}: value must be a number or a str, not {type(value).__name__}")

@@ -13,6 +13,7 @@ import ctypes
 import ctypes.util
 import enum
 import numbers
+import operator
 import os
 import pathlib
 import threading
@@ -243,8 +244,30 @@ def is_real(value) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
+# A masked entry of a numpy masked array (numpy.ma) is a value that is not there: numpy
+# itself keeps some value under the mask, which is never taken. In an observation it
+# is a missing reading (NaN); wherever a value is needed (a demonstration, a parameter,
+# a channel's bound, an index) the argument is refused, naming the entry.
+_MASKED = object()  # a masked entry, inside nested sequences of cells
+
+
+def is_masked(value) -> bool:
+    """Whether ``value`` is a masked scalar: numpy.ma.masked, or a 0-d masked array
+    whose mask is set."""
+    return isinstance(value, np.ma.MaskedArray) and value.ndim == 0 and bool(np.ma.getmaskarray(value))
+
+
+def _masked_entry(where: str) -> Error:
+    return Error(Status.ERROR_INVALID_ARGUMENT,
+                 f"{where} is masked (numpy.ma): it has no value, and one is needed here; "
+                 f"fill it (.filled(value)) or leave it out")
+
+
 def real(value, what: str) -> float:
-    """One real number as a float; btr.Error otherwise (also for ints too large)."""
+    """One real number as a float; btr.Error otherwise (also for ints too large and
+    masked scalars)."""
+    if is_masked(value):
+        raise _masked_entry(what)
     if not is_real(value):
         raise Error(Status.ERROR_INVALID_ARGUMENT, f"{what} must be a real number, not {type(value).__name__} "
                                                    f"{_short(value)}")
@@ -252,6 +275,14 @@ def real(value, what: str) -> float:
         return float(value)
     except (OverflowError, ValueError, TypeError) as e:
         raise Error(Status.ERROR_INVALID_ARGUMENT, f"{what} {_short(value)} is not a float: {e}") from None
+
+
+def index(value, what: str) -> int:
+    """A whole number used as an index (operator.index), refusing masked scalars, to
+    which operator.index gives the value under the mask."""
+    if is_masked(value):
+        raise _masked_entry(what)
+    return operator.index(value)
 
 
 def _short(value) -> str:
@@ -263,31 +294,73 @@ def _short(value) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
-def real_array(values, what: str, missing_allowed: bool) -> np.ndarray:
-    """A float64 C-order array of real numbers from an array or nested sequences
-    (None is NaN when ``missing_allowed``); btr.Error naming the first element that is
-    not a real number (bool, complex, str, ...)."""
+def _cells(values):
+    """``values`` with each masked array in it (itself, or an element of its lists and
+    tuples at any depth) as an object array holding _MASKED at its masked entries: numpy
+    would otherwise read the data under the masks of nested masked arrays."""
+    if isinstance(values, np.ma.MaskedArray) and values.ndim > 0:
+        cells = np.array(np.ma.getdata(values), dtype=object)
+        cells[np.ma.getmaskarray(values)] = _MASKED
+        return cells
+    if isinstance(values, (list, tuple)):
+        return [_cells(v) for v in values]
+    return values
+
+
+def _where(what: str, position) -> str:
+    return what + "".join(f"[{i}]" for i in position)
+
+
+def _unmasked(values: np.ndarray, what: str, masked_missing: bool) -> np.ndarray:
+    """A masked array as a plain one: its data when nothing is masked (or when its dtype
+    is refused anyway); else a float64 copy with NaN at the masked entries
+    (``masked_missing``), an object array holding _MASKED there, or btr.Error naming the
+    first masked entry."""
+    mask = np.ma.getmaskarray(values)
+    data = np.ma.getdata(values)
+    if not mask.any() or data.dtype.kind not in "iufO":
+        return data
+    if data.dtype.kind == "O":
+        return _cells(values)
+    if not masked_missing:
+        raise _masked_entry(_where(what, np.argwhere(mask)[0]))
+    array = np.array(data, dtype=np.float64, order="C")  # a copy: the caller's data stay
+    array[mask] = np.nan
+    return array
+
+
+def real_array(values, what: str, missing_allowed: bool, masked_missing: bool = False) -> np.ndarray:
+    """A float64 C-order array of real numbers, of the shape given, from an array or
+    nested sequences (None is NaN when ``missing_allowed``; a masked entry of a numpy
+    masked array, at any depth, is NaN when ``masked_missing`` and refused otherwise);
+    btr.Error naming the first element that is not a real number (bool, complex, str,
+    ...) or is masked."""
+    if isinstance(values, np.ma.MaskedArray):
+        values = _unmasked(values, what, masked_missing)
     if isinstance(values, np.ndarray) and values.dtype.kind in "iuf":
-        return np.ascontiguousarray(values, dtype=np.float64)
+        return np.asarray(values, dtype=np.float64, order="C")
     if isinstance(values, np.ndarray) and values.dtype.kind != "O":
         raise Error(Status.ERROR_INVALID_ARGUMENT,
                     f"{what} has dtype {values.dtype}: the values must be real numbers")
     if isinstance(values, (str, bytes)):
         raise Error(Status.ERROR_INVALID_ARGUMENT, f"{what} must be a sequence of real numbers, not a string")
     try:
-        cells = np.asarray(values, dtype=object)
+        cells = np.asarray(_cells(values), dtype=object)
     except (TypeError, ValueError) as e:
         raise Error(Status.ERROR_INVALID_ARGUMENT,
                     f"{what} is not a rectangular array of numbers: {e}") from None
     out = np.empty(cells.shape, dtype=np.float64)
-    for index, cell in np.ndenumerate(cells):
-        where = what + "".join(f"[{i}]" for i in index)
-        if cell is None and missing_allowed:
-            out[index] = np.nan
+    for position, cell in np.ndenumerate(cells):
+        if cell is _MASKED or is_masked(cell):
+            if not masked_missing:
+                raise _masked_entry(_where(what, position))
+            out[position] = np.nan
+        elif cell is None and missing_allowed:
+            out[position] = np.nan
         elif isinstance(cell, (list, tuple, np.ndarray)):
             raise Error(Status.ERROR_INVALID_ARGUMENT, f"{what} is not a rectangular array of numbers")
         else:
-            out[index] = real(cell, where)
+            out[position] = real(cell, _where(what, position))
     return out
 
 

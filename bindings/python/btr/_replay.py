@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import ctypes
-import operator
 from typing import Tuple
 
 import numpy as np
@@ -48,12 +47,13 @@ class Replay(_native.Handle):
 
     def _values(self, observation, what: str) -> np.ndarray:
         """The observation as a 1-D float64 array of sensor_count values: real numbers,
-        NaN or None for a missing reading. Checked here, so that the message names only
-        what the caller passed."""
-        if isinstance(observation, np.ndarray) and observation.dtype == np.float64:
+        NaN, None or a masked entry (numpy.ma) for a missing reading. Checked here, so
+        that the message names only what the caller passed."""
+        if type(observation) is np.ndarray and observation.dtype == np.float64:
             values = observation  # the allocation-free path of a control loop
-        else:
-            values = _native.real_array(observation, f"{what}: observation", missing_allowed=True)
+        else:  # lists, other dtypes, masked arrays and other subclasses
+            values = _native.real_array(observation, f"{what}: observation", missing_allowed=True,
+                                        masked_missing=True)
         if values.ndim != 1:
             raise Error(Status.ERROR_SIZE_MISMATCH,
                         f"{what}: observation must be one-dimensional ({self._sensors} sensor "
@@ -77,7 +77,8 @@ class Replay(_native.Handle):
 
     def step(self, observation) -> np.ndarray:
         """One step (SPEC §7): ``observation`` holds sensor_count raw values (real
-        numbers; NaN or None = missing reading; ±inf is an error). Returns the command
+        numbers; NaN, None or a masked entry of a numpy masked array = missing reading;
+        ±inf is an error). Returns the command
         (a new array of motor_count values); :attr:`finished` tells whether the replay
         is done. On error the state is unchanged."""
         values = self._values(observation, "Replay.step")
@@ -87,11 +88,15 @@ class Replay(_native.Handle):
 
     def step_into(self, observation, out: np.ndarray) -> bool:
         """One step writing the command into ``out`` (a writable array of motor_count
-        values of a float dtype); returns True when the replay is finished. ``out`` is
-        checked before the step: a bad ``out`` leaves the replay unchanged. Allocates
-        nothing for numpy float64 observations."""
+        values of a float dtype, not a masked array); returns True when the replay is
+        finished. ``out`` is checked before the step: a bad ``out`` leaves the replay
+        unchanged. Allocates nothing for plain numpy float64 observations."""
         if not isinstance(out, np.ndarray):
             raise TypeError(f"Replay.step_into: out must be a numpy array, not {type(out).__name__}")
+        if isinstance(out, np.ma.MaskedArray):
+            raise Error(Status.ERROR_INVALID_ARGUMENT,
+                        "Replay.step_into: out is a masked array (numpy.ma), whose mask would hide "
+                        "the command written under it; pass a plain array")
         if out.shape != (self._motors,):
             raise Error(Status.ERROR_SIZE_MISMATCH,
                         f"Replay.step_into: out must have shape ({self._motors},), got {out.shape}")
@@ -147,7 +152,7 @@ class Replay(_native.Handle):
 
     def demo_length(self, demo: int) -> int:
         """Number of samples of demonstration ``demo`` in this replay."""
-        demo = operator.index(demo)
+        demo = _native.index(demo, "Replay.demo_length: demo")
         with self._using() as handle:
             count = self._lib.btr_replay_demo_count(handle)
             if not 0 <= demo < count:
@@ -164,6 +169,7 @@ class Replay(_native.Handle):
     def time_distribution(self, demo: int) -> np.ndarray:
         """p(τ | I = demo), one value per sample of that demonstration (all zeros for a
         demonstration without mass)."""
+        demo = _native.index(demo, "Replay.time_distribution: demo")
         with self._using() as handle:
             p = np.empty(self.demo_length(demo), dtype=np.float64)
             _native.check(self._lib.btr_replay_time_distribution(handle, demo, p.ctypes.data, p.size))
