@@ -223,6 +223,28 @@ impl Model {
         self.store.demos.iter().map(|d| d.samples).collect()
     }
 
+    /// L_demo, the number of samples of one demonstration, if it exists.
+    pub fn demo_length(&self, demo: usize) -> Option<usize> {
+        self.store.demos.get(demo).map(|d| d.samples)
+    }
+
+    /// The latent cells of a replay of the current demonstrations and parameters,
+    /// Σ_i L_i · C_r (SPEC §3; saturating at `usize::MAX`).
+    pub fn cell_count(&self) -> usize {
+        self.store
+            .total_samples
+            .saturating_mul(self.params.oversampling)
+    }
+
+    /// The threads a replay made now steps on: the `threads` parameter, or for 0 every
+    /// core the system offers (1 if it cannot tell).
+    pub fn effective_threads(&self) -> usize {
+        match self.params.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            t => t,
+        }
+    }
+
     /// The name of every demonstration (`None` for one without), in the order of
     /// [`Replay::trajectory_probabilities`](crate::Replay::trajectory_probabilities). A CSV demonstration is named by its
     /// entry's `name`, else by its file's stem.

@@ -268,3 +268,48 @@ fn step_into_checks_the_command_length() {
         (&command[..], status.p_end)
     );
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::test_runner::Config::with_cases(64))]
+
+    /// The model and its replays answer their own layout: the lengths of the
+    /// demonstrations, the latent cells (Σ_i L_i · C_r, SPEC §3) and the threads a
+    /// replay steps on, each agreeing with what the cells show.
+    #[test]
+    fn the_model_and_the_replay_answer_their_layout(
+        lengths in proptest::collection::vec(2..40usize, 1..7),
+        oversampling in 1..7usize,
+        threads in 0..5usize,
+        later in 1..7usize,
+    ) {
+        let channels = vec![Channel::sensor("d", 0.0, 1.0, 0.1), Channel::motor("v", -1.0, 1.0)];
+        let params = Params { oversampling, threads, ..Params::default() };
+        let mut model = Model::new(channels, params).unwrap();
+        proptest::prop_assert_eq!(model.cell_count(), 0);
+        for &samples in &lengths {
+            let sensors = (0..samples).map(|t| vec![t as f64 / samples as f64]).collect();
+            model.add_demo(Demonstration::new(sensors, vec![vec![0.5]; samples])).unwrap();
+        }
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        proptest::prop_assert_eq!(model.effective_threads(), if threads == 0 { cores } else { threads });
+        let cells: usize = lengths.iter().sum::<usize>() * oversampling;
+        proptest::prop_assert_eq!(model.cell_count(), cells);
+        let replay = model.replay().unwrap();
+        proptest::prop_assert_eq!(replay.cell_count(), cells);
+        for (i, &samples) in lengths.iter().enumerate() {
+            proptest::prop_assert_eq!(model.demo_length(i), Some(samples));
+            proptest::prop_assert_eq!(replay.demo_length(i), Some(samples));
+            proptest::prop_assert_eq!(replay.cells(i).unwrap().len(), samples * oversampling);
+            proptest::prop_assert_eq!(replay.time_distribution(i).unwrap().len(), samples);
+        }
+        for beyond in [lengths.len(), lengths.len() + 1, usize::MAX] {
+            proptest::prop_assert_eq!(model.demo_length(beyond), None);
+            proptest::prop_assert_eq!(replay.demo_length(beyond), None);
+        }
+        // New parameters: the model answers for a replay made now, the old replay for itself.
+        model.set_params(Params { oversampling: later, ..Params::default() }).unwrap();
+        proptest::prop_assert_eq!(model.cell_count(), lengths.iter().sum::<usize>() * later);
+        proptest::prop_assert_eq!(model.effective_threads(), 1);
+        proptest::prop_assert_eq!(replay.cell_count(), cells);
+    }
+}

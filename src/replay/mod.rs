@@ -1,0 +1,21 @@
+//! The tracker (SPEC §3, §7): the posterior p(I = i, τ = c) over every latent cell of
+//! every demonstration, updated once per sampling period.
+//!
+//! The demonstrations are split into a few contiguous *blocks* that own their cells
+//! and step buffers, so that the blocks can be updated in parallel without sharing
+//! anything; every sum over demonstrations is then taken in demonstration order, so
+//! the results do not depend on the number of threads.
+//!
+//! Its files: `tracker.rs`, the API ([`Replay`] and its steps) and the combination of
+//! the demonstrations between the passes; `block.rs`, the passes over one block of
+//! demonstrations; `kernels.rs`, the numeric loops they run; `setup.rs`, what a replay
+//! fixes at its creation; `fault.rs`, why a step failed and its message.
+
+mod block;
+mod fault;
+mod kernels;
+mod setup;
+mod tracker;
+
+pub use fault::StepFault;
+pub use tracker::{Replay, Step, StepStatus};
