@@ -95,12 +95,8 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 
 /// The baseline's median step on `model` (it computes every cell: its cost does not
 /// depend on the step), if it is to be run at this size.
-fn baseline_median(
-    args: &Args,
-    model: &btr::Model,
-    cells: usize,
-) -> Result<Option<f64>, btr::Error> {
-    if args.baseline_steps == 0 || cells > args.baseline_max_cells {
+fn baseline_median(args: &Args, model: &btr::Model) -> Result<Option<f64>, btr::Error> {
+    if args.baseline_steps == 0 || model.cell_count() > args.baseline_max_cells {
         return Ok(None);
     }
     let observations = synthetic::observations(args.baseline_steps, model.sensor_count(), 11);
@@ -122,7 +118,6 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
     let mut rows = Vec::new();
     for size in &args.sizes {
         let (demos, samples, sensors) = parse_size(size)?;
-        let cells = demos * samples * 3;
         let steps = args.steps.unwrap_or(samples).max(1);
         // The smooth set (tracking, lost) is built once, the unlike set when asked for.
         let mut smooth: Option<(btr::Model, Option<f64>)> = None;
@@ -130,13 +125,13 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
             let unlike;
             let (model, baseline) = if scenario == Scenario::Unlike {
                 let model = synthetic::unlike_model(demos, samples, sensors, Params::default(), 7)?;
-                let baseline = baseline_median(&args, &model, cells)?;
+                let baseline = baseline_median(&args, &model)?;
                 unlike = (model, baseline);
                 (&unlike.0, unlike.1)
             } else {
                 if smooth.is_none() {
                     let model = synthetic::model(demos, samples, sensors, Params::default(), 7)?;
-                    let baseline = baseline_median(&args, &model, cells)?;
+                    let baseline = baseline_median(&args, &model)?;
                     smooth = Some((model, baseline));
                 }
                 let (model, baseline) = smooth.as_ref().expect("built above");
@@ -175,7 +170,7 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
                 let mib = |b: usize| b as f64 / (1024.0 * 1024.0);
                 let data = model.data_bytes();
                 let state = replay.state_bytes();
-                let reference = data + cells * std::mem::size_of::<f64>();
+                let reference = data + replay.cell_count() * std::mem::size_of::<f64>();
                 rows.push(Row {
                     scenario,
                     demos,

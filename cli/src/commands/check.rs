@@ -112,13 +112,10 @@ fn summary(model: &Model, problems: &mut Vec<btr::Error>) -> Result<(), btr::Err
     }
     let window = TimeWindow::new(params.theta_tau, params.oversampling, params.window_cut)?;
     println!("time window: W = {} cells", window.len());
-    let cells = total.saturating_mul(params.oversampling);
+    let cells = model.cell_count();
     println!("latent cells: {cells}");
     let work = btr::limits::step_work(cells, window.len());
-    let threads = match params.threads {
-        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-        t => t,
-    };
+    let threads = model.effective_threads();
     // At best `threads` times faster than one thread (measured: 1.6–2 × for 2).
     let one_thread = cells as f64 * SECONDS_PER_CELL + work as f64 * SECONDS_PER_CELL_UPDATE;
     let seconds = one_thread / threads as f64;
