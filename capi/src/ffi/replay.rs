@@ -1,9 +1,11 @@
 //! `btr_replay_*`: stepping a replay from C.
 
 use super::model::btr_model;
-use super::{btr_status, fail, fail_with, ffi_status, null, values, BTR_FINISHED, BTR_OK};
-use btr::error::{Error, ErrorKind};
+use super::{arg, arg_mut, as_is, btr_status, export, fail, values, values_mut};
+use super::{BTR_FINISHED, BTR_OK};
+use btr::error::ErrorKind;
 use btr::replay::Replay;
+use std::ffi::c_int;
 
 /// One replay's tracking state. Create with `btr_replay_new`, free with
 /// `btr_replay_free`. It holds its own reference to the demonstrations.
@@ -14,26 +16,17 @@ pub struct btr_replay {
 /// A new replay of `model`'s current demonstrations, at the initial state. It does not
 /// borrow the model: the model may be changed or freed afterwards. `*out` is written
 /// only on success; free it with `btr_replay_free`.
+#[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_replay_new(
     model: *const btr_model,
     out: *mut *mut btr_replay,
 ) -> btr_status {
-    ffi_status!("btr_replay_new", {
-        let Some(model) = model.as_ref() else {
-            return null("btr_replay_new", "model");
-        };
-        if out.is_null() {
-            return null("btr_replay_new", "out");
-        }
-        match Replay::new(&model.model) {
-            Ok(replay) => {
-                *out = Box::into_raw(Box::new(btr_replay { replay }));
-                BTR_OK
-            }
-            Err(e) => fail(&e),
-        }
-    })
+    let model = arg(model, "model")?;
+    let out = arg_mut(out, "out")?;
+    let replay = Replay::new(&model.model).map_err(as_is)?;
+    *out = Box::into_raw(Box::new(btr_replay { replay }));
+    Ok(BTR_OK)
 }
 
 /// One step (SPEC §7). `observation` holds `sensors` raw values (NaN = missing reading;
@@ -41,6 +34,7 @@ pub unsafe extern "C" fn btr_replay_new(
 /// equal the model's counts. Returns `BTR_OK` or `BTR_FINISHED`, writing the command in
 /// both cases; on error nothing is written and the state is unchanged.
 /// Allocates no memory on success.
+#[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_replay_step(
     replay: *mut btr_replay,
@@ -49,138 +43,101 @@ pub unsafe extern "C" fn btr_replay_step(
     command: *mut f64,
     motors: usize,
 ) -> btr_status {
-    ffi_status!("btr_replay_step", {
-        const F: &str = "btr_replay_step";
-        let Some(r) = replay.as_mut() else {
-            return null(F, "replay");
-        };
-        let (ns, nm) = (r.replay.sensor_count(), r.replay.motor_count());
-        if sensors != ns || motors != nm {
-            return fail_with(
-                ErrorKind::SizeMismatch,
-                format_args!(
-                    "{F}: got {sensors} sensors and {motors} motors, the model has {ns} and {nm}"
-                ),
-            );
-        }
-        let observation = match values(observation, sensors, F, "observation") {
-            Ok(v) => v,
-            Err(status) => return status,
-        };
-        if command.is_null() {
-            return null(F, "command");
-        }
-        let command = std::slice::from_raw_parts_mut(command, motors);
-        // Failures are described into the preallocated message: no allocation either way.
-        match r.replay.try_step_into(observation, command) {
-            Ok(status) if status.finished => BTR_FINISHED,
-            Ok(_) => BTR_OK,
-            Err(fault) => fail_with(
-                fault.kind(),
-                format_args!("{F}: {}", r.replay.describe(fault)),
-            ),
-        }
-    })
+    let r = arg_mut(replay, "replay")?;
+    let (ns, nm) = (r.replay.sensor_count(), r.replay.motor_count());
+    if sensors != ns || motors != nm {
+        return Err(fail(
+            ErrorKind::SizeMismatch,
+            format_args!("got {sensors} sensors and {motors} motors, the model has {ns} and {nm}"),
+        ));
+    }
+    let observation = values(observation, sensors, "observation")?;
+    let command = values_mut(command, motors, "command")?;
+    // Failures are described into the preallocated message: no allocation either way.
+    match r.replay.try_step_into(observation, command) {
+        Ok(status) if status.finished => Ok(BTR_FINISHED),
+        Ok(_) => Ok(BTR_OK),
+        Err(fault) => Err(fail(
+            fault.kind(),
+            format_args!("{}", r.replay.describe(fault)),
+        )),
+    }
 }
 
 /// 1 if the last step found the replay finished, else 0 (also for NULL).
+#[export]
 #[no_mangle]
-pub unsafe extern "C" fn btr_replay_finished(replay: *const btr_replay) -> std::ffi::c_int {
-    super::boundary("btr_replay_finished", 0, || {
-        replay
-            .as_ref()
-            .map_or(0, |r| std::ffi::c_int::from(r.replay.finished()))
-    })
+pub unsafe extern "C" fn btr_replay_finished(replay: *const btr_replay) -> c_int {
+    Some(c_int::from(replay.as_ref()?.replay.finished()))
 }
 
 /// End probability p_end of the last step (of the initial state before any; NaN for NULL).
+#[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_replay_end_probability(replay: *const btr_replay) -> f64 {
-    super::boundary("btr_replay_end_probability", f64::NAN, || {
-        replay
-            .as_ref()
-            .map_or(f64::NAN, |r| r.replay.end_probability())
-    })
+    Some(replay.as_ref()?.replay.end_probability())
 }
 
 /// Number of demonstrations this replay tracks (0 for NULL).
+#[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_replay_demo_count(replay: *const btr_replay) -> usize {
-    super::boundary("btr_replay_demo_count", 0, || {
-        replay.as_ref().map_or(0, |r| r.replay.demo_count())
-    })
+    Some(replay.as_ref()?.replay.demo_count())
 }
 
 /// Number of sensor values a step takes (0 for NULL).
+#[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_replay_sensor_count(replay: *const btr_replay) -> usize {
-    super::boundary("btr_replay_sensor_count", 0, || {
-        replay.as_ref().map_or(0, |r| r.replay.sensor_count())
-    })
+    Some(replay.as_ref()?.replay.sensor_count())
 }
 
 /// Number of command values a step writes (0 for NULL).
+#[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_replay_motor_count(replay: *const btr_replay) -> usize {
-    super::boundary("btr_replay_motor_count", 0, || {
-        replay.as_ref().map_or(0, |r| r.replay.motor_count())
-    })
+    Some(replay.as_ref()?.replay.motor_count())
 }
 
 /// Number of samples of demonstration `demo` in this replay (0 if out of range or NULL).
+#[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_replay_demo_length(replay: *const btr_replay, demo: usize) -> usize {
-    super::boundary("btr_replay_demo_length", 0, || {
-        replay
-            .as_ref()
-            .and_then(|r| {
-                r.replay
-                    .cells(demo)
-                    .map(|c| c.len() / r.replay.params().oversampling)
-            })
-            .unwrap_or(0)
-    })
+    replay.as_ref()?.replay.demo_length(demo)
 }
 
 /// Steps taken since creation or the last reset (0 for NULL).
+#[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_replay_step_count(replay: *const btr_replay) -> u64 {
-    super::boundary("btr_replay_step_count", 0, || {
-        replay.as_ref().map_or(0, |r| r.replay.step_count())
-    })
+    Some(replay.as_ref()?.replay.step_count())
 }
 
 /// Writes p(I = i) for every demonstration into `out`; `n` must equal
 /// `btr_replay_demo_count`.
+#[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_replay_trajectory_probabilities(
     replay: *const btr_replay,
     out: *mut f64,
     n: usize,
 ) -> btr_status {
-    ffi_status!("btr_replay_trajectory_probabilities", {
-        const F: &str = "btr_replay_trajectory_probabilities";
-        let Some(r) = replay.as_ref() else {
-            return null(F, "replay");
-        };
-        let p = r.replay.trajectory_probabilities();
-        if n != p.len() {
-            return fail(&Error::size(format!(
-                "{F}: n is {n}, the replay has {} demonstrations",
-                p.len()
-            )));
-        }
-        if out.is_null() {
-            return null(F, "out");
-        }
-        std::slice::from_raw_parts_mut(out, n).copy_from_slice(p);
-        BTR_OK
-    })
+    let r = arg(replay, "replay")?;
+    let p = r.replay.trajectory_probabilities();
+    if n != p.len() {
+        return Err(fail(
+            ErrorKind::SizeMismatch,
+            format_args!("n is {n}, the replay has {} demonstrations", p.len()),
+        ));
+    }
+    values_mut(out, n, "out")?.copy_from_slice(p);
+    Ok(BTR_OK)
 }
 
 /// Writes p(τ | I = demo), one value per sample of that demonstration, into `out`;
 /// `n` must equal `btr_replay_demo_length(replay, demo)`. All zeros for a demonstration
 /// without mass.
+#[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_replay_time_distribution(
     replay: *const btr_replay,
@@ -188,72 +145,47 @@ pub unsafe extern "C" fn btr_replay_time_distribution(
     out: *mut f64,
     n: usize,
 ) -> btr_status {
-    ffi_status!("btr_replay_time_distribution", {
-        const F: &str = "btr_replay_time_distribution";
-        let Some(r) = replay.as_ref() else {
-            return null(F, "replay");
-        };
-        let p = match r.replay.time_distribution(demo) {
-            Ok(p) => p,
-            Err(e) => return fail(&e.context(F)),
-        };
-        if n != p.len() {
-            return fail(&Error::size(format!(
-                "{F}: n is {n}, demonstration {demo} has {} samples",
-                p.len()
-            )));
-        }
-        if out.is_null() {
-            return null(F, "out");
-        }
-        std::slice::from_raw_parts_mut(out, n).copy_from_slice(&p);
-        BTR_OK
-    })
+    let r = arg(replay, "replay")?;
+    let p = r.replay.time_distribution(demo)?;
+    if n != p.len() {
+        return Err(fail(
+            ErrorKind::SizeMismatch,
+            format_args!("n is {n}, demonstration {demo} has {} samples", p.len()),
+        ));
+    }
+    values_mut(out, n, "out")?.copy_from_slice(&p);
+    Ok(BTR_OK)
 }
 
 /// Writes the most likely demonstration and, in it, the most likely sample.
+#[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_replay_most_likely(
     replay: *const btr_replay,
     demo: *mut usize,
     sample: *mut usize,
 ) -> btr_status {
-    ffi_status!("btr_replay_most_likely", {
-        const F: &str = "btr_replay_most_likely";
-        let Some(r) = replay.as_ref() else {
-            return null(F, "replay");
-        };
-        if demo.is_null() {
-            return null(F, "demo");
-        }
-        if sample.is_null() {
-            return null(F, "sample");
-        }
-        let (d, s) = r.replay.most_likely();
-        *demo = d;
-        *sample = s;
-        BTR_OK
-    })
+    let r = arg(replay, "replay")?;
+    let demo = arg_mut(demo, "demo")?;
+    let sample = arg_mut(sample, "sample")?;
+    (*demo, *sample) = r.replay.most_likely();
+    Ok(BTR_OK)
 }
 
 /// Back to the initial state (SPEC §3), step count 0.
+#[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_replay_reset(replay: *mut btr_replay) -> btr_status {
-    ffi_status!("btr_replay_reset", {
-        let Some(r) = replay.as_mut() else {
-            return null("btr_replay_reset", "replay");
-        };
-        r.replay.reset();
-        BTR_OK
-    })
+    arg_mut(replay, "replay")?.replay.reset();
+    Ok(BTR_OK)
 }
 
 /// Frees a replay. NULL is a no-op.
+#[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_replay_free(replay: *mut btr_replay) {
-    super::boundary("btr_replay_free", (), || {
-        if !replay.is_null() {
-            drop(Box::from_raw(replay));
-        }
-    })
+    if !replay.is_null() {
+        drop(Box::from_raw(replay));
+    }
+    Some(())
 }
