@@ -7,7 +7,7 @@ use super::fault::{Degenerate, Fault, FaultText, StepFault};
 use super::kernels::{add_commands, argmax, split_power};
 use super::setup::Setup;
 use crate::demonstration::DemoStore;
-use crate::error::{Error, Result};
+use crate::error::{Error, ErrorKind, Result};
 use crate::jump::transition;
 use crate::model::Model;
 use crate::observation::pow2_nonpositive;
@@ -91,7 +91,7 @@ impl Replay {
         let n = store.demos.len();
         if n == 0 {
             return Err(Error::new(
-                crate::error::ErrorKind::NoDemonstrations,
+                ErrorKind::NoDemonstrations,
                 "the model has no demonstrations to replay",
             ));
         }
