@@ -66,7 +66,7 @@ pub use io::case::Expected;
 pub use limits::Limits;
 pub use model::Model;
 pub use params::{CommandMode, ObservationModel, Params};
-pub use replay::{Replay, Step, StepFault, StepStatus};
+pub use replay::{LostDetector, Replay, Step, StepFault, StepStatus};
 pub use window::TimeWindow;
 
 /// The library version (from Cargo.toml).

@@ -80,6 +80,15 @@ pub struct Params {
     pub command_mode: CommandMode,
     /// Worker threads for a step (0 = all cores); results are identical for every value.
     pub threads: usize,
+    /// The detector's threshold on the windowed mean surprise, nats (SPEC §15); `None`:
+    /// no calibration, the replay is never found lost.
+    pub lost_threshold: Option<f64>,
+    /// Steps with readings the detector's statistic averages (SPEC §15).
+    pub lost_window: usize,
+    /// How far below the threshold the statistic must fall to leave `lost`, nats.
+    pub lost_hysteresis: f64,
+    /// The share of in-distribution runs the threshold was calibrated to let cross it.
+    pub lost_level: f64,
 }
 
 impl Default for Params {
@@ -97,12 +106,19 @@ impl Default for Params {
             observation_model: ObservationModel::Gaussian,
             command_mode: CommandMode::Mean,
             threads: 1,
+            lost_threshold: None,
+            lost_window: 5,
+            lost_hysteresis: 1.0,
+            lost_level: 0.01,
         }
     }
 }
 
 /// Most worker threads a replay may ask for (each is a real thread).
 pub const MAX_THREADS: usize = 256;
+
+/// Longest window of the lost detector (steps; 100 s at 10 Hz).
+pub const MAX_LOST_WINDOW: usize = 1000;
 
 /// The type of a choice parameter: its values and their spellings in a demo-set file.
 pub trait Choice: Copy + PartialEq + std::fmt::Debug + Sync + 'static {
@@ -221,6 +237,12 @@ pub enum Domain {
         /// The field of [`Params`].
         field: Field<usize>,
     },
+    /// A finite number, or none: `null` in a file, NaN through [`Params::set`] and the
+    /// C ABI (as a missing reading is). Its default is none.
+    Optional {
+        /// The field of [`Params`].
+        field: Field<Option<f64>>,
+    },
     /// One of the spellings of a [`Choice`] type.
     Choice {
         /// The SPEC §8 default.
@@ -242,6 +264,14 @@ pub struct Parameter {
 
 /// A row of [`PARAMETERS`]: the parameter named as its field of [`Params`].
 macro_rules! row {
+    ($field:ident, Optional) => {
+        Parameter {
+            name: stringify!($field),
+            domain: Domain::Optional {
+                field: Field { read: |p| &p.$field, write: |p| &mut p.$field },
+            },
+        }
+    };
     ($field:ident, $domain:ident { $($rule:tt)* }) => {
         Parameter {
             name: stringify!($field),
@@ -270,6 +300,10 @@ pub static PARAMETERS: &[Parameter] = &[
     row!(observation_model, Choice { default: &ObservationModel::Gaussian }),
     row!(command_mode,      Choice { default: &CommandMode::Mean }),
     row!(threads,           Integer { default: 1,   least: 0, most: MAX_THREADS }),
+    row!(lost_threshold,    Optional),
+    row!(lost_window,       Integer { default: 5,   least: 1, most: MAX_LOST_WINDOW }),
+    row!(lost_hysteresis,   Real { default: 1.0,    low: Closed(0.0), high: Unbounded }),
+    row!(lost_level,        Real { default: 0.01,   low: Open(0.0),   high: Open(1.0) }),
 ];
 
 /// The names of every parameter, in SPEC §8 order (those of [`PARAMETERS`]).
@@ -317,6 +351,7 @@ impl Parameter {
         match self.domain {
             Domain::Real { default, .. } => ParamValue::Number(default),
             Domain::Integer { default, .. } => ParamValue::Integer(default as u64),
+            Domain::Optional { .. } => ParamValue::None,
             Domain::Choice { default, .. } => ParamValue::Text(default.spelling()),
         }
     }
@@ -338,6 +373,8 @@ impl Parameter {
             (Domain::Integer { least, most, .. }, ParamValue::Integer(n)) => {
                 usize::try_from(n).is_ok_and(|n| (least..=most).contains(&n))
             }
+            (Domain::Optional { .. }, ParamValue::Number(x)) => x.is_finite(),
+            (Domain::Optional { .. }, ParamValue::None) => true,
             (Domain::Choice { .. }, ParamValue::Text(text)) => self.choices().contains(&text),
             _ => false,
         }
@@ -372,6 +409,7 @@ impl Parameter {
                 (0, most) => format!("must be at most {most}"),
                 (least, most) => format!("must be an integer in [{least}, {most}]"),
             },
+            Domain::Optional { .. } => "must be a finite number, or null for none".into(),
             Domain::Choice { default, .. } => {
                 let quoted: Vec<String> = default
                     .spellings()
@@ -392,6 +430,10 @@ impl Parameter {
         match self.domain {
             Domain::Real { field, .. } => ParamValue::Number(*(field.read)(params)),
             Domain::Integer { field, .. } => ParamValue::Integer(*(field.read)(params) as u64),
+            Domain::Optional { field } => match *(field.read)(params) {
+                Some(x) => ParamValue::Number(x),
+                None => ParamValue::None,
+            },
             Domain::Choice { field, .. } => ParamValue::Text((field.read)(params).spelling()),
         }
     }
@@ -420,7 +462,18 @@ impl Parameter {
                 *(field.write)(params) = match value {
                     ParamValue::Integer(n) => n as f64,
                     ParamValue::Number(x) => x,
-                    ParamValue::Text(_) => return Err(bad(name, value, "must be a number")),
+                    ParamValue::Text(_) | ParamValue::None => {
+                        return Err(bad(name, value, "must be a number"))
+                    }
+                }
+            }
+            Domain::Optional { field } => {
+                *(field.write)(params) = match value {
+                    ParamValue::Integer(n) => Some(n as f64),
+                    ParamValue::Number(x) if x.is_nan() => None,
+                    ParamValue::Number(x) => Some(x),
+                    ParamValue::None => None,
+                    ParamValue::Text(_) => return Err(bad(name, value, &self.rule())),
                 }
             }
             Domain::Integer { field, .. } => {
@@ -455,6 +508,8 @@ pub enum ParamValue<'a> {
     Number(f64),
     /// A choice's spelling: "range", "cauchy", "most_likely", …
     Text(&'a str),
+    /// No value (an optional parameter left unset; `null` in a file).
+    None,
 }
 
 impl From<f64> for ParamValue<'_> {
@@ -491,6 +546,7 @@ impl std::fmt::Display for ParamValue<'_> {
                 None => write!(f, "{x}"),
             },
             ParamValue::Text(text) => write!(f, "{}", serde_json::Value::from(text)),
+            ParamValue::None => f.write_str("null"),
         }
     }
 }
@@ -530,8 +586,9 @@ impl Params {
     pub fn set<'a>(&mut self, name: &str, value: impl Into<ParamValue<'a>>) -> Result<()> {
         let value = value.into();
         let row = parameter(name)?;
+        let clears = matches!(row.domain, Domain::Optional { .. });
         if let ParamValue::Number(x) = value {
-            if !x.is_finite() {
+            if !x.is_finite() && !(clears && x.is_nan()) {
                 return Err(bad(name, value, "must be a finite number"));
             }
         }
@@ -556,6 +613,7 @@ impl Params {
         let refused = |rule| Err(bad(name, value, rule));
         let value = match (domain, value) {
             (_, serde_json::Value::String(text)) => ParamValue::Text(text),
+            (Domain::Optional { .. }, serde_json::Value::Null) => ParamValue::None,
             (Domain::Integer { .. }, v) => match v.as_u64() {
                 Some(n) => ParamValue::Integer(n),
                 None => return refused("must be a non-negative integer"),

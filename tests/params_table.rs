@@ -40,6 +40,7 @@ fn as_json(value: ParamValue) -> Value {
         ParamValue::Integer(n) => json!(n),
         ParamValue::Number(x) => json!(x),
         ParamValue::Text(text) => json!(text),
+        ParamValue::None => Value::Null,
     }
 }
 
@@ -228,6 +229,11 @@ fn the_table_is_spec_section_8() {
                 let rest = valid.strip_prefix("integer ≥ ").expect("an integer rule");
                 assert_eq!(number(rest), least as f64, "least {name}: {valid}");
             }
+            Domain::Optional { .. } => {
+                assert_eq!(row.default_value(), ParamValue::None, "default of {name}");
+                assert_eq!(default, "none", "default of {name}");
+                assert_eq!(valid, "finite, or none", "{name}");
+            }
             Domain::Choice { .. } => {
                 let ParamValue::Text(spelling) = row.default_value() else {
                     panic!("{name}: a choice's default is a spelling");
@@ -293,6 +299,14 @@ fn valid_value(row: &'static Parameter) -> BoxedStrategy<ParamValue<'static>> {
         ]
         .prop_map(|n| ParamValue::Integer(n as u64))
         .boxed(),
+        Domain::Optional { .. } => prop_oneof![
+            Just(ParamValue::None),
+            (-1e6..1e6f64).prop_map(ParamValue::Number),
+            any::<f64>()
+                .prop_filter("finite", |x| x.is_finite())
+                .prop_map(ParamValue::Number),
+        ]
+        .boxed(),
         Domain::Choice { .. } => proptest::sample::select(row.choices())
             .prop_map(ParamValue::Text)
             .boxed(),
@@ -357,6 +371,9 @@ fn near_an_end(row: &'static Parameter) -> BoxedStrategy<ParamValue<'static>> {
                 .prop_map(|n| ParamValue::Integer(n as u64))
                 .boxed()
         }
+        Domain::Optional { .. } => Union::new([near(f64::MIN), near(f64::MAX)])
+            .prop_map(ParamValue::Number)
+            .boxed(),
         Domain::Choice { .. } => unreachable!("choices have no ends"),
     }
 }
@@ -365,6 +382,7 @@ fn near_an_end(row: &'static Parameter) -> BoxedStrategy<ParamValue<'static>> {
 fn takes(row: &Parameter, value: ParamValue) -> bool {
     match (row.domain, value) {
         (Domain::Real { low, high, .. }, ParamValue::Number(x)) => inside(low, high, x),
+        (Domain::Optional { .. }, ParamValue::Number(x)) => x.is_finite(),
         (Domain::Integer { least, most, .. }, ParamValue::Integer(n)) => {
             (least as u64..=most as u64).contains(&n)
         }
@@ -416,10 +434,14 @@ proptest! {
         } else {
             refused(result, row.name, &params, &start, &format!("set {} = {value}", row.name))?;
         }
-        let mut from_json = start.clone();
-        let result = from_json.set_json(row.name, &as_json(value));
-        prop_assert_eq!(result.is_ok(), expected, "set_json {} = {}: {:?}", row.name, value, result);
-        prop_assert_eq!(&from_json, &params);
+        // (JSON has no infinity: `null` is an optional row's none, not the number.)
+        let optional = matches!(row.domain, Domain::Optional { .. });
+        if !(optional && matches!(value, ParamValue::Number(x) if !x.is_finite())) {
+            let mut from_json = start.clone();
+            let result = from_json.set_json(row.name, &as_json(value));
+            prop_assert_eq!(result.is_ok(), expected, "set_json {} = {}: {:?}", row.name, value, result);
+            prop_assert_eq!(&from_json, &params);
+        }
         // validate on parameters whose field was written around every check (JSON holds
         // finite numbers only; set refuses the others before any bound).
         if !matches!(value, ParamValue::Number(x) if !x.is_finite()) {
@@ -456,12 +478,17 @@ proptest! {
         n in any::<u64>(),
     ) {
         let mut wrong: Vec<ParamValue> = Vec::new();
-        let mut wrong_json: Vec<Value> = vec![json!(null), json!(true), json!([1]), json!({"x": 1})];
-        if !x.is_finite() {
+        let mut wrong_json: Vec<Value> = vec![json!(true), json!([1]), json!({"x": 1})];
+        let optional = matches!(row.domain, Domain::Optional { .. });
+        // An optional row takes `null` and NaN: none.
+        if !optional {
+            wrong_json.push(json!(null));
+        }
+        if !x.is_finite() && !(optional && x.is_nan()) {
             wrong.push(ParamValue::Number(x));
         }
         match row.domain {
-            Domain::Real { .. } => {
+            Domain::Real { .. } | Domain::Optional { .. } => {
                 wrong.push(ParamValue::Text(&text));
                 wrong_json.push(json!(text));
             }

@@ -1,5 +1,5 @@
-//! The tracker against the straightforward transcription of SPEC §4–§7
-//! (`btr_testkit::reference`), cell by cell, on arbitrary well-conditioned models (α > 0, readings
+//! The tracker against the straightforward transcription of SPEC §4–§7, §14 and §15
+//! (`btr_testkit::reference`), cell by cell, surprise and lost detector, on arbitrary well-conditioned models (α > 0, readings
 //! in range, so the plain products of the transcription stay in the range of `f64`).
 //!
 //! The replays run longer than the demonstrations, so the mass passes through every
@@ -19,6 +19,8 @@ struct Setup {
     params: Params,
     /// σ of each sensor (range [0, 1]).
     sigmas: Vec<f64>,
+    /// Weight of each sensor (SPEC §2).
+    weights: Vec<f64>,
     /// Per demonstration, per sample: the sensor values then one motor value, in [0, 1].
     demos: Vec<Vec<Vec<f64>>>,
     /// Per step, per sensor: a reading in [0, 1] or missing.
@@ -31,7 +33,9 @@ impl Setup {
             .sigmas
             .iter()
             .enumerate()
-            .map(|(k, &s)| Channel::sensor(&format!("s{k}"), 0.0, 1.0, s))
+            .map(|(k, &s)| {
+                Channel::sensor(&format!("s{k}"), 0.0, 1.0, s).with_weight(self.weights[k])
+            })
             .collect();
         channels.push(Channel::motor("u", 0.0, 1.0));
         let mut model = Model::new(channels, self.params.clone()).unwrap();
@@ -46,27 +50,43 @@ impl Setup {
 }
 
 fn setup() -> impl Strategy<Value = Setup> {
+    // The detector: no threshold now and then, else one the surprises of these
+    // models (−2 to 6 nats a sensor) cross now and then.
+    let detector = (
+        prop_oneof![1 => Just(None), 3 => (-4.0..8.0f64).prop_map(Some)],
+        1usize..=6,
+        prop_oneof![Just(0.0), 0.0..3.0f64],
+    );
     let params = (
         0.05..1.5f64,
         1usize..=4,
         prop_oneof![Just(0.0), 1e-10..0.2f64],
         1e-3..0.5f64,
         prop::bool::ANY,
+        detector,
     )
-        .prop_map(|(theta_tau, oversampling, theta_i, alpha, cauchy)| Params {
-            theta_tau,
-            oversampling,
-            theta_i,
-            alpha,
-            observation_model: if cauchy {
-                ObservationModel::Cauchy
-            } else {
-                ObservationModel::Gaussian
+        .prop_map(
+            |(theta_tau, oversampling, theta_i, alpha, cauchy, (threshold, window, hysteresis))| {
+                Params {
+                    theta_tau,
+                    oversampling,
+                    theta_i,
+                    alpha,
+                    observation_model: if cauchy {
+                        ObservationModel::Cauchy
+                    } else {
+                        ObservationModel::Gaussian
+                    },
+                    lost_threshold: threshold,
+                    lost_window: window,
+                    lost_hysteresis: hysteresis,
+                    ..Params::default()
+                }
             },
-            ..Params::default()
-        });
+        );
+    let weight = prop_oneof![6 => Just(1.0), 1 => Just(0.0), 1 => Just(0.5), 1 => Just(2.0)];
     (params, 1usize..=3, 1usize..=5)
-        .prop_flat_map(|(params, sensors, demos)| {
+        .prop_flat_map(move |(params, sensors, demos)| {
             // A value is sometimes the previous sample's: a degenerate segment (SPEC §6).
             let value = prop_oneof![3 => (0.0..1.0f64).prop_map(Some), 1 => Just(None)];
             let row = vec(value, sensors + 1);
@@ -87,13 +107,15 @@ fn setup() -> impl Strategy<Value = Setup> {
             (
                 Just(params),
                 vec(0.03..0.3f64, sensors),
+                vec(weight.clone(), sensors),
                 vec(demo, demos),
                 vec(vec(reading, sensors), 1..=70),
             )
         })
-        .prop_map(|(params, sigmas, demos, observations)| Setup {
+        .prop_map(|(params, sigmas, weights, demos, observations)| Setup {
             params,
             sigmas,
+            weights,
             demos,
             observations,
         })
@@ -112,17 +134,37 @@ proptest! {
         config
     })]
 
-    /// Every cell, p(I), p_end and the command agree with the transcription at every step,
-    /// and a cell is exactly zero in one exactly when it is in the other.
+    /// Every cell, p(I), p_end, the command, the surprise and the lost detector agree
+    /// with the transcription at every step, and a cell is exactly zero in one exactly
+    /// when it is in the other.
     #[test]
     fn every_cell_agrees_with_the_transcription(setup in setup()) {
         let model = setup.model();
         let mut replay = model.replay().unwrap();
         let mut baseline = ReferenceReplay::new(&model).unwrap();
+        // Once the statistic comes within rounding of a level, the two may part ways.
+        let mut on_edge = false;
         for (t, readings) in setup.observations.iter().enumerate() {
             let obs: Vec<f64> = readings.iter().map(|r| r.unwrap_or(f64::NAN)).collect();
             let step = replay.step(&obs).unwrap();
             let (command, p_end) = baseline.step(&obs).unwrap();
+            let (s, want) = (step.surprise, baseline.surprise);
+            prop_assert!((s - want).abs() <= 1e-9 * want.abs().max(1.0), "step {}: surprise {} vs {}", t, s, want);
+            let weighs = readings.iter().zip(&setup.weights).any(|(r, &w)| r.is_some() && w != 0.0);
+            if !weighs {
+                prop_assert_eq!(s, 0.0, "step {}: no reading weighs", t);
+            }
+            let (stat, want_stat) = (replay.lost_statistic(), baseline.detector.statistic);
+            prop_assert!((stat - want_stat).abs() <= 1e-9 * want_stat.abs().max(1.0), "step {}: statistic {} vs {}", t, stat, want_stat);
+            let p = model.params();
+            if let Some(h) = p.lost_threshold {
+                on_edge |= [h, h - p.lost_hysteresis].iter().any(|l| (want_stat - l).abs() < 1e-6);
+            }
+            if !on_edge {
+                prop_assert_eq!(step.lost, baseline.detector.lost, "step {}: lost", t);
+            }
+            prop_assert_eq!(step.lost, replay.lost());
+            prop_assert!(p.lost_threshold.is_some() || !step.lost, "step {}: lost without a threshold", t);
             prop_assert!(close(step.p_end, p_end), "step {}: p_end {} vs {}", t, step.p_end, p_end);
             prop_assert!(close(step.command[0], command[0]), "step {}: command {} vs {}", t, step.command[0], command[0]);
             for (i, (&a, b)) in replay.trajectory_probabilities().iter().zip(baseline.trajectory_probabilities()).enumerate() {

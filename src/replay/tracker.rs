@@ -5,6 +5,7 @@
 use super::block::{split_blocks, Block};
 use super::fault::{Degenerate, Fault, FaultText, StepFault};
 use super::kernels::{add_commands, argmax, split_power};
+use super::lost::LostDetector;
 use super::setup::Setup;
 use crate::demonstration::DemoStore;
 use crate::error::{Error, ErrorKind, Result};
@@ -25,15 +26,23 @@ pub struct Step {
     pub finished: bool,
     /// Mass in the last `end_steps` samples of every demonstration.
     pub p_end: f64,
+    /// s_t = −ln p(Z_t | Z_1…Z_{t−1}, demonstrations), nats (SPEC §14).
+    pub surprise: f64,
+    /// The lost detector's state after this step (SPEC §15).
+    pub lost: bool,
 }
 
-/// The end test of one step, without the command.
+/// The end test of one step, its surprise and the detector's state, without the command.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepStatus {
     /// p_end > C_fp.
     pub finished: bool,
     /// End probability p_end.
     pub p_end: f64,
+    /// s_t, nats (SPEC §14).
+    pub surprise: f64,
+    /// The lost detector's state (SPEC §15).
+    pub lost: bool,
 }
 
 // Made here rather than in `model.rs`, so that the model does not depend on its replay.
@@ -82,6 +91,9 @@ pub struct Replay {
     finished: bool,
     steps: u64,
     reading: Vec<Option<f64>>,
+    /// s_t of the last observation (0 before any).
+    surprise: f64,
+    detector: LostDetector,
 }
 
 impl Replay {
@@ -119,6 +131,8 @@ impl Replay {
             locate.extend((0..block.demos.len()).map(|i| (b, i)));
         }
         let mut replay = Replay {
+            detector: LostDetector::new(&setup.params),
+            surprise: 0.0,
             reading: vec![None; store.sensor_count],
             store,
             setup: Arc::new(setup),
@@ -135,7 +149,8 @@ impl Replay {
         Ok(replay)
     }
 
-    /// Back to the initial state: 1/N on cell 0 of every demonstration, step count 0.
+    /// Back to the initial state: 1/N on cell 0 of every demonstration, step count 0,
+    /// surprise 0, the lost detector's window empty and the replay tracking.
     pub fn reset(&mut self) {
         let p = 1.0 / self.demo_count() as f64;
         for block in &mut self.blocks {
@@ -149,6 +164,8 @@ impl Replay {
         self.steps = 0;
         self.p_end = self.end_test().p_end;
         self.finished = false;
+        self.surprise = 0.0;
+        self.detector.reset();
     }
 
     /// One period (SPEC §7): observe, end test, command, predict. `observation` has one
@@ -161,6 +178,8 @@ impl Replay {
             command,
             finished: status.finished,
             p_end: status.p_end,
+            surprise: status.surprise,
+            lost: status.lost,
         })
     }
 
@@ -190,11 +209,14 @@ impl Replay {
         Ok(StepStatus {
             finished: self.finished,
             p_end: self.p_end,
+            surprise: self.surprise,
+            lost: self.detector.lost(),
         })
     }
 
     /// Stage 1 alone (SPEC §7 step 1): multiply every cell by jump_i · like_i(c / C_r)
-    /// and normalise. On error (bad observation, degenerate posterior) nothing changes.
+    /// and normalise; the surprise and the lost detector take the observation as a step's
+    /// would. On error (bad observation, degenerate posterior) nothing changes.
     pub fn observe(&mut self, observation: &[f64]) -> Result<()> {
         self.update(observation, false)
             .map_err(|fault| self.fault_error(fault))
@@ -228,6 +250,8 @@ impl Replay {
         StepStatus {
             finished: p_end > params.end_probability,
             p_end,
+            surprise: self.surprise,
+            lost: self.detector.lost(),
         }
     }
 
@@ -334,6 +358,28 @@ impl Replay {
     /// Whether the last step found the replay finished (SPEC §7); stepping may go on.
     pub fn finished(&self) -> bool {
         self.finished
+    }
+
+    /// s_t of the last observation, nats (SPEC §14); 0 before any and after a reset.
+    pub fn surprise(&self) -> f64 {
+        self.surprise
+    }
+
+    /// Whether the lost detector finds the replay lost (SPEC §15); always false without
+    /// a `lost_threshold`.
+    pub fn lost(&self) -> bool {
+        self.detector.lost()
+    }
+
+    /// The detector's statistic S_t: the mean surprise of the last `lost_window` steps
+    /// with readings (fewer before the window fills; 0 before any), nats (SPEC §15).
+    pub fn lost_statistic(&self) -> f64 {
+        self.detector.statistic()
+    }
+
+    /// Whether the detector's window is full, so that it can find the replay lost.
+    pub fn lost_window_full(&self) -> bool {
+        self.detector.full()
     }
 
     /// Steps taken since creation or the last reset.
@@ -479,6 +525,21 @@ impl Replay {
         }
         self.p_end = p_end.min(1.0); // a probability, also after rounding
         self.steps += 1;
+        // SPEC §14: the normaliser is total · 2^top; a step where no reading weighs is a
+        // pure time update and carries no evidence: s_t = 0, the detector untouched.
+        let weighs = self
+            .reading
+            .iter()
+            .zip(&setup.sensors)
+            .any(|(z, sensor)| z.is_some() && sensor.weight != 0.0);
+        self.surprise = if weighs {
+            -(total.ln() + top as f64 * std::f64::consts::LN_2)
+        } else {
+            0.0
+        };
+        if weighs {
+            self.detector.update(self.surprise);
+        }
         Ok(())
     }
 

@@ -1,4 +1,4 @@
-//! A straightforward transcription of SPEC §4–§7, the way the authors' loops compute
+//! A straightforward transcription of SPEC §4–§7, §14 and §15, the way the authors' loops compute
 //! it: every latent cell evaluates its sample's likelihood afresh, two erf (or atan)
 //! per segment, as a plain product. It is the baseline of `btr bench` and an
 //! independent oracle for the tests; it has none of [`btr::Replay`]'s care for
@@ -24,6 +24,53 @@ pub struct ReferenceReplay {
     window: Vec<f64>,
     /// p(i, c).
     pub cells: Vec<Vec<f64>>,
+    /// s_t of the last step (SPEC §14), 0 before any.
+    pub surprise: f64,
+    /// The lost detector (SPEC §15) on the steps' surprises.
+    pub detector: ReferenceDetector,
+}
+
+/// SPEC §15 read plainly: every surprise kept, the mean of the last W recomputed.
+#[derive(Clone, Debug)]
+pub struct ReferenceDetector {
+    window: usize,
+    threshold: Option<f64>,
+    hysteresis: f64,
+    /// s_t of every step with a reading that weighs, in order.
+    pub surprises: Vec<f64>,
+    /// The statistic S_t after the last such step (0 before any).
+    pub statistic: f64,
+    /// Whether the replay is lost.
+    pub lost: bool,
+}
+
+impl ReferenceDetector {
+    /// The detector of `params`, tracking, with nothing seen.
+    pub fn new(params: &Params) -> Self {
+        ReferenceDetector {
+            window: params.lost_window,
+            threshold: params.lost_threshold,
+            hysteresis: params.lost_hysteresis,
+            surprises: Vec::new(),
+            statistic: 0.0,
+            lost: false,
+        }
+    }
+
+    /// Takes the surprise of a step whose readings weigh.
+    pub fn update(&mut self, surprise: f64) {
+        self.surprises.push(surprise);
+        let n = self.surprises.len();
+        let last = &self.surprises[n.saturating_sub(self.window)..];
+        self.statistic = last.iter().sum::<f64>() / last.len() as f64;
+        if let Some(h) = self.threshold {
+            self.lost = if self.lost {
+                self.statistic > h - self.hysteresis
+            } else {
+                n >= self.window && self.statistic > h
+            };
+        }
+    }
 }
 
 impl ReferenceReplay {
@@ -62,6 +109,8 @@ impl ReferenceReplay {
             })
             .collect();
         Ok(ReferenceReplay {
+            detector: ReferenceDetector::new(&params),
+            surprise: 0.0,
             params,
             sensors,
             demos,
@@ -162,6 +211,12 @@ impl ReferenceReplay {
         }
         next.iter_mut().flatten().for_each(|v| *v /= total);
         self.cells = next;
+        // §14: the surprise is −ln of the normaliser; no weighing reading, no evidence.
+        let weighs = (0..z.len()).any(|k| !z[k].is_nan() && self.sensors[k].weight != 0.0);
+        self.surprise = if weighs { -total.ln() } else { 0.0 };
+        if weighs {
+            self.detector.update(self.surprise);
+        }
         // §7.2 and §7.3.
         let mut p_end = 0.0;
         let mut command = vec![0.0; self.demos[0].1[0].len()];
