@@ -37,7 +37,15 @@ fn records(output: &Output) -> Vec<Value> {
         .map(|(i, line)| {
             let record: Value = serde_json::from_str(line)
                 .unwrap_or_else(|e| panic!("line {i} is not JSON ({e}): {line}"));
-            for key in ["step", "p_trajectory", "p_end", "finished", "command"] {
+            for key in [
+                "step",
+                "p_trajectory",
+                "p_end",
+                "finished",
+                "command",
+                "surprise",
+                "lost",
+            ] {
                 assert!(record.get(key).is_some(), "line {i} has no '{key}': {line}");
             }
             assert_eq!(record["step"], json!(i), "line {i}");
@@ -104,6 +112,50 @@ fn replay_matches_every_golden_case() {
         }
     }
     eprintln!("{} golden cases through btr replay", cases.len());
+}
+
+/// Each record's "surprise" is the SPEC §14 transcription's (`btr_testkit::reference`) on
+/// every golden case, and "lost" is false without a `lost_threshold`; with one that every
+/// step crosses, "lost" turns true when the window holds `lost_window` steps whose
+/// readings weigh, and stays so.
+#[test]
+fn replay_records_the_surprise_and_the_detector() {
+    let dir = tempfile::tempdir().unwrap();
+    for path in golden_cases() {
+        let name = path.file_name().unwrap().to_string_lossy();
+        let case = btr::Case::from_file(&path).unwrap();
+        let mut reference = btr_testkit::reference::ReferenceReplay::new(&case.model).unwrap();
+        let got = records(&btr(&["replay", path_str(&path)]));
+        for (t, (record, obs)) in got.iter().zip(&case.observations).enumerate() {
+            reference.step(obs).unwrap();
+            let (g, w) = (record["surprise"].as_f64().unwrap(), reference.surprise);
+            assert!(close(g, w), "{name} step {t} surprise: got {g}, want {w}");
+            assert_eq!(record["lost"], json!(false), "{name} step {t}");
+        }
+        // The same case with a threshold below any surprise.
+        let mut text = read_json(&path);
+        text["params"]["lost_threshold"] = json!(-1e6);
+        text["params"]["lost_window"] = json!(3);
+        let file = dir.path().join(&*name);
+        std::fs::write(&file, text.to_string()).unwrap();
+        let got = records(&btr(&["replay", path_str(&file)]));
+        let weights: Vec<f64> = case
+            .model
+            .sensor_channels()
+            .iter()
+            .map(|c| c.weight)
+            .collect();
+        let mut with_readings = 0;
+        for (t, (record, obs)) in got.iter().zip(&case.observations).enumerate() {
+            let weighs = obs
+                .iter()
+                .zip(&weights)
+                .any(|(x, &w)| !x.is_nan() && w != 0.0);
+            with_readings += usize::from(weighs);
+            let lost = with_readings >= 3;
+            assert_eq!(record["lost"], json!(lost), "{name} step {t}");
+        }
+    }
 }
 
 /// The observations of a case file as a CSV log: sensor columns in reverse order after a

@@ -28,6 +28,10 @@ struct Record<'a> {
     p_end: f64,
     finished: bool,
     command: &'a [f64],
+    /// s_t, nats (SPEC §14).
+    surprise: f64,
+    /// The lost detector's state (SPEC §15); false without a `lost_threshold`.
+    lost: bool,
 }
 
 pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
@@ -79,6 +83,8 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
             p_end: result.p_end,
             finished: result.finished,
             command: &result.command,
+            surprise: result.surprise,
+            lost: result.lost,
         };
         let line = serde_json::to_string(&record).expect("records always serialise");
         writeln!(out, "{line}").map_err(io)?;
