@@ -209,7 +209,8 @@ btr_status btr_model_new(const struct btr_channel *channels, size_t count, struc
 /**
  * Sets a numeric SPEC §8 parameter by name ("theta_tau", "oversampling", …; integer
  * parameters need an integral value). Replays made before keep their parameters.
- * Unknown names and invalid values fail and change nothing.
+ * Unknown names and invalid values fail and change nothing. NaN removes an optional
+ * parameter (`lost_threshold`: no calibration); for the others it is invalid.
  */
 btr_status btr_model_set_param(struct btr_model *model, const char *name, double value);
 
@@ -220,7 +221,8 @@ btr_status btr_model_set_param(struct btr_model *model, const char *name, double
 btr_status btr_model_set_param_string(struct btr_model *model, const char *name, const char *value);
 
 /**
- * Reads a numeric SPEC §8 parameter by name into `*value`.
+ * Reads a numeric SPEC §8 parameter by name into `*value`: NaN for an optional one
+ * left unset (`lost_threshold` without a calibration).
  */
 btr_status btr_model_get_param(const struct btr_model *model, const char *name, double *value);
 
@@ -299,6 +301,26 @@ int btr_replay_finished(const struct btr_replay *replay);
  * End probability p_end of the last step (of the initial state before any; NaN for NULL).
  */
 double btr_replay_end_probability(const struct btr_replay *replay);
+
+/**
+ * Surprise s_t of the last step, nats (SPEC §14): −ln p(Z_t | Z_1…Z_{t−1},
+ * demonstrations); 0 before any step, after a reset and for a step without readings;
+ * NaN for NULL.
+ */
+double btr_replay_surprise(const struct btr_replay *replay);
+
+/**
+ * 1 if the lost detector finds the replay lost (SPEC §15), else 0 (always 0 without a
+ * `lost_threshold`; 0 for NULL).
+ */
+int btr_replay_lost(const struct btr_replay *replay);
+
+/**
+ * The detector's statistic S_t, nats (SPEC §15): the mean surprise of the last
+ * `lost_window` steps with readings (fewer before the window fills, 0 before any);
+ * NaN for NULL.
+ */
+double btr_replay_lost_statistic(const struct btr_replay *replay);
 
 /**
  * Number of demonstrations this replay tracks (0 for NULL).

@@ -529,6 +529,18 @@ fn parameters(t: &mut Transcript) {
         ("normalization = 1", c"normalization".as_ptr(), 1.0),
         ("name not UTF-8", not_utf8.as_ptr().cast(), 1.0),
         ("alpha = inf", c"alpha".as_ptr(), f64::INFINITY),
+        (
+            "lost_threshold = inf",
+            c"lost_threshold".as_ptr(),
+            f64::INFINITY,
+        ),
+        ("lost_window = 0", c"lost_window".as_ptr(), 0.0),
+        ("lost_level = 1", c"lost_level".as_ptr(), 1.0),
+        (
+            "lost_hysteresis = NaN",
+            c"lost_hysteresis".as_ptr(),
+            f64::NAN,
+        ),
     ] {
         clear_last_error();
         let status = unsafe { btr_model_set_param(model, name, value) };
@@ -767,6 +779,15 @@ fn queries(t: &mut Transcript) {
             t.line(
                 &format!("btr_replay_end_probability({what})"),
                 btr_replay_end_probability(r),
+            );
+            t.line(
+                &format!("btr_replay_surprise({what})"),
+                btr_replay_surprise(r),
+            );
+            t.line(&format!("btr_replay_lost({what})"), btr_replay_lost(r));
+            t.line(
+                &format!("btr_replay_lost_statistic({what})"),
+                btr_replay_lost_statistic(r),
             );
             t.line(
                 &format!("btr_replay_demo_count({what})"),

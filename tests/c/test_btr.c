@@ -228,6 +228,9 @@ static void test_null_arguments(void) {
   CHECK_STATUS(btr_replay_reset(NULL), BTR_ERROR_NULL_ARGUMENT);
   CHECK(btr_replay_finished(NULL) == 0);
   CHECK(isnan(btr_replay_end_probability(NULL)));
+  CHECK(isnan(btr_replay_surprise(NULL)));
+  CHECK(btr_replay_lost(NULL) == 0);
+  CHECK(isnan(btr_replay_lost_statistic(NULL)));
   CHECK(btr_replay_demo_count(NULL) == 0);
   CHECK(btr_replay_sensor_count(NULL) == 0);
   CHECK(btr_replay_motor_count(NULL) == 0);
@@ -306,6 +309,83 @@ static void test_stepping_and_queries(void) {
   CHECK_STATUS(btr_replay_trajectory_probabilities(replay, p, 2), BTR_OK);
   CHECK(p[0] == 0.5);
   btr_replay_free(replay);
+  btr_model_free(model);
+}
+
+/* The surprise and the lost detector (SPEC §14, §15): off without a threshold, found
+   lost on readings no demonstration shows, untouched by a failed step and by a step
+   without readings, cleared by a reset and by removing the threshold (NaN). */
+static void test_lost_detector(void) {
+  btr_model *model = small_model();
+  double value = 0.0;
+  CHECK_STATUS(btr_model_get_param(model, "lost_threshold", &value), BTR_OK);
+  CHECK(isnan(value));
+  CHECK_STATUS(btr_model_set_param(model, "lost_window", 2), BTR_OK);
+  CHECK_STATUS(btr_model_set_param(model, "lost_threshold", INFINITY), BTR_ERROR_INVALID_ARGUMENT);
+  CHECK(contains(btr_last_error(), "lost_threshold"));
+  CHECK_STATUS(btr_model_set_param(model, "lost_window", 0), BTR_ERROR_INVALID_ARGUMENT);
+  CHECK(contains(btr_last_error(), "lost_window"));
+  btr_replay *plain = NULL;
+  CHECK_STATUS(btr_replay_new(model, &plain), BTR_OK);
+  CHECK_STATUS(btr_model_set_param(model, "lost_threshold", 3.0), BTR_OK);
+  CHECK_STATUS(btr_model_get_param(model, "lost_threshold", &value), BTR_OK);
+  CHECK(value == 3.0);
+  btr_replay *replay = NULL;
+  CHECK_STATUS(btr_replay_new(model, &replay), BTR_OK);
+  CHECK(btr_replay_surprise(replay) == 0.0 && btr_replay_lost(replay) == 0);
+  CHECK(btr_replay_lost_statistic(replay) == 0.0);
+
+  const double run[3][2] = {{0.1, 0.9}, {0.2, 0.8}, {0.3, 0.7}};
+  double cmd[1];
+  for (int t = 0; t < 3; ++t) {
+    CHECK(btr_replay_step(replay, run[t], 2, cmd, 1) >= 0);
+    CHECK(btr_replay_step(plain, run[t], 2, cmd, 1) >= 0);
+    CHECK(btr_replay_surprise(replay) < 0.0); /* densities above 1: well explained */
+    CHECK(btr_replay_surprise(replay) == btr_replay_surprise(plain));
+    CHECK(btr_replay_lost(replay) == 0);
+  }
+  /* Readings no demonstration shows. */
+  const double away[2] = {0.0, 0.0};
+  for (int t = 0; t < 2; ++t) {
+    CHECK(btr_replay_step(replay, away, 2, cmd, 1) >= 0);
+    CHECK(btr_replay_step(plain, away, 2, cmd, 1) >= 0);
+    CHECK(btr_replay_surprise(replay) > 3.0);
+  }
+  CHECK(btr_replay_lost(replay) == 1);
+  CHECK(btr_replay_lost_statistic(replay) > 3.0);
+  CHECK(btr_replay_lost(plain) == 0); /* no threshold: never lost */
+  CHECK(btr_replay_lost_statistic(plain) == btr_replay_lost_statistic(replay));
+
+  /* A failed step and a step without readings leave the detector as it was. */
+  double surprise = btr_replay_surprise(replay);
+  double statistic = btr_replay_lost_statistic(replay);
+  const double bad[2] = {INFINITY, 0.5};
+  CHECK_STATUS(btr_replay_step(replay, bad, 2, cmd, 1), BTR_ERROR_INVALID_ARGUMENT);
+  CHECK(btr_replay_surprise(replay) == surprise && btr_replay_lost_statistic(replay) == statistic);
+  CHECK(btr_replay_lost(replay) == 1);
+  const double missing[2] = {NAN, NAN};
+  CHECK(btr_replay_step(replay, missing, 2, cmd, 1) >= 0);
+  CHECK(btr_replay_surprise(replay) == 0.0 && btr_replay_lost_statistic(replay) == statistic);
+  CHECK(btr_replay_lost(replay) == 1);
+
+  CHECK_STATUS(btr_replay_reset(replay), BTR_OK);
+  CHECK(btr_replay_surprise(replay) == 0.0 && btr_replay_lost(replay) == 0);
+  CHECK(btr_replay_lost_statistic(replay) == 0.0);
+
+  /* NaN removes the threshold; replays made before keep theirs. */
+  CHECK_STATUS(btr_model_set_param(model, "lost_threshold", NAN), BTR_OK);
+  CHECK_STATUS(btr_model_get_param(model, "lost_threshold", &value), BTR_OK);
+  CHECK(isnan(value));
+  btr_replay *cleared = NULL;
+  CHECK_STATUS(btr_replay_new(model, &cleared), BTR_OK);
+  for (int t = 0; t < 4; ++t) {
+    CHECK(btr_replay_step(cleared, away, 2, cmd, 1) >= 0);
+    CHECK(btr_replay_step(replay, away, 2, cmd, 1) >= 0);
+  }
+  CHECK(btr_replay_lost(cleared) == 0 && btr_replay_lost(replay) == 1);
+  btr_replay_free(cleared);
+  btr_replay_free(replay);
+  btr_replay_free(plain);
   btr_model_free(model);
 }
 
@@ -539,6 +619,7 @@ int main(int argc, char **argv) {
   test_files_and_json();
   test_null_arguments();
   test_stepping_and_queries();
+  test_lost_detector();
   test_lifetimes();
   test_threads();
   test_replay_caps();

@@ -94,6 +94,21 @@ void test_wrapper() {
   CHECK(status_of([&] { replay.step({INFINITY, 0.5}); }) == BTR_ERROR_INVALID_ARGUMENT);
   CHECK(replay.step_count() == 2);
 
+  // The surprise and the lost detector (SPEC §14, §15).
+  CHECK(std::isnan(moved.param("lost_threshold")));
+  CHECK(replay.surprise() < 0.0 && !replay.lost());
+  moved.set_param("lost_threshold", 3.0);
+  moved.set_param("lost_window", 2.0);
+  CHECK(status_of([&] { moved.set_param("lost_level", 0.0); }) == BTR_ERROR_INVALID_ARGUMENT);
+  btr::Replay watched(moved);
+  watched.step({0.1, 0.9});
+  CHECK(!watched.lost());
+  watched.step({0.0, 0.0});
+  watched.step({0.0, 0.0});
+  CHECK(watched.lost() && watched.surprise() > 3.0 && watched.lost_statistic() > 3.0);
+  watched.reset();
+  CHECK(!watched.lost() && watched.surprise() == 0.0 && watched.lost_statistic() == 0.0);
+
   btr::Replay other = std::move(replay);
   CHECK(other.step_count() == 2);
   other.reset();

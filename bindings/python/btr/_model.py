@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import math
 import os
 from dataclasses import dataclass
 from typing import List, Optional, Sequence, Union
@@ -190,12 +191,16 @@ class Model(_native.Handle):
 
     # Parameters
 
-    def set_param(self, name: str, value: Union[float, str]) -> None:
+    def set_param(self, name: str, value: Union[float, str, None]) -> None:
         """Sets a SPEC §8 parameter by name: a number (``"theta_tau"``, ``"oversampling"``,
-        ...) or a string (``"normalization"``, ``"observation_model"``, ``"command_mode"``).
-        Replays made before keep their parameters."""
+        ...) or a string (``"normalization"``, ``"observation_model"``, ``"command_mode"``);
+        ``None`` removes an optional one (``"lost_threshold"``: no calibration; the others
+        refuse it). Replays made before keep their parameters."""
         key = _native.text(name, "parameter name")
-        if isinstance(value, str):
+        if value is None:
+            with self._using() as handle:
+                _native.check(self._lib.btr_model_set_param(handle, key, math.nan))
+        elif isinstance(value, str):
             encoded = _native.text(value, f"parameter {name!r}")
             with self._using() as handle:
                 _native.check(self._lib.btr_model_set_param_string(handle, key, encoded))
@@ -210,13 +215,15 @@ class Model(_native.Handle):
             raise Error(Status.ERROR_INVALID_ARGUMENT,
                         f"parameter {name!r}: value must be a number or a str, not {type(value).__name__}")
 
-    def param(self, name: str) -> float:
-        """Reads a numeric parameter by name (integer parameters come back as floats)."""
+    def param(self, name: str) -> Optional[float]:
+        """Reads a numeric parameter by name (integer parameters come back as floats);
+        ``None`` for an optional one left unset (``"lost_threshold"`` without a
+        calibration)."""
         value = ctypes.c_double()
         key = _native.text(name, "parameter name")
         with self._using() as handle:
             _native.check(self._lib.btr_model_get_param(handle, key, ctypes.byref(value)))
-        return value.value
+        return None if math.isnan(value.value) else value.value
 
     def __repr__(self) -> str:
         if self._handle is None:

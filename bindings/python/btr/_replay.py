@@ -132,6 +132,27 @@ class Replay(_native.Handle):
             return self._lib.btr_replay_end_probability(handle)
 
     @property
+    def surprise(self) -> float:
+        """s_t of the last step, nats (SPEC §14): −ln p(z_t | z_1…z_{t−1},
+        demonstrations); 0 before any step, after a reset and for a step without readings."""
+        with self._using() as handle:
+            return self._lib.btr_replay_surprise(handle)
+
+    @property
+    def lost(self) -> bool:
+        """Whether the lost detector finds the replay lost (SPEC §15); always False
+        without a calibration (the parameter ``lost_threshold``)."""
+        with self._using() as handle:
+            return self._lib.btr_replay_lost(handle) != 0
+
+    @property
+    def lost_statistic(self) -> float:
+        """The detector's statistic: the mean surprise of the last ``lost_window`` steps
+        with readings (fewer before the window fills, 0 before any), nats."""
+        with self._using() as handle:
+            return self._lib.btr_replay_lost_statistic(handle)
+
+    @property
     def step_count(self) -> int:
         """Steps taken since creation or the last reset."""
         with self._using() as handle:
@@ -186,4 +207,4 @@ class Replay(_native.Handle):
         if self._handle is None:
             return "<btr.Replay closed>"
         return (f"<btr.Replay demos={self.demo_count} steps={self.step_count} "
-                f"finished={self.finished}>")
+                f"finished={self.finished} lost={self.lost}>")

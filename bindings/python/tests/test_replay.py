@@ -120,3 +120,46 @@ def test_closed_replay_refuses_use(model):
         replay.step([0.5])
     assert e.value.status == btr.Status.ERROR_NULL_ARGUMENT
     replay.close()
+
+
+def test_surprise_and_lost_detector():
+    """SPEC §14, §15: the surprise of each step, the detector off without a threshold,
+    on with one; untouched by a failed step and a step without readings; reset."""
+    with two_ramps() as model:
+        assert model.param("lost_threshold") is None
+        model.set_param("lost_window", 2)
+        plain = btr.Replay(model)
+        model.set_param("lost_threshold", 3.0)
+        assert model.param("lost_threshold") == 3.0
+        with pytest.raises(btr.Error) as error:
+            model.set_param("lost_threshold", math.inf)
+        assert "lost_threshold" in str(error.value)
+        with pytest.raises(btr.Error):
+            model.set_param("theta_tau", None)
+        watched = btr.Replay(model)
+        model.set_param("lost_threshold", None)
+        assert model.param("lost_threshold") is None
+    assert watched.surprise == 0.0 and not watched.lost and watched.lost_statistic == 0.0
+    for distance in RAMP[::-1][:6]:
+        watched.step([distance])
+        plain.step([distance])
+        assert watched.surprise < 0.0  # a density above 1: well explained
+        assert watched.surprise == plain.surprise
+        assert not watched.lost
+    # A distance the run cannot have reached: halfway back up at once.
+    for _ in range(2):
+        watched.step([0.0])
+        plain.step([0.0])
+        assert watched.surprise > 3.0
+    assert watched.lost and not plain.lost
+    assert watched.lost_statistic == plain.lost_statistic > 3.0
+    before = (watched.surprise, watched.lost_statistic, watched.lost)
+    with pytest.raises(btr.Error):
+        watched.step([math.inf])
+    assert (watched.surprise, watched.lost_statistic, watched.lost) == before
+    watched.step([math.nan])
+    assert watched.surprise == 0.0
+    assert (watched.lost_statistic, watched.lost) == before[1:]
+    assert "lost=True" in repr(watched)
+    watched.reset()
+    assert watched.surprise == 0.0 and not watched.lost and watched.lost_statistic == 0.0

@@ -164,7 +164,8 @@ unsafe fn set_param(
 
 /// Sets a numeric SPEC §8 parameter by name ("theta_tau", "oversampling", …; integer
 /// parameters need an integral value). Replays made before keep their parameters.
-/// Unknown names and invalid values fail and change nothing.
+/// Unknown names and invalid values fail and change nothing. NaN removes an optional
+/// parameter (`lost_threshold`: no calibration); for the others it is invalid.
 #[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_model_set_param(
@@ -188,7 +189,8 @@ pub unsafe extern "C" fn btr_model_set_param_string(
     set_param(model, name, ParamValue::Text(value))
 }
 
-/// Reads a numeric SPEC §8 parameter by name into `*value`.
+/// Reads a numeric SPEC §8 parameter by name into `*value`: NaN for an optional one
+/// left unset (`lost_threshold` without a calibration).
 #[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_model_get_param(
@@ -202,6 +204,8 @@ pub unsafe extern "C" fn btr_model_get_param(
     *value = match model.model.params().get(name)? {
         ParamValue::Number(x) => x,
         ParamValue::Integer(n) => n as f64,
+        // an optional parameter left unset, as a missing reading is
+        ParamValue::None => f64::NAN,
         ParamValue::Text(_) => {
             return Err(fail(
                 ErrorKind::InvalidArgument,

@@ -78,6 +78,32 @@ pub unsafe extern "C" fn btr_replay_end_probability(replay: *const btr_replay) -
     Some(replay.as_ref()?.replay.end_probability())
 }
 
+/// Surprise s_t of the last step, nats (SPEC §14): −ln p(Z_t | Z_1…Z_{t−1},
+/// demonstrations); 0 before any step, after a reset and for a step without readings;
+/// NaN for NULL.
+#[export]
+#[no_mangle]
+pub unsafe extern "C" fn btr_replay_surprise(replay: *const btr_replay) -> f64 {
+    Some(replay.as_ref()?.replay.surprise())
+}
+
+/// 1 if the lost detector finds the replay lost (SPEC §15), else 0 (always 0 without a
+/// `lost_threshold`; 0 for NULL).
+#[export]
+#[no_mangle]
+pub unsafe extern "C" fn btr_replay_lost(replay: *const btr_replay) -> c_int {
+    Some(c_int::from(replay.as_ref()?.replay.lost()))
+}
+
+/// The detector's statistic S_t, nats (SPEC §15): the mean surprise of the last
+/// `lost_window` steps with readings (fewer before the window fills, 0 before any);
+/// NaN for NULL.
+#[export]
+#[no_mangle]
+pub unsafe extern "C" fn btr_replay_lost_statistic(replay: *const btr_replay) -> f64 {
+    Some(replay.as_ref()?.replay.lost_statistic())
+}
+
 /// Number of demonstrations this replay tracks (0 for NULL).
 #[export]
 #[no_mangle]

@@ -107,7 +107,8 @@ class Model {
     return names;
   }
 
-  /// Sets a numeric SPEC §8 parameter by name (e.g. "theta_tau").
+  /// Sets a numeric SPEC §8 parameter by name (e.g. "theta_tau"); NaN removes the
+  /// optional "lost_threshold".
   void set_param(const std::string &name, double value) {
     detail::check(btr_model_set_param(model_, name.c_str(), value));
   }
@@ -117,7 +118,7 @@ class Model {
     detail::check(btr_model_set_param_string(model_, name.c_str(), value.c_str()));
   }
 
-  /// Reads a numeric parameter by name.
+  /// Reads a numeric parameter by name (NaN for an unset "lost_threshold").
   double param(const std::string &name) const {
     double value = 0.0;
     detail::check(btr_model_get_param(model_, name.c_str(), &value));
@@ -184,6 +185,13 @@ class Replay {
 
   bool finished() const { return btr_replay_finished(replay_) != 0; }
   double end_probability() const { return btr_replay_end_probability(replay_); }
+  /// Surprise s_t of the last step, nats (SPEC §14; 0 before any step).
+  double surprise() const { return btr_replay_surprise(replay_); }
+  /// Whether the lost detector finds the replay lost (SPEC §15; never without a
+  /// calibration, the parameter "lost_threshold"). A robot program stops on it.
+  bool lost() const { return btr_replay_lost(replay_) != 0; }
+  /// The detector's statistic: the mean surprise of the last "lost_window" steps.
+  double lost_statistic() const { return btr_replay_lost_statistic(replay_); }
   std::size_t demo_count() const { return btr_replay_demo_count(replay_); }
   std::size_t sensor_count() const { return btr_replay_sensor_count(replay_); }
   std::size_t motor_count() const { return btr_replay_motor_count(replay_); }
