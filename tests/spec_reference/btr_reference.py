@@ -49,6 +49,10 @@ DEFAULT_PARAMS = {
     "observation_model": "gaussian",
     "command_mode": "mean",
     "threads": 1,
+    "lost_threshold": None,
+    "lost_window": 5,
+    "lost_hysteresis": 1.0,
+    "lost_level": 0.01,
 }
 
 
@@ -108,10 +112,18 @@ def validate_params(raw):
         bad("end_probability")
     if not number("obs_epsilon") >= 0:
         bad("obs_epsilon")
-    for name, least in (("oversampling", 1), ("end_steps", 1), ("threads", 0)):
+    if not number("lost_hysteresis") >= 0:
+        bad("lost_hysteresis")
+    if not 0 < number("lost_level") < 1:
+        bad("lost_level")
+    if params["lost_threshold"] is not None:
+        params["lost_threshold"] = number("lost_threshold")  # §8: finite, or none
+    for name, least in (("oversampling", 1), ("end_steps", 1), ("threads", 0), ("lost_window", 1)):
         if not _integer(params[name]) or params[name] < least:
             bad(name)
         params[name] = int(params[name])
+    if params["lost_window"] > 1000:
+        bad("lost_window")
     for name, allowed in (
         ("normalization", ("range", "none")),
         ("observation_model", ("gaussian", "cauchy")),
@@ -119,7 +131,8 @@ def validate_params(raw):
     ):
         if params[name] not in allowed:
             bad(name)
-    for name in ("theta_tau", "theta_i", "alpha", "window_cut", "end_probability", "obs_epsilon"):
+    for name in ("theta_tau", "theta_i", "alpha", "window_cut", "end_probability", "obs_epsilon",
+                 "lost_hysteresis", "lost_level"):
         params[name] = float(params[name])
     return params
 
@@ -446,6 +459,10 @@ class Replay:
         n = len(model.demos)
         c_r = p["oversampling"]
         self.cells = [[1 / n] + [0.0] * (len(d.sensors) * c_r - 1) for d in model.demos]
+        self.surprise = 0.0
+        self.surprises = []  # §15: s_t of every step whose readings weigh
+        self.statistic = 0.0
+        self.lost = False
 
     def observe(self, readings):
         """§7 step 1 (§5, §6): cell (i, c) times jump_i · like_i(c / C_r), then normalise.
@@ -488,6 +505,25 @@ class Replay:
         if not math.isfinite(total) or total == 0:
             raise DegenerateError(f"normalisation total {total}")
         self.cells = [[x / total for x in s] for s in scaled]
+        # §14: s_t = −ln of the normaliser, here e^top · total; 0 when no reading weighs.
+        weighs = any(r is not None and ch.weight != 0 for ch, r in zip(self.model.sensors, z))
+        self.surprise = -(top + math.log(total)) if weighs else 0.0
+        if weighs:
+            self.detect(self.surprise)
+
+    def detect(self, surprise):
+        """§15: the mean of the last W surprises against h, with hysteresis Δh."""
+        p = self.params
+        self.surprises.append(surprise)
+        last = self.surprises[-p["lost_window"]:]
+        self.statistic = sum(last) / len(last)
+        h = p["lost_threshold"]
+        if h is None:
+            return
+        if self.lost:
+            self.lost = self.statistic > h - p["lost_hysteresis"]
+        else:
+            self.lost = len(self.surprises) >= p["lost_window"] and self.statistic > h
 
     def end_probability(self):
         """§7 step 2: mass in the last end_steps samples (end_steps·C_r cells) of every demo."""
@@ -517,6 +553,9 @@ class Replay:
             "command": self.command(),
             "p_last_cell": sum(cells[-1] for cells in self.cells),
             "zero_likelihood": self.zero_likelihood,
+            "surprise": self.surprise,
+            "lost": self.lost,
+            "lost_statistic": self.statistic,
         }
         self.cells = [predict(cells, self.window) for cells in self.cells]
         return record

@@ -189,8 +189,13 @@ def random_params(rng):
         "observation_model": ["gaussian", "cauchy"],
         "command_mode": ["mean"],
         "threads": [0, 1, 2],
+        # §15: levels around the surprises of these cases (a few nats a sensor)
+        "lost_threshold": [None, -5.0, -1.0, 0.0, 1.5, 4.0, round(rng.uniform(-8, 12), 3)],
+        "lost_window": [1, 2, 3, 5, 8],
+        "lost_hysteresis": [0, 0.0, 0.5, 1.0, 3.0],
+        "lost_level": [0.001, 0.01, 0.05, 0.5],
     }
-    share = {"command_mode": 0.2, "threads": 0.2, "window_cut": 0.3}
+    share = {"command_mode": 0.2, "threads": 0.2, "window_cut": 0.3, "lost_level": 0.2}
     params = {}
     for name, values in choices.items():
         if rng.random() < share.get(name, 0.75):
@@ -333,6 +338,8 @@ def case_tags(case):
         tags.add("missing")
     if any("weight" in c for c in case["channels"]):
         tags.add("weights")
+    if p["lost_threshold"] is not None:
+        tags.add("lost_threshold")
     if any(d.get("csv") for d in case["demos"]):
         tags.add("csv")
     if 2 in lengths:
@@ -423,7 +430,11 @@ def compare(case_path, binary):
             f"step {len(want)} is degenerate ({want_error}); btr exited {status} after "
             f"{len(got)} records, stderr {stderr.strip()!r}",
         )
-    end_probability = ref.load_demo_set(case_path)[0].params["end_probability"]
+    params = ref.load_demo_set(case_path)[0].params
+    end_probability = params["end_probability"]
+    levels = [] if params["lost_threshold"] is None else [
+        params["lost_threshold"], params["lost_threshold"] - params["lost_hysteresis"]]
+    on_edge = False  # once the statistic is within §12 tolerance of a level, "lost" may part
     subnormal = set()  # demonstrations that were subnormal on either side
     for t, (g, w) in enumerate(zip(got, want)):
         p_got, p_want = g.get("p_trajectory"), w["p_trajectory"]
@@ -438,6 +449,9 @@ def compare(case_path, binary):
         out.steps += 1
         for text in compare_record(t, g, w, end_probability):
             out.add(t, text)
+        on_edge |= any(ref.close(w["lost_statistic"], level) for level in levels)
+        if not on_edge and g.get("lost") != w["lost"]:
+            out.add(t, f"step {t}: lost btr {g.get('lost')!r}, reference {w['lost']!r}")
     return out
 
 
@@ -453,9 +467,10 @@ def compare_record(t, got, want, end_probability):
         for k, (a, b) in enumerate(zip(g, w)):
             if not (isinstance(a, (int, float)) and ref.close(a, b)):
                 diffs.append(f"step {t}: {key}[{k}] btr {a!r}, reference {b!r}")
-    g = got.get("p_end")
-    if not (isinstance(g, (int, float)) and ref.close(g, want["p_end"])):
-        diffs.append(f"step {t}: p_end btr {g!r}, reference {want['p_end']!r}")
+    for key in ("p_end", "surprise"):
+        g = got.get(key)
+        if not (isinstance(g, (int, float)) and ref.close(g, want[key])):
+            diffs.append(f"step {t}: {key} btr {g!r}, reference {want[key]!r}")
     # finished is p_end > end_probability: exact, unless p_end is within the §12
     # tolerance of the threshold, where rounding may decide either way.
     if got.get("finished") != want["finished"] and not ref.close(want["p_end"], end_probability):

@@ -47,6 +47,7 @@ def test_generated_cases_cover_the_spec():
         "missing",
         "all-missing",
         "weights",
+        "lost_threshold",
         "csv",
         "N=1",
         "N=6",
