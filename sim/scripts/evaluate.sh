@@ -3,7 +3,9 @@
 # parameter studies, and the comparison with the Gaussian-process baselines;
 # writes JSON summaries and pictures to sim/results/ (eval also prints the
 # outcome table of the README).
-# Usage: sim/scripts/evaluate.sh [eval|sweep|compare|all]   (default: all)
+# Usage: sim/scripts/evaluate.sh [eval|sweep|compare|lost|all]   (default: all)
+# lost: the lost study (faults injected into replays) on each seed of LOST_SEEDS, at the
+# thresholds of LOST_THRESHOLDS (TASK=VALUE,… or one VALUE; none: no stop, separation only).
 # Takes about 5 minutes (eval), 1-11 minutes (sweep, 24-100 trials per point) and 10 minutes (compare) on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -59,4 +61,14 @@ if [[ "$what" == compare || "$what" == all ]]; then
   for r in 1 2 3 4 5; do
     "$sim" compare --task look --trials 200 --seed "$seed" --record-seed "$r" --json
   done > "$out/compare-look-record-seeds.jsonl"
+fi
+if [[ "$what" == lost || "$what" == all ]]; then
+  thresholds=()
+  lost_thresholds="${LOST_THRESHOLDS:-}"
+  for t in ${lost_thresholds//,/ }; do thresholds+=(--threshold "$t"); done
+  for s in ${LOST_SEEDS:-$seed}; do
+    mkdir -p "$out/lost-seed-$s"
+    "$sim" lost --trials "${LOST_TRIALS:-50}" --seed "$s" "${thresholds[@]}" --out "$out/lost-seed-$s" \
+      > "$out/lost-seed-$s/table.md"
+  done
 fi

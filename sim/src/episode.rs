@@ -20,6 +20,8 @@ pub struct Episode {
     pub collided: bool,
     /// The pose at the end of the period in which the body first touched a wall.
     pub first_contact: Option<Pose>,
+    /// The index of that period (of its reading).
+    pub first_contact_step: Option<usize>,
     /// Whether the controller ended the run itself (false: the step limit was reached).
     pub finished: bool,
 }
@@ -46,6 +48,20 @@ pub enum Decision {
     Stop,
 }
 
+/// Something that happens to a run from outside: the robot carried away, a new wall,
+/// a sensor that fails (the lost study's injections). Both hooks do nothing by default.
+pub trait Disturbance {
+    /// Before the reading of period `step`: may move the robot or change the maze.
+    fn world(&mut self, _step: usize, _robot: &mut Robot, _maze: &mut Maze) {}
+    /// After the reading of period `step` is taken: may change what the controller gets.
+    fn reading(&mut self, _step: usize, _reading: &mut [f64]) {}
+}
+
+/// No disturbance: the run as recorded and replayed.
+pub struct Undisturbed;
+
+impl Disturbance for Undisturbed {}
+
 /// Runs `controller` on a robot placed at `start` until it stops or `max_steps` periods have passed.
 /// The controller receives the noisy sensor vector and the true pose (which only teleoperators look at).
 pub fn run<F, R>(
@@ -54,19 +70,54 @@ pub fn run<F, R>(
     noise: &SensorNoise,
     max_steps: usize,
     rng: &mut R,
-    mut controller: F,
+    controller: F,
 ) -> Episode
 where
     F: FnMut(&[f64], &Pose) -> Decision,
     R: Rng,
 {
+    run_disturbed(
+        maze,
+        start,
+        noise,
+        max_steps,
+        rng,
+        controller,
+        &mut Undisturbed,
+    )
+    .0
+}
+
+/// [`run`] with `disturbance` acting on the robot, the maze and the readings; also gives
+/// the maze as the run left it.
+pub fn run_disturbed<F, R>(
+    maze: &Maze,
+    start: Pose,
+    noise: &SensorNoise,
+    max_steps: usize,
+    rng: &mut R,
+    mut controller: F,
+    disturbance: &mut impl Disturbance,
+) -> (Episode, Maze)
+where
+    F: FnMut(&[f64], &Pose) -> Decision,
+    R: Rng,
+{
+    let mut maze = maze.clone();
     let mut robot = Robot::new(start);
     let mut episode = Episode {
         trace: vec![start],
         ..Default::default()
     };
-    for _ in 0..max_steps {
-        let reading = sensors::read(maze, &robot.pose, noise, rng);
+    for step in 0..max_steps {
+        disturbance.world(step, &mut robot, &mut maze);
+        // the pose at this reading, also when the robot was carried away
+        *episode
+            .trace
+            .last_mut()
+            .expect("an episode has a start pose") = robot.pose;
+        let mut reading = sensors::read(&maze, &robot.pose, noise, rng);
+        disturbance.reading(step, &mut reading);
         let (command, last) = match controller(&reading, &robot.pose) {
             Decision::Drive(c) => (c, false),
             Decision::Last(c) => (c, true),
@@ -77,8 +128,9 @@ where
         };
         episode.sensors.push(reading);
         episode.commands.push(command);
-        if robot.drive(maze, command, rng) && episode.first_contact.is_none() {
+        if robot.drive(&maze, command, rng) && episode.first_contact.is_none() {
             episode.first_contact = Some(robot.pose);
+            episode.first_contact_step = Some(step);
         }
         episode.trace.push(robot.pose);
         if last {
@@ -87,5 +139,5 @@ where
         }
     }
     episode.collided = robot.collided;
-    episode
+    (episode, maze)
 }

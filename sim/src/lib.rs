@@ -3,7 +3,8 @@
 //! demonstrations, then driven by Bayesian Trajectory Replay.
 //!
 //! From the bottom up: the world ([`world`], [`robot`], [`sensors`],
-//! [`episode`]), the people and the tasks ([`demonstrators`], [`tasks`]),
+//! [`episode`], the faults injected into it: [`inject`]), the people and the tasks
+//! ([`demonstrators`], [`tasks`]),
 //! recording and replaying ([`run`]), what the trials show ([`analysis`],
 //! [`posterior`]), the pictures ([`plots`]), and what is built on them: the
 //! parameter studies ([`studies`]), the comparison with Gaussian processes
@@ -13,6 +14,7 @@ pub mod analysis;
 pub mod compare;
 pub mod demonstrators;
 pub mod episode;
+pub mod inject;
 pub mod link;
 pub mod plots;
 pub mod posterior;

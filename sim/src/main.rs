@@ -5,7 +5,7 @@
 mod commands;
 
 use clap::{Parser, Subcommand};
-use commands::{compare, demo, eval, posterior, record, robot, sweep, traces};
+use commands::{compare, demo, eval, lost, posterior, record, robot, sweep, traces};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -37,6 +37,9 @@ enum Command {
     Robot(btr_sim::link::RobotArgs),
     /// Draw the posterior of one replay: p(I) per demonstration and p(τ | I) over time.
     Posterior(posterior::PosteriorArgs),
+    /// Inject faults into replays (kidnapped, new wall, stuck proximeter, stuck camera):
+    /// how the surprise separates them from clean runs, and what the lost stop buys.
+    Lost(lost::LostArgs),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +52,7 @@ fn main() -> ExitCode {
         Command::Compare(args) => compare::run(args),
         Command::Robot(args) => robot::run(args),
         Command::Posterior(args) => posterior::run(args),
+        Command::Lost(args) => lost::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

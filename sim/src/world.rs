@@ -308,6 +308,11 @@ impl Maze {
         &self.walls
     }
 
+    /// Adds a wall, as something new across a corridor (the lost study's injections).
+    pub fn add_wall(&mut self, wall: Wall) {
+        self.walls.push(wall);
+    }
+
     /// The first wall hit by the ray from `origin` towards `angle`, with its distance.
     pub fn cast(&self, origin: Vec2, angle: f64) -> Option<(f64, &Wall)> {
         let dir = Vec2::from_angle(angle);

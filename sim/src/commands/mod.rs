@@ -5,6 +5,7 @@ pub mod args;
 pub mod compare;
 pub mod demo;
 pub mod eval;
+pub mod lost;
 pub mod posterior;
 pub mod record;
 pub mod robot;

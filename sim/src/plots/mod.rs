@@ -1,6 +1,7 @@
 //! Pictures, as PNG or SVG chosen by the file extension: the maze with replay
 //! traces (Figs. 3–4, `traces.rs`), the parameter studies (Figs. 5, 8, 10, 11,
-//! 13, `charts.rs`) and the posterior of one replay over time (`posterior.rs`).
+//! 13, `charts.rs`), the posterior of one replay over time (`posterior.rs`) and the
+//! surprise of the lost study's runs (`surprise.rs`).
 //! `canvas.rs` holds the formats, the fonts and the outcome colours, `maze.rs`
 //! draws the maze and `legend.rs` the legends.
 
@@ -11,9 +12,11 @@ mod charts;
 mod legend;
 mod maze;
 mod posterior;
+mod surprise;
 mod traces;
 
 pub use canvas::{outcome_colour, Format};
 pub use charts::{outcome_bars, rate_lines, OutcomePanel, Series};
 pub use posterior::{draw_posterior, posterior};
+pub use surprise::{surprise_panels, SurprisePanel};
 pub use traces::traces;

@@ -13,6 +13,9 @@ pub enum Stream {
     Select = 3,
     /// The extra start spread of a diagnostic run ([`spread_starts`](crate::run::spread::spread_starts)).
     Spread = 4,
+    /// The choices of an injected fault (the lost study): drawn apart from the trial's
+    /// stream, so that a run with a fault and its clean twin are the same up to it.
+    Inject = 5,
 }
 
 /// The generator for item `index` of `stream` under `seed`; distinct
