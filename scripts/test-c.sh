@@ -32,9 +32,10 @@ run() { # run NAME COMMAND...: one check, its output in $out/NAME.log
   fi
 }
 
-python3 "$BTR_ROOT/tests/c/golden_to_text.py" "$BTR_GOLDEN" "$out/golden" >/dev/null
+python3 "$BTR_ROOT/capi/tests/c/golden_to_text.py" "$BTR_GOLDEN" "$out/golden" >/dev/null
 cases="$out/golden/cases.txt"
 inc="-I$prefix/include"
+check_inc="-I$BTR_ROOT/testkit/cpp" # btr_check.hpp, the harness of the C++ tests
 rpath="-Wl,-rpath,$prefix/lib"
 cflags=(-std=c11 -Wall -Wextra -Wpedantic -Werror -g)
 cxxflags=(-std=c++17 -Wall -Wextra -Wpedantic -Werror -g)
@@ -60,33 +61,34 @@ alone() {
 }
 run headers-alone alone
 
-gcc "${cflags[@]}" $inc "$BTR_ROOT/tests/c/test_btr.c" -o "$out/test_btr" -L"$prefix/lib" -lbtr -lpthread -lm $rpath
+gcc "${cflags[@]}" $inc "$BTR_ROOT/capi/tests/c/test_btr.c" -o "$out/test_btr" -L"$prefix/lib" -lbtr -lpthread -lm $rpath
 run c "$out/test_btr" "$cases"
 run c-valgrind valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite \
   "$out/test_btr" "$cases"
 gcc "${cflags[@]}" -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all $inc \
-  "$BTR_ROOT/tests/c/test_btr.c" -o "$out/test_btr_asan" -L"$prefix/lib" -lbtr -lpthread -lm $rpath
+  "$BTR_ROOT/capi/tests/c/test_btr.c" -o "$out/test_btr_asan" -L"$prefix/lib" -lbtr -lpthread -lm $rpath
 run c-asan-ubsan env ASAN_OPTIONS=detect_leaks=1 "$out/test_btr_asan" "$cases"
 export PKG_CONFIG_PATH="$prefix/lib/pkgconfig"
 # shellcheck disable=SC2046
-gcc "${cflags[@]}" $(pkg-config --cflags btr) "$BTR_ROOT/tests/c/test_btr.c" -o "$out/test_btr_static" \
+gcc "${cflags[@]}" $(pkg-config --cflags btr) "$BTR_ROOT/capi/tests/c/test_btr.c" -o "$out/test_btr_static" \
   "$prefix/lib/libbtr.a" $(pkg-config --static --libs-only-l btr | sed 's/-lbtr//') -lpthread -lm
 run c-static "$out/test_btr_static" "$cases"
 
 # The C ABI timing client (the sets of `btr bench --scenario unlike`), on a small set.
-gcc "${cflags[@]}" -O2 $inc "$BTR_ROOT/tests/c/bench_unlike.c" -o "$out/bench_unlike" -L"$prefix/lib" -lbtr $rpath
+gcc "${cflags[@]}" -O2 $inc "$BTR_ROOT/capi/tests/c/bench_unlike.c" -o "$out/bench_unlike" -L"$prefix/lib" -lbtr $rpath
 run c-bench-unlike "$out/bench_unlike" 12 60 3 2
 run c-bench-unlike-valgrind valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite \
   "$out/bench_unlike" 4 30 3 1
 
-g++ "${cxxflags[@]}" $inc "$BTR_ROOT/tests/cpp/test_btr.cpp" -o "$out/test_btr_cpp" -L"$prefix/lib" -lbtr $rpath
+g++ "${cxxflags[@]}" $inc $check_inc "$BTR_ROOT/capi/tests/cpp/test_btr.cpp" -o "$out/test_btr_cpp" -L"$prefix/lib" -lbtr $rpath
 run cpp "$out/test_btr_cpp" "$cases"
 run cpp-valgrind valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite \
   "$out/test_btr_cpp" "$cases"
-g++ "${cxxflags[@]}" -fsanitize=address,undefined -fno-sanitize-recover=all $inc "$BTR_ROOT/tests/cpp/test_btr.cpp" \
+g++ "${cxxflags[@]}" -fsanitize=address,undefined -fno-sanitize-recover=all $inc $check_inc \
+  "$BTR_ROOT/capi/tests/cpp/test_btr.cpp" \
   -o "$out/test_btr_cpp_asan" -L"$prefix/lib" -lbtr $rpath
 run cpp-asan-ubsan "$out/test_btr_cpp_asan" "$cases"
-g++ "${cxxflags[@]}" $inc "$BTR_ROOT/tests/cpp/tu_a.cpp" "$BTR_ROOT/tests/cpp/tu_b.cpp" -o "$out/two_units" \
+g++ "${cxxflags[@]}" $inc "$BTR_ROOT/capi/tests/cpp/tu_a.cpp" "$BTR_ROOT/capi/tests/cpp/tu_b.cpp" -o "$out/two_units" \
   -L"$prefix/lib" -lbtr $rpath
 run cpp-two-units "$out/two_units"
 
@@ -104,7 +106,7 @@ run example-01_c_minimal example 01_c_minimal c_minimal
 run example-02_cpp_replay example 02_cpp_replay cpp_replay
 
 # The ABI guard: the previous release's header, the library of today.
-gcc "${cflags[@]}" -I"$BTR_ROOT/capi/abi/v0.1.0" "$BTR_ROOT/tests/c/abi_v0_1_0.c" -o "$out/abi_v0_1_0" \
+gcc "${cflags[@]}" -I"$BTR_ROOT/capi/abi/v0.1.0" "$BTR_ROOT/capi/tests/c/abi_v0_1_0.c" -o "$out/abi_v0_1_0" \
   -L"$prefix/lib" -lbtr -lm $rpath
 run abi-v0.1.0 "$out/abi_v0_1_0" "$cases"
 
@@ -126,7 +128,7 @@ tsan_sees_misuse() { # tsan_sees_misuse BINARY: the positive control, one replay
   [ "$status" -eq 66 ] && grep -q 'ThreadSanitizer: data race' "$out/tsan-misuse.out" &&
     echo "1 passed, 0 failed (the race was reported)"
 }
-gcc "${tsan_flags[@]}" $inc "$BTR_ROOT/tests/c/tsan_threads.c" -o "$out/tsan_threads" -L"$prefix/lib" -lbtr -lpthread -lm $rpath
+gcc "${tsan_flags[@]}" $inc "$BTR_ROOT/capi/tests/c/tsan_threads.c" -o "$out/tsan_threads" -L"$prefix/lib" -lbtr -lpthread -lm $rpath
 run c-tsan tsan_run "$out/tsan_threads" 300 1
 run c-tsan-sees-misuse tsan_sees_misuse "$out/tsan_threads"
 if [ "${BTR_TSAN_INSTRUMENTED:-1}" != 0 ]; then
@@ -138,7 +140,7 @@ if [ "${BTR_TSAN_INSTRUMENTED:-1}" != 0 ]; then
       mkdir -p "$out/tsan-lib" &&
       cp "$target_dir/$host/debug/libbtr_capi.so" "$out/tsan-lib/libbtr.so.0" &&
       ln -sf libbtr.so.0 "$out/tsan-lib/libbtr.so" &&
-      gcc "${tsan_flags[@]}" $inc "$BTR_ROOT/tests/c/tsan_threads.c" -o "$out/tsan_threads_instrumented" \
+      gcc "${tsan_flags[@]}" $inc "$BTR_ROOT/capi/tests/c/tsan_threads.c" -o "$out/tsan_threads_instrumented" \
         -L"$out/tsan-lib" -lbtr -lpthread -lm -Wl,-rpath,"$out/tsan-lib" &&
       nm -D "$out/tsan-lib/libbtr.so.0" | grep ' U __tsan_func_entry' >/dev/null &&
       tsan_run "$out/tsan_threads_instrumented" 300 1

@@ -155,7 +155,7 @@ check_ns "wire-decoding" "$bin/btr-lcm-wire-test"
 
 # The demo CSV rules shared with the ROS 1 recorder (examples_cpp/common), under
 # AddressSanitizer and UBSan.
-c++ -std=c++17 -Wall -Wextra -Werror -fsanitize=address,undefined -fno-sanitize-recover=all \
+c++ -std=c++17 -Wall -Wextra -Werror -fsanitize=address,undefined -fno-sanitize-recover=all -I"$repo/testkit/cpp" \
   -o "$bin/btr_demo_csv_test" "$repo/examples_cpp/common/btr_demo_csv_test.cpp" >"$work/demo-csv-rules.log" 2>&1 &&
   "$bin/btr_demo_csv_test" "$work" >>"$work/demo-csv-rules.log" 2>&1
 record "demo-csv-rules" $?

@@ -85,7 +85,7 @@ step "btr installed into $prefix (scripts/install.sh)" "$logs/install.log" bash 
 btr_cli=$prefix/bin/btr  # built by install.sh with cargo build --release
 
 # The shared zero-command rules, compiled strictly and run.
-if c++ -std=c++17 -Wall -Wextra -Werror -o "$build/btr_safety_test" "$repo/examples_cpp/common/btr_safety_test.cpp" \
+if c++ -std=c++17 -Wall -Wextra -Werror -I"$repo/testkit/cpp" -o "$build/btr_safety_test" "$repo/examples_cpp/common/btr_safety_test.cpp" \
   >"$logs/safety.log" 2>&1 && "$build/btr_safety_test" >>"$logs/safety.log" 2>&1; then
   pass "zero-command rules (examples_cpp/common/btr_safety_test: $(tail -n 1 "$logs/safety.log"))"
 else
@@ -93,7 +93,7 @@ else
   cat "$logs/safety.log"
 fi
 
-if c++ -std=c++17 -Wall -Wextra -Werror -o "$build/btr_guards_test" "$repo/examples_cpp/common/btr_guards_test.cpp" \
+if c++ -std=c++17 -Wall -Wextra -Werror -I"$repo/testkit/cpp" -o "$build/btr_guards_test" "$repo/examples_cpp/common/btr_guards_test.cpp" \
   >"$logs/guards.log" 2>&1 && "$build/btr_guards_test" >>"$logs/guards.log" 2>&1; then
   pass "shared input rules (examples_cpp/common/btr_guards_test: $(tail -n 1 "$logs/guards.log"))"
 else
@@ -101,7 +101,7 @@ else
   cat "$logs/guards.log"
 fi
 
-if c++ -std=c++17 -Wall -Wextra -Werror -o "$build/btr_demo_csv_test" "$repo/examples_cpp/common/btr_demo_csv_test.cpp" \
+if c++ -std=c++17 -Wall -Wextra -Werror -I"$repo/testkit/cpp" -o "$build/btr_demo_csv_test" "$repo/examples_cpp/common/btr_demo_csv_test.cpp" \
   >"$logs/demo_csv.log" 2>&1 && "$build/btr_demo_csv_test" "$build" >>"$logs/demo_csv.log" 2>&1; then
   pass "demo CSV rules shared with btr-lcm-record (examples_cpp/common/btr_demo_csv_test: $(tail -n 1 "$logs/demo_csv.log"))"
 else

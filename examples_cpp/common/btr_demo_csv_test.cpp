@@ -1,7 +1,9 @@
 // Checks of the demo CSV rules in btr_demo_csv.hpp.
-// Build: c++ -std=c++17 -Wall -Wextra -Werror btr_demo_csv_test.cpp -o btr_demo_csv_test
+// Build: c++ -std=c++17 -Wall -Wextra -Werror -I../../testkit/cpp btr_demo_csv_test.cpp -o btr_demo_csv_test
 // Run: btr_demo_csv_test [FOLDER] (FOLDER, default the current one, receives a scratch file).
 #include "btr_demo_csv.hpp"
+
+#include "btr_check.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -14,29 +16,10 @@
 #include <string>
 #include <vector>
 
+using btr_check::expect;
+using btr_check::throws;
+
 namespace {
-int passed = 0, failed = 0;
-
-void expect(bool ok, const std::string &what) {
-  if (ok) {
-    ++passed;
-  } else {
-    ++failed;
-    std::printf("FAIL: %s\n", what.c_str());
-  }
-}
-
-template <class Error, class F>
-bool throws(F f) {
-  try {
-    f();
-  } catch (const Error &) {
-    return true;
-  } catch (...) {
-    return false;
-  }
-  return false;
-}
 
 std::string read(const std::string &path) {
   std::ifstream in(path);
@@ -47,13 +30,13 @@ std::string read(const std::string &path) {
 }  // namespace
 
 int main(int argc, char **argv) {
-  const std::string arg = argc > 1 ? argv[1] : ".";
-  if (argc > 2 || arg == "--help" || arg == "-h") {
-    std::printf("usage: %s [FOLDER]\n%s\nPrints \"N passed, M failed\"; exit status 0 when all pass.\n", argv[0],
-                "Checks of the demo CSV rules in btr_demo_csv.hpp (header, quoting, time column, numbers); "
-                "FOLDER receives a scratch file.");
-    return argc > 2 ? 2 : 0;
+  if (auto status = btr_check::usage(argc, argv, "[FOLDER]",
+                                     "Checks of the demo CSV rules in btr_demo_csv.hpp (header, quoting, time column, "
+                                     "numbers); FOLDER receives a scratch file.",
+                                     0, 1)) {
+    return *status;
   }
+  const std::string arg = argc > 1 ? argv[1] : ".";
   using namespace btr_demo_csv;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
@@ -118,6 +101,5 @@ int main(int argc, char **argv) {
   expect(throws<std::runtime_error>([&] { Writer csv(arg + "/no-such-folder/x.csv", {"s"}, {"m"}); }),
          "a file that cannot be created");
 
-  std::printf("%d passed, %d failed\n", passed, failed);
-  return failed == 0 ? 0 : 1;
+  return btr_check::finish();
 }

@@ -1,6 +1,8 @@
 // Checks of the shared rules in btr_guards.hpp.
-// Build: c++ -std=c++17 -Wall -Wextra -Werror btr_guards_test.cpp -o btr_guards_test
+// Build: c++ -std=c++17 -Wall -Wextra -Werror -I../../testkit/cpp btr_guards_test.cpp -o btr_guards_test
 #include "btr_guards.hpp"
+
+#include "btr_check.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -8,25 +10,12 @@
 #include <string>
 #include <vector>
 
-namespace {
-int passed = 0, failed = 0;
-
-void expect(bool ok, const std::string &what) {
-  if (ok) {
-    ++passed;
-  } else {
-    ++failed;
-    std::printf("FAIL: %s\n", what.c_str());
-  }
-}
-}  // namespace
+using btr_check::expect;
 
 int main(int argc, char **argv) {
-  if (argc > 1) {  // no arguments: --help prints this, anything else is an error
-    const std::string arg = argv[1];
-    std::printf("usage: %s\n%s\nPrints \"N passed, M failed\"; exit status 0 when all pass.\n", argv[0],
-                "Checks of the shared rules in btr_guards.hpp (closest names, step limit, blind steps, throttle).");
-    return arg == "--help" || arg == "-h" ? 0 : 2;
+  if (auto status = btr_check::usage(
+          argc, argv, "", "Checks of the shared rules in btr_guards.hpp (closest names, step limit, blind steps, throttle).")) {
+    return *status;
   }
   using namespace btr_guards;
 
@@ -102,6 +91,5 @@ int main(int argc, char **argv) {
   expect(!throttle.due(0.5, left_out) && !throttle.due(0.9, left_out), "lines within the period are not");
   expect(throttle.due(1.0, left_out) && left_out == 2, "the next line counts the ones left out");
 
-  std::printf("%d passed, %d failed\n", passed, failed);
-  return failed == 0 ? 0 : 1;
+  return btr_check::finish();
 }

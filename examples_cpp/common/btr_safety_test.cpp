@@ -1,30 +1,18 @@
 // Checks of the zero-command rules in btr_safety.hpp.
-// Build: c++ -std=c++17 -Wall -Wextra -Werror btr_safety_test.cpp -o btr_safety_test
+// Build: c++ -std=c++17 -Wall -Wextra -Werror -I../../testkit/cpp btr_safety_test.cpp -o btr_safety_test
 #include "btr_safety.hpp"
+
+#include "btr_check.hpp"
 
 #include <cstdio>
 #include <string>
 #include <stdexcept>
 
-namespace {
-int passed = 0, failed = 0;
-
-void expect(bool ok, const char *what) {
-  if (ok) {
-    ++passed;
-  } else {
-    ++failed;
-    std::printf("FAIL: %s\n", what);
-  }
-}
-}  // namespace
+using btr_check::expect;
 
 int main(int argc, char **argv) {
-  if (argc > 1) {  // no arguments: --help prints this, anything else is an error
-    const std::string arg = argv[1];
-    std::printf("usage: %s\n%s\nPrints \"N passed, M failed\"; exit status 0 when all pass.\n", argv[0],
-                "Checks of the zero-command rules in btr_safety.hpp.");
-    return arg == "--help" || arg == "-h" ? 0 : 2;
+  if (auto status = btr_check::usage(argc, argv, "", "Checks of the zero-command rules in btr_safety.hpp.")) {
+    return *status;
   }
   using btr_safety::Monitor;
   using btr_safety::Reason;
@@ -85,6 +73,5 @@ int main(int argc, char **argv) {
   }
   expect(threw, "zero sources rejected");
 
-  std::printf("%d passed, %d failed\n", passed, failed);
-  return failed == 0 ? 0 : 1;
+  return btr_check::finish();
 }

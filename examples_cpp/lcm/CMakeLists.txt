@@ -66,7 +66,9 @@ if(BTR_LCM_TEST_TOOLS)
   btr_lcm_program(btr-lcm-probe test/btr_lcm_probe.cpp)
   # Checked decoding on hostile bytes, under AddressSanitizer and UBSan.
   btr_lcm_program(btr-lcm-wire-test test/wire_test.cpp)
-  target_include_directories(btr-lcm-wire-test PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/src")
+  # btr_check.hpp, the harness of the project's C++ tests.
+  target_include_directories(btr-lcm-wire-test PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/src"
+    "${CMAKE_CURRENT_SOURCE_DIR}/../../testkit/cpp")
   target_compile_options(btr-lcm-wire-test PRIVATE -fsanitize=address,undefined -fno-sanitize-recover=all
     -fno-omit-frame-pointer)
   target_link_options(btr-lcm-wire-test PRIVATE -fsanitize=address,undefined)

@@ -10,20 +10,12 @@
 #include <string>
 #include <vector>
 
+#include "btr_check.hpp"
 #include "wire.hpp"
 
+using btr_check::expect;
+
 namespace {
-
-int passed = 0, failed = 0;
-
-void expect(bool ok, const std::string &what) {
-  if (ok) {
-    ++passed;
-  } else {
-    ++failed;
-    if (failed <= 20) std::printf("FAIL: %s\n", what.c_str());
-  }
-}
 
 template <class Msg>
 std::vector<std::uint8_t> encode(const Msg &msg) {
@@ -61,11 +53,9 @@ void check(const std::vector<std::uint8_t> &bytes, std::size_t max_count, const 
 }  // namespace
 
 int main(int argc, char **argv) {
-  if (argc > 1) {  // no arguments: --help prints this, anything else is an error
-    const std::string arg = argv[1];
-    std::printf("usage: btr-lcm-wire-test\n%s\nPrints \"N passed, M failed\"; exit status 0 when all pass.\n",
-                "Checks of the LCM programs' checked decoding on generated hostile inputs.");
-    return arg == "--help" || arg == "-h" ? 0 : 2;
+  if (auto status = btr_check::usage(argc, argv, "",
+                                     "Checks of the LCM programs' checked decoding on generated hostile inputs.")) {
+    return *status;
   }
   const std::size_t channels = 4;
   // Valid messages of 0..6 values, against a demo set of 4 channels.
@@ -95,7 +85,7 @@ int main(int argc, char **argv) {
   }
   check({}, channels, "empty");
   // Random bytes, and random mutations of valid messages.
-  std::mt19937_64 random(17);
+  std::mt19937_64 random(btr_check::seed(17));
   for (int i = 0; i < 200000; ++i) {
     std::vector<std::uint8_t> bytes;
     if (i % 2 == 0) {
@@ -132,6 +122,5 @@ int main(int argc, char **argv) {
   put_count(forged, 0xffffffffu);
   expect(btr_lcm::peek_utime<btr::sensors_t>(forged.data(), forged.size(), -1) == 1234567, "utime of a forged count");
   expect(btr_lcm::peek_utime<btr::sensors_t>(forged.data(), 12, -1) == -1, "no utime in 12 bytes");
-  std::printf("%d passed, %d failed\n", passed, failed);
-  return failed == 0 ? 0 : 1;
+  return btr_check::finish();
 }

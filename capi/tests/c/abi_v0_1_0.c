@@ -3,7 +3,7 @@
  * main calls of that release and checks their results: versions, status texts, a
  * model built from btr_channel structs and row-major arrays, parameters by name,
  * stepping, the queries, errors, and the golden cases replayed to SPEC §12 tolerance.
- * Usage: abi_v0_1_0 CASES.txt   (written by tests/c/golden_to_text.py)
+ * Usage: abi_v0_1_0 CASES.txt   (written by capi/tests/c/golden_to_text.py)
  * Prints "N passed, M failed" and exits non-zero on any failure. */
 #include <btr.h>
 

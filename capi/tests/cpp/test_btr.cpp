@@ -1,7 +1,9 @@
 // C++ tests of the header-only wrapper <btr/btr.hpp>: RAII and moves, exceptions with
 // status and message, and every golden case through btr::Replay.
-// Usage: test_btr_cpp CASES.txt   (written by tests/c/golden_to_text.py)
+// Usage: test_btr_cpp CASES.txt   (written by capi/tests/c/golden_to_text.py)
 #include <btr/btr.hpp>
+
+#include "btr_check.hpp"
 
 #include <cmath>
 #include <fstream>
@@ -14,18 +16,7 @@
 
 namespace {
 
-int passed = 0;
-int failed = 0;
-
-void check(bool ok, const char *what, int line) {
-  if (ok) {
-    ++passed;
-  } else {
-    ++failed;
-    std::cerr << "test_btr.cpp:" << line << ": check failed: " << what << "\n";
-  }
-}
-#define CHECK(cond) check((cond), #cond, __LINE__)
+#define CHECK(cond) btr_check::expect((cond), #cond)
 
 bool close_to(double got, double want) { return std::fabs(got - want) <= 1e-9 + 1e-6 * std::fabs(want); }
 
@@ -154,17 +145,15 @@ void test_golden(const char *listing) {
 }  // namespace
 
 int main(int argc, char **argv) {
-  if (argc != 2) {
-    std::cerr << "usage: " << argv[0] << " CASES.txt\n";
-    return 2;
+  if (auto status = btr_check::usage(argc, argv, "CASES.txt",
+                                     "Checks of the C++ wrapper btr/btr.hpp and every golden case through it.", 1)) {
+    return *status;
   }
   try {
     test_wrapper();
     test_golden(argv[1]);
   } catch (const std::exception &e) {
-    std::cerr << "unexpected exception: " << e.what() << "\n";
-    ++failed;
+    btr_check::expect(false, std::string("unexpected exception: ") + e.what());
   }
-  std::cout << passed << " passed, " << failed << " failed\n";
-  return failed == 0 ? 0 : 1;
+  return btr_check::finish();
 }

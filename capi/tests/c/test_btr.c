@@ -1,6 +1,6 @@
 /* C tests of the btr interface: every function, every error code, the golden cases,
  * misuse (NULL, wrong sizes, inf, free order) and two replays stepping in parallel.
- * Usage: test_btr CASES.txt   (written by tests/c/golden_to_text.py)
+ * Usage: test_btr CASES.txt   (written by capi/tests/c/golden_to_text.py)
  * Prints "N passed, M failed" and exits non-zero on any failure. */
 #define _POSIX_C_SOURCE 200809L /* mkdtemp, mkfifo */
 #include <btr.h>
