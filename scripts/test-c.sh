@@ -3,7 +3,8 @@
 #   exported symbols vs capi/abi/btr.symbols; each header compiles alone (C and C++);
 #   C tests (-std=c11 -Wall -Wextra -Wpedantic -Werror) plain, under valgrind, and under
 #   AddressSanitizer + UBSan; the same against the static archive through pkg-config;
-#   C++ tests (-Wall -Wextra -Werror) plain and under valgrind; two translation units;
+#   C++ tests (-Wall -Wextra -Werror) plain and under valgrind; try_step allocating nothing
+#   (plain and under valgrind); two translation units;
 #   the numbered examples built with CMake find_package(btr) and run;
 #   the ABI guard: a program compiled against the 0.1.0 header (capi/abi/v0.1.0/btr.h) run
 #   against this library; ThreadSanitizer on two replays stepping in parallel on one
@@ -88,6 +89,13 @@ g++ "${cxxflags[@]}" -fsanitize=address,undefined -fno-sanitize-recover=all $inc
   "$BTR_ROOT/capi/tests/cpp/test_btr.cpp" \
   -o "$out/test_btr_cpp_asan" -L"$prefix/lib" -lbtr $rpath
 run cpp-asan-ubsan "$out/test_btr_cpp_asan" "$cases"
+# try_step allocates nothing, failing or not: the program counts the process's allocations
+# with a malloc of its own, which valgrind leaves in place with nouserintercepts.
+g++ "${cxxflags[@]}" $inc $check_inc "$BTR_ROOT/capi/tests/cpp/try_step_alloc.cpp" -o "$out/try_step_alloc" \
+  -L"$prefix/lib" -lbtr -ldl $rpath
+run cpp-try-step-allocates-nothing "$out/try_step_alloc" "$BTR_GOLDEN/case-2.json"
+run cpp-try-step-allocates-nothing-valgrind valgrind --soname-synonyms=somalloc=nouserintercepts --error-exitcode=1 \
+  --leak-check=full --errors-for-leak-kinds=definite "$out/try_step_alloc" "$BTR_GOLDEN/case-2.json"
 g++ "${cxxflags[@]}" $inc "$BTR_ROOT/capi/tests/cpp/tu_a.cpp" "$BTR_ROOT/capi/tests/cpp/tu_b.cpp" -o "$out/two_units" \
   -L"$prefix/lib" -lbtr $rpath
 run cpp-two-units "$out/two_units"

@@ -1,13 +1,16 @@
 // btr.hpp: header-only C++17 wrapper over the btr C interface (btr.h).
 //
 // Move-only RAII classes own the C handles; every failure throws btr::Error carrying
-// the status code and the library's message. Nothing here needs the Rust toolchain:
-// link against libbtr (CMake: find_package(btr) and btr::btr).
+// the status code and the library's message, except Replay::try_step, which returns
+// the status instead (for control loops: a failed step then allocates nothing).
+// Nothing here needs the Rust toolchain: link against libbtr (CMake: find_package(btr)
+// and btr::btr).
 //
 //   btr::Model model = btr::Model::from_file("demos.json");
 //   btr::Replay replay(model);
 //   std::vector<double> command;
 //   bool finished = replay.step(observation, command);
+//   btr_status status = replay.try_step(observation, command);  // no exception
 #ifndef BTR_BTR_HPP
 #define BTR_BTR_HPP
 
@@ -179,7 +182,21 @@ class Replay {
 
   /// One step on raw arrays (sizes must equal sensor_count() and motor_count()).
   bool step(const double *observation, std::size_t sensors, double *command, std::size_t motors) {
-    return detail::check(btr_replay_step(replay_, observation, sensors, command, motors)) == BTR_FINISHED;
+    return detail::check(try_step(observation, sensors, command, motors)) == BTR_FINISHED;
+  }
+
+  /// One step without exceptions, the shape of a robot's control loop: returns the C
+  /// call's status, BTR_OK or BTR_FINISHED (the command written) or a negative error
+  /// (btr_last_error() says why; the replay and `command` are left as they were).
+  /// `command` must already hold motor_count() values: it is not resized, so neither a
+  /// step nor a failed step allocates.
+  btr_status try_step(const std::vector<double> &observation, std::vector<double> &command) noexcept {
+    return try_step(observation.data(), observation.size(), command.data(), command.size());
+  }
+
+  /// One step on raw arrays without exceptions (as try_step above).
+  btr_status try_step(const double *observation, std::size_t sensors, double *command, std::size_t motors) noexcept {
+    return btr_replay_step(replay_, observation, sensors, command, motors);
   }
 
   bool finished() const { return btr_replay_finished(replay_) != 0; }
