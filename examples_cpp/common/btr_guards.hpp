@@ -13,6 +13,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace btr_guards {
@@ -70,12 +71,22 @@ inline std::string unknown_name_message(const std::string &what, const std::stri
 
 // ---- step rate ---------------------------------------------------------------
 
-// At most one step per `min_period` seconds (0 = no limit). A message that
-// arrives sooner is not stepped at once: it is held as pending, replacing an
-// earlier pending one (the latest readings win), and stepped as soon as the
-// period has passed. Counts what it held back.
+// Steps at most one per `min_period` seconds on average (0 = no limit), with
+// room for a sensor's jitter. The rule is a virtual schedule (the generic cell
+// rate algorithm): every step books the next period, from the later of the
+// booked time and the step's own, and a message is due from half a period
+// before its booking. So a sensor at the nominal rate whose messages each come
+// up to a quarter period early or late (or one message up to half a period
+// late) is stepped on every message, a slower sensor is never held, and a
+// flood is stepped once per period after a second step half a period after
+// the first: n steps never take less than n - 1.5 periods. A message that
+// comes too soon is held as pending, replacing an earlier pending one (the
+// latest readings win), and stepped once it is due. Counts what it held back.
 class StepLimiter {
  public:
+  // The share of the period a message may come early.
+  static constexpr double kJitterShare = 0.5;
+
   explicit StepLimiter(double min_period_s) : min_period_(min_period_s) {
     if (!(min_period_s >= 0.0) || !std::isfinite(min_period_s)) {
       throw std::invalid_argument("the minimum step period must be a finite number of seconds >= 0, got " +
@@ -89,11 +100,12 @@ class StepLimiter {
   bool allows(double now_s) const {
     if (min_period_ == 0.0 || !stepped_) return true;
     const double rounding = 1e-6 * min_period_ + 8.0 * std::numeric_limits<double>::epsilon() * std::fabs(now_s);
-    return now_s - last_ >= min_period_ - rounding;
+    return now_s >= next_allowed(now_s) - rounding;
   }
 
   // A step was taken at `now_s` (clears the pending message).
   void stepped(double now_s) {
+    booked_ = (stepped_ ? std::max(booked_, now_s) : now_s) + min_period_;
     stepped_ = true;
     last_ = now_s;
     pending_ = false;
@@ -119,61 +131,86 @@ class StepLimiter {
 
   bool pending() const { return pending_; }
   double min_period() const { return min_period_; }
-  // The earliest time a step may follow the last one (the clock's own value
+  // The earliest time the next step may be taken (the clock's own value
   // before any step).
-  double next_allowed(double now_s) const { return stepped_ ? last_ + min_period_ : now_s; }
+  double next_allowed(double now_s) const {
+    return stepped_ ? booked_ - kJitterShare * min_period_ : now_s;
+  }
   std::uint64_t held() const { return held_; }        // messages not stepped on arrival
   std::uint64_t dropped() const { return dropped_; }  // held messages replaced by a later one
 
  private:
   double min_period_;
   bool stepped_ = false;
-  double last_ = 0.0;
+  double last_ = 0.0;    // time of the last step
+  double booked_ = 0.0;  // the next step's place on the schedule
   bool pending_ = false;
   std::uint64_t held_ = 0, dropped_ = 0;
 };
 
 // ---- blind steps -------------------------------------------------------------
 
-// Counts consecutive observations in which every reading is missing (NaN).
-// After `max_blind` of them (0 = no limit) the next all-missing observations
-// are refused: the caller does not step the replay (it keeps its state) and
-// sends zero commands, until an observation with at least one reading.
+// Counts the periods in a row that informed the replay of nothing, and stops
+// stepping after `max_blind` of them (0 = no limit). A period informs when its
+// step succeeded with a reading that weighs on the update: a finite value on a
+// sensor channel whose weight (SPEC §6) is > 0. Every other period is blind: a
+// failed step, an observation with every reading missing or only readings of
+// weight-0 channels, a message that could not be read. After `max_blind`
+// blind periods the next observation that cannot inform is not stepped (the
+// replay keeps its state) and the program sends zero commands; an
+// observation that can inform is still stepped, and ends the count if the
+// step succeeds.
 class BlindSteps {
  public:
-  explicit BlindSteps(std::uint64_t max_blind) : max_(max_blind) {}
+  // `weights`: the demo set's sensor weights, in channel order.
+  BlindSteps(std::uint64_t max_blind, std::vector<double> weights) : max_(max_blind), weights_(std::move(weights)) {}
 
-  static bool all_missing(const std::vector<double> &observation) {
-    for (double v : observation) {
-      if (!std::isnan(v)) return false;
+  // True when `observation` has a reading that weighs on the update.
+  bool can_inform(const double *observation, std::size_t n) const {
+    if (n != weights_.size()) return false;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (weights_[k] > 0.0 && std::isfinite(observation[k])) return true;
     }
-    return true;
+    return false;
   }
 
   // Called with every observation about to be stepped: true when it may be.
-  bool admit(const std::vector<double> &observation) {
-    if (!all_missing(observation)) {
-      run_ = 0;
-      return true;
-    }
-    ++run_;
-    if (max_ != 0 && run_ > max_) {
+  // A refused one is a blind period.
+  bool admit(const double *observation, std::size_t n) {
+    informing_ = can_inform(observation, n);
+    if (max_ != 0 && run_ >= max_ && !informing_) {
+      ++run_;
       ++refused_;
       return false;
     }
     return true;
   }
 
-  // True while all-missing observations are being refused.
+  // The step of the observation admitted last succeeded or failed.
+  void stepped(bool succeeded) {
+    if (succeeded && informing_) {
+      run_ = 0;
+    } else {
+      ++run_;
+    }
+  }
+
+  // A period without a step that informed nothing (a message that could not be read).
+  void uninformed() { ++run_; }
+
+  // True once more than max_blind periods in a row informed nothing.
   bool blind() const { return max_ != 0 && run_ > max_; }
-  std::uint64_t run() const { return run_; }          // consecutive all-missing observations
+  std::uint64_t run() const { return run_; }          // blind periods in a row
   std::uint64_t refused() const { return refused_; }  // observations refused in all
   std::uint64_t limit() const { return max_; }
+  const std::vector<double> &weights() const { return weights_; }
 
  private:
   std::uint64_t max_;
+  std::vector<double> weights_;
   std::uint64_t run_ = 0;
   std::uint64_t refused_ = 0;
+  bool informing_ = false;  // the last admitted observation can inform
 };
 
 // Default of the blind-step limit: two seconds' worth of steps at `rate_hz`.

@@ -1,22 +1,24 @@
 // btr_safety.hpp - when a replaying robot must be sent a zero command.
 //
-// Shared by the middleware programs (ROS 1 node, LCM programs); it depends on
-// the C++ standard library only and knows nothing about messages or clocks:
-// the caller passes the current time in seconds from any monotonic clock it
-// likes (ROS time, std::chrono::steady_clock, message stamps), always the same
-// one.
+// Shared by the middleware programs (ROS 1 node, LCM programs) through the
+// replay loop (btr_replay_loop.hpp); it depends on the C++ standard library
+// only and knows nothing about messages or clocks: the caller passes the
+// current time in seconds from any monotonic clock it likes (ROS time,
+// std::chrono::steady_clock, message stamps), always the same one.
 //
-// Interface (kept small and stable):
+// Reason: why the output is a zero command, one value per cause; describe()
+// names it and level() says how loudly to log it, so that a program logs and
+// reports every reason the same way and a new reason needs no change in the
+// programs.
+//
+// Monitor: the rules about the sensors and the replay's own state.
 //
 //   btr_safety::Monitor monitor(sensor_timeout_s, stop_on_finish, sources = 1, start_s = 0);
 //   monitor.sensors_received(now_s, source = 0);  // a reading arrived on `source`
 //   if (monitor.can_step(now_s)) {                // every source fresh, not stopped
-//     try { finished = replay.step(obs, cmd); monitor.step_done(finished); }
-//     catch (const btr::Error &) { monitor.step_failed(); }
+//     if (replay.try_step(obs, cmd) >= 0) monitor.step_done(replay.finished()); else monitor.step_failed();
 //   }
 //   btr_safety::Reason r = monitor.zero_reason(now_s);
-//   if (r != btr_safety::Reason::none) { publish zeros; log btr_safety::describe(r); }
-//   else publish cmd;
 //   monitor.reset();                              // replay restarted
 //   monitor.stale_source(now_s);                  // first stale source, for messages
 //
@@ -32,8 +34,9 @@
 //             (latched until reset()).
 // can_step() is true when no source is stale or missing and the finished latch
 // does not stop the robot; an error does not block the next step (it is how
-// the error clears). Shutdown is the caller's business: always publish a zero
-// command on exit.
+// the error clears). The other reasons (paused, blind, shutdown) are the
+// replay loop's and the program's. Shutdown is the caller's business: always
+// publish a zero command on exit.
 #pragma once
 
 #include <cmath>
@@ -44,17 +47,48 @@
 
 namespace btr_safety {
 
-enum class Reason { none, error, no_data, stale, finished };
+// Why the output is a zero command (none: it is the replay's command).
+enum class Reason {
+  none,
+  paused,    // the operator paused the replay (ROS ~stop)
+  error,     // the last step failed, or a reading could not be used
+  stale,     // a sensor input is older than the timeout
+  no_data,   // a sensor input has not delivered yet (within the timeout of the start)
+  finished,  // the replay finished and the program stops then
+  blind,     // too many periods in a row without a reading that informs the replay
+  shutdown,  // the program is ending
+};
 
 inline const char *describe(Reason reason) {
   switch (reason) {
     case Reason::none: return "running";
+    case Reason::paused: return "paused";
     case Reason::error: return "replay error";
     case Reason::no_data: return "no sensor data yet";
     case Reason::stale: return "sensors stale";
     case Reason::finished: return "replay finished";
+    case Reason::blind: return "no reading that informs the replay";
+    case Reason::shutdown: return "shutting down";
   }
   return "unknown";
+}
+
+// How a program reports a reason: expected states (info), faults of the robot's
+// inputs (warning), failures of the replay (error, logged where they happen).
+enum class Level { info, warning, error };
+
+inline Level level(Reason reason) {
+  switch (reason) {
+    case Reason::none:
+    case Reason::paused:
+    case Reason::no_data:
+    case Reason::finished:
+    case Reason::shutdown: return Level::info;
+    case Reason::stale:
+    case Reason::blind: return Level::warning;
+    case Reason::error: return Level::error;
+  }
+  return Level::error;
 }
 
 class Monitor {

@@ -5,6 +5,7 @@
 #include "btr_check.hpp"
 
 #include <cstdio>
+#include <set>
 #include <string>
 #include <stdexcept>
 
@@ -57,6 +58,19 @@ int main(int argc, char **argv) {
   keep_going.step_done(true);
   expect(keep_going.zero_reason(0.1) == Reason::none, "finished ignored without stop_on_finish");
   expect(keep_going.finished(), "finished still reported");
+
+  // Every reason has its own words and a level; only none is not a zero command.
+  const Reason reasons[] = {Reason::none,     Reason::paused, Reason::error,   Reason::stale,
+                            Reason::no_data,  Reason::finished, Reason::blind, Reason::shutdown};
+  std::set<std::string> words;
+  for (Reason r : reasons) words.insert(btr_safety::describe(r));
+  expect(words.size() == sizeof reasons / sizeof reasons[0] && words.count("unknown") == 0,
+         "every reason is described in its own words");
+  expect(btr_safety::level(Reason::error) == btr_safety::Level::error &&
+             btr_safety::level(Reason::stale) == btr_safety::Level::warning &&
+             btr_safety::level(Reason::blind) == btr_safety::Level::warning &&
+             btr_safety::level(Reason::finished) == btr_safety::Level::info,
+         "errors are errors, input faults warnings, expected states information");
 
   bool threw = false;
   try {
