@@ -164,7 +164,8 @@ record "demo-csv-rules" $?
 
 # The probe waits for each answer before the next message, as a simulator in
 # lockstep would: without a step-rate limit (--min-period 0), and once with the
-# default limit (one step per 0.1 s) to show that paced traffic is answered.
+# default limit (0.9 / --rate, with room for jitter) to show that paced traffic
+# is answered. Every message gets exactly one command.
 for case_file in "$golden"/*.json; do
   case_name=$(basename "$case_file" .json)
   with_replay "golden-$case_name-keep-going" --demos "$case_file" --keep-going --min-period 0 -- \
@@ -182,6 +183,19 @@ with_replay "reset-keep-going" --demos "$golden/case-7.json" --keep-going -- \
   reset "$golden/case-7.json" --keep-going
 with_replay "reset-custom-channel" --demos "$golden/case-12.json" --reset ROBOT_RESET -- \
   reset "$golden/case-12.json" --reset ROBOT_RESET
+
+# A storm of resets: the replay keeps answering, and the log says what the storm
+# does, at most once a second (300 resets take a few seconds: a line for each
+# would be 300).
+with_replay "reset-storm" --demos "$golden/case-0.json" -- reset-storm "$golden/case-0.json"
+[[ $(grep -c "replay reset" "$work/reset-storm.log") -le 30 ]] &&
+  grep -qF "the replay stays at the start of the demonstrations" "$work/reset-storm.log" &&
+  grep -qF "300 resets" "$work/reset-storm.log"
+status=$?
+echo "(log lines about resets: $(grep -c "replay reset" "$work/reset-storm.log"); at most one a second)" \
+  >>"$work/reset-storm.log"
+cp "$work/reset-storm.log" "$work/reset-storm-throttled-log.log"
+record "reset-storm-throttled-log" $status
 
 # ---- forged and damaged messages ----------------------------------------------
 
@@ -203,7 +217,7 @@ record "forged-sensors-throttled-log" $status
 # ---- step rate and blind steps -------------------------------------------------
 
 with_replay "flood-default-min-period" --demos "$golden/case-7.json" --keep-going -- flood "$golden/case-7.json" \
-  --min-period 0.1
+  --min-period 0.09
 with_replay "flood-min-period-0.3" --demos "$golden/case-7.json" --keep-going --min-period 0.3 -- \
   flood "$golden/case-7.json" --min-period 0.3
 with_replay "flood-no-limit" --demos "$golden/case-7.json" --keep-going --min-period 0 -- \
@@ -212,6 +226,52 @@ with_replay "blind-steps" --demos "$golden/case-7.json" --keep-going --min-perio
   blind "$golden/case-7.json" --max-blind-steps 4
 with_replay "blind-steps-default" --demos "$golden/case-7.json" --keep-going --min-period 0 -- \
   blind "$golden/case-7.json" --max-blind-steps 20
+
+# Only a reading that weighs on the update ends a blind run: random interleavings
+# of all-missing, weight-0-only (case-5 has two sensors of weight 0), failing
+# (+inf, too short, undecodable) and informative readings, every answer checked
+# against the rule and a replay in the probe. BTR_TEST_SEED picks other cases.
+seed=${BTR_TEST_SEED:-1}
+for limit in 1 3 6; do
+  with_replay "blind-interleavings-limit-$limit" --demos "$golden/case-5.json" --keep-going --min-period 0 \
+    --max-blind-steps "$limit" -- blind-mix "$golden/case-5.json" --max-blind-steps "$limit" --seed $((seed + limit))
+done
+
+# A sensor at the nominal rate with jitter (up to 15 % of a period either way) is
+# stepped on every message by default, none held.
+for rate in 10 25; do
+  with_replay "jitter-default-min-period-${rate}hz" --demos "$golden/case-7.json" --keep-going --rate "$rate" -- \
+    jitter "$golden/case-7.json" --rate "$rate" --seed "$seed"
+  grep -qF "0 sensors messages held by --min-period" "$work/jitter-default-min-period-${rate}hz.log"
+  status=$?
+  cp "$work/jitter-default-min-period-${rate}hz.log" "$work/jitter-default-min-period-${rate}hz-none-held.log"
+  record "jitter-default-min-period-${rate}hz-none-held" $status
+done
+
+# ---- channel patterns ------------------------------------------------------------
+
+# LCM subscriptions are regular expressions: an input pattern that matches one of
+# the program's output channels (or the other input) is refused at start-up.
+check_error "replay-pattern-matches-command" "--sensors 'ROBOT_.*' matches ROBOT_CMD, the --command channel" \
+  "$bin/btr-lcm-replay" --demos "$golden/case-7.json" --sensors 'ROBOT_.*' --command ROBOT_CMD
+check_error "replay-pattern-matches-status" "--sensors '[A-Z_]+S' matches BTR_STATUS, the --status channel" \
+  "$bin/btr-lcm-replay" --demos "$golden/case-7.json" --sensors '[A-Z_]+S'
+check_error "replay-reset-pattern-matches-sensors" "--reset 'SENSORS|BTR_RESET' matches SENSORS, the --sensors channel" \
+  "$bin/btr-lcm-replay" --demos "$golden/case-7.json" --reset 'SENSORS|BTR_RESET'
+check_error "replay-reset-pattern-matches-command" "--reset '.*' matches" \
+  "$bin/btr-lcm-replay" --demos "$golden/case-7.json" --reset '.*'
+check_error "replay-pattern-unreadable" "--sensors '(' is not a regular expression" \
+  "$bin/btr-lcm-replay" --demos "$golden/case-7.json" --sensors '('
+# Patterns that leave the outputs out are accepted, and every sensors message on
+# the channels they match gets exactly one command; commands from elsewhere on the
+# command channel get none.
+k=0
+for pattern in 'ROBOT_S.*' 'ROBOT_(SENSORS|SIDE)' 'ROBOT_SENSORS|ROBOT_SIDE' 'ROBOT_S[EI][A-Z]*'; do
+  k=$((k + 1))
+  with_replay "pattern-$k-one-command-per-message" --demos "$golden/case-7.json" --keep-going --min-period 0 \
+    --sensors "$pattern" --command ROBOT_CMD -- storm "$golden/case-7.json" --sensors ROBOT_SENSORS \
+    --command ROBOT_CMD ROBOT_SIDE
+done
 
 # ---- zero commands ---------------------------------------------------------
 

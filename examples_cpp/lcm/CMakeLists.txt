@@ -63,7 +63,8 @@ endforeach()
 install(TARGETS btr-lcm-replay btr-lcm-record btr-lcm-sim RUNTIME DESTINATION bin)
 
 if(BTR_LCM_TEST_TOOLS)
-  btr_lcm_program(btr-lcm-probe test/btr_lcm_probe.cpp)
+  # It replays the demo sets itself too, to check the answers (btr::btr).
+  btr_lcm_program(btr-lcm-probe test/btr_lcm_probe.cpp btr::btr)
   # Checked decoding on hostile bytes, under AddressSanitizer and UBSan.
   btr_lcm_program(btr-lcm-wire-test test/wire_test.cpp)
   # btr_check.hpp, the harness of the project's C++ tests.

@@ -19,6 +19,7 @@
 #include "btr/command_t.hpp"
 #include "btr/sensors_t.hpp"
 #include "btr_demo_csv.hpp"
+#include "btr_demo_set.hpp"
 #include "cli.hpp"
 #include "wire.hpp"
 
@@ -135,7 +136,7 @@ struct Sample {
   std::vector<double> motors;
 };
 
-int convert_log(const Options &o, const btr_lcm::ChannelNames &names) {
+int convert_log(const Options &o, const btr_demo_set::Channels &names) {
   struct stat info {};
   if (stat(o.log.c_str(), &info) != 0) {
     throw std::runtime_error(o.log + ": cannot open LCM log: " + std::strerror(errno));
@@ -214,7 +215,7 @@ int convert_log(const Options &o, const btr_lcm::ChannelNames &names) {
 
 class Recorder {
  public:
-  Recorder(const Options &o, const btr_lcm::ChannelNames &names) : o_(o), names_(names), csv_(o.output, names.sensors, names.motors) {}
+  Recorder(const Options &o, const btr_demo_set::Channels &names) : o_(o), names_(names), csv_(o.output, names.sensors, names.motors) {}
 
   // Handlers run inside liblcm's C code: nothing may throw out of them. The
   // raw bytes are decoded here, checked; a message that does not decode or
@@ -305,7 +306,7 @@ class Recorder {
   }
 
   const Options &o_;
-  const btr_lcm::ChannelNames &names_;
+  const btr_demo_set::Channels &names_;
   btr_demo_csv::Writer csv_;
   std::optional<std::vector<double>> sensors_, command_;
   std::int64_t sensors_utime_ = 0;
@@ -316,7 +317,7 @@ class Recorder {
   btr_guards::Throttle drop_log_{1.0};
 };
 
-int record_live(const Options &o, const btr_lcm::ChannelNames &names) {
+int record_live(const Options &o, const btr_demo_set::Channels &names) {
   lcm::LCM lcm(o.url);
   if (!lcm.good()) {
     throw std::runtime_error("cannot open LCM (url '" + (o.url.empty() ? "default" : o.url) +
@@ -352,7 +353,7 @@ int record_live(const Options &o, const btr_lcm::ChannelNames &names) {
 int main(int argc, char **argv) {
   try {
     const Options options = parse_options(argc, argv);
-    const btr_lcm::ChannelNames names = btr_lcm::demo_set_channels(options.demos);
+    const btr_demo_set::Channels names = btr_demo_set::channels(options.demos);
     return options.log.empty() ? record_live(options, names) : convert_log(options, names);
   } catch (const btr_lcm::UsageError &e) {
     std::cerr << "btr-lcm-record: " << e.what() << "\n\n" << usage_text;

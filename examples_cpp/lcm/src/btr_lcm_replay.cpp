@@ -1,16 +1,20 @@
 // btr-lcm-replay - replays recorded demonstrations on a robot that speaks LCM.
 //
 // Every btr.sensors_t message is one replay step: the program answers it with
-// a btr.command_t and a btr.status_t carrying the sensors message's utime.
-// A zero command is sent instead of the replayed one when the sensors are
-// stale, when the replay has finished (unless --keep-going), when a library
-// call fails, when a message cannot be decoded, and when every reading has
-// been missing for more than --max-blind-steps steps; while no sensors arrive,
-// zero commands are repeated at 10 Hz (or faster for short timeouts) with the
-// current time as utime. Sensors messages closer together than --min-period
-// are coalesced: the latest is stepped once the period has passed. A
-// btr.reset_t message restarts the replay from its initial state, as for a
-// new run.
+// a btr.command_t and a btr.status_t carrying the sensors message's utime. The
+// policy is the replay loop shared with the ROS node
+// (examples_cpp/common/btr_replay_loop.hpp): a zero command is sent instead of
+// the replayed one when the sensors are stale, when the replay has finished
+// (unless --keep-going), when a step fails or a message cannot be decoded,
+// and after --max-blind-steps periods in a row without a reading that informs
+// the replay; while no sensors arrive, zero commands are repeated at 10 Hz
+// (or faster for short timeouts) with the current time as utime. Sensors
+// messages are stepped at most once per --min-period on average, with room
+// for jitter: one that comes too soon is held and stepped when due, a later
+// one replacing it. A btr.reset_t message restarts the replay from its
+// initial state, as for a new run. Each sensors message gets at most one
+// command; a pattern that would make the program hear its own output is
+// refused at start-up.
 #include <btr/btr.hpp>
 #include <lcm/lcm-cpp.hpp>
 
@@ -26,8 +30,11 @@
 #include "btr/reset_t.hpp"
 #include "btr/sensors_t.hpp"
 #include "btr/status_t.hpp"
+#include "btr_demo_set.hpp"
 #include "btr_guards.hpp"
+#include "btr_replay_loop.hpp"
 #include "btr_safety.hpp"
+#include "channels.hpp"
 #include "cli.hpp"
 #include "wire.hpp"
 
@@ -40,23 +47,33 @@ const char *const usage_text =
     "\n"
     "  --demos PATH          demo-set JSON file (channels, parameters, demonstrations); its\n"
     "                        `file` demonstrations must lie in its folder\n"
-    "  --sensors CHANNEL     btr.sensors_t input channel (default SENSORS)\n"
+    "  --sensors CHANNEL     btr.sensors_t input channel (default SENSORS); an LCM pattern\n"
+    "                        (a regular expression of whole channel names) that must not\n"
+    "                        match --command, --status or --reset\n"
     "  --command CHANNEL     btr.command_t output channel (default COMMAND)\n"
     "  --status CHANNEL      btr.status_t output channel (default BTR_STATUS)\n"
-    "  --reset CHANNEL       btr.reset_t input channel: restart the replay (default BTR_RESET)\n"
+    "  --reset CHANNEL       btr.reset_t input channel: restart the replay (default BTR_RESET);\n"
+    "                        a pattern too, that must not match the other channels\n"
     "  --timeout SECONDS     sensors older than this are stale: zero command (default 0.5)\n"
     "  --url URL             LCM provider URL (default: LCM_DEFAULT_URL or liblcm's default)\n"
     "  --rate HZ             the robot's sensor rate, the recording rate (default 10); sets the\n"
     "                        defaults of --min-period and --max-blind-steps\n"
-    "  --min-period SECONDS  step at most once per this many seconds (steady clock); a sensors\n"
-    "                        message that comes sooner is held and stepped when the period has\n"
-    "                        passed, a later one replacing it (default 1/rate; 0 = no limit,\n"
-    "                        e.g. for a simulator stepping faster than real time)\n"
-    "  --max-blind-steps N   after N steps in a row with every reading missing, send zero\n"
-    "                        commands and stop stepping until a reading returns (default: two\n"
-    "                        seconds' worth at --rate; 0 = no limit)\n"
+    "  --min-period SECONDS  step at most once per this many seconds on average (steady clock),\n"
+    "                        a message up to half of it early stepped at once (jitter); a\n"
+    "                        sensors message that comes sooner is held and stepped when due, a\n"
+    "                        later one replacing it (default 0.9/rate; 0 = no limit, e.g. for a\n"
+    "                        simulator stepping faster than real time)\n"
+    "  --max-blind-steps N   after N periods in a row without a reading that informs the replay\n"
+    "                        (a finite value of a sensor of weight > 0, in a step that succeeded),\n"
+    "                        send zero commands and stop stepping until such a reading returns\n"
+    "                        (default: two seconds' worth at --rate; 0 = no limit)\n"
     "  --keep-going          keep sending the replayed command after the replay has finished\n"
     "  --help                print this text\n";
+
+// The default --min-period as a share of the sensor period, as the ROS node's:
+// a sensor a tenth faster than --rate, or one whose clock drifts, is still
+// stepped on every message.
+constexpr double kPeriodShare = 0.9;
 
 struct Options {
   std::string demos;
@@ -67,7 +84,7 @@ struct Options {
   std::string url;
   double timeout = 0.5;
   double rate = 10.0;
-  std::optional<double> min_period;            // default 1 / rate
+  std::optional<double> min_period;            // default kPeriodShare / rate
   std::optional<std::uint64_t> max_blind;      // default two seconds at rate
   bool keep_going = false;
 };
@@ -103,97 +120,135 @@ Options parse_options(int argc, char **argv) {
       if (*channels[i].second == *channels[j].second)
         throw btr_lcm::UsageError(std::string(channels[i].first) + " and " + channels[j].first + " are both " +
                                   *channels[i].second + "; each channel carries one message type");
-  if (!o.min_period) o.min_period = 1.0 / o.rate;
+  // The inputs are patterns: neither may hear the outputs, nor the other input.
+  for (std::size_t input : {0, 3}) {
+    for (std::size_t other = 0; other < 4; ++other) {
+      if (other == input) continue;
+      const std::string &pattern = *channels[input].second, &name = *channels[other].second;
+      const btr_lcm::PatternMatch match = btr_lcm::pattern_matches(pattern, name);
+      if (match == btr_lcm::PatternMatch::unreadable) {
+        throw btr_lcm::UsageError(std::string(channels[input].first) + " '" + pattern +
+                                  "' is not a regular expression this program can check against its other "
+                                  "channels; name the channel, or write the pattern in POSIX extended syntax");
+      }
+      if (match == btr_lcm::PatternMatch::yes) {
+        throw btr_lcm::UsageError(std::string(channels[input].first) + " '" + pattern + "' matches " + name +
+                                  ", the " + channels[other].first +
+                                  " channel (LCM channels are regular expressions of whole names): the program "
+                                  "would hear " +
+                                  (other == 1 || other == 2 ? "its own output" : "the other input") +
+                                  "; use a pattern that leaves it out");
+      }
+    }
+  }
+  if (!o.min_period) o.min_period = kPeriodShare / o.rate;
   if (!o.max_blind) o.max_blind = btr_guards::default_max_blind_steps(o.rate);
   return o;
 }
 
-class ReplayNode {
+btr_loop::Settings loop_settings(const Options &o, std::vector<double> weights) {
+  btr_loop::Settings s;
+  s.sensor_timeout = o.timeout;
+  s.stop_on_finish = !o.keep_going;
+  s.min_period = *o.min_period;
+  s.max_blind = *o.max_blind;
+  s.weights = std::move(weights);
+  return s;
+}
+
+class Replayer {
  public:
-  ReplayNode(lcm::LCM &lcm, const btr::Model &model, const Options &options)
+  Replayer(lcm::LCM &lcm, const btr::Model &model, std::vector<double> weights, const Options &options)
       : lcm_(lcm),
         options_(options),
         replay_(model),
-        monitor_(options.timeout, !options.keep_going, 1, btr_lcm::monotonic_seconds()),
-        limiter_(*options.min_period),
-        blind_(*options.max_blind),
+        loop_(replay_, loop_settings(options, std::move(weights)), btr_lcm::monotonic_seconds()),
         zero_period_(std::min(options.timeout / 4.0, 0.1)) {}
 
   // Handlers run inside liblcm's C code: nothing may throw out of them. The
   // raw bytes are decoded here, checked, never by liblcm's typed handlers.
-  void on_sensors(const lcm::ReceiveBuffer *rbuf, const std::string &) {
+  void on_sensors(const lcm::ReceiveBuffer *rbuf, const std::string &channel) {
     try {
       const double now = btr_lcm::monotonic_seconds();
+      if (channel == options_.command || channel == options_.status) {
+        // Refused at start-up already; a message of ours is never a reading.
+        ++own_output_;
+        return;
+      }
       btr::sensors_t msg;
       std::string why;
       if (!btr_lcm::decode_vector(rbuf->data, rbuf->data_size, replay_.sensor_count(), "btr.sensors_t", msg, why)) {
         drop(why, btr_lcm::peek_utime<btr::sensors_t>(rbuf->data, rbuf->data_size, btr_lcm::wall_utime()), now);
         return;
       }
-      monitor_.sensors_received(now);
-      if (!limiter_.allows(now)) {
-        limiter_.hold();
-        pending_ = std::move(msg);
+      loop_.received(now);
+      const btr_loop::Answer a = loop_.reading(msg.values.data(), msg.values.size(), now, msg.utime);
+      if (a.kind == btr_loop::Kind::held) {
         std::uint64_t left_out = 0;
         if (rate_log_.due(now, left_out)) {
           std::cerr << "btr-lcm-replay: sensors messages on " << options_.sensors << " come faster than one per "
-                    << limiter_.min_period() << " s (--min-period): the latest is stepped when the period has "
-                    << "passed (" << limiter_.held() << " held so far)\n";
+                    << loop_.min_period() << " s (--min-period): the latest is stepped when due ("
+                    << loop_.held() << " held so far)\n";
         }
         return;
       }
-      answer(msg, now);
+      answer(a, now);
     } catch (...) {
       emergency_stop("sensors message");
     }
   }
 
   // A new run: the replay starts again from its initial state and a finished
-  // replay drives again. Stale-sensor rules are unchanged (they follow the
-  // sensors, not the run).
+  // replay drives again. Stale-sensor and blind-period rules are unchanged
+  // (they follow the sensors, not the run). While resets keep coming, the
+  // replay stays at the start of the demonstrations: the robot repeats their
+  // first commands. The log says so, at most once a second.
   void on_reset(const lcm::ReceiveBuffer *rbuf, const std::string &) {
     try {
+      const double now = btr_lcm::monotonic_seconds();
       btr::reset_t msg;
       std::string why;
       if (!btr_lcm::decode_reset(rbuf->data, rbuf->data_size, msg, why)) {
-        drop_reset(why, btr_lcm::monotonic_seconds());
+        drop_reset(why, now);
         return;
       }
-      replay_.reset();
-      monitor_.reset();
-      last_error_.clear();
-      std::cerr << "btr-lcm-replay: replay reset (" << options_.reset << " message, utime " << msg.utime << ")\n";
-    } catch (const std::exception &e) {
-      std::cerr << "btr-lcm-replay: reset on " << options_.reset << " failed: " << e.what() << "\n";
+      const btr_status status = loop_.reset();
+      if (status < 0) {
+        std::cerr << "btr-lcm-replay: reset on " << options_.reset << " failed: " << btr_last_error() << "\n";
+        return;
+      }
+      ++resets_;
+      std::uint64_t left_out = 0;
+      if (reset_log_.due(now, left_out)) {
+        std::cerr << "btr-lcm-replay: replay reset (" << options_.reset << " message, utime " << msg.utime << ")";
+        if (left_out > 0) {
+          std::cerr << " and " << left_out << " more resets since the last report: while they keep coming, the "
+                    << "replay stays at the start of the demonstrations";
+        }
+        std::cerr << "\n";
+      }
     } catch (...) {
       std::cerr << "btr-lcm-replay: reset on " << options_.reset << " failed\n";
     }
   }
 
-  // Called between messages: steps a held message once its period has
-  // passed, and keeps the robot stopped while sensors are missing.
+  // Called between messages: steps a held message once due, and keeps the
+  // robot stopped while sensors are missing.
   void tick() {
     const double now = btr_lcm::monotonic_seconds();
-    if (pending_ && limiter_.allows(now)) {
-      const btr::sensors_t msg = std::move(*pending_);
-      pending_.reset();
-      answer(msg, now);
-    }
-    const btr_safety::Reason reason = monitor_.zero_reason(now);
-    if ((reason == btr_safety::Reason::no_data || reason == btr_safety::Reason::stale) &&
-        now - last_zero_ >= zero_period_) {
-      if (pending_) {  // a held message from before the sensors went stale is not stepped
-        pending_.reset();
-        limiter_.clear();
-      }
-      send_command(btr_lcm::wall_utime(), note(btr_safety::describe(reason), reason != btr_safety::Reason::none), now);
+    if (const std::optional<btr_loop::Answer> a = loop_.tick(now)) answer(*a, now);
+    if (const std::optional<btr_loop::Reason> r = loop_.idle(now); r && now - last_zero_ >= zero_period_) {
+      note(*r, now);
+      send_command(btr_lcm::wall_utime(), loop_.zeros(), now);
     }
   }
 
   // On exit the robot is always left with a zero command.
   void send_stop() {
     try {
-      send_command(btr_lcm::wall_utime(), true, btr_lcm::monotonic_seconds());
+      const double now = btr_lcm::monotonic_seconds();
+      note(btr_loop::Reason::shutdown, now);
+      send_command(btr_lcm::wall_utime(), loop_.zeros(), now);
     } catch (...) {
       std::cerr << "btr-lcm-replay: could not send the final zero command\n";
     }
@@ -201,56 +256,46 @@ class ReplayNode {
 
   // What was dropped or held back, for the exit message.
   std::string counts() const {
-    return std::to_string(dropped_) + " undecodable messages dropped, " + std::to_string(limiter_.held()) +
-           " sensors messages held by --min-period (" + std::to_string(limiter_.dropped()) +
-           " of them replaced by a later one), " + std::to_string(blind_.refused()) +
-           " blind steps refused";
+    std::string text = std::to_string(dropped_) + " undecodable messages dropped, " + std::to_string(loop_.held()) +
+                       " sensors messages held by --min-period (" + std::to_string(loop_.replaced()) +
+                       " of them replaced by a later one), " + std::to_string(loop_.refused()) +
+                       " blind steps refused, " + std::to_string(resets_) + " resets";
+    if (own_output_ > 0) text += ", " + std::to_string(own_output_) + " of its own messages ignored";
+    return text;
   }
 
   // How often tick() must run: for the zero commands, and for held messages.
   double tick_period() const {
-    if (limiter_.min_period() == 0.0) return zero_period_;
-    return std::min(zero_period_, std::max(limiter_.min_period() / 4.0, 0.002));
+    if (loop_.min_period() == 0.0) return zero_period_;
+    return std::min(zero_period_, std::max(loop_.min_period() / 4.0, 0.002));
   }
 
  private:
-  // Steps the replay with one decoded sensors message and answers it.
-  void answer(const btr::sensors_t &msg, double now) {
-    limiter_.stepped(now);
-    bool report = true, blind_stop = false;
-    if (monitor_.can_step(now)) {
-      if (msg.values.size() == replay_.sensor_count() && !blind_.admit(msg.values)) {
-        blind_stop = true;  // the replay keeps its state until a reading returns
-      } else {
-        try {
-          monitor_.step_done(replay_.step(msg.values, command_));
-        } catch (const std::exception &e) {  // btr::Error, or running out of memory
-          monitor_.step_failed();
-          report_error(e.what(), msg.utime);
-          report = false;
-        }
-      }
-    }  // else finished: the replay is no longer stepped, its final state is reported
-    const btr_safety::Reason reason = monitor_.zero_reason(now);
-    const bool zero = blind_stop ? note("all readings missing for more than " + std::to_string(blind_.limit()) +
-                                            " steps (--max-blind-steps)", true)
-                                 : note(btr_safety::describe(reason), reason != btr_safety::Reason::none);
-    send_command(msg.utime, zero, now);
-    if (report) send_status(msg.utime);
+  // Sends the loop's answer to one sensors message: its command, and a status
+  // unless the step failed.
+  void answer(const btr_loop::Answer &a, double now) {
+    if (a.kind == btr_loop::Kind::failed && a.new_error) {
+      std::cerr << "btr-lcm-replay: step on " << options_.sensors << " message (utime " << a.tag
+                << ") failed: " << loop_.last_error() << "\n";
+    }
+    note(a.reason, now);
+    send_command(a.tag, *a.command, now);
+    if (a.kind != btr_loop::Kind::failed) send_status(a.tag);
   }
 
   // A sensors message that cannot be decoded: dropped, logged (at most once a
   // second) and answered with a zero command, as a failed step.
   void drop(const std::string &why, std::int64_t utime, double now) {
     ++dropped_;
-    monitor_.step_failed();
     std::uint64_t left_out = 0;
     if (drop_log_.due(now, left_out)) {
       std::cerr << "btr-lcm-replay: dropped a message on " << options_.sensors << ": " << why;
       if (left_out > 0) std::cerr << " (and " << left_out << " more since the last report)";
       std::cerr << "; sending a zero command\n";
     }
-    send_command(utime, note(btr_safety::describe(btr_safety::Reason::error), true), now);
+    const btr_loop::Answer a = loop_.fault(now, utime);
+    note(a.reason, now);
+    send_command(a.tag, *a.command, now);
   }
 
   void drop_reset(const std::string &why, double now) {
@@ -266,31 +311,34 @@ class ReplayNode {
   // Anything unexpected inside a handler: the robot is stopped, the program goes on.
   void emergency_stop(const char *what) {
     std::cerr << "btr-lcm-replay: unexpected failure while handling a " << what << "; sending a zero command\n";
-    monitor_.step_failed();
-    send_stop();
-  }
-
-  // Logs changes of the zero-command reason; returns `zero`.
-  bool note(const std::string &reason, bool zero) {
-    const std::string text = zero ? reason : "";
-    if (text != reason_) {
-      std::cerr << "btr-lcm-replay: " << (zero ? reason + ": sending zero commands" : std::string("running"))
-                << "\n";
-      reason_ = text;
+    try {
+      const double now = btr_lcm::monotonic_seconds();
+      const btr_loop::Answer a = loop_.fault(now, btr_lcm::wall_utime());
+      note(a.reason, now);
+      send_command(a.tag, *a.command, now);
+    } catch (...) {
+      std::cerr << "btr-lcm-replay: could not send the zero command\n";
     }
-    return zero;
   }
 
-  void send_command(std::int64_t utime, bool zero, double now) {
+  // Logs changes of the zero-command reason.
+  void note(btr_loop::Reason reason, double now) {
+    if (reason == reason_) return;
+    reason_ = reason;
+    if (reason == btr_loop::Reason::none) {
+      std::cerr << "btr-lcm-replay: running\n";
+    } else {
+      std::cerr << "btr-lcm-replay: " << loop_.explain(reason, now, {options_.sensors}, "--max-blind-steps")
+                << ": sending zero commands\n";
+    }
+  }
+
+  void send_command(std::int64_t utime, const std::vector<double> &values, double now) {
     btr::command_t msg;
     msg.utime = utime;
-    msg.count = static_cast<std::int32_t>(replay_.motor_count());
-    if (!zero) {
-      msg.values = command_;
-    } else {
-      msg.values.assign(replay_.motor_count(), 0.0);
-      last_zero_ = now;
-    }
+    msg.count = static_cast<std::int32_t>(values.size());
+    msg.values = values;
+    if (&values == &loop_.zeros()) last_zero_ = now;
     lcm_.publish(options_.command, &msg);
   }
 
@@ -300,37 +348,22 @@ class ReplayNode {
     msg.step = static_cast<std::int64_t>(replay_.step_count()) - 1;  // index of the last step
     msg.finished = replay_.finished();
     msg.end_probability = replay_.end_probability();
-    try {
-      msg.likely_demo = static_cast<std::int32_t>(replay_.most_likely_demo());
-    } catch (const std::exception &e) {
-      report_error(e.what(), utime);
-      msg.likely_demo = -1;
-    }
+    std::size_t demo = 0, sample = 0;
+    msg.likely_demo = btr_replay_most_likely(replay_.get(), &demo, &sample) == BTR_OK
+                          ? static_cast<std::int32_t>(demo)
+                          : -1;
     lcm_.publish(options_.status, &msg);
-  }
-
-  // A misconfigured sensor driver fails every step: report each error once.
-  void report_error(const std::string &what, std::int64_t utime) {
-    if (what == last_error_) return;
-    std::cerr << "btr-lcm-replay: step on " << options_.sensors << " message (utime " << utime
-              << ") failed: " << what << "\n";
-    last_error_ = what;
   }
 
   lcm::LCM &lcm_;
   const Options &options_;
   btr::Replay replay_;
-  btr_safety::Monitor monitor_;
-  btr_guards::StepLimiter limiter_;
-  btr_guards::BlindSteps blind_;
-  std::optional<btr::sensors_t> pending_;  // held by the step limiter
-  std::vector<double> command_;
+  btr_loop::ReplayLoop loop_;
   double zero_period_;
   double last_zero_ = -1e300;
-  std::string reason_;  // why the last command was zero, "" = the replay's command
-  std::string last_error_;
-  std::uint64_t dropped_ = 0;
-  btr_guards::Throttle drop_log_{1.0}, rate_log_{5.0};
+  btr_loop::Reason reason_ = btr_loop::Reason::none;  // why the last command was zero
+  std::uint64_t dropped_ = 0, resets_ = 0, own_output_ = 0;
+  btr_guards::Throttle drop_log_{1.0}, rate_log_{5.0}, reset_log_{1.0};
 };
 
 int run(const Options &options) {
@@ -350,9 +383,11 @@ int run(const Options &options) {
     throw std::runtime_error("cannot open LCM (url '" + (options.url.empty() ? "default" : options.url) +
                              "'); is there a multicast route (224.0.0.0/4)?");
   }
-  ReplayNode node(lcm, model, options);
-  lcm.subscribe(options.sensors, &ReplayNode::on_sensors, &node);
-  lcm.subscribe(options.reset, &ReplayNode::on_reset, &node);
+  // The weights say which readings inform the replay (--max-blind-steps).
+  std::vector<double> weights = btr_demo_set::sensor_weights(options.demos, model);
+  Replayer node(lcm, model, std::move(weights), options);
+  lcm.subscribe(options.sensors, &Replayer::on_sensors, &node);
+  lcm.subscribe(options.reset, &Replayer::on_reset, &node);
   btr_lcm::install_stop_handlers();
   std::cerr << "btr-lcm-replay: " << model.demo_count() << " demonstrations, " << model.sensor_count()
             << " sensors, " << model.motor_count() << " motors; listening on " << options.sensors

@@ -1,9 +1,8 @@
 // cli.hpp - small pieces shared by the btr LCM programs: command-line values,
-// clocks, stop signals and the channel names of a demo set.
+// clocks and stop signals.
 #pragma once
 
 #include <btr/btr.hpp>
-#include <nlohmann/json.hpp>
 
 #include <cerrno>
 #include <chrono>
@@ -12,7 +11,6 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -131,34 +129,6 @@ inline void install_stop_handlers() {
   sigemptyset(&action.sa_mask);
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
-}
-
-// Sensor and motor channel names of a demo set, in channel order.
-struct ChannelNames {
-  std::vector<std::string> sensors;
-  std::vector<std::string> motors;
-};
-
-// Reads the channels of the demo-set file `path` without loading its
-// demonstrations, so that a demo set may already list the CSV file being
-// recorded. The channels and parameters are validated by the library.
-inline ChannelNames demo_set_channels(const std::string &path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open demo set: " + std::strerror(errno));
-  nlohmann::json demo_set;
-  try {
-    demo_set = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error &e) {
-    throw std::runtime_error(path + ": not a JSON demo set: " + e.what());
-  }
-  if (!demo_set.is_object()) throw std::runtime_error(path + ": a demo set must be a JSON object");
-  demo_set["demos"] = nlohmann::json::array();
-  try {
-    const btr::Model model = btr::Model::from_json(demo_set.dump());
-    return {model.sensor_names(), model.motor_names()};
-  } catch (const btr::Error &e) {
-    throw std::runtime_error(path + ": " + e.what());
-  }
 }
 
 }  // namespace btr_lcm

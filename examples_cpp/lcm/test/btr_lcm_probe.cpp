@@ -32,9 +32,25 @@
 //                                   per S seconds, the latest message is answered
 //   blind CASE --max-blind-steps N  all-missing observations: N steps, then zero
 //                                   commands without stepping until a reading
+//   blind-mix CASE --max-blind-steps N [--seed S]  random interleavings of
+//                                   all-missing, weight-0-only, failing (+inf,
+//                                   too short, undecodable) and informative
+//                                   readings, each answer checked against the
+//                                   blind-period rule and a replay in this process
+//   storm CASE                      sensors messages on two channels that the
+//                                   replay's pattern matches, and commands on its
+//                                   command channel: one command per sensors
+//                                   message, none for the commands
+//   jitter CASE --rate HZ [--seed S]  observations at HZ with up to 15 % of a
+//                                   period of jitter, not waiting for answers:
+//                                   every one answered once, with a status (that
+//                                   none was held is the replay's count, in its log)
+//   reset-storm CASE                300 resets within 1.5 s: the replay keeps
+//                                   answering, at step 0 afterwards
 // Every sub-command prints what it checked and exits non-zero on a mismatch.
 #include <getopt.h>
 #include <lcm/lcm-cpp.hpp>
+#include <btr/btr.hpp>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -45,6 +61,8 @@
 #include <fstream>
 #include <iostream>
 #include <limits>
+#include <map>
+#include <random>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -72,6 +90,7 @@ struct Options {
   double min_period = 0.1;
   int max_blind = 20;
   int demo = 0;
+  std::uint64_t seed = 1;
   std::vector<std::string> args;  // sub-command and its positional arguments
 };
 
@@ -297,6 +316,15 @@ int golden(const Options &o) {
   Robot robot(o);
   robot.wait_for_replay();
   const std::size_t steps = play_case(robot, c, path, o.keep_going, 1);
+  robot.pump_until([] { return false; }, 0.2);
+  std::map<std::int64_t, int> answers;
+  for (const auto &cmd : robot.inbox_.commands) ++answers[cmd.msg.utime];
+  for (std::size_t k = 1; k <= c["observations"].size(); ++k) {
+    if (answers[static_cast<std::int64_t>(k)] > 1) {
+      fail("sensors message " + std::to_string(k) + " answered " + std::to_string(answers[static_cast<std::int64_t>(k)]) +
+           " times");
+    }
+  }
   std::cout << path << (o.keep_going ? " (--keep-going)" : "") << ": " << steps << " of "
             << c["observations"].size() << " steps answered, " << failures << " mismatches\n";
   return failures == 0 && steps == c["observations"].size() ? 0 : 1;
@@ -720,17 +748,256 @@ int blind(const Options &o) {
   return failures == 0 ? 0 : 1;
 }
 
+// The weights of CASE's sensors (SPEC §2: 1 when none is given).
+std::vector<double> weights_of(const json &c) {
+  std::vector<double> w;
+  for (const json &channel : c["channels"])
+    if (channel["kind"] == "sensor") w.push_back(channel.contains("weight") ? channel["weight"].get<double>() : 1.0);
+  return w;
+}
+
+// The blind-period rule end to end, over random interleavings. A period
+// informs when its step succeeds with a finite reading of a channel of weight
+// > 0; once --max-blind-steps periods in a row have informed nothing, a reading
+// that cannot inform gets a zero command and is not stepped; a failing reading
+// always gets a zero command (and no status). Every answer is compared with a
+// replay of the same demo set in this process, stepped as the rule says.
+int blind_mix(const Options &o) {
+  const std::string path = o.args.at(1);
+  const json c = read_json(path);
+  const std::vector<double> weights = weights_of(c);
+  const std::size_t ns = weights.size(), motors = motor_count(c);
+  btr::Model model = btr::Model::from_file(path);
+  btr::Replay twin(model);
+  std::vector<double> twin_command(motors);
+  std::mt19937_64 random(o.seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<std::size_t> weighing, weightless;
+  for (std::size_t k = 0; k < ns; ++k) (weights[k] > 0.0 ? weighing : weightless).push_back(k);
+  if (weighing.empty() || weightless.empty()) throw std::runtime_error(path + " needs sensors of weight 0 and > 0");
+  const Row first = to_row(c["observations"][0]);
+
+  Robot robot(o);
+  robot.wait_for_replay();
+  enum Sent { all_missing, weight0, informative, infinite, too_short, undecodable, kinds };
+  const char *names[] = {"all missing", "weight-0 only", "informative", "infinite", "too short", "undecodable"};
+  std::uint64_t uninformed = 0;
+  int counts[kinds] = {};
+  std::vector<std::int64_t> no_status;
+  const int periods = 150;
+  for (int k = 0; k < periods; ++k) {
+    const int roll = static_cast<int>(random() % 10);
+    const Sent sent = roll < 2 ? all_missing : roll < 5 ? weight0 : roll < 7 ? informative : roll < 8 ? infinite
+                                                 : roll < 9 ? too_short : undecodable;
+    ++counts[sent];
+    Row values(ns, std::numeric_limits<double>::quiet_NaN());
+    auto reading = [&](std::size_t channel) {  // a value within the channel's range
+      std::size_t seen = 0;
+      for (const json &ch : c["channels"]) {
+        if (ch["kind"] != "sensor") continue;
+        if (seen++ == channel) return ch["min"].get<double>() + unit(random) * (ch["max"].get<double>() - ch["min"].get<double>());
+      }
+      return 0.0;
+    };
+    if (sent == weight0) {
+      for (std::size_t ch : weightless) if (random() % 2 == 0 || ch == weightless[0]) values[ch] = reading(ch);
+    } else if (sent == informative) {
+      const std::size_t ch = weighing[random() % weighing.size()];
+      values[ch] = reading(ch);
+      for (std::size_t ch = 0; ch < ns; ++ch) if (std::isnan(values[ch]) && random() % 2 == 0) values[ch] = reading(ch);
+    } else if (sent == infinite) {
+      for (std::size_t ch = 0; ch < ns; ++ch) if (random() % 2 == 0) values[ch] = reading(ch);
+      values[random() % ns] = random() % 2 == 0 ? INFINITY : -INFINITY;
+    } else if (sent == too_short) {
+      values.assign(ns - 1, 0.0);
+      for (std::size_t ch = 0; ch + 1 < ns; ++ch) values[ch] = reading(ch);
+    }
+    bool can_inform = values.size() == ns && sent != undecodable;
+    if (can_inform) {
+      can_inform = false;
+      for (std::size_t ch : weighing) can_inform = can_inform || std::isfinite(values[ch]);
+    }
+    const bool fails = sent == infinite || sent == too_short || sent == undecodable;
+    const bool past = uninformed >= static_cast<std::uint64_t>(o.max_blind);
+    const bool attempted = sent != undecodable && (!past || can_inform);
+    const bool stepped = attempted && !fails;
+    const bool want_zero = fails || !attempted;
+    const bool want_status = sent != undecodable && !(attempted && fails);
+    const std::int64_t utime = 1 + k;
+    const std::string where = "period " + std::to_string(k) + " (" + names[sent] + ", " + std::to_string(uninformed) +
+                              " uninformed before, limit " + std::to_string(o.max_blind) + ")";
+    const btr::command_t *reply = nullptr;
+    if (sent == undecodable) {
+      std::vector<std::uint8_t> bytes = sensors_bytes(utime, first);
+      forge_count(bytes, 0xFFFFFFFFu);
+      robot.send_raw(o.sensors, bytes);
+      robot.pump_until([&] { return robot.inbox_.command_for(utime) != nullptr; }, 3.0);
+      reply = robot.inbox_.command_for(utime);
+    } else {
+      reply = robot.ask(utime, values, want_status);
+    }
+    if (!reply) {
+      fail(where + ": no command");
+      break;
+    }
+    if (stepped && twin.try_step(values, twin_command) < 0) fail(where + ": the replay in this process failed");
+    if (want_zero) {
+      if (!is_zero(*reply, motors)) fail(where + ": command " + show(reply->values) + ", want zero");
+    } else {
+      check_command(where, *reply, twin_command);
+    }
+    if (want_status) {
+      const btr::status_t *status = robot.inbox_.status_for(utime);
+      const std::int64_t want_step = static_cast<std::int64_t>(twin.step_count()) - 1;
+      if (!status) {
+        fail(where + ": no status");
+      } else if (status->step != want_step) {
+        fail(where + ": status step " + std::to_string(status->step) + ", want " + std::to_string(want_step) +
+             (stepped ? " (stepped)" : " (not stepped)"));
+      }
+    } else {
+      no_status.push_back(utime);
+    }
+    uninformed = stepped && can_inform ? 0 : uninformed + 1;
+  }
+  robot.pump_until([] { return false; }, 0.2);
+  for (std::int64_t utime : no_status) {
+    if (robot.inbox_.status_for(utime)) fail("utime " + std::to_string(utime) + ": a status for a failed period");
+  }
+  std::cout << "blind periods, " << periods << " random periods (seed " << o.seed << ", limit " << o.max_blind << ";";
+  for (int kind = 0; kind < kinds; ++kind) std::cout << " " << counts[kind] << " " << names[kind] << (kind + 1 < kinds ? "," : ")");
+  std::cout << ": " << failures << " mismatches\n";
+  return failures == 0 ? 0 : 1;
+}
+
+// Sensors messages on two channels the replay's --sensors pattern matches, and
+// foreign commands on its --command channel: exactly one command per sensors
+// message, none for anything else, no storm afterwards.
+int storm(const Options &o) {
+  const json c = read_json(o.args.at(1));
+  const std::size_t n = c["observations"].size();
+  Robot robot(o);
+  robot.wait_for_replay();
+  const std::size_t first_command = robot.inbox_.commands.size();
+  Options other = o;
+  other.sensors = o.args.size() > 2 ? o.args[2] : o.sensors + "_B";
+  Robot second(other);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::int64_t utime = 1 + static_cast<std::int64_t>(k);
+    Robot &from = k % 2 == 0 ? robot : second;
+    from.send_command(100000 + utime, Row(motor_count(c), 0.25));  // as if someone else commanded
+    from.send_sensors(utime, to_row(c["observations"][k]));
+    if (!robot.pump_until([&] { return robot.inbox_.status_for(utime) != nullptr; }, 3.0)) {
+      fail("sensors message " + std::to_string(utime) + " on " + (k % 2 == 0 ? o.sensors : other.sensors) +
+           ": no answer");
+    }
+  }
+  const double quiet = now_s();
+  robot.pump_until([] { return false; }, 1.0);
+  std::map<std::int64_t, int> answers;
+  std::size_t after = 0, answers_total = 0;
+  for (std::size_t i = first_command; i < robot.inbox_.commands.size(); ++i) {
+    const auto &cmd = robot.inbox_.commands[i];
+    if (cmd.msg.utime >= 1 && cmd.msg.utime <= static_cast<std::int64_t>(n)) {
+      ++answers[cmd.msg.utime];
+      ++answers_total;
+    }
+    if (cmd.received > quiet) ++after;
+  }
+  // The replay's own commands and the foreign ones (utime 100000 + k) are on the
+  // command channel too, and this probe hears them all.
+  for (std::size_t k = 1; k <= n; ++k) {
+    if (answers[static_cast<std::int64_t>(k)] != 1) {
+      fail("sensors message " + std::to_string(k) + " answered " + std::to_string(answers[static_cast<std::int64_t>(k)]) +
+           " times");
+    }
+  }
+  if (after > 15) fail(std::to_string(after) + " commands in the second after the last message: a storm");
+  std::cout << n << " sensors messages on " << o.sensors << " and " << other.sensors << ": " << answers_total
+            << " answers, " << after << " commands in the quiet second after; " << failures << " mismatches\n";
+  return failures == 0 ? 0 : 1;
+}
+
+// A sensor publishing at --rate with jitter, which does not wait for answers.
+int jitter(const Options &o) {
+  const json c = read_json(o.args.at(1));
+  const std::size_t n_obs = c["observations"].size();
+  Robot robot(o);
+  robot.wait_for_replay();
+  std::mt19937_64 random(o.seed);
+  std::uniform_real_distribution<double> jitter_s(-0.15 / o.rate, 0.15 / o.rate);
+  const int messages = 80;
+  std::map<std::int64_t, double> sent;
+  const double start = now_s() + 0.1;
+  for (int k = 0; k < messages; ++k) {
+    const double at = start + k / o.rate + jitter_s(random);
+    robot.pump_until([] { return false; }, std::max(0.0, at - now_s()));
+    const std::int64_t utime = 1 + k;
+    sent[utime] = now_s();
+    robot.send_sensors(utime, to_row(c["observations"][static_cast<std::size_t>(k) % n_obs]));
+  }
+  robot.pump_until([&] { return robot.inbox_.status_for(messages) != nullptr; }, 3.0);
+  robot.pump_until([] { return false; }, 0.2);
+  std::map<std::int64_t, int> answers;
+  std::vector<double> latency;
+  for (const auto &cmd : robot.inbox_.commands) {
+    if (sent.count(cmd.msg.utime) && answers[cmd.msg.utime]++ == 0) latency.push_back(cmd.received - sent[cmd.msg.utime]);
+  }
+  int unanswered = 0, twice = 0, without_status = 0;
+  for (const auto &[utime, at] : sent) {
+    (void)at;
+    unanswered += answers[utime] == 0;
+    twice += answers[utime] > 1;
+    without_status += robot.inbox_.status_for(utime) == nullptr;
+  }
+  if (unanswered) fail(std::to_string(unanswered) + " messages unanswered");
+  if (twice) fail(std::to_string(twice) + " messages answered twice");
+  if (without_status) fail(std::to_string(without_status) + " messages without a status (not stepped)");
+  std::sort(latency.begin(), latency.end());
+  std::printf("%d messages at %.3g Hz with up to +-%.0f ms of jitter: %zu answered, latency median %.2f ms, max %.2f ms\n",
+              messages, o.rate, 150.0 / o.rate, latency.size(), latency.empty() ? 0.0 : 1e3 * latency[latency.size() / 2],
+              latency.empty() ? 0.0 : 1e3 * latency.back());
+  return failures == 0 ? 0 : 1;
+}
+
+// 300 resets in about a second and a half between two observations.
+int reset_storm(const Options &o) {
+  const json c = read_json(o.args.at(1));
+  Robot robot(o);
+  robot.wait_for_replay();
+  const Row obs = to_row(c["observations"][0]);
+  for (std::int64_t utime = 1; utime <= 3; ++utime) {
+    if (!robot.ask(utime, obs)) fail("no answer before the resets");
+  }
+  for (int k = 0; k < 300; ++k) {
+    robot.send_reset(wall_utime());
+    robot.pump_until([] { return false; }, 0.005);
+  }
+  robot.pump_until([] { return false; }, 0.3);
+  const btr::command_t *reply = robot.ask(10, obs);
+  const btr::status_t *status = robot.inbox_.status_for(10);
+  if (!reply || !status) {
+    fail("no answer after the resets");
+  } else if (status->step != 0) {
+    fail("after the resets: status step " + std::to_string(status->step) + ", want 0");
+  }
+  std::cout << "300 resets: " << failures << " mismatches\n";
+  return failures == 0 ? 0 : 1;
+}
+
 const char *const usage_text =
     "usage: btr-lcm-probe SUBCOMMAND CASE.json [ARGS] [OPTIONS]\n"
     "Test driver of scripts/test-lcm.sh: plays the robot's side against btr-lcm-replay\n"
     "and btr-lcm-record over real LCM.\n"
-    "sub-commands: golden, reset, stale, error, forged, flood, blind, teleop, forged-record,\n"
-    "              same-demo, demo-set (see the top of test/btr_lcm_probe.cpp)\n"
+    "sub-commands: golden, reset, stale, error, forged, flood, blind, blind-mix, storm, jitter,\n"
+    "              reset-storm, teleop, forged-record, same-demo, demo-set (see the top of\n"
+    "              test/btr_lcm_probe.cpp)\n"
     "options: --sensors/--command/--status/--reset CHANNEL, --keep-going, --subset,\n"
-    "         --timeout S, --rate HZ, --demo I, --min-period S, --max-blind-steps N, --help\n";
+    "         --timeout S, --rate HZ, --demo I, --min-period S, --max-blind-steps N, --seed S,\n"
+    "         --help\n";
 
 Options parse_options(int argc, char **argv) {
-  enum { sensors = 1, command, status, reset, keep_going, subset, timeout, rate, demo, min_period, max_blind, help };
+  enum { sensors = 1, command, status, reset, keep_going, subset, timeout, rate, demo, min_period, max_blind, seed, help };
   const option long_options[] = {{"sensors", required_argument, nullptr, sensors},
                                  {"reset", required_argument, nullptr, reset},
                                  {"command", required_argument, nullptr, command},
@@ -742,6 +1009,7 @@ Options parse_options(int argc, char **argv) {
                                  {"demo", required_argument, nullptr, demo},
                                  {"min-period", required_argument, nullptr, min_period},
                                  {"max-blind-steps", required_argument, nullptr, max_blind},
+                                 {"seed", required_argument, nullptr, seed},
                                  {"help", no_argument, nullptr, help},
                                  {nullptr, 0, nullptr, 0}};
   Options o;
@@ -759,6 +1027,7 @@ Options parse_options(int argc, char **argv) {
       case demo: o.demo = std::stoi(optarg); break;
       case min_period: o.min_period = std::stod(optarg); break;
       case max_blind: o.max_blind = std::stoi(optarg); break;
+      case seed: o.seed = std::stoull(optarg); break;
       case help: std::cout << usage_text; std::exit(0);
       default: throw std::runtime_error(std::string("bad option (see --help)"));
     }
@@ -785,6 +1054,10 @@ int main(int argc, char **argv) {
     if (what == "forged-record") return forged_record(o);
     if (what == "flood") return flood(o);
     if (what == "blind") return blind(o);
+    if (what == "blind-mix") return blind_mix(o);
+    if (what == "storm") return storm(o);
+    if (what == "jitter") return jitter(o);
+    if (what == "reset-storm") return reset_storm(o);
     throw std::runtime_error("unknown sub-command " + what);
   } catch (const std::exception &e) {
     std::cerr << "btr-lcm-probe: " << e.what() << "\n";

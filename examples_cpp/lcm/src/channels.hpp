@@ -1,0 +1,37 @@
+// channels.hpp - LCM channel patterns. A subscription's channel is a regular
+// expression that liblcm matches against whole channel names (it anchors the
+// pattern as ^pattern$), so `ROBOT_.*` listens to every channel starting with
+// ROBOT_, the program's own output channels included. Since btr.sensors_t and
+// btr.command_t have the same layout (and fingerprint), a replay subscribed
+// to its own commands steps on each of them and answers with another: a
+// storm. The programs refuse such patterns before subscribing.
+#pragma once
+
+#include <regex>
+#include <string>
+
+namespace btr_lcm {
+
+enum class PatternMatch { no, yes, unreadable };
+
+// Whether the subscription pattern `pattern` matches the whole channel name
+// `channel`. liblcm reads patterns with GLib's Perl-like regular expressions;
+// here each is read as a POSIX extended and as an ECMAScript expression
+// (std::regex, which agree with GLib on the patterns channel names need). It
+// matches when a reading that accepts the pattern matches the name;
+// `unreadable` when neither dialect accepts the pattern (then it cannot be
+// checked, and a program refuses it).
+inline PatternMatch pattern_matches(const std::string &pattern, const std::string &channel) {
+  bool readable = false;
+  for (const auto dialect : {std::regex::extended, std::regex::ECMAScript}) {
+    try {
+      const std::regex re(pattern, dialect);
+      readable = true;
+      if (std::regex_match(channel, re)) return PatternMatch::yes;
+    } catch (const std::regex_error &) {
+    }
+  }
+  return readable ? PatternMatch::no : PatternMatch::unreadable;
+}
+
+}  // namespace btr_lcm
