@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Install, from Debian's packages, everything the ROS 1 node and its test need:
 # catkin, roscpp and the message packages, diagnostic_updater, rospy/rostest,
-# rosbag, roscore, cmake and a C++ compiler. Idempotent: packages already
+# rosbag, roscore, nlohmann-json (the replay node reads the sensors' weights),
+# cmake and a C++ compiler. Idempotent: packages already
 # installed are left alone, and nothing is fetched when all are present.
 set -euo pipefail
 
 packages=(
-  build-essential cmake pkg-config
+  build-essential cmake pkg-config nlohmann-json3-dev
   catkin ros-core-dev ros-core
   libroscpp-dev libstd-msgs-dev libgeometry-msgs-dev libsensor-msgs-dev
   libstd-srvs-dev libdiagnostic-updater-dev librostest-dev
@@ -14,7 +15,7 @@ packages=(
   python3-rospy python3-rostest python3-rosbag python3-roslaunch python3-rosmaster
   python3-rostopic python3-rosservice python3-rosnode python3-rosparam
   python3-std-msgs python3-geometry-msgs python3-sensor-msgs python3-std-srvs
-  python3-diagnostic-msgs rosout
+  python3-diagnostic-msgs python3-rosunit rosout
 )
 
 # shellcheck source=lib.sh

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Teach and repeat over a middleware, with the simulated e-puck as the robot:
 # records TASK's training set with the scripted teleoperator through ROS 1
-# (btr_node in record mode) or LCM (lcm-logger, then btr-lcm-record --log),
+# (btr_record_node) or LCM (lcm-logger, then btr-lcm-record --log),
 # replays TRIALS trials through btr_node or btr-lcm-replay, and prints the JSON
 # object of `btr-sim eval --json` (outcomes, counts, by condition, every
 # trial's outcome) with the measured rates and latencies.
@@ -128,6 +128,7 @@ if [[ $middleware == ros ]]; then
   source "$ws/devel/setup.bash"
   set -u
   node=$ws/devel/lib/btr_ros/btr_node
+  record_node=$ws/devel/lib/btr_ros/btr_record_node
   bridge=(/usr/bin/python3 "$repo/examples_cpp/ros1/btr_ros/scripts/sim_bridge.py")
 
   port=$(/usr/bin/python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
@@ -148,12 +149,12 @@ if [[ $middleware == ros ]]; then
   bridge_pid=$!
   pids+=("$bridge_pid")
   wait_for 30 test -s "$channels" || { log "the simulator wrote no $channels"; exit 1; }
-  "$node" __name:=btr_record _mode:=record _demos:="$channels" _record_path:="$record_dir/run-{n}.csv" \
+  "$record_node" __name:=btr_record _demos:="$channels" _record_path:="$record_dir/run-{n}.csv" \
     _step_on_message:=true _autostart:=false _sensor_timeout:=0.5 >"$logs/recorder.log" 2>&1 &
   recorder_pid=$!
   pids+=("$recorder_pid")
   wait_pid "$bridge_pid" || { log "recording failed:"; tail -n 20 "$logs/record-bridge.log" >&2; exit 1; }
-  stop_pid "$recorder_pid" INT || { log "btr_node (record) did not exit cleanly"; tail -n 20 "$logs/recorder.log" >&2; exit 1; }
+  stop_pid "$recorder_pid" INT || { log "btr_record_node did not exit cleanly"; tail -n 20 "$logs/recorder.log" >&2; exit 1; }
 else
   build=$BTR_BUILD/lcm-closed-loop
   run_logged cmake-configure cmake -S "$repo/examples_cpp/lcm" -B "$build" -DCMAKE_PREFIX_PATH="$prefix" \
@@ -196,17 +197,17 @@ replay_args=(robot replay "${sim_args[@]}" --trials "$trials" --seed "$seed" --t
 
 # ---- replay ----------------------------------------------------------------------
 if [[ $middleware == ros ]]; then
-  "$node" __name:=btr _mode:=replay _demos:="$work/demos.json" _step_on_message:=true _stop_on_finish:=true \
+  "$node" __name:=btr _demos:="$work/demos.json" _step_on_message:=true _stop_on_finish:=true \
     _sensor_timeout:=0.5 _rate:=10 >"$logs/replayer.log" 2>&1 &
   replayer_pid=$!
   pids+=("$replayer_pid")
   "${bridge[@]}" _replayer:=/btr _stats:="$work/replay-stats.json" -- "$sim" "${replay_args[@]}" \
     >"$logs/replay-bridge.log" 2>&1 || { log "replay failed:"; tail -n 20 "$logs/replay-bridge.log" >&2; exit 1; }
-  stop_pid "$replayer_pid" INT || { log "btr_node (replay) did not exit cleanly"; tail -n 20 "$logs/replayer.log" >&2; exit 1; }
+  stop_pid "$replayer_pid" INT || { log "btr_node did not exit cleanly"; tail -n 20 "$logs/replayer.log" >&2; exit 1; }
   stop_pid "$roscore_pid" INT || true
 else
   # lockstep: readings come as fast as they are answered, so no step-rate limit; real
-  # time: at most one step per 0.09 s, as btr_node's 0.9 / ~rate
+  # time: at most one step per 0.09 s on average, the default of --rate 10, as btr_node's 0.9 / ~rate
   min_period=0
   [[ $clock == realtime ]] && min_period=0.09
   "${in_ns[@]}" "$build/btr-lcm-replay" --demos "$work/demos.json" --timeout 0.5 --min-period "$min_period" \

@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
 # The ROS 1 test, from a fresh machine: installs ROS 1 from Debian's packages,
-# installs the btr library into a prefix under the build directory, builds the
-# btr_ros catkin package against it, starts a real roscore on a free loopback
-# port and runs the node tests (examples_cpp/ros1/btr_ros/test/node_test.py).
-# Ends with the line "N passed, M failed"; exit status 0 only if all passed.
+# installs the btr library into a prefix under the build directory, runs the
+# rules the nodes share with the LCM programs (examples_cpp/common, the replay
+# loop against the library, under valgrind) and the adapters' arithmetic,
+# builds the btr_ros catkin package against the library, starts a real roscore
+# on a free loopback port and runs the nodes' test on rostest
+# (examples_cpp/ros1/btr_ros/test/node.test, node_test.py: one unittest test
+# per behaviour). Ends with the line "N passed, M failed"; exit status 0 only
+# if all passed.
 #
 #   bash scripts/test-ros.sh
 # Golden cases: tests/golden of the repository.
@@ -84,30 +88,44 @@ export CARGO_BUILD_JOBS=${CARGO_BUILD_JOBS:-2}  # a shared 2-core machine
 step "btr installed into $prefix (scripts/install.sh)" "$logs/install.log" bash "$repo/scripts/install.sh" "$prefix"
 btr_cli=$prefix/bin/btr  # built by install.sh with cargo build --release
 
-# The shared zero-command rules, compiled strictly and run.
-if c++ -std=c++17 -Wall -Wextra -Werror -I"$repo/testkit/cpp" -o "$build/btr_safety_test" "$repo/examples_cpp/common/btr_safety_test.cpp" \
-  >"$logs/safety.log" 2>&1 && "$build/btr_safety_test" >>"$logs/safety.log" 2>&1; then
-  pass "zero-command rules (examples_cpp/common/btr_safety_test: $(tail -n 1 "$logs/safety.log"))"
-else
-  fail "zero-command rules (see $logs/safety.log)"
-  cat "$logs/safety.log"
-fi
-
-if c++ -std=c++17 -Wall -Wextra -Werror -I"$repo/testkit/cpp" -o "$build/btr_guards_test" "$repo/examples_cpp/common/btr_guards_test.cpp" \
-  >"$logs/guards.log" 2>&1 && "$build/btr_guards_test" >>"$logs/guards.log" 2>&1; then
-  pass "shared input rules (examples_cpp/common/btr_guards_test: $(tail -n 1 "$logs/guards.log"))"
-else
-  fail "shared input rules (see $logs/guards.log)"
-  cat "$logs/guards.log"
-fi
-
-if c++ -std=c++17 -Wall -Wextra -Werror -I"$repo/testkit/cpp" -o "$build/btr_demo_csv_test" "$repo/examples_cpp/common/btr_demo_csv_test.cpp" \
-  >"$logs/demo_csv.log" 2>&1 && "$build/btr_demo_csv_test" "$build" >>"$logs/demo_csv.log" 2>&1; then
-  pass "demo CSV rules shared with btr-lcm-record (examples_cpp/common/btr_demo_csv_test: $(tail -n 1 "$logs/demo_csv.log"))"
-else
-  fail "demo CSV rules (see $logs/demo_csv.log)"
-  cat "$logs/demo_csv.log"
-fi
+# The rules shared with the LCM programs and the adapters' arithmetic, compiled
+# strictly and run (the replay loop and the adapters under valgrind too).
+strict=(c++ -std=c++17 -Wall -Wextra -Werror -g -I"$repo/testkit/cpp")
+valgrind=(valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite -q)
+unit() {  # unit NAME WHAT SOURCE [COMPILER-ARGS...] -- [RUN-ARGS...]: build and run one test program
+  local name=$1 what=$2 source=$3 compile=() args=()
+  shift 3
+  while [[ $# -gt 0 && $1 != -- ]]; do compile+=("$1"); shift; done
+  [[ $# -gt 0 ]] && shift
+  args=("$@")
+  if "${strict[@]}" -o "$build/$name" "$source" "${compile[@]}" >"$logs/$name.log" 2>&1 &&
+    "$build/$name" "${args[@]}" >>"$logs/$name.log" 2>&1; then
+    pass "$what ($name: $(tail -n 1 "$logs/$name.log"))"
+    return 0
+  fi
+  fail "$what (see $logs/$name.log)"
+  cat "$logs/$name.log"
+  return 1
+}
+under_valgrind() {  # under_valgrind NAME WHAT [RUN-ARGS...]: the program built by unit, under valgrind
+  local name=$1 what=$2
+  shift 2
+  if "${valgrind[@]}" "$build/$name" "$@" >"$logs/$name-valgrind.log" 2>&1; then
+    pass "$what under valgrind ($name: $(tail -n 1 "$logs/$name-valgrind.log"))"
+  else
+    fail "$what under valgrind (see $logs/$name-valgrind.log)"
+    tail -n 30 "$logs/$name-valgrind.log"
+  fi
+}
+common=$repo/examples_cpp/common
+lib=(-I"$prefix/include" -L"$prefix/lib" -lbtr -Wl,-rpath,"$prefix/lib")
+unit btr_safety_test "zero-command rules" "$common/btr_safety_test.cpp"
+unit btr_guards_test "step rate, blind periods, names, throttle" "$common/btr_guards_test.cpp"
+unit btr_demo_csv_test "demo CSV rules shared with btr-lcm-record" "$common/btr_demo_csv_test.cpp" -- "$build"
+unit btr_replay_loop_test "the replay loop shared with btr-lcm-replay" "$common/btr_replay_loop_test.cpp" \
+  "${lib[@]}" -- "$build" && under_valgrind btr_replay_loop_test "the replay loop" "$build"
+unit sensor_math_test "LaserScan and IMU adapters on generated messages" "$package/test/sensor_math_test.cpp" \
+  -I"$package/src" && under_valgrind sensor_math_test "the adapters"
 
 # A catkin workspace holding the package (linked, as a user would).
 mkdir -p "$ws/src"
@@ -116,18 +134,23 @@ step "catkin_make builds btr_ros against the installed library" "$logs/catkin_ma
   catkin_make -C "$ws" -j2 -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_PREFIX_PATH="$prefix" \
   -DCMAKE_BUILD_TYPE=Release -DBTR_ROS_WERROR=ON
 node=$ws/devel/lib/btr_ros/btr_node
-if ldd "$node" | grep "$prefix/lib/libbtr.so" >/dev/null; then
-  pass "btr_node links the installed libbtr.so"
-else
-  fail "btr_node does not link $prefix/lib/libbtr.so: $(ldd "$node" | grep btr)"
-fi
+record_node=$ws/devel/lib/btr_ros/btr_record_node
+for executable in "$node" "$record_node"; do
+  if ldd "$executable" | grep "$prefix/lib/libbtr.so" >/dev/null; then
+    pass "$(basename "$executable") links the installed libbtr.so"
+  else
+    fail "$(basename "$executable") does not link $prefix/lib/libbtr.so: $(ldd "$executable" | grep btr)"
+  fi
+done
 
-# catkin_make install: the node (finding libbtr.so through its RUNPATH), launch files and config.
+# catkin_make install: the nodes (finding libbtr.so through their RUNPATH), launch files and config.
 if catkin_make -C "$ws" install -j2 -DPYTHON_EXECUTABLE=/usr/bin/python3 >"$logs/catkin_install.log" 2>&1 &&
   readelf -d "$ws/install/lib/btr_ros/btr_node" | grep "RUNPATH.*$prefix/lib" >/dev/null &&
+  readelf -d "$ws/install/lib/btr_ros/btr_record_node" | grep "RUNPATH.*$prefix/lib" >/dev/null &&
   [[ -f $ws/install/share/btr_ros/launch/replay.launch && -f $ws/install/share/btr_ros/launch/record.launch &&
-    -f $ws/install/share/btr_ros/config/example.yaml ]]; then
-  pass "catkin_make install: btr_node, launch files and config installed"
+    -f $ws/install/share/btr_ros/config/example.yaml && -f $ws/install/share/btr_ros/config/example_replay.yaml &&
+    -f $ws/install/share/btr_ros/config/example_record.yaml ]]; then
+  pass "catkin_make install: btr_node, btr_record_node, launch files and config installed"
 else
   fail "catkin_make install (see $logs/catkin_install.log)"
 fi
@@ -159,18 +182,25 @@ else
   end_run
 fi
 
-setsid /usr/bin/python3 "$package/test/node_test.py" --node "$node" --btr "$btr_cli" --golden "$golden" \
-  --work "$build/node_test" >"$logs/node_test.log" 2>&1 &
+# The nodes' test on rostest, reusing this roscore; --text streams its checks
+# here, and its own summary (unittest's) gives the counts.
+mkdir -p "$build/node_test"
+setsid rostest --reuse-master --text btr_ros node.test node:="$node" record_node:="$record_node" btr:="$btr_cli" \
+  golden:="$golden" work:="$build/node_test" >"$logs/node_test.log" 2>&1 &
 tests_pid=$!
 wait "$tests_pid"
-tests_rc=$?
 tests_pid=""
 cat "$logs/node_test.log"
-n_pass=$(grep -c '^PASS: ' "$logs/node_test.log")
-n_fail=$(grep -c '^FAIL: ' "$logs/node_test.log")
-tally "$n_pass" "$n_fail" # node_test.py printed its own PASS:/FAIL: lines
-if ((n_pass + n_fail == 0)); then fail "node tests ran no check"; fi
-if ((tests_rc != 0 && n_fail == 0)); then fail "node tests exited with status $tests_rc"; fi
+summary_tests=$(sed -n 's/^ \* TESTS: \([0-9]*\).*/\1/p' "$logs/node_test.log" | tail -n 1)
+summary_errors=$(sed -n 's/^ \* ERRORS: \([0-9]*\).*/\1/p' "$logs/node_test.log" | tail -n 1)
+summary_failures=$(sed -n 's/^ \* FAILURES: \([0-9]*\).*/\1/p' "$logs/node_test.log" | tail -n 1)
+if [[ -z $summary_tests || -z $summary_errors || -z $summary_failures || $summary_tests == 0 ]]; then
+  fail "the node test (rostest) gave no summary (see $logs/node_test.log)"
+else
+  n_fail=$((summary_errors + summary_failures))
+  echo "node test: $summary_tests tests ($(grep -c '^PASS: \|^FAIL: \| PASS: \| FAIL: ' "$logs/node_test.log") checks), $n_fail failed"
+  tally $((summary_tests - n_fail)) "$n_fail" # one per unittest test of node_test.py
+fi
 
 core=$roscore_pid
 cleanup

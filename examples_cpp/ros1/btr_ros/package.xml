@@ -3,10 +3,10 @@
   <name>btr_ros</name>
   <version>0.1.0</version>
   <description>
-    Teach and repeat with Bayesian Trajectory Replay: btr_node records
-    teleoperated demonstrations as CSV files and replays them on the robot,
-    blending the recorded commands according to the live sensors. Links the
-    installed btr library (libbtr.so) through its C++ wrapper.
+    Teach and repeat with Bayesian Trajectory Replay: btr_record_node records
+    teleoperated demonstrations as CSV files and btr_node replays them on the
+    robot, blending the recorded commands according to the live sensors. Links
+    the installed btr library (libbtr.so) through its C++ wrapper.
   </description>
   <maintainer email="btr@example.org">btr developers</maintainer>
   <license>MIT</license>
@@ -20,8 +20,10 @@
   <depend>sensor_msgs</depend>
   <depend>std_srvs</depend>
   <depend>diagnostic_updater</depend>
+  <build_depend>nlohmann-json-dev</build_depend>
 
   <exec_depend>rosbag</exec_depend>
   <test_depend>rospy</test_depend>
   <test_depend>rostest</test_depend>
+  <test_depend>rosunit</test_depend>
 </package>

@@ -1,16 +1,16 @@
-# btr_node parameters for a differential-drive robot set up like the paper's
-# trailer-loading experiment (Magnenat & Colas 2021, section 6.2): IMU roll and
-# pitch plus five sectors of a front lidar, driven through cmd_vel.
+# Parameters of both nodes (btr_node, replay; btr_record_node, recording) for a
+# differential-drive robot set up like the paper's trailer-loading experiment
+# (Magnenat & Colas 2021, section 6.2): IMU roll and pitch plus five sectors of
+# a front lidar, driven through cmd_vel. Each node's own parameters are in
+# example_replay.yaml and example_record.yaml (a node refuses the other's).
 # The channel names must match the demo set (config/example_channels.json).
 
 rate: 10.0               # Hz: the recording rate; one replay step per period
 step_on_message: false   # true: step on each message of the first input (here the lidar)
 sensor_timeout: 0.5      # s: older inputs stop the robot (zero command)
-stop_on_finish: true     # zero command once the replay reports finished
 
 twist_linear: linear     # motor channel <-> cmd_vel linear.x
 twist_angular: angular   # motor channel <-> cmd_vel angular.z
-teleop_input: cmd_vel    # record mode: take the teleoperation command from cmd_vel
 
 adapters:
   # Mean range of each arc (x forward, counter-clockwise positive), clipped at 3 m.

@@ -1,5 +1,5 @@
 <!-- Teach and repeat with the simulated e-puck of btr-sim: the scripted teleoperator drives a few
-     demonstrations while btr_record (btr_node, record mode) records them, then btr_node replays
+     demonstrations while btr_record (btr_record_node) records them, then btr_node replays
      them in closed loop and the traces are drawn.
      roslaunch btr_ros sim_demo.launch task:=go-to-room btr_sim:=$PWD/target/release/btr-sim -->
 <launch>
@@ -15,8 +15,7 @@
   <!-- lockstep: every node follows the simulated time the bridge publishes on /clock -->
   <param name="/use_sim_time" value="$(eval clock == 'lockstep')"/>
 
-  <node pkg="btr_ros" type="btr_node" name="btr_record" output="screen">
-    <param name="mode" value="record"/>
+  <node pkg="btr_ros" type="btr_record_node" name="btr_record" output="screen">
     <param name="demos" value="$(arg channels)"/>
     <param name="record_path" value="$(arg out)/demos/run-{n}.csv"/>
     <param name="step_on_message" value="true"/>

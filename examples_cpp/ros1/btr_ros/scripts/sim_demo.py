@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Teach and repeat with the simulated e-puck (sim_demo.launch): the scripted
-teleoperator drives ~demos demonstrations of ~task while btr_record (btr_node
-in record mode) records them, then btr_node replays ~trials trials and the
+teleoperator drives ~demos demonstrations of ~task while btr_record
+(btr_record_node) records them, then btr_node replays ~trials trials and the
 traces are drawn to ~out/traces-TASK.png.
 
 Parameters: ~task, ~demos, ~trials, ~seed, ~record_seed, ~clock (lockstep |
@@ -69,7 +69,7 @@ def main():
     if not node:
         rospy.logfatal("btr_node of package btr_ros not found (is the workspace's setup.bash sourced?)")
         return 1
-    replayer = subprocess.Popen([node[0], "__name:=btr", "_mode:=replay",
+    replayer = subprocess.Popen([node[0], "__name:=btr",
                                  "_demos:=" + demo_set, "_step_on_message:=true", "_sensor_timeout:=0.5"])
     traces = os.path.join(out, "traces-%s.png" % task)
     try:

@@ -184,8 +184,8 @@ void SensorInputs::on_laser(std::size_t source, const sensor_msgs::LaserScan::Co
     for (const Sector &sec : src.sectors) observation_[sec.channel] = NAN;
   } else {
     for (const Sector &sec : src.sectors) {
-      observation_[sec.channel] = sector_mean(msg->ranges, msg->angle_min, msg->angle_increment, msg->range_min,
-                                              msg->range_max, sec.from, sec.to, src.clip);
+      observation_[sec.channel] = sector_reading(msg->ranges, msg->angle_min, msg->angle_increment, msg->range_min,
+                                                 msg->range_max, sec.from, sec.to, src.clip, src.max_beams);
     }
   }
   on_message_(source);

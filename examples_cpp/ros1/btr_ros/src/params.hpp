@@ -93,31 +93,70 @@ inline void refuse_unknown_keys(const XmlRpc::XmlRpcValue &value, const std::vec
   }
 }
 
-// Every private parameter of btr_node, in either mode (one YAML file serves both).
-inline const std::vector<std::string> &known_params() {
+// The private parameters of the two nodes: those both take, and each one's own.
+inline const std::vector<std::string> &shared_params() {
   static const std::vector<std::string> names = {
-      "mode", "demos", "rate", "step_on_message", "sensor_timeout", "twist_linear", "twist_angular",
-      "stop_on_finish", "autostart", "adapters", "sensor_channels", "record_path", "teleop_input",
-      "diagnostic_period", "max_blind_steps"};
+      "demos", "rate", "step_on_message", "sensor_timeout", "twist_linear", "twist_angular", "autostart",
+      "adapters", "sensor_channels", "diagnostic_period", "mode"};
+  return names;
+}
+inline const std::vector<std::string> &replay_only_params() {
+  static const std::vector<std::string> names = {"stop_on_finish", "max_blind_steps"};
+  return names;
+}
+inline const std::vector<std::string> &record_only_params() {
+  static const std::vector<std::string> names = {"record_path", "teleop_input"};
   return names;
 }
 
-// Refuses private parameters the node does not know (typos), naming the
-// closest known one: "unknown parameter 'sensor_timout'; did you mean 'sensor_timeout'?".
-inline void refuse_unknown_params(const std::vector<std::string> &known = known_params()) {
+// The names of one node: the shared ones and its own.
+inline std::vector<std::string> params_of(const std::vector<std::string> &own) {
+  std::vector<std::string> names = shared_params();
+  names.insert(names.end(), own.begin(), own.end());
+  return names;
+}
+
+// Refuses private parameters the node does not take: a parameter of the other
+// node ("~teleop_input is a parameter of btr_record_node (recording), not of
+// btr_node"), or a typo, named with the closest known one: "unknown parameter
+// 'sensor_timout'; did you mean 'sensor_timeout'?".
+inline void refuse_unknown_params(const std::vector<std::string> &known, const std::vector<std::string> &others,
+                                  const std::string &other_node) {
   std::vector<std::string> names;
   if (!ros::param::getParamNames(names)) return;
-  const std::string prefix = ros::this_node::getName() + "/";
+  const std::string me = ros::this_node::getName();
+  const std::string prefix = me + "/";
   for (const auto &full : names) {
     if (full.compare(0, prefix.size(), prefix) != 0) continue;
     const std::string key = full.substr(prefix.size(), full.find('/', prefix.size()) - prefix.size());
-    bool found = false;
-    for (const auto &k : known) found = found || k == key;
-    if (!found) {
-      throw ConfigError(btr_guards::unknown_name_message("parameter", key, known) + " (private parameter ~" + key +
-                        " of " + ros::this_node::getName() + ")");
+    auto has = [&key](const std::vector<std::string> &list) {
+      for (const auto &k : list) {
+        if (k == key) return true;
+      }
+      return false;
+    };
+    if (has(known)) continue;
+    if (has(others)) {
+      throw ConfigError("parameter ~" + key + " is a parameter of " + other_node + ", not of this node (" + me +
+                        "); remove it from this node's configuration");
     }
+    throw ConfigError(btr_guards::unknown_name_message("parameter", key, known) + " (private parameter ~" + key +
+                      " of " + me + ")");
   }
+}
+
+// ~mode, kept from the time one node did both: the node's own mode is
+// accepted (and changes nothing), the other names the node to run.
+inline void check_mode(const ros::NodeHandle &pnh, const std::string &mine, const std::string &other,
+                       const std::string &other_node) {
+  const std::string mode = param<std::string>(pnh, "mode", mine);
+  if (mode == mine) return;
+  if (mode == other) {
+    throw ConfigError("parameter ~mode is '" + other + "': " + other + " is the node " + other_node +
+                      " (rosrun btr_ros " + other_node + ", or roslaunch btr_ros " + other + ".launch)");
+  }
+  throw ConfigError("parameter ~mode must be '" + mine + "' for this node, got '" + mode + "' (" + other +
+                    ": rosrun btr_ros " + other_node + ")");
 }
 
 }  // namespace btr_ros

@@ -1,10 +1,11 @@
+#include "record_node.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
 #include <stdexcept>
 
-#include "nodes.hpp"
 #include "params.hpp"
 
 namespace btr_ros {
@@ -22,7 +23,8 @@ std::string number(double v) {
 }  // namespace
 
 RecordNode::RecordNode(ros::NodeHandle &nh, ros::NodeHandle &pnh) : updater_(nh, pnh) {
-  refuse_unknown_params();
+  refuse_unknown_params(params_of(record_only_params()), replay_only_params(), "btr_node (replay)");
+  check_mode(pnh, "record", "replay", "btr_node");
   const std::string demos = demos_param(pnh);
   {
     const btr::Model model = load_demo_set(demos);  // only its channels are needed
@@ -36,7 +38,7 @@ RecordNode::RecordNode(ros::NodeHandle &nh, ros::NodeHandle &pnh) : updater_(nh,
   }
   path_template_ = param<std::string>(pnh, "record_path", "");
   if (path_template_.empty()) {
-    throw ConfigError("parameter ~record_path (where to write the demonstration CSV) is required in record mode");
+    throw ConfigError("parameter ~record_path (where to write the demonstration CSV) is required");
   }
   rate_ = positive_param(pnh, "rate", 10.0);
   step_on_message_ = param<bool>(pnh, "step_on_message", false);

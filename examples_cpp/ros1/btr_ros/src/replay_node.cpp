@@ -1,10 +1,11 @@
+#include "replay_node.hpp"
+
 #include <std_msgs/Bool.h>
 
 #include <algorithm>
-#include <cmath>
+#include <btr_demo_set.hpp>
 #include <limits>
 
-#include "nodes.hpp"
 #include "params.hpp"
 
 namespace btr_ros {
@@ -13,8 +14,9 @@ namespace {
 
 double now() { return ros::Time::now().toSec(); }
 
-// With ~step_on_message, the shortest time between two steps as a share of
-// the ~rate period.
+// With ~step_on_message, the average time between two steps as a share of the
+// ~rate period: a sensor a tenth faster than ~rate, or whose clock drifts, is
+// still stepped on every message (and the loop leaves room for jitter).
 constexpr double kStepPeriodShare = 0.9;
 
 btr::Replay make_replay(const btr::Model &model, const std::string &path) {
@@ -25,64 +27,44 @@ btr::Replay make_replay(const btr::Model &model, const std::string &path) {
   }
 }
 
-}  // namespace
-
-std::string demos_param(const ros::NodeHandle &pnh) {
-  const std::string path = param<std::string>(pnh, "demos", "");
-  if (path.empty()) throw ConfigError("parameter ~demos (path of the demo-set JSON file) is required");
-  return path;
-}
-
-btr::Model load_demo_set(const std::string &path) {
+std::vector<double> weights(const std::string &path, const btr::Model &model) {
   try {
-    // A robot's configuration names the demo set: its `file` entries may not
-    // make the node read files outside the demo set's folder.
-    return btr::Model::from_file_confined(path);
-  } catch (const btr::Error &e) {
-    throw ConfigError(std::string("cannot load the demo set (~demos): ") + e.what());
+    return btr_demo_set::sensor_weights(path, model);
+  } catch (const std::exception &e) {
+    throw ConfigError(std::string("cannot read the sensors' weights of the demo set (~demos): ") + e.what());
   }
 }
 
-TwistMap read_twist_map(const ros::NodeHandle &pnh, const std::vector<std::string> &motor_names) {
-  TwistMap map;
-  const std::string linear = param<std::string>(pnh, "twist_linear", "");
-  const std::string angular = param<std::string>(pnh, "twist_angular", "");
-  if (!linear.empty()) {
-    map.linear = static_cast<long>(channel_index(motor_names, linear, "parameter ~twist_linear", "motor"));
-  }
-  if (!angular.empty()) {
-    map.angular = static_cast<long>(channel_index(motor_names, angular, "parameter ~twist_angular", "motor"));
-  }
-  if (map.linear >= 0 && map.linear == map.angular) {
-    throw ConfigError("parameters ~twist_linear and ~twist_angular both name motor channel '" + linear + "'");
-  }
-  return map;
-}
+}  // namespace
 
 ReplayNode::ReplayNode(ros::NodeHandle &nh, ros::NodeHandle &pnh)
     : demos_path_(demos_param(pnh)),
       model_(load_demo_set(demos_path_)),
       replay_(make_replay(model_, demos_path_)),
-      motor_names_(model_.motor_names()),
-      twist_(read_twist_map(pnh, motor_names_)),
+      twist_(read_twist_map(pnh, model_.motor_names())),
       rate_(positive_param(pnh, "rate", 10.0)),
       step_on_message_(param<bool>(pnh, "step_on_message", false)),
-      running_(param<bool>(pnh, "autostart", true)),
       updater_(nh, pnh) {
-  refuse_unknown_params();
-  const double timeout = positive_param(pnh, "sensor_timeout", 0.5);
-  const bool stop_on_finish = param<bool>(pnh, "stop_on_finish", true);
+  refuse_unknown_params(params_of(replay_only_params()), record_only_params(), "btr_record_node (recording)");
+  check_mode(pnh, "replay", "record", "btr_record_node");
+  btr_loop::Settings settings;
+  settings.sensor_timeout = positive_param(pnh, "sensor_timeout", 0.5);
+  settings.stop_on_finish = param<bool>(pnh, "stop_on_finish", true);
   const std::uint64_t default_blind =
       std::min<std::uint64_t>(btr_guards::default_max_blind_steps(rate_), std::numeric_limits<int>::max());
-  const int max_blind = count_param(pnh, "max_blind_steps", static_cast<int>(default_blind));
-  blind_ = std::make_unique<btr_guards::BlindSteps>(static_cast<std::uint64_t>(max_blind));
-  // ~step_on_message steps at most once per 0.9 / ~rate seconds of ROS time
-  // (simulated time under /use_sim_time); the tenth is left for a driver's jitter.
-  limiter_ = std::make_unique<btr_guards::StepLimiter>(step_on_message_ ? kStepPeriodShare / rate_ : 0.0);
+  settings.max_blind =
+      static_cast<std::uint64_t>(count_param(pnh, "max_blind_steps", static_cast<int>(default_blind)));
+  // ~step_on_message steps at most once per 0.9 / ~rate seconds of ROS time on
+  // average (simulated time under /use_sim_time).
+  settings.min_period = step_on_message_ ? kStepPeriodShare / rate_ : 0.0;
+  settings.weights = weights(demos_path_, model_);
+  settings.zero_before_data = false;  // the ~rate timer sends zeros once the inputs are stale
+  const bool running = param<bool>(pnh, "autostart", true);
   inputs_ = std::make_unique<SensorInputs>(nh, pnh, model_.sensor_names(), [this](std::size_t s) { on_input(s); });
-  monitor_ = std::make_unique<btr_safety::Monitor>(timeout, stop_on_finish, inputs_->source_count(), now());
-  zeros_.assign(model_.motor_count(), 0.0);
-  command_ = zeros_;
+  settings.sources = inputs_->source_count();
+  for (std::size_t s = 0; s < inputs_->source_count(); ++s) source_names_.push_back(inputs_->source_name(s));
+  loop_ = std::make_unique<btr_loop::ReplayLoop>(replay_, settings, now());
+  loop_->set_running(running);
 
   command_pub_ = nh.advertise<std_msgs::Float64MultiArray>("command", 10);
   if (twist_.any()) cmd_vel_pub_ = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
@@ -101,48 +83,40 @@ ReplayNode::ReplayNode(ros::NodeHandle &nh, ros::NodeHandle &pnh)
   timer_ = nh.createTimer(ros::Duration(1.0 / rate_), &ReplayNode::on_timer, this);
   held_timer_ = nh.createTimer(ros::Duration(1.0 / rate_), &ReplayNode::on_held, this, true, false);
 
-  std::vector<std::string> sources;
-  for (std::size_t s = 0; s < inputs_->source_count(); ++s) sources.push_back(inputs_->source_name(s));
   ROS_INFO("replaying %s: %zu demonstrations, %zu sensors from %s, %zu motors; %s at %.3g Hz%s", demos_path_.c_str(),
-           model_.demo_count(), model_.sensor_count(), join(sources).c_str(), model_.motor_count(),
+           model_.demo_count(), model_.sensor_count(), join(source_names_).c_str(), model_.motor_count(),
            step_on_message_ ? "one step per message of the first input, staleness checked" : "stepping", rate_,
-           running_ ? "" : " (waiting for ~start)");
+           running ? "" : " (waiting for ~start)");
 }
 
 void ReplayNode::on_input(std::size_t source) {
   const double t = now();
-  monitor_->sensors_received(t, source);
-  if (step_on_message_ && source == 0) {
-    limiter_->rewind_if_before(t);  // simulated time restarted
-    if (limiter_->allows(t)) {
-      limiter_->stepped(t);
-      cycle(t);
-    } else {
-      // Too soon after the last step: the latest readings are kept and
-      // stepped as soon as the period has passed (a one-shot timer on ROS
-      // time, so it follows /clock too).
-      limiter_->hold();
-      schedule_held(t);
-      ROS_WARN_THROTTLE(5.0, "messages on %s come faster than one per %.3g s: coalesced (latest kept), %llu so far",
-                        inputs_->source_name(0).c_str(), limiter_->min_period(),
-                        static_cast<unsigned long long>(limiter_->held()));
-    }
+  loop_->received(t, source);
+  if (!step_on_message_ || source != 0) return;
+  const std::vector<double> &observation = inputs_->observation();
+  const btr_loop::Answer answer = loop_->reading(observation.data(), observation.size(), t);
+  if (answer.kind != btr_loop::Kind::held) {
+    send(answer, t);
+    return;
   }
+  // Too soon: the latest readings are kept and stepped as soon as they are due
+  // (a one-shot timer on ROS time, so it follows /clock too).
+  schedule_held(t);
+  ROS_WARN_THROTTLE(5.0, "messages on %s come faster than one per %.3g s: coalesced (latest kept), %llu so far",
+                    source_names_[0].c_str(), loop_->min_period(), static_cast<unsigned long long>(loop_->held()));
 }
 
 void ReplayNode::schedule_held(double t) {
   held_timer_.stop();
-  held_timer_.setPeriod(ros::Duration(std::max(1e-6, limiter_->next_allowed(t) - t)));
+  held_timer_.setPeriod(ros::Duration(std::max(1e-6, loop_->next_due(t) - t)));
   held_timer_.start();
 }
 
 void ReplayNode::on_held(const ros::TimerEvent &) {
   const double t = now();
-  if (!limiter_->pending()) return;
-  if (limiter_->allows(t)) {
-    limiter_->stepped(t);
-    cycle(t);
-  } else {
+  if (const std::optional<btr_loop::Answer> answer = loop_->tick(t)) {
+    send(*answer, t);
+  } else if (loop_->holding()) {
     schedule_held(t);
   }
 }
@@ -150,82 +124,60 @@ void ReplayNode::on_held(const ros::TimerEvent &) {
 void ReplayNode::on_timer(const ros::TimerEvent &) {
   const double t = now();
   if (!step_on_message_) {
-    cycle(t);
-  } else if (limiter_->pending() && limiter_->allows(t)) {
-    limiter_->stepped(t);
-    cycle(t);
-  } else if (!running_ || monitor_->zero_reason(t) == btr_safety::Reason::stale) {
-    note_reason(zero_reason(t));
-    publish(zeros_);
+    const std::vector<double> &observation = inputs_->observation();
+    send(loop_->reading(observation.data(), observation.size(), t), t);
+  } else if (const std::optional<btr_loop::Answer> answer = loop_->tick(t)) {
+    send(*answer, t);
+  } else if (const std::optional<btr_loop::Reason> reason = loop_->idle(t)) {
+    publish(loop_->zeros(), *reason, t);
   }
   updater_.update();
 }
 
-void ReplayNode::cycle(double t) {
-  if (running_ && monitor_->can_step(t)) {
-    const std::vector<double> &observation = inputs_->observation();
-    for (double v : observation) missing_readings_ += std::isnan(v) ? 1 : 0;
-    if (!blind_->admit(observation)) {
-      // Every reading missing for too long: zero commands, and the replay
-      // keeps its state until a reading returns.
-      ROS_WARN_THROTTLE(5.0, "every reading missing for %llu steps (~max_blind_steps %llu): not stepping",
-                        static_cast<unsigned long long>(blind_->run()),
-                        static_cast<unsigned long long>(blind_->limit()));
-    } else {
-      try {
-        const bool finished = replay_.step(observation, command_);
-        monitor_->step_done(finished);
-        step_rate_->tick();
-        publish_finished(finished);
-      } catch (const std::exception &e) {  // btr::Error, or running out of memory
-        monitor_->step_failed();
-        ++errors_;
-        if (last_error_ != e.what()) {
-          ROS_ERROR("replay step failed, sending zero commands: %s", e.what());
-        } else {
-          ROS_ERROR_THROTTLE(5.0, "replay step failed, sending zero commands: %s", e.what());
-        }
-        last_error_ = e.what();
+void ReplayNode::send(const btr_loop::Answer &answer, double t) {
+  switch (answer.kind) {
+    case btr_loop::Kind::stepped:
+      step_rate_->tick();
+      publish_finished(answer.finished);
+      break;
+    case btr_loop::Kind::failed:
+      if (answer.new_error) {
+        ROS_ERROR("replay step failed, sending zero commands: %s", loop_->last_error().c_str());
+      } else {
+        ROS_ERROR_THROTTLE(5.0, "replay step failed, sending zero commands: %s", loop_->last_error().c_str());
       }
-    }
+      break;
+    case btr_loop::Kind::refused:
+      // The replay keeps its state until a reading that informs it returns.
+      ROS_WARN_THROTTLE(5.0, "no reading that informs the replay for %llu periods (~max_blind_steps %llu): not "
+                        "stepping", static_cast<unsigned long long>(loop_->blind_run()),
+                        static_cast<unsigned long long>(loop_->blind_limit()));
+      break;
+    case btr_loop::Kind::not_stepped:
+    case btr_loop::Kind::held: break;
   }
-  const std::string reason = zero_reason(t);
-  note_reason(reason);
-  publish(reason.empty() ? command_ : zeros_);
+  publish(*answer.command, answer.reason, t);
 }
 
-std::string ReplayNode::zero_reason(double t) const {
-  if (!running_) return "paused by ~stop";
-  const btr_safety::Reason r = monitor_->zero_reason(t);
-  if (r == btr_safety::Reason::none) {
-    if (blind_->blind()) {
-      return "all readings missing for more than " + std::to_string(blind_->limit()) + " steps (~max_blind_steps)";
-    }
-    return "";
-  }
-  if (r == btr_safety::Reason::stale) {
-    return std::string("sensors stale: ") + inputs_->source_name(monitor_->stale_source(t));
-  }
-  return btr_safety::describe(r);
-}
-
-void ReplayNode::note_reason(const std::string &reason) {
+void ReplayNode::note(btr_loop::Reason reason, double t) {
   if (reason == reason_) return;
-  if (reason.empty()) {
-    ROS_INFO("sending the replay's commands");
-  } else if (reason == btr_safety::describe(btr_safety::Reason::finished)) {
-    ROS_INFO("replay finished after %llu steps: sending zero commands",
-             static_cast<unsigned long long>(replay_.step_count()));
-  } else if (reason == "shutting down" || reason == btr_safety::describe(btr_safety::Reason::no_data) ||
-             !running_) {  // expected: no warning
-    ROS_INFO("sending zero commands: %s", reason.c_str());
-  } else if (reason != btr_safety::describe(btr_safety::Reason::error)) {  // errors are logged where they occur
-    ROS_WARN("sending zero commands: %s", reason.c_str());
-  }
   reason_ = reason;
+  if (reason == btr_loop::Reason::none) {
+    ROS_INFO("sending the replay's commands");
+    return;
+  }
+  const std::string text = loop_->explain(reason, t, source_names_, "~max_blind_steps");
+  switch (btr_safety::level(reason)) {
+    case btr_safety::Level::info:
+      ROS_INFO("sending zero commands: %s", text.c_str());
+      break;
+    case btr_safety::Level::warning: ROS_WARN("sending zero commands: %s", text.c_str()); break;
+    case btr_safety::Level::error: break;  // logged where it happens
+  }
 }
 
-void ReplayNode::publish(const std::vector<double> &command) {
+void ReplayNode::publish(const std::vector<double> &command, btr_loop::Reason reason, double t) {
+  note(reason, t);
   std_msgs::Float64MultiArray msg;
   msg.layout.dim.resize(1);
   msg.layout.dim[0].label = "motors";
@@ -239,7 +191,7 @@ void ReplayNode::publish(const std::vector<double> &command) {
     if (twist_.angular >= 0) twist.angular.z = command[static_cast<std::size_t>(twist_.angular)];
     cmd_vel_pub_.publish(twist);
   }
-  if (&command == &zeros_) ++zero_commands_;
+  if (reason != btr_loop::Reason::none) ++zero_commands_;
 }
 
 void ReplayNode::publish_finished(bool finished) {
@@ -252,40 +204,45 @@ void ReplayNode::publish_finished(bool finished) {
 
 void ReplayNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper &status) {
   using diagnostic_msgs::DiagnosticStatus;
-  const btr_safety::Reason r = monitor_->zero_reason(now());
+  const double t = now();
+  const btr_loop::Reason r = loop_->reason(t);
   unsigned char level = DiagnosticStatus::OK;
-  if (running_ && r == btr_safety::Reason::error) level = DiagnosticStatus::ERROR;
-  if (running_ && (r == btr_safety::Reason::stale || r == btr_safety::Reason::no_data)) level = DiagnosticStatus::WARN;
-  status.summary(level, reason_.empty() ? "replaying" : "zero commands: " + reason_);
+  if (btr_safety::level(r) == btr_safety::Level::error) level = DiagnosticStatus::ERROR;
+  // An input at fault, or not delivering yet.
+  if (btr_safety::level(r) == btr_safety::Level::warning || r == btr_loop::Reason::no_data) {
+    level = DiagnosticStatus::WARN;
+  }
+  status.summary(level, r == btr_loop::Reason::none ? "replaying"
+                                                    : "zero commands: " + loop_->explain(r, t, source_names_,
+                                                                                         "~max_blind_steps"));
   status.add("demo set", demos_path_);
   status.add("demonstrations", replay_.demo_count());
   status.add("steps", replay_.step_count());
   status.add("end probability", replay_.end_probability());
   status.add("finished", replay_.finished());
-  const auto likely = replay_.most_likely();
-  status.add("most likely demonstration", likely.first);
-  status.add("most likely sample", likely.second);
-  status.add("missing readings", missing_readings_);
-  status.add("blind steps refused", blind_->refused());
-  status.add("messages coalesced by the step rate limit", limiter_->held());
+  std::size_t demo = 0, sample = 0;
+  if (btr_replay_most_likely(replay_.get(), &demo, &sample) == BTR_OK) {
+    status.add("most likely demonstration", demo);
+    status.add("most likely sample", sample);
+  }
+  status.add("missing readings", loop_->missing_readings());
+  status.add("blind steps refused", loop_->refused());
+  status.add("messages coalesced by the step rate limit", loop_->held());
   const SensorInputs::Faults &faults = inputs_->faults();
   status.add("sensors messages of the wrong width", faults.wrong_width);
   status.add("invalid laser scans", faults.invalid_scans);
   status.add("invalid IMU orientations", faults.invalid_orientations);
   status.add("zero commands", zero_commands_);
-  status.add("errors", errors_);
-  status.add("last error", last_error_);
+  status.add("errors", loop_->errors());
+  status.add("last error", loop_->last_error());
 }
 
 bool ReplayNode::on_reset(std_srvs::Trigger::Request &, std_srvs::Trigger::Response &res) {
-  try {
-    replay_.reset();
-  } catch (const btr::Error &e) {
+  if (loop_->reset() < 0) {
     res.success = false;
-    res.message = std::string("reset failed: ") + e.what();
+    res.message = std::string("reset failed: ") + btr_last_error();
     return true;
   }
-  monitor_->reset();
   publish_finished(false);
   res.success = true;
   res.message = "replay restarted from the beginning of the demonstrations";
@@ -295,23 +252,20 @@ bool ReplayNode::on_reset(std_srvs::Trigger::Request &, std_srvs::Trigger::Respo
 
 bool ReplayNode::on_start(std_srvs::Trigger::Request &, std_srvs::Trigger::Response &res) {
   res.success = true;
-  res.message = running_ ? "already running" : "replay running";
-  running_ = true;
+  res.message = loop_->running() ? "already running" : "replay running";
+  loop_->set_running(true);
   return true;
 }
 
 bool ReplayNode::on_stop(std_srvs::Trigger::Request &, std_srvs::Trigger::Response &res) {
-  running_ = false;
-  note_reason(zero_reason(now()));
-  publish(zeros_);
+  loop_->set_running(false);
+  const double t = now();
+  publish(loop_->zeros(), loop_->reason(t), t);
   res.success = true;
   res.message = "replay paused, sending zero commands";
   return true;
 }
 
-void ReplayNode::shutdown() {
-  note_reason("shutting down");
-  publish(zeros_);
-}
+void ReplayNode::shutdown() { publish(loop_->zeros(), btr_loop::Reason::shutdown, now()); }
 
 }  // namespace btr_ros

@@ -1,8 +1,13 @@
 #!/usr/bin/env python3
-"""End-to-end tests of btr_node against a running roscore (ROS_MASTER_URI).
+"""End-to-end tests of btr_node (replay) and btr_record_node (recording) against
+a running ROS master, on rostest (test/node.test):
 
-Run by scripts/test-ros.sh with the catkin workspace's devel/setup.bash
-sourced. Prints one line per check, "PASS: name" or "FAIL: name: why".
+    rostest --reuse-master btr_ros node.test node:=... record_node:=... btr:=... golden:=... work:=...
+
+scripts/test-ros.sh runs it with the catkin workspace's devel/setup.bash
+sourced. Each test method is one unittest test; inside it, every check
+prints a line "PASS: name" or "FAIL: name: why", and the test fails with
+the failed checks' reasons once all of its checks have run.
 """
 import argparse
 import csv
@@ -14,23 +19,24 @@ import struct
 import subprocess
 import sys
 import time
-import traceback
+import unittest
 import xmlrpc.client
 
 import rosbag
 import rosgraph
 import rospy
+import rostest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import Imu, LaserScan
 from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import Trigger
 
-RESULTS = []
+CHECKS = []  # (ok, what) of the test method running
 
 
 def check(name, ok, why=""):
-    RESULTS.append(bool(ok))
+    CHECKS.append((bool(ok), "%s: %s" % (name, why)))
     print(("PASS: %s" % name) if ok else ("FAIL: %s: %s" % (name, why)), flush=True)
     return ok
 
@@ -138,9 +144,11 @@ def stop_all():
 class Env:
     def __init__(self, args):
         self.node = args.node
+        self.record_node = args.record_node
         self.btr = args.btr
         self.golden = args.golden
         self.work = args.work
+        self.share = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the package's folder
         os.makedirs(self.work, exist_ok=True)
 
     def path(self, name):
@@ -153,16 +161,20 @@ class Env:
     def case_path(self, name):
         return os.path.join(self.golden, name)
 
-    def run_node(self, ns, name, params, tag):
-        """btr_node started directly, its private parameters set first."""
+    def run_node(self, ns, name, params, tag, record=False):
+        """btr_node (btr_record_node with record) started directly, its private parameters set first."""
         for key in rospy.get_param_names():
             if key.startswith("/%s/%s/" % (ns, name)):
                 rospy.delete_param(key)
         for key, value in params.items():
             rospy.set_param("/%s/%s/%s" % (ns, name, key), value)
-        return Process([self.node, "__ns:=/" + ns, "__name:=" + name], self.path(tag + ".log"))
+        executable = self.record_node if record else self.node
+        return Process([executable, "__ns:=/" + ns, "__name:=" + name], self.path(tag + ".log"))
 
     def launch(self, ns, launch_file, largs, tag, name="btr"):
+        for key in rospy.get_param_names():  # nothing left from an earlier run on this master
+            if key.startswith("/%s/%s/" % (ns, name)):
+                rospy.delete_param(key)
         env = dict(os.environ, ROS_NAMESPACE="/" + ns)
         argv = ["roslaunch", "btr_ros", launch_file] + ["%s:=%s" % kv for kv in largs.items()]
         return Process(argv, self.path(tag + ".log"), env=env, ros_node="/%s/%s" % (ns, name))
@@ -265,8 +277,9 @@ def test_stop_on_finish_and_reset(env):
     commands = Collector("/%s/command" % ns, Float64MultiArray)
     finished = Collector("/%s/finished" % ns, Bool)
     pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    # ~mode replay: accepted by the replay node (kept from when one node did both).
     node = env.run_node(ns, "btr", {"demos": env.case_path(case_name), "step_on_message": True,
-                                    "sensor_timeout": 5.0}, ns)
+                                    "sensor_timeout": 5.0, "mode": "replay"}, ns)
     try:
         reset = service(ns, "btr", "reset")
         connected(pub)
@@ -585,13 +598,14 @@ def test_record_rosbag(env):
                             [roll, pitch, twist.linear.x, twist.angular.z])
 
     record_path = os.path.join(out_dir, "bag-run.csv")
+    # ~mode record: accepted by the record node (kept from when one node did both).
     node = env.run_node(ns, "btr", {
         "mode": "record", "demos": channels_path, "record_path": record_path, "autostart": True,
         "step_on_message": True, "sensor_timeout": 0.5, "teleop_input": "cmd_vel",
         "twist_linear": "v", "twist_angular": "w",
         "adapters": [{"type": "laser_sectors", "topic": "scan", "max_range": clip,
                       "sectors": [{"channel": n, "from": lo, "to": hi} for n, lo, hi in sectors]},
-                     {"type": "imu_tilt", "topic": "imu", "roll": "roll", "pitch": "pitch"}]}, ns)
+                     {"type": "imu_tilt", "topic": "imu", "roll": "roll", "pitch": "pitch"}]}, ns, record=True)
     try:
         stop = service(ns, "btr", "stop")
         play = Process(["rosbag", "play", "--wait-for-subscribers", "-q", bag_path], env.path(ns + "-play.log"))
@@ -635,6 +649,31 @@ def test_example_config(env):
               abs(sectors[0]["from"] + math.pi / 2) < 1e-12 and abs(sectors[4]["to"] - math.pi / 2) < 1e-12,
               "sectors %s" % sectors)
         check("example config: no warning at start", "WARN" not in node.output(), node.output())
+    finally:
+        node.stop()
+
+    # replay.launch with the same configuration: btr_node takes every key of it.
+    with open(os.path.join(env.share, "config", "example_channels.json")) as f:
+        channels = json.load(f)
+    sensors = [c for c in channels["channels"] if c["kind"] == "sensor"]
+    motors = [c for c in channels["channels"] if c["kind"] == "motor"]
+    channels["demos"] = [{"sensors": [[c["min"] + (c["max"] - c["min"]) * t / 3.0 for c in sensors] for t in range(3)],
+                          "motors": [[0.1 * t for _ in motors] for t in range(3)]}]
+    demos = env.path("example-demos.json")
+    with open(demos, "w") as f:
+        json.dump(channels, f)
+    ns = "example_replay"
+    node = env.launch(ns, "replay.launch", {"demos": demos}, ns, name="btr")
+    try:
+        service(ns, "btr", "reset")
+        me = "/%s/btr" % ns
+        publishers, subscribers, _ = rosgraph.Master("/btr_node_test").getSystemState()
+        topics = sorted(t for t, nodes in subscribers if me in nodes)
+        want = sorted("/%s/%s" % (ns, t) for t in ("scan", "imu/data"))
+        published = sorted(t for t, nodes in publishers if me in nodes)
+        check("example config: replay.launch subscribes the lidar and IMU, publishes cmd_vel",
+              topics == want and "/%s/cmd_vel" % ns in published and rospy.get_param(me + "/stop_on_finish") is True,
+              "subscribed %s, want %s; published %s; log:\n%s" % (topics, want, published, node.output()))
     finally:
         node.stop()
 
@@ -716,7 +755,14 @@ def test_hostile_inputs(env):
                      ("NaN angle_increment", scan(angle_increment=float("nan"))),
                      ("NaN range_min", scan(range_min=float("nan"))),
                      ("NaN range_max", scan(range_max=float("nan"))),
-                     ("zero angle_increment", scan(angle_increment=0.0))]
+                     ("zero angle_increment", scan(angle_increment=0.0)),
+                     # Infinite or negative range limits: with -inf beams (too close), a
+                     # range_min of -inf would make a reading of -inf and fail every step.
+                     ("-inf range_min and -inf beams", scan(range_min=float("-inf"), value=float("-inf"))),
+                     ("+inf range_min", scan(range_min=float("inf"), range_max=float("inf"))),
+                     ("+inf range_max", scan(range_max=float("inf"))),
+                     ("negative range_min and negative beams", scan(range_min=-5.0, value=-1.0)),
+                     ("range_max below range_min", scan(range_min=2.0, range_max=1.0))]
         huge_pub, huge = scan_pub, scan(angle_increment=1e-7, beams=10 ** 7)
         for k, (what, msg) in enumerate(bad_scans):
             t = time.monotonic()
@@ -727,6 +773,8 @@ def test_hostile_inputs(env):
             check("hostile inputs: scan with %s counted as invalid" % what,
                   d is not None and int(d["invalid laser scans"]) == k + 1 and node.proc.poll() is None,
                   "diagnostics %s" % d)
+        check("hostile inputs: no scan made a step fail", "replay step failed" not in node.output(),
+              node.output())
         huge_pub.publish(huge)
         got = wait_until(lambda: (replay_diagnostics(diagnostics, ns) or {}).get("invalid laser scans") ==
                          str(len(bad_scans) + 1), 30.0)
@@ -876,6 +924,124 @@ def test_step_rate_limit(env):
 
 
 # --------------------------------------------------------------------------
+# Only a reading that weighs on the update ends a blind run: random
+# interleavings of all-missing, weight-0-only (case-5 has two sensors of weight
+# 0), failing (+inf) and informative readings, one step per message. Once
+# ~max_blind_steps periods in a row informed nothing, a reading that cannot
+# inform gets a zero command (and is not stepped); a failing one always does.
+def test_blind_interleavings(env, seed, limit):
+    import random
+    case_name = "case-5.json"
+    case = env.case(case_name)
+    sensors = [c for c in case["channels"] if c["kind"] == "sensor"]
+    weights = [c.get("weight", 1.0) for c in sensors]
+    ns = "blind_mix_%d" % limit
+    commands = Collector("/%s/command" % ns, Float64MultiArray)
+    diagnostics = Collector("/diagnostics", DiagnosticArray)
+    pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    node = env.run_node(ns, "btr", {"demos": env.case_path(case_name), "rate": 10.0, "sensor_timeout": 5.0,
+                                    "step_on_message": True, "stop_on_finish": False, "max_blind_steps": limit,
+                                    "diagnostic_period": 0.1}, ns)
+    rng = random.Random(seed)
+
+    def reading(k):
+        c = sensors[k]
+        return c["min"] + rng.random() * (c["max"] - c["min"])
+
+    try:
+        service(ns, "btr", "reset")
+        connected(pub)
+        connected(commands.sub)
+        time.sleep(0.3)
+        uninformed, bad, kinds = 0, [], {}
+        for period in range(70):
+            kind = rng.choice(["all missing", "weight-0 only", "weight-0 only", "informative", "infinite"])
+            kinds[kind] = kinds.get(kind, 0) + 1
+            values = [None] * len(sensors)
+            if kind == "weight-0 only":
+                for k, w in enumerate(weights):
+                    if w == 0.0:
+                        values[k] = reading(k)
+            elif kind == "informative":
+                k = rng.choice([k for k, w in enumerate(weights) if w > 0.0])
+                values[k] = reading(k)
+                values = [v if v is not None or rng.random() < 0.5 else reading(j) for j, v in enumerate(values)]
+            elif kind == "infinite":
+                values = [reading(j) if rng.random() < 0.5 else None for j in range(len(sensors))]
+                values[rng.randrange(len(sensors))] = float("inf") if rng.random() < 0.5 else float("-inf")
+            can_inform = any(v is not None and math.isfinite(v) for v, w in zip(values, weights) if w > 0.0)
+            fails = kind == "infinite"
+            want_zero = fails or (uninformed >= limit and not can_inform)
+            base = commands.count()
+            pub.publish(array(values))
+            if not wait_until(lambda: commands.count() > base, 3.0):
+                bad.append("period %d (%s): no command" % (period, kind))
+                break
+            got = list(commands.items[base][1].data)
+            if all(v == 0.0 for v in got) != want_zero:
+                bad.append("period %d (%s, %d uninformed before): command %s, want %s" %
+                           (period, kind, uninformed, got, "zero" if want_zero else "the replay's"))
+            uninformed = 0 if (can_inform and not fails) else uninformed + 1
+            time.sleep(0.1)  # one period: no message is held by the rate limit
+        d = diag_after(diagnostics, ns, time.monotonic())
+        check("blind periods (limit %d, seed %d, %s): every command follows the rule" % (limit, seed, kinds),
+              not bad and d is not None and int(d["messages coalesced by the step rate limit"]) == 0,
+              "; ".join(bad[:4]) + (" diagnostics %s" % d))
+    finally:
+        node.stop()
+        commands.close()
+        diagnostics.close()
+        pub.unregister()
+
+
+# --------------------------------------------------------------------------
+# A sensor at ~rate with jitter (up to 15 % of a period either way) is stepped
+# on every message with ~step_on_message, none held by the rate limit.
+def test_jitter(env, seed):
+    import random
+    case_name = "case-7.json"
+    case = env.case(case_name)
+    ns = "jitter"
+    commands = Collector("/%s/command" % ns, Float64MultiArray)
+    diagnostics = Collector("/diagnostics", DiagnosticArray)
+    pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    node = env.run_node(ns, "btr", {"demos": env.case_path(case_name), "rate": 10.0, "sensor_timeout": 0.5,
+                                    "step_on_message": True, "stop_on_finish": False,
+                                    "diagnostic_period": 0.1}, ns)
+    rng = random.Random(seed)
+    try:
+        service(ns, "btr", "reset")
+        connected(pub)
+        connected(commands.sub)
+        time.sleep(0.3)
+        # A first reading before the counted ones: until then the input is stale and
+        # the ~rate timer sends zero commands of its own.
+        warm = commands.count()
+        pub.publish(array(case["observations"][0]))
+        wait_until(lambda: commands.count() > warm, 3.0)
+        time.sleep(0.2)
+        base = commands.count()
+        start = time.monotonic() + 0.05
+        n = 60
+        for k in range(n):
+            at = start + 0.1 * k + rng.uniform(-0.015, 0.015)
+            time.sleep(max(0.0, at - time.monotonic()))
+            pub.publish(array(case["observations"][k % len(case["observations"])]))
+        wait_until(lambda: commands.count() >= base + n, 3.0)
+        time.sleep(0.3)
+        d = diag_after(diagnostics, ns, time.monotonic())
+        held = int(d["messages coalesced by the step rate limit"]) if d else -1
+        check("jitter: %d messages at 10 Hz +- 15 ms: one command each, none held (%d commands, %d held)"
+              % (n, commands.count() - base, held), commands.count() - base == n and held == 0,
+              "diagnostics %s" % d)
+    finally:
+        node.stop()
+        commands.close()
+        diagnostics.close()
+        pub.unregister()
+
+
+# --------------------------------------------------------------------------
 # Under /use_sim_time the rate limit follows /clock: a simulator stepping in
 # lockstep faster than real time gets one command per sensors message.
 def test_sim_time_lockstep(env):
@@ -969,12 +1135,8 @@ def test_bad_parameters(env):
         ("adapter of unknown type", {"demos": case, "adapters": [{"type": "sonar"}]}, ["~adapters[0].type", "sonar"]),
         ("adapter channel not a sensor", {"demos": case, "adapters": [
             {"type": "imu_tilt", "roll": "m0"}]}, ["~adapters[0].roll", "'m0'", "not a sensor channel"]),
-        ("record mode without ~record_path", {"demos": case, "mode": "record"}, ["~record_path"]),
         ("misspelt private parameter", {"demos": case, "sensor_timout": 1.0},
          ["unknown parameter 'sensor_timout'; did you mean 'sensor_timeout'?"]),
-        ("misspelt parameter in record mode", {"demos": case, "mode": "record", "record_path": env.path("x.csv"),
-                                               "teleop_inptu": "teleop"},
-         ["unknown parameter 'teleop_inptu'; did you mean 'teleop_input'?"]),
         ("misspelt laser adapter key", {"demos": case, "adapters": [dict(laser, max_rnage=3.0)]},
          ["~adapters[0]", "unknown key 'max_rnage'; did you mean 'max_range'?"]),
         ("misspelt sector key", {"demos": case, "adapters": [
@@ -985,73 +1147,151 @@ def test_bad_parameters(env):
         ("misspelt adapter type", {"demos": case, "adapters": [{"type": "laser_sector"}]},
          ["did you mean 'laser_sectors'?"]),
         ("negative ~max_blind_steps", {"demos": case, "max_blind_steps": -1}, ["~max_blind_steps"]),
-        ("record from cmd_vel with unmapped motors", {"demos": case, "mode": "record", "record_path": env.path("x.csv"),
+        # The two nodes: each refuses the other's parameters and mode.
+        ("a record-only parameter in the replay node", {"demos": case, "teleop_input": "cmd_vel"},
+         ["parameter ~teleop_input is a parameter of btr_record_node"]),
+        ("~record_path in the replay node", {"demos": case, "record_path": env.path("x.csv")},
+         ["parameter ~record_path is a parameter of btr_record_node"]),
+        ("~mode record in the replay node", {"demos": case, "mode": "record"},
+         ["~mode is 'record'", "btr_record_node"]),
+    ]
+    record_cases = [
+        ("record node without ~record_path", {"demos": case}, ["~record_path", "required"]),
+        ("misspelt parameter in the record node", {"demos": case, "record_path": env.path("x.csv"),
+                                                   "teleop_inptu": "teleop"},
+         ["unknown parameter 'teleop_inptu'; did you mean 'teleop_input'?"]),
+        ("record from cmd_vel with unmapped motors", {"demos": case, "record_path": env.path("x.csv"),
                                                       "teleop_input": "cmd_vel", "twist_linear": "m0"},
          ["unmapped: m1"]),
+        ("a replay-only parameter in the record node", {"demos": case, "record_path": env.path("x.csv"),
+                                                         "stop_on_finish": False},
+         ["parameter ~stop_on_finish is a parameter of btr_node"]),
+        ("~mode replay in the record node", {"demos": case, "record_path": env.path("x.csv"), "mode": "replay"},
+         ["~mode is 'replay'", "btr_node"]),
     ]
-    for i, (what, params, needles) in enumerate(cases):
-        node = env.run_node("bad%d" % i, "btr", params, "bad%d" % i)
+    runs = [(what, params, needles, False) for what, params, needles in cases]
+    runs += [(what, params, needles, True) for what, params, needles in record_cases]
+    for i, (what, params, needles, record) in enumerate(runs):
+        node = env.run_node("bad%d" % i, "btr", params, "bad%d" % i, record=record)
         status = node.wait(20)
         if status is None:
             node.stop()
         text = node.output()
         node.stop()
         missing_words = [n for n in needles if n not in text]
-        check("bad input: %s -> exit %s with a message" % (what, status),
+        check("bad input: %s%s -> exit %s with a message" % (what, " (btr_record_node)" if record else "", status),
               status not in (None, 0) and not missing_words,
               "status %s, missing %s in output:\n%s" % (status, missing_words, text.strip()))
 
 
 def test_node_help(env):
-    out = subprocess.run([env.node, "--help"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=10)
-    text = out.stdout.decode()
-    check("btr_node --help: exit 0 and the parameters listed", out.returncode == 0 and "~max_blind_steps" in text,
-          "status %s: %s" % (out.returncode, text))
+    for node, name, own, other in ((env.node, "btr_node", "~max_blind_steps", "~teleop_input"),
+                                   (env.record_node, "btr_record_node", "~teleop_input", "~max_blind_steps")):
+        out = subprocess.run([node, "--help"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=10)
+        text = out.stdout.decode()
+        check("%s --help: exit 0 and its own parameters listed" % name,
+              out.returncode == 0 and own in text and other not in text, "status %s: %s" % (out.returncode, text))
+
+
+ENV = None  # set by main() from the command line
+
+
+class NodeTest(unittest.TestCase):
+    """One test per behaviour; each runs its checks and fails with those that failed."""
+
+    def run_checks(self, test, *args):
+        del CHECKS[:]
+        test(ENV, *args)
+        self.assertTrue(CHECKS, "the test made no check")
+        failed = [what for ok, what in CHECKS if not ok]
+        self.assertFalse(failed, "\n".join(failed))
+
+    @classmethod
+    def tearDownClass(cls):
+        stop_all()
+
+    def test_replay_golden_case_7(self):
+        self.run_checks(test_replay_golden, "case-7.json")
+
+    def test_replay_golden_original_test(self):
+        self.run_checks(test_replay_golden, "original-test.json")
+
+    def test_stop_on_finish_and_reset(self):
+        self.run_checks(test_stop_on_finish_and_reset)
+
+    def test_stale_timer(self):
+        self.run_checks(test_stale, False)
+
+    def test_stale_step_on_message(self):
+        self.run_checks(test_stale, True)
+
+    def test_library_error(self):
+        self.run_checks(test_library_error)
+
+    def test_record_live(self):
+        self.run_checks(test_record_live)
+
+    def test_record_rosbag(self):
+        self.run_checks(test_record_rosbag)
+
+    def test_example_config(self):
+        self.run_checks(test_example_config)
+
+    def test_hostile_inputs(self):
+        self.run_checks(test_hostile_inputs)
+
+    def test_blind_steps(self):
+        self.run_checks(test_blind_steps)
+
+    def test_blind_interleavings_limit_1(self):
+        self.run_checks(test_blind_interleavings, SEED + 1, 1)
+
+    def test_blind_interleavings_limit_4(self):
+        self.run_checks(test_blind_interleavings, SEED + 4, 4)
+
+    def test_jitter(self):
+        self.run_checks(test_jitter, SEED)
+
+    def test_step_rate_limit(self):
+        self.run_checks(test_step_rate_limit)
+
+    def test_sim_time_lockstep(self):
+        self.run_checks(test_sim_time_lockstep)
+
+    def test_node_help(self):
+        self.run_checks(test_node_help)
+
+    def test_bad_parameters(self):
+        self.run_checks(test_bad_parameters)
+
+
+SEED = int(os.environ.get("BTR_TEST_SEED", "1"))
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__)
+    global ENV
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--node", required=True, help="btr_node executable")
+    parser.add_argument("--record-node", required=True, help="btr_record_node executable")
     parser.add_argument("--btr", required=True, help="btr command-line tool (for btr check)")
     parser.add_argument("--golden", required=True, help="directory of the golden case files")
     parser.add_argument("--work", required=True, help="scratch directory")
-    parser.add_argument("--case", action="append", help="golden case(s) to replay (default case-7, original-test)")
-    args = parser.parse_args()
+    # rostest adds its own arguments (--gtest_output, --text, ROS remappings): they are its.
+    args, _ = parser.parse_known_args(rospy.myargv()[1:])
     # Started in the background by a script, this process may inherit SIGINT
-    # ignored: take both SIGINT and SIGTERM as "stop", so the finally below
-    # ends every node this script started.
+    # ignored: take both SIGINT and SIGTERM as "stop", so that every node this
+    # test started is ended.
     def interrupted(signum, _frame):
         raise KeyboardInterrupt("signal %d" % signum)
     signal.signal(signal.SIGINT, interrupted)
     signal.signal(signal.SIGTERM, interrupted)
-    env = Env(args)
+    ENV = Env(args)
     rospy.init_node("btr_node_test", anonymous=True, disable_signals=True)
-    tests = [lambda c=c: test_replay_golden(env, c) for c in (args.case or ["case-7.json", "original-test.json"])]
-    tests += [lambda: test_stop_on_finish_and_reset(env),
-              lambda: test_stale(env, step_on_message=False),
-              lambda: test_stale(env, step_on_message=True),
-              lambda: test_library_error(env),
-              lambda: test_record_live(env),
-              lambda: test_record_rosbag(env),
-              lambda: test_example_config(env),
-              lambda: test_hostile_inputs(env),
-              lambda: test_blind_steps(env),
-              lambda: test_step_rate_limit(env),
-              lambda: test_sim_time_lockstep(env),
-              lambda: test_node_help(env),
-              lambda: test_bad_parameters(env)]
     try:
-        for test in tests:
-            try:
-                test()
-            except Exception:  # a broken test is a failure, and the others still run
-                check("test raised", False, traceback.format_exc())
+        rostest.rosrun("btr_ros", "btr_node", NodeTest)
     finally:
         stop_all()
-        rospy.signal_shutdown("tests done")
-    print("node tests: %d passed, %d failed" % (RESULTS.count(True), RESULTS.count(False)), flush=True)
-    return 0 if all(RESULTS) else 1
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()
