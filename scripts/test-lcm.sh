@@ -420,6 +420,11 @@ done
 check_error "replay-missing-value" "--sensors needs a value" "${replay[@]}" --demos "$golden/case-0.json" --sensors
 check_error "replay-same-channel" "--sensors and --reset are both SENSORS" \
   "${replay[@]}" --demos "$golden/case-0.json" --reset SENSORS
+check_error "record-pattern-matches-command" "--sensors 'TELE.*|ROBOT_SENSORS' matches TELEOP, the --command channel" \
+  "$bin/btr-lcm-record" --demos "$work/live.json" --output "$work/bad.csv" --sensors 'TELE.*|ROBOT_SENSORS' \
+  --command TELEOP
+check_error "record-same-channel" "--sensors and --command are both TELEOP" \
+  "$bin/btr-lcm-record" --demos "$work/live.json" --output "$work/bad.csv" --sensors TELEOP --command TELEOP
 check_error "record-no-output" "--output OUT.csv is required" "$bin/btr-lcm-record" --demos "$work/live.json"
 check_error "record-missing-demos" "no-such-demos.json" \
   "$bin/btr-lcm-record" --demos "$work/no-such-demos.json" --output "$work/bad.csv" --log "$work/teleop.lcmlog"

@@ -14,12 +14,14 @@
 #include <iostream>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "btr/command_t.hpp"
 #include "btr/sensors_t.hpp"
 #include "btr_demo_csv.hpp"
 #include "btr_demo_set.hpp"
+#include "channels.hpp"
 #include "cli.hpp"
 #include "wire.hpp"
 
@@ -35,7 +37,8 @@ const char *const usage_text =
     "                      demonstrations are not loaded)\n"
     "  --output OUT.csv    demo CSV to write\n"
     "  --sensors CHANNEL   btr.sensors_t channel (default SENSORS)\n"
-    "  --command CHANNEL   teleop btr.command_t channel (default COMMAND)\n"
+    "  --command CHANNEL   teleop btr.command_t channel (default COMMAND); live, both are LCM\n"
+    "                      patterns, and neither may match the other's channel\n"
     "  --log FILE          convert an lcm-logger log file instead of listening live\n"
     "live recording only:\n"
     "  --rate HZ           sampling rate (default 10)\n"
@@ -83,6 +86,29 @@ Options parse_options(int argc, char **argv) {
   if (o.output.empty()) throw btr_lcm::UsageError("--output OUT.csv is required");
   if (!o.log.empty() && o.live_only_option) {
     throw btr_lcm::UsageError("--rate, --duration, --timeout and --url apply to live recording, not to --log");
+  }
+  if (o.sensors == o.command) {
+    throw btr_lcm::UsageError("--sensors and --command are both " + o.sensors + "; each channel carries one message type");
+  }
+  // Live, the channels are LCM patterns: btr.sensors_t and btr.command_t have the
+  // same layout, so a pattern that matches the other channel would record one as
+  // the other. (A log's channels are compared as names.)
+  if (o.log.empty()) {
+    for (const auto &[option, pattern, other_option, other] :
+         {std::tuple<const char *, std::string, const char *, std::string>{"--sensors", o.sensors, "--command", o.command},
+          {"--command", o.command, "--sensors", o.sensors}}) {
+      const btr_lcm::PatternMatch match = btr_lcm::pattern_matches(pattern, other);
+      if (match == btr_lcm::PatternMatch::unreadable) {
+        throw btr_lcm::UsageError(std::string(option) + " '" + pattern +
+                                  "' is not a regular expression this program can check against " + other_option +
+                                  "; name the channel, or write the pattern in POSIX extended syntax");
+      }
+      if (match == btr_lcm::PatternMatch::yes) {
+        throw btr_lcm::UsageError(std::string(option) + " '" + pattern + "' matches " + other + ", the " +
+                                  other_option + " channel (LCM channels are regular expressions of whole names): "
+                                  "the program would record one as the other");
+      }
+    }
   }
   return o;
 }
