@@ -50,7 +50,14 @@ inline Channels channels(const std::string &path) {
   // kind, and a sensor's weight, when given, is a number >= 0.
   for (const nlohmann::json &channel : demo_set.at("channels")) {
     if (channel.at("kind") != "sensor") continue;
-    out.weights.push_back(channel.contains("weight") ? channel.at("weight").get<double>() : 1.0);
+    if (!channel.contains("weight")) {
+      out.weights.push_back(1.0);
+    } else if (channel.at("weight").is_number()) {
+      out.weights.push_back(channel.at("weight").get<double>());
+    } else {
+      throw std::runtime_error(path + ": the weight of sensor channel " + channel.at("name").dump() +
+                               " is not a number");
+    }
   }
   if (out.weights.size() != out.sensors.size()) {
     throw std::runtime_error(path + ": " + std::to_string(out.weights.size()) + " sensor channels read, the library has " +
