@@ -60,8 +60,8 @@ inline Channels channels(const std::string &path) {
     }
   }
   if (out.weights.size() != out.sensors.size()) {
-    throw std::runtime_error(path + ": " + std::to_string(out.weights.size()) + " sensor channels read, the library has " +
-                             std::to_string(out.sensors.size()));
+    throw std::runtime_error(path + ": " + std::to_string(out.weights.size()) +
+                             " sensor channels read, the library has " + std::to_string(out.sensors.size()));
   }
   return out;
 }

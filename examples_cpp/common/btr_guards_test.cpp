@@ -17,8 +17,9 @@ using btr_check::expect;
 using btr_check::throws;
 
 int main(int argc, char **argv) {
-  if (auto status = btr_check::usage(
-          argc, argv, "", "Checks of the shared rules in btr_guards.hpp (closest names, step limit, blind steps, throttle).")) {
+  if (auto status = btr_check::usage(argc, argv, "",
+                                     "Checks of the shared rules in btr_guards.hpp (closest names, step rate, "
+                                     "blind steps, throttle).")) {
     return *status;
   }
   using namespace btr_guards;

@@ -158,10 +158,12 @@ void interleavings(std::uint64_t seed) {
     const int periods = 40 + static_cast<int>(random() % 160);
     for (int k = 0; k < periods; ++k) {
       const Period p = draw(random);
-      const double now = 1.0 + k * period + (paced ? std::uniform_real_distribution<double>(-0.024, 0.024)(random) : 0.0);
+      const double jitter = paced ? std::uniform_real_distribution<double>(-0.024, 0.024)(random) : 0.0;
+      const double now = 1.0 + k * period + jitter;  // under a quarter period: never held
       const std::uint64_t steps_before = replay.step_count();
       loop.received(now);
-      const Answer a = p.sent == Sent::unreadable ? loop.fault(now, k) : loop.reading(p.values.data(), p.values.size(), now, k);
+      const Answer a = p.sent == Sent::unreadable ? loop.fault(now, k)
+                                                  : loop.reading(p.values.data(), p.values.size(), now, k);
       const bool past_limit = uninformed >= limit;
       const bool want_zero = fails(p) || (past_limit && !can_inform(p));
       const bool want_step = !fails(p) && (can_inform(p) || !past_limit);

@@ -14,7 +14,6 @@
 #include <iostream>
 #include <optional>
 #include <string>
-#include <tuple>
 #include <vector>
 
 #include "btr/command_t.hpp"
@@ -88,27 +87,15 @@ Options parse_options(int argc, char **argv) {
     throw btr_lcm::UsageError("--rate, --duration, --timeout and --url apply to live recording, not to --log");
   }
   if (o.sensors == o.command) {
-    throw btr_lcm::UsageError("--sensors and --command are both " + o.sensors + "; each channel carries one message type");
+    throw btr_lcm::UsageError("--sensors and --command are both " + o.sensors +
+                              "; each channel carries one message type");
   }
   // Live, the channels are LCM patterns: btr.sensors_t and btr.command_t have the
   // same layout, so a pattern that matches the other channel would record one as
   // the other. (A log's channels are compared as names.)
   if (o.log.empty()) {
-    for (const auto &[option, pattern, other_option, other] :
-         {std::tuple<const char *, std::string, const char *, std::string>{"--sensors", o.sensors, "--command", o.command},
-          {"--command", o.command, "--sensors", o.sensors}}) {
-      const btr_lcm::PatternMatch match = btr_lcm::pattern_matches(pattern, other);
-      if (match == btr_lcm::PatternMatch::unreadable) {
-        throw btr_lcm::UsageError(std::string(option) + " '" + pattern +
-                                  "' is not a regular expression this program can check against " + other_option +
-                                  "; name the channel, or write the pattern in POSIX extended syntax");
-      }
-      if (match == btr_lcm::PatternMatch::yes) {
-        throw btr_lcm::UsageError(std::string(option) + " '" + pattern + "' matches " + other + ", the " +
-                                  other_option + " channel (LCM channels are regular expressions of whole names): "
-                                  "the program would record one as the other");
-      }
-    }
+    btr_lcm::refuse_overlap("--sensors", o.sensors, "--command", o.command, "record one as the other");
+    btr_lcm::refuse_overlap("--command", o.command, "--sensors", o.sensors, "record one as the other");
   }
   return o;
 }

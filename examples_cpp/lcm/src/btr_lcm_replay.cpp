@@ -33,7 +33,6 @@
 #include "btr_demo_set.hpp"
 #include "btr_guards.hpp"
 #include "btr_replay_loop.hpp"
-#include "btr_safety.hpp"
 #include "channels.hpp"
 #include "cli.hpp"
 #include "wire.hpp"
@@ -124,21 +123,9 @@ Options parse_options(int argc, char **argv) {
   for (std::size_t input : {0, 3}) {
     for (std::size_t other = 0; other < 4; ++other) {
       if (other == input) continue;
-      const std::string &pattern = *channels[input].second, &name = *channels[other].second;
-      const btr_lcm::PatternMatch match = btr_lcm::pattern_matches(pattern, name);
-      if (match == btr_lcm::PatternMatch::unreadable) {
-        throw btr_lcm::UsageError(std::string(channels[input].first) + " '" + pattern +
-                                  "' is not a regular expression this program can check against its other "
-                                  "channels; name the channel, or write the pattern in POSIX extended syntax");
-      }
-      if (match == btr_lcm::PatternMatch::yes) {
-        throw btr_lcm::UsageError(std::string(channels[input].first) + " '" + pattern + "' matches " + name +
-                                  ", the " + channels[other].first +
-                                  " channel (LCM channels are regular expressions of whole names): the program "
-                                  "would hear " +
-                                  (other == 1 || other == 2 ? "its own output" : "the other input") +
-                                  "; use a pattern that leaves it out");
-      }
+      const bool output = other == 1 || other == 2;
+      btr_lcm::refuse_overlap(channels[input].first, *channels[input].second, channels[other].first,
+                              *channels[other].second, output ? "hear its own output" : "hear the other input");
     }
   }
   if (!o.min_period) o.min_period = kPeriodShare / o.rate;

@@ -10,6 +10,8 @@
 #include <regex>
 #include <string>
 
+#include "cli.hpp"
+
 namespace btr_lcm {
 
 enum class PatternMatch { no, yes, unreadable };
@@ -32,6 +34,23 @@ inline PatternMatch pattern_matches(const std::string &pattern, const std::strin
     }
   }
   return readable ? PatternMatch::no : PatternMatch::unreadable;
+}
+
+// Refuses, before a program subscribes, the input pattern `pattern` (option
+// `option`) when it matches `channel`, the channel of option `other_option`, or
+// when it cannot be checked; `hearing` says what the program would then do.
+inline void refuse_overlap(const std::string &option, const std::string &pattern, const std::string &other_option,
+                           const std::string &channel, const std::string &hearing) {
+  switch (pattern_matches(pattern, channel)) {
+    case PatternMatch::no: return;
+    case PatternMatch::unreadable:
+      throw UsageError(option + " '" + pattern + "' is not a regular expression this program can check against " +
+                       other_option + "; name the channel, or write the pattern in POSIX extended syntax");
+    case PatternMatch::yes:
+      throw UsageError(option + " '" + pattern + "' matches " + channel + ", the " + other_option +
+                       " channel (LCM channels are regular expressions of whole names): the program would " +
+                       hearing + "; use a pattern that leaves it out");
+  }
 }
 
 }  // namespace btr_lcm

@@ -321,8 +321,8 @@ int golden(const Options &o) {
   for (const auto &cmd : robot.inbox_.commands) ++answers[cmd.msg.utime];
   for (std::size_t k = 1; k <= c["observations"].size(); ++k) {
     if (answers[static_cast<std::int64_t>(k)] > 1) {
-      fail("sensors message " + std::to_string(k) + " answered " + std::to_string(answers[static_cast<std::int64_t>(k)]) +
-           " times");
+      fail("sensors message " + std::to_string(k) + " answered " +
+           std::to_string(answers[static_cast<std::int64_t>(k)]) + " times");
     }
   }
   std::cout << path << (o.keep_going ? " (--keep-going)" : "") << ": " << steps << " of "
@@ -795,7 +795,8 @@ int blind_mix(const Options &o) {
       std::size_t seen = 0;
       for (const json &ch : c["channels"]) {
         if (ch["kind"] != "sensor") continue;
-        if (seen++ == channel) return ch["min"].get<double>() + unit(random) * (ch["max"].get<double>() - ch["min"].get<double>());
+        const double lo = ch["min"].get<double>(), hi = ch["max"].get<double>();
+        if (seen++ == channel) return lo + unit(random) * (hi - lo);
       }
       return 0.0;
     };
@@ -865,7 +866,9 @@ int blind_mix(const Options &o) {
     if (robot.inbox_.status_for(utime)) fail("utime " + std::to_string(utime) + ": a status for a failed period");
   }
   std::cout << "blind periods, " << periods << " random periods (seed " << o.seed << ", limit " << o.max_blind << ";";
-  for (int kind = 0; kind < kinds; ++kind) std::cout << " " << counts[kind] << " " << names[kind] << (kind + 1 < kinds ? "," : ")");
+  for (int kind = 0; kind < kinds; ++kind) {
+    std::cout << " " << counts[kind] << " " << names[kind] << (kind + 1 < kinds ? "," : ")");
+  }
   std::cout << ": " << failures << " mismatches\n";
   return failures == 0 ? 0 : 1;
 }
@@ -908,8 +911,8 @@ int storm(const Options &o) {
   // command channel too, and this probe hears them all.
   for (std::size_t k = 1; k <= n; ++k) {
     if (answers[static_cast<std::int64_t>(k)] != 1) {
-      fail("sensors message " + std::to_string(k) + " answered " + std::to_string(answers[static_cast<std::int64_t>(k)]) +
-           " times");
+      fail("sensors message " + std::to_string(k) + " answered " +
+           std::to_string(answers[static_cast<std::int64_t>(k)]) + " times");
     }
   }
   if (after > 15) fail(std::to_string(after) + " commands in the second after the last message: a storm");
@@ -941,7 +944,9 @@ int jitter(const Options &o) {
   std::map<std::int64_t, int> answers;
   std::vector<double> latency;
   for (const auto &cmd : robot.inbox_.commands) {
-    if (sent.count(cmd.msg.utime) && answers[cmd.msg.utime]++ == 0) latency.push_back(cmd.received - sent[cmd.msg.utime]);
+    if (sent.count(cmd.msg.utime) && answers[cmd.msg.utime]++ == 0) {
+      latency.push_back(cmd.received - sent[cmd.msg.utime]);
+    }
   }
   int unanswered = 0, twice = 0, without_status = 0;
   for (const auto &[utime, at] : sent) {
@@ -954,9 +959,11 @@ int jitter(const Options &o) {
   if (twice) fail(std::to_string(twice) + " messages answered twice");
   if (without_status) fail(std::to_string(without_status) + " messages without a status (not stepped)");
   std::sort(latency.begin(), latency.end());
-  std::printf("%d messages at %.3g Hz with up to +-%.0f ms of jitter: %zu answered, latency median %.2f ms, max %.2f ms\n",
-              messages, o.rate, 150.0 / o.rate, latency.size(), latency.empty() ? 0.0 : 1e3 * latency[latency.size() / 2],
-              latency.empty() ? 0.0 : 1e3 * latency.back());
+  const double median = latency.empty() ? 0.0 : latency[latency.size() / 2];
+  const double most = latency.empty() ? 0.0 : latency.back();
+  std::printf("%d messages at %.3g Hz with up to +-%.0f ms of jitter: %zu answered, latency median %.2f ms, "
+              "max %.2f ms\n",
+              messages, o.rate, 150.0 / o.rate, latency.size(), 1e3 * median, 1e3 * most);
   return failures == 0 ? 0 : 1;
 }
 
@@ -997,7 +1004,9 @@ const char *const usage_text =
     "         --help\n";
 
 Options parse_options(int argc, char **argv) {
-  enum { sensors = 1, command, status, reset, keep_going, subset, timeout, rate, demo, min_period, max_blind, seed, help };
+  enum {
+    sensors = 1, command, status, reset, keep_going, subset, timeout, rate, demo, min_period, max_blind, seed, help
+  };
   const option long_options[] = {{"sensors", required_argument, nullptr, sensors},
                                  {"reset", required_argument, nullptr, reset},
                                  {"command", required_argument, nullptr, command},
