@@ -3,16 +3,16 @@
 //! demonstrations and run on the same test setups with the same trial seeds,
 //! so that trial k starts from the same placement for every controller.
 
-use crate::analysis::summary::Summary;
+use crate::analysis::summary::{StoredSummary, Summary};
 use crate::plots::{self, OutcomePanel};
 use crate::run::record::Recording;
 use crate::run::trial::Trial;
 use crate::run::{model, parallel, record, replay};
 use crate::tasks::{self, Outcome, Setup, Task, COMPLEX_STARTS, LOOK_START_X};
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use btr_baselines::{Controller, Dgp, FitOptions, Ragp, Rpgp};
 use indicatif::{ProgressBar, ProgressFinish, ProgressStyle};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
 use std::io::IsTerminal;
@@ -419,17 +419,15 @@ impl Comparison {
             .map_or(0.0, |c| c.summary.rate(outcome))
     }
 
-    fn panel(&self) -> OutcomePanel {
-        OutcomePanel {
-            title: format!(
-                "{} ({}): {} trials, {} demos",
-                self.protocol,
-                self.protocol.figure(),
-                self.trials,
-                self.demos
-            ),
-            x_label: "controller".into(),
-            bars: CONTROLLERS
+    /// What the outcome-bar pictures show of this comparison.
+    pub fn bars(&self) -> ProtocolBars {
+        ProtocolBars {
+            protocol: self.protocol,
+            trials: self.trials,
+            demos: self.demos,
+            seed: self.seed,
+            record_seed: self.record_seed,
+            controllers: CONTROLLERS
                 .iter()
                 .filter_map(|&n| {
                     self.controllers
@@ -441,18 +439,107 @@ impl Comparison {
     }
 }
 
-/// Stacked outcome bars (Figs. 14–17), one panel per protocol, to a PNG or SVG file.
-pub fn draw(path: &Path, comparisons: &[Comparison]) -> Result<()> {
+/// One protocol's outcomes per controller, as drawn (from a run, or read back
+/// from the JSON lines `compare --json` printed).
+pub struct ProtocolBars {
+    pub protocol: Protocol,
+    pub trials: usize,
+    pub demos: usize,
+    pub seed: u64,
+    pub record_seed: u64,
+    /// In table order: BTR, DGP, RaGP, RpGP.
+    pub controllers: Vec<(String, Summary)>,
+}
+
+impl ProtocolBars {
+    fn panel(&self) -> OutcomePanel {
+        OutcomePanel {
+            title: format!(
+                "{} ({}): {} trials, {} demos",
+                self.protocol,
+                self.protocol.figure(),
+                self.trials,
+                self.demos
+            ),
+            x_label: "controller".into(),
+            bars: self.controllers.clone(),
+            marked: None,
+        }
+    }
+}
+
+/// What the controllers' names stand for, under the comparison's pictures.
+pub const CONTROLLER_NOTES: [&str; 4] = [
+    "BTR: Bayesian Trajectory Replay (btr, θτ = 0.3, θI = 1e-8, α = 0.01).",
+    "DGP: a Gaussian process from the time step to the command (t ↦ u).",
+    "RaGP: a Gaussian process from the sensor readings to the command (z ↦ u).",
+    "RpGP: one Gaussian process per time step t, from the readings at t to the command at t (z_t ↦ u_t).",
+];
+
+/// Stacked outcome bars (Figs. 14–17), one panel per protocol in rows of
+/// three, to a PNG or SVG file.
+pub fn draw(path: &Path, protocols: &[ProtocolBars]) -> Result<()> {
     let seeds: Vec<String> = {
-        let mut s: Vec<String> = comparisons.iter().map(|c| c.seed.to_string()).collect();
+        let mut s: Vec<String> = protocols.iter().map(|c| c.seed.to_string()).collect();
         s.dedup();
         s
     };
     let title = format!(
         "btr and the Gaussian-process baselines (paper §5), seed {}, record seed {}",
         seeds.join("/"),
-        comparisons.first().map_or(0, |c| c.record_seed)
+        protocols.first().map_or(0, |c| c.record_seed)
     );
-    let panels: Vec<OutcomePanel> = comparisons.iter().map(Comparison::panel).collect();
-    plots::outcome_bars(path, &title, &panels)
+    let panels: Vec<OutcomePanel> = protocols.iter().map(ProtocolBars::panel).collect();
+    let notes: Vec<String> = CONTROLLER_NOTES.iter().map(|n| n.to_string()).collect();
+    plots::outcome_bars(
+        path,
+        &plots::BarChart {
+            title: &title,
+            panels: &panels,
+            columns: 3,
+            notes: &notes,
+        },
+    )
+}
+
+/// A line of `compare --json` as read back: what the pictures need.
+#[derive(Deserialize)]
+struct StoredComparison {
+    task: String,
+    trials: usize,
+    seed: u64,
+    record_seed: u64,
+    demos: usize,
+    controllers: BTreeMap<String, StoredSummary>,
+}
+
+/// Reads the JSON lines `compare --json` printed (one protocol per line).
+pub fn read_results(path: &Path) -> Result<Vec<ProtocolBars>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, line)| !line.trim().is_empty())
+        .map(|(k, line)| {
+            let at = || format!("{}, line {}", path.display(), k + 1);
+            let c: StoredComparison = serde_json::from_str(line).with_context(at)?;
+            let protocol = *Protocol::ALL
+                .iter()
+                .find(|p| p.name() == c.task)
+                .ok_or_else(|| anyhow!("{}: unknown protocol '{}'", at(), c.task))?;
+            let controllers = CONTROLLERS
+                .iter()
+                .filter_map(|&n| c.controllers.get(n).map(|s| (n, s)))
+                .map(|(n, s)| Ok((n.to_string(), s.summary().with_context(at)?)))
+                .collect::<Result<Vec<_>>>()?;
+            Ok(ProtocolBars {
+                protocol,
+                trials: c.trials,
+                demos: c.demos,
+                seed: c.seed,
+                record_seed: c.record_seed,
+                controllers,
+            })
+        })
+        .collect()
 }

@@ -5,7 +5,7 @@
 mod commands;
 
 use clap::{Parser, Subcommand};
-use commands::{compare, demo, eval, posterior, record, robot, sweep, traces};
+use commands::{compare, demo, eval, posterior, record, redraw, robot, sweep, traces};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -31,6 +31,8 @@ enum Command {
     Record(record::RecordArgs),
     /// Run the parameter studies (Figs. 5, 6, 8, 10, 11, 13) and draw them.
     Sweep(sweep::SweepArgs),
+    /// Draw the pictures of `sweep` and `compare` again from the JSON files they wrote.
+    Redraw(redraw::RedrawArgs),
     /// Compare btr with the Gaussian-process baselines DGP, RaGP and RpGP (paper §5, Figs. 14–17).
     Compare(compare::CompareArgs),
     /// The simulated robot on a pipe for a middleware bridge: JSON lines on stdin/stdout (link.rs).
@@ -46,6 +48,7 @@ fn main() -> ExitCode {
         Command::Traces(args) => traces::run(args),
         Command::Record(args) => record::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Redraw(args) => redraw::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Robot(args) => robot::run(args),
         Command::Posterior(args) => posterior::run(args),

@@ -51,6 +51,28 @@ impl Task {
         }
     }
 
+    /// What the robot must do, and what counts as success (as `classify` decides), in words.
+    pub fn rule(self) -> (&'static str, String) {
+        match self {
+            Task::Look => (
+                "drive out of the corridor, turn left to the poster and look at it",
+                "the final pose in the grey zone, the camera on the poster".into(),
+            ),
+            Task::DeadEnd => (
+                "drive to the dead end and stop before it",
+                format!("the body ends {DEAD_END_TARGET} ± {DEAD_END_TOLERANCE} cm from the wall"),
+            ),
+            Task::GoToRoom => (
+                "from facing the poster, go to the room of its colour",
+                "the final pose in that room".into(),
+            ),
+            Task::Complex => (
+                "drive out of the corridor to the poster, look at it, then go to the room of its colour",
+                "the final pose in that room".into(),
+            ),
+        }
+    }
+
     /// The outcomes this task can end with, in table order.
     pub fn outcomes(self) -> &'static [Outcome] {
         match self {

@@ -368,15 +368,15 @@ fn sweep_pictures() {
         label: "θτ = 0.3".into(),
         points,
     }];
+    let chart = plots::RateChart {
+        title: "look",
+        x_label: "start offset (cm)",
+        y_label: "success rate",
+        legend_heading: "θτ:",
+        series: &series,
+    };
     for name in ["fig5.png", "fig5.svg"] {
-        plots::rate_lines(
-            &dir.path().join(name),
-            "look",
-            "start offset (cm)",
-            "success rate",
-            &series,
-        )
-        .unwrap();
+        plots::rate_lines(&dir.path().join(name), &chart).unwrap();
     }
     png_size(&dir.path().join("fig5.png"));
     assert!(svg_elements(&dir.path().join("fig5.svg")) > 10);
@@ -396,9 +396,16 @@ fn sweep_pictures() {
         title: "θI".into(),
         x_label: "θI".into(),
         bars,
+        marked: Some(1),
     };
     let png = dir.path().join("bars.png");
-    plots::outcome_bars(&png, "bars", &[panel]).unwrap();
+    let chart = plots::BarChart {
+        title: "bars",
+        panels: &[panel],
+        columns: 3,
+        notes: &["a note".to_string()],
+    };
+    plots::outcome_bars(&png, &chart).unwrap();
     png_size(&png);
 }
 

@@ -139,8 +139,9 @@ pub fn run(args: CompareArgs) -> Result<()> {
         }
         results.push(c);
     }
+    let bars: Vec<_> = results.iter().map(compare::Comparison::bars).collect();
     for path in &plot {
-        compare::draw(path, &results)?;
+        compare::draw(path, &bars)?;
         eprintln!("wrote {}", path.display());
     }
     Ok(())

@@ -7,6 +7,7 @@ pub mod demo;
 pub mod eval;
 pub mod posterior;
 pub mod record;
+pub mod redraw;
 pub mod robot;
 pub mod sweep;
 pub mod traces;

@@ -3,6 +3,7 @@
 use super::canvas::plot_err;
 use anyhow::Result;
 use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
@@ -19,6 +20,12 @@ pub(super) enum Mark {
     Swatch(RGBColor),
     /// A circle outline, as the robot's body.
     Body(RGBColor),
+    /// A small circle outline, as a start position.
+    Start(RGBColor),
+    /// A line over a filled square: a line drawn over a background of that colour.
+    LineOn(RGBColor, RGBColor),
+    /// A dashed frame, as around a marked bar.
+    DashedFrame(RGBColor),
     /// No mark: the text heads a group of entries.
     Heading,
 }
@@ -37,6 +44,9 @@ impl Entry {
         }
     }
 }
+
+/// Radius (pixels) of the circle marking a start position, in pictures and legends.
+pub(super) const START_RADIUS: i32 = 6;
 
 /// Font size of legend texts.
 pub(super) const LEGEND_FONT: u32 = 16;
@@ -132,6 +142,35 @@ pub(super) fn draw_legend<DB: DrawingBackend>(
                 }
                 Mark::Body(c) => area
                     .draw(&Circle::new((x + 13, y), 8, c.stroke_width(2)))
+                    .map_err(plot_err)?,
+                Mark::Start(c) => area
+                    .draw(&Circle::new((x + 13, y), START_RADIUS, c.stroke_width(2)))
+                    .map_err(plot_err)?,
+                Mark::LineOn(line, background) => {
+                    area.draw(&Rectangle::new(
+                        [(x, y - 8), (x + 26, y + 8)],
+                        background.filled(),
+                    ))
+                    .map_err(plot_err)?;
+                    area.draw(&PathElement::new(
+                        vec![(x + 13, y - 8), (x + 13, y + 8)],
+                        line.stroke_width(2),
+                    ))
+                    .map_err(plot_err)?;
+                }
+                Mark::DashedFrame(c) => area
+                    .draw(&DashedPathElement::new(
+                        vec![
+                            (x, y - 8),
+                            (x + 26, y - 8),
+                            (x + 26, y + 8),
+                            (x, y + 8),
+                            (x, y - 8),
+                        ],
+                        4,
+                        3,
+                        c.stroke_width(2),
+                    ))
                     .map_err(plot_err)?,
                 Mark::Heading => {}
             }

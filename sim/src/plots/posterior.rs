@@ -15,8 +15,9 @@ use std::path::Path;
 pub(super) const P_END: RGBColor = RGBColor(255, 120, 0);
 /// Colour of the line marking the demonstration whose p(τ | I) is drawn.
 pub(super) const CHOSEN: RGBColor = RGBColor(230, 30, 30);
-/// Colour of the line marking the step at which the replay finished.
-pub(super) const FINISHED: RGBColor = RGBColor(235, 235, 235);
+/// Colour of the line marking the step at which the replay finished (drawn
+/// over the heat maps, and in the legend over their colour for 0).
+pub(super) const FINISHED: RGBColor = RGBColor(255, 255, 255);
 
 /// Width (pixels) of the column naming demonstrations beside the p(I) panel.
 pub(super) const NAMES_WIDTH: u32 = 400;
@@ -128,8 +129,8 @@ pub fn posterior(path: &Path, history: &PosteriorHistory, title: &str) -> Result
     ];
     if let Some(t) = history.finished_at {
         legend.push(Entry::new(
-            Mark::Swatch(FINISHED),
-            format!("step {t}: the replay reported it had finished (light line)"),
+            Mark::LineOn(FINISHED, ViridisRGB.get_color(0.0)),
+            format!("step {t}: the replay reported it had finished (white line)"),
         ));
     }
     let legend = vec![legend];

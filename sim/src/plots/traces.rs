@@ -1,7 +1,7 @@
 //! The maze with replay traces coloured by outcome (Figs. 3–4).
 
 use super::canvas::{fonts, outcome_colour, plot_err, rgb, Format};
-use super::legend::{draw_legend, legend_height, Entry, Mark};
+use super::legend::{draw_legend, legend_height, Entry, Mark, START_RADIUS};
 use super::maze::{arrow, body, draw_clipped, draw_maze, room_labels, scale_bar, ZONE};
 use crate::analysis::summary::Summary;
 use crate::run::trial::Trial;
@@ -97,6 +97,13 @@ pub(super) fn traces_legend(
 ) -> Vec<Vec<Entry>> {
     let all: Vec<&Trial> = trials.iter().collect();
     let summary = Summary::new(task, all.iter().map(|t| t.outcome));
+    // one entry per sentence, so that a long rule wraps between them
+    let (goal, success) = task.rule();
+    let rule = vec![
+        Entry::new(Mark::Heading, format!("The task: {goal}.")),
+        Entry::new(Mark::Heading, format!("Success: {success}.")),
+        Entry::new(Mark::Heading, "Any contact with a wall is a collision."),
+    ];
     let mut outcomes = vec![Entry::new(
         Mark::Heading,
         format!(
@@ -114,16 +121,22 @@ pub(super) fn traces_legend(
             ),
         )
     }));
-    let mut maze = vec![Entry::new(Mark::Arrow(BLACK), "final pose")];
+    let mut maze = vec![
+        Entry::new(
+            Mark::Start(BLACK),
+            format!(
+                "start (each replay placed within ±{} cm, ±{:.0}° of it)",
+                crate::tasks::PLACEMENT_POSITION,
+                crate::tasks::PLACEMENT_HEADING.to_degrees()
+            ),
+        ),
+        Entry::new(Mark::Arrow(BLACK), "final pose"),
+    ];
     if task == Task::DeadEnd {
         maze.push(Entry::new(Mark::Body(BLACK), "body at the end"));
         maze.push(Entry::new(
             Mark::Swatch(TARGET_GAP),
-            format!(
-                "success: the body ends {} ± {} cm from the wall, here",
-                crate::tasks::DEAD_END_TARGET,
-                crate::tasks::DEAD_END_TOLERANCE
-            ),
+            "where the body's front must end for a success",
         ));
     }
     if has_look(task) {
@@ -149,7 +162,19 @@ pub(super) fn traces_legend(
             "thick wall: the poster, thin: its background (their colours as in each panel's title)",
         ));
     }
-    vec![outcomes, maze]
+    vec![rule, outcomes, maze]
+}
+
+/// The distinct nominal start positions of `trials`, in order of appearance.
+fn starts(trials: &[&Trial]) -> Vec<(f64, f64)> {
+    let mut starts: Vec<(f64, f64)> = vec![];
+    for t in trials {
+        let p = t.setup.nominal_pose().position;
+        if !starts.contains(&(p.x, p.y)) {
+            starts.push((p.x, p.y));
+        }
+    }
+    starts
 }
 
 /// Whether the task looks at the poster (and its pictures show the look zone).
@@ -256,6 +281,14 @@ pub fn traces(path: &Path, task: Task, trials: &[Trial], title: &str) -> Result<
                     };
                     chart
                         .draw_series(std::iter::once(arrow(&end, length, colour.stroke_width(2))))
+                        .map_err(plot_err)?;
+                }
+                for p in starts(&panel.trials) {
+                    chart
+                        .draw_series([
+                            Circle::new(p, START_RADIUS, WHITE.filled()),
+                            Circle::new(p, START_RADIUS, BLACK.stroke_width(2)),
+                        ])
                         .map_err(plot_err)?;
                 }
                 let (bar, at) = if task == Task::DeadEnd {

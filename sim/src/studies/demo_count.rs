@@ -29,16 +29,22 @@ pub fn dead_end(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Res
         bar.inc(1);
     }
     bar.finish_and_clear();
+    draw_dead_end(dir, size, &points)?;
+    Ok(points)
+}
+
+/// The pictures of Fig. 6 (`fig6-dead-end-demos`.png and .svg in `dir`).
+pub fn draw_dead_end(dir: &Path, size: SweepSize, points: &[Point]) -> Result<()> {
     draw_lines(
         &dir.join("fig6-dead-end-demos"),
         &format!(
-            "Dead-end: median success vs start gap ({} selections × {} trials per point)",
+            "Dead-end: success vs start gap, median of {} selections of N demonstrations ({} trials each)",
             size.selections, size.trials
         ),
         "starting distance between robot and wall (cm)",
-        &points,
-    )?;
-    Ok(points)
+        "N, the number of training demonstrations (chosen at random out of 140):",
+        points,
+    )
 }
 
 /// Fig. 13: complex-task outcomes for 12, 36 and 120 demonstrations, chosen evenly or at random.
@@ -96,14 +102,20 @@ pub fn complex(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Resu
         summary: all,
     });
     bar.finish_and_clear();
+    draw_complex(dir, size, &bars)?;
+    Ok(bars)
+}
+
+/// The pictures of Fig. 13 (`fig13-complex-demo-count`.png and .svg in `dir`).
+pub fn draw_complex(dir: &Path, size: SweepSize, bars: &[Bar]) -> Result<()> {
     draw_bars(
         &dir.join("fig13-complex-demo-count"),
         &format!(
-            "Complex task outcomes vs number of demonstrations ({} trials per bar)",
-            size.trials
+            "Complex task outcomes vs number of demonstrations ({} trials per bar; 12 and 36 at random: {} selections × {})",
+            size.trials, size.selections, size.trials
         ),
         Some("number of training demonstrations"),
-        &bars,
-    )?;
-    Ok(bars)
+        bars,
+        &[],
+    )
 }

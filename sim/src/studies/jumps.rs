@@ -28,11 +28,20 @@ pub fn go_to_room(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> R
         bar.inc(1);
     }
     bar.finish_and_clear();
+    draw(dir, size, &bars)?;
+    Ok(bars)
+}
+
+/// The pictures of Fig. 10 (`fig10-go-to-room-theta-i`.png and .svg in `dir`).
+pub fn draw(dir: &Path, size: SweepSize, bars: &[Bar]) -> Result<()> {
     draw_bars(
         &dir.join("fig10-go-to-room-theta-i"),
-        &format!("Go-to-room outcomes vs θI ({} trials each)", size.trials),
-        None,
-        &bars,
-    )?;
-    Ok(bars)
+        &format!(
+            "Go-to-room outcomes vs θI ({} trials each, 120 demonstrations)",
+            size.trials
+        ),
+        Some("θI, the probability of a jump between demonstrations"),
+        bars,
+        &[("θI", "1e-8")],
+    )
 }

@@ -8,18 +8,19 @@
 //! - [`parameters`]: θ_τ, θ_I and α one at a time on the complex task (Fig. 11).
 //!
 //! This module holds what they share: the sizes of a run, the points and bars
-//! they write, and their pictures.
+//! they write, their pictures, and [`redraw`], which draws the pictures again
+//! from the JSON files a sweep wrote.
 
-use crate::analysis::summary::Summary;
+use crate::analysis::summary::{StoredSummary, Summary};
 use crate::plots::{self, OutcomePanel, Series};
 use crate::run::record::Recording;
 use crate::run::streams::{stream_rng, Stream};
 use crate::run::trial::Trial;
 use crate::run::{model, parallel, record};
 use crate::tasks::{self, Outcome, Setup, Task};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use btr::Params;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 pub mod demo_count;
@@ -37,7 +38,7 @@ pub struct SweepSize {
 }
 
 /// A point of a rate curve, written to the sweep's JSON file too.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Point {
     pub series: String,
     pub x: f64,
@@ -121,7 +122,14 @@ fn both(base: &Path) -> [PathBuf; 2] {
     [base.with_extension("png"), base.with_extension("svg")]
 }
 
-fn draw_lines(base: &Path, title: &str, x_label: &str, points: &[Point]) -> Result<()> {
+/// Draws rate lines, one per series of `points`, to `base`.png and .svg.
+fn draw_lines(
+    base: &Path,
+    title: &str,
+    x_label: &str,
+    legend_heading: &str,
+    points: &[Point],
+) -> Result<()> {
     let mut series: Vec<Series> = vec![];
     for p in points {
         match series.iter_mut().find(|s| s.label == p.series) {
@@ -132,13 +140,29 @@ fn draw_lines(base: &Path, title: &str, x_label: &str, points: &[Point]) -> Resu
             }),
         }
     }
+    let chart = plots::RateChart {
+        title,
+        x_label,
+        y_label: "success rate",
+        legend_heading,
+        series: &series,
+    };
     for path in both(base) {
-        plots::rate_lines(&path, title, x_label, "success rate", &series)?;
+        plots::rate_lines(&path, &chart)?;
     }
     Ok(())
 }
 
-fn draw_bars(base: &Path, title: &str, x_label: Option<&str>, bars: &[Bar]) -> Result<()> {
+/// Draws stacked outcome bars, one panel per panel name of `bars`, to
+/// `base`.png and .svg; `paper` gives the bar to mark in a panel (the value the
+/// paper chose), by panel name and bar label.
+fn draw_bars(
+    base: &Path,
+    title: &str,
+    x_label: Option<&str>,
+    bars: &[Bar],
+    paper: &[(&str, &str)],
+) -> Result<()> {
     let mut panels: Vec<OutcomePanel> = vec![];
     for b in bars {
         match panels.iter_mut().find(|p| p.title == b.panel) {
@@ -147,11 +171,102 @@ fn draw_bars(base: &Path, title: &str, x_label: Option<&str>, bars: &[Bar]) -> R
                 title: b.panel.clone(),
                 x_label: x_label.unwrap_or(&b.panel).to_string(),
                 bars: vec![(b.label.clone(), b.summary.clone())],
+                marked: None,
             }),
         }
     }
+    for p in &mut panels {
+        p.marked = paper
+            .iter()
+            .find(|(panel, _)| *panel == p.title)
+            .and_then(|(_, label)| p.bars.iter().position(|b| b.0 == *label));
+    }
+    let chart = plots::BarChart {
+        title,
+        columns: panels.len(),
+        panels: &panels,
+        notes: &[],
+    };
     for path in both(base) {
-        plots::outcome_bars(&path, title, &panels)?;
+        plots::outcome_bars(&path, &chart)?;
     }
     Ok(())
+}
+
+/// The JSON file a sweep writes for each figure, and the pictures beside it.
+pub const FIGURES: [&str; 6] = [
+    "fig5-look-theta-tau",
+    "fig6-dead-end-demos",
+    "fig8-dead-end-theta-tau",
+    "fig10-go-to-room-theta-i",
+    "fig11-complex-parameters",
+    "fig13-complex-demo-count",
+];
+
+/// A sweep's JSON file as read back: its sizes and its points or bars.
+#[derive(Deserialize)]
+struct Stored {
+    run: StoredRun,
+    #[serde(default)]
+    points: Vec<Point>,
+    #[serde(default)]
+    bars: Vec<StoredBar>,
+}
+
+#[derive(Deserialize)]
+struct StoredRun {
+    trials: usize,
+    selections: usize,
+}
+
+#[derive(Deserialize)]
+struct StoredBar {
+    panel: String,
+    label: String,
+    summary: StoredSummary,
+}
+
+/// Redraws the pictures of every figure whose JSON file is in `dir` (written
+/// by `btr-sim sweep`), from the numbers in it, without running anything.
+/// Returns the JSON files read.
+pub fn redraw(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut read = vec![];
+    for name in FIGURES {
+        let path = dir.join(format!("{name}.json"));
+        if !path.is_file() {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("reading {}", path.display()))?;
+        let stored: Stored =
+            serde_json::from_str(&text).with_context(|| format!("{}", path.display()))?;
+        let size = SweepSize {
+            trials: stored.run.trials,
+            selections: stored.run.selections,
+        };
+        let bars = stored
+            .bars
+            .iter()
+            .map(|b| {
+                Ok(Bar {
+                    panel: b.panel.clone(),
+                    label: b.label.clone(),
+                    summary: b.summary.summary()?,
+                })
+            })
+            .collect::<Result<Vec<Bar>>>()
+            .with_context(|| format!("{}", path.display()))?;
+        let p = &stored.points;
+        let drawn = match name {
+            "fig5-look-theta-tau" => time_stretch::draw_look(dir, size, p),
+            "fig6-dead-end-demos" => demo_count::draw_dead_end(dir, size, p),
+            "fig8-dead-end-theta-tau" => time_stretch::draw_dead_end(dir, size, p),
+            "fig10-go-to-room-theta-i" => jumps::draw(dir, size, &bars),
+            "fig11-complex-parameters" => parameters::draw(dir, size, &bars),
+            _ => demo_count::draw_complex(dir, size, &bars),
+        };
+        drawn.with_context(|| format!("redrawing {}", path.display()))?;
+        read.push(path);
+    }
+    Ok(read)
 }

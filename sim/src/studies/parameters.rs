@@ -59,14 +59,23 @@ pub fn complex(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Resu
         }
     }
     bar.finish_and_clear();
+    draw(dir, size, &bars)?;
+    Ok(bars)
+}
+
+/// The values the paper chose (§4.6: θ_τ = 0.3, θ_I = 1e-8, α = 0.01), by panel.
+pub const PAPER_VALUES: [(&str, &str); 3] = [("θτ", "0.3"), ("θI", "1e-8"), ("α", "0.01")];
+
+/// The pictures of Fig. 11 (`fig11-complex-parameters`.png and .svg in `dir`).
+pub fn draw(dir: &Path, size: SweepSize, bars: &[Bar]) -> Result<()> {
     draw_bars(
         &dir.join("fig11-complex-parameters"),
         &format!(
-            "Complex task outcomes vs meta parameters ({} trials each, 120 demonstrations)",
+            "Complex task outcomes vs meta parameters, one at a time ({} trials each, 120 demonstrations)",
             size.trials
         ),
         None,
-        &bars,
-    )?;
-    Ok(bars)
+        bars,
+        &PAPER_VALUES,
+    )
 }

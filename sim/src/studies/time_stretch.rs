@@ -34,16 +34,22 @@ pub fn look(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Result<
         bar.inc(1);
     }
     bar.finish_and_clear();
+    draw_look(dir, size, &points)?;
+    Ok(points)
+}
+
+/// The pictures of Fig. 5 (`fig5-look-theta-tau`.png and .svg in `dir`).
+pub fn draw_look(dir: &Path, size: SweepSize, points: &[Point]) -> Result<()> {
     draw_lines(
         &dir.join("fig5-look-theta-tau"),
         &format!(
-            "Look task: success vs start offset ({} trials per point, 10 demonstrations)",
+            "Look task, 10 training demonstrations: success vs start ({} trials per point)",
             size.trials
         ),
-        "start offset (cm)",
-        &points,
-    )?;
-    Ok(points)
+        "start offset from the training start (cm; + is nearer the wider area)",
+        "θτ, the time stretch (the paper's: 0.3):",
+        points,
+    )
 }
 
 /// Fig. 8: dead-end success against the start gap for several θ_τ, 5 demonstrations.
@@ -65,14 +71,20 @@ pub fn dead_end(dir: &Path, record_seed: u64, seed: u64, size: SweepSize) -> Res
         bar.inc(1);
     }
     bar.finish_and_clear();
+    draw_dead_end(dir, size, &points)?;
+    Ok(points)
+}
+
+/// The pictures of Fig. 8 (`fig8-dead-end-theta-tau`.png and .svg in `dir`).
+pub fn draw_dead_end(dir: &Path, size: SweepSize, points: &[Point]) -> Result<()> {
     draw_lines(
         &dir.join("fig8-dead-end-theta-tau"),
         &format!(
-            "Dead-end, N = 5: median success vs start gap ({} selections × {} trials)",
+            "Dead-end, N = 5 training demonstrations: success, median of {} selections ({} trials each)",
             size.selections, size.trials
         ),
         "starting distance between robot and wall (cm)",
-        &points,
-    )?;
-    Ok(points)
+        "θτ, the time stretch (the paper's: 0.3), N = 5 demonstrations chosen at random:",
+        points,
+    )
 }
