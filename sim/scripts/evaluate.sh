@@ -1,15 +1,57 @@
 #!/usr/bin/env bash
 # Full-size evaluations of the four tasks at the paper's defaults, the
-# parameter studies, and the comparison with the Gaussian-process baselines;
-# writes JSON summaries and pictures to sim/results/ (eval also prints the
-# outcome table of the README).
-# Usage: sim/scripts/evaluate.sh [eval|sweep|compare|all]   (default: all)
-# Takes about 5 minutes (eval), 1-11 minutes (sweep, 24-100 trials per point) and 10 minutes (compare) on 2 cores.
+# parameter studies, and the comparison with the Gaussian-process baselines:
+# JSON summaries and pictures (eval also prints the outcome table of
+# sim/RESULTS.md).
+#
+# Usage: sim/scripts/evaluate.sh [--out DIR | --update-results] [--dry-run] [eval|sweep|compare|all]
+#   --out DIR          where to write (default: ~/btr-sim/results, outside the repository)
+#   --update-results   rewrite the committed results in sim/results/ instead; with the
+#                      settings below unchanged and the simulator unchanged, every JSON
+#                      file comes out as committed (check with git diff sim/results)
+#   --dry-run          say where it would write and with which settings, and stop
+#   what               eval, sweep, compare or all (default: all)
+# Settings, from the environment; the defaults are those of the committed results:
+#   SEED=4099 (evaluation seed; demonstrations use --record-seed 1),
+#   SWEEP_TRIALS=100, SWEEP_SELECTIONS=20, COMPARE_TRIALS=800,1500,16000,800,960.
+# Takes about 8 minutes (eval), 11 (sweep) and 10 (compare) on 2 cores, after the build.
 set -euo pipefail
-cd "$(dirname "$0")/../.."
-what="${1:-all}"
-seed="${SEED:-100}"           # evaluation seed; demonstrations use --record-seed 1
-out=sim/results
+root="$(cd "$(dirname "$0")/../.." && pwd)"
+
+usage() { sed -n '7,16s/^# \{0,1\}//p' "$0" >&2; exit 2; }
+out="" update=0 dry=0 what=all
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --out) [[ $# -ge 2 && -n "$2" ]] || { echo "evaluate.sh: --out needs a folder" >&2; usage; }
+      out="$2"; shift 2 ;;
+    --update-results) update=1; shift ;;
+    --dry-run) dry=1; shift ;;
+    eval|sweep|compare|all) what="$1"; shift ;;
+    *) echo "evaluate.sh: unknown argument '$1'" >&2; usage ;;
+  esac
+done
+if [[ $update -eq 1 && -n "$out" ]]; then
+  echo "evaluate.sh: --out and --update-results name two different places; give one" >&2
+  exit 2
+fi
+if [[ $update -eq 1 ]]; then
+  out="$root/sim/results"
+  echo "rewriting the committed results in $out ($what)"
+else
+  if [[ -z "$out" ]]; then
+    [[ -n "${HOME:-}" ]] || { echo "evaluate.sh: HOME is not set: give --out DIR" >&2; exit 2; }
+    out="$HOME/btr-sim/results"
+  fi
+  out="$(realpath -m -- "$out")" # a relative --out is the caller's, not the repository's
+  echo "writing the results to $out ($what)"
+fi
+seed="${SEED:-4099}"
+sweep_trials="${SWEEP_TRIALS:-100}" sweep_selections="${SWEEP_SELECTIONS:-20}"
+compare_trials="${COMPARE_TRIALS:-800,1500,16000,800,960}"
+echo "seed $seed; sweep: $sweep_trials trials, $sweep_selections selections; compare: $compare_trials trials"
+[[ $dry -eq 0 ]] || exit 0
+
+cd "$root"
 mkdir -p "$out"
 command -v cargo >/dev/null || { echo "cargo is required (https://rustup.rs)" >&2; exit 1; }
 command -v python3 >/dev/null || { echo "python3 is required (for the outcome table)" >&2; exit 1; }
@@ -30,7 +72,9 @@ if [[ "$what" == eval || "$what" == all ]]; then
     "$sim" eval --task "$task" --trials "$trials" --seed "$seed" --json \
       --traces "$out/traces-$task.png" > "$out/eval-$task.json"
   done
-  # the outcome table of the README, from the JSON summaries
+  # the posterior of one failed complex replay (development seed 11, trial 11)
+  "$sim" posterior --task complex --seed 11 --trial 11 -o "$out/posterior-complex-seed11-trial11.png"
+  # the outcome table of sim/RESULTS.md, from the JSON summaries
   python3 - "$out" <<'PY'
 import json, sys
 print("| task | demos | trials | success | collision | other failures |")
@@ -46,17 +90,21 @@ for task in ["look", "dead-end", "go-to-room", "complex"]:
 PY
 fi
 if [[ "$what" == sweep || "$what" == all ]]; then
-  "$sim" sweep --trials "${SWEEP_TRIALS:-24}" --selections "${SWEEP_SELECTIONS:-5}" --seed "$seed" --out "$out"
+  "$sim" sweep --trials "$sweep_trials" --selections "$sweep_selections" --seed "$seed" --out "$out"
 fi
 if [[ "$what" == compare || "$what" == all ]]; then
   # trials per protocol: look, look-3, dead-end, go-to-room, complex (the paper:
   # 800, 13600, 16000, 800, 13600; look-3 and complex are scaled down to fit 2 cores)
-  trials="${COMPARE_TRIALS:-800,1500,16000,800,960}"
-  "$sim" compare --task all --trials "$trials" --seed "$seed" --json \
+  "$sim" compare --task all --trials "$compare_trials" --seed "$seed" --json \
     --plot "$out/compare.png" --plot "$out/compare.svg" --traces "$out/compare-traces" \
     > "$out/compare.jsonl"
   # DGP on the single-start look task, for five recorded demonstration sets
   for r in 1 2 3 4 5; do
     "$sim" compare --task look --trials 200 --seed "$seed" --record-seed "$r" --json
   done > "$out/compare-look-record-seeds.jsonl"
+fi
+if [[ $update -eq 1 ]]; then
+  echo "rewrote the committed results in $out: git diff --stat sim/results shows what changed"
+else
+  echo "results in $out"
 fi

@@ -150,6 +150,22 @@ pub fn run_trials(model: &Model, task: Task, t: &TrialArgs) -> Result<Vec<Trial>
     parallel::run_trials(model, &setups, t.seed, Some(&format!("{task} replays")))
 }
 
+/// The folder, in the home folder, where commands write what they are given no
+/// output path for: outside any checkout of the repository, so that running a
+/// command never changes the tree.
+pub const USER_FOLDER: &str = "btr-sim";
+
+/// `name` inside `~/btr-sim` (`USER_FOLDER`): the default output of a command
+/// run without an output path.
+pub fn default_output(name: &str) -> Result<PathBuf> {
+    match std::env::var_os("HOME") {
+        Some(home) if !home.is_empty() => Ok(PathBuf::from(home).join(USER_FOLDER).join(name)),
+        _ => bail!(
+            "HOME is not set, so there is no ~/{USER_FOLDER}/{name}: give the output path (-o)"
+        ),
+    }
+}
+
 /// Checks, before anything is simulated, that a picture can be written at `path`: a
 /// .png or .svg name, not a folder, and a folder for it that exists or can be made
 /// (pictures make their folders) and in which files can be created.

@@ -1,7 +1,7 @@
 //! `btr-sim demo`: record all four tasks, replay them at the paper's defaults,
 //! print the outcomes and draw the traces.
 
-use super::args::check_output_dir;
+use super::args::{check_output_dir, default_output};
 use super::traces::traces_title;
 use anyhow::Result;
 use btr_sim::analysis::summary::Summary;
@@ -14,14 +14,18 @@ use std::time::Instant;
 
 #[derive(Args)]
 pub struct DemoArgs {
-    /// Directory for the pictures.
-    #[arg(long, short, default_value = "btr-sim-demo")]
-    out: PathBuf,
+    /// Directory for the pictures [default: ~/btr-sim/demo].
+    #[arg(long, short)]
+    out: Option<PathBuf>,
 }
 
 pub fn run(args: DemoArgs) -> Result<()> {
-    check_output_dir(&args.out)?;
-    demo(&args.out)
+    let out = match args.out {
+        Some(dir) => dir,
+        None => default_output("demo")?,
+    };
+    check_output_dir(&out)?;
+    demo(&out)
 }
 
 fn demo(out: &Path) -> Result<()> {
@@ -33,7 +37,7 @@ fn demo(out: &Path) -> Result<()> {
         (Task::Complex, 24),
     ];
     println!("Recording the paper's training demonstrations with scripted teleoperators, then replaying them with btr");
-    println!("(θτ = 0.3, θI = 1e-8, α = 0.01; the full-size evaluations are in sim/README.md).\n");
+    println!("(θτ = 0.3, θI = 1e-8, α = 0.01; the full-size evaluations are in sim/RESULTS.md).\n");
     for (task, trials) in plan {
         let recordings = record::record(task, 1);
         let model = model::build_model(&recordings, &model::paper_params())?;

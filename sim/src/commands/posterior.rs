@@ -1,7 +1,7 @@
 //! `btr-sim posterior`: the posterior of one replay, simulated or from an
 //! observation log: p(I) per demonstration and p(τ | I) over time.
 
-use super::args::{check_output_dir, check_picture_path, ModelArgs};
+use super::args::{check_output_dir, check_picture_path, default_output, ModelArgs};
 use anyhow::Result;
 use btr_sim::run::poster::PosterGroups;
 use btr_sim::run::replay;
@@ -31,9 +31,10 @@ pub struct PosteriorArgs {
     /// Also write the simulated replay's observation log (CSV).
     #[arg(long)]
     save_observations: Option<PathBuf>,
-    /// Output picture (.png or .svg).
+    /// Output picture (.png or .svg) [default: ~/btr-sim/posterior-TASK-trialK.png, or
+    /// ~/btr-sim/posterior-LOG.png for an observation log LOG.csv].
     #[arg(long, short)]
-    output: PathBuf,
+    output: Option<PathBuf>,
 }
 
 pub fn run(args: PosteriorArgs) -> Result<()> {
@@ -46,6 +47,14 @@ pub fn run(args: PosteriorArgs) -> Result<()> {
         save_observations,
         output,
     } = args;
+    let output = match (output, &observations) {
+        (Some(path), _) => path,
+        (None, Some(log)) => {
+            let stem = log.file_stem().unwrap_or_default().to_string_lossy();
+            default_output(&format!("posterior-{stem}.png"))?
+        }
+        (None, None) => default_output(&format!("posterior-{}-trial{trial}.png", m.task()?))?,
+    };
     check_picture_path(&output)?;
     if let Some(path) = &save_observations {
         check_output_dir(path.parent().unwrap_or(Path::new("")))?;

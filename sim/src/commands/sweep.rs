@@ -1,7 +1,7 @@
 //! `btr-sim sweep`: the parameter studies (Figs. 5, 6, 8, 10, 11, 13), drawn
 //! and written as JSON.
 
-use super::args::check_output_dir;
+use super::args::{check_output_dir, default_output};
 use anyhow::{bail, Context, Result};
 use btr_sim::studies::{self, demo_count, jumps, parameters, time_stretch};
 use clap::{Args, ValueEnum};
@@ -25,9 +25,9 @@ pub struct SweepArgs {
     /// Seed of the recorded demonstrations.
     #[arg(long, default_value_t = 1)]
     record_seed: u64,
-    /// Output directory (pictures as PNG and SVG, numbers as JSON).
-    #[arg(long, short, default_value = "sweeps")]
-    out: PathBuf,
+    /// Output directory (pictures as PNG and SVG, numbers as JSON) [default: ~/btr-sim/sweeps].
+    #[arg(long, short)]
+    out: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -59,6 +59,10 @@ pub fn run(args: SweepArgs) -> Result<()> {
     if trials == 0 || selections == 0 {
         bail!("--trials and --selections must be at least 1");
     }
+    let out = match out {
+        Some(dir) => dir,
+        None => default_output("sweeps")?,
+    };
     check_output_dir(&out)?;
     let size = studies::SweepSize { trials, selections };
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;

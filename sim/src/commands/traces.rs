@@ -1,6 +1,6 @@
 //! `btr-sim traces`: the maze with replay traces coloured by outcome (Figs. 3–4).
 
-use super::args::{check_picture_path, run_trials, ModelArgs, TrialArgs};
+use super::args::{check_picture_path, default_output, run_trials, ModelArgs, TrialArgs};
 use anyhow::Result;
 use btr::Model;
 use btr_sim::analysis::summary::Summary;
@@ -15,9 +15,9 @@ pub struct TracesArgs {
     model: ModelArgs,
     #[command(flatten)]
     trials: TrialArgs,
-    /// Output picture (.png or .svg).
+    /// Output picture (.png or .svg) [default: ~/btr-sim/traces-TASK.png].
     #[arg(long, short)]
-    output: PathBuf,
+    output: Option<PathBuf>,
 }
 
 pub fn run(args: TracesArgs) -> Result<()> {
@@ -26,8 +26,12 @@ pub fn run(args: TracesArgs) -> Result<()> {
         trials: t,
         output,
     } = args;
-    check_picture_path(&output)?;
     let task = m.task()?;
+    let output = match output {
+        Some(path) => path,
+        None => default_output(&format!("traces-{task}.png"))?,
+    };
+    check_picture_path(&output)?;
     let model = m.model()?;
     let trials = run_trials(&model, task, &t)?;
     plots::traces(

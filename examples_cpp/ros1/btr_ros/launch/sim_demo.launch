@@ -8,7 +8,7 @@
   <arg name="trials" default="8" doc="replays"/>
   <arg name="seed" default="2" doc="evaluation seed (the trials' placements and noise)"/>
   <arg name="clock" default="lockstep" doc="lockstep (simulated /clock) or realtime (10 Hz wall clock)"/>
-  <arg name="out" default="$(env HOME)/btr-sim-demo" doc="directory for the demonstrations and the picture"/>
+  <arg name="out" default="$(env HOME)/btr-sim/ros-demo" doc="directory for the demonstrations and the picture"/>
   <arg name="btr_sim" default="btr-sim" doc="the btr-sim executable"/>
   <arg name="channels" default="$(find btr_ros)/config/sim_epuck_channels.json"/>
 
