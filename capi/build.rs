@@ -1,6 +1,6 @@
 //! Gives libbtr.so its SONAME (libbtr.so.MAJOR) so C programs link against the ABI
 //! version rather than a file name; passes the target and host triples on to the tests
-//! (tests/c_examples.rs gives them to the `cc` crate to pick the C compiler).
+//! (capi/tests/c_examples.rs gives them to the `cc` crate to pick the C compiler).
 fn main() {
     let major = std::env::var("CARGO_PKG_VERSION_MAJOR").expect("set by cargo");
     let os = std::env::var("CARGO_CFG_TARGET_OS").unwrap_or_default();
