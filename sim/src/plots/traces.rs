@@ -73,6 +73,17 @@ pub(super) fn trace_panels(task: Task, trials: &[Trial]) -> Vec<TracePanel<'_>> 
     panels
 }
 
+/// A rate as a percentage to a tenth, so that a rare outcome never reads "0 %":
+/// "87.6 %", "12 %", "0.4 %", "< 0.1 %".
+pub(super) fn percent(rate: f64) -> String {
+    let p = 100.0 * rate;
+    if p > 0.0 && p < 0.05 {
+        return "< 0.1 %".into();
+    }
+    let tenths = format!("{p:.1}");
+    format!("{} %", tenths.strip_suffix(".0").unwrap_or(&tenths))
+}
+
 /// "success 80 %, collision 10 %, …" for the trials of one task.
 pub(super) fn rates_text(task: Task, trials: &[&Trial]) -> String {
     let summary = Summary::new(task, trials.iter().map(|t| t.outcome));
@@ -80,9 +91,9 @@ pub(super) fn rates_text(task: Task, trials: &[&Trial]) -> String {
         .iter()
         .map(|o| {
             format!(
-                "{} {:.0} %",
+                "{} {}",
                 o.name().replace('_', " "),
-                100.0 * summary.rate(*o)
+                percent(summary.rate(*o))
             )
         })
         .collect::<Vec<_>>()
@@ -115,9 +126,9 @@ pub(super) fn traces_legend(
         Entry::new(
             Mark::Line(outcome_colour(o)),
             format!(
-                "{} {:.0} %",
+                "{} {}",
                 o.name().replace('_', " "),
-                100.0 * summary.rate(o)
+                percent(summary.rate(o))
             ),
         )
     }));
@@ -310,4 +321,19 @@ pub(super) fn panel_config_text(config: PosterConfig) -> String {
         "{} poster on {} background",
         config.poster, config.background
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::percent;
+
+    #[test]
+    fn a_rate_is_given_to_a_tenth_and_a_rare_one_is_never_zero() {
+        assert_eq!(percent(0.876), "87.6 %");
+        assert_eq!(percent(0.12), "12 %");
+        assert_eq!(percent(0.004), "0.4 %");
+        assert_eq!(percent(1.0 / 16000.0), "< 0.1 %");
+        assert_eq!(percent(0.0), "0 %");
+        assert_eq!(percent(1.0), "100 %");
+    }
 }
