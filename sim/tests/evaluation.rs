@@ -136,10 +136,12 @@ fn pictures_of(task: Task, trials: &[trial::Trial]) {
     let has = |t: &str| texts.iter().any(|x| x == t);
     let summary = Summary::new(task, trials.iter().map(|t| t.outcome));
     for &o in task.outcomes() {
+        // to a tenth of a per cent, so that a rare outcome is never "0 %"
+        let tenths = format!("{:.1}", 100.0 * summary.rate(o));
         let entry = format!(
-            "{} {:.0} %",
+            "{} {} %",
             o.name().replace('_', " "),
-            100.0 * summary.rate(o)
+            tenths.strip_suffix(".0").unwrap_or(&tenths)
         );
         assert!(
             has(&entry),
@@ -151,6 +153,17 @@ fn pictures_of(task: Task, trials: &[trial::Trial]) {
         trials.len()
     )));
     assert!(has("final pose"), "{texts:?}");
+    // the task's rule, and the starts
+    let (goal, success) = task.rule();
+    assert!(has(&format!("The task: {goal}.")), "{texts:?}");
+    assert!(has(&format!("Success: {success}.")), "{texts:?}");
+    assert!(has("Any contact with a wall is a collision."));
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.starts_with("start (each replay placed within ±0.5 cm")),
+        "{texts:?}"
+    );
     // a scale bar in cm
     assert!(has("10 cm") || has("5 cm"), "{texts:?}");
     // which poster and background are drawn: the legend when one pair, panel titles otherwise
@@ -163,9 +176,8 @@ fn pictures_of(task: Task, trials: &[trial::Trial]) {
     match task {
         Task::DeadEnd => {
             assert!(has("body at the end"), "{texts:?}");
-            assert!(texts
-                .iter()
-                .any(|t| t.starts_with("success: the body ends 1.5 ± 1 cm")));
+            assert!(has("where the body's front must end for a success"));
+            assert!(has("Success: the body ends 1.5 ± 1 cm from the wall."));
         }
         _ if configs.len() == 1 => {
             assert!(has(&format!("poster: {}", configs[0].poster)), "{texts:?}");
@@ -310,7 +322,7 @@ fn posterior_picture_and_observation_log() {
     assert!(has("p_end"), "the p_end axis has its title");
     if let Some(t) = h.finished_at {
         assert!(has(&format!(
-            "step {t}: the replay reported it had finished (light line)"
+            "step {t}: the replay reported it had finished (white line)"
         )));
     }
     assert!(
