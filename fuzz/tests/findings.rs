@@ -1,5 +1,5 @@
 //! What fuzzing and the soak found outside the loaders, as tests of the behaviour the
-//! SPEC and the README promise. The ignored one fails today; run it with
+//! SPEC and docs/failure-modes.md promise. The ignored one fails today; run it with
 //! `cargo test --manifest-path fuzz/Cargo.toml --no-default-features -- --ignored`.
 
 use btr::{Channel, Demonstration, Model, Params};
