@@ -5,6 +5,7 @@
 #   C and C++: scripts/test-c.sh (valgrind, sanitizers, examples, ABI guard)
 #   hardening: scripts/test-hardening.sh (fuzz corpus and generated inputs, short soak)
 #   Python: scripts/test-python.sh
+#   readme: scripts/test-readme.sh (the README's commands, word for word)
 #   ROS 1 and LCM: scripts/test-ros.sh, scripts/test-lcm.sh
 #   closed loop: scripts/test-closed-loop.sh (the simulated robot over ROS and LCM, lockstep)
 # Each test script ends with its "N passed, N failed" line (scripts/lib.sh); this script
@@ -69,6 +70,7 @@ part bench-smoke bench_smoke
 part c scripts/test-c.sh
 part hardening scripts/test-hardening.sh
 part python scripts/test-python.sh
+part readme scripts/test-readme.sh
 part ros scripts/test-ros.sh
 part lcm scripts/test-lcm.sh
 part closed-loop scripts/test-closed-loop.sh
