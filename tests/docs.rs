@@ -380,10 +380,9 @@ fn suite_scripts() -> Vec<(String, String)> {
     let main = read(&root().join("scripts/test.sh"));
     let mut scripts = vec![("scripts/test.sh".to_string(), main.clone())];
     for word in commands(&main).iter().flat_map(|l| l.split_whitespace()) {
-        if word.starts_with("scripts/") && word.ends_with(".sh") && root().join(word).is_file() {
-            if !scripts.iter().any(|(name, _)| name == word) {
-                scripts.push((word.to_string(), read(&root().join(word))));
-            }
+        let script = word.starts_with("scripts/") && word.ends_with(".sh");
+        if script && root().join(word).is_file() && !scripts.iter().any(|(name, _)| name == word) {
+            scripts.push((word.to_string(), read(&root().join(word))));
         }
     }
     scripts
