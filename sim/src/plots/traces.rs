@@ -1,7 +1,7 @@
 //! The maze with replay traces coloured by outcome (Figs. 3–4).
 
 use super::canvas::{fonts, outcome_colour, plot_err, rgb, Format};
-use super::legend::{draw_legend, legend_height, Entry, Mark};
+use super::legend::{draw_legend, legend_height, Entry, Mark, START_RADIUS};
 use super::maze::{arrow, body, draw_clipped, draw_maze, room_labels, scale_bar, ZONE};
 use crate::analysis::summary::Summary;
 use crate::run::trial::Trial;
@@ -73,6 +73,17 @@ pub(super) fn trace_panels(task: Task, trials: &[Trial]) -> Vec<TracePanel<'_>> 
     panels
 }
 
+/// A rate as a percentage to a tenth, so that a rare outcome never reads "0 %":
+/// "87.6 %", "12 %", "0.4 %", "< 0.1 %".
+pub(super) fn percent(rate: f64) -> String {
+    let p = 100.0 * rate;
+    if p > 0.0 && p < 0.05 {
+        return "< 0.1 %".into();
+    }
+    let tenths = format!("{p:.1}");
+    format!("{} %", tenths.strip_suffix(".0").unwrap_or(&tenths))
+}
+
 /// "success 80 %, collision 10 %, …" for the trials of one task.
 pub(super) fn rates_text(task: Task, trials: &[&Trial]) -> String {
     let summary = Summary::new(task, trials.iter().map(|t| t.outcome));
@@ -80,9 +91,9 @@ pub(super) fn rates_text(task: Task, trials: &[&Trial]) -> String {
         .iter()
         .map(|o| {
             format!(
-                "{} {:.0} %",
+                "{} {}",
                 o.name().replace('_', " "),
-                100.0 * summary.rate(*o)
+                percent(summary.rate(*o))
             )
         })
         .collect::<Vec<_>>()
@@ -97,6 +108,13 @@ pub(super) fn traces_legend(
 ) -> Vec<Vec<Entry>> {
     let all: Vec<&Trial> = trials.iter().collect();
     let summary = Summary::new(task, all.iter().map(|t| t.outcome));
+    // one entry per sentence, so that a long rule wraps between them
+    let (goal, success) = task.rule();
+    let rule = vec![
+        Entry::new(Mark::Heading, format!("The task: {goal}.")),
+        Entry::new(Mark::Heading, format!("Success: {success}.")),
+        Entry::new(Mark::Heading, "Any contact with a wall is a collision."),
+    ];
     let mut outcomes = vec![Entry::new(
         Mark::Heading,
         format!(
@@ -108,22 +126,28 @@ pub(super) fn traces_legend(
         Entry::new(
             Mark::Line(outcome_colour(o)),
             format!(
-                "{} {:.0} %",
+                "{} {}",
                 o.name().replace('_', " "),
-                100.0 * summary.rate(o)
+                percent(summary.rate(o))
             ),
         )
     }));
-    let mut maze = vec![Entry::new(Mark::Arrow(BLACK), "final pose")];
+    let mut maze = vec![
+        Entry::new(
+            Mark::Start(BLACK),
+            format!(
+                "start (each replay placed within ±{} cm, ±{:.0}° of it)",
+                crate::tasks::PLACEMENT_POSITION,
+                crate::tasks::PLACEMENT_HEADING.to_degrees()
+            ),
+        ),
+        Entry::new(Mark::Arrow(BLACK), "final pose"),
+    ];
     if task == Task::DeadEnd {
         maze.push(Entry::new(Mark::Body(BLACK), "body at the end"));
         maze.push(Entry::new(
             Mark::Swatch(TARGET_GAP),
-            format!(
-                "success: the body ends {} ± {} cm from the wall, here",
-                crate::tasks::DEAD_END_TARGET,
-                crate::tasks::DEAD_END_TOLERANCE
-            ),
+            "where the body's front must end for a success",
         ));
     }
     if has_look(task) {
@@ -149,7 +173,19 @@ pub(super) fn traces_legend(
             "thick wall: the poster, thin: its background (their colours as in each panel's title)",
         ));
     }
-    vec![outcomes, maze]
+    vec![rule, outcomes, maze]
+}
+
+/// The distinct nominal start positions of `trials`, in order of appearance.
+fn starts(trials: &[&Trial]) -> Vec<(f64, f64)> {
+    let mut starts: Vec<(f64, f64)> = vec![];
+    for t in trials {
+        let p = t.setup.nominal_pose().position;
+        if !starts.contains(&(p.x, p.y)) {
+            starts.push((p.x, p.y));
+        }
+    }
+    starts
 }
 
 /// Whether the task looks at the poster (and its pictures show the look zone).
@@ -258,6 +294,14 @@ pub fn traces(path: &Path, task: Task, trials: &[Trial], title: &str) -> Result<
                         .draw_series(std::iter::once(arrow(&end, length, colour.stroke_width(2))))
                         .map_err(plot_err)?;
                 }
+                for p in starts(&panel.trials) {
+                    chart
+                        .draw_series([
+                            Circle::new(p, START_RADIUS, WHITE.filled()),
+                            Circle::new(p, START_RADIUS, BLACK.stroke_width(2)),
+                        ])
+                        .map_err(plot_err)?;
+                }
                 let (bar, at) = if task == Task::DeadEnd {
                     (5.0, (view.min.x + 3.0, view.min.y + 1.5))
                 } else {
@@ -277,4 +321,19 @@ pub(super) fn panel_config_text(config: PosterConfig) -> String {
         "{} poster on {} background",
         config.poster, config.background
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::percent;
+
+    #[test]
+    fn a_rate_is_given_to_a_tenth_and_a_rare_one_is_never_zero() {
+        assert_eq!(percent(0.876), "87.6 %");
+        assert_eq!(percent(0.12), "12 %");
+        assert_eq!(percent(0.004), "0.4 %");
+        assert_eq!(percent(1.0 / 16000.0), "< 0.1 %");
+        assert_eq!(percent(0.0), "0 %");
+        assert_eq!(percent(1.0), "100 %");
+    }
 }
