@@ -73,7 +73,7 @@ gcc "${cflags[@]}" $(pkg-config --cflags btr) "$BTR_ROOT/tests/c/test_btr.c" -o 
   "$prefix/lib/libbtr.a" $(pkg-config --static --libs-only-l btr | sed 's/-lbtr//') -lpthread -lm
 run c-static "$out/test_btr_static" "$cases"
 
-# The C ABI timing client (the sets of `btr bench --scenario unlike`), on a small set.
+# The C ABI timing client (the sets of `btr-dev bench --scenario unlike`), on a small set.
 gcc "${cflags[@]}" -O2 $inc "$BTR_ROOT/tests/c/bench_unlike.c" -o "$out/bench_unlike" -L"$prefix/lib" -lbtr $rpath
 run c-bench-unlike "$out/bench_unlike" 12 60 3 2
 run c-bench-unlike-valgrind valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite \

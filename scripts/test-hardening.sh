@@ -4,7 +4,7 @@
 #         committed corpus file and every golden case through the fuzz targets'
 #         bodies, and proptest-generated inputs (random bytes, mutated documents,
 #         models stepped with ±inf, NaN, huge and subnormal readings);
-#   soak: `btr soak`, short: 20,000 steps (Gaussian) and 10,000 steps (Cauchy) on one
+#   soak: `btr-dev soak`, short: 20,000 steps (Gaussian) and 10,000 steps (Cauchy) on one
 #         thread, 10,000 (Gaussian) with two worker threads; every step checked, and
 #         none may allocate.
 # (The loader caps are tested by tests/limits.rs and tests/limits_memory.rs, part of
@@ -46,7 +46,7 @@ if cargo clippy --version >/dev/null 2>&1; then
 fi
 step fuzz-corpus-and-generated cargo fuzz_cargo test
 
-soak() { cargo run --release --locked --quiet -- soak "$@"; }
+soak() { cargo run --release --locked --quiet -p btr-dev -- soak "$@"; }
 step soak-gaussian 1 soak --steps 20000
 step soak-cauchy 1 soak --steps 10000 --observation-model cauchy
 step soak-threads 1 soak --steps 10000 --threads 2

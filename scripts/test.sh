@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite, on a fresh machine: installs what it needs, then runs
 #   Rust: formatting, clippy, unit + integration + doc tests (golden cases included), rustdoc warnings
-#   bench-smoke: a seconds-long `btr bench`
+#   bench-smoke: a seconds-long `btr-dev bench`
 #   C and C++: scripts/test-c.sh (valgrind, sanitizers, examples, ABI guard)
 #   hardening: scripts/test-hardening.sh (fuzz corpus and generated inputs, short soak)
 #   Python: scripts/test-python.sh
@@ -54,13 +54,13 @@ rust() {
   RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked
 }
 
-# A few seconds of `btr bench` on the smallest set, so the benchmark keeps building and
+# A few seconds of `btr-dev bench` on the smallest set, so the benchmark keeps building and
 # running, and the floor (`--floor`) prints its line for the pieces of erf; the numbers
 # are not checked (timings on a shared machine are not tests).
 bench_smoke() {
-  cargo run --release --locked --quiet -- bench --sizes 12x300x7 --threads 1,2 --steps 30 --baseline-steps 2 &&
-    cargo run --release --locked --quiet -- bench --sizes 12x100x3 --threads 1 --steps 5 --json >/dev/null &&
-    cargo run --release --locked --quiet -- bench --floor --sizes 12x300x7 |
+  cargo run --release --locked --quiet -p btr-dev -- bench --sizes 12x300x7 --threads 1,2 --steps 30 --baseline-steps 2 &&
+    cargo run --release --locked --quiet -p btr-dev -- bench --sizes 12x100x3 --threads 1 --steps 5 --json >/dev/null &&
+    cargo run --release --locked --quiet -p btr-dev -- bench --floor --sizes 12x300x7 |
     grep -E '^erf, one lane, every vector in one piece: \|x\| < 3 [0-9.]+ ns'
 }
 

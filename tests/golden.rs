@@ -67,7 +67,7 @@ fn every_golden_case_matches_stage_by_stage() {
 
 #[test]
 fn the_straightforward_transcription_agrees_with_the_golden_cases() {
-    // The baseline of `btr bench` is an independent reading of SPEC §4–§7: it must
+    // The baseline of `btr-dev bench` is an independent reading of SPEC §4–§7: it must
     // match the same expected records (commands and p_end; p_trajectory before the
     // prediction equals the mass after it).
     for path in golden_cases() {

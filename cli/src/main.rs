@@ -1,15 +1,10 @@
-//! The `btr` command: replay a demo set on observations, check a demo set, time and
-//! soak-test the tracker.
+//! The `btr` command: replay a demo set on observations, check a demo set. (The
+//! benchmark and the soak test are `btr-dev`'s, in devtools/.)
 
 mod commands;
 
 use clap::Parser;
 use std::process::ExitCode;
-
-// `btr bench` and `btr soak` count the heap allocations of a step.
-#[global_allocator]
-static ALLOCATOR: btr_testkit::alloc_count::CountingAllocator =
-    btr_testkit::alloc_count::CountingAllocator;
 
 fn main() -> ExitCode {
     let args = commands::Cli::parse();

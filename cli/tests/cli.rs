@@ -523,68 +523,6 @@ fn corridor_example_turns_left_and_finishes() {
     );
 }
 
-/// `btr bench --json`: one row per (scenario, threads), a whole replay by default, the
-/// baseline beside it, no allocation per step; demonstrations unlike each other keep
-/// at least as many cells live as a tracking run; a bad scenario is named in the error.
-#[test]
-fn bench_reports_every_scenario_and_thread_count() {
-    let output = btr(&[
-        "bench",
-        "--sizes",
-        "6x40x2",
-        "--threads",
-        "1,2",
-        "--scenario",
-        "tracking,lost,unlike",
-        "--baseline-steps",
-        "2",
-        "--json",
-    ]);
-    assert!(output.status.success(), "{}", stderr(&output));
-    let doc: Value = serde_json::from_str(&stdout(&output)).unwrap();
-    let rows = doc["results"].as_array().unwrap();
-    let seen: Vec<(String, u64)> = rows
-        .iter()
-        .map(|r| {
-            (
-                r["scenario"].as_str().unwrap().to_string(),
-                r["threads"].as_u64().unwrap(),
-            )
-        })
-        .collect();
-    let want: Vec<(String, u64)> = [
-        ("tracking", 1),
-        ("tracking", 2),
-        ("lost", 1),
-        ("lost", 2),
-        ("unlike", 1),
-        ("unlike", 2),
-    ]
-    .iter()
-    .map(|(s, t)| (s.to_string(), *t))
-    .collect();
-    assert_eq!(seen, want);
-    let live = |i: usize| rows[i]["live_cells"].as_f64().unwrap();
-    assert!(
-        live(4) >= live(0),
-        "unlike {} vs tracking {}",
-        live(4),
-        live(0)
-    );
-    for r in rows {
-        assert_eq!(r["steps"], 40, "a whole replay by default: {r}");
-        let live = r["live_cells"].as_f64().unwrap();
-        assert!(live > 0.0 && live <= 1.0, "{r}");
-        assert!(r["median_ms"].as_f64().unwrap() > 0.0, "{r}");
-        assert!(r["tail_median_ms"].as_f64().unwrap() > 0.0, "{r}");
-        assert!(r["baseline_median_ms"].as_f64().unwrap() > 0.0, "{r}");
-        assert_eq!(r["allocations_per_step"].as_f64().unwrap(), 0.0, "{r}");
-    }
-    let bad = btr(&["bench", "--sizes", "6x40x2", "--scenario", "lucky"]);
-    assert!(!bad.status.success());
-    assert!(stderr(&bad).contains("lucky"), "{}", stderr(&bad));
-}
-
 #[test]
 fn replay_without_observations_says_what_to_add() {
     // The corridor demo set has no `observations`; no log is given.

@@ -1,7 +1,7 @@
 //! Criterion benchmarks of each stage of a step (SPEC §7) and of the whole step, on
 //! the paper's 12 and 120 demonstrations × 300 samples × 7 sensors, C_r = 3, θ_τ = 0.3;
 //! and of a step with every cell live (demonstrations unlike each other).
-//! `cargo bench --bench stages`; `btr bench` measures the larger sets.
+//! `cargo bench --bench stages`; `btr-dev bench` measures the larger sets.
 
 use btr::Params;
 use btr_testkit::synthetic;
@@ -14,7 +14,7 @@ fn stages(c: &mut Criterion) {
         let model = synthetic::model(demos, 300, 7, Params::default(), 7).unwrap();
         let observations = synthetic::observations(200, 7, 11);
         // A replay a third into its run (about 15 % of the cells can hold mass there;
-        // `btr bench` reports that share over whole replays).
+        // `btr-dev bench` reports that share over whole replays).
         let mut warm = model.replay().unwrap();
         for obs in &observations[..100] {
             warm.step(obs).unwrap();

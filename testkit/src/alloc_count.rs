@@ -7,7 +7,7 @@
 //!     btr_testkit::alloc_count::CountingAllocator;
 //! ```
 //!
-//! `btr bench` and `btr soak` use it to show that a step allocates nothing, and so do
+//! `btr-dev bench` and `btr-dev soak` use it to show that a step allocates nothing, and so do
 //! the allocation tests. The counts stay 0 in a program that does not install it.
 
 use std::alloc::{GlobalAlloc, Layout, System};

@@ -1,6 +1,6 @@
 //! A straightforward transcription of SPEC §4–§7, the way the authors' loops compute
 //! it: every latent cell evaluates its sample's likelihood afresh, two erf (or atan)
-//! per segment, as a plain product. It is the baseline of `btr bench` and an
+//! per segment, as a plain product. It is the baseline of `btr-dev bench` and an
 //! independent oracle for the tests; it has none of [`btr::Replay`]'s care for
 //! speed or for products that leave the range of `f64`.
 

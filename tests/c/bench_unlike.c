@@ -1,5 +1,5 @@
 /* Times btr_replay_step through the C ABI on demonstrations unlike each other: the
- * same sets as `btr bench --scenario unlike` (every sensor a random walk over
+ * same sets as `btr-dev bench --scenario unlike` (every sensor a random walk over
  * [-1, 1], the run following the first demonstration with noise), generated here
  * with the same generator, so the two measure the same thing.
  *

@@ -166,7 +166,7 @@ const PERIOD: f64 = 0.1;
 /// the memory traffic) plus SECONDS_PER_CELL_UPDATE for every window weight applied to
 /// it (SPEC §4). Measured with one thread on this project's machine kind (2 cores of an
 /// AMD EPYC with AVX2 and FMA, release build, 2026-12-17): the 1,000×1,000×8 set of
-/// `btr bench --scenario unlike` (demonstrations unlike each other, 8 sensors), 22.5 ms
+/// `btr-dev bench --scenario unlike` (demonstrations unlike each other, 8 sensors), 22.5 ms
 /// a step for 0.70 M live cells, rounded up. SECONDS_PER_CELL_UPDATE was fitted on the
 /// corridor example at `oversampling` 300 (194,100 cells, W = 636) with every reading
 /// missing, 68 ms a step (on an AVX-512 machine of the same kind; the prediction it

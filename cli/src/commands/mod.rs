@@ -1,9 +1,7 @@
 //! Sub-commands of the `btr` program.
 
-mod bench;
 mod check;
 mod replay;
-mod soak;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -27,13 +25,6 @@ enum Command {
     Replay(replay::Args),
     /// Check a demo set: print a summary and every problem found (exit 1 if any).
     Check(check::Args),
-    /// Time the tracker on synthetic demonstration sets, beside the straightforward
-    /// transcription of the SPEC (median, p99, max, memory, allocations per step).
-    Bench(bench::Args),
-    /// Step a replay a long time (10^6 steps by default) on adversarial observations,
-    /// checking every step: no error, no NaN, posterior summing to 1 within 1e-12,
-    /// command in range, constant memory (exit 1 on any violation).
-    Soak(soak::Args),
 }
 
 /// Runs the parsed command line.
@@ -41,7 +32,5 @@ pub fn run(cli: Cli) -> Result<ExitCode, btr::Error> {
     match cli.command {
         Command::Replay(args) => replay::run(args),
         Command::Check(args) => check::run(args),
-        Command::Bench(args) => bench::run(args),
-        Command::Soak(args) => soak::run(args),
     }
 }

@@ -1,4 +1,4 @@
-//! `btr bench`: time the tracker on synthetic demonstration sets, beside the
+//! `btr-dev bench`: time the tracker on synthetic demonstration sets, beside the
 //! straightforward transcription of SPEC §6–§7 measured in the same run.
 
 use btr::Params;
@@ -286,7 +286,7 @@ fn read_all(data: &[f64], threads: usize) -> f64 {
     })
 }
 
-/// `btr bench --floor`: the cost of the parts of a step where every cell is live.
+/// `btr-dev bench --floor`: the cost of the parts of a step where every cell is live.
 fn floor(args: &Args) -> Result<ExitCode, btr::Error> {
     use std::hint::black_box;
     let mut rng = synthetic::Rng::new(5);

@@ -1,4 +1,4 @@
-//! `btr soak`: a long replay on adversarial observations, checking at every step the
+//! `btr-dev soak`: a long replay on adversarial observations, checking at every step the
 //! promises a robot relies on: no error, no NaN, a posterior that sums to 1 within
 //! 1e-12, a command inside the motor ranges, and constant memory (no allocation per
 //! step, the replay's state size unchanged, the process's resident memory flat).
