@@ -100,6 +100,11 @@ typedef struct btr_channel {
 } btr_channel;
 
 /**
+ * What a parameter's value is, as `btr_param_kind` reports it.
+ */
+typedef int32_t btr_param_type;
+
+/**
  * Success.
  */
 #define BTR_OK 0
@@ -158,6 +163,22 @@ typedef struct btr_channel {
  * A motor channel (commanded at replay).
  */
 #define BTR_CHANNEL_MOTOR 1
+
+/**
+ * A real number: set with `btr_model_set_param`, read with `btr_model_get_param`.
+ */
+#define BTR_PARAM_REAL 0
+
+/**
+ * A whole number: set with `btr_model_set_param` (an integral value), read with
+ * `btr_model_get_param`.
+ */
+#define BTR_PARAM_INTEGER 1
+
+/**
+ * One of a few words: set with `btr_model_set_param_string`.
+ */
+#define BTR_PARAM_STRING 2
 
 #ifdef __cplusplus
 extern "C" {
@@ -269,6 +290,25 @@ const char *btr_model_motor_name(const struct btr_model *model, size_t index);
  * Frees a model. Replays made from it stay valid. NULL is a no-op.
  */
 void btr_model_free(struct btr_model *model);
+
+/**
+ * Number of SPEC §8 parameters, the indices `btr_param_name` and `btr_param_kind`
+ * take being 0 to this count − 1 (in SPEC §8's order).
+ */
+size_t btr_param_count(void);
+
+/**
+ * Name of parameter `index` ("theta_tau", …), the name `btr_model_set_param*` and
+ * `btr_model_get_param` take. Static storage: never free it. NULL past the end.
+ */
+const char *btr_param_name(size_t index);
+
+/**
+ * Writes what parameter `index`'s value is (`BTR_PARAM_REAL`, `BTR_PARAM_INTEGER` or
+ * `BTR_PARAM_STRING`) into `*kind`. An index past the end is
+ * `BTR_ERROR_INVALID_ARGUMENT`, and `*kind` is not written.
+ */
+btr_status btr_param_kind(size_t index, btr_param_type *kind);
 
 /**
  * A new replay of `model`'s current demonstrations, at the initial state. It does not

@@ -805,6 +805,29 @@ fn queries(t: &mut Transcript) {
             "btr_version()",
             name(btr_version()) == format!("{:?}", env!("CARGO_PKG_VERSION")),
         );
+        let count = btr_param_count();
+        t.line("btr_param_count()", count);
+        for index in (0..=count).chain([usize::MAX]) {
+            t.line(
+                &format!("btr_param_name({index})"),
+                name(btr_param_name(index)),
+            );
+            for mask in 0..2 {
+                let mut kind: btr_param_type = -100;
+                clear_last_error();
+                let status = btr_param_kind(index, pointer_mut(mask, 0, &mut kind));
+                let note = if kind == -100 {
+                    String::new()
+                } else {
+                    format!(" (kind {kind})")
+                };
+                t.status(
+                    &format!("btr_param_kind({index}, {})", arguments(&["kind"], mask)),
+                    status,
+                    &note,
+                );
+            }
+        }
     }
 }
 

@@ -154,6 +154,48 @@ static void test_model_building(void) {
   CHECK(bad == NULL);
 }
 
+/* The parameter list: every name is one the model takes, as its kind says; past the
+   end a name is NULL and a kind is an error that writes nothing. */
+static void test_parameters(void) {
+  btr_model *model = small_model();
+  const size_t count = btr_param_count();
+  CHECK(count >= 12);
+  for (size_t i = 0; i < count; ++i) {
+    const char *name = btr_param_name(i);
+    CHECK(name != NULL && name[0] != '\0');
+    if (name == NULL) continue;
+    for (size_t j = 0; j < i; ++j) CHECK(strcmp(btr_param_name(j), name) != 0);
+    CHECK(btr_param_name(i) == name); /* static storage: the same text every time */
+    btr_param_type kind = -1;
+    CHECK_STATUS(btr_param_kind(i, &kind), BTR_OK);
+    double value = NAN;
+    if (kind == BTR_PARAM_STRING) {
+      CHECK_STATUS(btr_model_get_param(model, name, &value), BTR_ERROR_INVALID_ARGUMENT);
+      CHECK(contains(btr_last_error(), "set as a string"));
+      CHECK_STATUS(btr_model_set_param_string(model, name, "no-such-word"), BTR_ERROR_INVALID_ARGUMENT);
+      CHECK(contains(btr_last_error(), name));
+    } else {
+      CHECK(kind == BTR_PARAM_REAL || kind == BTR_PARAM_INTEGER);
+      CHECK_STATUS(btr_model_get_param(model, name, &value), BTR_OK);
+      CHECK_STATUS(btr_model_set_param(model, name, value), BTR_OK);
+      if (kind == BTR_PARAM_INTEGER) {
+        CHECK(value == floor(value));
+        CHECK_STATUS(btr_model_set_param(model, name, value + 0.5), BTR_ERROR_INVALID_ARGUMENT);
+      }
+    }
+  }
+  CHECK(strcmp(btr_param_name(0), "theta_tau") == 0);
+  CHECK(btr_param_name(count) == NULL);
+  CHECK(btr_param_name((size_t)-1) == NULL);
+  btr_param_type kind = 42;
+  CHECK_STATUS(btr_param_kind(count, &kind), BTR_ERROR_INVALID_ARGUMENT);
+  CHECK(contains(btr_last_error(), "past the end"));
+  CHECK_STATUS(btr_param_kind((size_t)-1, &kind), BTR_ERROR_INVALID_ARGUMENT);
+  CHECK(kind == 42);
+  CHECK_STATUS(btr_param_kind(0, NULL), BTR_ERROR_NULL_ARGUMENT);
+  btr_model_free(model);
+}
+
 static void test_files_and_json(void) {
   btr_model *model = NULL;
   CHECK_STATUS(btr_model_from_file("/nonexistent/demos.json", &model), BTR_ERROR_IO);
@@ -536,6 +578,7 @@ int main(int argc, char **argv) {
   }
   test_version_and_strings();
   test_model_building();
+  test_parameters();
   test_files_and_json();
   test_null_arguments();
   test_stepping_and_queries();

@@ -65,6 +65,24 @@ void test_wrapper() {
   model.set_param("theta_tau", 0.4);
   CHECK(model.param("theta_tau") == 0.4);
   model.set_param("observation_model", std::string("cauchy"));
+  // Every parameter listed is one the model takes, as its kind says: a number is read
+  // back and set to itself, a word is refused as a number.
+  const std::vector<btr::Parameter> parameters = btr::parameters();
+  CHECK(parameters.size() == btr_param_count() && parameters.size() >= 12);
+  for (std::size_t i = 0; i < parameters.size(); ++i) {
+    const btr::Parameter &p = parameters[i];
+    for (std::size_t j = 0; j < i; ++j) CHECK(parameters[j].name != p.name);
+    if (p.kind == btr::ParamKind::string) {
+      CHECK(status_of([&] { model.param(p.name); }) == BTR_ERROR_INVALID_ARGUMENT);
+    } else {
+      const double value = model.param(p.name);
+      model.set_param(p.name, value);
+      CHECK(model.param(p.name) == value);
+      if (p.kind == btr::ParamKind::integer) CHECK(value == static_cast<double>(static_cast<long long>(value)));
+    }
+  }
+  CHECK(parameters.front().name == "theta_tau" && parameters.front().kind == btr::ParamKind::real);
+  CHECK(parameters.back().name == "threads" && parameters.back().kind == btr::ParamKind::integer);
   CHECK(status_of([&] { model.set_param("alpha", 3.0); }) == BTR_ERROR_INVALID_ARGUMENT);
   CHECK(status_of([&] { model.add_demo({0.1}, {0.0}, 1); }) == BTR_ERROR_SIZE_MISMATCH);
   CHECK(status_of([] { btr::Model::from_file("/nonexistent.json"); }) == BTR_ERROR_IO);

@@ -10,6 +10,9 @@ bundled by pip install, else ctypes.util.find_library("btr"), else libbtr.so.0 o
 loader path; it is loaded on first use, so importing works without it.
 """
 
+import ctypes
+
+from . import _native
 from ._model import Channel, Model
 from ._native import Error, LibraryError, Status
 from ._native import lib as _lib
@@ -21,9 +24,29 @@ for _public in (Channel, Error, LibraryError, Model, Replay, Status):
     _public.__module__ = __name__
 del _public
 
-__all__ = ["Channel", "Error", "LibraryError", "Model", "Replay", "Status", "version"]
+__all__ = ["Channel", "Error", "LibraryError", "Model", "Replay", "Status", "parameters", "version"]
 
 
 def version() -> str:
     """The version of the loaded libbtr, e.g. "0.1.0"."""
     return _lib().btr_version().decode()
+
+
+# What btr_param_kind reports, as parameters() names it.
+_KINDS = {_native.PARAM_REAL: "real", _native.PARAM_INTEGER: "integer", _native.PARAM_STRING: "string"}
+
+
+def parameters() -> dict:
+    """Every SPEC §8 parameter of the loaded libbtr, in SPEC §8's order, as a dict from
+    its name (what Model.set_param and Model.param take) to its kind: "real", "integer"
+    (set as a number with an integral value) or "string" (set as a str)."""
+    library = _lib()
+    found = {}
+    for index in range(library.btr_param_count()):
+        kind = ctypes.c_int32()
+        _native.check(library.btr_param_kind(index, ctypes.byref(kind)))
+        name = library.btr_param_name(index).decode()
+        if kind.value not in _KINDS:
+            raise Error(Status.ERROR_INVALID_ARGUMENT, f"parameter {name!r} has unknown kind {kind.value}")
+        found[name] = _KINDS[kind.value]
+    return found

@@ -79,6 +79,11 @@ class _Channel(ctypes.Structure):
 CHANNEL_SENSOR = 0
 CHANNEL_MOTOR = 1
 
+# btr_param_type: what a parameter's value is (btr_param_kind).
+PARAM_REAL = 0
+PARAM_INTEGER = 1
+PARAM_STRING = 2
+
 _status = ctypes.c_int32
 _handle = ctypes.c_void_p
 _values = ctypes.c_void_p  # double arrays are passed as addresses
@@ -106,6 +111,9 @@ _PROTOTYPES = {
     "btr_model_sensor_name": (_text, [_handle, _size]),
     "btr_model_motor_name": (_text, [_handle, _size]),
     "btr_model_free": (None, [_handle]),
+    "btr_param_count": (_size, []),
+    "btr_param_name": (_text, [_size]),
+    "btr_param_kind": (_status, [_size, ctypes.POINTER(ctypes.c_int32)]),
     "btr_replay_new": (_status, [_handle, _out_handle]),
     "btr_replay_step": (_status, [_handle, _values, _size, _values, _size]),
     "btr_replay_finished": (ctypes.c_int, [_handle]),

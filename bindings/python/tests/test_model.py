@@ -148,3 +148,26 @@ def test_confined_loading_refuses_a_file_outside_the_demo_set_folder(tmp_path):
         btr.Model.from_file(folder / "escape.json", confined=True)
     assert refused.value.status == btr.Status.ERROR_IO
     assert "outside.csv" in str(refused.value)
+
+
+def test_parameters_lists_every_parameter_a_model_takes_as_its_kind_says(model):
+    listed = btr.parameters()
+    assert list(listed)[0] == "theta_tau" and listed["theta_tau"] == "real"
+    assert listed["oversampling"] == "integer" and listed["command_mode"] == "string"
+    assert set(listed.values()) == {"real", "integer", "string"}
+    for name, kind in listed.items():
+        if kind == "string":
+            with pytest.raises(btr.Error) as refused:
+                model.param(name)
+            assert refused.value.status == btr.Status.ERROR_INVALID_ARGUMENT
+            with pytest.raises(btr.Error) as refused:
+                model.set_param(name, "no-such-word")
+            assert name in refused.value.message
+        else:
+            value = model.param(name)
+            model.set_param(name, value)
+            assert model.param(name) == value
+            if kind == "integer":
+                assert value == int(value)
+                with pytest.raises(btr.Error):
+                    model.set_param(name, value + 0.5)

@@ -21,9 +21,11 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 pub(crate) use btr_capi_macros::export;
 
 mod model;
+mod params;
 mod replay;
 
 pub use model::*;
+pub use params::*;
 pub use replay::*;
 
 /// Result of a call: `BTR_OK` (0), `BTR_FINISHED` (1), or a negative error code.

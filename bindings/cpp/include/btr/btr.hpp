@@ -228,6 +228,38 @@ class Replay {
 /// The library version string, e.g. "0.1.0".
 inline std::string version() { return btr_version(); }
 
+/// What a parameter's value is: a real, a whole number, or one of a few words.
+enum class ParamKind { real, integer, string };
+
+/// One SPEC §8 parameter: its name (for Model::set_param / param) and its kind.
+struct Parameter {
+  std::string name;
+  ParamKind kind;
+};
+
+/// Every SPEC §8 parameter of the library, in SPEC §8's order.
+inline std::vector<Parameter> parameters() {
+  std::vector<Parameter> list;
+  const std::size_t count = btr_param_count();
+  list.reserve(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    btr_param_type kind = BTR_PARAM_REAL;
+    detail::check(btr_param_kind(i, &kind));
+    ParamKind as = ParamKind::real;
+    switch (kind) {
+      case BTR_PARAM_REAL: as = ParamKind::real; break;
+      case BTR_PARAM_INTEGER: as = ParamKind::integer; break;
+      case BTR_PARAM_STRING: as = ParamKind::string; break;
+      default:
+        throw Error(BTR_ERROR_INVALID_ARGUMENT,
+                    "btr::parameters: parameter " + std::string(btr_param_name(i)) + " has unknown kind " +
+                        std::to_string(kind));
+    }
+    list.push_back(Parameter{btr_param_name(i), as});
+  }
+  return list;
+}
+
 }  // namespace btr
 
 #endif  // BTR_BTR_HPP
