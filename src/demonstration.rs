@@ -90,35 +90,76 @@ impl Demonstration {
                 self.motors.len()
             )));
         }
-        if samples < 2 {
-            return Err(Error::invalid(format!(
-                "a demonstration needs at least 2 samples, this one has {samples}"
-            )));
-        }
-        for (what, rows, channels) in [
-            ("sensor", &self.sensors, sensors),
-            ("motor", &self.motors, motors),
-        ] {
-            for (t, row) in rows.iter().enumerate() {
-                if row.len() != channels.len() {
-                    return Err(Error::size(format!(
-                        "sample {t}: {} {what} values, expected {}",
-                        row.len(),
-                        channels.len()
+        validate_rows(
+            self.sensors.iter().map(Vec::as_slice),
+            self.motors.iter().map(Vec::as_slice),
+            samples,
+            sensors,
+            motors,
+        )
+    }
+}
+
+/// The checks of [`Demonstration::validate`] on `samples` sensor and motor rows: L ≥ 2,
+/// rows of the channels' widths, finite values; errors name the sample and the channel.
+pub(crate) fn validate_rows<'a>(
+    sensor_rows: impl Iterator<Item = &'a [f64]>,
+    motor_rows: impl Iterator<Item = &'a [f64]>,
+    samples: usize,
+    sensors: &[&Channel],
+    motors: &[&Channel],
+) -> Result<()> {
+    if samples < 2 {
+        return Err(Error::invalid(format!(
+            "a demonstration needs at least 2 samples, this one has {samples}"
+        )));
+    }
+    let kinds: [(&str, &mut dyn Iterator<Item = &[f64]>, &[&Channel]); 2] = [
+        ("sensor", &mut { sensor_rows }, sensors),
+        ("motor", &mut { motor_rows }, motors),
+    ];
+    for (what, rows, channels) in kinds {
+        for (t, row) in rows.enumerate() {
+            if row.len() != channels.len() {
+                return Err(Error::size(format!(
+                    "sample {t}: {} {what} values, expected {}",
+                    row.len(),
+                    channels.len()
+                )));
+            }
+            for (value, channel) in row.iter().zip(channels.iter()) {
+                if !value.is_finite() {
+                    return Err(Error::invalid(format!(
+                        "sample {t}, channel '{}': {value} is not a finite number",
+                        channel.name
                     )));
-                }
-                for (value, channel) in row.iter().zip(channels.iter()) {
-                    if !value.is_finite() {
-                        return Err(Error::invalid(format!(
-                            "sample {t}, channel '{}': {value} is not a finite number",
-                            channel.name
-                        )));
-                    }
                 }
             }
         }
-        Ok(())
     }
+    Ok(())
+}
+
+/// The error of memory that cannot be had for `count` values of `what`.
+pub(crate) fn cannot_allocate(count: usize, bytes_each: usize, what: &str) -> Error {
+    Error::invalid(format!(
+        "cannot allocate {count} values of {bytes_each} bytes for {what} (the memory cannot \
+         be had)"
+    ))
+}
+
+/// Room for `more` values in `vec`, or the error naming `what` could not be allocated.
+pub(crate) fn reserve<T>(vec: &mut Vec<T>, more: usize, what: &str) -> Result<()> {
+    vec.try_reserve(more)
+        .map_err(|_| cannot_allocate(more, std::mem::size_of::<T>(), what))
+}
+
+/// A copy of `values`, made with a fallible allocation.
+fn copy<T: Clone>(values: &[T], what: &str) -> Result<Vec<T>> {
+    let mut out = Vec::new();
+    reserve(&mut out, values.len(), what)?;
+    out.extend_from_slice(values);
+    Ok(out)
 }
 
 /// Where one demonstration's data sits in a [`DemoStore`].
@@ -158,14 +199,35 @@ impl DemoStore {
         }
     }
 
-    /// Appends a validated demonstration, clamping every value.
-    pub fn push(&mut self, demo: &Demonstration, sensors: &[&Channel], motors: &[&Channel]) {
-        let samples = demo.samples();
+    /// Appends a validated demonstration of `samples` sensor and motor rows, clamping
+    /// every value. The memory is reserved first: when it cannot be had, the error names
+    /// it and the store is unchanged.
+    pub fn push_rows<'a>(
+        &mut self,
+        name: Option<String>,
+        sensor_rows: impl Iterator<Item = &'a [f64]> + Clone,
+        motor_rows: impl Iterator<Item = &'a [f64]>,
+        samples: usize,
+        sensors: &[&Channel],
+        motors: &[&Channel],
+    ) -> Result<()> {
+        let values = |width: usize| samples.saturating_mul(width);
+        reserve(
+            &mut self.sensors,
+            values(sensors.len()),
+            "the recorded sensor values",
+        )?;
+        reserve(
+            &mut self.motors,
+            values(motors.len()),
+            "the recorded motor values",
+        )?;
+        reserve(&mut self.demos, 1, "the demonstrations' list")?;
         for (k, channel) in sensors.iter().enumerate() {
-            self.sensors
-                .extend(demo.sensors.iter().map(|row| channel.clamp(row[k])));
+            let rows = sensor_rows.clone().take(samples);
+            self.sensors.extend(rows.map(|row| channel.clamp(row[k])));
         }
-        for row in &demo.motors {
+        for row in motor_rows.take(samples) {
             for (m, (&v, c)) in row.iter().zip(motors).enumerate() {
                 let v = c.clamp(v);
                 self.motors.push(v);
@@ -174,11 +236,26 @@ impl DemoStore {
             }
         }
         self.demos.push(DemoInfo {
-            name: demo.name.clone(),
+            name,
             samples,
             first_sample: self.total_samples,
         });
         self.total_samples += samples;
+        Ok(())
+    }
+
+    /// A copy of the store, made with fallible allocations.
+    pub fn try_clone(&self) -> Result<DemoStore> {
+        Ok(DemoStore {
+            sensor_count: self.sensor_count,
+            motor_count: self.motor_count,
+            demos: copy(&self.demos, "the demonstrations' list")?,
+            sensors: copy(&self.sensors, "the recorded sensor values")?,
+            motors: copy(&self.motors, "the recorded motor values")?,
+            total_samples: self.total_samples,
+            motor_min: self.motor_min.clone(),
+            motor_max: self.motor_max.clone(),
+        })
     }
 
     /// Recorded values of sensor `k` in demonstration `i`, one per sample.

@@ -55,6 +55,7 @@ pub mod replay;
 pub mod special;
 #[cfg(not(feature = "unstable-internals"))]
 pub(crate) mod special;
+pub(crate) mod tally;
 pub mod window;
 pub(crate) mod workers;
 

@@ -20,18 +20,25 @@
 //! | `max_total_samples` | 20,000,000 | rows of all demonstrations together (sensor rows and motor rows each) |
 //! | `max_channels` | 1,024 | entries of `channels`; values in one inline row; columns of a CSV file |
 //! | `max_latent_cells` | 100,000,000 | latent cells of a replay: all samples × `oversampling` (SPEC §3) |
-//! | `max_step_work` | 1,000,000,000 | worst-case cell updates of one step: latent cells × window length W (SPEC §4) |
+//! | `max_step_work` | 2,000,000,000 | work of one step at worst, in nanoseconds of one core of the reference machine ([`StepCost`](crate::replay::StepCost)): every term, the sensors' values included |
 //! | `max_line_bytes` | 1 MiB | one CSV line (the header too); one JSON string or number |
 //! | `confine_files` | off | refuse `{"file": …}` entries outside the demo set's folder |
 //!
 //! `max_latent_cells` bounds what a replay of the demo set allocates (about 16 bytes
 //! per cell), which the other caps do not when `oversampling` is large; it also refuses
 //! an `oversampling` so large that even one demonstration of 2 samples would pass it.
-//! `max_step_work` bounds the time of a step (the 10,000×1,000×8 set at the default
-//! parameters does 2.4 × 10^8); a model carries its limits ([`Model::limits`](crate::Model::limits),
-//! the defaults for [`Model::new`](crate::Model::new)), and both are checked again each
-//! time a replay is made, as parameters may have changed
-//! ([`Limits::check_replay`]): that refusal is
+//! `max_step_work` bounds the time of a step: its cost model
+//! ([`Model::step_cost`](crate::Model::step_cost)) counts every term of a step with every
+//! cell live — the sensors' recorded values (one erf and one factor each), the cells,
+//! the prediction (cells × W), the command, the demonstrations, the fixed costs — and
+//! what a step may have to do again, each weighed by its time on one core of the
+//! reference machine. Its default, 2 s of work, lets the 10,000×1,000×8 set at the default
+//! parameters through (about 1.35 s at worst, 0.65 s for a usual step with every cell
+//! live) and refuses any set whose step could take longer than that on one core. A
+//! model carries its limits ([`Model::limits`](crate::Model::limits), the defaults for
+//! [`Model::new`](crate::Model::new)), and both are checked again each time a replay is
+//! made, as parameters may have changed ([`Limits::check_replay`],
+//! [`StepCost::check`](crate::replay::StepCost::check)): that refusal is
 //! [`ErrorKind::InvalidArgument`](crate::ErrorKind::InvalidArgument).
 //!
 //! Only regular files are read ([`Limits::open`]): FIFOs, devices, sockets and the
@@ -70,9 +77,10 @@ pub struct Limits {
     /// Most latent cells (samples × oversampling, SPEC §3) of a replay of the demo set;
     /// checked by the loader and again by every replay made (after parameter changes).
     pub max_latent_cells: usize,
-    /// Most work of one step in the worst case: latent cells × time-window length W
-    /// (SPEC §4: each cell's mass moves over the W cells of the window), checked when a
-    /// replay is made.
+    /// Most work of one step in the worst case, in nanoseconds of one core of the
+    /// reference machine: [`StepCost::work`](crate::replay::StepCost::work), every term of
+    /// a step with every cell live (the sensors' values, the cells, the prediction's
+    /// cells × W, …), checked when a replay is made.
     pub max_step_work: u64,
     /// Longest line of a CSV file (the header included) and longest string in a JSON
     /// document, in bytes.
@@ -98,25 +106,16 @@ impl Limits {
         }
     }
 
-    /// Refuses a replay of `samples` samples in all, at `oversampling` cells per sample
-    /// and a time window of `window` cells, beyond `max_latent_cells` or
-    /// `max_step_work`.
-    pub fn check_replay(&self, samples: usize, oversampling: usize, window: usize) -> Result<()> {
+    /// Refuses a replay of `samples` samples in all, at `oversampling` cells per sample,
+    /// beyond `max_latent_cells`. (`max_step_work` is checked against the cost of its
+    /// step, [`StepCost::check`](crate::replay::StepCost::check).)
+    pub fn check_replay(&self, samples: usize, oversampling: usize) -> Result<()> {
         let cells = samples.saturating_mul(oversampling);
         if cells > self.max_latent_cells {
             return Err(Error::invalid(format!(
                 "a replay of {samples} samples × oversampling {oversampling} has {cells} latent \
                  cells, more than the limit max_latent_cells = {}",
                 self.max_latent_cells
-            )));
-        }
-        let work = step_work(cells, window);
-        if work > self.max_step_work {
-            return Err(Error::invalid(format!(
-                "a replay of {cells} latent cells (samples × oversampling {oversampling}) with \
-                 a time window of W = {window} cells does up to {work} cell updates a step, \
-                 more than the limit max_step_work = {}",
-                self.max_step_work
             )));
         }
         Ok(())
@@ -216,7 +215,7 @@ impl Default for Limits {
             max_total_samples: 20_000_000,
             max_channels: 1_024,
             max_latent_cells: 100_000_000,
-            max_step_work: 1_000_000_000,
+            max_step_work: 2_000_000_000,
             max_line_bytes: 1 << 20,
             confine_files: false,
         }
@@ -448,12 +447,6 @@ impl<R: Read> Read for Guarded<R> {
         }
         Ok(n)
     }
-}
-
-/// Worst-case cell updates of one step: every latent cell live, each spreading its mass
-/// over the W cells of the time window (SPEC §4).
-pub fn step_work(cells: usize, window: usize) -> u64 {
-    (cells as u64).saturating_mul(window as u64)
 }
 
 fn cannot_read(path: &Path, e: &std::io::Error) -> Error {

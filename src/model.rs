@@ -39,9 +39,23 @@ pub struct Model {
 }
 
 impl Model {
-    /// A model without demonstrations. Checks the channels (SPEC §2: unique names, at
-    /// least one sensor and one motor, valid ranges) and the parameters (SPEC §8).
+    /// A model without demonstrations, under the default [`Limits`]. Checks the channels
+    /// (SPEC §2: unique names, at least one sensor and one motor, valid ranges; at most
+    /// `max_channels`) and the parameters (SPEC §8).
     pub fn new(channels: Vec<Channel>, params: Params) -> Result<Self> {
+        Model::with_limits(channels, params, Limits::default())
+    }
+
+    /// [`Model::new`] under `limits`: at most `max_channels` channels, and its
+    /// demonstrations ([`Model::add_demo`]) and replays within the other caps.
+    pub fn with_limits(channels: Vec<Channel>, params: Params, limits: Limits) -> Result<Self> {
+        if channels.len() > limits.max_channels {
+            return Err(Error::invalid(format!(
+                "{} channels, {}",
+                channels.len(),
+                Limits::exceeded("channels", limits.max_channels, "max_channels")
+            )));
+        }
         if let Some(problem) = channel_problems(&channels).into_iter().next() {
             return Err(problem);
         }
@@ -63,7 +77,7 @@ impl Model {
             sensor_channels,
             motor_channels,
             store: Arc::new(store),
-            limits: Limits::default(),
+            limits,
         })
     }
 
@@ -77,8 +91,7 @@ impl Model {
             demos,
             limits,
         } = demo_set;
-        let mut model = Model::new(channels, params)?;
-        model.set_limits(limits);
+        let mut model = Model::with_limits(channels, params, limits)?;
         for demo in demos {
             model.add_demo(demo)?;
         }
@@ -127,18 +140,114 @@ impl Model {
         self.add_demo(demo)
     }
 
-    /// Adds one demonstration. Replays made before keep the demonstrations they had.
-    /// On error the model is unchanged.
+    /// Adds one demonstration, within the model's [`Limits`] (`max_demos`,
+    /// `max_samples_per_demo`, `max_total_samples`). Replays made before keep the
+    /// demonstrations they had. On error (also when its memory cannot be had) the model
+    /// is unchanged.
     pub fn add_demo(&mut self, demo: Demonstration) -> Result<()> {
-        let pick = |indices: &[usize]| -> Vec<Channel> {
-            indices.iter().map(|&i| self.channels[i].clone()).collect()
-        };
-        let (sensors, motors) = (pick(&self.sensor_channels), pick(&self.motor_channels));
-        let (sensors, motors): (Vec<&Channel>, Vec<&Channel>) =
-            (sensors.iter().collect(), motors.iter().collect());
+        let index = self.store.demos.len();
+        self.check_new_demo(demo.samples())?;
         demo.validate_for(&self.channels)
-            .map_err(|e| e.context(format!("demonstration {}", self.store.demos.len())))?;
-        Arc::make_mut(&mut self.store).push(&demo, &sensors, &motors);
+            .map_err(|e| e.context(format!("demonstration {index}")))?;
+        let (sensors, motors, store) = self.parts();
+        let rows = demo.sensors.iter().map(Vec::as_slice);
+        let motor_rows = demo.motors.iter().map(Vec::as_slice);
+        writable(store)?
+            .push_rows(
+                demo.name.clone(),
+                rows,
+                motor_rows,
+                demo.samples(),
+                &sensors,
+                &motors,
+            )
+            .map_err(|e| e.context(format!("demonstration {index}")))
+    }
+
+    /// Adds a demonstration given as row-major arrays, `samples × sensor_count` and
+    /// `samples × motor_count` values, as [`Model::add_demo`] does (the same checks and
+    /// messages), without making rows of it first.
+    pub fn add_demo_row_major(
+        &mut self,
+        sensors: &[f64],
+        motors: &[f64],
+        samples: usize,
+    ) -> Result<()> {
+        let index = self.store.demos.len();
+        self.check_new_demo(samples)?;
+        let (ns, nm) = (self.sensor_count(), self.motor_count());
+        if samples.checked_mul(ns) != Some(sensors.len())
+            || samples.checked_mul(nm) != Some(motors.len())
+        {
+            return Err(Error::size(format!(
+                "demonstration of {samples} samples needs {} sensor and {} motor values, got {} and {}",
+                samples.saturating_mul(ns),
+                samples.saturating_mul(nm),
+                sensors.len(),
+                motors.len()
+            )));
+        }
+        let (sensor_channels, motor_channels, store) = self.parts();
+        crate::demonstration::validate_rows(
+            sensors.chunks(ns.max(1)).take(samples),
+            motors.chunks(nm.max(1)).take(samples),
+            samples,
+            &sensor_channels,
+            &motor_channels,
+        )
+        .map_err(|e| e.context(format!("demonstration {index}")))?;
+        writable(store)?
+            .push_rows(
+                None,
+                sensors.chunks(ns.max(1)),
+                motors.chunks(nm.max(1)),
+                samples,
+                &sensor_channels,
+                &motor_channels,
+            )
+            .map_err(|e| e.context(format!("demonstration {index}")))
+    }
+
+    /// The sensor and motor channels, and the store to change.
+    fn parts(&mut self) -> (Vec<&Channel>, Vec<&Channel>, &mut Arc<DemoStore>) {
+        let pick = |indices: &[usize]| indices.iter().map(|&i| &self.channels[i]).collect();
+        (
+            pick(&self.sensor_channels),
+            pick(&self.motor_channels),
+            &mut self.store,
+        )
+    }
+
+    /// Refuses one more demonstration of `samples` samples beyond `max_demos`,
+    /// `max_samples_per_demo` or `max_total_samples`, naming the cap.
+    pub fn check_new_demo(&self, samples: usize) -> Result<()> {
+        let limits = &self.limits;
+        let index = self.store.demos.len();
+        let refuse =
+            |message: String| Err(Error::invalid(format!("demonstration {index}: {message}")));
+        if index >= limits.max_demos {
+            return refuse(format!(
+                "the model would have {}",
+                Limits::exceeded("demonstrations", limits.max_demos, "max_demos")
+            ));
+        }
+        if samples > limits.max_samples_per_demo {
+            return refuse(format!(
+                "{samples} samples, {}",
+                Limits::exceeded(
+                    "samples",
+                    limits.max_samples_per_demo,
+                    "max_samples_per_demo"
+                )
+            ));
+        }
+        let total = self.store.total_samples.saturating_add(samples);
+        if total > limits.max_total_samples {
+            return refuse(format!(
+                "{samples} samples would make {total} in all, {}",
+                Limits::exceeded("samples", limits.max_total_samples, "max_total_samples")
+            ));
+        }
         Ok(())
     }
 
@@ -270,6 +379,15 @@ impl Model {
     pub(crate) fn store(&self) -> &Arc<DemoStore> {
         &self.store
     }
+}
+
+/// The store to change: the model's own, or a copy when replays share it (made with
+/// fallible allocations, so that memory that cannot be had is an error).
+fn writable(store: &mut Arc<DemoStore>) -> Result<&mut DemoStore> {
+    if Arc::get_mut(store).is_none() {
+        *store = Arc::new(store.try_clone()?);
+    }
+    Ok(Arc::get_mut(store).expect("the store was just copied"))
 }
 
 impl TryFrom<DemoSet> for Model {

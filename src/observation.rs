@@ -12,6 +12,7 @@
 //! arithmetic (far in a Gaussian tail with ε = α = 0) is evaluated in log space.
 
 use crate::params::ObservationModel;
+use crate::tally::{tally, Work};
 use std::f64::consts::{FRAC_1_SQRT_2, LN_2, PI};
 
 /// Segments shorter than this (normalised units) use the density at their start (SPEC §6).
@@ -294,12 +295,19 @@ impl SensorModel {
     /// Indices t of the segments s_t → s_{t+1} shorter than [`DEGENERATE_SEGMENT`]
     /// (normalised units): they take the density at s_t instead (SPEC §6).
     pub fn degenerate_segments(&self, recorded: &[f64]) -> Vec<u32> {
+        self.degenerate_segments_in(recorded).collect()
+    }
+
+    /// [`SensorModel::degenerate_segments`], one at a time.
+    pub(crate) fn degenerate_segments_in<'a>(
+        &'a self,
+        recorded: &'a [f64],
+    ) -> impl Iterator<Item = u32> + 'a {
         recorded
             .windows(2)
             .enumerate()
             .filter(|(_, w)| ((w[1] - w[0]) * self.scale).abs() < DEGENERATE_SEGMENT)
             .map(|(t, _)| t as u32)
-            .collect()
     }
 
     /// Multiplies the likelihood of every sample t of one demonstration, held as
@@ -349,6 +357,7 @@ impl SensorModel {
         let g = &mut factors[..n];
         let (mantissa, exponent) = (&mut mantissa[..n], &mut exponent[..n]);
         if self.weight != 1.0 {
+            tally(Work::Weighted, n);
             for t in 0..n {
                 let ln = self.weight * self.ln_factor_at(recorded, z, t, g[t]);
                 mul_ln(&mut mantissa[t], &mut exponent[t], ln);
@@ -361,12 +370,14 @@ impl SensorModel {
         if outside {
             for t in 0..n {
                 if !(LINEAR_MIN..=LINEAR_MAX).contains(&g[t]) {
+                    tally(Work::LogSpace, 1);
                     let ln = self.ln_factor_at(recorded, z, t, g[t]);
                     mul_ln(&mut mantissa[t], &mut exponent[t], ln);
                     g[t] = 1.0;
                 }
             }
         }
+        tally(Work::Scaled, n);
         for ((m, e), &f) in mantissa.iter_mut().zip(exponent.iter_mut()).zip(g.iter()) {
             mul_normal(m, e, f);
         }
@@ -388,6 +399,7 @@ impl SensorModel {
         let n = recorded.len();
         self.segments_with::<FUSED>(recorded, z, degenerate, first, factors, segments);
         let (g, seg) = (&mut factors[..n], &segments[..n - 1]);
+        tally(Work::Factor, n);
         each_density(seg, g, |f, d| *f = self.factor(d));
     }
 
@@ -407,6 +419,8 @@ impl SensorModel {
         let n = recorded.len();
         debug_assert!(n >= 2);
         let (g, seg) = (&mut scratch[..n], &mut segments[..n - 1]);
+        tally(Work::Erf, n);
+        tally(Work::Run, 1);
         let k = match self.model {
             ObservationModel::Gaussian => {
                 crate::special::erf_of_offsets::<FUSED>(recorded, z, FRAC_1_SQRT_2 / self.sigma, g);
@@ -441,6 +455,13 @@ impl SensorModel {
         (self.factor(0.0) * 0.5, self.factor(peak) * 2.0 + 1.0)
     }
 
+    /// Whether every factor_k(t) lies in the range that is multiplied directly, whatever
+    /// the reading; if not, some may be evaluated in log space (SPEC §6 with α = ε = 0).
+    pub fn factors_stay_direct(&self) -> bool {
+        let (lo, hi) = self.factor_bounds();
+        LINEAR_MIN <= lo && hi <= LINEAR_MAX
+    }
+
     /// `like[t] *= factor_k(t)` for every sample, in plain arithmetic, for sensors of
     /// weight 1 whose products of factors stay in the normal range of `f64` as long as
     /// every factor lies in `bounds` (from [`SensorModel::factor_bounds`]). Returns
@@ -465,6 +486,7 @@ impl SensorModel {
         let (seg, like) = (&segments[..n - 1], &mut like[..n]);
         let (lo, hi) = bounds;
         let mut inside = true;
+        tally(Work::Factor, n);
         each_density(seg, like, |l, d| {
             let f = self.factor(d);
             inside &= (lo..=hi).contains(&f);

@@ -3,6 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::format::shown;
+use crate::tally::{tally, Work};
 
 /// Longest window accepted; longer ones come only from extreme `theta_tau`/`window_cut`.
 const MAX_WINDOW: usize = 1 << 20;
@@ -96,6 +97,7 @@ impl TimeWindow {
         // Everything reaching the last cell or beyond lands on it, read first:
         // q[n − 1] = Σ_c p[c] · Σ_{j ≥ max(1, n − 1 − c)} w[j].
         let reach = w.len().min(n);
+        tally(Work::Predict, reach);
         let mut end = 0.0;
         for (c, &p) in cells.iter().enumerate().skip(n - reach) {
             end += p * self.tail[(last - c).max(1)];
@@ -109,6 +111,7 @@ impl TimeWindow {
         while hi >= BLOCK + w.len() - 1 {
             let start = hi - BLOCK;
             let mut q = [0.0; BLOCK];
+            tally(Work::Predict, (w.len() - 1) * BLOCK);
             for (j, &wj) in w.iter().enumerate().skip(1) {
                 let from = &cells[start - j..start - j + BLOCK];
                 for (q, &p) in q.iter_mut().zip(from) {
@@ -119,6 +122,7 @@ impl TimeWindow {
             hi = start;
         }
         for c in (0..hi).rev() {
+            tally(Work::Predict, (w.len() - 1).min(c));
             let mut q = 0.0;
             for (j, &wj) in w.iter().enumerate().skip(1).take(c) {
                 q += wj * cells[c - j];

@@ -352,8 +352,7 @@ fn a_replay_checks_its_latent_cells_after_the_parameters_change() {
 #[test]
 fn a_replay_checks_its_worst_case_work_per_step() {
     let model = long_model(1000);
-    let window = model.replay().unwrap().window().len();
-    let work = 1000 * 3 * window as u64;
+    let work = model.step_cost().unwrap().work();
     let mut at = model.clone();
     at.set_limits(Limits {
         max_step_work: work,
@@ -374,11 +373,12 @@ fn a_replay_checks_its_worst_case_work_per_step() {
         "{error}"
     );
     assert!(
-        error.message().contains(&format!("{work} cell updates")),
+        error.message().contains(&format!("does {work} ns of work")),
         "{error}"
     );
-    // The corridor example at oversampling 3000 (1.9 M cells, W ≈ 6,000): refused by
-    // the defaults, through the loader's model and through a case file.
+    // The corridor example at oversampling 3000 (1.9 M cells, W ≈ 6,000: 1.2 × 10^10
+    // multiply-adds of the prediction): refused by the defaults, through the loader's
+    // model and through a case file.
     let dir = tempfile::tempdir().unwrap();
     let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/corridor");
     let mut set: Value =
@@ -393,7 +393,7 @@ fn a_replay_checks_its_worst_case_work_per_step() {
     let model = Model::from_file(&path).unwrap();
     let error = model.replay().unwrap_err();
     assert!(
-        error.message().contains("max_step_work = 1000000000"),
+        error.message().contains("max_step_work = 2000000000"),
         "{error}"
     );
     let case = btr::Case::from_file(&path).unwrap();

@@ -292,6 +292,14 @@ fn loading(t: &mut Transcript, dir: &Path) {
             &note,
         );
     }
+    // a length no memory holds: refused before the bytes are read
+    for len in [isize::MAX as usize + 1, usize::MAX] {
+        let mut out = sentinel();
+        clear_last_error();
+        let status = unsafe { btr_model_from_json(json.as_ptr().cast(), len, &mut out) };
+        let note = written(out, status);
+        t.status(&format!("btr_model_from_json(len={len})"), status, &note);
+    }
     for (what, text) in [
         ("not UTF-8", &b"{\"channels\": \xff}"[..]),
         ("not JSON", b"{\"channels\": ["),
@@ -376,6 +384,15 @@ fn building(t: &mut Transcript) {
             status,
             &note,
         );
+    }
+    // counts beyond max_channels, up to those whose byte size overflows: refused before
+    // the array is read
+    for count in [1025, usize::MAX / 40 + 1, usize::MAX / 2, usize::MAX] {
+        let mut out = sentinel();
+        clear_last_error();
+        let status = unsafe { btr_model_new(good.as_ptr(), count, &mut out) };
+        let note = written(out, status);
+        t.status(&format!("btr_model_new(count={count})"), status, &note);
     }
     let not_utf8: &[u8] = b"\xff\0";
     let cases: Vec<(&str, Vec<btr_channel>)> = vec![
@@ -682,6 +699,18 @@ fn demonstrations(t: &mut Transcript) {
             sensors.as_ptr(),
             motors.as_ptr(),
             usize::MAX,
+        ),
+        (
+            "samples=usize::MAX/2",
+            sensors.as_ptr(),
+            motors.as_ptr(),
+            usize::MAX / 2,
+        ),
+        (
+            "samples=1000001",
+            sensors.as_ptr(),
+            motors.as_ptr(),
+            1_000_001,
         ),
         ("NaN sensor", nan_row.as_ptr(), motors.as_ptr(), 2),
         ("inf motor", sensors.as_ptr(), inf_motor.as_ptr(), 2),

@@ -92,16 +92,21 @@ fn a_fifo_anywhere_is_refused_without_blocking() {
 }
 
 #[test]
-fn check_prints_the_worst_case_step_work_and_flags_what_cannot_hold_10_hz() {
+fn check_prints_the_step_cost_and_flags_what_cannot_hold_10_hz() {
     let dir = tempfile::tempdir().unwrap();
     let fine = corridor(3, dir.path());
     let out = btr_with_timeout(dir.path(), &["check", fine.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
-    assert!(
-        text.contains("worst-case step work: 15528 cell updates"),
-        "{text}"
+    // the library's cost model, printed as it computes it
+    let cost = btr::Model::from_file(&fine).unwrap().step_cost().unwrap();
+    let estimate = format!(
+        "at worst {} ns of work on one core (limit max_step_work = 2000000000)",
+        cost.work()
     );
+    assert!(text.contains(&estimate), "{text}");
+    assert!(text.contains("step cost: about "), "{text}");
+    assert!(text.contains(&cost.breakdown()), "{text}");
     assert!(!text.contains("10 Hz"), "{text}");
     // Under max_step_work but far too slow: a warning, still ok.
     let slow = corridor(600, dir.path());
@@ -117,7 +122,7 @@ fn check_prints_the_worst_case_step_work_and_flags_what_cannot_hold_10_hz() {
     let out = btr_with_timeout(dir.path(), &["check", refused.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(!out.status.success(), "{text}");
-    assert!(text.contains("max_step_work = 1000000000"), "{text}");
+    assert!(text.contains("max_step_work = 2000000000"), "{text}");
     let run = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/corridor/run-left.csv");
     let out = btr_with_timeout(
         dir.path(),

@@ -9,6 +9,7 @@ use super::setup::Setup;
 use crate::demonstration::DemoStore;
 use crate::error::{Error, Result};
 use crate::observation::{Buffers, SensorModel};
+use crate::tally::{tally, Work};
 use crate::window::TimeWindow;
 use std::ops::Range;
 
@@ -51,7 +52,6 @@ pub(super) struct Block {
     segments: Vec<f64>,
     mantissa: Vec<f64>,
     exponent: Vec<i64>,
-    predicted: Vec<f64>,
 }
 
 /// The samples of one demonstration that a pass weighs: its band `lo..hi` (every other
@@ -72,18 +72,33 @@ impl Run {
     }
 }
 
-/// `len` copies of `value`, or an error if the memory cannot be had.
-fn filled<T: Clone>(len: usize, value: T) -> Result<Vec<T>> {
+/// `len` copies of `value` for `what`, or an error naming it if the memory cannot be had.
+pub(super) fn filled<T: Clone>(len: usize, value: T, what: &str) -> Result<Vec<T>> {
     let mut out = Vec::new();
     out.try_reserve_exact(len).map_err(|_| {
         Error::invalid(format!(
-            "cannot allocate {len} values of {} bytes for the replay's state; lower \
+            "cannot allocate {len} values of {} bytes for the replay's {what}; lower \
              'oversampling' or use fewer demonstrations",
             std::mem::size_of::<T>()
         ))
     })?;
     out.resize(len, value);
     Ok(out)
+}
+
+/// Pushes `value` onto `list` (growing it fallibly), for the replay's `what`.
+fn push<T>(list: &mut Vec<T>, value: T, what: &str) -> Result<()> {
+    if list.len() == list.capacity() {
+        list.try_reserve(1).map_err(|_| {
+            Error::invalid(format!(
+                "cannot allocate {} values of {} bytes for the replay's {what}",
+                list.len() + 1,
+                std::mem::size_of::<T>()
+            ))
+        })?;
+    }
+    list.push(value);
+    Ok(())
 }
 
 /// Splits the demonstrations into contiguous blocks of about equal size: one block for
@@ -119,54 +134,80 @@ impl Block {
         cr: usize,
     ) -> Result<Block> {
         let count = demos.len();
-        let mut cell_start = vec![0];
-        let mut sample_start = vec![0];
+        let runs = count.saturating_mul(sensors.len());
+        let mut cell_start = filled(count + 1, 0, "cell offsets")?;
+        let mut sample_start = filled(count + 1, 0, "sample offsets")?;
         let mut degenerate = Vec::new();
-        let mut degenerate_start = vec![0];
+        let mut degenerate_start = Vec::new();
+        degenerate_start
+            .try_reserve_exact(runs.saturating_add(1))
+            .map_err(|_| {
+                Error::invalid(format!(
+                    "cannot allocate {runs} offsets of degenerate segments for the replay"
+                ))
+            })?;
+        degenerate_start.push(0);
         let mut longest = 0;
-        for i in demos.clone() {
+        for (j, i) in demos.clone().enumerate() {
             let samples = store.demos[i].samples;
             longest = longest.max(samples);
-            cell_start.push(cell_start.last().unwrap() + samples * cr);
-            sample_start.push(sample_start.last().unwrap() + samples);
+            cell_start[j + 1] = cell_start[j] + samples * cr;
+            sample_start[j + 1] = sample_start[j] + samples;
             for (k, sensor) in sensors.iter().enumerate() {
-                degenerate.extend(sensor.degenerate_segments(store.sensor(i, k)));
+                for t in sensor.degenerate_segments_in(store.sensor(i, k)) {
+                    push(&mut degenerate, t, "degenerate segments")?;
+                }
                 degenerate_start.push(degenerate.len());
             }
         }
         let m = store.motor_count;
-        let (cells, samples) = (*cell_start.last().unwrap(), *sample_start.last().unwrap());
+        let (cells, samples) = (cell_start[count], sample_start[count]);
         Ok(Block {
-            cells: filled(cells, 0.0)?,
-            relative: filled(samples, 0.0)?,
+            cells: filled(cells, 0.0, "latent cells")?,
+            relative: filled(samples, 0.0, "likelihoods")?,
             cell_start,
             sample_start,
-            band: vec![(0, 1); count],
+            band: filled(count, (0, 1), "bands")?,
             degenerate,
             degenerate_start,
-            sum: vec![0.0; count],
-            reference: vec![0; count],
-            factor: vec![(0.0, 1.0); count],
-            target: vec![0.0; count],
-            mass: vec![0.0; count],
-            end: vec![0.0; count],
-            command: vec![0.0; count * m],
-            values: vec![0.0; longest],
-            segments: vec![0.0; longest],
-            mantissa: vec![0.0; longest],
-            exponent: vec![0; longest],
-            predicted: filled(longest.saturating_mul(cr), 0.0)?,
+            sum: filled(count, 0.0, "sums")?,
+            reference: filled(count, 0, "powers of two")?,
+            factor: filled(count, (0.0, 1.0), "factors")?,
+            target: filled(count, 0.0, "masses")?,
+            mass: filled(count, 0.0, "masses")?,
+            end: filled(count, 0.0, "end masses")?,
+            command: filled(count.saturating_mul(m), 0.0, "commands")?,
+            values: filled(longest, 0.0, "scratch")?,
+            segments: filled(longest, 0.0, "scratch")?,
+            mantissa: filled(longest, 0.0, "scratch")?,
+            exponent: filled(longest, 0, "scratch")?,
             demos,
         })
     }
 
-    /// Bytes of the block's cells and buffers.
+    /// Bytes of the block's cells and buffers (what each holds room for).
     pub(super) fn bytes(&self) -> usize {
-        let f = std::mem::size_of::<f64>();
-        (self.cells.len() + self.relative.len() + self.values.len() + self.segments.len()) * f
-            + (self.mantissa.len() + self.exponent.len() + self.predicted.len()) * f
-            + (self.sum.len() * 8 + self.command.len()) * f
-            + self.degenerate.len() * 4
+        fn held<T>(list: &Vec<T>) -> usize {
+            list.capacity() * std::mem::size_of::<T>()
+        }
+        held(&self.cells)
+            + held(&self.cell_start)
+            + held(&self.relative)
+            + held(&self.sample_start)
+            + held(&self.band)
+            + held(&self.degenerate)
+            + held(&self.degenerate_start)
+            + held(&self.sum)
+            + held(&self.reference)
+            + held(&self.factor)
+            + held(&self.target)
+            + held(&self.mass)
+            + held(&self.end)
+            + held(&self.command)
+            + held(&self.values)
+            + held(&self.segments)
+            + held(&self.mantissa)
+            + held(&self.exponent)
     }
 
     /// The samples demonstration `j` of the block weighs in a step; `None` when it has
@@ -403,6 +444,7 @@ impl Block {
             let (first, second) = self.factor[j];
             let end_from = samples - params.end_steps.min(samples);
             // q_t, the mass of each sample after the update
+            tally(Work::Sample, hi - lo);
             let q = &mut self.values[..hi - lo];
             match cr {
                 // the common oversamplings with a known count of cells per sample
@@ -426,6 +468,7 @@ impl Block {
                 // Cells that were subnormal carry few significant bits: their scaled sum can
                 // miss the mass they must have by more than rounding. Rescale (rare).
                 let fix = target / mass;
+                tally(Work::Rescale, cells.len());
                 cells.iter_mut().for_each(|p| *p *= fix);
                 command.iter_mut().for_each(|u| *u *= fix);
                 (mass, end) = (target, end * fix);
@@ -438,13 +481,7 @@ impl Block {
                 (0, 0)
             };
             if then_predict {
-                predict_band(
-                    &setup.window,
-                    all,
-                    &mut self.band[j],
-                    &mut self.predicted,
-                    cr,
-                );
+                predict_band(&setup.window, all, &mut self.band[j], cr);
             }
         }
     }
@@ -454,26 +491,14 @@ impl Block {
         let cr = setup.params.oversampling;
         for j in 0..self.demos.len() {
             let cells = &mut self.cells[self.cell_start[j]..self.cell_start[j + 1]];
-            predict_band(
-                &setup.window,
-                cells,
-                &mut self.band[j],
-                &mut self.predicted,
-                cr,
-            );
+            predict_band(&setup.window, cells, &mut self.band[j], cr);
         }
     }
 }
 
 /// SPEC §4 on the cells of one demonstration whose mass lies in the samples `band`,
 /// which then grows by the W − 1 cells the mass can move.
-fn predict_band(
-    window: &TimeWindow,
-    cells: &mut [f64],
-    band: &mut (usize, usize),
-    scratch: &mut [f64],
-    cr: usize,
-) {
+fn predict_band(window: &TimeWindow, cells: &mut [f64], band: &mut (usize, usize), cr: usize) {
     let (lo, hi) = *band;
     if lo >= hi {
         return;
@@ -481,7 +506,7 @@ fn predict_band(
     // No mass reaches beyond cell hi·C_r − 1 + (W − 1): predicting on the cells up to
     // there (or to the end, where mass piles up) is predicting on all of them.
     let to = (hi * cr + window.len() - 1).min(cells.len());
-    window.predict(&mut cells[lo * cr..to], scratch);
+    window.predict(&mut cells[lo * cr..to], &mut []);
     band.1 = to.div_ceil(cr);
 }
 

@@ -4,6 +4,7 @@
 //! combined in a fixed order, so that the bits do not depend on where a run starts.
 
 use crate::observation::pow2_nonpositive;
+use crate::tally::{tally, Work};
 
 /// Below this ratio of Σ p·like to the demonstration's mass, its likelihoods are
 /// rescaled against the samples that carry mass (see [`relative_to_likeliest`]).
@@ -126,6 +127,7 @@ pub(super) fn relative_to_likeliest(
     // (as a ratio: RESCALE_RATIO · mass underflows to 0 for a tiny mass)
     if mass > 0.0 && sum / mass < RESCALE_RATIO {
         // The likeliest samples carry no mass: scale against those that do.
+        tally(Work::Rescale, cells.len());
         let with_mass = |t: usize| cells[t * cr..(t + 1) * cr].iter().any(|&p| p > 0.0);
         let reference = like.largest_exponent_where(with_mass);
         return (
@@ -198,6 +200,7 @@ pub(super) fn weigh_cells(
     cr: usize,
     q: &mut [f64],
 ) {
+    tally(Work::Cell, cells.len());
     for ((sample, &like), q) in cells.chunks_exact_mut(cr).zip(relative).zip(q) {
         let scale = like * first;
         let mut sum = 0.0;
@@ -232,6 +235,7 @@ pub(super) fn sum4(values: &[f64]) -> f64 {
 /// [`Replay::command_into`](super::Replay::command_into) agree exactly).
 pub(super) fn add_commands(q: &[f64], motors: &[f64], m: usize, first: usize, out: &mut [f64]) {
     let n = q.len();
+    tally(Work::Command, n * m);
     // samples before the first multiple of four: the end of a group
     let head = ((4 - first % 4) % 4).min(n);
     if head > 0 {

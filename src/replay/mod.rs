@@ -9,13 +9,16 @@
 //! Its files: `tracker.rs`, the API ([`Replay`] and its steps) and the combination of
 //! the demonstrations between the passes; `block.rs`, the passes over one block of
 //! demonstrations; `kernels.rs`, the numeric loops they run; `setup.rs`, what a replay
-//! fixes at its creation; `fault.rs`, why a step failed and its message.
+//! fixes at its creation; `cost.rs`, what a step costs; `fault.rs`, why a step failed
+//! and its message.
 
 mod block;
+mod cost;
 mod fault;
 mod kernels;
 mod setup;
 mod tracker;
 
+pub use cost::{CostTerm, StepCost};
 pub use fault::StepFault;
 pub use tracker::{Replay, Step, StepStatus};

@@ -2,7 +2,8 @@
 //! about its state. A step runs the blocks' passes and, between them, combines the
 //! demonstrations (SPEC §5, §7 step 1), in demonstration order.
 
-use super::block::{split_blocks, Block};
+use super::block::{filled, split_blocks, Block};
+use super::cost::StepCost;
 use super::fault::{Degenerate, Fault, FaultText, StepFault};
 use super::kernels::{add_commands, argmax, split_power};
 use super::setup::Setup;
@@ -12,6 +13,7 @@ use crate::jump::transition;
 use crate::model::Model;
 use crate::observation::pow2_nonpositive;
 use crate::params::{CommandMode, Params};
+use crate::tally::{tally, Work};
 use crate::window::TimeWindow;
 use crate::workers::Workers;
 use std::sync::Arc;
@@ -43,6 +45,26 @@ impl Model {
     /// `max_latent_cells`, `max_step_work`).
     pub fn replay(&self) -> Result<Replay> {
         Replay::new(self)
+    }
+
+    /// What a step of a replay made now would cost (the model of `max_step_work`, see
+    /// [`StepCost`]); fails on parameters that give no time window.
+    pub fn step_cost(&self) -> Result<StepCost> {
+        let setup = Setup::new(self, self.store())?;
+        Ok(StepCost::of(self.store(), &setup, self.effective_threads()))
+    }
+
+    /// The replay's shape, as a refusal names it.
+    fn replay_shape(&self, window: usize) -> String {
+        format!(
+            "{} demonstrations, {} samples, {} sensors, {} motors, oversampling {}, W = {}",
+            self.demo_count(),
+            self.store().total_samples,
+            self.sensor_count(),
+            self.motor_count(),
+            self.params().oversampling,
+            window
+        )
     }
 }
 
@@ -99,13 +121,17 @@ impl Replay {
         let cr = setup.params.oversampling;
         // Parameters may have changed since the demonstrations were loaded: the caps are
         // checked on what this replay would allocate and compute.
-        model
-            .limits()
-            .check_replay(store.total_samples, cr, setup.window.len())?;
+        let limits = model.limits();
+        limits.check_replay(store.total_samples, cr)?;
         let threads = model.effective_threads();
+        StepCost::of(&store, &setup, threads)
+            .check(limits, &model.replay_shape(setup.window.len()))?;
         let pool = if threads > 1 {
-            let pool = Workers::new(threads)
-                .map_err(|e| Error::invalid(format!("parameter 'threads' = {threads}: {e}")))?;
+            let pool = Workers::new(threads).map_err(|e| {
+                Error::invalid(format!(
+                    "parameter 'threads' = {threads}: cannot start the worker threads: {e}"
+                ))
+            })?;
             Some(Arc::new(pool))
         } else {
             None
@@ -114,25 +140,51 @@ impl Replay {
             .into_iter()
             .map(|demos| Block::new(&store, demos, &setup.sensors, cr))
             .collect::<Result<Vec<_>>>()?;
-        let mut locate = Vec::with_capacity(n);
-        for (b, block) in blocks.iter().enumerate() {
-            locate.extend((0..block.demos.len()).map(|i| (b, i)));
-        }
+        let mut locate = filled(n, (0, 0), "demonstration index")?;
+        let places = blocks
+            .iter()
+            .enumerate()
+            .flat_map(|(b, block)| (0..block.demos.len()).map(move |i| (b, i)));
+        locate
+            .iter_mut()
+            .zip(places)
+            .for_each(|(slot, place)| *slot = place);
         let mut replay = Replay {
-            reading: vec![None; store.sensor_count],
+            reading: filled(store.sensor_count, None, "reading")?,
             store,
             setup: Arc::new(setup),
             pool,
             blocks,
             locate,
-            mass: vec![0.0; n],
-            transferred: vec![0.0; n],
+            mass: filled(n, 0.0, "masses")?,
+            transferred: filled(n, 0.0, "masses")?,
             p_end: 0.0,
             finished: false,
             steps: 0,
         };
         replay.reset();
         Ok(replay)
+    }
+
+    /// Every latent cell with the same mass, 1 / cells: the state of a replay that has
+    /// lost track, where a step costs the most (no cell is 0, none is skipped). For the
+    /// benchmarks of the cost model; not part of the stable API.
+    #[cfg(any(test, feature = "unstable-internals"))]
+    pub fn lose_track(&mut self) {
+        let p = 1.0 / self.cell_count() as f64;
+        let cr = self.setup.params.oversampling;
+        for block in &mut self.blocks {
+            block.cells.fill(p);
+            for (j, band) in block.band.iter_mut().enumerate() {
+                *band = (0, (block.cell_start[j + 1] - block.cell_start[j]) / cr);
+            }
+        }
+        for (i, &(b, j)) in self.locate.iter().enumerate() {
+            let block = &self.blocks[b];
+            self.mass[i] = p * (block.cell_start[j + 1] - block.cell_start[j]) as f64;
+        }
+        self.p_end = self.end_test().p_end;
+        self.finished = false;
     }
 
     /// Back to the initial state: 1/N on cell 0 of every demonstration, step count 0.
@@ -368,9 +420,16 @@ impl Replay {
 
     /// Bytes of tracking state and step buffers (the demonstrations are shared).
     pub fn state_bytes(&self) -> usize {
-        let f = std::mem::size_of::<f64>();
+        fn held<T>(list: &Vec<T>) -> usize {
+            list.capacity() * std::mem::size_of::<T>()
+        }
         let blocks: usize = self.blocks.iter().map(Block::bytes).sum();
-        blocks + (self.mass.len() + self.transferred.len()) * f
+        blocks
+            + held(&self.blocks)
+            + held(&self.locate)
+            + held(&self.mass)
+            + held(&self.transferred)
+            + held(&self.reading)
     }
 
     fn check_command(&self, len: usize) -> Result<(), Fault> {
@@ -421,6 +480,7 @@ impl Replay {
         // Demonstration i contributes (T·m)_i · Σ_c (p / m_i) · like (SPEC §5, §7.1): its
         // mass after the jump times the expected likelihood under its time distribution.
         // Each term is a scaled number: mantissa · 2^exponent, exponent = reference + k.
+        tally(Work::Demo, self.locate.len());
         transition(setup.params.theta_i, &self.mass, &mut self.transferred);
         let term = |i: usize, b: &Block, j: usize| {
             let (m, t) = (self.mass[i], self.transferred[i]);
@@ -509,6 +569,7 @@ impl Replay {
         command.fill(0.0);
         match self.setup.params.command_mode {
             CommandMode::Mean => {
+                tally(Work::Command, self.demo_count() * command.len());
                 for demo in per_demo {
                     command.iter_mut().zip(demo).for_each(|(u, d)| *u += d);
                 }
@@ -623,6 +684,27 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_plain_likelihoods_computed_again_stay_within_the_fallback_term() {
+        use crate::tally::{take, Work};
+        let (model, readings) = wandering(Params::default());
+        let cost = model.step_cost().unwrap();
+        let term = |name: &str| cost.term(name).unwrap().count;
+        let mut replay = model.replay().unwrap();
+        // bounds no factor meets: every demonstration falls back after its first sensor
+        let mut setup = (*replay.setup).clone();
+        setup.plain = Some(vec![(2.0, 1.0); setup.sensors.len()]);
+        replay.setup = Arc::new(setup);
+        replay.lose_track();
+        take();
+        replay.step(&[0.1, 2.0, -0.5]).unwrap();
+        let got = take();
+        assert!(got[Work::Erf as usize] > term("erf"), "the fallback ran");
+        assert!(got[Work::Erf as usize] <= term("erf") + term("fallback"));
+        assert!(got[Work::Scaled as usize] <= term("fallback"));
+        let _ = readings;
     }
 
     #[test]

@@ -298,6 +298,18 @@ pub(crate) unsafe fn text<'a>(
     })
 }
 
+/// Refuses `len` items of `T` that no memory can hold (more than `isize::MAX` bytes):
+/// a length that cannot be right, refused before it is used.
+fn addressable<T>(len: usize, argument: &str) -> Result<(), Failed> {
+    if len.saturating_mul(std::mem::size_of::<T>()) > isize::MAX as usize {
+        return Err(fail(
+            ErrorKind::InvalidArgument,
+            format_args!("argument '{argument}': {len} items, more than memory can hold"),
+        ));
+    }
+    Ok(())
+}
+
 /// Borrows the `len` items at `ptr`, NULL refused.
 pub(crate) unsafe fn items<'a, T>(
     ptr: *const T,
@@ -307,6 +319,7 @@ pub(crate) unsafe fn items<'a, T>(
     if ptr.is_null() {
         return Err(null(argument));
     }
+    addressable::<T>(len, argument)?;
     Ok(std::slice::from_raw_parts(ptr, len))
 }
 
@@ -331,6 +344,7 @@ pub(crate) unsafe fn values_mut<'a>(
     if ptr.is_null() {
         return Err(null(argument));
     }
+    addressable::<f64>(len, argument)?;
     Ok(std::slice::from_raw_parts_mut(ptr, len))
 }
 

@@ -2,7 +2,6 @@
 
 use super::{arg, arg_mut, as_is, btr_status, export, fail, items, text, values, Failed, BTR_OK};
 use btr::channel::Channel;
-use btr::demonstration::Demonstration;
 use btr::error::ErrorKind;
 use btr::model::Model;
 use btr::params::{ParamValue, Params};
@@ -117,8 +116,9 @@ pub unsafe extern "C" fn btr_model_from_json(
     Ok(BTR_OK)
 }
 
-/// A model without demonstrations from `count` channel descriptions and the SPEC §8
-/// default parameters (change them with `btr_model_set_param*`).
+/// A model without demonstrations from `count` channel descriptions (at most
+/// `max_channels` = 1024) and the SPEC §8 default parameters (change them with
+/// `btr_model_set_param*`).
 #[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_model_new(
@@ -127,6 +127,13 @@ pub unsafe extern "C" fn btr_model_new(
     out: *mut *mut btr_model,
 ) -> btr_status {
     let out = arg_mut(out, "out")?;
+    let max = btr::Limits::default().max_channels;
+    if count > max {
+        return Err(fail(
+            ErrorKind::InvalidArgument,
+            format_args!("count = {count} channels, more than the limit max_channels = {max}"),
+        ));
+    }
     let channels = items(channels, count, "channels")?;
     let mut list = Vec::with_capacity(count);
     for (index, c) in channels.iter().enumerate() {
@@ -214,7 +221,10 @@ pub unsafe extern "C" fn btr_model_get_param(
 
 /// Adds a demonstration of `samples` samples: `sensors` is `samples × sensor_count`
 /// and `motors` `samples × motor_count` values, row-major, raw units; both are copied.
-/// Replays made before keep the demonstrations they had. On error nothing changes.
+/// Replays made before keep the demonstrations they had. On error nothing changes:
+/// beyond the default caps (`max_demos`, `max_samples_per_demo`, `max_total_samples`)
+/// or when its memory cannot be had, `BTR_ERROR_INVALID_ARGUMENT` naming the cap or
+/// what could not be allocated.
 #[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_model_add_demo(
@@ -224,17 +234,12 @@ pub unsafe extern "C" fn btr_model_add_demo(
     samples: usize,
 ) -> btr_status {
     let model = arg_mut(model, "model")?;
+    // The caps first: a count beyond them is refused before the arrays are looked at.
+    model.model.check_new_demo(samples)?;
     let (ns, nm) = (model.model.sensor_count(), model.model.motor_count());
-    let (Some(ls), Some(lm)) = (samples.checked_mul(ns), samples.checked_mul(nm)) else {
-        return Err(fail(
-            ErrorKind::InvalidArgument,
-            format_args!("{samples} samples is too many"),
-        ));
-    };
-    let sensors = values(sensors, ls, "sensors")?;
-    let motors = values(motors, lm, "motors")?;
-    let demo = Demonstration::from_row_major(sensors, motors, samples, ns, nm)?;
-    model.model.add_demo(demo)?;
+    let sensors = values(sensors, samples.saturating_mul(ns), "sensors")?;
+    let motors = values(motors, samples.saturating_mul(nm), "motors")?;
+    model.model.add_demo_row_major(sensors, motors, samples)?;
     Ok(BTR_OK)
 }
 

@@ -112,24 +112,24 @@ fn summary(model: &Model, problems: &mut Vec<btr::Error>) -> Result<(), btr::Err
     }
     let window = TimeWindow::new(params.theta_tau, params.oversampling, params.window_cut)?;
     println!("time window: W = {} cells", window.len());
-    let cells = model.cell_count();
-    println!("latent cells: {cells}");
-    let work = btr::limits::step_work(cells, window.len());
-    let threads = model.effective_threads();
-    // At best `threads` times faster than one thread (measured: 1.6–2 × for 2).
-    let one_thread = cells as f64 * SECONDS_PER_CELL + work as f64 * SECONDS_PER_CELL_UPDATE;
-    let seconds = one_thread / threads as f64;
+    println!("latent cells: {}", model.cell_count());
+    // The library's cost model: what max_step_work bounds, and the estimate of a step.
+    let cost = model.step_cost()?;
+    let threads = cost.threads();
+    let seconds = cost.estimate();
     println!(
-        "worst-case step work: {work} cell updates (latent cells × W; limit max_step_work = {}), \
-         about {} a step at best with {threads} thread(s)",
+        "step cost: about {} a step with every cell live on {threads} thread(s) (a replay that \
+         has lost track); at worst {} ns of work on one core (limit max_step_work = {}): {}",
+        duration(seconds),
+        cost.work(),
         model.limits().max_step_work,
-        duration(seconds)
+        cost.breakdown()
     );
     if seconds > PERIOD {
         println!(
-            "warning: in the worst case (every cell live, a replay that has lost track) a step \
-             takes about {}, longer than the 100 ms period of 10 Hz on this machine kind: lower \
-             'oversampling' or 'theta_tau', or use fewer demonstrations",
+            "warning: with every cell live (a replay that has lost track) a step takes about \
+             {}, longer than the 100 ms period of 10 Hz on this machine kind: lower \
+             'oversampling' or 'theta_tau', or use fewer demonstrations or sensors",
             duration(seconds)
         );
     }
@@ -160,19 +160,6 @@ fn summary(model: &Model, problems: &mut Vec<btr::Error>) -> Result<(), btr::Err
 
 /// The period of a 10 Hz control loop, in seconds.
 const PERIOD: f64 = 0.1;
-
-/// Worst-case time of a step with one thread: SECONDS_PER_CELL for every latent cell
-/// (its share of the likelihood, the normalisation, the end test and the command, and
-/// the memory traffic) plus SECONDS_PER_CELL_UPDATE for every window weight applied to
-/// it (SPEC §4). Measured with one thread on this project's machine kind (2 cores of an
-/// AMD EPYC with AVX2 and FMA, release build, 2026-12-17): the 1,000×1,000×8 set of
-/// `btr-dev bench --scenario unlike` (demonstrations unlike each other, 8 sensors), 22.5 ms
-/// a step for 0.70 M live cells, rounded up. SECONDS_PER_CELL_UPDATE was fitted on the
-/// corridor example at `oversampling` 300 (194,100 cells, W = 636) with every reading
-/// missing, 68 ms a step (on an AVX-512 machine of the same kind; the prediction it
-/// times has not changed since, and ran at 1.6 ns a cell for W = 8 on the AVX2 one).
-const SECONDS_PER_CELL: f64 = 35e-9;
-const SECONDS_PER_CELL_UPDATE: f64 = 0.6e-9;
 
 fn duration(seconds: f64) -> String {
     if seconds >= 1.0 {

@@ -43,6 +43,22 @@ pub struct Args {
     /// prediction, the memory bus) and what it implies for each of `--sizes`.
     #[arg(long)]
     floor: bool,
+    /// Compare the library's estimate of a step (`Model::step_cost`, what `btr check`
+    /// prints and `max_step_work` bounds) with steps timed with every cell live (the
+    /// fastest of `--steps`, the least disturbed on a shared machine; the median is
+    /// printed beside it), for each of `--sizes`, `--threads` and `--oversampling`; exit
+    /// 1 when a measured / estimated ratio falls outside [1 / `--factor`, `--factor`].
+    #[arg(long)]
+    estimate: bool,
+    /// Oversamplings (C_r) of `--estimate`, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "3")]
+    oversampling: Vec<usize>,
+    /// Observation models of `--estimate`, comma-separated (gaussian, cauchy).
+    #[arg(long, value_delimiter = ',', default_value = "gaussian")]
+    observation_model: Vec<String>,
+    /// The factor `--estimate` accepts between measured and estimated times.
+    #[arg(long, default_value_t = 2.0)]
+    factor: f64,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -114,6 +130,9 @@ fn baseline_median(args: &Args, model: &btr::Model) -> Result<Option<f64>, btr::
 pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
     if args.floor {
         return floor(&args);
+    }
+    if args.estimate {
+        return estimate(&args);
     }
     let mut rows = Vec::new();
     for size in &args.sizes {
@@ -394,4 +413,150 @@ fn floor(args: &Args) -> Result<ExitCode, btr::Error> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// One row of `btr-dev bench --estimate`.
+#[derive(Serialize)]
+struct EstimateRow {
+    demos: usize,
+    samples: usize,
+    sensors: usize,
+    oversampling: usize,
+    observation_model: &'static str,
+    window: usize,
+    threads: usize,
+    steps: usize,
+    estimate_ms: f64,
+    median_ms: f64,
+    /// The fastest step: the one the other programs of a shared machine disturbed least.
+    fastest_ms: f64,
+    /// fastest / estimate
+    ratio: f64,
+    /// Each term's count (`StepCost::terms`), by name.
+    counts: std::collections::BTreeMap<&'static str, u64>,
+}
+
+/// `btr-dev bench --estimate`: the cost model against steps with every cell live.
+fn estimate(args: &Args) -> Result<ExitCode, btr::Error> {
+    let mut rows = Vec::new();
+    for size in &args.sizes {
+        let (demos, samples, sensors) = parse_size(size)?;
+        let steps = args.steps.unwrap_or(15).max(3);
+        for (&oversampling, noise) in args
+            .oversampling
+            .iter()
+            .flat_map(|c| args.observation_model.iter().map(move |m| (c, m)))
+        {
+            let params = Params {
+                oversampling,
+                observation_model: match noise.as_str() {
+                    "gaussian" => btr::ObservationModel::Gaussian,
+                    "cauchy" => btr::ObservationModel::Cauchy,
+                    other => {
+                        return Err(btr::Error::new(
+                            btr::ErrorKind::InvalidArgument,
+                            format!("--observation-model: '{other}' is not gaussian or cauchy"),
+                        ))
+                    }
+                },
+                ..Params::default()
+            };
+            let base = synthetic::unlike_model(demos, samples, sensors, params.clone(), 7)?;
+            let observations = synthetic::unmatched_observations(steps + 1, sensors, 11);
+            for &threads in &args.threads {
+                let mut model = base.clone();
+                model.set_params(Params {
+                    threads,
+                    ..params.clone()
+                })?;
+                let mut unlimited = model.clone();
+                unlimited.set_limits(btr::Limits::unlimited());
+                let cost = model.step_cost()?;
+                let mut replay = unlimited.replay()?;
+                let mut command = vec![0.0; replay.motor_count()];
+                replay.lose_track();
+                replay.step_into(&observations[steps], &mut command)?; // warm up
+                let mut times = Vec::with_capacity(steps);
+                for obs in &observations[..steps] {
+                    replay.lose_track(); // every cell live again, untimed
+                    let start = Instant::now();
+                    replay.step_into(obs, &mut command)?;
+                    times.push(start.elapsed().as_secs_f64() * 1e3);
+                }
+                times.sort_by(f64::total_cmp);
+                let median = percentile(&times, 0.5);
+                let estimate_ms = cost.estimate() * 1e3;
+                rows.push(EstimateRow {
+                    demos,
+                    samples,
+                    sensors,
+                    oversampling,
+                    observation_model: params.observation_model.name(),
+                    window: replay.window().len(),
+                    threads: replay_threads(&model),
+                    steps,
+                    estimate_ms,
+                    median_ms: median,
+                    fastest_ms: times[0],
+                    ratio: times[0] / estimate_ms,
+                    counts: cost.terms().iter().map(|t| (t.name, t.count)).collect(),
+                });
+            }
+        }
+    }
+    let worst = rows
+        .iter()
+        .map(|r| r.ratio.max(1.0 / r.ratio))
+        .fold(1.0, f64::max);
+    let passed = worst <= args.factor;
+    if args.json {
+        let doc = serde_json::json!({"version": btr::VERSION, "factor": args.factor,
+                                     "worst": worst, "passed": passed, "results": rows});
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&doc).expect("serialisable")
+        );
+    } else {
+        println!(
+            "{:>20} {:>4} {:>6} {:>4} {:>6} {:>12} {:>12} {:>12} {:>8}",
+            "demos×len×sens",
+            "C_r",
+            "W",
+            "thr",
+            "steps",
+            "estimate ms",
+            "median ms",
+            "fastest ms",
+            "ratio"
+        );
+        for r in &rows {
+            println!(
+                "{:>20} {:>4} {:>6} {:>4} {:>6} {:>12.3} {:>12.3} {:>12.3} {:>8.2}",
+                format!("{}×{}×{}", r.demos, r.samples, r.sensors),
+                r.oversampling,
+                r.window,
+                r.threads,
+                r.steps,
+                r.estimate_ms,
+                r.median_ms,
+                r.fastest_ms,
+                r.ratio
+            );
+        }
+        println!(
+            "estimate: worst ratio {worst:.2} (fastest step / estimate, or its inverse), limit {}: {}",
+            args.factor,
+            if passed { "ok" } else { "FAILED" }
+        );
+    }
+    Ok(if passed {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+/// The threads a replay of `model` steps on.
+fn replay_threads(model: &btr::Model) -> usize {
+    model.effective_threads()
 }
