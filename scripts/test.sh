@@ -55,13 +55,26 @@ rust() {
 }
 
 # A few seconds of `btr-dev bench` on the smallest set, so the benchmark keeps building and
-# running, and the floor (`--floor`) prints its line for the pieces of erf; the numbers
-# are not checked (timings on a shared machine are not tests).
+# running, and the floor (`--floor`) prints its line for the pieces of erf; those numbers
+# are not checked (timings on a shared machine are not tests); the cost model's estimate
+# is, within a factor of 2 (estimate_smoke).
 bench_smoke() {
   cargo run --release --locked --quiet -p btr-dev -- bench --sizes 12x300x7 --threads 1,2 --steps 30 --baseline-steps 2 &&
     cargo run --release --locked --quiet -p btr-dev -- bench --sizes 12x100x3 --threads 1 --steps 5 --json >/dev/null &&
     cargo run --release --locked --quiet -p btr-dev -- bench --floor --sizes 12x300x7 |
-    grep -E '^erf, one lane, every vector in one piece: \|x\| < 3 [0-9.]+ ns'
+    grep -E '^erf, one lane, every vector in one piece: \|x\| < 3 [0-9.]+ ns' &&
+    estimate_smoke
+}
+
+# The library's estimate of a step (Model::step_cost: what `btr check` prints and
+# max_step_work bounds) against steps timed with every cell live, on shapes from few
+# long demonstrations to thousands of 2 samples and 32 sensors, both noise models,
+# oversampling 1 to 12: it fails when the fastest of 41 steps is more than twice the
+# estimate, or less than half. Sets whose steps take under 3 ms, so that a busy shared
+# machine does not stretch them (`btr-dev bench --estimate` takes larger ones too).
+estimate_smoke() {
+  cargo run --release --locked --quiet -p btr-dev -- bench --estimate --threads 1 --steps 41 --factor 2 \
+    --sizes 12x300x3,120x100x7,2000x2x8,30x100x32 --oversampling 1,3,12 --observation-model gaussian,cauchy
 }
 
 part rust rust

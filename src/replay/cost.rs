@@ -40,7 +40,7 @@ use crate::tally::Work;
 /// (sets from 12×300×3 to 10,000×1,000×8, memory traffic included).
 const NS: [(Work, f64); 12] = [
     (Work::Erf, 4.0),
-    (Work::Run, 95.0),
+    (Work::Run, 40.0),
     (Work::Factor, 2.5),
     (Work::Scaled, 1.0),
     (Work::Weighted, 25.0),
@@ -50,7 +50,7 @@ const NS: [(Work, f64); 12] = [
     (Work::Rescale, 1.5),
     (Work::Predict, 0.3),
     (Work::Command, 0.6),
-    (Work::Demo, 200.0),
+    (Work::Demo, 300.0),
 ];
 
 /// G(u) of a Cauchy sensor: a scalar atan, not the vectorised erf.
