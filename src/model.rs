@@ -218,34 +218,35 @@ impl Model {
         )
     }
 
-    /// Refuses one more demonstration of `samples` samples beyond `max_demos`,
-    /// `max_samples_per_demo` or `max_total_samples`, naming the cap.
+    /// Refuses one more demonstration of `samples` samples beyond `max_samples_per_demo`,
+    /// `max_total_samples` or `max_demos`, naming the cap — the one a loader reading its
+    /// rows one by one would meet first.
     pub fn check_new_demo(&self, samples: usize) -> Result<()> {
         let limits = &self.limits;
         let index = self.store.demos.len();
         let refuse =
             |message: String| Err(Error::invalid(format!("demonstration {index}: {message}")));
+        let room = limits
+            .max_total_samples
+            .saturating_sub(self.store.total_samples);
+        let per_demo = samples > limits.max_samples_per_demo;
+        if per_demo && limits.max_samples_per_demo <= room {
+            return refuse(format!(
+                "{samples} samples, {}",
+                Limits::exceeded("samples", limits.max_samples_per_demo, "max_samples_per_demo")
+            ));
+        }
+        if samples > room {
+            return refuse(format!(
+                "{samples} samples with the {} before, {}",
+                self.store.total_samples,
+                Limits::exceeded("samples in all", limits.max_total_samples, "max_total_samples")
+            ));
+        }
         if index >= limits.max_demos {
             return refuse(format!(
                 "the model would have {}",
                 Limits::exceeded("demonstrations", limits.max_demos, "max_demos")
-            ));
-        }
-        if samples > limits.max_samples_per_demo {
-            return refuse(format!(
-                "{samples} samples, {}",
-                Limits::exceeded(
-                    "samples",
-                    limits.max_samples_per_demo,
-                    "max_samples_per_demo"
-                )
-            ));
-        }
-        let total = self.store.total_samples.saturating_add(samples);
-        if total > limits.max_total_samples {
-            return refuse(format!(
-                "{samples} samples would make {total} in all, {}",
-                Limits::exceeded("samples", limits.max_total_samples, "max_total_samples")
             ));
         }
         Ok(())
