@@ -114,26 +114,30 @@ pub(crate) fn validate_rows<'a>(
             "a demonstration needs at least 2 samples, this one has {samples}"
         )));
     }
-    let kinds: [(&str, &mut dyn Iterator<Item = &[f64]>, &[&Channel]); 2] = [
-        ("sensor", &mut { sensor_rows }, sensors),
-        ("motor", &mut { motor_rows }, motors),
-    ];
-    for (what, rows, channels) in kinds {
-        for (t, row) in rows.enumerate() {
-            if row.len() != channels.len() {
-                return Err(Error::size(format!(
-                    "sample {t}: {} {what} values, expected {}",
-                    row.len(),
-                    channels.len()
+    check_rows("sensor", sensor_rows, sensors)?;
+    check_rows("motor", motor_rows, motors)
+}
+
+/// Rows of the width of `channels` (of kind `what`), every value finite.
+fn check_rows<'a>(
+    what: &str,
+    rows: impl Iterator<Item = &'a [f64]>,
+    channels: &[&Channel],
+) -> Result<()> {
+    for (t, row) in rows.enumerate() {
+        if row.len() != channels.len() {
+            return Err(Error::size(format!(
+                "sample {t}: {} {what} values, expected {}",
+                row.len(),
+                channels.len()
+            )));
+        }
+        for (value, channel) in row.iter().zip(channels.iter()) {
+            if !value.is_finite() {
+                return Err(Error::invalid(format!(
+                    "sample {t}, channel '{}': {value} is not a finite number",
+                    channel.name
                 )));
-            }
-            for (value, channel) in row.iter().zip(channels.iter()) {
-                if !value.is_finite() {
-                    return Err(Error::invalid(format!(
-                        "sample {t}, channel '{}': {value} is not a finite number",
-                        channel.name
-                    )));
-                }
             }
         }
     }

@@ -233,14 +233,22 @@ impl Model {
         if per_demo && limits.max_samples_per_demo <= room {
             return refuse(format!(
                 "{samples} samples, {}",
-                Limits::exceeded("samples", limits.max_samples_per_demo, "max_samples_per_demo")
+                Limits::exceeded(
+                    "samples",
+                    limits.max_samples_per_demo,
+                    "max_samples_per_demo"
+                )
             ));
         }
         if samples > room {
             return refuse(format!(
                 "{samples} samples with the {} before, {}",
                 self.store.total_samples,
-                Limits::exceeded("samples in all", limits.max_total_samples, "max_total_samples")
+                Limits::exceeded(
+                    "samples in all",
+                    limits.max_total_samples,
+                    "max_total_samples"
+                )
             ));
         }
         if index >= limits.max_demos {

@@ -112,7 +112,9 @@ fn the_default_caps_hold_in_code() {
     assert_eq!(cap_of(&error), Some("max_channels"), "{error}");
     let mut model = Model::new(channels(1), Params::default()).unwrap();
     let long = |len| Demonstration::new(rows(len, 1, 0.0), rows(len, 1, 0.0));
-    let error = model.add_demo(long(d.max_samples_per_demo + 1)).unwrap_err();
+    let error = model
+        .add_demo(long(d.max_samples_per_demo + 1))
+        .unwrap_err();
     assert_eq!(cap_of(&error), Some("max_samples_per_demo"), "{error}");
     assert_eq!(model.demo_count(), 0);
     model.add_demo(long(d.max_samples_per_demo)).unwrap();
