@@ -501,12 +501,13 @@ static void test_replay_caps(void) {
   CHECK(replay == untouched);
   CHECK(contains(btr_last_error(), "max_latent_cells = 100000000"));
   CHECK(contains(btr_last_error(), "10000000000 latent cells"));
-  /* The worst-case work per step: 100,000 × 300 cells is under max_latent_cells, but
-     with a window of about 600 cells it is above max_step_work. */
+  /* The work of a step at worst: 100,000 × 300 cells is under max_latent_cells, but
+     with a window of about 600 cells its prediction alone is above max_step_work. */
   CHECK_STATUS(btr_model_set_param(model, "oversampling", 300), BTR_OK);
   CHECK_STATUS(btr_replay_new(model, &replay), BTR_ERROR_INVALID_ARGUMENT);
   CHECK(replay == untouched);
-  CHECK(contains(btr_last_error(), "max_step_work = 1000000000"));
+  CHECK(contains(btr_last_error(), "max_step_work = 2000000000"));
+  CHECK(contains(btr_last_error(), "prediction"));
   CHECK_STATUS(btr_model_set_param(model, "oversampling", 3), BTR_OK);
   CHECK_STATUS(btr_replay_new(model, &replay), BTR_OK);
   btr_replay_free(replay);
