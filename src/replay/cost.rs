@@ -523,6 +523,17 @@ mod defaults {
             "a cap far above the set: {work}"
         );
         assert!((0.3..1.0).contains(&estimate), "estimate {estimate} s");
+        // The shape the old cap (cells × W) passed as 1.1 ms and that took 66–70 ms a
+        // step: its estimate is that time now.
+        let (_, estimate) = work_of(200, 50, 1022);
+        assert!(
+            (0.04..0.12).contains(&estimate),
+            "200×50×1022: {estimate} s"
+        );
+        // At the corner of the default caps: 100,000 demonstrations of 2 samples with
+        // 1,022 sensors (the old cap's 4.8 × 10^6 cell updates) is refused.
+        let (work, _) = work_of(100_000, 2, 1022);
+        assert!(work > cap, "100,000×2×1022: {work} ns");
         // twice the sensors, or three times the demonstrations: refused
         for (demos, sensors) in [(10_000, 16), (30_000, 8)] {
             let (work, estimate) = work_of(demos, 1_000, sensors);
