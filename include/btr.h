@@ -222,8 +222,9 @@ btr_status btr_model_from_file_confined(const char *path, struct btr_model **out
 btr_status btr_model_from_json(const char *json, size_t len, struct btr_model **out);
 
 /**
- * A model without demonstrations from `count` channel descriptions and the SPEC §8
- * default parameters (change them with `btr_model_set_param*`).
+ * A model without demonstrations from `count` channel descriptions (at most
+ * `max_channels` = 1024) and the SPEC §8 default parameters (change them with
+ * `btr_model_set_param*`).
  */
 btr_status btr_model_new(const struct btr_channel *channels, size_t count, struct btr_model **out);
 
@@ -248,7 +249,10 @@ btr_status btr_model_get_param(const struct btr_model *model, const char *name, 
 /**
  * Adds a demonstration of `samples` samples: `sensors` is `samples × sensor_count`
  * and `motors` `samples × motor_count` values, row-major, raw units; both are copied.
- * Replays made before keep the demonstrations they had. On error nothing changes.
+ * Replays made before keep the demonstrations they had. On error nothing changes:
+ * beyond the default caps (`max_demos`, `max_samples_per_demo`, `max_total_samples`)
+ * or when its memory cannot be had, `BTR_ERROR_INVALID_ARGUMENT` naming the cap or
+ * what could not be allocated.
  */
 btr_status btr_model_add_demo(struct btr_model *model,
                               const double *sensors,
