@@ -100,6 +100,11 @@ typedef struct btr_channel {
 } btr_channel;
 
 /**
+ * What a parameter's value is, as `btr_param_kind` reports it.
+ */
+typedef int32_t btr_param_type;
+
+/**
  * Success.
  */
 #define BTR_OK 0
@@ -159,6 +164,22 @@ typedef struct btr_channel {
  */
 #define BTR_CHANNEL_MOTOR 1
 
+/**
+ * A real number: set with `btr_model_set_param`, read with `btr_model_get_param`.
+ */
+#define BTR_PARAM_REAL 0
+
+/**
+ * A whole number: set with `btr_model_set_param` (an integral value), read with
+ * `btr_model_get_param`.
+ */
+#define BTR_PARAM_INTEGER 1
+
+/**
+ * One of a few words: set with `btr_model_set_param_string`.
+ */
+#define BTR_PARAM_STRING 2
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -201,8 +222,9 @@ btr_status btr_model_from_file_confined(const char *path, struct btr_model **out
 btr_status btr_model_from_json(const char *json, size_t len, struct btr_model **out);
 
 /**
- * A model without demonstrations from `count` channel descriptions and the SPEC §8
- * default parameters (change them with `btr_model_set_param*`).
+ * A model without demonstrations from `count` channel descriptions (at most
+ * `max_channels` = 1024) and the SPEC §8 default parameters (change them with
+ * `btr_model_set_param*`).
  */
 btr_status btr_model_new(const struct btr_channel *channels, size_t count, struct btr_model **out);
 
@@ -227,7 +249,10 @@ btr_status btr_model_get_param(const struct btr_model *model, const char *name, 
 /**
  * Adds a demonstration of `samples` samples: `sensors` is `samples × sensor_count`
  * and `motors` `samples × motor_count` values, row-major, raw units; both are copied.
- * Replays made before keep the demonstrations they had. On error nothing changes.
+ * Replays made before keep the demonstrations they had. On error nothing changes:
+ * beyond the default caps (`max_demos`, `max_samples_per_demo`, `max_total_samples`)
+ * or when its memory cannot be had, `BTR_ERROR_INVALID_ARGUMENT` naming the cap or
+ * what could not be allocated.
  */
 btr_status btr_model_add_demo(struct btr_model *model,
                               const double *sensors,
@@ -269,6 +294,25 @@ const char *btr_model_motor_name(const struct btr_model *model, size_t index);
  * Frees a model. Replays made from it stay valid. NULL is a no-op.
  */
 void btr_model_free(struct btr_model *model);
+
+/**
+ * Number of SPEC §8 parameters, the indices `btr_param_name` and `btr_param_kind`
+ * take being 0 to this count − 1 (in SPEC §8's order).
+ */
+size_t btr_param_count(void);
+
+/**
+ * Name of parameter `index` ("theta_tau", …), the name `btr_model_set_param*` and
+ * `btr_model_get_param` take. Static storage: never free it. NULL past the end.
+ */
+const char *btr_param_name(size_t index);
+
+/**
+ * Writes what parameter `index`'s value is (`BTR_PARAM_REAL`, `BTR_PARAM_INTEGER` or
+ * `BTR_PARAM_STRING`) into `*kind`. An index past the end is
+ * `BTR_ERROR_INVALID_ARGUMENT`, and `*kind` is not written.
+ */
+btr_status btr_param_kind(size_t index, btr_param_type *kind);
 
 /**
  * A new replay of `model`'s current demonstrations, at the initial state. It does not
