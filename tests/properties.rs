@@ -206,6 +206,8 @@ fn params() -> impl Strategy<Value = Params> {
                 CommandMode::MostLikely
             },
             threads,
+            // the lost detector's rows change no command (SPEC §15): their defaults
+            ..Params::default()
         },
     )
 }

@@ -24,6 +24,10 @@ fn round_trip_models() -> Vec<Model> {
             observation_model: ObservationModel::Cauchy,
             command_mode: CommandMode::MostLikely,
             threads: 2,
+            lost_threshold: Some(4.5),
+            lost_window: 7,
+            lost_hysteresis: 0.5,
+            lost_level: 0.02,
         },
     ];
     params

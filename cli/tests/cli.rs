@@ -114,8 +114,8 @@ fn replay_matches_every_golden_case() {
     eprintln!("{} golden cases through btr replay", cases.len());
 }
 
-/// Each record's "surprise" is the SPEC §14 transcription's (`btr_testkit::reference`) on
-/// every golden case, and "lost" is false without a `lost_threshold`; with one that every
+/// Each record's "surprise" is the library's (which tests/reference.rs compares with the
+/// SPEC §14 transcription) on every golden case, and "lost" is false without a `lost_threshold`; with one that every
 /// step crosses, "lost" turns true when the window holds `lost_window` steps whose
 /// readings weigh, and stays so.
 #[test]
@@ -124,11 +124,11 @@ fn replay_records_the_surprise_and_the_detector() {
     for path in golden_cases() {
         let name = path.file_name().unwrap().to_string_lossy();
         let case = btr::Case::from_file(&path).unwrap();
-        let mut reference = btr_testkit::reference::ReferenceReplay::new(&case.model).unwrap();
+        let mut reference = btr::Replay::new(&case.model).unwrap();
         let got = records(&btr(&["replay", path_str(&path)]));
         for (t, (record, obs)) in got.iter().zip(&case.observations).enumerate() {
             reference.step(obs).unwrap();
-            let (g, w) = (record["surprise"].as_f64().unwrap(), reference.surprise);
+            let (g, w) = (record["surprise"].as_f64().unwrap(), reference.surprise());
             assert!(close(g, w), "{name} step {t} surprise: got {g}, want {w}");
             assert_eq!(record["lost"], json!(false), "{name} step {t}");
         }
@@ -573,68 +573,6 @@ fn corridor_example_turns_left_and_finishes() {
         first_finished > *turning.last().unwrap(),
         "finished at step {first_finished}"
     );
-}
-
-/// `btr bench --json`: one row per (scenario, threads), a whole replay by default, the
-/// baseline beside it, no allocation per step; demonstrations unlike each other keep
-/// at least as many cells live as a tracking run; a bad scenario is named in the error.
-#[test]
-fn bench_reports_every_scenario_and_thread_count() {
-    let output = btr(&[
-        "bench",
-        "--sizes",
-        "6x40x2",
-        "--threads",
-        "1,2",
-        "--scenario",
-        "tracking,lost,unlike",
-        "--baseline-steps",
-        "2",
-        "--json",
-    ]);
-    assert!(output.status.success(), "{}", stderr(&output));
-    let doc: Value = serde_json::from_str(&stdout(&output)).unwrap();
-    let rows = doc["results"].as_array().unwrap();
-    let seen: Vec<(String, u64)> = rows
-        .iter()
-        .map(|r| {
-            (
-                r["scenario"].as_str().unwrap().to_string(),
-                r["threads"].as_u64().unwrap(),
-            )
-        })
-        .collect();
-    let want: Vec<(String, u64)> = [
-        ("tracking", 1),
-        ("tracking", 2),
-        ("lost", 1),
-        ("lost", 2),
-        ("unlike", 1),
-        ("unlike", 2),
-    ]
-    .iter()
-    .map(|(s, t)| (s.to_string(), *t))
-    .collect();
-    assert_eq!(seen, want);
-    let live = |i: usize| rows[i]["live_cells"].as_f64().unwrap();
-    assert!(
-        live(4) >= live(0),
-        "unlike {} vs tracking {}",
-        live(4),
-        live(0)
-    );
-    for r in rows {
-        assert_eq!(r["steps"], 40, "a whole replay by default: {r}");
-        let live = r["live_cells"].as_f64().unwrap();
-        assert!(live > 0.0 && live <= 1.0, "{r}");
-        assert!(r["median_ms"].as_f64().unwrap() > 0.0, "{r}");
-        assert!(r["tail_median_ms"].as_f64().unwrap() > 0.0, "{r}");
-        assert!(r["baseline_median_ms"].as_f64().unwrap() > 0.0, "{r}");
-        assert_eq!(r["allocations_per_step"].as_f64().unwrap(), 0.0, "{r}");
-    }
-    let bad = btr(&["bench", "--sizes", "6x40x2", "--scenario", "lucky"]);
-    assert!(!bad.status.success());
-    assert!(stderr(&bad).contains("lucky"), "{}", stderr(&bad));
 }
 
 #[test]

@@ -616,6 +616,8 @@ impl StepInput {
                 CommandMode::Mean
             },
             threads: if p.threads == 255 { 2 } else { 1 },
+            // the lost detector's rows (SPEC §15) change no command: their defaults
+            ..Params::default()
         }
     }
 }

@@ -8,6 +8,7 @@ pub mod eval;
 pub mod lost;
 pub mod posterior;
 pub mod record;
+pub mod redraw;
 pub mod robot;
 pub mod sweep;
 pub mod traces;

@@ -16,7 +16,7 @@ mod surprise;
 mod traces;
 
 pub use canvas::{outcome_colour, Format};
-pub use charts::{outcome_bars, rate_lines, OutcomePanel, Series};
+pub use charts::{outcome_bars, rate_lines, BarChart, OutcomePanel, RateChart, Series};
 pub use posterior::{draw_posterior, posterior};
 pub use surprise::{surprise_panels, SurprisePanel};
 pub use traces::traces;

@@ -1,7 +1,9 @@
 // C++ tests of the header-only wrapper <btr/btr.hpp>: RAII and moves, exceptions with
 // status and message, and every golden case through btr::Replay.
-// Usage: test_btr_cpp CASES.txt   (written by tests/c/golden_to_text.py)
+// Usage: test_btr_cpp CASES.txt   (written by capi/tests/c/golden_to_text.py)
 #include <btr/btr.hpp>
+
+#include "btr_check.hpp"
 
 #include <cmath>
 #include <fstream>
@@ -14,18 +16,7 @@
 
 namespace {
 
-int passed = 0;
-int failed = 0;
-
-void check(bool ok, const char *what, int line) {
-  if (ok) {
-    ++passed;
-  } else {
-    ++failed;
-    std::cerr << "test_btr.cpp:" << line << ": check failed: " << what << "\n";
-  }
-}
-#define CHECK(cond) check((cond), #cond, __LINE__)
+#define CHECK(cond) btr_check::expect((cond), #cond)
 
 bool close_to(double got, double want) { return std::fabs(got - want) <= 1e-9 + 1e-6 * std::fabs(want); }
 
@@ -65,6 +56,24 @@ void test_wrapper() {
   model.set_param("theta_tau", 0.4);
   CHECK(model.param("theta_tau") == 0.4);
   model.set_param("observation_model", std::string("cauchy"));
+  // Every parameter listed is one the model takes, as its kind says: a number is read
+  // back and set to itself, a word is refused as a number.
+  const std::vector<btr::Parameter> parameters = btr::parameters();
+  CHECK(parameters.size() == btr_param_count() && parameters.size() >= 12);
+  for (std::size_t i = 0; i < parameters.size(); ++i) {
+    const btr::Parameter &p = parameters[i];
+    for (std::size_t j = 0; j < i; ++j) CHECK(parameters[j].name != p.name);
+    if (p.kind == btr::ParamKind::string) {
+      CHECK(status_of([&] { model.param(p.name); }) == BTR_ERROR_INVALID_ARGUMENT);
+    } else {
+      const double value = model.param(p.name);
+      model.set_param(p.name, value);
+      CHECK(model.param(p.name) == value);
+      if (p.kind == btr::ParamKind::integer) CHECK(value == static_cast<double>(static_cast<long long>(value)));
+    }
+  }
+  CHECK(parameters.front().name == "theta_tau" && parameters.front().kind == btr::ParamKind::real);
+  CHECK(parameters.back().name == "threads" && parameters.back().kind == btr::ParamKind::integer);
   CHECK(status_of([&] { model.set_param("alpha", 3.0); }) == BTR_ERROR_INVALID_ARGUMENT);
   CHECK(status_of([&] { model.add_demo({0.1}, {0.0}, 1); }) == BTR_ERROR_SIZE_MISMATCH);
   CHECK(status_of([] { btr::Model::from_file("/nonexistent.json"); }) == BTR_ERROR_IO);
@@ -169,17 +178,15 @@ void test_golden(const char *listing) {
 }  // namespace
 
 int main(int argc, char **argv) {
-  if (argc != 2) {
-    std::cerr << "usage: " << argv[0] << " CASES.txt\n";
-    return 2;
+  if (auto status = btr_check::usage(argc, argv, "CASES.txt",
+                                     "Checks of the C++ wrapper btr/btr.hpp and every golden case through it.", 1)) {
+    return *status;
   }
   try {
     test_wrapper();
     test_golden(argv[1]);
   } catch (const std::exception &e) {
-    std::cerr << "unexpected exception: " << e.what() << "\n";
-    ++failed;
+    btr_check::expect(false, std::string("unexpected exception: ") + e.what());
   }
-  std::cout << passed << " passed, " << failed << " failed\n";
-  return failed == 0 ? 0 : 1;
+  return btr_check::finish();
 }
