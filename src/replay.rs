@@ -148,6 +148,8 @@ pub struct Replay {
     p_end: f64,
     finished: bool,
     steps: u64,
+    /// ln of the last observation's normaliser (see [`Replay::log_evidence`]).
+    log_evidence: f64,
     reading: Vec<Option<f64>>,
 }
 
@@ -224,6 +226,7 @@ impl Replay {
             p_end: 0.0,
             finished: false,
             steps: 0,
+            log_evidence: 0.0,
         };
         replay.reset();
         Ok(replay)
@@ -241,6 +244,7 @@ impl Replay {
         }
         self.mass.fill(p);
         self.steps = 0;
+        self.log_evidence = 0.0;
         self.p_end = self.end_test().p_end;
         self.finished = false;
     }
@@ -414,6 +418,16 @@ impl Replay {
         (demo, sample)
     }
 
+    /// ln p(Z_t | Z_0 … Z_{t−1}): the natural log of the total that the last
+    /// observation's update divided the state by (SPEC §7 step 1), the density of that
+    /// observation (in normalised sensor units, SPEC §2) under the model given the ones
+    /// before. 0 before the first step and after an observation with every reading
+    /// missing; −ln of it is the step's surprise (SPEC §14.2). A failed step leaves it
+    /// unchanged.
+    pub fn log_evidence(&self) -> f64 {
+        self.log_evidence
+    }
+
     /// p_end of the last step (of the initial state before any).
     pub fn end_probability(&self) -> f64 {
         self.p_end
@@ -538,6 +552,8 @@ impl Replay {
             return Err(self.degenerate(Degenerate::Total(total)));
         }
         // Nothing has changed so far; from here on the step succeeds.
+        // The normaliser of SPEC §7 step 1 is total · 2^top.
+        self.log_evidence = total.ln() + top as f64 * std::f64::consts::LN_2;
         // Cells of demonstration i are multiplied by like · (T·m)_i / (m_i · total) · 2^(ref − top),
         // kept as two factors that cannot overflow.
         let (total_mantissa, total_k) = libm::frexp(total);

@@ -112,8 +112,9 @@ proptest! {
         config
     })]
 
-    /// Every cell, p(I), p_end and the command agree with the transcription at every step,
-    /// and a cell is exactly zero in one exactly when it is in the other.
+    /// Every cell, p(I), p_end, the command and the log of the normaliser agree with the
+    /// transcription at every step, and a cell is exactly zero in one exactly when it is in
+    /// the other.
     #[test]
     fn every_cell_agrees_with_the_transcription(setup in setup()) {
         let model = setup.model();
@@ -124,6 +125,11 @@ proptest! {
             let step = replay.step(&obs).unwrap();
             let (command, p_end) = baseline.step(&obs).unwrap();
             prop_assert!(close(step.p_end, p_end), "step {}: p_end {} vs {}", t, step.p_end, p_end);
+            let evidence = baseline.total.ln();
+            prop_assert!(
+                (replay.log_evidence() - evidence).abs() <= 1e-9 * evidence.abs().max(1.0),
+                "step {}: ln of the normaliser {} vs {}", t, replay.log_evidence(), evidence
+            );
             prop_assert!(close(step.command[0], command[0]), "step {}: command {} vs {}", t, step.command[0], command[0]);
             for (i, (&a, b)) in replay.trajectory_probabilities().iter().zip(baseline.trajectory_probabilities()).enumerate() {
                 prop_assert!(close(a, b), "step {}: p(I = {}) {} vs {}", t, i, a, b);

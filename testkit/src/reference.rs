@@ -24,6 +24,8 @@ pub struct ReferenceReplay {
     window: Vec<f64>,
     /// p(i, c).
     pub cells: Vec<Vec<f64>>,
+    /// The total the last observation's update divided by (SPEC §7 step 1); 1 before.
+    pub total: f64,
 }
 
 impl ReferenceReplay {
@@ -67,6 +69,7 @@ impl ReferenceReplay {
             demos,
             window,
             cells,
+            total: 1.0,
         })
     }
 
@@ -162,6 +165,7 @@ impl ReferenceReplay {
         }
         next.iter_mut().flatten().for_each(|v| *v /= total);
         self.cells = next;
+        self.total = total;
         // §7.2 and §7.3.
         let mut p_end = 0.0;
         let mut command = vec![0.0; self.demos[0].1[0].len()];
