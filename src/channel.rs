@@ -35,6 +35,10 @@ pub struct Channel {
     /// Exponent on the sensor's likelihood (≥ 0, 0 ignores the sensor).
     #[serde(default = "one")]
     pub weight: f64,
+    /// Sensors of one kind (several proximeters, the beams of a scan) name the same
+    /// group: tuning gives them one σ scale ([`crate::tune`]). Sensors only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group: Option<String>,
 }
 
 fn one() -> f64 {
@@ -51,6 +55,7 @@ impl Channel {
             max,
             sigma: Some(sigma),
             weight: 1.0,
+            group: None,
         }
     }
 
@@ -63,6 +68,7 @@ impl Channel {
             max,
             sigma: None,
             weight: 1.0,
+            group: None,
         }
     }
 
@@ -72,13 +78,21 @@ impl Channel {
         self
     }
 
+    /// The same sensor channel in group `group` (sensors of one kind share a σ scale
+    /// when tuned).
+    pub fn with_group(mut self, group: &str) -> Self {
+        self.group = Some(group.to_string());
+        self
+    }
+
     /// `value` clamped to the channel's range (SPEC §2).
     #[inline]
     pub fn clamp(&self, value: f64) -> f64 {
         value.clamp(self.min, self.max)
     }
 
-    /// Checks SPEC §2: `min < max` (finite), and for sensors `sigma > 0`, `weight ≥ 0`.
+    /// Checks SPEC §2: `min < max` (finite), and for sensors `sigma > 0`, `weight ≥ 0`,
+    /// a `group` not empty; a motor has no group.
     pub fn validate(&self) -> Result<()> {
         let name = &self.name;
         if name.is_empty() {
@@ -120,7 +134,15 @@ impl Channel {
                 )));
             }
         }
-        Ok(())
+        match (&self.group, self.kind) {
+            (Some(group), ChannelKind::Sensor) if group.is_empty() => Err(Error::invalid(format!(
+                "channel '{name}': group must not be empty"
+            ))),
+            (Some(_), ChannelKind::Motor) => Err(Error::invalid(format!(
+                "channel '{name}': a motor channel has no group (a group shares a sensor σ)"
+            ))),
+            _ => Ok(()),
+        }
     }
 }
 

@@ -47,7 +47,7 @@ pub const TOP_LEVEL_KEYS: [&str; 7] = [
 ];
 
 /// The keys of one channel (SPEC §2, §9).
-pub const CHANNEL_KEYS: [&str; 6] = ["name", "kind", "min", "max", "sigma", "weight"];
+pub const CHANNEL_KEYS: [&str; 7] = ["name", "kind", "min", "max", "sigma", "weight", "group"];
 
 /// The keys of one demonstration, inline or a file reference (SPEC §9).
 pub const DEMO_KEYS: [&str; 4] = ["name", "sensors", "motors", "file"];
@@ -73,6 +73,7 @@ struct ChannelEntry {
     max: Option<f64>,
     sigma: Option<f64>,
     weight: Option<f64>,
+    group: Option<String>,
     /// Keys not in [`CHANNEL_KEYS`].
     #[serde(flatten)]
     unknown: BTreeMap<String, IgnoredAny>,
@@ -478,6 +479,7 @@ fn read_channel(c: ChannelEntry) -> Result<Channel> {
         max: c.max.ok_or_else(|| missing("max"))?,
         sigma: c.sigma,
         weight: c.weight.unwrap_or(1.0),
+        group: c.group,
     })
 }
 
