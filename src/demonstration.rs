@@ -220,6 +220,35 @@ impl DemoStore {
         }
     }
 
+    /// The same store without demonstration `left_out` (the others in order, their
+    /// values copied as they are).
+    pub fn without(&self, left_out: usize) -> DemoStore {
+        let mut out = DemoStore::new(self.sensor_count, self.motor_count);
+        for (i, d) in self.demos.iter().enumerate() {
+            if i == left_out {
+                continue;
+            }
+            let sensors = d.first_sample * self.sensor_count;
+            out.sensors
+                .extend_from_slice(&self.sensors[sensors..sensors + d.samples * self.sensor_count]);
+            let motors = self.motors(i);
+            for row in motors.chunks(self.motor_count.max(1)) {
+                for (m, &v) in row.iter().enumerate() {
+                    out.motor_min[m] = out.motor_min[m].min(v);
+                    out.motor_max[m] = out.motor_max[m].max(v);
+                }
+            }
+            out.motors.extend_from_slice(motors);
+            out.demos.push(DemoInfo {
+                name: d.name.clone(),
+                samples: d.samples,
+                first_sample: out.total_samples,
+            });
+            out.total_samples += d.samples;
+        }
+        out
+    }
+
     /// Bytes held by the recorded values.
     pub fn bytes(&self) -> usize {
         (self.sensors.len() + self.motors.len()) * std::mem::size_of::<f64>()

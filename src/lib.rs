@@ -46,6 +46,7 @@ pub mod format;
 pub mod io;
 pub mod jump;
 pub mod keys;
+pub mod leave_one_out;
 pub mod limits;
 pub mod model;
 pub mod observation;

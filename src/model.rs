@@ -248,6 +248,54 @@ impl Model {
     pub(crate) fn store(&self) -> &Arc<DemoStore> {
         &self.store
     }
+
+    /// The same model without demonstration `left_out` (the others keep their order),
+    /// with `params` and the sensor channels' σ replaced by `sigmas` (one per sensor
+    /// channel, in order; checked by the caller).
+    pub(crate) fn leave_out(&self, left_out: usize, params: Params, sigmas: &[f64]) -> Model {
+        let mut channels = self.channels.clone();
+        for (&k, &sigma) in self.sensor_channels.iter().zip(sigmas) {
+            channels[k].sigma = Some(sigma);
+        }
+        Model {
+            channels,
+            params,
+            sensor_channels: self.sensor_channels.clone(),
+            motor_channels: self.motor_channels.clone(),
+            store: Arc::new(self.store.without(left_out)),
+            limits: self.limits,
+        }
+    }
+
+    /// Sets the σ of every sensor channel (one value per sensor channel, in order),
+    /// checked as the channels of [`Model::new`] are; on error nothing changes.
+    /// Existing replays keep theirs.
+    pub fn set_sigmas(&mut self, sigmas: &[f64]) -> Result<()> {
+        if sigmas.len() != self.sensor_count() {
+            return Err(Error::size(format!(
+                "{} sigma values for {} sensor channels",
+                sigmas.len(),
+                self.sensor_count()
+            )));
+        }
+        let mut channels = self.channels.clone();
+        for (&k, &sigma) in self.sensor_channels.iter().zip(sigmas) {
+            channels[k].sigma = Some(sigma);
+        }
+        if let Some(problem) = channel_problems(&channels).into_iter().next() {
+            return Err(problem);
+        }
+        self.channels = channels;
+        Ok(())
+    }
+
+    /// The σ of every sensor channel, in order (raw units).
+    pub fn sigmas(&self) -> Vec<f64> {
+        self.sensor_channels()
+            .iter()
+            .map(|c| c.sigma.expect("sensor channels have a sigma"))
+            .collect()
+    }
 }
 
 impl TryFrom<DemoSet> for Model {
