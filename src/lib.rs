@@ -56,6 +56,7 @@ pub mod replay;
 pub mod special;
 #[cfg(not(feature = "unstable-internals"))]
 pub(crate) mod special;
+pub mod tune;
 pub mod window;
 pub(crate) mod workers;
 

@@ -1,0 +1,499 @@
+//! Parameters from the demonstrations alone (SPEC §14): [`score`] says how well the
+//! demonstrations replay each other with the model's parameters (leave one out, open
+//! loop); [`tune`] searches θ_τ, θ_I, α and the sensors' σ for the best score.
+//!
+//! Options and results are plain values, so that other languages can hold them.
+//!
+//! ```
+//! use btr::tune::{tune, TuneOptions};
+//! use btr::{Channel, Demonstration, Model, Params};
+//! let mut model = Model::new(
+//!     vec![Channel::sensor("d", 0.0, 1.0, 0.1), Channel::motor("v", 0.0, 1.0)],
+//!     Params::default(),
+//! )?;
+//! for speed in [1.0, 0.8, 1.2, 0.9] {
+//!     let x: Vec<f64> = (0..30).map(|t| (t as f64 * 0.04 * speed).min(1.0)).collect();
+//!     model.add_demo(Demonstration::new(
+//!         x.iter().map(|&x| vec![x]).collect(),
+//!         x.iter().map(|&x| vec![1.0 - x]).collect(),
+//!     ))?;
+//! }
+//! let options = TuneOptions { max_evaluations: 20.0, ..TuneOptions::default() };
+//! let tuned = tune(&model, &options)?;
+//! assert!(tuned.best.value <= tuned.start.value);
+//! assert!(tuned.evaluations <= 20);
+//! tuned.apply(&mut model)?; // the chosen parameters and σ
+//! # Ok::<(), btr::Error>(())
+//! ```
+
+pub mod score;
+mod search;
+mod space;
+
+pub use score::{score, FoldScore, Score};
+pub use search::Stop;
+pub use space::{ALPHA_BOUNDS, SIGMA_BOUNDS, THETA_I_BOUNDS, THETA_TAU_BOUNDS};
+
+use crate::error::{Error, Result};
+use crate::leave_one_out::LeaveOneOut;
+use crate::model::Model;
+use crate::params::Params;
+use space::{Dimension, Knob, Point};
+use std::time::{Duration, Instant};
+
+/// The default budget for a demo set of `n` demonstrations, in evaluations: 100 points
+/// on the first stage's batch of folds ([`first_stage_folds`]), and at least 20
+/// evaluations: 100 evaluations up to 16 demonstrations, 20 from 80 on.
+pub fn default_evaluations(n: usize) -> f64 {
+    let n = n.max(1);
+    (100.0 * first_stage_folds(n) as f64 / n as f64).max(20.0)
+}
+
+/// What [`tune`] searches and for how long.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TuneOptions {
+    /// Most evaluations of the score, the start's included. One evaluation replays
+    /// every fold once: a point scored on k of the N folds costs k/N. 0: the default
+    /// for the demo set ([`default_evaluations`]); +∞: no cap.
+    pub max_evaluations: f64,
+    /// Most seconds; a point whose folds are not all done when they pass is dropped.
+    /// 0 or +∞: no cap. With neither cap the search runs until its steps are below
+    /// their smallest.
+    pub max_seconds: f64,
+    /// The parameters to tune, by name: `theta_tau`, `theta_i`, `alpha`, `sigma`
+    /// (every σ), `sigma.NAME` (the sensors of group NAME, or the sensor NAME without a
+    /// group). Empty: all of them.
+    pub only: Vec<String>,
+    /// Draws the order in which the search tries the parameters.
+    pub seed: u64,
+    /// Threads for the folds (0: one per core); the result is the same for every count.
+    pub threads: usize,
+}
+
+impl Default for TuneOptions {
+    fn default() -> Self {
+        TuneOptions {
+            max_evaluations: 0.0,
+            max_seconds: 0.0,
+            only: Vec::new(),
+            seed: 0,
+            threads: 0,
+        }
+    }
+}
+
+/// Which bound a chosen value sits on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Bound {
+    /// The lower bound (or 0, for θ_I and α).
+    Lower,
+    /// The upper bound.
+    Upper,
+}
+
+/// One tuned parameter: start, chosen value and bounds. For a σ dimension the values
+/// are the σ of its first sensor (raw units); its other sensors scale alike.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tuned {
+    /// `theta_tau`, `theta_i`, `alpha` or `sigma.NAME`.
+    pub name: String,
+    /// The sensors a σ dimension sets (indices among the sensor channels); empty otherwise.
+    pub sensors: Vec<usize>,
+    /// The value in the model given.
+    pub start: f64,
+    /// The value chosen.
+    pub chosen: f64,
+    /// The bounds searched (the lowest value above 0 for θ_I and α, which also reach 0).
+    pub lower: f64,
+    /// The upper bound searched.
+    pub upper: f64,
+    /// Whether the chosen value is on a bound: a wider range might have scored better.
+    pub at_bound: Option<Bound>,
+}
+
+/// How far [`tune_with_progress`] has gone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// Evaluations spent (fold replays / N), the start's included.
+    pub evaluations: f64,
+    /// The cap on evaluations (the default for the demo set if the options left it
+    /// at 0; +∞: none).
+    pub max_evaluations: f64,
+    /// Seconds since the start.
+    pub seconds: f64,
+    /// The cap on seconds (+∞: none).
+    pub max_seconds: f64,
+    /// The start's score.
+    pub start: f64,
+    /// The best score so far.
+    pub best: f64,
+}
+
+/// What [`tune`] found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tuning {
+    /// The score with the model's parameters.
+    pub start: Score,
+    /// The score with the chosen ones: never higher than `start`.
+    pub best: Score,
+    /// The chosen parameters (the model's, θ_τ, θ_I and α replaced).
+    pub params: Params,
+    /// The chosen σ, one per sensor channel (raw units).
+    pub sigmas: Vec<f64>,
+    /// One row per tuned parameter.
+    pub tuned: Vec<Tuned>,
+    /// Evaluations spent (fold replays / N), the start's included.
+    pub evaluations: f64,
+    /// Points of the search scored (on some or all of the folds), the start included.
+    pub points: usize,
+    /// Seconds the tuning took.
+    pub seconds: f64,
+    /// Why the search ended.
+    pub stop: Stop,
+}
+
+impl Tuning {
+    /// Puts the chosen parameters and σ into `model` (on error nothing changes).
+    pub fn apply(&self, model: &mut Model) -> Result<()> {
+        let mut next = model.clone();
+        next.set_params(self.params.clone())?;
+        next.set_sigmas(&self.sigmas)?;
+        *model = next;
+        Ok(())
+    }
+}
+
+/// Checks that `model` can be scored (SPEC §14.2): at least 2 demonstrations, each
+/// longer than `end_steps`.
+pub(crate) fn check_scorable(model: &Model) -> Result<()> {
+    let n = model.demo_count();
+    if n < 2 {
+        return Err(Error::new(
+            crate::ErrorKind::NoDemonstrations,
+            format!(
+                "cannot score the demo set: it has {n} demonstration(s); each demonstration \
+                 is replayed by a model of the others, so at least 2 are needed"
+            ),
+        ));
+    }
+    let end_steps = model.params().end_steps;
+    for (i, &samples) in model.demo_lengths().iter().enumerate() {
+        if samples <= end_steps {
+            let name = match model.demo_names()[i] {
+                Some(name) => format!("demonstration {i} ('{name}')"),
+                None => format!("demonstration {i}"),
+            };
+            return Err(Error::invalid(format!(
+                "cannot score the demo set: {name} has {samples} samples, not more than the \
+                 end window end_steps = {end_steps}: its replay would count as finished from \
+                 the start"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// [`tune_with_progress`] without progress reports.
+pub fn tune(model: &Model, options: &TuneOptions) -> Result<Tuning> {
+    tune_with_progress(model, options, &mut |_| {})
+}
+
+/// The folds in the order the search takes them: van der Corput's order over the
+/// demonstrations (0, N/2, N/4, 3N/4, …), so that its first k are spread evenly across
+/// the file, which often lists the demonstrations of one condition together.
+pub(crate) fn spread_order(n: usize) -> Vec<usize> {
+    let bits = usize::BITS - n.saturating_sub(1).leading_zeros();
+    let reversed = |i: usize| match bits {
+        0 => 0,
+        _ => i.reverse_bits() >> (usize::BITS - bits),
+    };
+    (0..1usize << bits)
+        .map(reversed)
+        .filter(|&i| i < n)
+        .collect()
+}
+
+/// The folds the first stage scores points on: k = max(16, ⌈N/8⌉) of them (all of
+/// them for N ≤ 16).
+pub(crate) fn first_stage_folds(n: usize) -> usize {
+    n.div_ceil(8).max(16).min(n)
+}
+
+/// Share of the budget the first stage may spend.
+const FIRST_STAGE_SHARE: f64 = 0.7;
+
+/// Searches θ_τ, θ_I, α and σ (those `options.only` names) for the lowest
+/// [`score`], starting from `model`'s own (SPEC §14.3); `progress` hears of every
+/// point scored. Deterministic for a seed, whatever the thread count, except that
+/// `max_seconds` may end it earlier.
+pub fn tune_with_progress(
+    model: &Model,
+    options: &TuneOptions,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Tuning> {
+    let started = Instant::now();
+    for (name, value, zero) in [
+        ("max_evaluations", options.max_evaluations, "the default"),
+        ("max_seconds", options.max_seconds, "no cap"),
+    ] {
+        if value.is_nan() || value < 0.0 {
+            return Err(Error::invalid(format!(
+                "{name} = {} is invalid: must be a number >= 0 (0: {zero}, inf: no cap)",
+                crate::format::shown(value)
+            )));
+        }
+    }
+    check_scorable(model)?;
+    let dims = space::dimensions(model, &options.only)?;
+    let folds = LeaveOneOut::new(model)?;
+    let n = folds.demo_count();
+    let params = model.params().clone();
+    let sigmas = model.sigmas();
+    let all: Vec<usize> = (0..n).collect();
+    let start_score = score::of_batch(&folds, &all, &params, &sigmas, options.threads, None)?
+        .expect("without a deadline every fold runs");
+    let max_evaluations = match options.max_evaluations {
+        0.0 => default_evaluations(n),
+        x => x,
+    };
+    let max_seconds = match options.max_seconds {
+        0.0 => f64::INFINITY,
+        x => x,
+    };
+    let cap = |share: f64| {
+        let evaluations = max_evaluations
+            .is_finite()
+            .then_some(max_evaluations * share);
+        // (a cap too far to be a time is no cap)
+        let deadline = Duration::try_from_secs_f64(max_seconds * share)
+            .ok()
+            .and_then(|d| started.checked_add(d));
+        (evaluations, deadline)
+    };
+    let start_value = start_score.value;
+    let mut report = |spent: f64, best: f64| {
+        progress(&Progress {
+            evaluations: spent,
+            max_evaluations,
+            seconds: started.elapsed().as_secs_f64(),
+            max_seconds,
+            start: start_value,
+            best,
+        })
+    };
+    report(1.0, start_value);
+    let start = space::start(&dims, &params);
+    let mut spent = 1.0;
+    let mut points = 1;
+    // Stage 1: the search on the first folds of the spread order.
+    let batch = first_stage_folds(n);
+    let mut candidate = (start.clone(), start_score.clone());
+    let mut stop = Stop::Converged;
+    if batch < n && !dims.is_empty() {
+        let subset: Vec<usize> = spread_order(n).into_iter().take(batch).collect();
+        let (max_spent, deadline) = cap(FIRST_STAGE_SHARE);
+        let mut objective = Objective {
+            folds: &folds,
+            batch: &subset,
+            dims: &dims,
+            start: &start,
+            params: &params,
+            sigmas: &sigmas,
+            threads: options.threads,
+            max_spent,
+            deadline,
+            spent: &mut spent,
+            points: &mut points,
+            best: Score::of(
+                subset
+                    .iter()
+                    .map(|&d| start_score.folds[d].clone())
+                    .collect(),
+            ),
+            report: &mut report,
+        };
+        let first = objective.best.value;
+        let found = search::compass(
+            &dims,
+            start.clone(),
+            first,
+            options.seed,
+            None,
+            &mut objective,
+        )?;
+        stop = found.stop;
+        if found.point != start {
+            // The stage's best on every fold, if the budget allows.
+            let (max_spent, deadline) = cap(1.0);
+            let mut objective = Objective {
+                folds: &folds,
+                batch: &all,
+                dims: &dims,
+                start: &start,
+                params: &params,
+                sigmas: &sigmas,
+                threads: options.threads,
+                max_spent,
+                deadline,
+                spent: &mut spent,
+                points: &mut points,
+                best: start_score.clone(),
+                report: &mut report,
+            };
+            match search::Objective::score(&mut objective, &found.point)? {
+                Ok(value) if value < start_score.value => {
+                    candidate = (found.point, objective.best.clone())
+                }
+                Ok(_) => {}
+                Err(why) => stop = why,
+            }
+        }
+    }
+    // Stage 2: the search on every fold, from the best so far (after a first stage,
+    // with steps four times the smallest), as long as the budget lasts.
+    if !dims.is_empty() {
+        let (max_spent, deadline) = cap(1.0);
+        let steps = (batch < n).then(|| dims.iter().map(|d| 4.0 * d.last_step).collect());
+        let mut objective = Objective {
+            folds: &folds,
+            batch: &all,
+            dims: &dims,
+            start: &start,
+            params: &params,
+            sigmas: &sigmas,
+            threads: options.threads,
+            max_spent,
+            deadline,
+            spent: &mut spent,
+            points: &mut points,
+            best: candidate.1.clone(),
+            report: &mut report,
+        };
+        let found = search::compass(
+            &dims,
+            candidate.0.clone(),
+            candidate.1.value,
+            options.seed ^ 0x5eed,
+            steps,
+            &mut objective,
+        )?;
+        stop = found.stop;
+        candidate = (found.point, objective.best.clone());
+    }
+    let (point, best) = candidate;
+    let (chosen_params, chosen_sigmas) = space::apply(&dims, &point, &start, &params, &sigmas);
+    let tuned = dims
+        .iter()
+        .zip(&point)
+        .map(|(d, &x)| row(d, x, &params, &sigmas, &chosen_params, &chosen_sigmas))
+        .collect();
+    Ok(Tuning {
+        start: start_score,
+        best,
+        params: chosen_params,
+        sigmas: chosen_sigmas,
+        tuned,
+        evaluations: spent,
+        points,
+        seconds: started.elapsed().as_secs_f64(),
+        stop,
+    })
+}
+
+/// The table row of dimension `d`, chosen at log10 value `x`.
+fn row(
+    d: &Dimension,
+    x: f64,
+    params: &Params,
+    sigmas: &[f64],
+    chosen_params: &Params,
+    chosen_sigmas: &[f64],
+) -> Tuned {
+    let value = |p: &Params, s: &[f64]| match &d.knob {
+        Knob::ThetaTau => p.theta_tau,
+        Knob::ThetaI => p.theta_i,
+        Knob::Alpha => p.alpha,
+        Knob::Sigma(sensors) => s[sensors[0]],
+    };
+    let first = match &d.knob {
+        Knob::Sigma(sensors) => sigmas[sensors[0]],
+        _ => 1.0,
+    };
+    // A bound widened to hold the start is the start's value.
+    let start = value(params, sigmas);
+    let x0 = space::start(std::slice::from_ref(d), params)[0];
+    let bound = |x: f64| if x == x0 { start } else { d.value(x, first) };
+    let (lower, upper) = (bound(d.lower), bound(d.upper));
+    let at_bound = if x == f64::NEG_INFINITY || x <= d.lower {
+        Some(Bound::Lower)
+    } else if x >= d.upper {
+        Some(Bound::Upper)
+    } else {
+        None
+    };
+    Tuned {
+        name: d.name.clone(),
+        sensors: match &d.knob {
+            Knob::Sigma(sensors) => sensors.clone(),
+            _ => Vec::new(),
+        },
+        start,
+        chosen: value(chosen_params, chosen_sigmas),
+        lower,
+        upper,
+        at_bound,
+    }
+}
+
+/// The score of a point on a batch of folds within the budget, keeping the best
+/// point's parts.
+struct Objective<'a> {
+    folds: &'a LeaveOneOut,
+    /// The folds scored.
+    batch: &'a [usize],
+    dims: &'a [Dimension],
+    start: &'a [f64],
+    params: &'a Params,
+    sigmas: &'a [f64],
+    threads: usize,
+    /// Most evaluations (fold replays / N) spent in all, if capped.
+    max_spent: Option<f64>,
+    deadline: Option<Instant>,
+    /// Evaluations spent so far (fold replays / N), and points scored.
+    spent: &'a mut f64,
+    points: &'a mut usize,
+    best: Score,
+    report: &'a mut dyn FnMut(f64, f64),
+}
+
+impl search::Objective for Objective<'_> {
+    fn score(&mut self, point: &Point) -> Result<Result<f64, Stop>> {
+        let cost = self.batch.len() as f64 / self.folds.demo_count() as f64;
+        // (a rounding margin: 10 batches of 1/10 are one evaluation)
+        if self
+            .max_spent
+            .is_some_and(|max| *self.spent + cost > max + 1e-9)
+        {
+            return Ok(Err(Stop::Evaluations));
+        }
+        let (params, sigmas) = space::apply(self.dims, point, self.start, self.params, self.sigmas);
+        let Some(score) = score::of_batch(
+            self.folds,
+            self.batch,
+            &params,
+            &sigmas,
+            self.threads,
+            self.deadline,
+        )?
+        else {
+            return Ok(Err(Stop::Seconds));
+        };
+        *self.spent += cost;
+        *self.points += 1;
+        if score.value < self.best.value {
+            self.best = score.clone();
+        }
+        (self.report)(*self.spent, self.best.value);
+        Ok(Ok(score.value))
+    }
+}
