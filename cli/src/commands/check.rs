@@ -1,5 +1,6 @@
 //! `btr check`: a summary of a demo set and every problem found in it.
 
+use super::param::{self, Setting};
 use btr::format::shown;
 use btr::{ChannelKind, Model, TimeWindow};
 use std::path::PathBuf;
@@ -9,6 +10,10 @@ use std::process::ExitCode;
 pub struct Args {
     /// Demo-set file (JSON, SPEC §9).
     file: PathBuf,
+    /// Set a parameter (SPEC §8) over the file's, checked as the file's keys are:
+    /// `--param oversampling=4`. Repeatable.
+    #[arg(long = "param", value_name = "NAME=VALUE", value_parser = param::parse)]
+    params: Vec<Setting>,
 }
 
 fn bytes(n: usize) -> String {
@@ -33,9 +38,14 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
     if let Some(demo_set) = checked.demo_set {
         // The demo set is checked as a model's is: this is not expected to fail.
         match Model::from_demo_set(demo_set) {
-            Ok(model) => summary(&model, &mut problems)?,
+            Ok(mut model) => match param::apply(&mut model, &args.params) {
+                Ok(()) => summary(&model, &mut problems)?,
+                Err(problem) => problems.push(problem),
+            },
             Err(problem) => problems.push(problem),
         }
+    } else if let Err(problem) = param::check(&args.params) {
+        problems.push(problem);
     }
     if problems.is_empty() {
         println!("ok");

@@ -2,6 +2,7 @@
 
 mod bench;
 mod check;
+mod param;
 mod replay;
 mod soak;
 

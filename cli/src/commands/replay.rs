@@ -1,5 +1,6 @@
 //! `btr replay`: SPEC §10.
 
+use super::param::{self, Setting};
 use btr::{Case, Model};
 use std::io::Write;
 use std::path::PathBuf;
@@ -18,6 +19,10 @@ pub struct Args {
     /// demonstration without a name is null).
     #[arg(long)]
     names: bool,
+    /// Set a parameter (SPEC §8) over the file's, checked as the file's keys are:
+    /// `--param theta_tau=0.2 --param observation_model=cauchy`. Repeatable.
+    #[arg(long = "param", value_name = "NAME=VALUE", value_parser = param::parse)]
+    params: Vec<Setting>,
 }
 
 /// One output line of SPEC §10, keys in this order.
@@ -31,7 +36,7 @@ struct Record<'a> {
 }
 
 pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
-    let (model, observations): (Model, Vec<Vec<f64>>) = match &args.observations {
+    let (mut model, observations): (Model, Vec<Vec<f64>>) = match &args.observations {
         Some(log) => {
             let model = Model::from_file(&args.file)?;
             let observations = btr::io::csv::read_observations(log, &model.sensor_names())?;
@@ -54,6 +59,7 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
             (case.model, case.observations)
         }
     };
+    param::apply(&mut model, &args.params)?;
     let mut replay = model.replay()?;
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
