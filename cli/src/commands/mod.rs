@@ -5,6 +5,7 @@ mod check;
 mod param;
 mod replay;
 mod soak;
+mod tune;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -35,6 +36,10 @@ enum Command {
     /// checking every step: no error, no NaN, posterior summing to 1 within 1e-12,
     /// command in range, constant memory (exit 1 on any violation).
     Soak(soak::Args),
+    /// Choose θ_τ, θ_I, α and the sensors' σ from the demonstrations alone: each
+    /// demonstration is replayed by a model of the others (SPEC §14); writes the demo
+    /// set with the parameters that replay them best and prints a table of them.
+    Tune(tune::Args),
 }
 
 /// Runs the parsed command line.
@@ -44,5 +49,6 @@ pub fn run(cli: Cli) -> Result<ExitCode, btr::Error> {
         Command::Check(args) => check::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Soak(args) => soak::run(args),
+        Command::Tune(args) => tune::run(args),
     }
 }
