@@ -427,9 +427,20 @@ impl SensorModel {
         for ((out, (&g1, &g0)), (&s1, &s0)) in seg.iter_mut().zip(pairs).zip(lengths) {
             *out = (g1 - g0) * k / (s1 - s0);
         }
+        // A run of equal values (a saturated sensor) is a run of degenerate segments
+        // with one value: the density is computed once for it.
+        let mut last: Option<(u64, f64)> = None;
         for &t in degenerate {
             let t = t as usize - first;
-            seg[t] = 0.5 * self.density(self.argument(recorded[t], z));
+            let a = recorded[t];
+            seg[t] = match last {
+                Some((bits, value)) if bits == a.to_bits() => value,
+                _ => {
+                    let value = 0.5 * self.density(self.argument(a, z));
+                    last = Some((a.to_bits(), value));
+                    value
+                }
+            };
         }
     }
 
