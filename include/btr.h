@@ -347,20 +347,20 @@ int btr_replay_finished(const struct btr_replay *replay);
 double btr_replay_end_probability(const struct btr_replay *replay);
 
 /**
- * Surprise s_t of the last step, nats (SPEC §14): −ln p(Z_t | Z_1…Z_{t−1},
+ * Surprise s_t of the last step, nats (SPEC §15): −ln p(Z_t | Z_1…Z_{t−1},
  * demonstrations); 0 before any step, after a reset and for a step without readings;
  * NaN for NULL.
  */
 double btr_replay_surprise(const struct btr_replay *replay);
 
 /**
- * 1 if the lost detector finds the replay lost (SPEC §15), else 0 (always 0 without a
+ * 1 if the lost detector finds the replay lost (SPEC §16), else 0 (always 0 without a
  * `lost_threshold`; 0 for NULL).
  */
 int btr_replay_lost(const struct btr_replay *replay);
 
 /**
- * The detector's statistic S_t, nats (SPEC §15): the mean surprise of the last
+ * The detector's statistic S_t, nats (SPEC §16): the mean surprise of the last
  * `lost_window` steps with readings (fewer before the window fills, 0 before any);
  * NaN for NULL.
  */

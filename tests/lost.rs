@@ -1,4 +1,4 @@
-//! The surprise (SPEC §14) and the lost detector (SPEC §15) through the Rust API: the
+//! The surprise (SPEC §15) and the lost detector (SPEC §16) through the Rust API: the
 //! detector against its plain reading on generated sequences of surprises, and what a
 //! replay's detector does on a failed step, a step without readings, a reset, after
 //! `finished`, without a threshold, and when the readings leave every demonstration.
@@ -52,7 +52,7 @@ fn surprises() -> impl Strategy<Value = Vec<f64>> {
 proptest! {
     #![proptest_config(config(2000, 0x6c6f_7374))]
 
-    /// The detector is SPEC §15 read plainly: the same statistic and the same state at
+    /// The detector is SPEC §16 read plainly: the same statistic and the same state at
     /// every step, for every threshold, window and hysteresis, through resets.
     #[test]
     fn the_detector_is_its_plain_reading(params in detector_params(), seq in surprises(), cut in 0usize..200) {
@@ -164,7 +164,7 @@ fn a_step_without_readings_and_a_failed_step_leave_the_detector_as_it_was() {
     let mut seen = 0;
     for obs in &unmatched {
         replay.step(obs).unwrap();
-        // every reading missing: a pure time update, no evidence (SPEC §14)
+        // every reading missing: a pure time update, no evidence (SPEC §15)
         let (_, stat, lost, full) = detector_state(&replay);
         let step = replay.step(&[f64::NAN; 3]).unwrap();
         assert_eq!(step.surprise, 0.0);

@@ -1,4 +1,4 @@
-//! The tracker against the straightforward transcription of SPEC §4–§7, §14 and §15
+//! The tracker against the straightforward transcription of SPEC §4–§7, §15 and §16
 //! (`btr_testkit::reference`), cell by cell, surprise and lost detector, on arbitrary well-conditioned models (α > 0, readings
 //! in range, so the plain products of the transcription stay in the range of `f64`).
 //!
@@ -166,6 +166,7 @@ proptest! {
             prop_assert_eq!(step.lost, replay.lost());
             prop_assert!(p.lost_threshold.is_some() || !step.lost, "step {}: lost without a threshold", t);
             prop_assert!(close(step.p_end, p_end), "step {}: p_end {} vs {}", t, step.p_end, p_end);
+            prop_assert_eq!(replay.log_evidence(), 0.0 - step.surprise, "step {}: ln of the normaliser", t);
             prop_assert!(close(step.command[0], command[0]), "step {}: command {} vs {}", t, step.command[0], command[0]);
             for (i, (&a, b)) in replay.trajectory_probabilities().iter().zip(baseline.trajectory_probabilities()).enumerate() {
                 prop_assert!(close(a, b), "step {}: p(I = {}) {} vs {}", t, i, a, b);

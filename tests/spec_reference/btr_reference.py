@@ -460,7 +460,7 @@ class Replay:
         c_r = p["oversampling"]
         self.cells = [[1 / n] + [0.0] * (len(d.sensors) * c_r - 1) for d in model.demos]
         self.surprise = 0.0
-        self.surprises = []  # §15: s_t of every step whose readings weigh
+        self.surprises = []  # §16: s_t of every step whose readings weigh
         self.statistic = 0.0
         self.lost = False
 
@@ -505,14 +505,14 @@ class Replay:
         if not math.isfinite(total) or total == 0:
             raise DegenerateError(f"normalisation total {total}")
         self.cells = [[x / total for x in s] for s in scaled]
-        # §14: s_t = −ln of the normaliser, here e^top · total; 0 when no reading weighs.
+        # §15: s_t = −ln of the normaliser, here e^top · total; 0 when no reading weighs.
         weighs = any(r is not None and ch.weight != 0 for ch, r in zip(self.model.sensors, z))
         self.surprise = -(top + math.log(total)) if weighs else 0.0
         if weighs:
             self.detect(self.surprise)
 
     def detect(self, surprise):
-        """§15: the mean of the last W surprises against h, with hysteresis Δh."""
+        """§16: the mean of the last W surprises against h, with hysteresis Δh."""
         p = self.params
         self.surprises.append(surprise)
         last = self.surprises[-p["lost_window"]:]

@@ -133,14 +133,14 @@ class Replay(_native.Handle):
 
     @property
     def surprise(self) -> float:
-        """s_t of the last step, nats (SPEC §14): −ln p(z_t | z_1…z_{t−1},
+        """s_t of the last step, nats (SPEC §15): −ln p(z_t | z_1…z_{t−1},
         demonstrations); 0 before any step, after a reset and for a step without readings."""
         with self._using() as handle:
             return self._lib.btr_replay_surprise(handle)
 
     @property
     def lost(self) -> bool:
-        """Whether the lost detector finds the replay lost (SPEC §15); always False
+        """Whether the lost detector finds the replay lost (SPEC §16); always False
         without a calibration (the parameter ``lost_threshold``)."""
         with self._using() as handle:
             return self._lib.btr_replay_lost(handle) != 0

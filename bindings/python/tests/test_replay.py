@@ -123,7 +123,7 @@ def test_closed_replay_refuses_use(model):
 
 
 def test_surprise_and_lost_detector():
-    """SPEC §14, §15: the surprise of each step, the detector off without a threshold,
+    """SPEC §15, §16: the surprise of each step, the detector off without a threshold,
     on with one; untouched by a failed step and a step without readings; reset."""
     with two_ramps() as model:
         assert model.param("lost_threshold") is None

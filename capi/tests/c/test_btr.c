@@ -354,7 +354,7 @@ static void test_stepping_and_queries(void) {
   btr_model_free(model);
 }
 
-/* The surprise and the lost detector (SPEC §14, §15): off without a threshold, found
+/* The surprise and the lost detector (SPEC §15, §16): off without a threshold, found
    lost on readings no demonstration shows, untouched by a failed step and by a step
    without readings, cleared by a reset and by removing the threshold (NaN). */
 static void test_lost_detector(void) {

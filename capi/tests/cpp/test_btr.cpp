@@ -103,7 +103,7 @@ void test_wrapper() {
   CHECK(status_of([&] { replay.step({INFINITY, 0.5}); }) == BTR_ERROR_INVALID_ARGUMENT);
   CHECK(replay.step_count() == 2);
 
-  // The surprise and the lost detector (SPEC §14, §15).
+  // The surprise and the lost detector (SPEC §15, §16).
   CHECK(std::isnan(moved.param("lost_threshold")));
   CHECK(replay.surprise() < 0.0 && !replay.lost());
   moved.set_param("lost_threshold", 3.0);

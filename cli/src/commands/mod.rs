@@ -1,7 +1,9 @@
 //! Sub-commands of the `btr` program.
 
 mod check;
+mod param;
 mod replay;
+mod tune;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -25,6 +27,10 @@ enum Command {
     Replay(replay::Args),
     /// Check a demo set: print a summary and every problem found (exit 1 if any).
     Check(check::Args),
+    /// Choose θ_τ, θ_I, α and the sensors' σ from the demonstrations alone: each
+    /// demonstration is replayed by a model of the others (SPEC §14); writes the demo
+    /// set with the parameters that replay them best and prints a table of them.
+    Tune(tune::Args),
 }
 
 /// Runs the parsed command line.
@@ -32,5 +38,6 @@ pub fn run(cli: Cli) -> Result<ExitCode, btr::Error> {
     match cli.command {
         Command::Replay(args) => replay::run(args),
         Command::Check(args) => check::run(args),
+        Command::Tune(args) => tune::run(args),
     }
 }

@@ -1,5 +1,5 @@
-//! The lost study: how well the replay's surprise (SPEC §14) and its lost detector
-//! (SPEC §15) tell a replay that meets a fault from one that does not, and what the
+//! The lost study: how well the replay's surprise (SPEC §15) and its lost detector
+//! (SPEC §16) tell a replay that meets a fault from one that does not, and what the
 //! stop buys.
 //!
 //! Every trial of a task is run from its own stream, as `eval` runs it: once clean
@@ -209,7 +209,7 @@ fn lost_trial(
     })
 }
 
-/// The windowed mean of the last `w` surprises after each step (SPEC §15 without
+/// The windowed mean of the last `w` surprises after each step (SPEC §16 without
 /// missing readings, which the simulator never has).
 pub fn windowed(surprise: &[f64], w: usize) -> Vec<f64> {
     (0..surprise.len())
@@ -259,7 +259,7 @@ fn rate(count: usize, of: usize) -> Option<f64> {
     (of > 0).then(|| count as f64 / of as f64)
 }
 
-/// A look at what a leave-one-out calibration (SPEC §16) would read: each training
+/// A look at what a leave-one-out calibration (SPEC §17) would read: each training
 /// demonstration's own sensor rows replayed against a model of the others, and the
 /// largest S_t over full windows of each such fold. A diagnostic beside the closed-loop
 /// clean runs; it sets no threshold.

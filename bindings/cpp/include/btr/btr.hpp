@@ -202,9 +202,9 @@ class Replay {
 
   bool finished() const { return btr_replay_finished(replay_) != 0; }
   double end_probability() const { return btr_replay_end_probability(replay_); }
-  /// Surprise s_t of the last step, nats (SPEC §14; 0 before any step).
+  /// Surprise s_t of the last step, nats (SPEC §15; 0 before any step).
   double surprise() const { return btr_replay_surprise(replay_); }
-  /// Whether the lost detector finds the replay lost (SPEC §15; never without a
+  /// Whether the lost detector finds the replay lost (SPEC §16; never without a
   /// calibration, the parameter "lost_threshold"). A robot program stops on it.
   bool lost() const { return btr_replay_lost(replay_) != 0; }
   /// The detector's statistic: the mean surprise of the last "lost_window" steps.
