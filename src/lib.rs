@@ -38,6 +38,7 @@
 
 #![warn(missing_docs)]
 
+pub mod calibration;
 pub mod case;
 pub mod channel;
 pub mod demonstration;
