@@ -14,8 +14,8 @@
 # Settings, from the environment; the defaults are those of the committed results:
 #   SEED=4099 (evaluation seed; demonstrations use --record-seed 1),
 #   SWEEP_TRIALS=100, SWEEP_SELECTIONS=20, COMPARE_TRIALS=800,1500,16000,800,960.
-#   LOST_SEEDS (default: SEED), LOST_TRIALS=50, LOST_THRESHOLDS (TASK=VALUE,… or one
-#   VALUE; none: no stop, separation only) for the lost study (faults injected).
+#   LOST_SEEDS="41 42 43", LOST_TRIALS=50, LOST_THRESHOLDS (TASK=VALUE,… or one VALUE;
+#   none: each task calibrated from its training demonstrations) for the lost study.
 # Takes about 8 minutes (eval), 11 (sweep) and 10 (compare) on 2 cores, after the build.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -109,7 +109,7 @@ if [[ "$what" == lost || "$what" == all ]]; then
   thresholds=()
   lost_thresholds="${LOST_THRESHOLDS:-}"
   for t in ${lost_thresholds//,/ }; do thresholds+=(--threshold "$t"); done
-  for s in ${LOST_SEEDS:-$seed}; do
+  for s in ${LOST_SEEDS:-41 42 43}; do
     mkdir -p "$out/lost-seed-$s"
     "$sim" lost --trials "${LOST_TRIALS:-50}" --seed "$s" "${thresholds[@]}" --out "$out/lost-seed-$s" \
       > "$out/lost-seed-$s/table.md"

@@ -33,9 +33,16 @@ pub struct LostArgs {
     #[arg(long, default_value_t = 20)]
     horizon: usize,
     /// `lost_threshold` for a task, as TASK=VALUE (repeat it), or one VALUE for every
-    /// task; a task without one is run without the stop.
+    /// task; a task without one is calibrated from its training demonstrations (SPEC
+    /// §17), or run without the stop with `--no-calibrate`.
     #[arg(long, value_name = "TASK=VALUE")]
     threshold: Vec<String>,
+    /// Do not calibrate: a task without `--threshold` is run without the stop.
+    #[arg(long)]
+    no_calibrate: bool,
+    /// The calibration's false-alarm share (`lost_level`).
+    #[arg(long, default_value_t = 0.01)]
+    level: f64,
     /// Output directory (lost.json, the pictures as PNG and SVG).
     #[arg(long, short, default_value = "lost")]
     out: PathBuf,
@@ -73,6 +80,7 @@ pub fn run(args: LostArgs) -> Result<()> {
     let mut params = btr::Params::default();
     params.set("lost_window", args.window as u64)?;
     params.set("lost_hysteresis", args.hysteresis)?;
+    params.set("lost_level", args.level)?;
     check_output_dir(&args.out)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
@@ -89,6 +97,8 @@ pub fn run(args: LostArgs) -> Result<()> {
         window: args.window,
         hysteresis: args.hysteresis,
         horizon: args.horizon,
+        calibrate: !args.no_calibrate,
+        level: args.level,
     };
     let table = study(&config, &args.out)?;
     let path = args.out.join("lost.json");
@@ -96,16 +106,19 @@ pub fn run(args: LostArgs) -> Result<()> {
         .with_context(|| format!("writing {}", path.display()))?;
     let pct = |x: Option<f64>| x.map_or("-".into(), |x| format!("{:.1} %", 100.0 * x));
     let num = |x: Option<f64>| x.map_or("-".into(), |x| format!("{x:.3}"));
-    println!("| task | clean trials | threshold | clean max S_t median / q90 / max | fold max S_t median / q90 / max | clean stopped (all / successes) | clean success (free / stop) |");
+    println!("| task | clean trials | threshold (rule, folds kept, singular) | clean max S_t median / q90 / max | fold max S_t median / q90 / max | clean stopped (all / successes) | clean success (free / stop) |");
     println!("|---|---|---|---|---|---|---|");
     for c in &table.clean {
         let m = |k: &str| num(c.max_statistic[k]);
         let f = |k: &str| num(c.fold_max_statistic[k]);
         println!(
-            "| {} | {} | {} | {} / {} / {} | {} / {} / {} | {} / {} | {} / {} |",
+            "| {} | {} | {} ({}, {}, {}) | {} / {} / {} | {} / {} / {} | {} / {} | {} / {} |",
             c.task.name(),
             c.trials,
             num(c.threshold),
+            c.threshold_rule.as_deref().unwrap_or("-"),
+            c.folds_kept.map_or("-".into(), |k| k.to_string()),
+            c.singular.len(),
             m("median"),
             m("q90"),
             m("max"),
@@ -144,6 +157,42 @@ pub fn run(args: LostArgs) -> Result<()> {
             r.collisions_free,
             r.collisions_stopped.map_or("-".into(), |c| c.to_string())
         );
+    }
+    println!();
+    println!("The stop read from the runs without it, at the threshold and at the clean runs' own 1 % level (a reference, not a calibration):");
+    println!();
+    println!("| task | at | threshold | clean stopped (all / successes) | detected kidnapped / new wall / proximeter / camera | delay median | collisions with the stop | runs unlike their twin |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for c in &table.clean {
+        for (name, at) in [
+            ("threshold", &c.at_threshold),
+            ("clean 1 %", &c.at_clean_level),
+        ] {
+            let Some(at) = at else { continue };
+            let detected: Vec<String> = at.faults.iter().map(|f| pct(f.detected)).collect();
+            let delays: Vec<String> = at.faults.iter().map(|f| num(f.delay_median)).collect();
+            let collisions: Vec<String> = at
+                .faults
+                .iter()
+                .map(|f| f.collisions_stopped.to_string())
+                .collect();
+            println!(
+                "| {} | {} | {} | {} / {} | {} | {} | {} | {} |",
+                c.task.name(),
+                name,
+                num(Some(at.threshold)),
+                pct(at.clean_stopped),
+                pct(at.successes_stopped),
+                detected.join(" / "),
+                delays.join(" / "),
+                collisions.join(" / "),
+                if name == "threshold" {
+                    c.twin_mismatches.map_or("-".into(), |m| m.to_string())
+                } else {
+                    "-".into()
+                }
+            );
+        }
     }
     eprintln!("lost study written to {}", args.out.display());
     Ok(())

@@ -31,6 +31,7 @@ use crate::sensors::SensorNoise;
 use crate::tasks::{self, Outcome, Setup, Task};
 use crate::world::Maze;
 use anyhow::{anyhow, Result};
+use btr::calibration::{self, Calibration};
 use btr::{Model, Params};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -60,8 +61,13 @@ pub struct LostConfig {
     pub hysteresis: f64,
     /// Steps after the fault's time that a run's score looks at.
     pub horizon: usize,
-    /// `lost_threshold` per task; a task without one gets no stop.
+    /// `lost_threshold` per task, given; a task without one is calibrated (SPEC §17)
+    /// from its training demonstrations when `calibrate`, else gets no stop.
     pub thresholds: BTreeMap<String, f64>,
+    /// Calibrate the tasks without a given threshold.
+    pub calibrate: bool,
+    /// `lost_level` of the calibration.
+    pub level: f64,
 }
 
 /// One replay of the study.
@@ -259,32 +265,119 @@ fn rate(count: usize, of: usize) -> Option<f64> {
     (of > 0).then(|| count as f64 / of as f64)
 }
 
-/// A look at what a leave-one-out calibration (SPEC §17) would read: each training
-/// demonstration's own sensor rows replayed against a model of the others, and the
-/// largest S_t over full windows of each such fold. A diagnostic beside the closed-loop
-/// clean runs; it sets no threshold.
-pub fn fold_maxima(recordings: &[Recording], params: &Params) -> Result<Vec<f64>> {
-    (0..recordings.len())
-        .into_par_iter()
-        .map(|i| {
-            let others: Vec<Recording> = recordings
+/// The first step a detector with threshold `h` and window `w` finds a run lost, read
+/// from its statistic (the simulator has no missing readings, so the window is full from
+/// step w − 1). A run with the stop is the run without it up to that step (the same
+/// stream, the same commands), so what the stop does at any h can be read from the runs
+/// without it; [`StopAt`] does, and the study checks it against the runs with the stop
+/// at the task's threshold.
+fn first_crossing(run: &LostRun, h: f64, w: usize) -> Option<usize> {
+    (w.max(1) - 1..run.statistic.len()).find(|&t| run.statistic[t] > h)
+}
+
+/// What the stop at threshold `threshold` does to a task's runs, read from the runs
+/// without it ([`first_crossing`]): stopping ends a run where it is, so a success
+/// stopped counts as lost and a contact from the step of the stop on does not happen.
+#[derive(Clone, Debug, Serialize)]
+pub struct StopAt {
+    pub threshold: f64,
+    /// Clean runs found lost, and clean successes (without the stop) found lost.
+    pub clean_stopped: Option<f64>,
+    pub successes_stopped: Option<f64>,
+    /// Per fault, in [`Fault::ALL`]'s order.
+    pub faults: Vec<StopAtFault>,
+}
+
+/// One fault's runs at a [`StopAt`] threshold.
+#[derive(Clone, Debug, Serialize)]
+pub struct StopAtFault {
+    pub fault: Fault,
+    /// Found lost at or after the fault; before it.
+    pub detected: Option<f64>,
+    pub lost_before: Option<f64>,
+    /// Steps from the fault to `lost` (the fault's own step counts as 1).
+    pub delay_median: Option<f64>,
+    /// Runs whose body first touches a wall at or after the fault, with the stop.
+    pub collisions_stopped: usize,
+}
+
+fn stop_at(trials: &[LostTrial], h: f64, w: usize) -> StopAt {
+    let clean: Vec<Option<usize>> = trials
+        .iter()
+        .map(|t| first_crossing(&t.clean, h, w))
+        .collect();
+    let successes: Vec<bool> = trials
+        .iter()
+        .zip(&clean)
+        .filter(|(t, _)| t.clean.outcome == Outcome::Success)
+        .map(|(_, c)| c.is_some())
+        .collect();
+    let faults = Fault::ALL
+        .into_iter()
+        .map(|fault| {
+            let runs: Vec<(usize, &LostRun)> = trials
                 .iter()
-                .enumerate()
-                .filter(|&(j, _)| j != i)
-                .map(|(_, r)| r.clone())
+                .flat_map(|t| {
+                    t.faults
+                        .iter()
+                        .filter(move |f| f.fault == fault && t.clean.steps() > f.at)
+                        .map(|f| (f.at, &f.free))
+                })
                 .collect();
-            let model = model::build_model(&others, params)?;
-            let mut replay = model.replay()?;
-            let mut highest = f64::MIN;
-            for row in &recordings[i].episode.sensors {
-                replay.step(row)?;
-                if replay.lost_window_full() {
-                    highest = highest.max(replay.lost_statistic());
-                }
+            let crossings: Vec<(usize, Option<usize>, &LostRun)> = runs
+                .iter()
+                .map(|&(at, r)| (at, first_crossing(r, h, w), r))
+                .collect();
+            let delays: Vec<f64> = crossings
+                .iter()
+                .filter_map(|&(at, l, _)| l.filter(|&l| l >= at).map(|l| (l - at + 1) as f64))
+                .collect();
+            StopAtFault {
+                fault,
+                detected: rate(delays.len(), runs.len()),
+                lost_before: rate(
+                    crossings
+                        .iter()
+                        .filter(|(at, l, _)| l.is_some_and(|l| l < *at))
+                        .count(),
+                    runs.len(),
+                ),
+                delay_median: quantile(delays, 0.5),
+                collisions_stopped: crossings
+                    .iter()
+                    .filter(|&&(at, l, r)| {
+                        r.first_contact_step
+                            .is_some_and(|c| c >= at && l.is_none_or(|l| c < l))
+                    })
+                    .count(),
             }
-            Ok(highest)
         })
-        .collect()
+        .collect();
+    StopAt {
+        threshold: h,
+        clean_stopped: rate(clean.iter().filter(|c| c.is_some()).count(), clean.len()),
+        successes_stopped: rate(successes.iter().filter(|&&s| s).count(), successes.len()),
+        faults,
+    }
+}
+
+/// The lowest threshold at which at most 1 % of `trials`' clean runs are found lost
+/// (strictly above the clean maxima but floor(n / 100) of them): the level the goal on
+/// clean runs needs, read from the clean runs themselves — a reference, not a
+/// calibration.
+fn clean_level(trials: &[LostTrial], w: usize) -> Option<f64> {
+    let mut maxima: Vec<f64> = trials
+        .iter()
+        .filter(|t| t.clean.steps() >= w)
+        .map(|t| {
+            t.clean.statistic[w - 1..]
+                .iter()
+                .copied()
+                .fold(f64::MIN, f64::max)
+        })
+        .collect();
+    maxima.sort_by(|a, b| b.total_cmp(a));
+    maxima.get(maxima.len() / 100).copied()
 }
 
 /// One row of the study's table: a task and a fault.
@@ -316,15 +409,28 @@ pub struct CleanRow {
     pub task: Task,
     pub trials: usize,
     pub threshold: Option<f64>,
+    /// How the threshold was set: `given`, or the calibration's rule (`conformal`,
+    /// `fitted`); `None` without one.
+    pub threshold_rule: Option<String>,
+    /// The calibration's folds kept (K) and the demonstrations found singular.
+    pub folds_kept: Option<usize>,
+    pub singular: Vec<usize>,
     /// Largest S_t of each clean run (the model's window, full windows only): quantiles.
     pub max_statistic: BTreeMap<String, Option<f64>>,
-    /// The same quantiles of the leave-one-out folds' largest S_t ([`fold_maxima`]).
+    /// The same quantiles of the leave-one-out folds' largest S_t (the calibration's
+    /// M_d, SPEC §17: training demonstrations replayed by the others, open loop).
     pub fold_max_statistic: BTreeMap<String, Option<f64>>,
     /// Clean runs the detector stopped: all, and those that succeed without the stop.
     pub stopped: Option<f64>,
     pub successes_stopped: Option<f64>,
     pub success_free: Option<f64>,
     pub success_stopped: Option<f64>,
+    /// The stop at the task's threshold, read from the runs without it: its counts must
+    /// be those of the runs with the stop (`twin_mismatches` says how many runs differ).
+    pub at_threshold: Option<StopAt>,
+    pub twin_mismatches: Option<usize>,
+    /// The stop at [`clean_level`], read from the runs without it.
+    pub at_clean_level: Option<StopAt>,
 }
 
 /// One fault's runs of one trial, as the study's JSON lists them.
@@ -488,8 +594,18 @@ fn fault_row(
     }
 }
 
-fn clean_row(task: Task, trials: &[LostTrial], config: &LostConfig, folds: &[f64]) -> CleanRow {
-    let threshold = config.thresholds.get(task.name()).copied();
+fn clean_row(
+    task: Task,
+    trials: &[LostTrial],
+    config: &LostConfig,
+    threshold: &Threshold,
+) -> CleanRow {
+    let folds: Vec<f64> = threshold
+        .calibration
+        .iter()
+        .flat_map(|c| c.folds.iter().filter_map(|f| f.maximum))
+        .collect();
+    let folds = &folds[..];
     let w = config.window;
     let maxima: Vec<f64> = trials
         .iter()
@@ -528,7 +644,13 @@ fn clean_row(task: Task, trials: &[LostTrial], config: &LostConfig, folds: &[f64
     CleanRow {
         task,
         trials: trials.len(),
-        threshold,
+        threshold: threshold.value,
+        threshold_rule: threshold.rule(),
+        folds_kept: threshold.calibration.as_ref().map(|c| c.kept),
+        singular: threshold
+            .calibration
+            .as_ref()
+            .map_or_else(Vec::new, |c| c.singular()),
         max_statistic: quantiles(&maxima),
         fold_max_statistic: quantiles(folds),
         stopped: rate(
@@ -541,7 +663,73 @@ fn clean_row(task: Task, trials: &[LostTrial], config: &LostConfig, folds: &[f64
         ),
         success_free: success(trials.iter().map(|t| &t.clean).collect()),
         success_stopped: success(stopped),
+        at_threshold: threshold.value.map(|h| stop_at(trials, h, w)),
+        twin_mismatches: threshold.value.map(|h| twin_mismatches(trials, h, w)),
+        at_clean_level: clean_level(trials, w).map(|h| stop_at(trials, h, w)),
     }
+}
+
+/// Runs with the stop whose step found lost, or whose contact after the fault, differs
+/// from what [`stop_at`] reads from their twin without it at threshold `h`.
+fn twin_mismatches(trials: &[LostTrial], h: f64, w: usize) -> usize {
+    let mut pairs: Vec<(&LostRun, &LostRun, usize)> = Vec::new();
+    for t in trials {
+        if let Some(s) = &t.clean_stopped {
+            pairs.push((&t.clean, s, 0));
+        }
+        for f in &t.faults {
+            if let Some(s) = &f.stopped {
+                pairs.push((&f.free, s, f.at));
+            }
+        }
+    }
+    pairs
+        .iter()
+        .filter(|(free, stopped, at)| {
+            let l = first_crossing(free, h, w);
+            let contact = free
+                .first_contact_step
+                .filter(|&c| c >= *at && l.is_none_or(|l| c < l));
+            l != stopped.lost_at || contact.is_some() != stopped.collided_from(*at)
+        })
+        .count()
+}
+
+/// A task's threshold: given, calibrated, or none.
+struct Threshold {
+    value: Option<f64>,
+    calibration: Option<Calibration>,
+}
+
+impl Threshold {
+    fn rule(&self) -> Option<String> {
+        match (&self.calibration, self.value) {
+            (Some(c), _) => Some(c.rule.name().to_string()),
+            (None, Some(_)) => Some("given".to_string()),
+            (None, None) => None,
+        }
+    }
+}
+
+/// The threshold of `task`: the one given, else (with `calibrate`) the calibration of
+/// the model of its training demonstrations at `level` (SPEC §17).
+fn task_threshold(task: Task, model: &Model, config: &LostConfig) -> Result<Threshold> {
+    let given = config.thresholds.get(task.name()).copied();
+    if given.is_some() || !config.calibrate {
+        return Ok(Threshold {
+            value: given,
+            calibration: None,
+        });
+    }
+    let mut at_level = model.clone();
+    let mut params = model.params().clone();
+    params.lost_level = config.level;
+    at_level.set_params(params)?;
+    let calibration = calibration::calibrate(&at_level, 0)?;
+    Ok(Threshold {
+        value: Some(calibration.threshold),
+        calibration: Some(calibration),
+    })
 }
 
 /// Runs the study and draws, per task, the surprise of its first trial's runs.
@@ -559,9 +747,9 @@ pub fn study(config: &LostConfig, dir: &Path) -> Result<LostTable> {
             ..model::paper_params()
         };
         let free_model = model::build_model(&recordings, &params)?;
-        let folds = fold_maxima(&recordings, &params)?;
-        let threshold = config.thresholds.get(task.name()).copied();
+        let threshold = task_threshold(task, &free_model, config)?;
         let stop_model = threshold
+            .value
             .map(|h| {
                 model::build_model(
                     &recordings,
@@ -591,12 +779,18 @@ pub fn study(config: &LostConfig, dir: &Path) -> Result<LostTable> {
             .collect::<Result<Vec<_>>>()?;
         bar.finish_and_clear();
         for fault in Fault::ALL {
-            faults.push(fault_row(task, fault, &trials, config, threshold.is_some()));
+            faults.push(fault_row(
+                task,
+                fault,
+                &trials,
+                config,
+                threshold.value.is_some(),
+            ));
         }
-        clean.push(clean_row(task, &trials, config, &folds));
+        clean.push(clean_row(task, &trials, config, &threshold));
         runs.extend(run_records(task, &trials, config));
         clean_runs.extend(clean_records(task, &trials, config));
-        draw(task, &trials, threshold, config, dir)?;
+        draw(task, &trials, threshold.value, config, dir)?;
     }
     Ok(LostTable {
         config: config.clone(),
