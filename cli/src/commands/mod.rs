@@ -1,5 +1,6 @@
 //! Sub-commands of the `btr` program.
 
+mod calibrate;
 mod check;
 mod param;
 mod replay;
@@ -31,6 +32,10 @@ enum Command {
     /// demonstration is replayed by a model of the others (SPEC §14); writes the demo
     /// set with the parameters that replay them best and prints a table of them.
     Tune(tune::Args),
+    /// Set the lost detector's threshold from the demonstrations alone: each is replayed
+    /// by a model of the others (SPEC §17); writes the demo set with `lost_threshold` and
+    /// `lost_level` in its params and prints how the threshold was found.
+    Calibrate(calibrate::Args),
 }
 
 /// Runs the parsed command line.
@@ -39,5 +44,6 @@ pub fn run(cli: Cli) -> Result<ExitCode, btr::Error> {
         Command::Replay(args) => replay::run(args),
         Command::Check(args) => check::run(args),
         Command::Tune(args) => tune::run(args),
+        Command::Calibrate(args) => calibrate::run(args),
     }
 }

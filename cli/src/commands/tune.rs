@@ -1,7 +1,9 @@
 //! `btr tune`: θ_τ, θ_I, α and the sensors' σ chosen from the demonstrations alone
 //! (SPEC §14), written into a copy of the demo set.
 
+use super::calibrate;
 use super::param::{self, Setting};
+use btr::calibration::{self, Calibration};
 use btr::format::shown;
 use btr::tune::{self, Bound, Score, Stop, TuneOptions, Tuning};
 use btr::{Error, ErrorKind, Model};
@@ -36,6 +38,10 @@ pub struct Args {
     /// Start from these parameters (SPEC §8) over the file's: `--param theta_i=1e-4`.
     #[arg(long = "param", value_name = "NAME=VALUE", value_parser = param::parse)]
     params: Vec<Setting>,
+    /// Do not calibrate the lost detector after choosing (by default `lost_threshold` is
+    /// set with the chosen parameters, SPEC §17, as `btr calibrate` sets it).
+    #[arg(long)]
+    no_calibrate: bool,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
@@ -107,21 +113,46 @@ pub fn run(args: Args) -> Result<ExitCode, Error> {
     });
     bar.finish_and_clear();
     let tuning = tuning?;
-    let document = tuned_document(&args.file, &args.out, &tuning, &args.params)?;
+    let mut tuned = model.clone();
+    tuning.apply(&mut tuned)?;
+    // A calibration that cannot be made does not lose the tuning: the file is written
+    // without a threshold and the report says why.
+    let calibration = (!args.no_calibrate).then(|| calibration::calibrate(&tuned, args.threads));
+    let document = tuned_document(
+        &args.file,
+        &args.out,
+        &tuning,
+        &args.params,
+        calibration.as_ref().and_then(|c| c.as_ref().ok()),
+    )?;
     write_atomically(&args.out, &document)?;
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     let io = |e: std::io::Error| Error::new(ErrorKind::Io, format!("stdout: {e}"));
     if args.json {
-        writeln!(out, "{}", report_json(&args, &model, &tuning)).map_err(io)?;
+        let mut report = report_json(&args, &model, &tuning);
+        report["calibration"] = match &calibration {
+            None => Value::Null,
+            Some(Ok(c)) => calibrate::report_json(&tuned, c),
+            Some(Err(e)) => json!({"error": e.to_string()}),
+        };
+        writeln!(out, "{report}").map_err(io)?;
     } else {
         write!(out, "{}", report_table(&args, &model, &tuning)).map_err(io)?;
+        match &calibration {
+            None => {}
+            Some(Ok(c)) => write!(out, "{}", calibrate::report_text(&tuned, c)).map_err(io)?,
+            Some(Err(e)) => writeln!(out, "not calibrated: {e}").map_err(io)?,
+        }
+    }
+    if let Some(Err(e)) = &calibration {
+        eprintln!("btr tune: the lost detector is not calibrated: {e}");
     }
     Ok(ExitCode::SUCCESS)
 }
 
 /// Refuses to write over the input (the start would be lost) or into a folder.
-fn check_out(file: &Path, out: &Path) -> Result<(), Error> {
+pub(super) fn check_out(file: &Path, out: &Path) -> Result<(), Error> {
     if out.is_dir() {
         return Err(Error::invalid(format!(
             "--out {}: is a folder, not a file",
@@ -163,33 +194,26 @@ fn style(bar: &ProgressBar, p: &tune::Progress) {
     );
 }
 
-/// The input document with the chosen θ_τ, θ_I, α and σ (and the `--param` settings);
-/// CSV references made absolute when the output is in another folder.
+/// The input document with the chosen θ_τ, θ_I, α and σ (and the `--param` settings,
+/// and the calibration's `lost_threshold` and `lost_level`); CSV references made absolute
+/// when the output is in another folder.
 fn tuned_document(
     file: &Path,
     out: &Path,
     tuning: &Tuning,
     settings: &[Setting],
+    calibration: Option<&Calibration>,
 ) -> Result<Value, Error> {
-    let text = std::fs::read_to_string(file)
-        .map_err(|e| Error::new(ErrorKind::Io, format!("{}: {e}", file.display())))?;
-    let mut document: Value = serde_json::from_str(&text)
-        .map_err(|e| Error::parse(format!("{}: {e}", file.display())))?;
-    let params = document
-        .as_object_mut()
-        .ok_or_else(|| Error::parse(format!("{}: not a JSON object", file.display())))?
-        .entry("params")
-        .or_insert_with(|| json!({}));
-    if let Some(params) = params.as_object_mut() {
-        for s in settings {
-            params.insert(s.name().to_string(), s.value().clone());
-        }
-        for row in &tuning.tuned {
-            if !row.name.starts_with("sigma.") {
-                params.insert(row.name.clone(), json!(row.chosen));
-            }
-        }
+    let mut params: Vec<(String, Value)> = tuning
+        .tuned
+        .iter()
+        .filter(|row| !row.name.starts_with("sigma."))
+        .map(|row| (row.name.clone(), json!(row.chosen)))
+        .collect();
+    if let Some(c) = calibration {
+        params.extend(calibrate::params(c));
     }
+    let mut document = demo_set_document(file, out, settings, &params)?;
     // σ: the k-th sensor channel of the file is sensor k of the model.
     if let Some(channels) = document["channels"].as_array_mut() {
         let mut k = 0;
@@ -200,6 +224,35 @@ fn tuned_document(
                 }
                 k += 1;
             }
+        }
+    }
+    Ok(document)
+}
+
+/// The demo set of `file` with the `--param` settings and then `params` written into its
+/// `params`, to be written to `out`: CSV references made absolute when `out` is in
+/// another folder.
+pub(super) fn demo_set_document(
+    file: &Path,
+    out: &Path,
+    settings: &[Setting],
+    params: &[(String, Value)],
+) -> Result<Value, Error> {
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| Error::new(ErrorKind::Io, format!("{}: {e}", file.display())))?;
+    let mut document: Value = serde_json::from_str(&text)
+        .map_err(|e| Error::parse(format!("{}: {e}", file.display())))?;
+    let object = document
+        .as_object_mut()
+        .ok_or_else(|| Error::parse(format!("{}: not a JSON object", file.display())))?
+        .entry("params")
+        .or_insert_with(|| json!({}));
+    if let Some(object) = object.as_object_mut() {
+        for s in settings {
+            object.insert(s.name().to_string(), s.value().clone());
+        }
+        for (name, value) in params {
+            object.insert(name.clone(), value.clone());
         }
     }
     let from = folder(file);
@@ -274,7 +327,7 @@ fn layout(document: &Value) -> String {
 
 /// Writes `document` to `path` through a file beside it, renamed at the end, so that a
 /// failure leaves nothing half written.
-fn write_atomically(path: &Path, document: &Value) -> Result<(), Error> {
+pub(super) fn write_atomically(path: &Path, document: &Value) -> Result<(), Error> {
     let io = |e: std::io::Error| {
         Error::new(
             ErrorKind::Io,
