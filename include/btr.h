@@ -185,7 +185,7 @@ extern "C" {
 #endif // __cplusplus
 
 /**
- * The library version, e.g. "0.1.0". Static storage: never free it.
+ * The library version, e.g. "0.2.0". Static storage: never free it.
  */
 const char *btr_version(void);
 
@@ -247,6 +247,20 @@ btr_status btr_model_set_param_string(struct btr_model *model, const char *name,
  * left unset (`lost_threshold` without a calibration).
  */
 btr_status btr_model_get_param(const struct btr_model *model, const char *name, double *value);
+
+/**
+ * Calibrates the lost detector of `model` from its demonstrations alone (SPEC §17):
+ * each is replayed by a model of the others, and `lost_threshold` is set to the level
+ * that the share `lost_level` of such runs would cross, with the model's `lost_window`
+ * and `lost_hysteresis`; the threshold is also written into `*threshold`. `threads`
+ * replay the folds (0: one per core, at most 256; the result is the same for every
+ * count). It replays every demonstration once against the others: it takes as long
+ * as that, not a step's time. Fewer than 2 demonstrations, or fewer than 2 long enough
+ * to fill the detector's window, is `BTR_ERROR_NO_DEMONSTRATIONS`; on any error
+ * nothing changes and `*threshold` is not written. Replays made before keep their
+ * parameters.
+ */
+btr_status btr_model_calibrate(struct btr_model *model, size_t threads, double *threshold);
 
 /**
  * Adds a demonstration of `samples` samples: `sensors` is `samples × sensor_count`
@@ -311,7 +325,8 @@ const char *btr_param_name(size_t index);
 
 /**
  * Writes what parameter `index`'s value is (`BTR_PARAM_REAL`, `BTR_PARAM_INTEGER` or
- * `BTR_PARAM_STRING`) into `*kind`. An index past the end is
+ * `BTR_PARAM_STRING`) into `*kind`; an optional one (`lost_threshold`) is a real whose
+ * NaN is none. An index past the end is
  * `BTR_ERROR_INVALID_ARGUMENT`, and `*kind` is not written.
  */
 btr_status btr_param_kind(size_t index, btr_param_type *kind);

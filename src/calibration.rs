@@ -27,6 +27,7 @@
 use crate::error::{Error, ErrorKind, Result};
 use crate::leave_one_out::{FoldVisitor, HeldOutStep, LeaveOneOut};
 use crate::model::Model;
+use crate::params::MAX_THREADS;
 
 /// How far above the folds' median a fold's largest statistic must be, in median
 /// absolute deviations, to be singular (SPEC §17 step 2).
@@ -139,9 +140,14 @@ impl FoldVisitor for Highest {
 
 /// Calibrates the detector of `model` (SPEC §17) with its parameters, σ and
 /// demonstrations, its folds on `threads` threads (0: one per core; the result is the
-/// same for every count). Fails, naming why, with fewer than 2 demonstrations or fewer
-/// than 2 folds whose detector window fills.
+/// same for every count; at most [`MAX_THREADS`]). Fails, naming why, with fewer than 2
+/// demonstrations or fewer than 2 folds whose detector window fills.
 pub fn calibrate(model: &Model, threads: usize) -> Result<Calibration> {
+    if threads > MAX_THREADS {
+        return Err(Error::invalid(format!(
+            "calibration: {threads} threads asked, at most {MAX_THREADS}"
+        )));
+    }
     let params = model.params();
     let folds = LeaveOneOut::new(model).map_err(|e| e.context("calibration"))?;
     let visitors = folds.run(params, &model.sigmas(), threads, |_| Highest::default())?;

@@ -1170,6 +1170,57 @@ fn degenerate(t: &mut Transcript) {
     }
 }
 
+/// `btr_model_calibrate`: NULLs, too few demonstrations, too short to fill the window,
+/// too many threads; the threshold written and set only on success.
+fn calibrating(t: &mut Transcript) {
+    let threshold_of = |model: *const btr_model| {
+        let mut h = -123.0;
+        unsafe { btr_model_get_param(model, c"lost_threshold".as_ptr(), &mut h) };
+        h
+    };
+    let model = small_model();
+    unsafe { btr_model_set_param(model, c"lost_window".as_ptr(), 2.0) };
+    for mask in 0..4 {
+        let mut h = -123.0;
+        unsafe { btr_model_set_param(model, c"lost_threshold".as_ptr(), f64::NAN) };
+        clear_last_error();
+        let status = unsafe {
+            btr_model_calibrate(pointer_mut(mask, 0, model), 1, pointer_mut(mask, 1, &mut h))
+        };
+        t.status(
+            &format!(
+                "btr_model_calibrate({}, threads=1)",
+                arguments(&["model", "threshold"], mask)
+            ),
+            status,
+            &format!(" threshold {h}, lost_threshold {}", threshold_of(model)),
+        );
+    }
+    let short = small_model(); // 4 samples, a window of 5
+    let empty = empty_model();
+    let one = empty_model();
+    let row = [0.5, 0.0, 0.5, 0.0, 0.5, 0.0];
+    unsafe { btr_model_add_demo(one, row.as_ptr(), row.as_ptr(), 3) };
+    for (what, m, threads) in [
+        ("window longer than the demonstrations", short, 1),
+        ("no demonstrations", empty, 1),
+        ("one demonstration", one, 1),
+        ("threads=257", model, 257),
+    ] {
+        let mut h = -123.0;
+        clear_last_error();
+        let status = unsafe { btr_model_calibrate(m, threads, &mut h) };
+        t.status(
+            &format!("btr_model_calibrate({what})"),
+            status,
+            &format!(" threshold {h}, lost_threshold {}", threshold_of(m)),
+        );
+    }
+    for m in [model, short, empty, one] {
+        unsafe { btr_model_free(m) };
+    }
+}
+
 #[test]
 fn every_failure_answers_as_the_transcript_says() {
     let dir = tempfile::tempdir().unwrap();
@@ -1188,6 +1239,7 @@ fn every_failure_answers_as_the_transcript_says() {
     demonstrations(&mut t);
     queries(&mut t);
     replays(&mut t);
+    calibrating(&mut t);
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/failures.txt");
     if std::env::var_os("BTR_UPDATE_FAILURES").is_some() {
         std::fs::write(&path, &t.text).unwrap();

@@ -225,6 +225,25 @@ class Model(_native.Handle):
             _native.check(self._lib.btr_model_get_param(handle, key, ctypes.byref(value)))
         return None if math.isnan(value.value) else value.value
 
+    # The lost detector
+
+    def calibrate(self, threads: int = 0) -> float:
+        """Calibrates the lost detector from the demonstrations alone (SPEC §17): each
+        is replayed by a model of the others, and ``"lost_threshold"`` is set at the level
+        that the share ``"lost_level"`` of such runs would cross; returns it. ``threads``
+        replay the folds (0: one per core, at most 256; the result is the same for every
+        count). It replays every demonstration once: it takes that long. btr.Error
+        (nothing changed) with fewer than 2 demonstrations long enough to fill the
+        detector's window."""
+        count = _native.index(threads, "Model.calibrate: threads")
+        if not 0 <= count < 2**64:
+            raise Error(Status.ERROR_INVALID_ARGUMENT,
+                        f"Model.calibrate: threads must be a count >= 0 (0: one per core), not {count}")
+        threshold = ctypes.c_double()
+        with self._using() as handle:
+            _native.check(self._lib.btr_model_calibrate(handle, count, ctypes.byref(threshold)))
+        return threshold.value
+
     def __repr__(self) -> str:
         if self._handle is None:
             return "<btr.Model closed>"

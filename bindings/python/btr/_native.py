@@ -103,6 +103,7 @@ _PROTOTYPES = {
     "btr_model_set_param": (_status, [_handle, _text, ctypes.c_double]),
     "btr_model_set_param_string": (_status, [_handle, _text, _text]),
     "btr_model_get_param": (_status, [_handle, _text, ctypes.POINTER(ctypes.c_double)]),
+    "btr_model_calibrate": (_status, [_handle, _size, ctypes.POINTER(ctypes.c_double)]),
     "btr_model_add_demo": (_status, [_handle, _values, _values, _size]),
     "btr_model_sensor_count": (_size, [_handle]),
     "btr_model_motor_count": (_size, [_handle]),

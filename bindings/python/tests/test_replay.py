@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import btr
-from conftest import RAMP, two_ramps
+from conftest import CHANNELS, DEMO_DOWN, RAMP, two_ramps
 
 
 def test_replay_outlives_its_model():
@@ -163,3 +163,39 @@ def test_surprise_and_lost_detector():
     assert "lost=True" in repr(watched)
     watched.reset()
     assert watched.surprise == 0.0 and not watched.lost and watched.lost_statistic == 0.0
+
+
+def test_calibrate():
+    """SPEC §17: calibrate sets lost_threshold from held-out demonstrations (the same for
+    every thread count), a demonstration's own run stays tracking and a reading none shows
+    is found lost; a set that cannot be calibrated raises and changes nothing."""
+    with btr.Model(CHANNELS) as model:
+        for speed in (1.0, 0.9, 1.1, 0.95, 1.05):
+            distance = np.minimum(RAMP * speed, 1.0)
+            model.add_demo(distance[:, None], np.column_stack([distance, -distance]))
+        model.set_param("lost_window", 30)
+        with pytest.raises(btr.Error) as error:
+            model.calibrate()
+        assert error.value.status == btr.Status.ERROR_NO_DEMONSTRATIONS
+        assert "window" in str(error.value)
+        assert model.param("lost_threshold") is None
+        for bad in (-1, 2**64, 1.5, "2", None):
+            with pytest.raises((btr.Error, TypeError)):
+                model.calibrate(bad)
+        assert model.param("lost_threshold") is None
+        model.set_param("lost_window", 3)
+        h = model.calibrate(1)
+        assert math.isfinite(h) and model.param("lost_threshold") == h
+        assert model.calibrate(3) == h
+        replay = btr.Replay(model)
+        for distance in RAMP[:12]:
+            replay.step([distance])
+            assert not replay.lost
+        for _ in range(4):
+            replay.step([1.0])
+        assert replay.lost
+    with btr.Model(CHANNELS) as one:
+        one.add_demo(*DEMO_DOWN)
+        with pytest.raises(btr.Error) as error:
+            one.calibrate()
+        assert error.value.status == btr.Status.ERROR_NO_DEMONSTRATIONS

@@ -223,6 +223,31 @@ pub unsafe extern "C" fn btr_model_get_param(
     Ok(BTR_OK)
 }
 
+/// Calibrates the lost detector of `model` from its demonstrations alone (SPEC §17):
+/// each is replayed by a model of the others, and `lost_threshold` is set to the level
+/// that the share `lost_level` of such runs would cross, with the model's `lost_window`
+/// and `lost_hysteresis`; the threshold is also written into `*threshold`. `threads`
+/// replay the folds (0: one per core, at most 256; the result is the same for every
+/// count). It replays every demonstration once against the others: it takes as long
+/// as that, not a step's time. Fewer than 2 demonstrations, or fewer than 2 long enough
+/// to fill the detector's window, is `BTR_ERROR_NO_DEMONSTRATIONS`; on any error
+/// nothing changes and `*threshold` is not written. Replays made before keep their
+/// parameters.
+#[export]
+#[no_mangle]
+pub unsafe extern "C" fn btr_model_calibrate(
+    model: *mut btr_model,
+    threads: usize,
+    threshold: *mut f64,
+) -> btr_status {
+    let model = arg_mut(model, "model")?;
+    let threshold = arg_mut(threshold, "threshold")?;
+    let found = btr::calibration::calibrate(&model.model, threads)?;
+    found.apply(&mut model.model)?;
+    *threshold = found.threshold;
+    Ok(BTR_OK)
+}
+
 /// Adds a demonstration of `samples` samples: `sensors` is `samples × sensor_count`
 /// and `motors` `samples × motor_count` values, row-major, raw units; both are copied.
 /// Replays made before keep the demonstrations they had. On error nothing changes:

@@ -431,6 +431,64 @@ static void test_lost_detector(void) {
   btr_model_free(model);
 }
 
+/* The calibration (SPEC §17): a threshold from held-out demonstrations, set on the model
+   and written out; a set that cannot be calibrated fails and changes nothing. */
+static void test_calibration(void) {
+  btr_channel channels[2] = {
+      {"d", BTR_CHANNEL_SENSOR, 0.0, 1.0, 0.1, 1.0},
+      {"v", BTR_CHANNEL_MOTOR, 0.0, 1.0, 0.0, 1.0},
+  };
+  btr_model *model = NULL;
+  CHECK_STATUS(btr_model_new(channels, 2, &model), BTR_OK);
+  double h = -1.0, value = 0.0;
+  const double start[1] = {0.5};
+  CHECK_STATUS(btr_model_add_demo(model, start, start, 1), BTR_OK);
+  /* one demonstration: nothing to hold out */
+  CHECK_STATUS(btr_model_calibrate(model, 1, &h), BTR_ERROR_NO_DEMONSTRATIONS);
+  CHECK(contains(btr_last_error(), "btr_model_calibrate") && h == -1.0);
+  btr_model_free(model);
+  model = NULL;
+  CHECK_STATUS(btr_model_new(channels, 2, &model), BTR_OK);
+  const double speeds[5] = {1.0, 0.9, 1.1, 0.95, 1.05};
+  for (int k = 0; k < 5; ++k) {
+    double sensors[30], motors[30];
+    for (int t = 0; t < 30; ++t) {
+      sensors[t] = t * 0.03 * speeds[k] > 1.0 ? 1.0 : t * 0.03 * speeds[k];
+      motors[t] = 1.0 - sensors[t];
+    }
+    CHECK_STATUS(btr_model_add_demo(model, sensors, motors, 30), BTR_OK);
+  }
+  CHECK_STATUS(btr_model_set_param(model, "lost_window", 40), BTR_OK);
+  CHECK_STATUS(btr_model_calibrate(model, 0, &h), BTR_ERROR_NO_DEMONSTRATIONS);
+  CHECK(contains(btr_last_error(), "window") && h == -1.0);
+  CHECK_STATUS(btr_model_get_param(model, "lost_threshold", &value), BTR_OK);
+  CHECK(isnan(value));
+  CHECK_STATUS(btr_model_calibrate(NULL, 1, &h), BTR_ERROR_NULL_ARGUMENT);
+  CHECK_STATUS(btr_model_calibrate(model, 1, NULL), BTR_ERROR_NULL_ARGUMENT);
+  CHECK_STATUS(btr_model_set_param(model, "lost_window", 3), BTR_OK);
+  CHECK_STATUS(btr_model_calibrate(model, 1, &h), BTR_OK);
+  CHECK(isfinite(h));
+  CHECK_STATUS(btr_model_get_param(model, "lost_threshold", &value), BTR_OK);
+  CHECK(value == h);
+  double again = 0.0;
+  CHECK_STATUS(btr_model_calibrate(model, 2, &again), BTR_OK);
+  CHECK(again == h); /* the same for every thread count */
+  /* a demonstration's own run is tracking; readings none shows are found lost */
+  btr_replay *replay = NULL;
+  CHECK_STATUS(btr_replay_new(model, &replay), BTR_OK);
+  double cmd[1];
+  for (int t = 0; t < 20; ++t) {
+    const double z[1] = {t * 0.03};
+    CHECK(btr_replay_step(replay, z, 1, cmd, 1) >= 0);
+    CHECK(btr_replay_lost(replay) == 0);
+  }
+  const double away[1] = {0.0};
+  for (int t = 0; t < 5; ++t) CHECK(btr_replay_step(replay, away, 1, cmd, 1) >= 0);
+  CHECK(btr_replay_lost(replay) == 1);
+  btr_replay_free(replay);
+  btr_model_free(model);
+}
+
 static void test_lifetimes(void) {
   btr_model *model = small_model();
   btr_replay *first = NULL;
@@ -664,6 +722,7 @@ int main(int argc, char **argv) {
   test_null_arguments();
   test_stepping_and_queries();
   test_lost_detector();
+  test_calibration();
   test_lifetimes();
   test_threads();
   test_replay_caps();

@@ -118,6 +118,14 @@ void test_wrapper() {
   watched.reset();
   CHECK(!watched.lost() && watched.surprise() == 0.0 && watched.lost_statistic() == 0.0);
 
+  // The calibration (SPEC §17): 2 demonstrations of 3 samples fill no window of 5.
+  moved.set_param("lost_window", 5.0);
+  CHECK(status_of([&] { moved.calibrate(1); }) == BTR_ERROR_NO_DEMONSTRATIONS);
+  CHECK(moved.param("lost_threshold") == 3.0);  // unchanged by the failure
+  moved.set_param("lost_window", 1.0);
+  double h = moved.calibrate();
+  CHECK(std::isfinite(h) && moved.param("lost_threshold") == h);
+
   btr::Replay other = std::move(replay);
   CHECK(other.step_count() == 2);
   other.reset();

@@ -128,6 +128,16 @@ class Model {
     return value;
   }
 
+  /// Calibrates the lost detector from the demonstrations alone (SPEC §17): sets
+  /// "lost_threshold" at the level "lost_level" of held-out runs would cross, and returns
+  /// it. Replays every demonstration against the others once (0 threads: one per core).
+  /// Throws btr::Error (nothing changed) with fewer than 2 demonstrations long enough.
+  double calibrate(std::size_t threads = 0) {
+    double threshold = 0.0;
+    detail::check(btr_model_calibrate(model_, threads, &threshold));
+    return threshold;
+  }
+
   /// Adds a demonstration: row-major samples x sensor_count() and samples x motor_count().
   void add_demo(const std::vector<double> &sensors_row_major, const std::vector<double> &motors_row_major,
                 std::size_t samples) {
