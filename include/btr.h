@@ -39,7 +39,7 @@
 /**
  * Library version, minor part.
  */
-#define BTR_VERSION_MINOR 1
+#define BTR_VERSION_MINOR 2
 
 /**
  * Library version, patch part.

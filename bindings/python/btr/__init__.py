@@ -18,7 +18,7 @@ from ._native import Error, LibraryError, Status
 from ._native import lib as _lib
 from ._replay import Replay
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 for _public in (Channel, Error, LibraryError, Model, Replay, Status):
     _public.__module__ = __name__
@@ -28,7 +28,7 @@ __all__ = ["Channel", "Error", "LibraryError", "Model", "Replay", "Status", "par
 
 
 def version() -> str:
-    """The version of the loaded libbtr, e.g. "0.1.0"."""
+    """The version of the loaded libbtr, e.g. "0.2.0"."""
     return _lib().btr_version().decode()
 
 

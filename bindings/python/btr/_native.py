@@ -21,7 +21,7 @@ import threading
 import numpy as np
 
 # The ABI this binding is written against (btr.h); 0.x releases break on the minor.
-ABI_VERSION = (0, 1)
+ABI_VERSION = (0, 2)
 SONAME = "libbtr.so.0"
 
 

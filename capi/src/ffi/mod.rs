@@ -55,7 +55,7 @@ pub const BTR_ERROR_PANIC: btr_status = -8;
 /// Library version, major part (checked against Cargo.toml by the tests).
 pub const BTR_VERSION_MAJOR: u32 = 0;
 /// Library version, minor part.
-pub const BTR_VERSION_MINOR: u32 = 1;
+pub const BTR_VERSION_MINOR: u32 = 2;
 /// Library version, patch part.
 pub const BTR_VERSION_PATCH: u32 = 0;
 
@@ -348,7 +348,7 @@ pub(crate) unsafe fn values_mut<'a>(
     Ok(std::slice::from_raw_parts_mut(ptr, len))
 }
 
-/// The library version, e.g. "0.1.0". Static storage: never free it.
+/// The library version, e.g. "0.2.0". Static storage: never free it.
 #[export]
 #[no_mangle]
 pub extern "C" fn btr_version() -> *const c_char {

@@ -260,7 +260,7 @@ class Replay {
   btr_replay *replay_;
 };
 
-/// The library version string, e.g. "0.1.0".
+/// The library version string, e.g. "0.2.0".
 inline std::string version() { return btr_version(); }
 
 /// What a parameter's value is: a real, a whole number, or one of a few words.
