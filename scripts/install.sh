@@ -72,18 +72,14 @@ unset(_btr_prefix)
 CMAKE
 
 cat > "$prefix/lib/cmake/btr/btrConfigVersion.cmake" <<CMAKE
-# btr $version: compatible with requests for the same major version (same minor while 0.x)
-# that are not newer than this one.
+# btr $version: compatible with requests for the same major version that are not newer
+# than this one, also while 0.x: the C interface only grows within a major version and
+# the SONAME (libbtr.so.$major) follows the major version alone.
 set(PACKAGE_VERSION "$version")
 set(PACKAGE_VERSION_COMPATIBLE FALSE)
-if(NOT PACKAGE_FIND_VERSION VERSION_GREATER PACKAGE_VERSION)
-  if("$major" STREQUAL "0")
-    if(PACKAGE_FIND_VERSION_MAJOR EQUAL 0 AND PACKAGE_FIND_VERSION_MINOR EQUAL "$(echo "$version" | cut -d. -f2)")
-      set(PACKAGE_VERSION_COMPATIBLE TRUE)
-    endif()
-  elseif(PACKAGE_FIND_VERSION_MAJOR EQUAL "$major")
-    set(PACKAGE_VERSION_COMPATIBLE TRUE)
-  endif()
+if(NOT PACKAGE_FIND_VERSION VERSION_GREATER PACKAGE_VERSION
+   AND PACKAGE_FIND_VERSION_MAJOR EQUAL "$major")
+  set(PACKAGE_VERSION_COMPATIBLE TRUE)
 endif()
 if(PACKAGE_FIND_VERSION STREQUAL PACKAGE_VERSION)
   set(PACKAGE_VERSION_EXACT TRUE)

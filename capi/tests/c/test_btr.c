@@ -441,8 +441,8 @@ static void test_calibration(void) {
   btr_model *model = NULL;
   CHECK_STATUS(btr_model_new(channels, 2, &model), BTR_OK);
   double h = -1.0, value = 0.0;
-  const double start[1] = {0.5};
-  CHECK_STATUS(btr_model_add_demo(model, start, start, 1), BTR_OK);
+  const double start[2] = {0.5, 0.5};
+  CHECK_STATUS(btr_model_add_demo(model, start, start, 2), BTR_OK);
   /* one demonstration: nothing to hold out */
   CHECK_STATUS(btr_model_calibrate(model, 1, &h), BTR_ERROR_NO_DEMONSTRATIONS);
   CHECK(contains(btr_last_error(), "btr_model_calibrate") && h == -1.0);
