@@ -88,7 +88,7 @@ class Replay(_native.Handle):
 
     def step_into(self, observation, out: np.ndarray) -> bool:
         """One step writing the command into ``out`` (a writable array of motor_count
-        values of a float dtype, not a masked array); returns True when the replay is
+        values of a real float dtype, not complex nor a masked array); returns True when the replay is
         finished. ``out`` is checked before the step: a bad ``out`` leaves the replay
         unchanged. Allocates nothing for plain numpy float64 observations."""
         if not isinstance(out, np.ndarray):
@@ -102,10 +102,12 @@ class Replay(_native.Handle):
                         f"Replay.step_into: out must have shape ({self._motors},), got {out.shape}")
         if not out.flags.writeable:
             raise Error(Status.ERROR_INVALID_ARGUMENT, "Replay.step_into: out is read-only")
-        if not np.can_cast(np.float64, out.dtype, casting="same_kind"):
+        # A real float dtype only: numpy casts float64 into complex as "same kind" too,
+        # and a complex out would hold the command beside an imaginary part of 0.
+        if out.dtype.kind != "f":
             raise Error(Status.ERROR_INVALID_ARGUMENT,
                         f"Replay.step_into: out has dtype {out.dtype}; the command is float64 "
-                        f"(use a float array)")
+                        f"(use a real float array)")
         values = self._values(observation, "Replay.step_into")
         with self._using():
             finished = self._advance(values)

@@ -98,6 +98,34 @@ def test_bad_out_is_refused_before_the_step(model, out):
     assert _state(replay) == before
 
 
+def _every_dtype():
+    """One dtype of each numpy type code (bool, ints, floats, complex, datetimes,
+    strings, objects, void), with both byte orders where they differ."""
+    seen = {}
+    for code in np.typecodes["All"]:
+        for dtype in (np.dtype(code), np.dtype(code).newbyteorder()):
+            seen[dtype.str] = dtype
+    return list(seen.values())
+
+
+@pytest.mark.parametrize("dtype", _every_dtype(), ids=lambda d: d.str)
+def test_out_of_every_dtype_is_refused_unless_a_real_float(model, dtype):
+    """Only a real float out is written; every other kind (complex included, which
+    numpy counts as the same kind as float64) is refused and the replay is unchanged."""
+    replay, twin = btr.Replay(model), btr.Replay(model)
+    before = _state(replay)
+    out = np.zeros(2, dtype=dtype)
+    if dtype.kind == "f":
+        replay.step_into([0.4], out)
+        np.testing.assert_array_equal(out, twin.step([0.4]).astype(dtype))
+    else:
+        with pytest.raises(btr.Error) as e:
+            replay.step_into([0.4], out)
+        assert e.value.status == btr.Status.ERROR_INVALID_ARGUMENT
+        assert "out" in str(e.value) and str(out.dtype) in str(e.value)
+        assert _state(replay) == before
+
+
 def test_float32_out_is_accepted(model):
     replay, twin = btr.Replay(model), btr.Replay(model)
     out = np.zeros(2, dtype=np.float32)
