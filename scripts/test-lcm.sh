@@ -304,6 +304,17 @@ check_ns "log-convert" "$bin/btr-lcm-record" --log "$work/teleop.lcmlog" --demos
   --output "$work/logged.csv" "${record_channels[@]}"
 check_ns "log-convert-exact-samples" "$bin/btr-lcm-probe" same-demo "$teleop_case" --demo 0 "$work/logged.csv"
 check_ns "log-convert-btr-check" "$btr_cli" check "$work/logged.json"
+# A log's channels are patterns, as live ones are: the same events, the same CSV.
+"$bin/btr-lcm-probe" demo-set "$teleop_case" "$work/logged-pattern.json" logged-pattern.csv
+check_ns "log-convert-patterns" "$bin/btr-lcm-record" --log "$work/teleop.lcmlog" \
+  --demos "$work/logged-pattern.json" --output "$work/logged-pattern.csv" --sensors 'ROBOT_SENS.*' --command 'TELE.P'
+check_ns "log-convert-patterns-same-csv" cmp "$work/logged.csv" "$work/logged-pattern.csv"
+check_error "log-pattern-matches-command" "--sensors '(ROBOT_SENSORS|TELEOP)' matches TELEOP, the --command channel" \
+  "$bin/btr-lcm-record" --log "$work/teleop.lcmlog" --demos "$work/logged.json" --output "$work/bad.csv" \
+  --sensors '(ROBOT_SENSORS|TELEOP)' --command TELEOP
+check_error "log-channel-matches-both" "channel TELEOP matches both --sensors 'T.*' and --command '.*P'" \
+  "$bin/btr-lcm-record" --log "$work/teleop.lcmlog" --demos "$work/logged.json" --output "$work/bad.csv" \
+  --sensors 'T.*' --command '.*P'
 
 # btr-lcm-replay loads demo sets confined to their folder: a `file` entry that
 # leaves it is refused (btr check, unconfined, reads the same file).

@@ -36,8 +36,8 @@ const char *const usage_text =
     "                      demonstrations are not loaded)\n"
     "  --output OUT.csv    demo CSV to write\n"
     "  --sensors CHANNEL   btr.sensors_t channel (default SENSORS)\n"
-    "  --command CHANNEL   teleop btr.command_t channel (default COMMAND); live, both are LCM\n"
-    "                      patterns, and neither may match the other's channel\n"
+    "  --command CHANNEL   teleop btr.command_t channel (default COMMAND); both are LCM\n"
+    "                      patterns (live and in a log), neither matching the other's name\n"
     "  --log FILE          convert an lcm-logger log file instead of listening live\n"
     "live recording only:\n"
     "  --rate HZ           sampling rate (default 10)\n"
@@ -90,13 +90,11 @@ Options parse_options(int argc, char **argv) {
     throw btr_lcm::UsageError("--sensors and --command are both " + o.sensors +
                               "; each channel carries one message type");
   }
-  // Live, the channels are LCM patterns: btr.sensors_t and btr.command_t have the
-  // same layout, so a pattern that matches the other channel would record one as
-  // the other. (A log's channels are compared as names.)
-  if (o.log.empty()) {
-    btr_lcm::refuse_overlap("--sensors", o.sensors, "--command", o.command, "record one as the other");
-    btr_lcm::refuse_overlap("--command", o.command, "--sensors", o.sensors, "record one as the other");
-  }
+  // The channels are LCM patterns, live and in a log alike: btr.sensors_t and
+  // btr.command_t have the same layout, so a pattern that matches the other
+  // channel would record one as the other.
+  btr_lcm::refuse_overlap("--sensors", o.sensors, "--command", o.command, "record one as the other");
+  btr_lcm::refuse_overlap("--command", o.command, "--sensors", o.sensors, "record one as the other");
   return o;
 }
 
@@ -157,6 +155,8 @@ int convert_log(const Options &o, const btr_demo_set::Channels &names) {
   lcm::LogFile log(o.log, "r");
   if (!log.good()) throw std::runtime_error(o.log + ": cannot open LCM log: " + std::strerror(errno));
 
+  // Events are selected as a live subscription selects messages (channels.hpp).
+  const btr_lcm::ChannelPattern sensors_pattern(o.sensors), command_pattern(o.command);
   std::vector<Sample> samples;
   std::optional<std::vector<double>> command;
   Skipped skipped;
@@ -172,24 +172,30 @@ int convert_log(const Options &o, const btr_demo_set::Channels &names) {
     const std::string where = o.log + ": event " + std::to_string(events) + " (byte " +
                               std::to_string(position - event_bytes(*event)) + ")";
     ++events;
-    if (event->channel == o.command) {
+    const bool is_command = command_pattern.matches(event->channel);
+    const bool is_sensors = sensors_pattern.matches(event->channel);
+    if (is_command && is_sensors) {
+      throw std::runtime_error(where + ": channel " + event->channel + " matches both --sensors '" + o.sensors +
+                               "' and --command '" + o.command + "'; use patterns that tell them apart");
+    }
+    if (is_command) {
       btr::command_t msg;
       std::string why;
       if (!btr_lcm::decode_vector(event->data, static_cast<std::size_t>(std::max(event->datalen, 0)), SIZE_MAX,
                                   "btr.command_t", msg, why)) {
-        throw std::runtime_error(where + ": the message on " + o.command + " is not a btr.command_t: " + why);
+        throw std::runtime_error(where + ": the message on " + event->channel + " is not a btr.command_t: " + why);
       }
-      check_width(msg.values, names.motors.size(), "btr.command_t", o.command, where);
+      check_width(msg.values, names.motors.size(), "btr.command_t", event->channel, where);
       command = msg.values;
       ++command_events;
-    } else if (event->channel == o.sensors) {
+    } else if (is_sensors) {
       btr::sensors_t msg;
       std::string why;
       if (!btr_lcm::decode_vector(event->data, static_cast<std::size_t>(std::max(event->datalen, 0)), SIZE_MAX,
                                   "btr.sensors_t", msg, why)) {
-        throw std::runtime_error(where + ": the message on " + o.sensors + " is not a btr.sensors_t: " + why);
+        throw std::runtime_error(where + ": the message on " + event->channel + " is not a btr.sensors_t: " + why);
       }
-      check_width(msg.values, names.sensors.size(), "btr.sensors_t", o.sensors, where);
+      check_width(msg.values, names.sensors.size(), "btr.sensors_t", event->channel, where);
       ++sensors_events;
       if (!command) {
         ++skipped.before_command;

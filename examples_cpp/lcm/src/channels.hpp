@@ -9,6 +9,7 @@
 
 #include <regex>
 #include <string>
+#include <vector>
 
 #include "cli.hpp"
 
@@ -35,6 +36,32 @@ inline PatternMatch pattern_matches(const std::string &pattern, const std::strin
   }
   return readable ? PatternMatch::no : PatternMatch::unreadable;
 }
+
+// A subscription pattern compiled once, for matching many channel names the way
+// pattern_matches does (a name matches when a dialect that accepts the pattern
+// matches it whole): btr-lcm-record --log selects a log's events with it, so that
+// a pattern means in a log what it means live.
+class ChannelPattern {
+ public:
+  explicit ChannelPattern(const std::string &pattern) {
+    for (const auto dialect : {std::regex::extended, std::regex::ECMAScript}) {
+      try {
+        readings_.emplace_back(pattern, dialect | std::regex::optimize);
+      } catch (const std::regex_error &) {
+      }
+    }
+  }
+  bool readable() const { return !readings_.empty(); }
+  bool matches(const std::string &channel) const {
+    for (const auto &re : readings_) {
+      if (std::regex_match(channel, re)) return true;
+    }
+    return false;
+  }
+
+ private:
+  std::vector<std::regex> readings_;
+};
 
 // Refuses, before a program subscribes, the input pattern `pattern` (option
 // `option`) when it matches `channel`, the channel of option `other_option`, or
