@@ -6,7 +6,7 @@
 #   hardening: scripts/test-hardening.sh (fuzz corpus and generated inputs, short soak)
 #   Python: scripts/test-python.sh
 #   readme: scripts/test-readme.sh (the README's commands, word for word)
-#   ROS 1 and LCM: scripts/test-ros.sh, scripts/test-lcm.sh
+#   ROS 1 and LCM: scripts/test-ros.sh, scripts/test-lcm.sh (side by side)
 #   closed loop: scripts/test-closed-loop.sh (the simulated robot over ROS and LCM, lockstep)
 # Each test script ends with its "N passed, N failed" line (scripts/lib.sh); this script
 # prints each part's time and stops at the first failing part.
@@ -84,7 +84,27 @@ part c scripts/test-c.sh
 part hardening scripts/test-hardening.sh
 part python scripts/test-python.sh
 part readme scripts/test-readme.sh
-part ros scripts/test-ros.sh
-part lcm scripts/test-lcm.sh
+# ROS 1 and LCM side by side: each spends most of its time waiting on messages and
+# timeouts (a roscore on localhost, LCM in its own network namespace), so together they
+# take little more than the longer one. Each part's output is printed whole when both
+# are done.
+side_by_side() { # side_by_side NAME COMMAND NAME COMMAND
+  local logs
+  logs=$(mktemp -d)
+  part "$1" "$2" >"$logs/1" 2>&1 &
+  local first=$!
+  part "$3" "$4" >"$logs/2" 2>&1 &
+  local second=$!
+  local status1=0 status2=0
+  wait "$first" || status1=$?
+  wait "$second" || status2=$?
+  cat "$logs/1" "$logs/2"
+  rm -rf "$logs"
+  [[ $status1 -eq 0 && $status2 -eq 0 ]]
+}
+# Their packages first, one apt at a time (two at once would meet on dpkg's lock).
+case " ${BTR_SKIP:-} " in *" ros "*) ;; *) bash scripts/ros-deps.sh ;; esac
+case " ${BTR_SKIP:-} " in *" lcm "*) ;; *) bash scripts/lcm-deps.sh ;; esac
+side_by_side ros scripts/test-ros.sh lcm scripts/test-lcm.sh
 part closed-loop scripts/test-closed-loop.sh
 echo "all test parts passed"
