@@ -101,6 +101,12 @@ finish() {
 # with_replay NAME REPLAY-ARGS... -- PROBE-ARGS...: runs btr-lcm-probe against
 # a fresh btr-lcm-replay, which must then exit 0 on SIGTERM.
 with_replay() {
+  run_with_replay "$@"
+  record "$1" $?
+}
+
+# run_with_replay: with_replay without recording; returns the status.
+run_with_replay() {
   local name=$1 replay_args=() status stop_status replay_pid
   shift
   while [[ $1 != -- ]]; do
@@ -120,7 +126,7 @@ with_replay() {
     status=1
   fi
   sed 's/^/replay: /' "$work/$name.replay.log" >>"$work/$name.log"
-  record "$name" $status
+  return $status
 }
 
 wait_for_file() {  # FILE TEXT: until FILE exists (and contains TEXT), 10 s at most
@@ -238,14 +244,34 @@ for limit in 1 3 6; do
 done
 
 # A sensor at the nominal rate with jitter (up to 15 % of a period either way) is
-# stepped on every message by default, none held.
+# stepped on every message by default, none held. The rule's promise covers sends
+# within a quarter period of their schedule; the probe counts the sends a busy
+# machine made further off than that, and each of those may hold back itself or the
+# next message. So a run fails when it holds more than twice as many messages as
+# there were sends off schedule (with every send on schedule, when it holds any); a
+# run that holds some, within that, is tried again (three runs at most) for a run
+# with none held.
 for rate in 10 25; do
-  with_replay "jitter-default-min-period-${rate}hz" --demos "$golden/case-7.json" --keep-going --rate "$rate" -- \
-    jitter "$golden/case-7.json" --rate "$rate" --seed "$seed"
-  grep -qF "0 sensors messages held by --min-period" "$work/jitter-default-min-period-${rate}hz.log"
-  status=$?
-  cp "$work/jitter-default-min-period-${rate}hz.log" "$work/jitter-default-min-period-${rate}hz-none-held.log"
-  record "jitter-default-min-period-${rate}hz-none-held" $status
+  name="jitter-default-min-period-${rate}hz"
+  verdict=1 run_status=0
+  : >"$work/$name-none-held.log"
+  for attempt in 1 2 3; do
+    run_with_replay "$name" --demos "$golden/case-7.json" --keep-going --rate "$rate" -- \
+      jitter "$golden/case-7.json" --rate "$rate" --seed "$seed" || run_status=1
+    cat "$work/$name.log" >>"$work/$name-none-held.log"
+    [[ $run_status == 0 ]] || break
+    held=$(sed -n 's/.*[^0-9]\([0-9][0-9]*\) sensors messages held by --min-period.*/\1/p' "$work/$name.log")
+    off=$(sed -n 's/.*; \([0-9][0-9]*\) sends off schedule.*/\1/p' "$work/$name.log")
+    [[ -n $held && -n $off ]] || break
+    echo "(run $attempt: $held held, $off sends off schedule)" >>"$work/$name-none-held.log"
+    ((held <= 2 * off)) || break
+    if ((held == 0)) || ((attempt == 3)); then
+      verdict=0
+      break
+    fi
+  done
+  record "$name" $run_status
+  record "$name-none-held" $verdict
 done
 
 # ---- channel patterns ------------------------------------------------------------

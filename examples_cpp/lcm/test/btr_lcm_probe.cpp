@@ -930,12 +930,13 @@ int jitter(const Options &o) {
   std::mt19937_64 random(o.seed);
   std::uniform_real_distribution<double> jitter_s(-0.15 / o.rate, 0.15 / o.rate);
   const int messages = 80;
-  std::map<std::int64_t, double> sent;
+  std::map<std::int64_t, double> sent, planned;
   const double start = now_s() + 0.1;
   for (int k = 0; k < messages; ++k) {
     const double at = start + k / o.rate + jitter_s(random);
     robot.pump_until([] { return false; }, std::max(0.0, at - now_s()));
     const std::int64_t utime = 1 + k;
+    planned[utime] = at;
     sent[utime] = now_s();
     robot.send_sensors(utime, to_row(c["observations"][static_cast<std::size_t>(k) % n_obs]));
   }
@@ -961,9 +962,15 @@ int jitter(const Options &o) {
   std::sort(latency.begin(), latency.end());
   const double median = latency.empty() ? 0.0 : latency[latency.size() / 2];
   const double most = latency.empty() ? 0.0 : latency.back();
+  // Sends that a busy machine made more than a quarter period from their schedule
+  // (the jitter drawn included): the step-rate rule promises nothing for those.
+  int off_schedule = 0;
+  for (const auto &[utime, at] : sent) {
+    off_schedule += std::fabs(at - planned[utime]) > 0.25 / o.rate;
+  }
   std::printf("%d messages at %.3g Hz with up to +-%.0f ms of jitter: %zu answered, latency median %.2f ms, "
-              "max %.2f ms\n",
-              messages, o.rate, 150.0 / o.rate, latency.size(), 1e3 * median, 1e3 * most);
+              "max %.2f ms; %d sends off schedule\n",
+              messages, o.rate, 150.0 / o.rate, latency.size(), 1e3 * median, 1e3 * most, off_schedule);
   return failures == 0 ? 0 : 1;
 }
 
