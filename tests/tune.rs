@@ -269,7 +269,7 @@ fn a_budget_of_one_evaluation_returns_the_start() {
     let model = noisy_runs(3, 0.05, 0.2, Params::default(), 5);
     let tuning = tune::tune(&model, &options(1.0)).unwrap();
     assert_eq!(tuning.stop, Stop::Evaluations);
-    assert_eq!(tuning.points, 1);
+    assert_eq!(tuning.tried.len(), 1);
     assert_eq!(tuning.best, tuning.start);
     assert_eq!(&tuning.params, model.params());
     assert_eq!(tuning.sigmas, model.sigmas());
@@ -450,4 +450,109 @@ fn the_bounds_are_the_documented_ones() {
     assert_eq!(bounds("theta_tau"), (0.02, 3.0));
     assert_eq!(bounds("theta_i"), (1e-14, 0.9));
     assert_eq!(bounds("sigma.a"), (0.003, 5.0));
+}
+
+/// Runs along one path, each at speed e^U (U uniform in [−`spread`, `spread`]), with
+/// sensor noise of sd `noise`: the command is a function of where on the path the run is.
+fn runs_at_speeds(spread: f64, noise: f64, sigma: f64, params: Params) -> Model {
+    let channels = vec![
+        Channel::sensor("a", -1.5, 1.5, sigma).with_group("ab"),
+        Channel::sensor("b", -1.5, 1.5, sigma).with_group("ab"),
+        Channel::motor("speed", -1.0, 1.0),
+    ];
+    let mut model = Model::new(channels, params).unwrap();
+    let mut rng = Rng::new(5);
+    for _ in 0..8 {
+        let speed: f64 = (spread * (2.0 * rng.uniform() - 1.0)).exp();
+        let samples = (60.0 / speed) as usize;
+        let mut sensors = Vec::new();
+        let mut motors = Vec::new();
+        for t in 0..samples {
+            let s = t as f64 * speed / 60.0 * std::f64::consts::TAU;
+            sensors.push(vec![
+                s.sin() + noise * gauss(&mut rng),
+                (2.0 * s).cos() + noise * gauss(&mut rng),
+            ]);
+            motors.push(vec![(1.5 * s).sin()]);
+        }
+        model.add_demo(Demonstration::new(sensors, motors)).unwrap();
+    }
+    model
+}
+
+/// Runs that differ only by sensor noise of sd σ_n (the same timing): whether σ starts
+/// 4 times too small or 4 times too large, the tuner finds σ between σ_n and 2.5 σ_n (a
+/// replayed reading and the recorded one each carry the noise: their difference has sd
+/// √2 σ_n), the two within a factor 1.5 of each other.
+#[test]
+fn a_known_noise_level_is_recovered() {
+    for noise in [0.02, 0.2] {
+        let chosen: Vec<f64> = [noise / 4.0, 4.0 * noise]
+            .iter()
+            .map(|&start| {
+                let model = runs_at_speeds(0.0, noise, start, Params::default());
+                let only = TuneOptions {
+                    only: vec!["sigma".into()],
+                    ..options(60.0)
+                };
+                let tuning = tune::tune(&model, &only).unwrap();
+                assert_eq!(tuning.sigmas[0], tuning.sigmas[1], "one group, one σ");
+                tuning.sigmas[0]
+            })
+            .collect();
+        for &sigma in &chosen {
+            assert!(
+                (noise..=2.5 * noise).contains(&sigma),
+                "noise {noise}: σ {chosen:?}"
+            );
+        }
+        assert!(
+            (chosen[0] / chosen[1] - 1.0).abs() < 0.1,
+            "noise {noise}: σ {chosen:?}"
+        );
+    }
+}
+
+/// Runs at different speeds: θ_τ, the spread of the time stretch, is recovered from a
+/// start far too small and one far too large, and grows with the speeds' spread. With
+/// speeds e^U, U uniform in [−s, s], the log of the speed ratio of two runs has sd
+/// s·√(2/3); the chosen θ_τ lies within 0.9 and 2 times it (and below 0.05 for one
+/// speed). The search stops where the folds no longer tell the points apart, one first
+/// step (a factor 2) wide, so the two starts stop within a factor 2 of each other.
+#[test]
+fn a_known_spread_of_speeds_is_recovered() {
+    for spread in [0.0, 0.2, 0.5] {
+        let chosen: Vec<f64> = [0.05, 1.0]
+            .iter()
+            .map(|&start| {
+                let params = Params {
+                    theta_tau: start,
+                    ..Params::default()
+                };
+                let model = runs_at_speeds(spread, 0.05, 0.07, params);
+                let only = TuneOptions {
+                    only: vec!["theta_tau".into()],
+                    ..options(40.0)
+                };
+                tune::tune(&model, &only).unwrap().params.theta_tau
+            })
+            .collect();
+        let sd = spread * (2.0f64 / 3.0).sqrt();
+        for &theta_tau in &chosen {
+            if spread == 0.0 {
+                assert!(theta_tau <= 0.05, "one speed: θ_τ {chosen:?}");
+            } else {
+                assert!(
+                    (0.9 * sd..=2.0 * sd).contains(&theta_tau),
+                    "spread {spread}: θ_τ {chosen:?}"
+                );
+            }
+        }
+        if spread > 0.0 {
+            assert!(
+                (chosen[0] / chosen[1]).ln().abs() <= 2f64.ln(),
+                "spread {spread}: θ_τ {chosen:?}"
+            );
+        }
+    }
 }

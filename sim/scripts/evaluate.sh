@@ -3,8 +3,10 @@
 # parameter studies, and the comparison with the Gaussian-process baselines;
 # writes JSON summaries and pictures to sim/results/ (eval also prints the
 # outcome table of the README).
-# Usage: sim/scripts/evaluate.sh [eval|sweep|compare|all]   (default: all)
+# Usage: sim/scripts/evaluate.sh [eval|sweep|compare|all|tuning]   (default: all)
 # Takes about 5 minutes (eval), 1-11 minutes (sweep, 24-100 trials per point) and 10 minutes (compare) on 2 cores.
+# `tuning` (not part of `all`: hours on 2 cores) runs `btr tune` on every task's training
+# demonstrations and the result in closed loop (sim/results/tuning.md).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 what="${1:-all}"
@@ -59,4 +61,14 @@ if [[ "$what" == compare || "$what" == all ]]; then
   for r in 1 2 3 4 5; do
     "$sim" compare --task look --trials 200 --seed "$seed" --record-seed "$r" --json
   done > "$out/compare-look-record-seeds.jsonl"
+fi
+if [[ "$what" == tuning ]]; then
+  # the score on the grids of Figs. 5, 8, 10 and 11 beside their closed-loop success
+  "$sim" tuning --part grids --results "$out" --out "$out"
+  # one evaluation of the score against one replay of the same demonstrations
+  "$sim" tuning --part cost --out "$out"
+  # the four arms on seeds not used while the method was developed (record seed 1 and
+  # evaluation seeds 1, 7, 8 and 4099 were), $TUNING_TRIALS trials each
+  "$sim" tuning --part closed-loop --seeds "${TUNING_SEEDS:-31,32,33}" \
+    --trials "${TUNING_TRIALS:-80}" --out "$out"
 fi

@@ -5,7 +5,7 @@
 mod commands;
 
 use clap::{Parser, Subcommand};
-use commands::{compare, demo, eval, posterior, record, robot, sweep, traces};
+use commands::{compare, demo, eval, posterior, record, robot, sweep, traces, tuning};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -37,6 +37,9 @@ enum Command {
     Robot(btr_sim::link::RobotArgs),
     /// Draw the posterior of one replay: p(I) per demonstration and p(τ | I) over time.
     Posterior(posterior::PosteriorArgs),
+    /// The parameters `btr tune` chooses from the training demonstrations, in closed loop;
+    /// the score against closed-loop success on the studies' grids.
+    Tuning(tuning::TuningArgs),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +52,7 @@ fn main() -> ExitCode {
         Command::Compare(args) => compare::run(args),
         Command::Robot(args) => robot::run(args),
         Command::Posterior(args) => posterior::run(args),
+        Command::Tuning(args) => tuning::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

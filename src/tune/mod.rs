@@ -42,11 +42,11 @@ use space::{Dimension, Knob, Point};
 use std::time::{Duration, Instant};
 
 /// The default budget for a demo set of `n` demonstrations, in evaluations: 100 points
-/// on the first stage's batch of folds ([`first_stage_folds`]), and at least 20
-/// evaluations: 100 evaluations up to 16 demonstrations, 20 from 80 on.
+/// on the first stage's batch of folds ([`first_stage_folds`]), and at least 16
+/// evaluations: 100 evaluations up to 16 demonstrations, 16 from 100 on.
 pub fn default_evaluations(n: usize) -> f64 {
     let n = n.max(1);
-    (100.0 * first_stage_folds(n) as f64 / n as f64).max(20.0)
+    (100.0 * first_stage_folds(n) as f64 / n as f64).max(16.0)
 }
 
 /// What [`tune`] searches and for how long.
@@ -129,6 +129,25 @@ pub struct Progress {
     pub best: f64,
 }
 
+/// A point the search scored, in the order scored.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tried {
+    /// Evaluations spent once it was scored (the start's included).
+    pub evaluations: f64,
+    /// The folds it was scored on: a first stage's batch, or all N.
+    pub folds: usize,
+    /// Its score on those folds.
+    pub value: f64,
+    /// θ_τ, θ_I and α of the point.
+    pub theta_tau: f64,
+    /// θ_I.
+    pub theta_i: f64,
+    /// α.
+    pub alpha: f64,
+    /// σ of every sensor channel (raw units).
+    pub sigmas: Vec<f64>,
+}
+
 /// What [`tune`] found.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tuning {
@@ -144,12 +163,12 @@ pub struct Tuning {
     pub tuned: Vec<Tuned>,
     /// Evaluations spent (fold replays / N), the start's included.
     pub evaluations: f64,
-    /// Points of the search scored (on some or all of the folds), the start included.
-    pub points: usize,
     /// Seconds the tuning took.
     pub seconds: f64,
     /// Why the search ended.
     pub stop: Stop,
+    /// Every point scored, the start first (on every fold).
+    pub tried: Vec<Tried>,
 }
 
 impl Tuning {
@@ -284,7 +303,15 @@ pub fn tune_with_progress(
     report(1.0, start_value);
     let start = space::start(&dims, &params);
     let mut spent = 1.0;
-    let mut points = 1;
+    let mut tried = vec![Tried {
+        evaluations: 1.0,
+        folds: n,
+        value: start_value,
+        theta_tau: params.theta_tau,
+        theta_i: params.theta_i,
+        alpha: params.alpha,
+        sigmas: sigmas.clone(),
+    }];
     // Stage 1: the search on the first folds of the spread order.
     let batch = first_stage_folds(n);
     let mut candidate = (start.clone(), start_score.clone());
@@ -303,16 +330,18 @@ pub fn tune_with_progress(
             max_spent,
             deadline,
             spent: &mut spent,
-            points: &mut points,
+            tried: &mut tried,
             best: Score::of(
                 subset
                     .iter()
                     .map(|&d| start_score.folds[d].clone())
                     .collect(),
             ),
+            scores: Vec::new(),
+            last: None,
             report: &mut report,
         };
-        let first = objective.best.value;
+        let first = losses(&objective.best);
         let found = search::compass(
             &dims,
             start.clone(),
@@ -336,13 +365,15 @@ pub fn tune_with_progress(
                 max_spent,
                 deadline,
                 spent: &mut spent,
-                points: &mut points,
+                tried: &mut tried,
                 best: start_score.clone(),
+                scores: Vec::new(),
+                last: None,
                 report: &mut report,
             };
-            match search::Objective::score(&mut objective, &found.point)? {
-                Ok(value) if value < start_score.value => {
-                    candidate = (found.point, objective.best.clone())
+            match search::Objective::losses(&mut objective, &found.point)? {
+                Ok(all) if search::improves(&all, &losses(&start_score)) => {
+                    candidate = (found.point, objective.last.clone().expect("just scored"))
                 }
                 Ok(_) => {}
                 Err(why) => stop = why,
@@ -365,20 +396,27 @@ pub fn tune_with_progress(
             max_spent,
             deadline,
             spent: &mut spent,
-            points: &mut points,
+            tried: &mut tried,
             best: candidate.1.clone(),
+            scores: Vec::new(),
+            last: None,
             report: &mut report,
         };
         let found = search::compass(
             &dims,
             candidate.0.clone(),
-            candidate.1.value,
+            losses(&candidate.1),
             options.seed ^ 0x5eed,
             steps,
             &mut objective,
         )?;
         stop = found.stop;
-        candidate = (found.point, objective.best.clone());
+        if found.point != candidate.0 {
+            let score = objective
+                .scored(&found.point)
+                .expect("the search's best was scored");
+            candidate = (found.point, score);
+        }
     }
     let (point, best) = candidate;
     let (chosen_params, chosen_sigmas) = space::apply(&dims, &point, &start, &params, &sigmas);
@@ -394,9 +432,9 @@ pub fn tune_with_progress(
         sigmas: chosen_sigmas,
         tuned,
         evaluations: spent,
-        points,
         seconds: started.elapsed().as_secs_f64(),
         stop,
+        tried,
     })
 }
 
@@ -445,8 +483,13 @@ fn row(
     }
 }
 
-/// The score of a point on a batch of folds within the budget, keeping the best
-/// point's parts.
+/// The fold losses of a score, in its folds' order.
+fn losses(score: &Score) -> Vec<f64> {
+    score.folds.iter().map(|f| f.loss).collect()
+}
+
+/// The score of a point on a batch of folds within the budget, keeping every point's
+/// score (the search takes its best point by the fold losses).
 struct Objective<'a> {
     folds: &'a LeaveOneOut,
     /// The folds scored.
@@ -459,15 +502,30 @@ struct Objective<'a> {
     /// Most evaluations (fold replays / N) spent in all, if capped.
     max_spent: Option<f64>,
     deadline: Option<Instant>,
-    /// Evaluations spent so far (fold replays / N), and points scored.
+    /// Evaluations spent so far (fold replays / N), and the points scored.
     spent: &'a mut f64,
-    points: &'a mut usize,
+    tried: &'a mut Vec<Tried>,
+    /// The score of the search's best point on this batch, for the progress reports.
     best: Score,
+    /// Every point scored on this batch, with its score.
+    scores: Vec<(Point, Score)>,
+    /// The last point's score.
+    last: Option<Score>,
     report: &'a mut dyn FnMut(f64, f64),
 }
 
+impl Objective<'_> {
+    /// The score of a point scored on this batch.
+    fn scored(&self, point: &Point) -> Option<Score> {
+        self.scores
+            .iter()
+            .find(|(p, _)| p == point)
+            .map(|(_, s)| s.clone())
+    }
+}
+
 impl search::Objective for Objective<'_> {
-    fn score(&mut self, point: &Point) -> Result<Result<f64, Stop>> {
+    fn losses(&mut self, point: &Point) -> Result<Result<Vec<f64>, Stop>> {
         let cost = self.batch.len() as f64 / self.folds.demo_count() as f64;
         // (a rounding margin: 10 batches of 1/10 are one evaluation)
         if self
@@ -489,11 +547,24 @@ impl search::Objective for Objective<'_> {
             return Ok(Err(Stop::Seconds));
         };
         *self.spent += cost;
-        *self.points += 1;
-        if score.value < self.best.value {
-            self.best = score.clone();
-        }
+        self.tried.push(Tried {
+            evaluations: *self.spent,
+            folds: self.batch.len(),
+            value: score.value,
+            theta_tau: params.theta_tau,
+            theta_i: params.theta_i,
+            alpha: params.alpha,
+            sigmas: sigmas.clone(),
+        });
         (self.report)(*self.spent, self.best.value);
-        Ok(Ok(score.value))
+        self.scores.push((point.clone(), score.clone()));
+        self.last = Some(score.clone());
+        Ok(Ok(losses(&score)))
+    }
+
+    fn taken(&mut self, point: &Point) {
+        if let Some(score) = self.scored(point) {
+            self.best = score;
+        }
     }
 }

@@ -3,8 +3,9 @@
 //! tried one step up and one step down; a better point is taken at once and the same
 //! move tried again from it. A sweep that finds nothing better halves every step; the
 //! search ends when every step is below its dimension's smallest, or the budget is
-//! spent. The best point is never worse than the start: the start is the first point
-//! scored, and a point replaces the best only if it scores strictly lower.
+//! spent. A point is better when it improves on the best fold by fold, beyond what the
+//! spread of the folds explains ([`improves`]); so the best point is never worse than
+//! the start, the first point scored.
 
 use super::space::{moved, Dimension, Point};
 use crate::error::Result;
@@ -43,10 +44,33 @@ impl Order {
     }
 }
 
-/// What scores a point (lower is better): `Ok(Err(stop))` once the budget has run
-/// out, the point not scored.
+/// What scores a point: its loss on each fold of a batch (lower is better), always in
+/// the same order; `Ok(Err(stop))` once the budget has run out, the point not scored.
 pub(crate) trait Objective {
-    fn score(&mut self, point: &Point) -> Result<Result<f64, Stop>>;
+    fn losses(&mut self, point: &Point) -> Result<Result<Vec<f64>, Stop>>;
+    /// The search has taken `point` as its best.
+    fn taken(&mut self, point: &Point);
+}
+
+/// How many standard errors of the mean a point's fold-by-fold improvement must reach.
+pub(crate) const IMPROVEMENT_Z: f64 = 1.0;
+
+/// Whether losses `candidate` improve on `best`, fold by fold: the mean of the paired
+/// differences δ_d = candidate_d − best_d is below 0 and below one standard error of
+/// that mean, −sd(δ)/√n (sd with n − 1; SPEC §14.3). A change of the parameters that
+/// the folds do not support beyond their spread is not made.
+pub(crate) fn improves(candidate: &[f64], best: &[f64]) -> bool {
+    let n = candidate.len() as f64;
+    let deltas: Vec<f64> = candidate.iter().zip(best).map(|(c, b)| c - b).collect();
+    let mean = deltas.iter().sum::<f64>() / n;
+    if !(mean < 0.0) {
+        return false;
+    }
+    if deltas.len() < 2 {
+        return true;
+    }
+    let variance = deltas.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    mean < -IMPROVEMENT_Z * (variance / n).sqrt()
 }
 
 /// The best point found, and why the search ended.
@@ -55,12 +79,24 @@ pub(crate) struct Found {
     pub stop: Stop,
 }
 
-/// Points already scored, with their scores (a point is never scored twice).
-struct Memo(Vec<(Point, f64)>);
+/// Points already scored, with their losses (a point is never scored twice).
+struct Memo(Vec<(Point, Vec<f64>)>);
 
 impl Memo {
-    fn get(&self, point: &Point) -> Option<f64> {
-        self.0.iter().find(|(p, _)| same(p, point)).map(|&(_, s)| s)
+    /// The losses of `point`, from the memo or the objective; Err: the budget is spent.
+    fn losses(
+        &mut self,
+        objective: &mut dyn Objective,
+        point: &Point,
+    ) -> Result<Result<Vec<f64>, Stop>> {
+        if let Some((_, l)) = self.0.iter().find(|(p, _)| same(p, point)) {
+            return Ok(Ok(l.clone()));
+        }
+        let l = objective.losses(point)?;
+        if let Ok(l) = &l {
+            self.0.push((point.clone(), l.clone()));
+        }
+        Ok(l)
     }
 }
 
@@ -68,31 +104,20 @@ fn same(a: &[f64], b: &[f64]) -> bool {
     a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
-/// The compass search from `start` (already scored `start_score`), `seed` drawing the
+/// The compass search from `start` (whose losses are known), `seed` drawing the
 /// order of the dimensions; `steps`, the first steps (each dimension's own by default).
 pub(crate) fn compass(
     dims: &[Dimension],
     start: Point,
-    start_score: f64,
+    start_losses: Vec<f64>,
     seed: u64,
     steps: Option<Vec<f64>>,
     objective: &mut dyn Objective,
 ) -> Result<Found> {
     let mut order = Order(seed);
-    let mut best = (start.clone(), start_score);
-    let mut memo = Memo(vec![(start, start_score)]);
+    let mut best = (start.clone(), start_losses.clone());
+    let mut memo = Memo(vec![(start, start_losses)]);
     let mut steps = steps.unwrap_or_else(|| dims.iter().map(|d| d.first_step).collect());
-    // The score of `point`, from the memo or the objective; None: the budget is spent.
-    let mut score = |point: &Point, memo: &mut Memo| -> Result<Result<f64, Stop>> {
-        if let Some(s) = memo.get(point) {
-            return Ok(Ok(s));
-        }
-        let s = objective.score(point)?;
-        if let Ok(s) = s {
-            memo.0.push((point.clone(), s));
-        }
-        Ok(s)
-    };
     loop {
         let live: Vec<usize> = (0..dims.len())
             .filter(|&i| steps[i] >= dims[i].last_step)
@@ -115,8 +140,8 @@ pub(crate) fn compass(
                     if same(&candidate, &best.0) {
                         break;
                     }
-                    let s = match score(&candidate, &mut memo)? {
-                        Ok(s) => s,
+                    let losses = match memo.losses(objective, &candidate)? {
+                        Ok(l) => l,
                         Err(stop) => {
                             return Ok(Found {
                                 point: best.0,
@@ -124,8 +149,9 @@ pub(crate) fn compass(
                             })
                         }
                     };
-                    if s < best.1 {
-                        best = (candidate, s);
+                    if improves(&losses, &best.1) {
+                        objective.taken(&candidate);
+                        best = (candidate, losses);
                         improved = true;
                         moved_once = true;
                     } else {

@@ -67,12 +67,13 @@ pub(crate) fn apply(
             Knob::ThetaI => params.theta_i = dim.value(x, 1.0),
             Knob::Alpha => params.alpha = dim.value(x, 1.0),
             Knob::Sigma(sensors) => {
-                // the first sensor's σ rounded, the others scaled alike
+                // the first sensor's σ rounded, the others scaled alike and rounded
+                // (sensors that started equal stay equal)
                 let first = start_sigmas[sensors[0]];
                 let factor = dim.value(x, first) / first;
-                sensors
-                    .iter()
-                    .for_each(|&k| sigmas[k] = start_sigmas[k] * factor);
+                sensors.iter().for_each(|&k| {
+                    sigmas[k] = round_significant(start_sigmas[k] * factor)
+                });
                 sigmas[sensors[0]] = dim.value(x, first);
             }
         }

@@ -20,7 +20,7 @@ pub struct Args {
     out: PathBuf,
     /// The budget: a number of evaluations (`20`; one evaluation replays every
     /// demonstration against the others once) or a time (`90s`, `5m`). Give both to cap
-    /// both. Default: 100 evaluations up to 16 demonstrations, 20 from 80 on (SPEC §14.3).
+    /// both. Default: 100 evaluations up to 16 demonstrations, 16 from 100 on (SPEC §14.3).
     #[arg(long, value_name = "N|SECONDSs|MINUTESm", value_parser = parse_budget)]
     budget: Vec<Budget>,
     /// Tune only these, comma-separated: theta_tau, theta_i, alpha, sigma (every σ),
@@ -354,13 +354,30 @@ fn report_json(args: &Args, model: &Model, tuning: &Tuning) -> Value {
         "demos": model.demo_count(),
         "samples": model.demo_lengths().iter().sum::<usize>(),
         "evaluations": tuning.evaluations,
-        "points": tuning.points,
+        "points": tuning.tried.len(),
         "seconds": tuning.seconds,
         "evaluations_per_second": tuning.evaluations / tuning.seconds.max(1e-9),
         "stop": stop_name(tuning.stop),
         "score": {"start": score_json(&tuning.start), "chosen": score_json(&tuning.best)},
         "parameters": parameters,
         "worst_replayed": worst,
+        "folds": tuning.best.folds.iter().map(|f| json!({
+            "demo": f.demo,
+            "samples": f.samples,
+            "loss": f.loss,
+            "surprise": f.surprise,
+            "finished_at": f.finished_at,
+            "degenerate_steps": f.degenerate_steps,
+        })).collect::<Vec<_>>(),
+        "tried": tuning.tried.iter().map(|t| json!({
+            "evaluations": t.evaluations,
+            "folds": t.folds,
+            "score": t.value,
+            "theta_tau": t.theta_tau,
+            "theta_i": t.theta_i,
+            "alpha": t.alpha,
+            "sigmas": t.sigmas,
+        })).collect::<Vec<_>>(),
     })
 }
 
@@ -373,10 +390,11 @@ fn report_table(args: &Args, model: &Model, tuning: &Tuning) -> String {
         model.demo_count(),
         samples
     ));
+    let points = tuning.tried.len();
     out.push_str(&format!(
-        "search: {:.1} evaluations ({} points) in {:.1} s, {:.2} evaluations/s; ended: {}\n",
+        "search: {:.1} evaluations ({points} point{}) in {:.1} s, {:.2} evaluations/s; ended: {}\n",
         tuning.evaluations,
-        tuning.points,
+        if points == 1 { "" } else { "s" },
         tuning.seconds,
         tuning.evaluations / tuning.seconds.max(1e-9),
         match tuning.stop {

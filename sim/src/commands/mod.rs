@@ -10,3 +10,4 @@ pub mod record;
 pub mod robot;
 pub mod sweep;
 pub mod traces;
+pub mod tuning;

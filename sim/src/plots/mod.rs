@@ -14,6 +14,9 @@ mod posterior;
 mod traces;
 
 pub use canvas::{outcome_colour, Format};
-pub use charts::{outcome_bars, rate_lines, OutcomePanel, Series};
+pub use charts::{
+    outcome_bars, rate_lines, scatter_panels, spread_bars, BarGroup, OutcomePanel, ScatterPanel,
+    Series,
+};
 pub use posterior::{draw_posterior, posterior};
 pub use traces::traces;

@@ -12,11 +12,16 @@ pub const SIGMA_PROXIMETER: f64 = 0.5;
 /// σ of the camera channel (10 % of its range), as in §4.1.
 pub const SIGMA_CAMERA: f64 = 0.1;
 
+/// The group of the six proximeter channels: one kind of sensor, one σ when tuned.
+pub const PROXIMETER_GROUP: &str = "proximeter";
+
 /// The model's channels: six proximeters (cm), the camera pixel, two wheels (cm/s).
 pub fn channels() -> Vec<Channel> {
     let mut c: Vec<Channel> = PROXIMETERS
         .iter()
-        .map(|p| Channel::sensor(p.name, 0.0, PROX_MAX, SIGMA_PROXIMETER))
+        .map(|p| {
+            Channel::sensor(p.name, 0.0, PROX_MAX, SIGMA_PROXIMETER).with_group(PROXIMETER_GROUP)
+        })
         .collect();
     c.push(Channel::sensor(CAMERA, 0.0, 1.0, SIGMA_CAMERA));
     c.push(Channel::motor(

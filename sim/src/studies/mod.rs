@@ -5,7 +5,8 @@
 //! - [`time_stretch`]: θ_τ, the time stretch (Figs. 5 and 8);
 //! - [`demo_count`]: the number of demonstrations (Figs. 6 and 13);
 //! - [`jumps`]: θ_I, the jumps between demonstrations (Fig. 10);
-//! - [`parameters`]: θ_τ, θ_I and α one at a time on the complex task (Fig. 11).
+//! - [`parameters`]: θ_τ, θ_I and α one at a time on the complex task (Fig. 11);
+//! - [`tuning`]: the parameters `btr tune` chooses from the demonstrations, in closed loop.
 //!
 //! This module holds what they share: the sizes of a run, the points and bars
 //! they write, and their pictures.
@@ -26,6 +27,7 @@ pub mod demo_count;
 pub mod jumps;
 pub mod parameters;
 pub mod time_stretch;
+pub mod tuning;
 
 /// Sizes of a sweep run.
 #[derive(Clone, Copy, Debug)]
