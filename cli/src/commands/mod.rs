@@ -1,10 +1,8 @@
 //! Sub-commands of the `btr` program.
 
-mod bench;
 mod check;
 mod param;
 mod replay;
-mod soak;
 mod tune;
 
 use clap::{Parser, Subcommand};
@@ -29,13 +27,6 @@ enum Command {
     Replay(replay::Args),
     /// Check a demo set: print a summary and every problem found (exit 1 if any).
     Check(check::Args),
-    /// Time the tracker on synthetic demonstration sets, beside the straightforward
-    /// transcription of the SPEC (median, p99, max, memory, allocations per step).
-    Bench(bench::Args),
-    /// Step a replay a long time (10^6 steps by default) on adversarial observations,
-    /// checking every step: no error, no NaN, posterior summing to 1 within 1e-12,
-    /// command in range, constant memory (exit 1 on any violation).
-    Soak(soak::Args),
     /// Choose θ_τ, θ_I, α and the sensors' σ from the demonstrations alone: each
     /// demonstration is replayed by a model of the others (SPEC §14); writes the demo
     /// set with the parameters that replay them best and prints a table of them.
@@ -47,8 +38,6 @@ pub fn run(cli: Cli) -> Result<ExitCode, btr::Error> {
     match cli.command {
         Command::Replay(args) => replay::run(args),
         Command::Check(args) => check::run(args),
-        Command::Bench(args) => bench::run(args),
-        Command::Soak(args) => soak::run(args),
         Command::Tune(args) => tune::run(args),
     }
 }

@@ -19,6 +19,8 @@
 #include "btr/command_t.hpp"
 #include "btr/sensors_t.hpp"
 #include "btr_demo_csv.hpp"
+#include "btr_demo_set.hpp"
+#include "channels.hpp"
 #include "cli.hpp"
 #include "wire.hpp"
 
@@ -34,7 +36,8 @@ const char *const usage_text =
     "                      demonstrations are not loaded)\n"
     "  --output OUT.csv    demo CSV to write\n"
     "  --sensors CHANNEL   btr.sensors_t channel (default SENSORS)\n"
-    "  --command CHANNEL   teleop btr.command_t channel (default COMMAND)\n"
+    "  --command CHANNEL   teleop btr.command_t channel (default COMMAND); live, both are LCM\n"
+    "                      patterns, and neither may match the other's channel\n"
     "  --log FILE          convert an lcm-logger log file instead of listening live\n"
     "live recording only:\n"
     "  --rate HZ           sampling rate (default 10)\n"
@@ -82,6 +85,17 @@ Options parse_options(int argc, char **argv) {
   if (o.output.empty()) throw btr_lcm::UsageError("--output OUT.csv is required");
   if (!o.log.empty() && o.live_only_option) {
     throw btr_lcm::UsageError("--rate, --duration, --timeout and --url apply to live recording, not to --log");
+  }
+  if (o.sensors == o.command) {
+    throw btr_lcm::UsageError("--sensors and --command are both " + o.sensors +
+                              "; each channel carries one message type");
+  }
+  // Live, the channels are LCM patterns: btr.sensors_t and btr.command_t have the
+  // same layout, so a pattern that matches the other channel would record one as
+  // the other. (A log's channels are compared as names.)
+  if (o.log.empty()) {
+    btr_lcm::refuse_overlap("--sensors", o.sensors, "--command", o.command, "record one as the other");
+    btr_lcm::refuse_overlap("--command", o.command, "--sensors", o.sensors, "record one as the other");
   }
   return o;
 }
@@ -135,7 +149,7 @@ struct Sample {
   std::vector<double> motors;
 };
 
-int convert_log(const Options &o, const btr_lcm::ChannelNames &names) {
+int convert_log(const Options &o, const btr_demo_set::Channels &names) {
   struct stat info {};
   if (stat(o.log.c_str(), &info) != 0) {
     throw std::runtime_error(o.log + ": cannot open LCM log: " + std::strerror(errno));
@@ -214,7 +228,7 @@ int convert_log(const Options &o, const btr_lcm::ChannelNames &names) {
 
 class Recorder {
  public:
-  Recorder(const Options &o, const btr_lcm::ChannelNames &names) : o_(o), names_(names), csv_(o.output, names.sensors, names.motors) {}
+  Recorder(const Options &o, const btr_demo_set::Channels &names) : o_(o), names_(names), csv_(o.output, names.sensors, names.motors) {}
 
   // Handlers run inside liblcm's C code: nothing may throw out of them. The
   // raw bytes are decoded here, checked; a message that does not decode or
@@ -305,7 +319,7 @@ class Recorder {
   }
 
   const Options &o_;
-  const btr_lcm::ChannelNames &names_;
+  const btr_demo_set::Channels &names_;
   btr_demo_csv::Writer csv_;
   std::optional<std::vector<double>> sensors_, command_;
   std::int64_t sensors_utime_ = 0;
@@ -316,7 +330,7 @@ class Recorder {
   btr_guards::Throttle drop_log_{1.0};
 };
 
-int record_live(const Options &o, const btr_lcm::ChannelNames &names) {
+int record_live(const Options &o, const btr_demo_set::Channels &names) {
   lcm::LCM lcm(o.url);
   if (!lcm.good()) {
     throw std::runtime_error("cannot open LCM (url '" + (o.url.empty() ? "default" : o.url) +
@@ -352,7 +366,7 @@ int record_live(const Options &o, const btr_lcm::ChannelNames &names) {
 int main(int argc, char **argv) {
   try {
     const Options options = parse_options(argc, argv);
-    const btr_lcm::ChannelNames names = btr_lcm::demo_set_channels(options.demos);
+    const btr_demo_set::Channels names = btr_demo_set::channels(options.demos);
     return options.log.empty() ? record_live(options, names) : convert_log(options, names);
   } catch (const btr_lcm::UsageError &e) {
     std::cerr << "btr-lcm-record: " << e.what() << "\n\n" << usage_text;

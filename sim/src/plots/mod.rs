@@ -15,8 +15,8 @@ mod traces;
 
 pub use canvas::{outcome_colour, Format};
 pub use charts::{
-    outcome_bars, rate_lines, scatter_panels, spread_bars, BarGroup, OutcomePanel, ScatterPanel,
-    Series,
+    outcome_bars, rate_lines, scatter_panels, spread_bars, BarChart, BarGroup, OutcomePanel,
+    RateChart, ScatterPanel, Series,
 };
 pub use posterior::{draw_posterior, posterior};
 pub use traces::traces;

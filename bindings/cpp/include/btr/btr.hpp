@@ -1,13 +1,16 @@
 // btr.hpp: header-only C++17 wrapper over the btr C interface (btr.h).
 //
 // Move-only RAII classes own the C handles; every failure throws btr::Error carrying
-// the status code and the library's message. Nothing here needs the Rust toolchain:
-// link against libbtr (CMake: find_package(btr) and btr::btr).
+// the status code and the library's message, except Replay::try_step, which returns
+// the status instead (for control loops: a failed step then allocates nothing).
+// Nothing here needs the Rust toolchain: link against libbtr (CMake: find_package(btr)
+// and btr::btr).
 //
 //   btr::Model model = btr::Model::from_file("demos.json");
 //   btr::Replay replay(model);
 //   std::vector<double> command;
 //   bool finished = replay.step(observation, command);
+//   btr_status status = replay.try_step(observation, command);  // no exception
 #ifndef BTR_BTR_HPP
 #define BTR_BTR_HPP
 
@@ -179,7 +182,21 @@ class Replay {
 
   /// One step on raw arrays (sizes must equal sensor_count() and motor_count()).
   bool step(const double *observation, std::size_t sensors, double *command, std::size_t motors) {
-    return detail::check(btr_replay_step(replay_, observation, sensors, command, motors)) == BTR_FINISHED;
+    return detail::check(try_step(observation, sensors, command, motors)) == BTR_FINISHED;
+  }
+
+  /// One step without exceptions, the shape of a robot's control loop: returns the C
+  /// call's status, BTR_OK or BTR_FINISHED (the command written) or a negative error
+  /// (btr_last_error() says why; the replay and `command` are left as they were).
+  /// `command` must already hold motor_count() values: it is not resized, so neither a
+  /// step nor a failed step allocates.
+  btr_status try_step(const std::vector<double> &observation, std::vector<double> &command) noexcept {
+    return try_step(observation.data(), observation.size(), command.data(), command.size());
+  }
+
+  /// One step on raw arrays without exceptions (as try_step above).
+  btr_status try_step(const double *observation, std::size_t sensors, double *command, std::size_t motors) noexcept {
+    return btr_replay_step(replay_, observation, sensors, command, motors);
   }
 
   bool finished() const { return btr_replay_finished(replay_) != 0; }
@@ -227,6 +244,38 @@ class Replay {
 
 /// The library version string, e.g. "0.1.0".
 inline std::string version() { return btr_version(); }
+
+/// What a parameter's value is: a real, a whole number, or one of a few words.
+enum class ParamKind { real, integer, string };
+
+/// One SPEC §8 parameter: its name (for Model::set_param / param) and its kind.
+struct Parameter {
+  std::string name;
+  ParamKind kind;
+};
+
+/// Every SPEC §8 parameter of the library, in SPEC §8's order.
+inline std::vector<Parameter> parameters() {
+  std::vector<Parameter> list;
+  const std::size_t count = btr_param_count();
+  list.reserve(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    btr_param_type kind = BTR_PARAM_REAL;
+    detail::check(btr_param_kind(i, &kind));
+    ParamKind as = ParamKind::real;
+    switch (kind) {
+      case BTR_PARAM_REAL: as = ParamKind::real; break;
+      case BTR_PARAM_INTEGER: as = ParamKind::integer; break;
+      case BTR_PARAM_STRING: as = ParamKind::string; break;
+      default:
+        throw Error(BTR_ERROR_INVALID_ARGUMENT,
+                    "btr::parameters: parameter " + std::string(btr_param_name(i)) + " has unknown kind " +
+                        std::to_string(kind));
+    }
+    list.push_back(Parameter{btr_param_name(i), as});
+  }
+  return list;
+}
 
 }  // namespace btr
 
