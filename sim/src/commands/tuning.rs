@@ -27,7 +27,8 @@ pub struct TuningArgs {
     /// Trials per arm, task and seed.
     #[arg(long, default_value_t = 80)]
     trials: usize,
-    /// The tuner's budget in evaluations (its default otherwise).
+    /// The tuner's budget in evaluations for demo sets of more than 16 demonstrations
+    /// (the default budget otherwise, and for smaller sets).
     #[arg(long)]
     budget: Option<f64>,
     /// Folder of the parameter studies' results (the grids part reads them).
@@ -54,12 +55,11 @@ pub fn run(args: TuningArgs) -> Result<()> {
     check_output_dir(&args.out)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let mut options = TuneOptions::default();
+    let options = TuneOptions::default();
     if let Some(b) = args.budget {
         if !(b.is_finite() && b >= 1.0) {
             bail!("--budget must be at least 1 evaluation");
         }
-        options.max_evaluations = b;
     }
     let write = |name: &str, value: serde_json::Value| -> Result<()> {
         let path = args.out.join(name);
@@ -86,7 +86,13 @@ pub fn run(args: TuningArgs) -> Result<()> {
             // One line per arm as it is done, and the file written again after each:
             // the part takes hours on 2 cores.
             let mut done: Vec<ArmResult> = Vec::new();
-            let results = tuning::closed_loop(&tasks, &args.seeds, args.trials, &options, |r| {
+            let results = tuning::closed_loop(
+                &tasks,
+                &args.seeds,
+                args.trials,
+                &options,
+                args.budget,
+                |r| {
                 eprintln!(
                     "{} seed {} {:<16} success {:>5.1} %  score {:.5}",
                     r.task,

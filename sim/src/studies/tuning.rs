@@ -104,12 +104,16 @@ fn stop_name(stop: tune::Stop) -> String {
 
 /// The closed-loop study: for every task and seed, the four arms on `trials` trials
 /// (the same starts and noise for every arm). Demonstrations come from record seed
-/// `seed`, trials from evaluation seed `seed` (independent streams).
+/// `seed`, trials from evaluation seed `seed` (independent streams). `large_budget`,
+/// if given, is the tuner's budget in evaluations for demo sets of more than 16
+/// demonstrations (the default budget otherwise). An untuned arm's score is the start's
+/// score of the tuning started from it (the same every-fold score).
 pub fn closed_loop(
     tasks: &[Task],
     seeds: &[u64],
     trials: usize,
     options: &TuneOptions,
+    large_budget: Option<f64>,
     mut done: impl FnMut(&ArmResult),
 ) -> Result<Vec<ArmResult>> {
     let mut results = Vec::new();
@@ -118,58 +122,65 @@ pub fn closed_loop(
             let recordings = record::record(task, seed);
             let paper = build_model(&recordings, &paper_params())?;
             let setups = tasks::test_setups(task, trials);
-            let poor_model = poor(&paper)?;
-            let arms: Vec<(&'static str, Model, bool)> = vec![
-                (ARMS[0], paper.clone(), false),
-                (ARMS[1], paper.clone(), true),
-                (ARMS[2], poor_model.clone(), true),
-                (ARMS[3], poor_model, false),
-            ];
-            for (arm, start, tuned) in arms {
-                let (model, score, tune) = if tuned {
-                    let tuning = tune::tune(&start, options)
-                        .with_context(|| format!("tuning {task}, seed {seed}, {arm}"))?;
-                    let mut model = start.clone();
-                    tuning.apply(&mut model)?;
-                    let run = TuneRun {
-                        score_start: tuning.start.value,
-                        score_chosen: tuning.best.value,
-                        evaluations: tuning.evaluations,
-                        points: tuning.tried.len(),
-                        seconds: tuning.seconds,
-                        stop: stop_name(tuning.stop),
-                        trace: tuning
-                            .tried
-                            .iter()
-                            .map(|t| (t.evaluations, t.folds, t.value))
-                            .collect(),
-                    };
-                    (model, tuning.best.value, Some(run))
-                } else {
-                    let score = tune::score(&start, options.threads)?.value;
-                    (start, score, None)
-                };
-                let trials = parallel::run_trials(&model, &setups, seed, None)?;
-                let summary = Summary::new(task, trials.iter().map(|t| t.outcome));
-                let result = ArmResult {
-                    task,
-                    seed,
-                    arm: arm.to_string(),
-                    demos: model.demo_count(),
-                    trials: summary.trials,
-                    success: summary.rate(Outcome::Success),
-                    outcomes: summary
-                        .outcomes
-                        .iter()
-                        .map(|(k, &v)| (k.to_string(), v))
-                        .collect(),
-                    params: Chosen::of(&model),
-                    score,
-                    tune,
-                };
-                done(&result);
-                results.push(result);
+            let mut options = options.clone();
+            if let Some(b) = large_budget.filter(|_| paper.demo_count() > 16) {
+                options.max_evaluations = b;
             }
+            let poor_model = poor(&paper)?;
+            // (tuned arm, untuned arm, their start)
+            let pairs = [
+                (ARMS[1], ARMS[0], paper.clone()),
+                (ARMS[2], ARMS[3], poor_model),
+            ];
+            let mut four: Vec<ArmResult> = Vec::new();
+            for (tuned_arm, start_arm, start) in pairs {
+                let tuning = tune::tune(&start, &options)
+                    .with_context(|| format!("tuning {task}, seed {seed}, {tuned_arm}"))?;
+                let mut tuned = start.clone();
+                tuning.apply(&mut tuned)?;
+                let run = TuneRun {
+                    score_start: tuning.start.value,
+                    score_chosen: tuning.best.value,
+                    evaluations: tuning.evaluations,
+                    points: tuning.tried.len(),
+                    seconds: tuning.seconds,
+                    stop: stop_name(tuning.stop),
+                    trace: tuning
+                        .tried
+                        .iter()
+                        .map(|t| (t.evaluations, t.folds, t.value))
+                        .collect(),
+                };
+                let arms = [
+                    (tuned_arm, tuned, tuning.best.value, Some(run)),
+                    (start_arm, start, tuning.start.value, None),
+                ];
+                for (arm, model, score, tune) in arms {
+                    let trials = parallel::run_trials(&model, &setups, seed, None)?;
+                    let summary = Summary::new(task, trials.iter().map(|t| t.outcome));
+                    let result = ArmResult {
+                        task,
+                        seed,
+                        arm: arm.to_string(),
+                        demos: model.demo_count(),
+                        trials: summary.trials,
+                        success: summary.rate(Outcome::Success),
+                        outcomes: summary
+                            .outcomes
+                            .iter()
+                            .map(|(k, &v)| (k.to_string(), v))
+                            .collect(),
+                        params: Chosen::of(&model),
+                        score,
+                        tune,
+                    };
+                    done(&result);
+                    four.push(result);
+                }
+            }
+            // in table order
+            four.sort_by_key(|r| ARMS.iter().position(|a| *a == r.arm));
+            results.extend(four);
         }
     }
     Ok(results)
