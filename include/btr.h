@@ -105,6 +105,96 @@ typedef struct btr_channel {
 typedef int32_t btr_param_type;
 
 /**
+ * What `btr_model_tune` searches and for how long. Fill it with
+ * `btr_tune_options_default`, then change what you need.
+ */
+typedef struct btr_tune_options {
+  /**
+   * Most evaluations to spend (one evaluation replays every demonstration against
+   * the others once); 0: the default for the demo set's size (SPEC §14.3); INFINITY:
+   * no cap.
+   */
+  double max_evaluations;
+  /**
+   * Most seconds to spend; 0 or INFINITY: no cap. A search stopped by time depends
+   * on the machine; one stopped by evaluations does not.
+   */
+  double max_seconds;
+  /**
+   * The coordinates to move, comma-separated ("theta_tau,alpha", "sigma", or a
+   * group's "sigma.NAME"); NULL or "": all of them. Borrowed for the call only.
+   */
+  const char *only;
+  /**
+   * Seed of the search's order (the same seed, the same result).
+   */
+  uint64_t seed;
+  /**
+   * Folds replayed at once; 0: every core. The result does not depend on it.
+   */
+  size_t threads;
+} btr_tune_options;
+
+/**
+ * The score of a set of parameters (SPEC §14.2): lower is better.
+ */
+typedef struct btr_score {
+  /**
+   * S: the mean over the demonstrations of their fold's mean command error, each
+   * motor's error a share of its range (in [0, 1]).
+   */
+  double value;
+  /**
+   * The mean over the folds of the mean surprise per reading, −ln Z_t / n_s.
+   */
+  double surprise;
+  /**
+   * Steps of every fold that matched no state and became time updates.
+   */
+  size_t degenerate_steps;
+  /**
+   * The folds scored: the number of demonstrations.
+   */
+  size_t folds;
+} btr_score;
+
+/**
+ * Why `btr_model_tune` ended, in `btr_tune_result.stop`.
+ */
+typedef int32_t btr_tune_stop;
+
+/**
+ * What `btr_model_tune` did. The chosen parameters are in the model itself (read them
+ * with `btr_model_get_param` and `btr_model_sensor_sigma`).
+ */
+typedef struct btr_tune_result {
+  /**
+   * The score of the model's parameters before the call.
+   */
+  struct btr_score start;
+  /**
+   * The score of the chosen ones (never above `start.value`).
+   */
+  struct btr_score chosen;
+  /**
+   * Evaluations spent, the start's included.
+   */
+  double evaluations;
+  /**
+   * Points of the search scored, the start included.
+   */
+  size_t points;
+  /**
+   * Seconds the search took.
+   */
+  double seconds;
+  /**
+   * Why it ended: `BTR_TUNE_CONVERGED`, `BTR_TUNE_EVALUATIONS` or `BTR_TUNE_SECONDS`.
+   */
+  btr_tune_stop stop;
+} btr_tune_result;
+
+/**
  * Success.
  */
 #define BTR_OK 0
@@ -179,6 +269,21 @@ typedef int32_t btr_param_type;
  * One of a few words: set with `btr_model_set_param_string`.
  */
 #define BTR_PARAM_STRING 2
+
+/**
+ * The search converged: every step below its smallest (SPEC §14.3).
+ */
+#define BTR_TUNE_CONVERGED 0
+
+/**
+ * The budget of evaluations was spent.
+ */
+#define BTR_TUNE_EVALUATIONS 1
+
+/**
+ * The budget of seconds was spent.
+ */
+#define BTR_TUNE_SECONDS 2
 
 #ifdef __cplusplus
 extern "C" {
@@ -401,6 +506,40 @@ btr_status btr_replay_reset(struct btr_replay *replay);
  * Frees a replay. NULL is a no-op.
  */
 void btr_replay_free(struct btr_replay *replay);
+
+/**
+ * Writes the default options into `*options`: the default budget, no time cap, every
+ * coordinate, seed 0, every core.
+ */
+btr_status btr_tune_options_default(struct btr_tune_options *options);
+
+/**
+ * The leave-one-out score of the model's parameters (SPEC §14.2) into `*score`, on
+ * `threads` threads (0: every core; the score does not depend on it). A demo set that
+ * cannot be scored (fewer than two demonstrations, no motor channel, a demonstration
+ * shorter than the time window) is `BTR_ERROR_INVALID_ARGUMENT` or
+ * `BTR_ERROR_NO_DEMONSTRATIONS` naming why; `*score` is written only on success.
+ */
+btr_status btr_model_score(const struct btr_model *model, size_t threads, struct btr_score *score);
+
+/**
+ * Chooses θ_τ, θ_I, α and the sensors' σ of `model` from its demonstrations alone
+ * (SPEC §14: each demonstration replayed by a model of the others, a compass search on
+ * log scales within the documented bounds, from the model's own parameters) and sets
+ * them in `model`; `*result` says what was done. `options` NULL: the defaults. The
+ * chosen parameters never score worse than the start. Replays made before keep their
+ * parameters. On failure (bad options, a demo set that cannot be scored) the model and
+ * `*result` are unchanged. The call blocks for the budget: run it off a control loop.
+ */
+btr_status btr_model_tune(struct btr_model *model,
+                          const struct btr_tune_options *options,
+                          struct btr_tune_result *result);
+
+/**
+ * Writes σ of sensor channel `index` (raw units, SPEC §2) into `*sigma`. An index past
+ * the sensors is `BTR_ERROR_INVALID_ARGUMENT`, and `*sigma` is not written.
+ */
+btr_status btr_model_sensor_sigma(const struct btr_model *model, size_t index, double *sigma);
 
 #ifdef __cplusplus
 }  // extern "C"

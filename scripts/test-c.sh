@@ -3,6 +3,7 @@
 #   exported symbols vs capi/abi/btr.symbols; each header compiles alone (C and C++);
 #   C tests (-std=c11 -Wall -Wextra -Wpedantic -Werror) plain, under valgrind, and under
 #   AddressSanitizer + UBSan; the same against the static archive through pkg-config;
+#   the tuner's C test (a demo set of known noise) plain and under valgrind;
 #   C++ tests (-Wall -Wextra -Werror) plain and under valgrind; try_step allocating nothing
 #   (plain and under valgrind); two translation units;
 #   the numbered examples built with CMake find_package(btr) and run;
@@ -74,6 +75,12 @@ export PKG_CONFIG_PATH="$prefix/lib/pkgconfig"
 gcc "${cflags[@]}" $(pkg-config --cflags btr) "$BTR_ROOT/capi/tests/c/test_btr.c" -o "$out/test_btr_static" \
   "$prefix/lib/libbtr.a" $(pkg-config --static --libs-only-l btr | sed 's/-lbtr//') -lpthread -lm
 run c-static "$out/test_btr_static" "$cases"
+
+# The tuner and the score (SPEC §14): a demo set of known noise, plain and under valgrind.
+gcc "${cflags[@]}" $inc "$BTR_ROOT/capi/tests/c/test_tune.c" -o "$out/test_tune" -L"$prefix/lib" -lbtr -lm $rpath
+run c-tune "$out/test_tune"
+run c-tune-valgrind valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite \
+  "$out/test_tune"
 
 # The C ABI timing client (the sets of `btr-dev bench --scenario unlike`), on a small set.
 gcc "${cflags[@]}" -O2 $inc "$BTR_ROOT/capi/tests/c/bench_unlike.c" -o "$out/bench_unlike" -L"$prefix/lib" -lbtr $rpath

@@ -1149,6 +1149,291 @@ fn degenerate(t: &mut Transcript) {
     }
 }
 
+/// A model of [`small_model`]'s channels with three demonstrations of 40 samples along
+/// one path at three speeds: one that can be scored and tuned.
+fn scorable_model() -> *mut btr_model {
+    let model = empty_model_of_small_channels();
+    for speed in [0.9, 1.0, 1.1] {
+        let (mut sensors, mut motors) = (Vec::new(), Vec::new());
+        for t in 0..40 {
+            let s = t as f64 * speed / 40.0 * std::f64::consts::TAU;
+            sensors.extend([0.5 + 0.4 * s.sin(), 0.5 + 0.4 * s.cos()]);
+            motors.push((1.5 * s).sin());
+        }
+        let status =
+            unsafe { btr_model_add_demo(model, sensors.as_ptr(), motors.as_ptr(), motors.len()) };
+        assert_eq!(status, BTR_OK, "{}", last_error());
+    }
+    model
+}
+
+/// [`small_model`]'s channels without demonstrations.
+fn empty_model_of_small_channels() -> *mut btr_model {
+    let json = r#"{"channels": [
+        {"name": "left", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1},
+        {"name": "right", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1},
+        {"name": "speed", "kind": "motor", "min": -1, "max": 1}], "demos": []}"#;
+    let mut model = null_mut();
+    let status = unsafe { btr_model_from_json(json.as_ptr().cast(), json.len(), &mut model) };
+    assert_eq!(status, BTR_OK, "{}", last_error());
+    model
+}
+
+/// The model's parameters and σ, to show that a failed call left them as they were.
+fn params_and_sigmas(model: *const btr_model) -> String {
+    let sigmas: Vec<String> = (0..unsafe { btr_model_sensor_count(model) })
+        .map(|k| {
+            let mut sigma = f64::NAN;
+            unsafe { btr_model_sensor_sigma(model, k, &mut sigma) };
+            format!("{sigma}")
+        })
+        .collect();
+    format!("{} σ {}", params(model), sigmas.join(" "))
+}
+
+fn tuning(t: &mut Transcript) {
+    unsafe {
+        for mask in 0..2 {
+            let mut options: btr_tune_options = std::mem::zeroed();
+            options.seed = 77;
+            clear_last_error();
+            let status = btr_tune_options_default(pointer_mut(mask, 0, &mut options));
+            let note = if options.seed == 77 {
+                " (options untouched)".to_string()
+            } else {
+                format!(
+                    " (max_evaluations {} max_seconds {} only NULL {} seed {} threads {})",
+                    options.max_evaluations,
+                    options.max_seconds,
+                    options.only.is_null(),
+                    options.seed,
+                    options.threads
+                )
+            };
+            t.status(
+                &format!(
+                    "btr_tune_options_default({})",
+                    arguments(&["options"], mask)
+                ),
+                status,
+                &note,
+            );
+        }
+        // the score: every NULL, then demo sets that cannot be scored
+        let model = scorable_model();
+        let one = empty_model_of_small_channels();
+        let samples = [0.2, 0.8, 0.3, 0.7, 0.4, 0.6, 0.5, 0.5, 0.6, 0.4];
+        let motors = [0.0, 0.1, 0.2, 0.3, 0.4];
+        assert_eq!(
+            btr_model_add_demo(one, samples.as_ptr(), motors.as_ptr(), 5),
+            BTR_OK
+        );
+        let none = empty_model_of_small_channels();
+        let short = small_model();
+        for mask in 0..4 {
+            let mut score = btr_score {
+                value: -1.0,
+                ..Default::default()
+            };
+            clear_last_error();
+            let status = btr_model_score(
+                pointer(mask, 0, model.cast_const()),
+                1,
+                pointer_mut(mask, 1, &mut score),
+            );
+            let note = if score.value == -1.0 {
+                " (score untouched)".to_string()
+            } else {
+                format!(" (folds {})", score.folds)
+            };
+            t.status(
+                &format!(
+                    "btr_model_score({}, 1, {})",
+                    arguments(&["model"], mask & 1),
+                    arguments(&["score"], mask >> 1)
+                ),
+                status,
+                &note,
+            );
+        }
+        for (what, m) in [
+            ("one demonstration", one),
+            ("no demonstration", none),
+            ("demonstrations of 4 samples", short),
+        ] {
+            let mut score = btr_score {
+                value: -1.0,
+                ..Default::default()
+            };
+            clear_last_error();
+            let status = btr_model_score(m, 0, &mut score);
+            let note = if score.value == -1.0 {
+                " (score untouched)"
+            } else {
+                " (score written)"
+            };
+            t.status(&format!("btr_model_score({what})"), status, note);
+        }
+        // the tuner: every NULL, then bad options; a failure changes neither the model
+        // nor the result
+        let before = params_and_sigmas(model);
+        let mut defaults: btr_tune_options = std::mem::zeroed();
+        assert_eq!(btr_tune_options_default(&mut defaults), BTR_OK);
+        for mask in 1..4 {
+            let mut result = btr_tune_result {
+                evaluations: -1.0,
+                ..Default::default()
+            };
+            clear_last_error();
+            let status = btr_model_tune(
+                pointer_mut(mask, 0, model),
+                &defaults,
+                pointer_mut(mask, 1, &mut result),
+            );
+            let unchanged = params_and_sigmas(model) == before && result.evaluations == -1.0;
+            t.status(
+                &format!(
+                    "btr_model_tune({}, options, {})",
+                    arguments(&["model"], mask & 1),
+                    arguments(&["result"], mask >> 1)
+                ),
+                status,
+                if unchanged {
+                    " (model and result unchanged)"
+                } else {
+                    " (CHANGED)"
+                },
+            );
+        }
+        let bad_utf8 = [0xffu8, 0];
+        let options = |f: &dyn Fn(&mut btr_tune_options)| {
+            let mut o = defaults;
+            f(&mut o);
+            o
+        };
+        let cases: [(&str, btr_tune_options); 6] = [
+            ("max_evaluations -1", options(&|o| o.max_evaluations = -1.0)),
+            (
+                "max_evaluations NaN",
+                options(&|o| o.max_evaluations = f64::NAN),
+            ),
+            ("max_seconds -1", options(&|o| o.max_seconds = -1.0)),
+            (
+                "only \"theta_tua\"",
+                options(&|o| o.only = c"theta_tua".as_ptr()),
+            ),
+            (
+                "only \"alpha,sigma.lfet\"",
+                options(&|o| o.only = c"alpha,sigma.lfet".as_ptr()),
+            ),
+            (
+                "only not UTF-8",
+                options(&|o| o.only = bad_utf8.as_ptr().cast()),
+            ),
+        ];
+        for (what, o) in cases {
+            let mut result = btr_tune_result {
+                evaluations: -1.0,
+                ..Default::default()
+            };
+            clear_last_error();
+            let status = btr_model_tune(model, &o, &mut result);
+            let unchanged = params_and_sigmas(model) == before && result.evaluations == -1.0;
+            t.status(
+                &format!("btr_model_tune({what})"),
+                status,
+                if unchanged {
+                    " (model and result unchanged)"
+                } else {
+                    " (CHANGED)"
+                },
+            );
+        }
+        for (what, m) in [
+            ("one demonstration", one),
+            ("no demonstration", none),
+            ("demonstrations of 4 samples", short),
+        ] {
+            let was = params_and_sigmas(m);
+            let mut result = btr_tune_result {
+                evaluations: -1.0,
+                ..Default::default()
+            };
+            clear_last_error();
+            let status = btr_model_tune(m, null(), &mut result);
+            let unchanged = params_and_sigmas(m) == was && result.evaluations == -1.0;
+            t.status(
+                &format!("btr_model_tune({what})"),
+                status,
+                if unchanged {
+                    " (model and result unchanged)"
+                } else {
+                    " (CHANGED)"
+                },
+            );
+        }
+        // a budget of one evaluation: the start, scored
+        let mut result = btr_tune_result::default();
+        let o = options(&|o| o.max_evaluations = 1.0);
+        let status = btr_model_tune(model, &o, &mut result);
+        t.status(
+            "btr_model_tune(max_evaluations 1)",
+            status,
+            &format!(
+                " (evaluations {} points {} stop {} chosen = start {}; parameters unchanged {})",
+                result.evaluations,
+                result.points,
+                result.stop,
+                result.chosen.value == result.start.value,
+                params_and_sigmas(model) == before
+            ),
+        );
+        // options NULL: the defaults
+        let fresh = scorable_model();
+        let mut result = btr_tune_result::default();
+        let status = btr_model_tune(fresh, null(), &mut result);
+        t.status(
+            "btr_model_tune(model, options=NULL, result)",
+            status,
+            &format!(
+                " (points {} chosen ≤ start {}; parameters changed {})",
+                result.points,
+                result.chosen.value <= result.start.value,
+                params_and_sigmas(fresh) != before
+            ),
+        );
+        btr_model_free(fresh);
+        for mask in 0..4 {
+            for index in [0, 1, 2, usize::MAX] {
+                let mut sigma = -1.0;
+                clear_last_error();
+                let status = btr_model_sensor_sigma(
+                    pointer(mask, 0, model.cast_const()),
+                    index,
+                    pointer_mut(mask, 1, &mut sigma),
+                );
+                let note = if sigma == -1.0 {
+                    " (sigma untouched)".to_string()
+                } else {
+                    format!(" (sigma {sigma})")
+                };
+                t.status(
+                    &format!(
+                        "btr_model_sensor_sigma({}, {index}, {})",
+                        arguments(&["model"], mask & 1),
+                        arguments(&["sigma"], mask >> 1)
+                    ),
+                    status,
+                    &note,
+                );
+            }
+        }
+        for m in [model, one, none, short] {
+            btr_model_free(m);
+        }
+    }
+}
+
 #[test]
 fn every_failure_answers_as_the_transcript_says() {
     let dir = tempfile::tempdir().unwrap();
@@ -1167,6 +1452,7 @@ fn every_failure_answers_as_the_transcript_says() {
     demonstrations(&mut t);
     queries(&mut t);
     replays(&mut t);
+    tuning(&mut t);
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/failures.txt");
     if std::env::var_os("BTR_UPDATE_FAILURES").is_some() {
         std::fs::write(&path, &t.text).unwrap();

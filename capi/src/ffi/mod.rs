@@ -23,10 +23,12 @@ pub(crate) use btr_capi_macros::export;
 mod model;
 mod params;
 mod replay;
+mod tune;
 
 pub use model::*;
 pub use params::*;
 pub use replay::*;
+pub use tune::*;
 
 /// Result of a call: `BTR_OK` (0), `BTR_FINISHED` (1), or a negative error code.
 pub type btr_status = i32;
