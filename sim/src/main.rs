@@ -5,9 +5,7 @@
 mod commands;
 
 use clap::{Parser, Subcommand};
-use commands::{
-    compare, demo, eval, posterior, record, redraw, robot, sweep, traces, tuning,
-};
+use commands::{compare, demo, eval, posterior, record, redraw, robot, sweep, traces, tuning};
 use std::process::ExitCode;
 
 #[derive(Parser)]

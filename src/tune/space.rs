@@ -71,9 +71,9 @@ pub(crate) fn apply(
                 // (sensors that started equal stay equal)
                 let first = start_sigmas[sensors[0]];
                 let factor = dim.value(x, first) / first;
-                sensors.iter().for_each(|&k| {
-                    sigmas[k] = round_significant(start_sigmas[k] * factor)
-                });
+                sensors
+                    .iter()
+                    .for_each(|&k| sigmas[k] = round_significant(start_sigmas[k] * factor));
                 sigmas[sensors[0]] = dim.value(x, first);
             }
         }

@@ -93,20 +93,21 @@ pub fn run(args: TuningArgs) -> Result<()> {
                 &options,
                 args.budget,
                 |r| {
-                eprintln!(
-                    "{} seed {} {:<16} success {:>5.1} %  score {:.5}",
-                    r.task,
-                    r.seed,
-                    r.arm,
-                    100.0 * r.success,
-                    r.score
-                );
-                done.push(r.clone());
-                let partial = serde_json::json!({"run": run, "arms": done});
-                if let Err(e) = write(&format!("{name}.json"), partial) {
-                    eprintln!("{e:#}");
-                }
-            })?;
+                    eprintln!(
+                        "{} seed {} {:<16} success {:>5.1} %  score {:.5}",
+                        r.task,
+                        r.seed,
+                        r.arm,
+                        100.0 * r.success,
+                        r.score
+                    );
+                    done.push(r.clone());
+                    let partial = serde_json::json!({"run": run, "arms": done});
+                    if let Err(e) = write(&format!("{name}.json"), partial) {
+                        eprintln!("{e:#}");
+                    }
+                },
+            )?;
             write(
                 &format!("{name}.json"),
                 serde_json::json!({"run": run, "arms": results}),
