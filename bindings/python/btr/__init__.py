@@ -17,14 +17,16 @@ from ._model import Channel, Model
 from ._native import Error, LibraryError, Status
 from ._native import lib as _lib
 from ._replay import Replay
+from ._tune import Score, Tuning, score, tune
 
 __version__ = "0.1.0"
 
-for _public in (Channel, Error, LibraryError, Model, Replay, Status):
+for _public in (Channel, Error, LibraryError, Model, Replay, Score, Status, Tuning):
     _public.__module__ = __name__
 del _public
 
-__all__ = ["Channel", "Error", "LibraryError", "Model", "Replay", "Status", "parameters", "version"]
+__all__ = ["Channel", "Error", "LibraryError", "Model", "Replay", "Score", "Status", "Tuning", "parameters",
+           "score", "tune", "version"]
 
 
 def version() -> str:

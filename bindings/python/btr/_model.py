@@ -218,6 +218,17 @@ class Model(_native.Handle):
             _native.check(self._lib.btr_model_get_param(handle, key, ctypes.byref(value)))
         return value.value
 
+    @property
+    def sigmas(self) -> List[float]:
+        """σ of every sensor channel (raw units, SPEC §2), in the model's order."""
+        values = []
+        with self._using() as handle:
+            for k in range(self._lib.btr_model_sensor_count(handle)):
+                sigma = ctypes.c_double()
+                _native.check(self._lib.btr_model_sensor_sigma(handle, k, ctypes.byref(sigma)))
+                values.append(sigma.value)
+        return values
+
     def __repr__(self) -> str:
         if self._handle is None:
             return "<btr.Model closed>"

@@ -84,6 +84,48 @@ PARAM_REAL = 0
 PARAM_INTEGER = 1
 PARAM_STRING = 2
 
+# btr_tune_stop: why btr_model_tune ended.
+TUNE_CONVERGED = 0
+TUNE_EVALUATIONS = 1
+TUNE_SECONDS = 2
+
+
+class CTuneOptions(ctypes.Structure):
+    """struct btr_tune_options."""
+
+    _fields_ = [
+        ("max_evaluations", ctypes.c_double),
+        ("max_seconds", ctypes.c_double),
+        ("only", ctypes.c_char_p),
+        ("seed", ctypes.c_uint64),
+        ("threads", ctypes.c_size_t),
+    ]
+
+
+class CScore(ctypes.Structure):
+    """struct btr_score."""
+
+    _fields_ = [
+        ("value", ctypes.c_double),
+        ("surprise", ctypes.c_double),
+        ("degenerate_steps", ctypes.c_size_t),
+        ("folds", ctypes.c_size_t),
+    ]
+
+
+class CTuneResult(ctypes.Structure):
+    """struct btr_tune_result."""
+
+    _fields_ = [
+        ("start", CScore),
+        ("chosen", CScore),
+        ("evaluations", ctypes.c_double),
+        ("points", ctypes.c_size_t),
+        ("seconds", ctypes.c_double),
+        ("stop", ctypes.c_int32),
+    ]
+
+
 _status = ctypes.c_int32
 _handle = ctypes.c_void_p
 _values = ctypes.c_void_p  # double arrays are passed as addresses
@@ -131,6 +173,10 @@ _PROTOTYPES = {
     ),
     "btr_replay_reset": (_status, [_handle]),
     "btr_replay_free": (None, [_handle]),
+    "btr_tune_options_default": (_status, [ctypes.POINTER(CTuneOptions)]),
+    "btr_model_score": (_status, [_handle, _size, ctypes.POINTER(CScore)]),
+    "btr_model_tune": (_status, [_handle, ctypes.POINTER(CTuneOptions), ctypes.POINTER(CTuneResult)]),
+    "btr_model_sensor_sigma": (_status, [_handle, _size, ctypes.POINTER(ctypes.c_double)]),
 }
 
 _HOW_TO_FIX = (

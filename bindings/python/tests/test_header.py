@@ -254,7 +254,7 @@ class Comparison:
 def python_constants(native):
     """The header constants as the binding has them, by their btr.h names."""
     constants = {f"BTR_{status.name}": int(status) for status in native.Status}
-    constants.update({f"BTR_{name}": getattr(native, name) for name in dir(native) if name.startswith(("CHANNEL_", "PARAM_"))})
+    constants.update({f"BTR_{name}": getattr(native, name) for name in dir(native) if name.startswith(("CHANNEL_", "PARAM_", "TUNE_"))})
     constants["BTR_VERSION_MAJOR"], constants["BTR_VERSION_MINOR"] = native.ABI_VERSION
     return constants
 
