@@ -112,6 +112,57 @@ void test_wrapper() {
       {"name": "m", "kind": "motor", "min": 0, "max": 1}]})")); }) == BTR_ERROR_NO_DEMONSTRATIONS);
 }
 
+/// btr::score and btr::tune: three runs along one path at three speeds; the tuner's
+/// result is set in the model, never scores worse than the start, follows the seed on
+/// any thread count, and a refusal throws and changes nothing.
+btr::Model three_runs() {
+  auto model = btr::Model::from_json(R"({"channels": [
+      {"name": "a", "kind": "sensor", "min": -1.5, "max": 1.5, "sigma": 0.4},
+      {"name": "b", "kind": "sensor", "min": -1.5, "max": 1.5, "sigma": 0.4},
+      {"name": "speed", "kind": "motor", "min": -1, "max": 1}], "demos": []})");
+  for (double speed : {0.9, 1.0, 1.1}) {
+    std::vector<double> sensors, motors;
+    for (int t = 0; t < 40; ++t) {
+      double s = t * speed / 40.0 * 6.283185307179586;
+      sensors.push_back(std::sin(s));
+      sensors.push_back(std::cos(2.0 * s));
+      motors.push_back(std::sin(1.5 * s));
+    }
+    model.add_demo(sensors, motors, 40);
+  }
+  return model;
+}
+
+void test_tuner() {
+  auto model = three_runs();
+  btr_score start = btr::score(model);
+  CHECK(start.folds == 3);
+  const auto sigmas = model.sigmas();
+  const double theta_tau = model.param("theta_tau");
+  btr::TuneOptions bad;
+  bad.only = "theta_tua";
+  CHECK(status_of([&] { btr::tune(model, bad); }) == BTR_ERROR_INVALID_ARGUMENT);
+  CHECK(model.sigmas() == sigmas && model.param("theta_tau") == theta_tau);
+  btr::TuneOptions options;
+  options.max_evaluations = 20;
+  options.threads = 1;
+  btr_tune_result result = btr::tune(model, options);
+  CHECK(result.start.value == start.value);
+  CHECK(result.chosen.value <= result.start.value);
+  CHECK(result.evaluations <= 20.0 + 1e-9);
+  CHECK(btr::score(model).value == result.chosen.value);
+  auto other = three_runs();
+  options.threads = 2;
+  btr_tune_result again = btr::tune(other, options);
+  CHECK(again.chosen.value == result.chosen.value && again.points == result.points);
+  CHECK(other.sigmas() == model.sigmas() && other.param("alpha") == model.param("alpha"));
+  auto one = btr::Model::from_json(R"({"channels": [
+      {"name": "a", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1},
+      {"name": "m", "kind": "motor", "min": 0, "max": 1}],
+      "demos": [{"sensors": [[0.1], [0.2], [0.3]], "motors": [[0], [0], [0]]}]})");
+  CHECK(status_of([&] { btr::score(one); }) == BTR_ERROR_NO_DEMONSTRATIONS);
+}
+
 void test_golden(const char *listing) {
   std::ifstream list(listing);
   std::string json_path, steps_path;
@@ -169,6 +220,7 @@ int main(int argc, char **argv) {
   }
   try {
     test_wrapper();
+    test_tuner();
     test_golden(argv[1]);
   } catch (const std::exception &e) {
     btr_check::expect(false, std::string("unexpected exception: ") + e.what());

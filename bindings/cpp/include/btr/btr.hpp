@@ -127,6 +127,13 @@ class Model {
     return value;
   }
 
+  /// σ of every sensor channel (raw units), in the model's order.
+  std::vector<double> sigmas() const {
+    std::vector<double> values(sensor_count());
+    for (std::size_t k = 0; k < values.size(); ++k) detail::check(btr_model_sensor_sigma(model_, k, &values[k]));
+    return values;
+  }
+
   /// Adds a demonstration: row-major samples x sensor_count() and samples x motor_count().
   void add_demo(const std::vector<double> &sensors_row_major, const std::vector<double> &motors_row_major,
                 std::size_t samples) {
@@ -241,6 +248,38 @@ class Replay {
  private:
   btr_replay *replay_;
 };
+
+/// What tune() searches and for how long (btr_tune_options; 0 budgets: the default
+/// evaluations, no time cap; `only` empty: every coordinate).
+struct TuneOptions {
+  double max_evaluations = 0.0;
+  double max_seconds = 0.0;
+  std::string only;
+  std::uint64_t seed = 0;
+  std::size_t threads = 0;
+};
+
+/// The leave-one-out score of the model's parameters (SPEC §14.2; lower is better).
+inline btr_score score(const Model &model, std::size_t threads = 0) {
+  btr_score out{};
+  detail::check(btr_model_score(model.get(), threads, &out));
+  return out;
+}
+
+/// Chooses θ_τ, θ_I, α and the sensors' σ from the model's demonstrations (SPEC §14)
+/// and sets them in the model; throws btr::Error (the model unchanged) on failure.
+inline btr_tune_result tune(Model &model, const TuneOptions &options = TuneOptions()) {
+  btr_tune_options c{};
+  detail::check(btr_tune_options_default(&c));
+  c.max_evaluations = options.max_evaluations;
+  c.max_seconds = options.max_seconds;
+  c.only = options.only.empty() ? nullptr : options.only.c_str();
+  c.seed = options.seed;
+  c.threads = options.threads;
+  btr_tune_result result{};
+  detail::check(btr_model_tune(model.get(), &c, &result));
+  return result;
+}
 
 /// The library version string, e.g. "0.1.0".
 inline std::string version() { return btr_version(); }
