@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 /// Pages the README links to that another change is writing; each must leave this
 /// list when it lands (the test fails once the page exists).
-const PENDING: [&str; 1] = ["docs/choosing-parameters.md"];
+const PENDING: [&str; 0] = [];
 
 /// The placeholders the pages write in paths (`traces-TASK.png`), each any name.
 const PLACEHOLDERS: [&str; 8] = [

@@ -182,36 +182,6 @@ impl Tuning {
     }
 }
 
-/// Checks that `model` can be scored (SPEC §14.2): at least 2 demonstrations, each
-/// longer than `end_steps`.
-pub(crate) fn check_scorable(model: &Model) -> Result<()> {
-    let n = model.demo_count();
-    if n < 2 {
-        return Err(Error::new(
-            crate::ErrorKind::NoDemonstrations,
-            format!(
-                "cannot score the demo set: it has {n} demonstration(s); each demonstration \
-                 is replayed by a model of the others, so at least 2 are needed"
-            ),
-        ));
-    }
-    let end_steps = model.params().end_steps;
-    for (i, &samples) in model.demo_lengths().iter().enumerate() {
-        if samples <= end_steps {
-            let name = match model.demo_names()[i] {
-                Some(name) => format!("demonstration {i} ('{name}')"),
-                None => format!("demonstration {i}"),
-            };
-            return Err(Error::invalid(format!(
-                "cannot score the demo set: {name} has {samples} samples, not more than the \
-                 end window end_steps = {end_steps}: its replay would count as finished from \
-                 the start"
-            )));
-        }
-    }
-    Ok(())
-}
-
 /// [`tune_with_progress`] without progress reports.
 pub fn tune(model: &Model, options: &TuneOptions) -> Result<Tuning> {
     tune_with_progress(model, options, &mut |_| {})
@@ -262,7 +232,7 @@ pub fn tune_with_progress(
             )));
         }
     }
-    check_scorable(model)?;
+    score::check_scorable(model)?;
     let dims = space::dimensions(model, &options.only)?;
     let folds = LeaveOneOut::new(model)?;
     let n = folds.demo_count();

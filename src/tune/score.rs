@@ -1,7 +1,7 @@
 //! The leave-one-out score (SPEC §14.2): how far the commands of each demonstration's
 //! replay by the others are from the commands it recorded.
 
-use crate::error::Result;
+use crate::error::{Error, ErrorKind, Result};
 use crate::leave_one_out::{FoldVisitor, HeldOutStep, LeaveOneOut};
 use crate::model::Model;
 use crate::params::Params;
@@ -58,7 +58,7 @@ impl Score {
 /// The score of `model`'s demonstrations with its own parameters and σ, folds on
 /// `threads` threads (0: one per core; the result is the same for every count).
 pub fn score(model: &Model, threads: usize) -> Result<Score> {
-    super::check_scorable(model)?;
+    check_scorable(model)?;
     let folds = LeaveOneOut::new(model)?;
     let all: Vec<usize> = (0..folds.demo_count()).collect();
     Ok(
@@ -146,4 +146,34 @@ impl Tally<'_> {
         };
         f
     }
+}
+
+/// Checks that `model` can be scored (SPEC §14.2): at least 2 demonstrations, each
+/// longer than `end_steps`.
+pub(crate) fn check_scorable(model: &Model) -> Result<()> {
+    let n = model.demo_count();
+    if n < 2 {
+        return Err(Error::new(
+            ErrorKind::NoDemonstrations,
+            format!(
+                "cannot score the demo set: it has {n} demonstration(s); each demonstration \
+                 is replayed by a model of the others, so at least 2 are needed"
+            ),
+        ));
+    }
+    let end_steps = model.params().end_steps;
+    for (i, &samples) in model.demo_lengths().iter().enumerate() {
+        if samples <= end_steps {
+            let name = match model.demo_names()[i] {
+                Some(name) => format!("demonstration {i} ('{name}')"),
+                None => format!("demonstration {i}"),
+            };
+            return Err(Error::invalid(format!(
+                "cannot score the demo set: {name} has {samples} samples, not more than the \
+                 end window end_steps = {end_steps}: its replay would count as finished from \
+                 the start"
+            )));
+        }
+    }
+    Ok(())
 }
