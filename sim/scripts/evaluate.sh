@@ -4,13 +4,15 @@
 # JSON summaries and pictures (eval also prints the outcome table of
 # sim/RESULTS.md).
 #
-# Usage: sim/scripts/evaluate.sh [--out DIR | --update-results] [--dry-run] [eval|sweep|compare|lost|all]
+# Usage: sim/scripts/evaluate.sh [--out DIR | --update-results] [--dry-run] [eval|sweep|compare|lost|all|tuning]
 #   --out DIR          where to write (default: ~/btr-sim/results, outside the repository)
 #   --update-results   rewrite the committed results in sim/results/ instead; with the
 #                      settings below unchanged and the simulator unchanged, every JSON
 #                      file comes out as committed (check with git diff sim/results)
 #   --dry-run          say where it would write and with which settings, and stop
-#   what               eval, sweep, compare, lost or all (default: all)
+#   what               eval, sweep, compare, lost, all or tuning (default: all; tuning,
+#                      not part of all, runs `btr tune` on every task's training
+#                      demonstrations and judges the result in closed loop)
 # Settings, from the environment; the defaults are those of the committed results:
 #   SEED=4099 (evaluation seed; demonstrations use --record-seed 1),
 #   SWEEP_TRIALS=100, SWEEP_SELECTIONS=20, COMPARE_TRIALS=800,1500,16000,800,960.
@@ -20,7 +22,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 
-usage() { sed -n '7,18s/^# \{0,1\}//p' "$0" >&2; exit 2; }
+usage() { sed -n '7,20s/^# \{0,1\}//p' "$0" >&2; exit 2; }
 out="" update=0 dry=0 what=all
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -28,7 +30,7 @@ while [[ $# -gt 0 ]]; do
       out="$2"; shift 2 ;;
     --update-results) update=1; shift ;;
     --dry-run) dry=1; shift ;;
-    eval|sweep|compare|lost|all) what="$1"; shift ;;
+    eval|sweep|compare|lost|all|tuning) what="$1"; shift ;;
     *) echo "evaluate.sh: unknown argument '$1'" >&2; usage ;;
   esac
 done
@@ -50,6 +52,7 @@ fi
 seed="${SEED:-4099}"
 sweep_trials="${SWEEP_TRIALS:-100}" sweep_selections="${SWEEP_SELECTIONS:-20}"
 compare_trials="${COMPARE_TRIALS:-800,1500,16000,800,960}"
+tuning_seeds="${TUNING_SEEDS:-31,32,33}" tuning_trials="${TUNING_TRIALS:-40}"
 echo "seed $seed; sweep: $sweep_trials trials, $sweep_selections selections; compare: $compare_trials trials"
 [[ $dry -eq 0 ]] || exit 0
 
@@ -114,6 +117,17 @@ if [[ "$what" == lost || "$what" == all ]]; then
     "$sim" lost --trials "${LOST_TRIALS:-50}" --seed "$s" "${thresholds[@]}" --out "$out/lost-seed-$s" \
       > "$out/lost-seed-$s/table.md"
   done
+fi
+if [[ "$what" == tuning ]]; then
+  # the score on the grids of Figs. 5, 8, 10 and 11 beside their closed-loop success
+  # (read from the committed results of those studies)
+  "$sim" tuning --part grids --results "$root/sim/results" --out "$out"
+  # one evaluation of the score against one replay of the same demonstrations
+  "$sim" tuning --part cost --out "$out"
+  # the four arms on seeds not used while the method was developed (record seed 1 and
+  # evaluation seeds 1, 7, 8 and 4099 were), $tuning_trials trials each
+  "$sim" tuning --part closed-loop --seeds "$tuning_seeds" --trials "$tuning_trials" \
+    --budget "${TUNING_BUDGET:-8}" --out "$out"
 fi
 if [[ $update -eq 1 ]]; then
   echo "rewrote the committed results in $out: git diff --stat sim/results shows what changed"

@@ -5,7 +5,9 @@
 mod commands;
 
 use clap::{Parser, Subcommand};
-use commands::{compare, demo, eval, lost, posterior, record, redraw, robot, sweep, traces};
+use commands::{
+    compare, demo, eval, lost, posterior, record, redraw, robot, sweep, traces, tuning,
+};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -42,6 +44,9 @@ enum Command {
     /// Inject faults into replays (kidnapped, new wall, stuck proximeter, stuck camera):
     /// how the surprise separates them from clean runs, and what the lost stop buys.
     Lost(lost::LostArgs),
+    /// The parameters `btr tune` chooses from the training demonstrations, in closed loop;
+    /// the score against closed-loop success on the studies' grids.
+    Tuning(tuning::TuningArgs),
 }
 
 fn main() -> ExitCode {
@@ -56,6 +61,7 @@ fn main() -> ExitCode {
         Command::Robot(args) => robot::run(args),
         Command::Posterior(args) => posterior::run(args),
         Command::Lost(args) => lost::run(args),
+        Command::Tuning(args) => tuning::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -12,3 +12,4 @@ pub mod redraw;
 pub mod robot;
 pub mod sweep;
 pub mod traces;
+pub mod tuning;

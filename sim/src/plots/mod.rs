@@ -16,7 +16,10 @@ mod surprise;
 mod traces;
 
 pub use canvas::{outcome_colour, Format};
-pub use charts::{outcome_bars, rate_lines, BarChart, OutcomePanel, RateChart, Series};
+pub use charts::{
+    outcome_bars, rate_lines, scatter_panels, spread_bars, BarChart, BarGroup, OutcomePanel,
+    RateChart, ScatterPanel, Series,
+};
 pub use posterior::{draw_posterior, posterior};
 pub use surprise::{surprise_panels, SurprisePanel};
 pub use traces::traces;

@@ -7,6 +7,7 @@
 //! - [`jumps`]: θ_I, the jumps between demonstrations (Fig. 10);
 //! - [`parameters`]: θ_τ, θ_I and α one at a time on the complex task (Fig. 11);
 //! - [`lost`]: the surprise and the lost detector against injected faults.
+//! - [`tuning`]: the parameters `btr tune` chooses from the demonstrations, in closed loop.
 //!
 //! This module holds what they share: the sizes of a run, the points and bars
 //! they write, their pictures, and [`redraw`], which draws the pictures again
@@ -29,6 +30,7 @@ pub mod jumps;
 pub mod lost;
 pub mod parameters;
 pub mod time_stretch;
+pub mod tuning;
 
 /// Sizes of a sweep run.
 #[derive(Clone, Copy, Debug)]
