@@ -588,7 +588,7 @@ impl Params {
         let row = parameter(name)?;
         let clears = matches!(row.domain, Domain::Optional { .. });
         if let ParamValue::Number(x) = value {
-            if !x.is_finite() && !(clears && x.is_nan()) {
+            if !(x.is_finite() || (clears && x.is_nan())) {
                 return Err(bad(name, value, "must be a finite number"));
             }
         }

@@ -484,7 +484,7 @@ proptest! {
         if !optional {
             wrong_json.push(json!(null));
         }
-        if !x.is_finite() && !(optional && x.is_nan()) {
+        if !(x.is_finite() || (optional && x.is_nan())) {
             wrong.push(ParamValue::Number(x));
         }
         match row.domain {
