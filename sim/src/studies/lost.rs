@@ -865,6 +865,38 @@ mod tests {
         assert_eq!(score(&s, 4, 3), None);
     }
 
+    fn run_of(statistic: Vec<f64>) -> LostRun {
+        LostRun {
+            surprise: statistic.clone(),
+            statistic,
+            lost_at: None,
+            outcome: Outcome::Success,
+            first_contact_step: None,
+            struck: None,
+        }
+    }
+
+    #[test]
+    fn the_stop_is_read_from_full_windows_and_the_clean_level_lets_one_in_a_hundred_cross() {
+        // the window is full from step w − 1: a high first step does not count
+        let run = run_of(vec![9.0, 1.0, 3.0, 5.0]);
+        assert_eq!(first_crossing(&run, 2.0, 2), Some(2));
+        assert_eq!(first_crossing(&run, 2.0, 1), Some(0));
+        assert_eq!(first_crossing(&run, 5.0, 2), None, "strictly above");
+        let trial = |m: f64| LostTrial {
+            clean: run_of(vec![0.0, m]),
+            clean_stopped: None,
+            faults: Vec::new(),
+        };
+        // 150 clean runs with maxima 1…150: one may cross, the level is the second largest
+        let trials: Vec<LostTrial> = (1..=150).map(|m| trial(m as f64)).collect();
+        assert_eq!(clean_level(&trials, 2), Some(149.0));
+        let at = stop_at(&trials, 149.0, 2);
+        assert_eq!(at.clean_stopped, Some(1.0 / 150.0));
+        // 50: none may
+        assert_eq!(clean_level(&trials[..50], 2), Some(50.0));
+    }
+
     #[test]
     fn the_study_windowed_mean_is_the_replays_statistic() {
         // the model's detector, read back step by step, is `windowed` of its surprises
