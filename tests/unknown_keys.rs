@@ -219,13 +219,14 @@ fn nothing_close_lists_the_known_keys_instead() {
         &files.error(&set),
         "params: unknown parameter 'speed' (known: theta_tau, theta_i, alpha, oversampling, \
          window_cut, end_steps, end_probability, obs_epsilon, normalization, \
-         observation_model, command_mode, threads)",
+         observation_model, command_mode, threads, lost_threshold, lost_window, \
+         lost_hysteresis, lost_level)",
     );
     let mut set = demo_set();
     set["channels"][0]["unit"] = json!("m");
     assert_refused(
         &files.error(&set),
-        "channels[0] ('front'): unknown key 'unit' (known: name, kind, min, max, sigma, weight)",
+        "channels[0] ('front'): unknown key 'unit' (known: name, kind, min, max, sigma, weight, group)",
     );
     let mut set = demo_set();
     set["demos"][0]["operator"] = json!("kim");
