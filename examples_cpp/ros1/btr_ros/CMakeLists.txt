@@ -45,6 +45,7 @@ target_link_libraries(btr_record_node PRIVATE btr_ros_inputs)
 set_target_properties(btr_node btr_record_node PROPERTIES INSTALL_RPATH_USE_LINK_PATH TRUE)
 
 install(TARGETS btr_node btr_record_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-# The simulated robot's bridge (sim_bridge.py, rospy), for sim_demo.launch and scripts/sim-closed-loop.sh.
-catkin_install_python(PROGRAMS scripts/sim_bridge.py scripts/sim_demo.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# The simulated robot on topics (rospy): sim_bridge.py (scripts/sim-closed-loop.sh), sim_demo.py and
+# sim_robot.py (sim_demo.launch, sim_robot.launch).
+catkin_install_python(PROGRAMS scripts/sim_bridge.py scripts/sim_demo.py scripts/sim_robot.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

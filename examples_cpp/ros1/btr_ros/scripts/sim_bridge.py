@@ -44,6 +44,27 @@ def array(values, label):
     return msg
 
 
+# What each task's full training set reaches in `btr-sim eval` (sim/RESULTS.md):
+# demonstrations, trials, success. A replay of a few demonstrations does worse.
+FULL_SET = {
+    "look": (10, 500, 87.6),
+    "dead-end": (140, 500, 98.2),
+    "go-to-room": (120, 400, 83.75),
+    "complex": (120, 240, 42.5),
+}
+
+
+def in_context(task, demos):
+    """The note that puts a result of `demos` demonstrations beside the full set's."""
+    if task not in FULL_SET:
+        return ""
+    n, trials, success = FULL_SET[task]
+    if demos >= n:
+        return " (the full training set: %g %% success over %d trials in sim/RESULTS.md)" % (success, trials)
+    return (" (%d of the task's %d training demonstrations, so expect fewer successes; the full set reaches "
+            "%g %% over %d trials, sim/RESULTS.md)" % (demos, n, success, trials))
+
+
 def percentiles(values):
     if not values:
         return None
