@@ -12,8 +12,10 @@ import glob
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 
 import roslib.packages
 import rospy
@@ -83,15 +85,37 @@ def main():
         rospy.logfatal("the replay failed")
         return 1
     summary = json.load(open(os.path.join(out, "summary.json")))
-    rospy.loginfo("outcomes of %d trials: %s", summary["trials"],
-                  ", ".join("%s %d" % kv for kv in summary["counts"].items()))
-    rospy.loginfo("traces: %s", traces)
+    counts = ", ".join("%s %d" % kv for kv in summary["counts"].items() if kv[1])
+    rospy.loginfo("outcomes of %d trials with %d demonstrations: %s%s", summary["trials"], summary["demos"],
+                  counts, sim_bridge.in_context(task, summary["demos"]))
+    rospy.loginfo("traces: %s; done", traces)
     if os.environ.get("DISPLAY") and shutil.which("xdg-open"):
         subprocess.Popen(["xdg-open", traces])
     return 0
 
 
+def launched_by_roslaunch():
+    """The pid of the roslaunch that started this node, or None."""
+    parent = os.getppid()
+    try:
+        with open("/proc/%d/cmdline" % parent, "rb") as f:
+            words = f.read().split(b"\0")
+    except OSError:
+        return None
+    return parent if any(os.path.basename(w) == b"roslaunch" for w in words[:2]) else None
+
+
 if __name__ == "__main__":
     status = main()
     rospy.signal_shutdown("demo done")
+    launcher = launched_by_roslaunch()
+    if status == 0 and launcher is not None:
+        # A required node that exits ends the launch with roslaunch's "REQUIRED process has
+        # died" banner, as for a crash. After a clean finish, ask roslaunch to shut the launch
+        # down instead (as Ctrl-C does) and wait for it to stop this node.
+        os.kill(launcher, signal.SIGINT)
+        try:
+            time.sleep(30)
+        except KeyboardInterrupt:
+            pass
     sys.exit(status)
