@@ -24,7 +24,7 @@ set_target_properties(lcm::lcm PROPERTIES
   INTERFACE_INCLUDE_DIRECTORIES "${LCM_INCLUDE_DIR}")
 
 # C++ bindings of the message types, generated at build time.
-set(BTR_LCM_TYPES sensors_t command_t status_t reset_t)
+set(BTR_LCM_TYPES sensors_t command_t status_t reset_t sim_request_t sim_report_t)
 set(BTR_LCM_GEN_DIR "${CMAKE_CURRENT_BINARY_DIR}/lcmtypes")
 set(type_sources "")
 set(type_headers "")
@@ -48,6 +48,8 @@ function(btr_lcm_program name source)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE btr_lcm_types nlohmann_json::nlohmann_json ${ARGN})
   target_compile_options(${name} PRIVATE -Wall -Wextra -Werror)
+  # installed programs keep the library's directory in their RPATH, as in the build tree
+  set_target_properties(${name} PROPERTIES INSTALL_RPATH_USE_LINK_PATH TRUE)
 endfunction()
 
 btr_lcm_program(btr-lcm-replay src/btr_lcm_replay.cpp btr::btr)
