@@ -6,7 +6,8 @@
 #   hardening: scripts/test-hardening.sh (fuzz corpus and generated inputs, short soak)
 #   Python: scripts/test-python.sh
 #   readme: scripts/test-readme.sh (the README's commands, word for word)
-#   ROS 1 and LCM: scripts/test-ros.sh, scripts/test-lcm.sh
+#   ROS 1 and LCM: scripts/test-ros.sh, scripts/test-lcm.sh, then scripts/test-walkthrough.sh ros|lcm
+#     (the README's walkthroughs with the simulated robot standing in)
 #   closed loop: scripts/test-closed-loop.sh (the simulated robot over ROS and LCM, lockstep)
 # Each test script ends with its "N passed, N failed" line (scripts/lib.sh); this script
 # prints each part's time and stops at the first failing part.
@@ -84,7 +85,12 @@ part c scripts/test-c.sh
 part hardening scripts/test-hardening.sh
 part python scripts/test-python.sh
 part readme scripts/test-readme.sh
-part ros scripts/test-ros.sh
-part lcm scripts/test-lcm.sh
+# Each middleware's test, then its README walkthrough with the simulated robot (on what
+# the test built).
+ros() { scripts/test-ros.sh && scripts/test-walkthrough.sh ros; }
+lcm() { scripts/test-lcm.sh && scripts/test-walkthrough.sh lcm; }
+
+part ros ros
+part lcm lcm
 part closed-loop scripts/test-closed-loop.sh
 echo "all test parts passed"
