@@ -6,8 +6,8 @@
 #   hardening: scripts/test-hardening.sh (fuzz corpus and generated inputs, short soak)
 #   Python: scripts/test-python.sh
 #   readme: scripts/test-readme.sh (the README's commands, word for word)
-#   ROS 1 and LCM: scripts/test-ros.sh, scripts/test-lcm.sh, then scripts/test-walkthrough.sh ros|lcm
-#     (the README's walkthroughs with the simulated robot standing in)
+#   ROS 1 and LCM: scripts/test-ros.sh, scripts/test-lcm.sh (side by side), each followed by
+#     scripts/test-walkthrough.sh ros|lcm (the README's walkthroughs, the simulated robot standing in)
 #   closed loop: scripts/test-closed-loop.sh (the simulated robot over ROS and LCM, lockstep)
 # Each test script ends with its "N passed, N failed" line (scripts/lib.sh); this script
 # prints each part's time and stops at the first failing part.
@@ -85,12 +85,31 @@ part c scripts/test-c.sh
 part hardening scripts/test-hardening.sh
 part python scripts/test-python.sh
 part readme scripts/test-readme.sh
+# ROS 1 and LCM side by side: each spends most of its time waiting on messages and
+# timeouts (a roscore on localhost, LCM in its own network namespace), so together they
+# take little more than the longer one. Each part's output is printed whole when both
+# are done.
+side_by_side() { # side_by_side NAME COMMAND NAME COMMAND
+  local logs
+  logs=$(mktemp -d)
+  part "$1" "$2" >"$logs/1" 2>&1 &
+  local first=$!
+  part "$3" "$4" >"$logs/2" 2>&1 &
+  local second=$!
+  local status1=0 status2=0
+  wait "$first" || status1=$?
+  wait "$second" || status2=$?
+  cat "$logs/1" "$logs/2"
+  rm -rf "$logs"
+  [[ $status1 -eq 0 && $status2 -eq 0 ]]
+}
+# Their packages first, one apt at a time (two at once would meet on dpkg's lock).
+case " ${BTR_SKIP:-} " in *" ros "*) ;; *) bash scripts/ros-deps.sh ;; esac
+case " ${BTR_SKIP:-} " in *" lcm "*) ;; *) bash scripts/lcm-deps.sh ;; esac
 # Each middleware's test, then its README walkthrough with the simulated robot (on what
 # the test built).
-ros() { scripts/test-ros.sh && scripts/test-walkthrough.sh ros; }
-lcm() { scripts/test-lcm.sh && scripts/test-walkthrough.sh lcm; }
-
-part ros ros
-part lcm lcm
+ros_part() { scripts/test-ros.sh && scripts/test-walkthrough.sh ros; }
+lcm_part() { scripts/test-lcm.sh && scripts/test-walkthrough.sh lcm; }
+side_by_side ros ros_part lcm lcm_part
 part closed-loop scripts/test-closed-loop.sh
 echo "all test parts passed"
