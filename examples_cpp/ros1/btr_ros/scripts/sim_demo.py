@@ -58,6 +58,10 @@ def main():
     if bridge.run([btr_sim, "robot", "record"] + common + ["-o", os.path.join(out, "record.json")]) != 0:
         rospy.logfatal("the recording failed")
         return 1
+    # The recording left its last time latched on /clock, and the replay's clock starts
+    # again at 0: a btr_node started now would take that time for the present and hold
+    # every reading of the replay as too early. It starts at time 0 instead.
+    bridge.publish_clock(0.0)
     files = sorted(glob.glob(os.path.join(demo_dir, "run-*.csv")))
     skeleton = json.load(open(channels))
     skeleton["demos"] = [{"file": os.path.relpath(f, out)} for f in files]
