@@ -190,6 +190,22 @@ ros_walkthrough() {
   pids=()
   check "no red REQUIRED banner at the end" bash -c "! grep -h 'REQUIRED process' '$logs'/robot.log '$logs'/recorder.log '$logs'/replayer.log"
 
+  # the page's one-command run (8 demonstrations, 8 trials, lockstep, about 25 s): it ends
+  # the launch itself, without roslaunch's banner for a required node that died, its result
+  # in context and equal to the in-process evaluation of the same seeds
+  ros_sim_demo() {
+    source ~/catkin_ws/devel/setup.bash
+    roslaunch btr_ros sim_demo.launch task:=go-to-room btr_sim:=$PWD/target/release/btr-sim
+  }
+  (set +u; timeout -s INT 120 bash -c "$(declare -f ros_sim_demo); ros_sim_demo") >"$logs/sim-demo.log" 2>&1
+  echo "roslaunch: exit status $?" >>"$logs/sim-demo.log"
+  "$BTR_ROOT/target/release/btr-sim" eval --task go-to-room --demos 8 --trials 8 --seed 2 --json >"$scratch/eval.json" 2>/dev/null
+  check "sim_demo.launch ends cleanly, its outcomes in context, as in-process" bash -c \
+    "grep -E 'outcomes of 8 trials with 8 demonstrations: .*full set reaches 83.75 %' '$logs/sim-demo.log' &&
+     grep -x 'roslaunch: exit status 0' '$logs/sim-demo.log' && test -s ~/btr-sim/ros-demo/traces-go-to-room.png &&
+     ! grep 'REQUIRED process' '$logs/sim-demo.log' &&
+     python3 -c 'import json, sys; sys.exit(json.load(open(sys.argv[1]))[\"trial_outcomes\"] != json.load(open(sys.argv[2]))[\"trial_outcomes\"])' \
+       ~/btr-sim/ros-demo/summary.json '$scratch/eval.json'"
 }
 
 lcm_walkthrough() {
