@@ -2,7 +2,7 @@
 
 use crate::error::Result;
 use crate::io::case::Expected;
-use crate::io::demo_set::read_case_file;
+use crate::io::demo_set::case_parts;
 use crate::limits::Limits;
 use crate::model::Model;
 use std::path::Path;
@@ -29,8 +29,8 @@ impl Case {
 
     /// [`Case::from_file`] under `limits`.
     pub fn from_file_with_limits(path: &Path, limits: &Limits) -> Result<Case> {
-        let (demo_set, observations, expected) = read_case_file(path, limits)?;
-        let model = Model::from_demo_set(demo_set)?;
+        let (parts, observations, expected) = case_parts(path, limits)?;
+        let model = Model::from_parts(parts)?;
         Ok(Case {
             model,
             has_observations: observations.is_some(),

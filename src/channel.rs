@@ -4,7 +4,7 @@
 //! channels carry the noise scale σ of the observation model and an optional
 //! weight (an exponent on that sensor's likelihood).
 
-use crate::error::{Error, Result};
+use crate::error::{excerpt, Error, Result};
 use crate::format::shown;
 use serde::{Deserialize, Serialize};
 
@@ -78,10 +78,25 @@ impl Channel {
         value.clamp(self.min, self.max)
     }
 
-    /// Checks SPEC §2: `min < max` (finite), and for sensors `sigma > 0`, `weight ≥ 0`.
+    /// Checks SPEC §2: `min < max` (finite), and for sensors `sigma > 0`, `weight ≥ 0`;
+    /// and that the normalisation of SPEC §2 keeps the sensor a sensor
+    /// ([`Channel::validate_range`]).
     pub fn validate(&self) -> Result<()> {
-        let name = &self.name;
-        if name.is_empty() {
+        self.validate_range()?;
+        if self.kind == ChannelKind::Sensor {
+            self.validate_sensor()?;
+        }
+        Ok(())
+    }
+
+    /// The rules of every channel, sensor or motor: a name, `min < max`, both finite,
+    /// and a range whose width `max − min` is a finite number. A width that overflows
+    /// (±1.7e308, a "no limit" value) would make the range normalisation's scale
+    /// 2/(max − min) zero and the sensor silently ignored: it is refused, naming the
+    /// width, so that the range given is the one the values take.
+    pub fn validate_range(&self) -> Result<()> {
+        let name = excerpt(&self.name);
+        if self.name.is_empty() {
             return Err(Error::invalid("channel with an empty name"));
         }
         if !self.min.is_finite() || !self.max.is_finite() {
@@ -98,27 +113,58 @@ impl Channel {
                 shown(self.max)
             )));
         }
-        if self.kind == ChannelKind::Sensor {
-            match self.sigma {
-                None => {
-                    return Err(Error::invalid(format!(
-                        "channel '{name}': a sensor channel needs 'sigma'"
-                    )))
-                }
-                Some(s) if !(s.is_finite() && s > 0.0) => {
-                    return Err(Error::invalid(format!(
-                        "channel '{name}': sigma must be a finite number > 0 (got {})",
-                        shown(s)
-                    )))
-                }
-                Some(_) => {}
-            }
-            if !(self.weight.is_finite() && self.weight >= 0.0) {
+        let width = self.max - self.min;
+        let scale = 2.0 / width;
+        if !width.is_finite() || !scale.is_normal() {
+            return Err(Error::invalid(format!(
+                "channel '{name}': the range is too wide: max − min = {} (min = {}, max = {}) \
+                 is not a finite number whose range normalisation 2/(max − min) is a normal \
+                 number; give the range the values actually take",
+                shown(width),
+                shown(self.min),
+                shown(self.max)
+            )));
+        }
+        Ok(())
+    }
+
+    /// The rules of a sensor: `sigma` given, finite and > 0, a `weight` finite and ≥ 0,
+    /// and σ a normal number in raw units and in the range normalisation's units
+    /// (σ·2/(max − min)), so that no observation density is infinite or zero
+    /// throughout (SPEC §6).
+    fn validate_sensor(&self) -> Result<()> {
+        let name = excerpt(&self.name);
+        match self.sigma {
+            None => {
                 return Err(Error::invalid(format!(
-                    "channel '{name}': weight must be a finite number >= 0 (got {})",
-                    shown(self.weight)
-                )));
+                    "channel '{name}': a sensor channel needs 'sigma'"
+                )))
             }
+            Some(s) if !(s.is_finite() && s > 0.0) => {
+                return Err(Error::invalid(format!(
+                    "channel '{name}': sigma must be a finite number > 0 (got {})",
+                    shown(s)
+                )))
+            }
+            Some(s) => {
+                let normalised = s * (2.0 / (self.max - self.min));
+                if !s.is_normal() || !normalised.is_normal() {
+                    return Err(Error::invalid(format!(
+                        "channel '{name}': sigma = {} is too small or too large for the range \
+                         [{}, {}]: sigma and sigma·2/(max − min) = {} must be normal numbers",
+                        shown(s),
+                        shown(self.min),
+                        shown(self.max),
+                        shown(normalised)
+                    )));
+                }
+            }
+        }
+        if !(self.weight.is_finite() && self.weight >= 0.0) {
+            return Err(Error::invalid(format!(
+                "channel '{name}': weight must be a finite number >= 0 (got {})",
+                shown(self.weight)
+            )));
         }
         Ok(())
     }
@@ -178,7 +224,7 @@ pub(crate) fn channel_problems(channels: &[Channel]) -> Vec<Error> {
         {
             problems.push(Error::invalid(format!(
                 "channels[{index}]: duplicate channel name '{}' (also channels[{first}])",
-                channel.name
+                excerpt(&channel.name)
             )));
         }
     }

@@ -2,6 +2,7 @@
 
 use crate::channel::{Channel, ChannelKind};
 use crate::error::{Error, Result};
+use crate::limits::Limits;
 
 /// One recorded run: a sensor row and a motor row per sample, raw units.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -111,13 +112,112 @@ impl Demonstration {
                     if !value.is_finite() {
                         return Err(Error::invalid(format!(
                             "sample {t}, channel '{}': {value} is not a finite number",
-                            channel.name
+                            crate::error::excerpt(&channel.name)
                         )));
                     }
                 }
             }
         }
         Ok(())
+    }
+}
+
+/// Rows of one kind (sensor or motor) of a demonstration as the loaders read them:
+/// the values one row after the other, without an allocation per row. A row whose
+/// width differs from the first row's is remembered (the demonstration is refused when
+/// it is checked), its values appended all the same.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct Table {
+    /// Rows read.
+    pub rows: usize,
+    /// Width of the first row.
+    pub width: usize,
+    /// The values, row-major.
+    pub values: Vec<f64>,
+    /// The first row (index, width) whose width is not the first row's.
+    pub odd: Option<(usize, usize)>,
+}
+
+impl Table {
+    /// Ends a row of `width` values, already appended to `values`.
+    pub fn end_row(&mut self, width: usize) {
+        if self.rows == 0 {
+            self.width = width;
+        } else if width != self.width && self.odd.is_none() {
+            self.odd = Some((self.rows, width));
+        }
+        self.rows += 1;
+    }
+
+    /// Checks SPEC §9 row widths against `expected` values a row: the first row that
+    /// differs is named.
+    fn check(&self, what: &str, expected: usize) -> Result<()> {
+        let odd = match self.odd {
+            _ if self.rows > 0 && self.width != expected => Some((0, self.width)),
+            odd => odd,
+        };
+        match odd {
+            Some((t, width)) => Err(Error::size(format!(
+                "sample {t}: {width} {what} values, expected {expected}"
+            ))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// One demonstration as the loaders read it (inline rows or a CSV file), before it is
+/// checked against the channels and stored.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct FlatDemo {
+    pub name: Option<String>,
+    pub sensors: Table,
+    pub motors: Table,
+}
+
+impl FlatDemo {
+    /// Number of samples L (sensor rows).
+    pub fn samples(&self) -> usize {
+        self.sensors.rows
+    }
+
+    /// Checks SPEC §3/§9 against `sensor_count` sensor and `motor_count` motor channels:
+    /// as many sensor rows as motor rows, L ≥ 2, rows of the right width. The values
+    /// are finite: the loaders refuse others as they read them.
+    pub fn check(&self, sensor_count: usize, motor_count: usize) -> Result<()> {
+        let samples = self.sensors.rows;
+        if self.motors.rows != samples {
+            return Err(Error::size(format!(
+                "{samples} sensor rows but {} motor rows",
+                self.motors.rows
+            )));
+        }
+        if samples < 2 {
+            return Err(Error::invalid(format!(
+                "a demonstration needs at least 2 samples, this one has {samples}"
+            )));
+        }
+        self.sensors.check("sensor", sensor_count)?;
+        self.motors.check("motor", motor_count)
+    }
+
+    /// The demonstration as rows (for [`crate::io::demo_set::DemoSet`]); `check` passed.
+    pub fn into_demonstration(self) -> Demonstration {
+        let rows = |table: Table| -> Vec<Vec<f64>> {
+            if table.width == 0 {
+                vec![Vec::new(); table.rows]
+            } else {
+                table
+                    .values
+                    .chunks(table.width)
+                    .map(<[f64]>::to_vec)
+                    .collect()
+            }
+        };
+        Demonstration {
+            name: self.name,
+            sensors: rows(self.sensors),
+            motors: rows(self.motors),
+        }
     }
 }
 
@@ -145,6 +245,8 @@ pub(crate) struct DemoStore {
     /// Smallest and largest recorded value of each motor channel (after clamping).
     pub motor_min: Vec<f64>,
     pub motor_max: Vec<f64>,
+    /// [`Limits::demo_bytes`] of every demonstration, summed.
+    pub held_bytes: u64,
 }
 
 impl DemoStore {
@@ -158,27 +260,124 @@ impl DemoStore {
         }
     }
 
-    /// Appends a validated demonstration, clamping every value.
-    pub fn push(&mut self, demo: &Demonstration, sensors: &[&Channel], motors: &[&Channel]) {
+    /// Appends a validated demonstration, clamping every value. Fails, changing
+    /// nothing, when the memory for it cannot be had.
+    pub fn push(
+        &mut self,
+        demo: &Demonstration,
+        sensors: &[&Channel],
+        motors: &[&Channel],
+    ) -> Result<()> {
+        let name = demo.name.clone();
+        self.append(
+            name,
+            demo.samples(),
+            sensors,
+            motors,
+            |t, k| demo.sensors[t][k],
+            |t, m| demo.motors[t][m],
+        )
+    }
+
+    /// [`DemoStore::push`] of a demonstration as the loaders read it (`check` passed).
+    pub fn push_flat(
+        &mut self,
+        demo: FlatDemo,
+        sensors: &[&Channel],
+        motors: &[&Channel],
+    ) -> Result<()> {
+        let (ns, nm) = (sensors.len(), motors.len());
         let samples = demo.samples();
+        let FlatDemo {
+            name,
+            sensors: s,
+            motors: m,
+        } = demo;
+        let (s, m) = (&s.values, &m.values);
+        self.append(
+            name,
+            samples,
+            sensors,
+            motors,
+            |t, k| s[t * ns + k],
+            |t, j| m[t * nm + j],
+        )
+    }
+
+    /// Keeps the first `count` demonstrations only.
+    pub fn truncate(&mut self, count: usize) {
+        if count >= self.demos.len() {
+            return;
+        }
+        let kept = self.demos[count].first_sample;
+        let values = self.sensor_count + self.motor_count;
+        for d in &self.demos[count..] {
+            let name_bytes = d.name.as_ref().map_or(0, String::len);
+            self.held_bytes -= Limits::demo_bytes(d.samples, values, name_bytes);
+        }
+        self.demos.truncate(count);
+        self.sensors.truncate(kept * self.sensor_count);
+        self.motors.truncate(kept * self.motor_count);
+        self.total_samples = kept;
+        self.motor_min = vec![f64::INFINITY; self.motor_count];
+        self.motor_max = vec![f64::NEG_INFINITY; self.motor_count];
+        for row in self.motors.chunks(self.motor_count.max(1)) {
+            for (m, &v) in row.iter().enumerate() {
+                self.motor_min[m] = self.motor_min[m].min(v);
+                self.motor_max[m] = self.motor_max[m].max(v);
+            }
+        }
+    }
+
+    /// Appends `samples` samples whose sensor value (t, k) is `sensor(t, k)` and motor
+    /// value (t, m) is `motor(t, m)`, clamped (SPEC §2).
+    fn append(
+        &mut self,
+        name: Option<String>,
+        samples: usize,
+        sensors: &[&Channel],
+        motors: &[&Channel],
+        sensor: impl Fn(usize, usize) -> f64,
+        motor: impl Fn(usize, usize) -> f64,
+    ) -> Result<()> {
+        let no_memory = |what: &str| {
+            Error::invalid(format!(
+                "not enough memory for the {what} values of a demonstration of {samples} samples"
+            ))
+        };
+        self.sensors
+            .try_reserve(samples.saturating_mul(sensors.len()))
+            .map_err(|_| no_memory("sensor"))?;
+        self.motors
+            .try_reserve(samples.saturating_mul(motors.len()))
+            .map_err(|_| no_memory("motor"))?;
+        self.demos
+            .try_reserve(1)
+            .map_err(|_| no_memory("record of the"))?;
         for (k, channel) in sensors.iter().enumerate() {
             self.sensors
-                .extend(demo.sensors.iter().map(|row| channel.clamp(row[k])));
+                .extend((0..samples).map(|t| channel.clamp(sensor(t, k))));
         }
-        for row in &demo.motors {
-            for (m, (&v, c)) in row.iter().zip(motors).enumerate() {
-                let v = c.clamp(v);
+        for t in 0..samples {
+            for (m, c) in motors.iter().enumerate() {
+                let v = c.clamp(motor(t, m));
                 self.motors.push(v);
                 self.motor_min[m] = self.motor_min[m].min(v);
                 self.motor_max[m] = self.motor_max[m].max(v);
             }
         }
+        let values = self.sensor_count + self.motor_count;
+        let name_bytes = name.as_ref().map_or(0, String::len);
+        self.held_bytes = self
+            .held_bytes
+            .saturating_add(Limits::demo_bytes(samples, values, name_bytes));
         self.demos.push(DemoInfo {
-            name: demo.name.clone(),
+            name,
             samples,
             first_sample: self.total_samples,
         });
         self.total_samples += samples;
+        Ok(())
     }
 
     /// Recorded values of sensor `k` in demonstration `i`, one per sample.

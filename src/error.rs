@@ -28,11 +28,12 @@ pub struct Error {
 }
 
 impl Error {
-    /// An error of `kind` with `message`.
+    /// An error of `kind` with `message`. Control characters in the message are
+    /// escaped (`\u{1b}`), whatever put them there: a message is one printable line.
     pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
         Error {
             kind,
-            message: message.into(),
+            message: printable(message.into()),
         }
     }
 
@@ -63,10 +64,7 @@ impl Error {
 
     /// The same error with `context` (a file name, a field) put in front of the message.
     pub fn context(self, context: impl fmt::Display) -> Self {
-        Error {
-            kind: self.kind,
-            message: format!("{context}: {}", self.message),
-        }
+        Self::new(self.kind, format!("{context}: {}", self.message))
     }
 }
 
@@ -78,26 +76,106 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
-/// Most characters of file content an error message quotes.
+/// Most characters a message quotes of one piece of input (escapes included).
 pub(crate) const EXCERPT_CHARS: usize = 80;
 
-/// File content for a message: at most [`EXCERPT_CHARS`] characters (then "…"), control
-/// characters escaped (`\0`, `\n`, `\u{1b}`), so that a message stays short and
-/// printable whatever the file held.
+/// A piece of input for a message (a name, a key, a field, a value): at most
+/// [`EXCERPT_CHARS`] characters, then "…", with control and other invisible characters
+/// escaped (`\0`, `\n`, `\u{1b}`, `\u{202e}`), so that a message stays short and
+/// printable whatever the input held.
 pub(crate) fn excerpt(text: &str) -> String {
-    let mut out = String::new();
-    for (count, c) in text.chars().enumerate() {
-        if count == EXCERPT_CHARS {
-            out.push('…');
+    quoted(text)
+}
+
+/// [`excerpt`] of what `value` displays as. The value is written into a bounded buffer
+/// that stops it after [`EXCERPT_CHARS`] characters: a huge value (a JSON array of 10^7
+/// numbers) costs no more to quote than a short one.
+pub(crate) fn quoted(value: impl fmt::Display) -> String {
+    let mut clip = Clip::default();
+    use fmt::Write;
+    if write!(clip, "{value}").is_err() && clip.cut {
+        clip.out.push('…');
+    }
+    clip.out
+}
+
+/// A path for a message, as [`quoted`] but keeping its end (the file name) when it is
+/// cut: `…/runs/run-3.csv`.
+pub(crate) fn quoted_path(path: &std::path::Path) -> String {
+    let text = path.to_string_lossy();
+    // The escaped characters from the end, up to EXCERPT_CHARS of them.
+    let mut tail = std::collections::VecDeque::new();
+    let mut used = 0;
+    let mut chars = text.chars().rev();
+    for c in chars.by_ref() {
+        let piece = escaped(c);
+        used += piece.chars().count();
+        tail.push_front(piece);
+        if used > EXCERPT_CHARS {
             break;
         }
-        if c.is_control() {
-            out.extend(c.escape_default());
-        } else {
-            out.push(c);
-        }
     }
-    out
+    if used <= EXCERPT_CHARS {
+        return tail.into_iter().collect();
+    }
+    while used > EXCERPT_CHARS - 1 {
+        used -= tail.pop_front().map_or(0, |p| p.chars().count());
+    }
+    format!("…{}", tail.into_iter().collect::<String>())
+}
+
+/// `c` as a message shows it: itself, or an escape for a character that is not
+/// visible or moves the text (controls, bidirectional overrides, zero-width spaces…).
+fn escaped(c: char) -> String {
+    if c.is_control() {
+        c.escape_default().collect()
+    } else if matches!(c, '\'' | '"' | '\\') || c.escape_debug().nth(1).is_none() {
+        c.to_string()
+    } else {
+        c.escape_unicode().collect()
+    }
+}
+
+/// A writer that keeps the first [`EXCERPT_CHARS`] characters written to it (escaped)
+/// and fails after, which stops the `Display` that writes.
+#[derive(Default)]
+struct Clip {
+    out: String,
+    chars: usize,
+    cut: bool,
+}
+
+impl fmt::Write for Clip {
+    fn write_str(&mut self, s: &str) -> fmt::Result {
+        for c in s.chars() {
+            let piece = escaped(c);
+            let len = piece.chars().count();
+            if self.chars + len > EXCERPT_CHARS {
+                self.cut = true;
+                return Err(fmt::Error);
+            }
+            self.chars += len;
+            self.out.push_str(&piece);
+        }
+        Ok(())
+    }
+}
+
+/// `message` with its control characters escaped.
+fn printable(message: String) -> String {
+    if !message.chars().any(char::is_control) {
+        return message;
+    }
+    message
+        .chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().collect()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 /// A parser's message with every quoted part (`"…"` or `` `…` ``, which quote the input)

@@ -15,8 +15,15 @@
 /// assert_eq!(closest("speed", &known), None);
 /// ```
 pub fn closest<'a>(key: &str, known: &[&'a str]) -> Option<&'a str> {
+    // The distance is at least the difference in length: a key much longer than every
+    // known one is no typo of any (and is not compared, whatever its size).
+    let longest = known.iter().map(|k| k.chars().count()).max().unwrap_or(0);
+    let length = key.chars().take(2 * longest + 4).count();
+    if length > longest + (length / 3).max(1) {
+        return None;
+    }
     let key = key.to_lowercase();
-    let allowed = (key.chars().count() / 3).max(1);
+    let allowed = (length / 3).max(1);
     known
         .iter()
         .map(|&name| {
@@ -46,9 +53,10 @@ pub fn closest<'a>(key: &str, known: &[&'a str]) -> Option<&'a str> {
 /// );
 /// ```
 pub fn unknown(what: &str, key: &str, known: &[&str]) -> String {
+    let shown = crate::error::excerpt(key);
     match closest(key, known) {
-        Some(name) => format!("unknown {what} '{key}'; did you mean '{name}'?"),
-        None => format!("unknown {what} '{key}' (known: {})", known.join(", ")),
+        Some(name) => format!("unknown {what} '{shown}'; did you mean '{name}'?"),
+        None => format!("unknown {what} '{shown}' (known: {})", known.join(", ")),
     }
 }
 

@@ -1,9 +1,10 @@
-//! Caps on what the file loaders accept (SPEC §9 files), so that an oversized or
-//! hostile file is refused with a clear error instead of exhausting memory.
+//! Caps on what the file loaders accept (SPEC §9 files) and on what a model holds, so
+//! that an oversized or hostile file is refused with a clear error instead of
+//! exhausting memory.
 //!
 //! The caps are checked before the memory is allocated where that is possible: a
-//! file's size before it is read (and the bytes while it is read, should it grow), the
-//! length of lines and tokens, the number of demonstrations, samples and channels while
+//! file's size before it is read (and the bytes while it is read), the length of lines
+//! and tokens, the number of demonstrations, samples, channels and the bytes kept while
 //! the document is parsed. Every refusal by a loader cap is an
 //! [`ErrorKind::Parse`](crate::ErrorKind::Parse) error naming the file and the cap
 //! (`max_file_bytes`, …): the file is what has to change, or the cap, through
@@ -19,10 +20,19 @@
 //! | `max_samples_per_demo` | 1,000,000 | rows of one demonstration (sensor rows and motor rows each) |
 //! | `max_total_samples` | 20,000,000 | rows of all demonstrations together (sensor rows and motor rows each) |
 //! | `max_channels` | 1,024 | entries of `channels`; values in one inline row; columns of a CSV file |
+//! | `max_model_bytes` | 2 GiB | bytes a model holds ([`Limits::demo_bytes`]): 8 per recorded value, names, 64 per demonstration; also what one observation log or case file keeps |
 //! | `max_latent_cells` | 100,000,000 | latent cells of a replay: all samples × `oversampling` (SPEC §3) |
 //! | `max_step_work` | 1,000,000,000 | worst-case cell updates of one step: latent cells × window length W (SPEC §4) |
-//! | `max_line_bytes` | 1 MiB | one CSV line (the header too); one JSON string or number |
-//! | `confine_files` | off | refuse `{"file": …}` entries outside the demo set's folder |
+//! | `max_line_bytes` | 1 MiB | one CSV record (a line, the header too); one JSON string or number |
+//! | `confine_files` | off | read `{"file": …}` entries only beneath the demo set's folder |
+//!
+//! `max_model_bytes` bounds what a load keeps whatever the shape (2 × 10^7 samples of
+//! 1,024 channels pass the other caps and would be 164 GB), a file named by many
+//! entries counted once per entry. 2 GiB holds the 10,000 × 1,000 × 10 set (0.8 GB)
+//! with room; loading keeps little more than the model (the values are stored as they
+//! are parsed), so a load of a set at the cap, and a replay of it, fit in a fraction of
+//! the 24 GiB of this project's machine kind. [`Model::add_demo`](crate::Model::add_demo)
+//! holds a model to the same cap.
 //!
 //! `max_latent_cells` bounds what a replay of the demo set allocates (about 16 bytes
 //! per cell), which the other caps do not when `oversampling` is large; it also refuses
@@ -34,14 +44,15 @@
 //! ([`Limits::check_replay`]): that refusal is
 //! [`ErrorKind::InvalidArgument`](crate::ErrorKind::InvalidArgument).
 //!
-//! Only regular files are read ([`Limits::open`]): FIFOs, devices, sockets and the
-//! kernel's `/proc` and `/sys` files are refused with
-//! [`ErrorKind::Io`](crate::ErrorKind::Io) before a byte is read. Files are streamed,
-//! and `max_line_bytes` bounds what a parser holds of one field, so that the memory of
-//! a load follows what is kept (a few times the values' 8 bytes each), not the file.
-//! Observation logs (CSV, or a case file's `observations`) have at most
-//! `max_samples_per_demo` rows. `{"file": …}` paths are relative to the demo-set file's
-//! folder; absolute paths are followed unless `confine_files` is on.
+//! Only data files are read ([`Limits::open`], [`crate::io::file`]): FIFOs, devices,
+//! sockets, files of the kernel's interface file systems (`/proc`, `/sys`, cgroups, …)
+//! and any file whose reads do not give what its size says are refused with
+//! [`ErrorKind::Io`](crate::ErrorKind::Io). Files are streamed, and `max_line_bytes`
+//! bounds what a parser holds of one record or token, so that the memory of a load
+//! follows what is kept, not the file. Observation logs (CSV, or a case file's
+//! `observations`) have at most `max_samples_per_demo` rows. `{"file": …}` paths are
+//! relative to the demo-set file's folder; absolute paths are followed unless
+//! `confine_files` is on.
 //!
 //! ```
 //! use btr::Limits;
@@ -49,7 +60,8 @@
 //! assert_eq!(small.max_samples_per_demo, Limits::default().max_samples_per_demo);
 //! ```
 
-use crate::error::{Error, Result};
+use crate::error::{quoted_path, Error, Result};
+use crate::io::file::DataFile;
 use std::io::Read;
 use std::path::Path;
 
@@ -67,6 +79,11 @@ pub struct Limits {
     /// Most channels in a demo set; also the most values in one inline row and the
     /// most columns in a CSV file.
     pub max_channels: usize,
+    /// Most bytes a model holds ([`Limits::demo_bytes`] of all its demonstrations and
+    /// its channel names), checked while a demo set is loaded and by
+    /// [`Model::add_demo`](crate::Model::add_demo); also the most bytes one observation
+    /// log or a case file's records keep.
+    pub max_model_bytes: u64,
     /// Most latent cells (samples × oversampling, SPEC §3) of a replay of the demo set;
     /// checked by the loader and again by every replay made (after parameter changes).
     pub max_latent_cells: usize,
@@ -74,11 +91,12 @@ pub struct Limits {
     /// (SPEC §4: each cell's mass moves over the W cells of the window), checked when a
     /// replay is made.
     pub max_step_work: u64,
-    /// Longest line of a CSV file (the header included) and longest string in a JSON
-    /// document, in bytes.
+    /// Longest record of a CSV file (a line, or lines joined by a quoted line break;
+    /// the header included) and longest string or number in a JSON document, in bytes.
     pub max_line_bytes: usize,
-    /// Refuse `{"file": …}` demonstrations that resolve (after following symbolic links)
-    /// outside the folder of the demo-set file.
+    /// Read `{"file": …}` demonstrations only beneath the folder of the demo-set file:
+    /// a relative path through real folders (no symbolic link followed), never above
+    /// the folder ([`crate::io::file`]).
     pub confine_files: bool,
 }
 
@@ -91,6 +109,7 @@ impl Limits {
             max_samples_per_demo: usize::MAX,
             max_total_samples: usize::MAX,
             max_channels: usize::MAX,
+            max_model_bytes: u64::MAX,
             max_latent_cells: usize::MAX,
             max_step_work: u64::MAX,
             max_line_bytes: usize::MAX,
@@ -127,71 +146,83 @@ impl Limits {
         format!("more than {limit} {what} (limit {cap} = {limit})")
     }
 
+    /// Bytes a model holds for one demonstration of `samples` samples of `values`
+    /// recorded values each (its sensors and motors), named by `name_bytes` bytes: 8
+    /// bytes a value, the name, and [`DEMO_RECORD_BYTES`] for its record. The measure of
+    /// `max_model_bytes` ([`Limits::check_model_bytes`]).
+    pub fn demo_bytes(samples: usize, values: usize, name_bytes: usize) -> u64 {
+        (samples as u64)
+            .saturating_mul(values as u64)
+            .saturating_mul(8)
+            .saturating_add(name_bytes as u64)
+            .saturating_add(DEMO_RECORD_BYTES)
+    }
+
+    /// Refuses `adding` bytes more to a model that holds `held` bytes
+    /// ([`Limits::demo_bytes`]) beyond `max_model_bytes`, as
+    /// [`ErrorKind::InvalidArgument`](crate::ErrorKind::InvalidArgument) (the loaders
+    /// refuse the same as a parse error naming the file).
+    pub fn check_model_bytes(&self, held: u64, adding: u64) -> Result<()> {
+        match self.model_bytes_exceeded(held, adding) {
+            Some(message) => Err(Error::invalid(message)),
+            None => Ok(()),
+        }
+    }
+
+    /// The message for `held + adding` bytes beyond `max_model_bytes`, if they are.
+    pub(crate) fn model_bytes_exceeded(&self, held: u64, adding: u64) -> Option<String> {
+        let total = held.saturating_add(adding);
+        (total > self.max_model_bytes).then(|| {
+            format!(
+                "the model would hold {total} bytes ({held} before, {adding} more), more than \
+                 the limit max_model_bytes = {}",
+                self.max_model_bytes
+            )
+        })
+    }
+
     /// Reads a whole file as UTF-8 text, refusing it when it is larger than
-    /// `max_file_bytes` or not a regular file (see [`Limits::open`]).
+    /// `max_file_bytes` or not a data file (see [`Limits::open`]).
     pub fn read_text(&self, path: &Path) -> Result<String> {
         let bytes = self.read_bytes(path)?;
         String::from_utf8(bytes).map_err(|e| {
             Error::parse(format!(
                 "{}: not UTF-8 text (invalid byte at offset {})",
-                path.display(),
+                quoted_path(path),
                 e.utf8_error().valid_up_to()
             ))
         })
     }
 
     /// Reads a whole file, refusing it when it is larger than `max_file_bytes` or not a
-    /// regular file.
+    /// data file.
     pub fn read_bytes(&self, path: &Path) -> Result<Vec<u8>> {
         let mut file = self.open(path)?;
         let mut bytes = Vec::new();
-        file.read_to_end(&mut bytes)
-            .map_err(|e| cannot_read(path, &e))?;
-        self.check_bytes_read(&path.display().to_string(), bytes.len() as u64)?;
+        if let Err(e) = file.read_to_end(&mut bytes) {
+            return Err(file.fault().unwrap_or_else(|| {
+                Error::new(
+                    crate::ErrorKind::Io,
+                    format!("{}: cannot read: {e}", file.origin()),
+                )
+            }));
+        }
         Ok(bytes)
     }
 
-    /// Opens a file for reading: a regular file only, of at most `max_file_bytes`.
+    /// Opens a file for reading: a data file only ([`crate::io::file`]), of at most
+    /// `max_file_bytes`.
     ///
     /// Anything else is refused with an [`ErrorKind::Io`](crate::ErrorKind::Io) error
     /// before a byte is read: a directory, a FIFO or `/dev/stdin` (whose `open` or read
     /// could wait forever for a writer), a character or block device (`/dev/zero` never
-    /// ends), a socket, and the kernel's `/proc` and `/sys` files (their size is not what
-    /// they give). The kind is checked on the path, then the file is opened without
-    /// blocking and checked again, so a file swapped in between is refused too. The
-    /// reader stops one byte past `max_file_bytes` in any case.
-    pub fn open(&self, path: &Path) -> Result<std::io::Take<std::fs::File>> {
-        let metadata = std::fs::metadata(path).map_err(|e| cannot_read(path, &e))?;
-        refuse_special(path, &metadata)?;
-        let file = open_nonblocking(path).map_err(|e| cannot_read(path, &e))?;
-        let metadata = file.metadata().map_err(|e| cannot_read(path, &e))?;
-        refuse_special(path, &metadata)?;
-        refuse_kernel_file(path, &file)?;
-        self.check_file_size(path, metadata.len())?;
-        Ok(file.take(self.max_file_bytes.saturating_add(1)))
-    }
-
-    /// Refuses `path` if its `size` (known before reading) is above `max_file_bytes`.
-    pub fn check_file_size(&self, path: &Path, size: u64) -> Result<()> {
-        if size > self.max_file_bytes {
-            return Err(Error::parse(format!(
-                "{}: the file is {size} bytes, larger than the limit max_file_bytes = {} bytes",
-                path.display(),
-                self.max_file_bytes
-            )));
-        }
-        Ok(())
-    }
-
-    /// Refuses `path` if more than `max_file_bytes` bytes were read from it.
-    pub(crate) fn check_bytes_read(&self, origin: &str, read: u64) -> Result<()> {
-        if read > self.max_file_bytes {
-            return Err(Error::parse(format!(
-                "{origin}: the file is larger than the limit max_file_bytes = {} bytes",
-                self.max_file_bytes
-            )));
-        }
-        Ok(())
+    /// ends), a socket, and the files of the kernel's interface file systems (`/proc`,
+    /// `/sys`, cgroups, …). The kind is checked on the path, then the file is opened
+    /// without blocking and checked again, so a file swapped in between is refused too.
+    /// While it is read, a file that gives more bytes than its size, or fewer, fails
+    /// (a pseudo file of any file system, or a file changed under the reader).
+    pub fn open(&self, path: &Path) -> Result<DataFile> {
+        DataFile::open(path, self.max_file_bytes)
     }
 
     /// Refuses a document of `len` bytes given as a string (not read from a file).
@@ -206,6 +237,10 @@ impl Limits {
     }
 }
 
+/// What [`Limits::demo_bytes`] counts for a demonstration's record besides its values
+/// and name (its length, where it starts, its name's allocation).
+pub const DEMO_RECORD_BYTES: u64 = 64;
+
 impl Default for Limits {
     /// The defaults (see the module documentation).
     fn default() -> Self {
@@ -215,6 +250,7 @@ impl Default for Limits {
             max_samples_per_demo: 1_000_000,
             max_total_samples: 20_000_000,
             max_channels: 1_024,
+            max_model_bytes: 2 << 30,
             max_latent_cells: 100_000_000,
             max_step_work: 1_000_000_000,
             max_line_bytes: 1 << 20,
@@ -223,207 +259,110 @@ impl Default for Limits {
     }
 }
 
-fn io_error(path: &Path, what: impl std::fmt::Display) -> Error {
-    Error::new(
-        crate::ErrorKind::Io,
-        format!("{}: cannot read: {what}", path.display()),
-    )
-}
+/// Deepest nesting of arrays and objects in a JSON document: the limit of
+/// `serde_json` for the values it builds, held for the values it skips as well.
+pub const MAX_JSON_DEPTH: usize = 128;
 
-/// Refuses everything but a regular file, naming what it is.
-fn refuse_special(path: &Path, metadata: &std::fs::Metadata) -> Result<()> {
-    let kind = metadata.file_type();
-    if kind.is_file() {
-        return Ok(());
-    }
-    if kind.is_dir() {
-        return Err(io_error(path, "it is a directory"));
-    }
-    #[cfg(unix)]
-    let what = {
-        use std::os::unix::fs::FileTypeExt;
-        if kind.is_fifo() {
-            "a FIFO (named pipe)"
-        } else if kind.is_char_device() {
-            "a character device"
-        } else if kind.is_block_device() {
-            "a block device"
-        } else if kind.is_socket() {
-            "a socket"
-        } else {
-            "not a regular file"
-        }
-    };
-    #[cfg(not(unix))]
-    let what = "not a regular file";
-    Err(io_error(
-        path,
-        format_args!("it is {what}, not a regular file; only regular files are read"),
-    ))
-}
-
-/// Opens `path` for reading without waiting for a writer (a FIFO swapped in after the
-/// check would otherwise block `open`).
-fn open_nonblocking(path: &Path) -> std::io::Result<std::fs::File> {
-    let mut options = std::fs::OpenOptions::new();
-    options.read(true);
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::OpenOptionsExt;
-        options.custom_flags(libc::O_NONBLOCK);
-    }
-    options.open(path)
-}
-
-/// Refuses a file of the kernel's `/proc` or `/sys` file systems.
-#[cfg(target_os = "linux")]
-fn refuse_kernel_file(path: &Path, file: &std::fs::File) -> Result<()> {
-    use std::os::unix::io::AsRawFd;
-    const PROC_SUPER_MAGIC: i64 = 0x9fa0;
-    const SYSFS_MAGIC: i64 = 0x6265_6572;
-    // SAFETY: fstatfs writes into the zeroed struct it is given, for an open descriptor.
-    let mut info: libc::statfs = unsafe { std::mem::zeroed() };
-    if unsafe { libc::fstatfs(file.as_raw_fd(), &mut info) } != 0 {
-        return Ok(()); // no answer: the other checks still hold
-    }
-    #[allow(clippy::unnecessary_cast)] // f_type's width differs between targets
-    let kind = info.f_type as i64;
-    if kind == PROC_SUPER_MAGIC || kind == SYSFS_MAGIC {
-        return Err(io_error(
-            path,
-            "it is a file of the kernel's /proc or /sys interface, not a data file",
-        ));
-    }
-    Ok(())
-}
-
-#[cfg(not(target_os = "linux"))]
-fn refuse_kernel_file(_path: &Path, _file: &std::fs::File) -> Result<()> {
-    Ok(())
-}
-
-/// Which limit a [`Guarded`] reader stopped at.
+/// Which limit a [`JsonGuard`] stopped at.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Tripped {
-    /// More than `max_file_bytes` bytes.
-    File,
-    /// A line (CSV) or a string or number (JSON) longer than `max_line_bytes`, on
-    /// this 1-based line.
-    Line(u64),
+    /// A string or number longer than `max_line_bytes`, on this 1-based line.
+    Token(u64),
+    /// Arrays and objects nested deeper than [`MAX_JSON_DEPTH`], on this line.
+    Depth(u64),
 }
 
-/// How a [`Guarded`] reader tells its units of text apart.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Syntax {
-    /// CSV: lines, a newline inside quotes belonging to the field.
-    Csv,
-    /// JSON: strings and numbers (the tokens a parser buffers).
-    Json,
-}
-
-/// A reader that counts bytes and the length of the current CSV line or JSON token as
-/// the bytes pass, and fails with an I/O error at the first byte past a limit, so that
-/// a parser never holds more than `max_line_bytes` of one field and never reads more
-/// than `max_file_bytes`. After a failure, [`Guarded::tripped`] says which limit.
-pub(crate) struct Guarded<R> {
+/// A reader that follows the tokens of a JSON document as its bytes pass, and fails
+/// with an I/O error at the first byte of a string or number longer than
+/// `max_line_bytes`, or of an array or object nested deeper than [`MAX_JSON_DEPTH`]:
+/// what a parser buffers (a string, a number, the stack of a skipped value) never
+/// exceeds them. On a valid prefix of JSON, the only input a parser goes on reading,
+/// the scanner's strings, escapes and brackets are the parser's. After a failure,
+/// [`JsonGuard::tripped`] says which limit.
+pub(crate) struct JsonGuard<R> {
     inner: R,
-    syntax: Syntax,
-    max_bytes: u64,
     max_run: usize,
-    bytes: u64,
     run: usize,
     line: u64,
+    depth: usize,
     quoted: bool,
     escaped: bool,
     tripped: Option<Tripped>,
 }
 
-impl<R: Read> Guarded<R> {
-    pub(crate) fn new(inner: R, syntax: Syntax, limits: &Limits) -> Self {
-        Guarded {
+impl<R: Read> JsonGuard<R> {
+    pub(crate) fn new(inner: R, limits: &Limits) -> Self {
+        JsonGuard {
             inner,
-            syntax,
-            max_bytes: limits.max_file_bytes,
             max_run: limits.max_line_bytes,
-            bytes: 0,
             run: 0,
             line: 1,
+            depth: 0,
             quoted: false,
             escaped: false,
             tripped: None,
         }
     }
 
-    /// The error for a limit reached, naming `origin`.
-    pub(crate) fn limit_error(&self, origin: &str, limits: &Limits) -> Option<Error> {
-        let what = match self.syntax {
-            Syntax::Csv => "the line is",
-            Syntax::Json => "a string or number is",
-        };
-        self.tripped.map(|t| match t {
-            Tripped::File => Error::parse(format!(
-                "{origin}: the file is larger than the limit max_file_bytes = {} bytes",
-                limits.max_file_bytes
-            )),
-            Tripped::Line(line) => Error::parse(format!(
-                "{origin}: line {line}: {what} longer than the limit max_line_bytes = {} bytes",
-                limits.max_line_bytes
-            )),
-        })
+    pub(crate) fn get_mut(&mut self) -> &mut R {
+        &mut self.inner
     }
 
-    fn trip(&mut self, tripped: Tripped) -> std::io::Error {
-        self.tripped = Some(tripped);
-        std::io::Error::other("input limit reached")
+    /// The error for a limit reached, naming `origin`.
+    pub(crate) fn limit_error(&self, origin: &str, limits: &Limits) -> Option<Error> {
+        self.tripped.map(|t| match t {
+            Tripped::Token(line) => Error::parse(format!(
+                "{origin}: line {line}: a string or number is longer than the limit \
+                 max_line_bytes = {} bytes",
+                limits.max_line_bytes
+            )),
+            Tripped::Depth(line) => Error::parse(format!(
+                "{origin}: line {line}: arrays and objects nested more than {MAX_JSON_DEPTH} deep"
+            )),
+        })
     }
 
     /// Scans `bytes`; Err with the limit when one is passed.
     fn scan(&mut self, bytes: &[u8]) -> std::result::Result<(), Tripped> {
         for &b in bytes {
-            let counted = match self.syntax {
-                Syntax::Csv => {
-                    if b == b'"' {
-                        self.quoted = !self.quoted; // "" inside quotes toggles twice
-                    }
-                    if b == b'\n' && !self.quoted {
-                        self.line += 1;
-                        false
-                    } else {
-                        if b == b'\n' {
-                            self.line += 1;
-                        }
-                        true
-                    }
+            if b == b'\n' {
+                self.line += 1;
+            }
+            let counted = if self.quoted {
+                if self.escaped {
+                    self.escaped = false;
+                } else if b == b'\\' {
+                    self.escaped = true;
+                } else if b == b'"' {
+                    self.quoted = false;
                 }
-                Syntax::Json => {
-                    if b == b'\n' {
-                        self.line += 1;
-                    }
-                    if self.quoted {
-                        if self.escaped {
-                            self.escaped = false;
-                        } else if b == b'\\' {
-                            self.escaped = true;
-                        } else if b == b'"' {
-                            self.quoted = false;
-                        }
-                        self.quoted
-                    } else if b == b'"' {
+                self.quoted
+            } else {
+                match b {
+                    b'"' => {
                         self.quoted = true;
                         self.run = 0;
                         false
-                    } else {
-                        !matches!(
-                            b,
-                            b' ' | b'\t' | b'\r' | b'\n' | b'{' | b'}' | b'[' | b']' | b',' | b':'
-                        )
                     }
+                    b'[' | b'{' => {
+                        self.depth += 1;
+                        if self.depth > MAX_JSON_DEPTH {
+                            return Err(Tripped::Depth(self.line));
+                        }
+                        false
+                    }
+                    b']' | b'}' => {
+                        self.depth = self.depth.saturating_sub(1);
+                        false
+                    }
+                    b' ' | b'\t' | b'\r' | b'\n' | b',' | b':' => false,
+                    _ => true,
                 }
             };
             if counted {
                 self.run += 1;
                 if self.run > self.max_run {
-                    return Err(Tripped::Line(self.line));
+                    return Err(Tripped::Token(self.line));
                 }
             } else {
                 self.run = 0;
@@ -433,18 +372,15 @@ impl<R: Read> Guarded<R> {
     }
 }
 
-impl<R: Read> Read for Guarded<R> {
+impl<R: Read> Read for JsonGuard<R> {
     fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
         if self.tripped.is_some() {
             return Err(std::io::Error::other("input limit reached"));
         }
         let n = self.inner.read(buf)?;
-        self.bytes += n as u64;
-        if self.bytes > self.max_bytes {
-            return Err(self.trip(Tripped::File));
-        }
         if let Err(tripped) = self.scan(&buf[..n]) {
-            return Err(self.trip(tripped));
+            self.tripped = Some(tripped);
+            return Err(std::io::Error::other("input limit reached"));
         }
         Ok(n)
     }
@@ -454,11 +390,4 @@ impl<R: Read> Read for Guarded<R> {
 /// over the W cells of the time window (SPEC §4).
 pub fn step_work(cells: usize, window: usize) -> u64 {
     (cells as u64).saturating_mul(window as u64)
-}
-
-fn cannot_read(path: &Path, e: &std::io::Error) -> Error {
-    Error::new(
-        crate::ErrorKind::Io,
-        format!("{}: cannot read: {e}", path.display()),
-    )
 }

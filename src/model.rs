@@ -3,7 +3,7 @@
 use crate::channel::{channel_problems, Channel, ChannelKind};
 use crate::demonstration::{DemoStore, Demonstration};
 use crate::error::{Error, Result};
-use crate::io::demo_set::{self, DemoSet};
+use crate::io::demo_set::{self, DemoSet, ModelParts, Source};
 use crate::limits::Limits;
 use crate::params::Params;
 use std::path::Path;
@@ -103,6 +103,14 @@ impl Model {
         load_file(path.as_ref())
     }
 
+    /// The model of a demo set loaded for it (its demonstrations already stored).
+    pub(crate) fn from_parts(parts: ModelParts) -> Result<Self> {
+        let mut model = Model::new(parts.channels, parts.params)?;
+        model.limits = parts.limits;
+        model.store = Arc::new(parts.store);
+        Ok(model)
+    }
+
     /// Parses a demo-set JSON document (SPEC §9); `{"file": …}` demonstrations resolve
     /// relative to the current directory.
     pub fn from_json(json: &str) -> Result<Self> {
@@ -128,18 +136,37 @@ impl Model {
     }
 
     /// Adds one demonstration. Replays made before keep the demonstrations they had.
-    /// On error the model is unchanged.
+    /// On error the model is unchanged: an invalid demonstration, or one that would
+    /// make the model hold more than [`Limits::max_model_bytes`] (counted by
+    /// [`Limits::demo_bytes`], [`Model::held_bytes`]).
     pub fn add_demo(&mut self, demo: Demonstration) -> Result<()> {
-        let pick = |indices: &[usize]| -> Vec<Channel> {
-            indices.iter().map(|&i| self.channels[i].clone()).collect()
-        };
-        let (sensors, motors) = (pick(&self.sensor_channels), pick(&self.motor_channels));
+        let index = self.store.demos.len();
+        let at = || format!("demonstration {index}");
+        demo.validate_for(&self.channels)
+            .map_err(|e| e.context(at()))?;
+        let values = self.sensor_channels.len() + self.motor_channels.len();
+        let name_bytes = demo.name.as_ref().map_or(0, String::len);
+        let adding = Limits::demo_bytes(demo.samples(), values, name_bytes);
+        self.limits
+            .check_model_bytes(self.held_bytes(), adding)
+            .map_err(|e| e.context(at()))?;
+        let (sensors, motors) = (self.sensor_channels(), self.motor_channels());
+        let (sensors, motors): (Vec<Channel>, Vec<Channel>) = (
+            sensors.into_iter().cloned().collect(),
+            motors.into_iter().cloned().collect(),
+        );
         let (sensors, motors): (Vec<&Channel>, Vec<&Channel>) =
             (sensors.iter().collect(), motors.iter().collect());
-        demo.validate_for(&self.channels)
-            .map_err(|e| e.context(format!("demonstration {}", self.store.demos.len())))?;
-        Arc::make_mut(&mut self.store).push(&demo, &sensors, &motors);
-        Ok(())
+        Arc::make_mut(&mut self.store)
+            .push(&demo, &sensors, &motors)
+            .map_err(|e| e.context(at()))
+    }
+
+    /// Bytes the model holds ([`Limits::demo_bytes`] of every demonstration, and the
+    /// channels' names): what [`Limits::max_model_bytes`] bounds.
+    pub fn held_bytes(&self) -> u64 {
+        let names: usize = self.channels.iter().map(|c| c.name.len()).sum();
+        self.store.held_bytes.saturating_add(names as u64)
     }
 
     /// Replaces the parameters (checked first; on error nothing changes). Existing
@@ -262,11 +289,13 @@ impl TryFrom<DemoSet> for Model {
 /// Reads the model of a demo-set file with the default [`Limits`]; `{"file": …}`
 /// entries resolve relative to its folder.
 pub fn load_file(path: &Path) -> Result<Model> {
-    Model::from_demo_set(demo_set::read_file(path)?)
+    load_file_with_limits(path, &Limits::default())
 }
 
 /// Reads the model of a demo-set file, refusing it (and its CSV files) beyond `limits`
-/// ([`demo_set::read_file_with_limits`]); its replays are made under `limits` too.
+/// ([`demo_set::read_file_with_limits`]); its replays are made under `limits` too. The
+/// demonstrations are stored as they are read: loading holds little more than the
+/// model does.
 ///
 /// ```
 /// use btr::{ErrorKind, Limits};
@@ -286,13 +315,13 @@ pub fn load_file(path: &Path) -> Result<Model> {
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn load_file_with_limits(path: &Path, limits: &Limits) -> Result<Model> {
-    Model::from_demo_set(demo_set::read_file_with_limits(path, limits)?)
+    Model::from_parts(demo_set::model_parts(Source::File(path), limits)?)
 }
 
 /// Parses the model of a demo-set document with the default [`Limits`]. `origin` names
 /// it in errors; `dir` resolves CSV files.
 pub fn load_str(text: &str, origin: Option<&Path>, dir: &Path) -> Result<Model> {
-    Model::from_demo_set(demo_set::read_str(text, origin, dir)?)
+    load_str_with_limits(text, origin, dir, &Limits::default())
 }
 
 /// Parses the model of a demo-set document under `limits` (its CSV files too).
@@ -302,5 +331,32 @@ pub fn load_str_with_limits(
     dir: &Path,
     limits: &Limits,
 ) -> Result<Model> {
-    Model::from_demo_set(demo_set::read_str_with_limits(text, origin, dir, limits)?)
+    let source = Source::Text { text, origin, dir };
+    Model::from_parts(demo_set::model_parts(source, limits)?)
+}
+
+/// A demo-set file read to the end (`btr check`): the model, when the channels and
+/// parameters make one (with every demonstration that loads), and every problem found.
+#[derive(Debug)]
+pub struct Checked {
+    /// The model; `None` when the channels or the parameters are invalid.
+    pub model: Option<Model>,
+    /// Every problem, part by part: top level, channels, params, demos (see
+    /// [`demo_set::check_file`]).
+    pub problems: Vec<Error>,
+}
+
+/// Reads a demo-set file to the end under the default [`Limits`], collecting every
+/// problem instead of stopping at the first ([`demo_set::check_file`]), into a model.
+/// Only a file that cannot be read, or is not JSON of the demo-set shape, is an error.
+pub fn check_file(path: &Path) -> Result<Checked> {
+    let (parts, mut problems) = demo_set::check_model_parts(path)?;
+    let model = match parts.map(Model::from_parts).transpose() {
+        Ok(model) => model,
+        Err(problem) => {
+            problems.push(problem);
+            None
+        }
+    };
+    Ok(Checked { model, problems })
 }

@@ -1,7 +1,7 @@
 //! Meta parameters (SPEC §8) and their validation.
 
 use crate::channel::Normalization;
-use crate::error::{Error, Result};
+use crate::error::{quoted, Error, Result};
 /// The number formatting of messages, also reachable here (its former home).
 pub use crate::format::shown;
 use crate::window::TimeWindow;
@@ -193,8 +193,55 @@ fn kind_of(name: &str) -> Result<Kind> {
     })
 }
 
+/// The error for `value` refused for parameter `name` (a known name): the value as
+/// written, cut to a short excerpt whatever its size.
 fn bad(name: &str, value: impl std::fmt::Display, rule: &str) -> Error {
-    Error::invalid(format!("parameter '{name}' = {value} is invalid: {rule}"))
+    Error::invalid(format!(
+        "parameter '{name}' = {} is invalid: {rule}",
+        quoted(value)
+    ))
+}
+
+/// A parameter's value as a demo-set file gives it: a number, a string, or something
+/// else, of which only a short rendering is kept (a value that is refused is never
+/// held whole, whatever its size).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum Given {
+    /// A non-negative integer.
+    Integer(u64),
+    /// Any other number.
+    Number(f64),
+    /// A string.
+    Text(String),
+    /// `true`, `false`, `null`, an array or an object, as written (cut short).
+    Other(String),
+}
+
+/// Written as in the file: `3`, `0.25`, `"cauchy"`, `[0.1]`.
+impl std::fmt::Display for Given {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Given::Integer(n) => write!(f, "{n}"),
+            Given::Number(x) => f.write_str(&shown(*x)),
+            Given::Text(text) => write!(f, "{}", ParamValue::Text(text)),
+            Given::Other(text) => f.write_str(text),
+        }
+    }
+}
+
+impl Given {
+    /// The value of a JSON document's `params` entry.
+    fn of_json(value: &serde_json::Value) -> Given {
+        match value {
+            serde_json::Value::String(text) => Given::Text(text.clone()),
+            serde_json::Value::Number(n) => match (n.as_u64(), n.as_f64()) {
+                (Some(n), _) => Given::Integer(n),
+                (None, Some(x)) => Given::Number(x),
+                (None, None) => Given::Other(quoted(n)),
+            },
+            other => Given::Other(quoted(other)),
+        }
+    }
 }
 
 impl Params {
@@ -343,19 +390,28 @@ impl Params {
     /// ```
     pub fn set_json(&mut self, name: &str, value: &serde_json::Value) -> Result<()> {
         let kind = kind_of(name)?;
-        let refused = |rule| Err(bad(name, value, rule));
-        let value = match (kind, value) {
-            (_, serde_json::Value::String(text)) => ParamValue::Text(text),
-            (Kind::Integer, v) => match v.as_u64() {
-                Some(n) => ParamValue::Integer(n),
-                None => return refused("must be a non-negative integer"),
-            },
-            (_, v) => match (v.as_u64(), v.as_f64()) {
-                (Some(n), _) => ParamValue::Integer(n),
-                (None, Some(x)) => ParamValue::Number(x),
-                (None, None) if kind == Kind::Choice => return refused("must be a string"),
-                (None, None) => return refused("must be a number"),
-            },
+        let given = match (kind, value) {
+            // A string given to a non-text parameter is shown as written, not copied.
+            (Kind::Real | Kind::Integer, serde_json::Value::String(_)) => {
+                Given::Other(quoted(value))
+            }
+            _ => Given::of_json(value),
+        };
+        self.set_given(name, &given)
+    }
+
+    /// [`Params::set_json`] of a value as the demo-set loader reads it.
+    pub(crate) fn set_given(&mut self, name: &str, given: &Given) -> Result<()> {
+        let kind = kind_of(name)?;
+        let refused = |rule| Err(bad(name, given, rule));
+        let value = match (kind, given) {
+            (_, Given::Text(text)) => ParamValue::Text(text),
+            (Kind::Integer, Given::Integer(n)) => ParamValue::Integer(*n),
+            (Kind::Integer, _) => return refused("must be a non-negative integer"),
+            (_, Given::Integer(n)) => ParamValue::Integer(*n),
+            (_, Given::Number(x)) => ParamValue::Number(*x),
+            (Kind::Choice, Given::Other(_)) => return refused("must be a string"),
+            (_, Given::Other(_)) => return refused("must be a number"),
         };
         self.set(name, value)
     }

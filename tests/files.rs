@@ -100,6 +100,15 @@ fn devices_and_kernel_files_are_refused_with_the_reason() {
     }
 }
 
+fn confined() -> Limits {
+    Limits {
+        confine_files: true,
+        ..Limits::default()
+    }
+}
+
+/// The rule of `confine_files`: a relative path, through real folders (no symbolic
+/// link, even one that points inside), whose `..` never climbs above the folder.
 #[test]
 fn confined_file_entries_stay_in_the_demo_set_folder() {
     let outer = tempfile::tempdir().unwrap();
@@ -110,42 +119,138 @@ fn confined_file_entries_stay_in_the_demo_set_folder() {
     let outside = write(outer.path(), "outside.csv", RUN);
     std::os::unix::fs::symlink(&outside, dir.join("link-out.csv")).unwrap();
     std::os::unix::fs::symlink(dir.join("runs/inside.csv"), dir.join("link-in.csv")).unwrap();
-    let confined = Limits {
-        confine_files: true,
-        ..Limits::default()
-    };
+    std::os::unix::fs::symlink("runs/inside.csv", dir.join("relative-link-in.csv")).unwrap();
+    std::os::unix::fs::symlink("runs", dir.join("link-dir")).unwrap();
     let inside = [
         "runs/inside.csv",
-        "link-in.csv",
         "./runs/../runs/inside.csv",
-    ];
-    let escaping = [
-        "../outside.csv".to_string(),
-        outside.display().to_string(),
-        "link-out.csv".to_string(),
-        "runs/../../outside.csv".to_string(),
+        "runs/./inside.csv",
+        "runs//inside.csv",
     ];
     for file in inside {
         let path = demo_set(&dir, json!([{"file": file}]));
-        assert_eq!(
-            load_file_with_limits(&path, &confined)
-                .unwrap()
-                .demo_count(),
-            1
-        );
+        let model = load_file_with_limits(&path, &confined()).unwrap();
+        assert_eq!(model.demo_count(), 1, "{file}");
     }
-    for file in &escaping {
+    let inside_absolute = dir.join("runs/inside.csv").display().to_string();
+    let refused = [
+        (
+            "../outside.csv".to_string(),
+            "outside the demo set's folder",
+        ),
+        (
+            "runs/../../outside.csv".to_string(),
+            "outside the demo set's folder",
+        ),
+        (
+            "runs/../../set/runs/inside.csv".to_string(),
+            "outside the demo set's folder",
+        ),
+        (outside.display().to_string(), "an absolute path"),
+        (inside_absolute, "an absolute path"),
+        ("link-out.csv".to_string(), "symbolic link"),
+        ("link-in.csv".to_string(), "symbolic link"),
+        ("relative-link-in.csv".to_string(), "symbolic link"),
+        ("link-dir/inside.csv".to_string(), "symbolic link"),
+    ];
+    for (file, reason) in &refused {
         let path = demo_set(&dir, json!([{"file": file}]));
-        // Not confined (the default): relative to the folder, absolute paths allowed.
+        // Not confined (the default): relative to the folder, absolute paths and
+        // links followed.
         assert_eq!(Model::from_file(&path).unwrap().demo_count(), 1, "{file}");
-        let error = load_file_with_limits(&path, &confined).unwrap_err();
+        let error = load_file_with_limits(&path, &confined()).unwrap_err();
         assert_eq!(error.kind(), ErrorKind::Io, "{file}: {error}");
         assert!(error.message().contains("confine_files"), "{file}: {error}");
-        assert!(
-            error.message().contains("outside the demo set's folder"),
-            "{error}"
-        );
+        assert!(error.message().contains(reason), "{file}: {error}");
+        assert!(error.message().contains("demos[0]"), "{file}: {error}");
     }
+    // The folder itself, or a path ending above a name, is a folder, not a file.
+    for file in ["runs", "runs/..", "."] {
+        let path = demo_set(&dir, json!([{"file": file}]));
+        let error = load_file_with_limits(&path, &confined()).unwrap_err();
+        assert_eq!(error.kind(), ErrorKind::Io, "{file}: {error}");
+        assert!(error.message().contains("directory"), "{file}: {error}");
+    }
+    // The demo-set file itself may be reached through a link: its folder is the link's.
+    std::os::unix::fs::symlink(dir.join("demos.json"), dir.join("linked.json")).unwrap();
+    demo_set(&dir, json!([{"file": "runs/inside.csv"}]));
+    let model = load_file_with_limits(&dir.join("linked.json"), &confined()).unwrap();
+    assert_eq!(model.demo_count(), 1);
+}
+
+/// A folder swapped for a symbolic link to another one, over and over, while a
+/// confined demo set is loaded again and again: no load reads the other folder's file
+/// (the folder is held open and every file opened beneath it by the kernel), and no
+/// message quotes it.
+#[test]
+fn a_folder_swapped_for_a_link_while_loading_confined_is_never_followed() {
+    let outer = tempfile::tempdir().unwrap();
+    let dir = outer.path().join("set");
+    std::fs::create_dir_all(dir.join("runs")).unwrap();
+    std::fs::create_dir_all(outer.path().join("secret")).unwrap();
+    write(&dir, "runs/run.csv", RUN);
+    // Outside: a file of the same name, whose first line is not a header of the set.
+    write(
+        &outer.path().join("secret"),
+        "run.csv",
+        "root:x:0:0:SECRET-LINE:/root:/bin/sh\n",
+    );
+    std::os::unix::fs::symlink(outer.path().join("secret"), dir.join("runs-link")).unwrap();
+    let path = demo_set(&dir, json!([{"file": "runs/run.csv"}]));
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let swapper = {
+        let stop = stop.clone();
+        let (a, b) = (
+            std::ffi::CString::new(dir.join("runs").as_os_str().as_encoded_bytes()).unwrap(),
+            std::ffi::CString::new(dir.join("runs-link").as_os_str().as_encoded_bytes()).unwrap(),
+        );
+        std::thread::spawn(move || {
+            let mut swaps = 0u64;
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                // SAFETY: two NUL-terminated paths; RENAME_EXCHANGE swaps them atomically.
+                let done = unsafe {
+                    libc::renameat2(
+                        libc::AT_FDCWD,
+                        a.as_ptr(),
+                        libc::AT_FDCWD,
+                        b.as_ptr(),
+                        libc::RENAME_EXCHANGE,
+                    )
+                };
+                assert_eq!(done, 0, "{}", std::io::Error::last_os_error());
+                swaps += 1;
+            }
+            swaps
+        })
+    };
+    let (mut loaded, mut refused, mut escapes) = (0, 0, 0);
+    for _ in 0..20_000 {
+        match load_file_with_limits(&path, &confined()) {
+            Ok(model) => {
+                loaded += 1;
+                if model.demo_lengths() != [3] {
+                    escapes += 1;
+                }
+            }
+            Err(error) => {
+                refused += 1;
+                if error.message().contains("SECRET") || error.message().contains("root:") {
+                    escapes += 1;
+                }
+            }
+        }
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let swaps = swapper.join().unwrap();
+    assert_eq!(
+        escapes, 0,
+        "{loaded} loaded, {refused} refused, {swaps} swaps"
+    );
+    assert!(swaps > 1000, "{swaps} swaps");
+    assert!(
+        loaded > 0 && refused > 0,
+        "{loaded} loaded, {refused} refused"
+    );
 }
 
 #[test]

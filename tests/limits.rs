@@ -323,16 +323,22 @@ fn samples_of_all_demonstrations_inline_and_csv() {
         load_file_with_limits(&path, &at).unwrap().demo_lengths(),
         [5, 6, 4]
     );
-    // Inline rows are counted while parsing: 5 + 4 = 9 fit, then the CSV's 6 do not.
+    // Counted in the document's order: 5 + 6 fit, then the last inline one does not.
     let below = Limits {
         max_total_samples: 14,
         ..limits()
     };
     refused(
         load_file_with_limits(&path, &below),
+        &["demos.json", "max_total_samples = 14", "(at demos[2]."],
+    );
+    // A CSV file after inline ones: its rows are counted after theirs.
+    let path = files.demo_set(vec![inline(5), inline(4), json!({"file": "run.csv"})]);
+    refused(
+        load_file_with_limits(&path, &below),
         &[
             "demos.json",
-            "demos[1]",
+            "demos[2]",
             "run.csv",
             "line 7",
             "max_total_samples = 14",
@@ -344,9 +350,10 @@ fn samples_of_all_demonstrations_inline_and_csv() {
         max_total_samples: 8,
         ..limits()
     };
+    let path = files.demo_set(vec![inline(5), inline(4)]);
     refused(
         load_file_with_limits(&path, &below),
-        &["demos.json", "max_total_samples = 8", "(at demos[2]."],
+        &["demos.json", "max_total_samples = 8", "(at demos[1]."],
     );
 }
 

@@ -339,12 +339,14 @@ fn checking_collects_every_problem_in_one_pass() {
         "params: parameter 'alpha' = 2 is invalid",
         "params: unknown parameter 'theta_I'; did you mean 'theta_i'?",
         "demos[0] ('run-1'): unknown key 'nmae'; did you mean 'name'?",
+        // The channels make no model, but the demonstrations are checked against them.
+        "demos[1]",
     ];
     assert_eq!(problems.len(), expected.len(), "{problems:#?}");
     for (problem, part) in problems.iter().zip(expected) {
         assert!(problem.contains(part), "'{part}' not in: {problem}");
     }
-    // The channels are invalid: no model, so the CSV file is not read.
+    assert!(problems[6].contains("columns 2 and 4"), "{problems:#?}");
     assert!(checked.demo_set.is_none());
 
     // With valid channels the demonstrations are checked as well, and the valid

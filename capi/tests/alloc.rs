@@ -308,7 +308,8 @@ fn a_degenerate_step_allocates_nothing() {
 
 #[test]
 fn a_long_last_error_is_cut_at_a_character_boundary() {
-    // A path of 5,000 'é' (2 bytes each): the message is cut, ends in "…", stays UTF-8.
+    // A path of 5,000 'é' (2 bytes each): the message quotes its end only, cut at a
+    // character boundary after "…", and stays UTF-8.
     let path = format!("/nonexistent/{}.json", "é".repeat(5000));
     let c_path = std::ffi::CString::new(path).unwrap();
     let mut model = std::ptr::null_mut();
@@ -317,5 +318,6 @@ fn a_long_last_error_is_cut_at_a_character_boundary() {
     let text = unsafe { std::ffi::CStr::from_ptr(btr_last_error()) };
     let text = text.to_str().expect("the cut message is UTF-8");
     assert!(text.len() < 4096, "{} bytes", text.len());
-    assert!(text.ends_with('…'), "{}", &text[text.len() - 10..]);
+    assert!(text.starts_with("…éé"), "{text}");
+    assert!(text.contains("é.json: cannot read"), "{text}");
 }

@@ -28,6 +28,7 @@ pub fn fuzz_limits() -> Limits {
         max_samples_per_demo: 4096,
         max_total_samples: 16_384,
         max_channels: 32,
+        max_model_bytes: 1 << 22,
         max_latent_cells: 1 << 18,
         max_step_work: 1 << 26,
         max_line_bytes: 1 << 12,

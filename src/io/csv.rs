@@ -1,14 +1,143 @@
 //! CSV files: demonstrations (SPEC §9) and observation logs (one row per step).
 //!
-//! Files are read under [`Limits`]: the size is checked before reading, the columns of
-//! the header and the rows are counted while reading, and only the values of the
-//! columns that are used are kept.
+//! Files are read under [`Limits`] one record at a time by the `csv-core` parser, whose
+//! own buffers are the bounds: a record's field bytes at most `max_line_bytes`, its
+//! fields at most `max_channels`. The limits are checked on what the parser parses, so
+//! no stray quote can make them disagree: a quoted field left open holds at most one
+//! record's worth before it is refused. Line ends are `\n`, `\r\n` or `\r`, as the parser
+//! takes them. Only the values of the columns that are used are kept.
 
-use crate::demonstration::Demonstration;
-use crate::error::{excerpt, Error, ErrorKind, Result};
-use crate::limits::{Guarded, Limits, Syntax};
-use std::io::Read;
+use crate::demonstration::{Demonstration, FlatDemo};
+use crate::error::{excerpt, quoted_path, Error, ErrorKind, Result};
+use crate::io::file::DataFile;
+use crate::limits::Limits;
+use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
+
+/// Why [`Records`] stopped.
+enum Stop {
+    /// The reader failed.
+    Io(std::io::Error),
+    /// The record starting on this line has more than `max_line_bytes` bytes.
+    Long(u64),
+    /// The record starting on this line has more than `max_channels` fields.
+    Wide(u64),
+}
+
+/// The records of a CSV text, read by `csv-core` with bounded buffers.
+struct Records<R> {
+    input: BufReader<R>,
+    parser: csv_core::Reader,
+    /// The current record's field bytes (grown up to `max_line_bytes` + 1).
+    fields: Vec<u8>,
+    /// Where each field of the current record ends in `fields`.
+    ends: Vec<usize>,
+    fields_used: usize,
+    ends_used: usize,
+    max_bytes: usize,
+    max_fields: usize,
+    /// Line of the next byte (1-based); `\r\n` is one line end.
+    line: u64,
+    after_cr: bool,
+}
+
+impl<R: Read> Records<R> {
+    fn new(reader: R, limits: &Limits) -> Self {
+        Records {
+            input: BufReader::with_capacity(64 << 10, reader),
+            parser: csv_core::Reader::new(),
+            fields: vec![0; 1024.min(limits.max_line_bytes.saturating_add(1))],
+            ends: vec![0; 64.min(limits.max_channels.saturating_add(1))],
+            fields_used: 0,
+            ends_used: 0,
+            max_bytes: limits.max_line_bytes,
+            max_fields: limits.max_channels,
+            line: 1,
+            after_cr: false,
+        }
+    }
+
+    /// The next record's first line, or `None` at the end. Its fields are then
+    /// [`Records::field`] `0..self.len()`.
+    fn next(&mut self) -> std::result::Result<Option<u64>, Stop> {
+        self.fields_used = 0;
+        self.ends_used = 0;
+        // Line ends before the record are not part of it (the parser skips them).
+        let mut start: Option<u64> = None;
+        let mut bytes = 0usize;
+        loop {
+            let input = self.input.fill_buf().map_err(Stop::Io)?;
+            let at_end = input.is_empty();
+            let (result, nin, nout, nend) = self.parser.read_record(
+                input,
+                &mut self.fields[self.fields_used..],
+                &mut self.ends[self.ends_used..],
+            );
+            for &b in &input[..nin] {
+                let line_end = b == b'\n' || b == b'\r';
+                if start.is_none() && !line_end {
+                    start = Some(self.line);
+                }
+                if start.is_some() {
+                    bytes += 1;
+                }
+                if b == b'\r' || (b == b'\n' && !self.after_cr) {
+                    self.line += 1;
+                }
+                self.after_cr = b == b'\r';
+            }
+            self.input.consume(nin);
+            self.fields_used += nout;
+            self.ends_used += nend;
+            let line = start.unwrap_or(self.line);
+            // The line end that ends the record is not counted.
+            let ended = result == csv_core::ReadRecordResult::Record && !at_end;
+            if bytes.saturating_sub(ended as usize) > self.max_bytes {
+                return Err(Stop::Long(line));
+            }
+            match result {
+                csv_core::ReadRecordResult::InputEmpty => {}
+                csv_core::ReadRecordResult::OutputFull => {
+                    if self.fields.len() > self.max_bytes {
+                        return Err(Stop::Long(line));
+                    }
+                    let grown = (self.fields.len() * 2).min(self.max_bytes.saturating_add(1));
+                    self.fields.resize(grown, 0);
+                }
+                csv_core::ReadRecordResult::OutputEndsFull => {
+                    if self.ends.len() > self.max_fields {
+                        return Err(Stop::Wide(line));
+                    }
+                    let grown = (self.ends.len() * 2).min(self.max_fields.saturating_add(1));
+                    self.ends.resize(grown, 0);
+                }
+                csv_core::ReadRecordResult::Record => {
+                    if self.ends_used > self.max_fields {
+                        return Err(Stop::Wide(line));
+                    }
+                    return Ok(Some(line));
+                }
+                csv_core::ReadRecordResult::End => return Ok(None),
+            }
+        }
+    }
+
+    /// Number of fields of the current record.
+    fn len(&self) -> usize {
+        self.ends_used
+    }
+
+    /// Field `index` of the current record, its bytes as written (quotes removed).
+    fn field(&self, index: usize) -> &[u8] {
+        let start = if index == 0 { 0 } else { self.ends[index - 1] };
+        &self.fields[start..self.ends[index]]
+    }
+
+    /// Field `index` as text, white space trimmed; `None` if it is not UTF-8.
+    fn text(&self, index: usize) -> Option<&str> {
+        std::str::from_utf8(self.field(index)).ok().map(str::trim)
+    }
+}
 
 /// The header of a CSV file; errors name the file, the line and the column.
 struct Header {
@@ -26,15 +155,17 @@ impl Header {
                 let mut at = self.names.iter().enumerate().filter(|(_, h)| h == name);
                 let (first, _) = at.next().ok_or_else(|| {
                     Error::parse(format!(
-                        "{}: no column '{name}' in the header ({})",
+                        "{}: no column '{}' in the header ({})",
                         self.origin,
+                        excerpt(name),
                         excerpt(&self.names.join(", "))
                     ))
                 })?;
                 if let Some((second, _)) = at.next() {
                     return Err(Error::parse(format!(
-                        "{}: header: column '{name}' is given twice (columns {} and {})",
+                        "{}: header: column '{}' is given twice (columns {} and {})",
                         self.origin,
+                        excerpt(name),
                         first + 1,
                         second + 1
                     )));
@@ -44,16 +175,23 @@ impl Header {
             .collect()
     }
 
-    /// The number in `row` at `column`; `None` for an empty field when `allow_missing`.
-    fn number(
+    /// The number at `column` of the current record; `None` for an empty field when
+    /// `allow_missing`.
+    fn number<R: Read>(
         &self,
         line: u64,
-        row: &csv::StringRecord,
+        records: &Records<R>,
         column: usize,
         allow_missing: bool,
     ) -> Result<Option<f64>> {
-        let text = row.get(column).unwrap_or("");
-        let name = &self.names[column];
+        let name = excerpt(&self.names[column]);
+        let Some(text) = records.text(column) else {
+            return Err(Error::parse(format!(
+                "{}: line {line}, column '{name}': '{}' is not UTF-8 text",
+                self.origin,
+                excerpt(&String::from_utf8_lossy(records.field(column)))
+            )));
+        };
         if text.is_empty() && allow_missing {
             return Ok(None);
         }
@@ -81,100 +219,104 @@ struct RowCap {
     message: String,
 }
 
-/// Reads a CSV table with a header and returns, for every row, the values of the
-/// columns `names` in that order (NaN for an empty field when `allow_missing`).
-/// `caps` are checked as rows arrive, in order. Rows are read one at a time, through a
-/// reader that stops at `max_file_bytes` and at a line longer than `max_line_bytes`, so
-/// that what is held is the values kept and one line.
-fn read_columns<R: Read>(
+/// Reads a CSV table with a header and gives `row` the values of the columns `names`,
+/// in that order (NaN for an empty field when `allow_missing`), one row at a time.
+/// `caps` are checked as rows arrive, in order. What is held is one record, within
+/// `max_line_bytes` and `max_channels`.
+fn read_rows<R: Read>(
     reader: R,
     origin: &str,
     names: &[&str],
     allow_missing: bool,
     limits: &Limits,
     caps: &[RowCap],
-) -> Result<Vec<Vec<f64>>> {
-    let guarded = Guarded::new(reader, Syntax::Csv, limits);
-    let mut csv = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .trim(csv::Trim::All)
-        .from_reader(guarded);
-    let result = read_records(&mut csv, origin, names, allow_missing, limits, caps);
-    // A limit reached is the reason, whatever the parser made of the cut-off input.
-    match csv.get_ref().limit_error(origin, limits) {
-        Some(error) => Err(error),
-        None => result,
-    }
-}
-
-/// A CSV reader's error as the library's: a read failure is Io, the rest Parse.
-fn csv_failure(e: &csv::Error, origin: &str, at: &str) -> Error {
-    let line = e.position().map_or(0, |p| p.line());
-    match e.kind() {
-        csv::ErrorKind::Io(io) => Error::new(ErrorKind::Io, format!("{origin}: cannot read: {io}")),
-        csv::ErrorKind::UnequalLengths {
-            expected_len, len, ..
-        } => Error::parse(format!(
-            "{origin}: line {line}: {len} fields, the header has {expected_len}"
+    mut row: impl FnMut(&[f64]),
+) -> Result<()> {
+    let mut records = Records::new(reader, limits);
+    let stopped = |stop: Stop, header: bool| match stop {
+        Stop::Io(e) => Error::new(ErrorKind::Io, format!("{origin}: cannot read: {e}")),
+        Stop::Long(line) => Error::parse(format!(
+            "{origin}: line {line}: the line is longer than the limit max_line_bytes = {} bytes",
+            limits.max_line_bytes
         )),
-        _ if at.is_empty() => Error::parse(format!("{origin}: line {line}: {e}")),
-        _ => Error::parse(format!("{origin}: {at}: {e}")),
-    }
-}
-
-fn read_records<R: Read>(
-    csv: &mut csv::Reader<R>,
-    origin: &str,
-    names: &[&str],
-    allow_missing: bool,
-    limits: &Limits,
-    caps: &[RowCap],
-) -> Result<Vec<Vec<f64>>> {
-    let header = csv
-        .headers()
-        .map_err(|e| csv_failure(&e, origin, "header"))?;
-    if header.len() > limits.max_channels {
-        return Err(Error::parse(format!(
+        Stop::Wide(_) if header => Error::parse(format!(
             "{origin}: header: {}",
             Limits::exceeded("columns", limits.max_channels, "max_channels")
-        )));
+        )),
+        Stop::Wide(line) => Error::parse(format!(
+            "{origin}: line {line}: {}",
+            Limits::exceeded("fields", limits.max_channels, "max_channels")
+        )),
+    };
+    let Some(header_line) = records.next().map_err(|e| stopped(e, true))? else {
+        return Err(Error::parse(format!("{origin}: the header row is missing")));
+    };
+    let mut header_names = Vec::with_capacity(records.len());
+    for index in 0..records.len() {
+        let name = records.text(index).ok_or_else(|| {
+            Error::parse(format!(
+                "{origin}: line {header_line}: header: column {} is not UTF-8 text",
+                index + 1
+            ))
+        })?;
+        header_names.push(name.to_string());
     }
     let header = Header {
         origin: origin.to_string(),
-        names: header.iter().map(str::to_string).collect(),
+        names: header_names,
     };
     if header.names.iter().all(String::is_empty) {
         return Err(Error::parse(format!("{origin}: the header row is missing")));
     }
     let columns = header.columns(names)?;
-    let mut rows = Vec::new();
-    let mut record = csv::StringRecord::new();
-    loop {
-        match csv.read_record(&mut record) {
-            Ok(true) => {}
-            Ok(false) => break,
-            Err(e) => return Err(csv_failure(&e, origin, "")),
+    let width = header.names.len();
+    let mut values = vec![0.0; columns.len()];
+    let mut rows = 0usize;
+    while let Some(line) = records.next().map_err(|e| stopped(e, false))? {
+        if records.len() != width {
+            return Err(Error::parse(format!(
+                "{origin}: line {line}: {} fields, the header has {width}",
+                records.len()
+            )));
         }
-        let line = record.position().map_or(0, |p| p.line());
         for cap in caps {
-            if rows.len() == cap.max {
+            if rows == cap.max {
                 return Err(Error::parse(format!(
                     "{origin}: line {line}: {}",
                     cap.message
                 )));
             }
         }
-        let values = columns
-            .iter()
-            .map(|&c| {
-                Ok(header
-                    .number(line, &record, c, allow_missing)?
-                    .unwrap_or(f64::NAN))
-            })
-            .collect::<Result<Vec<f64>>>()?;
-        rows.push(values);
+        for (value, &column) in values.iter_mut().zip(&columns) {
+            *value = header
+                .number(line, &records, column, allow_missing)?
+                .unwrap_or(f64::NAN);
+        }
+        row(&values);
+        rows += 1;
     }
-    Ok(rows)
+    Ok(())
+}
+
+/// [`read_rows`] from a file: a fault of the file (a pseudo file, one changed while
+/// read) is the reason, whatever the parser made of what it gave.
+fn read_file_rows(
+    mut file: DataFile,
+    names: &[&str],
+    allow_missing: bool,
+    limits: &Limits,
+    caps: &[RowCap],
+    row: impl FnMut(&[f64]),
+) -> Result<()> {
+    let origin = file.origin().to_string();
+    let result = read_rows(&mut file, &origin, names, allow_missing, limits, caps, row);
+    if result.is_err() {
+        file.check_end();
+    }
+    match file.fault() {
+        Some(fault) => Err(fault),
+        None => result,
+    }
 }
 
 /// Reads a demonstration CSV under the default [`Limits`]: columns matched to the
@@ -190,29 +332,47 @@ pub fn read_demonstration_with_limits(
     motors: &[&str],
     limits: &Limits,
 ) -> Result<Demonstration> {
-    read_demonstration_counted(path, sensors, motors, limits, 0)
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned());
+    let budget = Budget::default();
+    let demo = read_flat_demo(limits.open(path)?, name, sensors, motors, limits, &budget)?;
+    Ok(demo.into_demonstration())
 }
 
-/// [`read_demonstration_with_limits`] in a demo set whose other demonstrations have
-/// `samples_before` samples (for `max_total_samples`).
-pub(crate) fn read_demonstration_counted(
-    path: &Path,
+/// What the demonstrations read before a file used of the caps on all of them.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Budget {
+    /// Samples of the demonstrations before (for `max_total_samples`).
+    pub samples: usize,
+    /// Bytes the model holds so far (for `max_model_bytes`).
+    pub bytes: u64,
+}
+
+/// A demonstration CSV in `file` (named `name`) as the loaders keep it, under `limits`,
+/// after the demonstrations that used `before`.
+pub(crate) fn read_flat_demo(
+    file: DataFile,
+    name: Option<String>,
     sensors: &[&str],
     motors: &[&str],
     limits: &Limits,
-    samples_before: usize,
-) -> Result<Demonstration> {
-    let reader = limits.open(path)?;
-    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned());
-    demonstration_from_reader(
-        reader,
-        &path.display().to_string(),
-        name,
-        sensors,
-        motors,
+    before: &Budget,
+) -> Result<FlatDemo> {
+    let origin = file.origin().to_string();
+    let caps = demo_caps(
         limits,
-        samples_before,
-    )
+        before,
+        name.as_deref(),
+        sensors.len() + motors.len(),
+    );
+    let names: Vec<&str> = sensors.iter().chain(motors).copied().collect();
+    let mut demo = FlatDemo {
+        name,
+        ..FlatDemo::default()
+    };
+    read_file_rows(file, &names, false, limits, &caps, |row| {
+        push_row(&mut demo, row, sensors.len())
+    })?;
+    finish_demo(demo, &origin)
 }
 
 /// Parses demonstration CSV text held in memory (`origin` names it in errors), under
@@ -225,21 +385,54 @@ pub fn parse_demonstration(
     limits: &Limits,
 ) -> Result<Demonstration> {
     limits.check_text_size(origin, bytes.len())?;
-    demonstration_from_reader(bytes, origin, None, sensors, motors, limits, 0)
+    let origin = excerpt(origin);
+    let budget = Budget::default();
+    let caps = demo_caps(limits, &budget, None, sensors.len() + motors.len());
+    let names: Vec<&str> = sensors.iter().chain(motors).copied().collect();
+    let mut demo = FlatDemo::default();
+    read_rows(bytes, &origin, &names, false, limits, &caps, |row| {
+        push_row(&mut demo, row, sensors.len())
+    })?;
+    Ok(finish_demo(demo, &origin)?.into_demonstration())
 }
 
-fn demonstration_from_reader<R: Read>(
-    reader: R,
-    origin: &str,
-    name: Option<String>,
-    sensors: &[&str],
-    motors: &[&str],
-    limits: &Limits,
-    samples_before: usize,
-) -> Result<Demonstration> {
-    let names: Vec<&str> = sensors.iter().chain(motors).copied().collect();
+/// One CSV row of a demonstration: its first `sensors` values are the sensors'.
+fn push_row(demo: &mut FlatDemo, row: &[f64], sensors: usize) {
+    let (s, m) = row.split_at(sensors);
+    demo.sensors.values.extend_from_slice(s);
+    demo.sensors.end_row(s.len());
+    demo.motors.values.extend_from_slice(m);
+    demo.motors.end_row(m.len());
+}
+
+fn finish_demo(mut demo: FlatDemo, origin: &str) -> Result<FlatDemo> {
+    if demo.samples() < 2 {
+        return Err(Error::invalid(format!(
+            "{origin}: a demonstration needs at least 2 samples, the file has {}",
+            demo.samples()
+        )));
+    }
+    demo.sensors.values.shrink_to_fit();
+    demo.motors.values.shrink_to_fit();
+    Ok(demo)
+}
+
+/// The row caps of a demonstration of `width` values a row named `name`, after
+/// `before`: `max_samples_per_demo`, `max_total_samples` and `max_model_bytes`.
+fn demo_caps(limits: &Limits, before: &Budget, name: Option<&str>, width: usize) -> [RowCap; 3] {
     let total = limits.max_total_samples;
-    let caps = [
+    let record = Limits::demo_bytes(0, width, name.map_or(0, str::len));
+    let room = limits
+        .max_model_bytes
+        .saturating_sub(before.bytes)
+        .saturating_sub(record);
+    let row_bytes = (8 * width as u64).max(1);
+    let fits = if before.bytes.saturating_add(record) > limits.max_model_bytes {
+        0
+    } else {
+        usize::try_from(room / row_bytes).unwrap_or(usize::MAX)
+    };
+    [
         RowCap {
             max: limits.max_samples_per_demo,
             message: Limits::exceeded(
@@ -249,33 +442,23 @@ fn demonstration_from_reader<R: Read>(
             ),
         },
         RowCap {
-            max: total.saturating_sub(samples_before),
+            max: total.saturating_sub(before.samples),
             message: format!(
-                "{}, counting the {samples_before} of the demonstrations before this file",
-                Limits::exceeded("samples in all demonstrations", total, "max_total_samples")
+                "{}, counting the {} of the demonstrations before this file",
+                Limits::exceeded("samples in all demonstrations", total, "max_total_samples"),
+                before.samples
             ),
         },
-    ];
-    let rows = read_columns(reader, origin, &names, false, limits, &caps)?;
-    if rows.len() < 2 {
-        return Err(Error::invalid(format!(
-            "{origin}: a demonstration needs at least 2 samples, the file has {}",
-            rows.len()
-        )));
-    }
-    let ns = sensors.len();
-    let (sensor_rows, motor_rows) = rows
-        .into_iter()
-        .map(|mut row| {
-            let motors = row.split_off(ns);
-            (row, motors)
-        })
-        .unzip();
-    Ok(Demonstration {
-        name,
-        sensors: sensor_rows,
-        motors: motor_rows,
-    })
+        RowCap {
+            max: fits,
+            message: format!(
+                "more than {fits} samples of {width} values fit: the model would hold more \
+                 than the limit max_model_bytes = {} bytes, counting the {} of the \
+                 demonstrations before this file",
+                limits.max_model_bytes, before.bytes
+            ),
+        },
+    ]
 }
 
 /// Reads an observation log under the default [`Limits`]: a header naming the sensor
@@ -284,34 +467,22 @@ pub fn read_observations(path: &Path, sensors: &[&str]) -> Result<Vec<Vec<f64>>>
     read_observations_with_limits(path, sensors, &Limits::default())
 }
 
-/// [`read_observations`] under `limits`: the file (`max_file_bytes`, a regular file),
-/// its lines (`max_line_bytes`), columns (`max_channels`) and rows: at most
-/// `max_samples_per_demo`, as a demonstration (a log is one run).
+/// [`read_observations`] under `limits`: the file (`max_file_bytes`, a data file),
+/// its records (`max_line_bytes`), columns (`max_channels`) and rows: at most
+/// `max_samples_per_demo`, as a demonstration (a log is one run), and at most
+/// `max_model_bytes` of rows kept.
 pub fn read_observations_with_limits(
     path: &Path,
     sensors: &[&str],
     limits: &Limits,
 ) -> Result<Vec<Vec<f64>>> {
-    let reader = limits.open(path)?;
-    let origin = path.display().to_string();
-    observations_from_reader(reader, &origin, sensors, limits)
-}
-
-fn observations_from_reader<R: Read>(
-    reader: R,
-    origin: &str,
-    sensors: &[&str],
-    limits: &Limits,
-) -> Result<Vec<Vec<f64>>> {
-    let caps = [RowCap {
-        max: limits.max_samples_per_demo,
-        message: Limits::exceeded(
-            "rows in an observation log",
-            limits.max_samples_per_demo,
-            "max_samples_per_demo",
-        ),
-    }];
-    read_columns(reader, origin, sensors, true, limits, &caps)
+    let file = limits.open(path)?;
+    let caps = log_caps(limits, sensors.len());
+    let mut rows = Vec::new();
+    read_file_rows(file, sensors, true, limits, &caps, |row| {
+        rows.push(row.to_vec())
+    })?;
+    Ok(rows)
 }
 
 /// Parses an observation log held in memory (`origin` names it in errors).
@@ -322,7 +493,46 @@ pub fn parse_observations(
     limits: &Limits,
 ) -> Result<Vec<Vec<f64>>> {
     limits.check_text_size(origin, bytes.len())?;
-    observations_from_reader(bytes, origin, sensors, limits)
+    let caps = log_caps(limits, sensors.len());
+    let mut rows = Vec::new();
+    read_rows(
+        bytes,
+        &excerpt(origin),
+        sensors,
+        true,
+        limits,
+        &caps,
+        |row| rows.push(row.to_vec()),
+    )?;
+    Ok(rows)
+}
+
+/// Bytes one kept row of `width` values costs: its values and its row's header.
+pub(crate) fn row_bytes(width: usize) -> u64 {
+    8 * width as u64 + std::mem::size_of::<Vec<f64>>() as u64
+}
+
+/// The row caps of an observation log of `width` columns used.
+fn log_caps(limits: &Limits, width: usize) -> [RowCap; 2] {
+    let fits = usize::try_from(limits.max_model_bytes / row_bytes(width)).unwrap_or(usize::MAX);
+    [
+        RowCap {
+            max: limits.max_samples_per_demo,
+            message: Limits::exceeded(
+                "rows in an observation log",
+                limits.max_samples_per_demo,
+                "max_samples_per_demo",
+            ),
+        },
+        RowCap {
+            max: fits,
+            message: format!(
+                "more than {fits} rows of {width} readings: more than the limit \
+                 max_model_bytes = {} bytes kept",
+                limits.max_model_bytes
+            ),
+        },
+    ]
 }
 
 /// Writes a demonstration as CSV with the channel-name header (`sensors`, then `motors`).
@@ -335,7 +545,7 @@ pub fn write_demonstration(
     let io = |e: &dyn std::fmt::Display| {
         Error::new(
             crate::error::ErrorKind::Io,
-            format!("{}: cannot write: {e}", path.display()),
+            format!("{}: cannot write: {e}", quoted_path(path)),
         )
     };
     let mut out = csv::Writer::from_path(path).map_err(|e| io(&e))?;
@@ -357,7 +567,8 @@ mod tests {
     fn a_read_failure_mid_file_is_an_io_error() {
         let limits = Limits::default();
         let reader = FailsMidway(b"a,v\n0.1,0.5\n0.2,");
-        let error = read_columns(reader, "run.csv", &["a", "v"], false, &limits, &[]).unwrap_err();
+        let error =
+            read_rows(reader, "run.csv", &["a", "v"], false, &limits, &[], |_| {}).unwrap_err();
         assert_eq!(error.kind(), ErrorKind::Io, "{error}");
         assert!(error.message().contains("run.csv: cannot read"), "{error}");
     }

@@ -3,6 +3,7 @@
 pub mod case;
 pub mod csv;
 pub mod demo_set;
+pub mod file;
 
 /// A reader that gives its bytes, then fails as a disk would (EIO): the loaders' tests of
 /// a read failure part-way through a file.

@@ -27,15 +27,11 @@ fn bytes(n: usize) -> String {
 }
 
 pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
-    let checked = btr::io::demo_set::check_file(&args.file)?;
+    let checked = btr::model::check_file(&args.file)?;
     let mut problems = checked.problems;
     println!("demo set: {}", args.file.display());
-    if let Some(demo_set) = checked.demo_set {
-        // The demo set is checked as a model's is: this is not expected to fail.
-        match Model::from_demo_set(demo_set) {
-            Ok(model) => summary(&model, &mut problems)?,
-            Err(problem) => problems.push(problem),
-        }
+    if let Some(model) = checked.model {
+        summary(&model, &mut problems)?;
     }
     if problems.is_empty() {
         println!("ok");
