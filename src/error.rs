@@ -108,8 +108,8 @@ pub(crate) fn quoted_path(path: &std::path::Path) -> String {
     let mut used = 0;
     let mut chars = text.chars().rev();
     for c in chars.by_ref() {
-        let piece = escaped(c);
-        used += piece.chars().count();
+        let mut piece = String::new();
+        used += push_shown(&mut piece, c);
         tail.push_front(piece);
         if used > EXCERPT_CHARS {
             break;
@@ -124,15 +124,38 @@ pub(crate) fn quoted_path(path: &std::path::Path) -> String {
     format!("…{}", tail.into_iter().collect::<String>())
 }
 
-/// `c` as a message shows it: itself, or an escape for a character that is not
-/// visible or moves the text (controls, bidirectional overrides, zero-width spaces…).
-fn escaped(c: char) -> String {
+/// Whether a message shows `c` as an escape: a character that is not visible or moves
+/// the text (controls, bidirectional overrides, zero-width spaces…).
+fn needs_escape(c: char) -> bool {
+    if c.is_ascii() {
+        return c.is_ascii_control();
+    }
+    c.is_control() || c.escape_debug().nth(1).is_some()
+}
+
+/// Appends `c` as a message shows it to `out`, returning the characters appended.
+fn push_shown(out: &mut String, c: char) -> usize {
+    if !needs_escape(c) {
+        out.push(c);
+        return 1;
+    }
+    let before = out.len();
     if c.is_control() {
-        c.escape_default().collect()
-    } else if matches!(c, '\'' | '"' | '\\') || c.escape_debug().nth(1).is_none() {
-        c.to_string()
+        out.extend(c.escape_default());
     } else {
-        c.escape_unicode().collect()
+        out.extend(c.escape_unicode());
+    }
+    out.len() - before // escapes are ASCII
+}
+
+/// How many characters `c` takes as a message shows it.
+fn shown_len(c: char) -> usize {
+    if !needs_escape(c) {
+        1
+    } else if c.is_control() {
+        c.escape_default().count()
+    } else {
+        c.escape_unicode().count()
     }
 }
 
@@ -148,14 +171,11 @@ struct Clip {
 impl fmt::Write for Clip {
     fn write_str(&mut self, s: &str) -> fmt::Result {
         for c in s.chars() {
-            let piece = escaped(c);
-            let len = piece.chars().count();
-            if self.chars + len > EXCERPT_CHARS {
+            if self.chars + shown_len(c) > EXCERPT_CHARS {
                 self.cut = true;
                 return Err(fmt::Error);
             }
-            self.chars += len;
-            self.out.push_str(&piece);
+            self.chars += push_shown(&mut self.out, c);
         }
         Ok(())
     }

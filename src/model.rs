@@ -262,6 +262,14 @@ impl Model {
         (index < self.demo_count()).then(|| self.store.demonstration(index))
     }
 
+    /// The recorded values (clamped to the channel's range) of sensor `sensor` (an index
+    /// among the sensor channels) in demonstration `demo`, one per sample; `None` out of
+    /// range. Borrowed from the model, without a copy.
+    pub fn recorded_sensor(&self, demo: usize, sensor: usize) -> Option<&[f64]> {
+        (demo < self.demo_count() && sensor < self.sensor_count())
+            .then(|| self.store.sensor(demo, sensor))
+    }
+
     /// Bytes of recorded values held by the model.
     pub fn data_bytes(&self) -> usize {
         self.store.bytes()

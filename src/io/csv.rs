@@ -184,11 +184,12 @@ impl Header {
         column: usize,
         allow_missing: bool,
     ) -> Result<Option<f64>> {
-        let name = excerpt(&self.names[column]);
+        let name = || excerpt(&self.names[column]);
         let Some(text) = records.text(column) else {
             return Err(Error::parse(format!(
-                "{}: line {line}, column '{name}': '{}' is not UTF-8 text",
+                "{}: line {line}, column '{}': '{}' is not UTF-8 text",
                 self.origin,
+                name(),
                 excerpt(&String::from_utf8_lossy(records.field(column)))
             )));
         };
@@ -197,15 +198,17 @@ impl Header {
         }
         let value: f64 = text.parse().map_err(|_| {
             Error::parse(format!(
-                "{}: line {line}, column '{name}': '{}' is not a number",
+                "{}: line {line}, column '{}': '{}' is not a number",
                 self.origin,
+                name(),
                 excerpt(text)
             ))
         })?;
         if !value.is_finite() {
             return Err(Error::parse(format!(
-                "{}: line {line}, column '{name}': '{}' is not a finite number",
+                "{}: line {line}, column '{}': '{}' is not a finite number",
                 self.origin,
+                name(),
                 excerpt(text)
             )));
         }

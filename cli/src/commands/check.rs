@@ -195,10 +195,33 @@ fn warnings(model: &Model) -> Vec<String> {
             ));
         }
     }
+    // SPEC §6: a density below ε is swamped by it, whatever the reading.
+    let params = model.params();
+    for channel in model.sensor_channels() {
+        let sigma = channel.sigma.unwrap_or(f64::NAN) * params.normalization.affine(channel).0;
+        let peak = match params.observation_model {
+            btr::ObservationModel::Gaussian => 1.0 / (sigma * (2.0 * std::f64::consts::PI).sqrt()),
+            btr::ObservationModel::Cauchy => 1.0 / (std::f64::consts::PI * sigma),
+        };
+        if !(peak > 1e3 * params.obs_epsilon) {
+            out.push(format!(
+                "sensor '{}': its observation density is at most {} (sigma {} in the units of \
+                 normalization '{}'), not above obs_epsilon = {}: every reading looks alike, \
+                 the sensor cannot tell samples apart",
+                channel.name,
+                shown(peak),
+                shown(sigma),
+                params.normalization.name(),
+                shown(params.obs_epsilon)
+            ));
+        }
+    }
     for (k, channel) in model.sensor_channels().iter().enumerate() {
+        // Read in place: a copy of every demonstration for every sensor would take
+        // sensors × the model's size.
         let constant = (0..model.demo_count()).all(|i| {
-            let d = model.demonstration(i).expect("index in range");
-            d.sensors.iter().all(|row| row[k] == d.sensors[0][k])
+            let values = model.recorded_sensor(i, k).expect("index in range");
+            values.iter().all(|&v| v == values[0])
         });
         if model.demo_count() > 0 && constant {
             out.push(format!(
