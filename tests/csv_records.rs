@@ -111,7 +111,10 @@ fn records(text: &[u8]) -> Vec<Record> {
 /// The line a message names (`line N`), if it names one.
 fn line_of(message: &str) -> Option<u64> {
     let at = message.find("line ")? + 5;
-    let digits: String = message[at..].chars().take_while(char::is_ascii_digit).collect();
+    let digits: String = message[at..]
+        .chars()
+        .take_while(char::is_ascii_digit)
+        .collect();
     digits.parse().ok()
 }
 
@@ -171,18 +174,21 @@ fn texts() -> impl Strategy<Value = Vec<u8>> {
 
 /// Tables of short records whose fields may be quoted and hold line ends and quotes.
 fn tables() -> impl Strategy<Value = Vec<u8>> {
-    let field = prop::collection::vec(prop::sample::select(vec![b'x', b'"', b'\r', b'\n', b',']), 0..6)
-        .prop_map(|content| {
-            let mut field = vec![b'"'];
-            for b in content {
-                if b == b'"' {
-                    field.push(b'"');
-                }
-                field.push(b);
+    let field = prop::collection::vec(
+        prop::sample::select(vec![b'x', b'"', b'\r', b'\n', b',']),
+        0..6,
+    )
+    .prop_map(|content| {
+        let mut field = vec![b'"'];
+        for b in content {
+            if b == b'"' {
+                field.push(b'"');
             }
-            field.push(b'"');
-            field
-        });
+            field.push(b);
+        }
+        field.push(b'"');
+        field
+    });
     let end = prop::sample::select(vec![&b"\n"[..], &b"\r\n"[..], &b"\r"[..]]);
     prop::collection::vec((field, end), 1..40).prop_map(|rows| {
         let mut text = b"h\n".to_vec();
