@@ -365,6 +365,12 @@ impl<'a> Load<'a> {
         }
     }
 
+    /// `count` problems of `part` more, not listed.
+    fn more(&self, part: Part, count: usize) {
+        let mut state = self.state.borrow_mut();
+        state.parts[part as usize].more += count;
+    }
+
     /// Err (to end the parse) once a strict load has a problem.
     fn halt<E: de::Error>(&self) -> Result<(), E> {
         if self.state.borrow().stopped {
@@ -385,41 +391,45 @@ impl<'a> Load<'a> {
         });
     }
 
-    /// The channels list is read: its problems, then the demonstrations that waited.
+    /// A channel entry is read: its unknown keys (already reported), then a kind that
+    /// is unknown and the keys left out, which a misspelt key may explain.
+    fn channel_done(&self, index: usize, entry: &ChannelEntry) {
+        let at = entry.describe(index);
+        match &entry.kind {
+            Some(KindGiven::Known(_)) => {}
+            Some(KindGiven::Unknown(text)) => self.problem(Part::Channels, || {
+                Error::parse(format!(
+                    "{at}: unknown kind '{text}' (expected \"sensor\" or \"motor\")"
+                ))
+            }),
+            None => self.problem(Part::Channels, || {
+                Error::parse(format!("{at}: missing key 'kind'"))
+            }),
+        }
+        for (key, given) in [
+            ("name", entry.name.is_some()),
+            ("min", entry.min.is_some()),
+            ("max", entry.max.is_some()),
+        ] {
+            if !given {
+                self.problem(Part::Channels, || {
+                    Error::parse(format!("{at}: missing key '{key}'"))
+                });
+            }
+        }
+    }
+
+    /// The channels list is read: the rules across its entries, then the
+    /// demonstrations that waited.
     fn channels_done(&self, entries: Vec<ChannelEntry>) {
         let mut view = Vec::with_capacity(entries.len());
         // The entries read whole (name, kind, range), with their index.
         let mut channels = Vec::with_capacity(entries.len());
         for (index, entry) in entries.into_iter().enumerate() {
-            let at = entry.describe(index);
             let kind = match &entry.kind {
                 Some(KindGiven::Known(kind)) => Some(*kind),
-                Some(KindGiven::Unknown(text)) => {
-                    self.problem(Part::Channels, || {
-                        Error::parse(format!(
-                            "{at}: unknown kind '{text}' (expected \"sensor\" or \"motor\")"
-                        ))
-                    });
-                    None
-                }
-                None => {
-                    self.problem(Part::Channels, || {
-                        Error::parse(format!("{at}: missing key 'kind'"))
-                    });
-                    None
-                }
+                _ => None,
             };
-            for (key, given) in [
-                ("name", entry.name.is_some()),
-                ("min", entry.min.is_some()),
-                ("max", entry.max.is_some()),
-            ] {
-                if !given {
-                    self.problem(Part::Channels, || {
-                        Error::parse(format!("{at}: missing key '{key}'"))
-                    });
-                }
-            }
             view.push((entry.name.clone(), kind));
             if let (Some(name), Some(min), Some(max)) = (entry.name, entry.min, entry.max) {
                 let channel = Channel {
@@ -534,11 +544,7 @@ impl<'a> Load<'a> {
         for message in &entry.unknown {
             self.problem(Part::Demos, || Error::parse(format!("{at}: {message}")));
         }
-        if entry.unknown_more > 0 {
-            self.problem(Part::Demos, || {
-                Error::parse(format!("{at}: {} more unknown keys", entry.unknown_more))
-            });
-        }
+        self.more(Part::Demos, entry.unknown_more);
         if self.stopped() {
             return;
         }
@@ -848,7 +854,7 @@ fn load(source: Source, limits: &Limits, mode: Mode, store: bool) -> Result<Load
         Source::Text { text, .. } => {
             limits.check_text_size(&load.origin, text.len())?;
             let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-            refuse_non_object(text.as_bytes(), &load.origin, false)?;
+            refuse_non_object(text.as_bytes(), &load.origin)?;
             run_seed(&mut serde_json::Deserializer::from_str(text), &load, seed)
         }
     };
@@ -1000,27 +1006,38 @@ fn parse_file<'a, S: DeserializeSeed<'a, Value = CaseRecords>>(
     }
 }
 
-/// Skips a UTF-8 byte-order mark at the start of `reader` and refuses a document that
-/// does not start as a JSON object.
+/// Skips a UTF-8 byte-order mark at the start of `reader`, and the white space after,
+/// and refuses a document that does not start as a JSON object.
 fn start<R: BufRead>(reader: &mut R, origin: &str) -> Result<()> {
     let io = |e: std::io::Error| Error::new(ErrorKind::Io, format!("{origin}: cannot read: {e}"));
     let head = reader.fill_buf().map_err(io)?;
     if head.starts_with(b"\xef\xbb\xbf") {
         reader.consume(3);
     }
-    let head = reader.fill_buf().map_err(io)?;
-    refuse_non_object(head, origin, true)
+    let mut skipped = 0;
+    loop {
+        let head = reader.fill_buf().map_err(io)?;
+        let blank = head.iter().take_while(|b| b" \t\r\n".contains(b)).count();
+        if head.is_empty() || blank < head.len() {
+            // White space up to the end reads as white space alone.
+            let shown: &[u8] = if head.is_empty() && skipped > 0 {
+                b" "
+            } else {
+                head
+            };
+            return refuse_non_object(shown, origin);
+        }
+        skipped += blank;
+        reader.consume(blank);
+    }
 }
 
 /// Refuses a document whose first bytes `head` are not the start of a JSON object,
-/// saying what was expected and what the file looks like. `partial`: `head` may be only
-/// the start of the document.
-fn refuse_non_object(head: &[u8], origin: &str, partial: bool) -> Result<()> {
+/// saying what was expected and what the file looks like.
+fn refuse_non_object(head: &[u8], origin: &str) -> Result<()> {
     let first = head.iter().position(|b| !b" \t\r\n".contains(b));
     let looks = match first.map(|at| (at, head[at])) {
         Some((_, b'{')) => return Ok(()),
-        // Only white space so far: the parser says what comes, or that nothing does.
-        None if partial && !head.is_empty() => return Ok(()),
         None if head.is_empty() => "the file is empty".to_string(),
         None => "the file holds only white space".to_string(),
         Some((at, _)) => describe_start(&head[at..]),
@@ -1276,6 +1293,7 @@ impl<'de> Visitor<'de> for ChannelSeed<'_, '_> {
             }
         }
         unknown.report(Part::Channels, &entry.describe(self.index));
+        self.load.channel_done(self.index, &entry);
         Ok(entry)
     }
 }
@@ -1316,12 +1334,7 @@ impl<'a, 'b> Unknown<'a, 'b> {
             self.load
                 .problem(part, || Error::parse(format!("{at}: {message}")));
         }
-        if self.more > 0 && !self.load.mode.strict {
-            let more = self.more;
-            self.load.problem(part, || {
-                Error::parse(format!("{at}: {more} more unknown keys"))
-            });
-        }
+        self.load.more(part, self.more);
     }
 }
 
