@@ -221,7 +221,8 @@ impl FlatDemo {
     }
 }
 
-/// Where one demonstration's data sits in a [`DemoStore`].
+/// One demonstration in a [`DemoStore`]: its values, each kind in one block of exactly
+/// its size.
 #[derive(Clone, Debug)]
 pub(crate) struct DemoInfo {
     pub name: Option<String>,
@@ -229,18 +230,22 @@ pub(crate) struct DemoInfo {
     pub samples: usize,
     /// Index of its first sample among all samples.
     pub first_sample: usize,
+    /// Sensor values, sensor-major (`[k][t]`, contiguous in time).
+    sensors: Vec<f64>,
+    /// Motor values, sample-major (`[t][m]`).
+    motors: Vec<f64>,
 }
 
 /// All demonstrations of a model, laid out for the tracker: sensor values per
 /// demonstration sensor-major (`[k][t]`, contiguous in time), motor values sample-major
-/// (`[t][m]`). Values are raw and clamped to their channel's range (SPEC §2).
+/// (`[t][m]`), one block per demonstration allocated at its size (a store grows by a
+/// demonstration's worth, never by doubling). Values are raw and clamped to their
+/// channel's range (SPEC §2).
 #[derive(Clone, Debug, Default)]
 pub(crate) struct DemoStore {
     pub sensor_count: usize,
     pub motor_count: usize,
     pub demos: Vec<DemoInfo>,
-    pub sensors: Vec<f64>,
-    pub motors: Vec<f64>,
     pub total_samples: usize,
     /// Smallest and largest recorded value of each motor channel (after clamping).
     pub motor_min: Vec<f64>,
@@ -309,22 +314,21 @@ impl DemoStore {
         if count >= self.demos.len() {
             return;
         }
-        let kept = self.demos[count].first_sample;
         let values = self.sensor_count + self.motor_count;
         for d in &self.demos[count..] {
             let name_bytes = d.name.as_ref().map_or(0, String::len);
             self.held_bytes -= Limits::demo_bytes(d.samples, values, name_bytes);
         }
+        self.total_samples = self.demos[count].first_sample;
         self.demos.truncate(count);
-        self.sensors.truncate(kept * self.sensor_count);
-        self.motors.truncate(kept * self.motor_count);
-        self.total_samples = kept;
         self.motor_min = vec![f64::INFINITY; self.motor_count];
         self.motor_max = vec![f64::NEG_INFINITY; self.motor_count];
-        for row in self.motors.chunks(self.motor_count.max(1)) {
-            for (m, &v) in row.iter().enumerate() {
-                self.motor_min[m] = self.motor_min[m].min(v);
-                self.motor_max[m] = self.motor_max[m].max(v);
+        for d in &self.demos {
+            for row in d.motors.chunks(self.motor_count.max(1)) {
+                for (m, &v) in row.iter().enumerate() {
+                    self.motor_min[m] = self.motor_min[m].min(v);
+                    self.motor_max[m] = self.motor_max[m].max(v);
+                }
             }
         }
     }
@@ -340,28 +344,29 @@ impl DemoStore {
         sensor: impl Fn(usize, usize) -> f64,
         motor: impl Fn(usize, usize) -> f64,
     ) -> Result<()> {
-        let no_memory = |what: &str| {
-            Error::invalid(format!(
-                "not enough memory for the {what} values of a demonstration of {samples} samples"
-            ))
+        let block = |count: usize, what: &str| -> Result<Vec<f64>> {
+            let mut values = Vec::new();
+            values.try_reserve_exact(samples.saturating_mul(count)).map_err(|_| {
+                Error::invalid(format!(
+                    "not enough memory for the {what} values of a demonstration of {samples} samples"
+                ))
+            })?;
+            Ok(values)
         };
-        self.sensors
-            .try_reserve(samples.saturating_mul(sensors.len()))
-            .map_err(|_| no_memory("sensor"))?;
-        self.motors
-            .try_reserve(samples.saturating_mul(motors.len()))
-            .map_err(|_| no_memory("motor"))?;
+        let (mut sensor_values, mut motor_values) = (
+            block(sensors.len(), "sensor")?,
+            block(motors.len(), "motor")?,
+        );
         self.demos
             .try_reserve(1)
-            .map_err(|_| no_memory("record of the"))?;
+            .map_err(|_| Error::invalid("not enough memory for the record of a demonstration"))?;
         for (k, channel) in sensors.iter().enumerate() {
-            self.sensors
-                .extend((0..samples).map(|t| channel.clamp(sensor(t, k))));
+            sensor_values.extend((0..samples).map(|t| channel.clamp(sensor(t, k))));
         }
         for t in 0..samples {
             for (m, c) in motors.iter().enumerate() {
                 let v = c.clamp(motor(t, m));
-                self.motors.push(v);
+                motor_values.push(v);
                 self.motor_min[m] = self.motor_min[m].min(v);
                 self.motor_max[m] = self.motor_max[m].max(v);
             }
@@ -375,23 +380,24 @@ impl DemoStore {
             name,
             samples,
             first_sample: self.total_samples,
+            sensors: sensor_values,
+            motors: motor_values,
         });
         self.total_samples += samples;
         Ok(())
     }
 
     /// Recorded values of sensor `k` in demonstration `i`, one per sample.
+    #[inline]
     pub fn sensor(&self, i: usize, k: usize) -> &[f64] {
         let d = &self.demos[i];
-        let start = d.first_sample * self.sensor_count + k * d.samples;
-        &self.sensors[start..start + d.samples]
+        &d.sensors[k * d.samples..(k + 1) * d.samples]
     }
 
     /// Motor rows of demonstration `i`, `samples × motor_count`.
+    #[inline]
     pub fn motors(&self, i: usize) -> &[f64] {
-        let d = &self.demos[i];
-        let start = d.first_sample * self.motor_count;
-        &self.motors[start..start + d.samples * self.motor_count]
+        &self.demos[i].motors
     }
 
     /// Demonstration `i` back as rows (clamped values).
@@ -421,6 +427,6 @@ impl DemoStore {
 
     /// Bytes held by the recorded values.
     pub fn bytes(&self) -> usize {
-        (self.sensors.len() + self.motors.len()) * std::mem::size_of::<f64>()
+        self.total_samples * (self.sensor_count + self.motor_count) * std::mem::size_of::<f64>()
     }
 }

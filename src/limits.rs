@@ -20,7 +20,7 @@
 //! | `max_samples_per_demo` | 1,000,000 | rows of one demonstration (sensor rows and motor rows each) |
 //! | `max_total_samples` | 20,000,000 | rows of all demonstrations together (sensor rows and motor rows each) |
 //! | `max_channels` | 1,024 | entries of `channels`; values in one inline row; columns of a CSV file |
-//! | `max_model_bytes` | 2 GiB | bytes a model holds ([`Limits::demo_bytes`]): 8 per recorded value, names, 64 per demonstration; also what one observation log or case file keeps |
+//! | `max_model_bytes` | 2 GiB | bytes a model holds ([`Limits::demo_bytes`]): 8 per recorded value, names, 128 per demonstration; also what one observation log or case file keeps |
 //! | `max_latent_cells` | 100,000,000 | latent cells of a replay: all samples × `oversampling` (SPEC §3) |
 //! | `max_step_work` | 1,000,000,000 | worst-case cell updates of one step: latent cells × window length W (SPEC §4) |
 //! | `max_line_bytes` | 1 MiB | one CSV record (a line, the header too); one JSON string or number |
@@ -238,8 +238,9 @@ impl Limits {
 }
 
 /// What [`Limits::demo_bytes`] counts for a demonstration's record besides its values
-/// and name (its length, where it starts, its name's allocation).
-pub const DEMO_RECORD_BYTES: u64 = 64;
+/// and name: the record (its length, where it starts, its name and its two blocks of
+/// values) and the allocations' own headers.
+pub const DEMO_RECORD_BYTES: u64 = 128;
 
 impl Default for Limits {
     /// The defaults (see the module documentation).

@@ -568,3 +568,194 @@ fn latent_cells() {
         ],
     );
 }
+
+// ------------------------------------------------------------- max_model_bytes
+
+/// What a model of `lengths` demonstrations named `names` over `channels` holds, by
+/// the documented measure: 8 bytes a value, the names, 128 a demonstration.
+fn expected_bytes(channels: &[&str], values: usize, demos: &[(usize, usize)]) -> u64 {
+    let names: usize = channels.iter().map(|n| n.len()).sum();
+    demos
+        .iter()
+        .map(|&(samples, name)| Limits::demo_bytes(samples, values, name))
+        .sum::<u64>()
+        + names as u64
+}
+
+#[test]
+fn model_bytes_are_counted_as_documented() {
+    assert_eq!(Limits::demo_bytes(1000, 10, 5), 80_000 + 5 + 128);
+    assert_eq!(Limits::default().max_model_bytes, 2 << 30);
+    // The documented set (10,000 demonstrations of 1,000 samples, 8 sensors and 2
+    // motors) fits with room.
+    let set = 10_000 * Limits::demo_bytes(1000, 10, 8);
+    assert!(set * 2 < Limits::default().max_model_bytes, "{set}");
+}
+
+#[test]
+fn a_file_named_by_many_entries_counts_once_per_entry() {
+    let files = Files::new();
+    files.write("run.csv", &csv(50));
+    let path = files.demo_set(vec![json!({"file": "run.csv"}); 7]);
+    let model = Model::from_file(&path).unwrap();
+    let held = expected_bytes(&["a", "b", "v"], 3, &[(50, 3); 7]);
+    assert_eq!(model.held_bytes(), held);
+    let at = Limits {
+        max_model_bytes: held,
+        ..limits()
+    };
+    assert_eq!(load_file_with_limits(&path, &at).unwrap().demo_count(), 7);
+    let below = Limits {
+        max_model_bytes: held - 1,
+        ..limits()
+    };
+    // The seventh reference is refused while it is read, at its 50th row.
+    refused(
+        load_file_with_limits(&path, &below),
+        &[
+            "demos.json",
+            "demos[6]",
+            "run.csv",
+            "line 51",
+            "max_model_bytes",
+        ],
+    );
+}
+
+#[test]
+fn add_demo_holds_a_model_to_its_cap_and_a_refusal_changes_nothing() {
+    let mut model = Model::new(
+        vec![
+            btr::Channel::sensor("a", 0.0, 1.0, 0.1),
+            btr::Channel::motor("v", -1.0, 1.0),
+        ],
+        btr::Params::default(),
+    )
+    .unwrap();
+    let demo = |samples: usize| {
+        btr::Demonstration::new(vec![vec![0.5]; samples], vec![vec![0.0]; samples]).with_name("run")
+    };
+    let cap = expected_bytes(&["a", "v"], 2, &[(10, 3), (20, 3)]);
+    model.set_limits(Limits {
+        max_model_bytes: cap,
+        ..limits()
+    });
+    model.add_demo(demo(10)).unwrap();
+    model.add_demo(demo(20)).unwrap();
+    assert_eq!(model.held_bytes(), cap);
+    let error = model.add_demo(demo(2)).unwrap_err();
+    assert_eq!(error.kind(), ErrorKind::InvalidArgument, "{error}");
+    assert!(error.message().contains("demonstration 2"), "{error}");
+    assert!(error.message().contains("max_model_bytes"), "{error}");
+    assert_eq!(model.demo_lengths(), [10, 20]);
+    assert_eq!(model.held_bytes(), cap);
+}
+
+#[test]
+fn an_observation_log_keeps_at_most_max_model_bytes() {
+    let files = Files::new();
+    let log = files.write("log.csv", &format!("a,b\n{}", "0.5,0.5\n".repeat(100)));
+    let row = 2 * 8 + std::mem::size_of::<Vec<f64>>() as u64;
+    let at = Limits {
+        max_model_bytes: 100 * row,
+        ..limits()
+    };
+    let rows = btr::io::csv::read_observations_with_limits(&log, &["a", "b"], &at).unwrap();
+    assert_eq!(rows.len(), 100);
+    let below = Limits {
+        max_model_bytes: 100 * row - 1,
+        ..limits()
+    };
+    let error = btr::io::csv::read_observations_with_limits(&log, &["a", "b"], &below).unwrap_err();
+    assert!(error.message().contains("max_model_bytes"), "{error}");
+    assert!(error.message().contains("line 101"), "{error}");
+}
+
+mod generated {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// One demonstration: inline, or a CSV file (one of two, named by several entries).
+    #[derive(Clone, Debug)]
+    enum Demo {
+        Inline { samples: usize, name: String },
+        File(usize),
+    }
+
+    fn demo() -> impl Strategy<Value = Demo> {
+        prop_oneof![
+            (2usize..40, "[a-z]{0,12}").prop_map(|(samples, name)| Demo::Inline { samples, name }),
+            (0usize..2).prop_map(Demo::File),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 60, ..ProptestConfig::default() })]
+
+        /// Any shape: what a load holds is the documented measure; a cap at it loads,
+        /// a byte less is refused, as a parse error naming the cap.
+        #[test]
+        fn the_cap_holds_for_any_shape(
+            sensors in 1usize..6,
+            motors in 1usize..4,
+            demos in prop::collection::vec(demo(), 1..8),
+            file_lengths in (2usize..30, 2usize..30),
+        ) {
+            let files = Files::new();
+            let mut names: Vec<String> = (0..sensors).map(|k| format!("sensor{k}")).collect();
+            names.extend((0..motors).map(|m| format!("m{m}")));
+            let channels: Vec<Value> = names.iter().enumerate().map(|(i, n)| {
+                if i < sensors {
+                    json!({"name": n, "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1})
+                } else {
+                    json!({"name": n, "kind": "motor", "min": -1, "max": 1})
+                }
+            }).collect();
+            let width = sensors + motors;
+            let file = |rows: usize| {
+                let mut text = names.join(",") + "\n";
+                for t in 0..rows {
+                    text += &vec![format!("{}", t as f64 / rows as f64); width].join(",");
+                    text += "\n";
+                }
+                text
+            };
+            let lengths = [file_lengths.0, file_lengths.1];
+            files.write("f0.csv", &file(lengths[0]));
+            files.write("f1.csv", &file(lengths[1]));
+            let mut entries = Vec::new();
+            let mut shapes = Vec::new();
+            for d in &demos {
+                match d {
+                    Demo::Inline { samples, name } => {
+                        let rows = |w: usize| vec![vec![0.5; w]; *samples];
+                        entries.push(json!({"name": name, "sensors": rows(sensors), "motors": rows(motors)}));
+                        shapes.push((*samples, name.len()));
+                    }
+                    Demo::File(f) => {
+                        entries.push(json!({"file": format!("f{f}.csv")}));
+                        shapes.push((lengths[*f], 2)); // named by the stem, "f0"
+                    }
+                }
+            }
+            let set = json!({"channels": channels, "demos": entries});
+            let path = files.write("demos.json", &set.to_string());
+            let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
+            let held = expected_bytes(&name_refs, width, &shapes);
+            let model = Model::from_file(&path).unwrap();
+            prop_assert_eq!(model.held_bytes(), held);
+            let at = Limits { max_model_bytes: held, ..limits() };
+            prop_assert_eq!(load_file_with_limits(&path, &at).unwrap().demo_count(), demos.len());
+            let below = Limits { max_model_bytes: held - 1, ..limits() };
+            let error = load_file_with_limits(&path, &below).unwrap_err();
+            prop_assert_eq!(error.kind(), ErrorKind::Parse);
+            prop_assert!(error.message().contains("max_model_bytes"), "{}", error);
+            // The model built in code from the same demonstrations holds the same.
+            let mut copy = Model::new(model.channels().to_vec(), btr::Params::default()).unwrap();
+            for i in 0..model.demo_count() {
+                copy.add_demo(model.demonstration(i).unwrap()).unwrap();
+            }
+            prop_assert_eq!(copy.held_bytes(), held);
+        }
+    }
+}

@@ -480,14 +480,18 @@ impl<'a> Load<'a> {
             }
             None
         };
+        let names: usize = view
+            .iter()
+            .filter_map(|(n, _)| n.as_ref())
+            .map(String::len)
+            .sum();
+        if let Err(message) = self.add_bytes(names as u64) {
+            self.problem(Part::Channels, || {
+                Error::parse(format!("channels: their names: {message}"))
+            });
+        }
         {
             let mut state = self.state.borrow_mut();
-            let names: usize = view
-                .iter()
-                .filter_map(|(n, _)| n.as_ref())
-                .map(String::len)
-                .sum();
-            state.budget.bytes = state.budget.bytes.saturating_add(names as u64);
             state.kept = match (&valid, self.store) {
                 (Some(channels), true) => {
                     let of = |kind| -> Vec<Channel> {
@@ -644,7 +648,8 @@ impl<'a> Load<'a> {
                     motors: rows_m.ok_or_else(|| missing("motors"))?,
                 };
                 let record = Limits::demo_bytes(0, 0, demo.name.as_ref().map_or(0, String::len));
-                self.add_bytes(record);
+                self.add_bytes(record)
+                    .map_err(|message| Error::parse(format!("{at}: {message}")))?;
                 demo
             }
             DemoSource::File { file, name } => {
@@ -691,9 +696,15 @@ impl<'a> Load<'a> {
         }
     }
 
-    fn add_bytes(&self, bytes: u64) {
+    /// Counts `bytes` more that the model would hold; the message when they are past
+    /// `max_model_bytes`.
+    fn add_bytes(&self, bytes: u64) -> std::result::Result<(), String> {
         let mut state = self.state.borrow_mut();
-        state.budget.bytes = state.budget.bytes.saturating_add(bytes);
+        if let Some(message) = self.limits.model_bytes_exceeded(state.budget.bytes, bytes) {
+            return Err(message);
+        }
+        state.budget.bytes += bytes;
+        Ok(())
     }
 }
 
