@@ -243,22 +243,23 @@ fn a_million_unknown_keys_are_counted_not_kept() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
-    /// Stray quotes at random places among the first hundred rows of a 2 MiB CSV:
-    /// whatever the parser makes of them, it holds one record of at most
-    /// max_line_bytes (and at most 100 rows are kept).
+    /// Quotes at field starts and inside fields among the first hundred rows of a
+    /// 2 MiB CSV (a stray quote inside a field, then one opening a field that is never
+    /// closed, made a line guard of its own lose track): whatever the parser makes of
+    /// them, it holds one record of at most max_line_bytes (and at most 100 rows).
     #[test]
     fn a_csv_record_held_is_bounded_whatever_its_quotes(
-        quotes in prop::collection::vec(8usize..1500, 1..6),
+        quotes in prop::collection::vec((0usize..100, prop::sample::select(vec![0usize, 1, 3, 4, 7, 8, 11, 12])), 1..6),
     ) {
         let _turn = turn();
         let mut text = String::from("t,a,b,v\n").into_bytes();
         while text.len() < 2 << 20 {
             text.extend_from_slice(b"12,0.5,0.5,0.1\n");
         }
-        for at in quotes {
-            text[at] = b'"';
+        for (row, offset) in quotes {
+            text[8 + 15 * row + offset] = b'"';
         }
         let limits = Limits {
             max_line_bytes: 64 << 10,
