@@ -242,6 +242,35 @@ fn a_million_unknown_keys_are_counted_not_kept() {
     assert!(peak < 2 * MIB, "peak {peak} bytes");
 }
 
+/// A 2 MiB CSV of short rows with quotes at `quotes` (row, offset in the row), read
+/// with max_line_bytes 64 KiB and at most 100 rows: the result and the peak.
+fn quoted_csv(quotes: &[(usize, usize)]) -> (btr::Result<btr::Demonstration>, usize) {
+    let mut text = String::from("t,a,b,v\n").into_bytes();
+    while text.len() < 2 << 20 {
+        text.extend_from_slice(b"12,0.5,0.5,0.1\n");
+    }
+    for (row, offset) in quotes {
+        text[8 + 15 * row + offset] = b'"';
+    }
+    let limits = Limits {
+        max_line_bytes: 64 << 10,
+        max_samples_per_demo: 100,
+        ..Limits::default()
+    };
+    peak_during(|| btr::io::csv::parse_demonstration(&text, "run", &["a", "b"], &["v"], &limits))
+}
+
+#[test]
+fn a_stray_quote_then_an_opening_one_hold_one_record_at_most() {
+    let _turn = turn();
+    // Row 5's quote is a character of its field; row 10's opens a field never closed.
+    let (result, peak) = quoted_csv(&[(5, 1), (10, 0)]);
+    let error = result.unwrap_err();
+    assert!(error.message().contains("line 12"), "{error}");
+    assert!(error.message().contains("max_line_bytes"), "{error}");
+    assert!(peak < 3 * (64 << 10) + 128 * 1024, "peak {peak} bytes");
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
@@ -254,21 +283,7 @@ proptest! {
         quotes in prop::collection::vec((0usize..100, prop::sample::select(vec![0usize, 1, 3, 4, 7, 8, 11, 12])), 1..6),
     ) {
         let _turn = turn();
-        let mut text = String::from("t,a,b,v\n").into_bytes();
-        while text.len() < 2 << 20 {
-            text.extend_from_slice(b"12,0.5,0.5,0.1\n");
-        }
-        for (row, offset) in quotes {
-            text[8 + 15 * row + offset] = b'"';
-        }
-        let limits = Limits {
-            max_line_bytes: 64 << 10,
-            max_samples_per_demo: 100,
-            ..Limits::default()
-        };
-        let (result, peak) = peak_during(|| {
-            btr::io::csv::parse_demonstration(&text, "run", &["a", "b"], &["v"], &limits)
-        });
+        let (result, peak) = quoted_csv(&quotes);
         prop_assert!(result.is_err());
         prop_assert!(peak < 3 * (64 << 10) + 128 * 1024, "peak {} bytes: {:?}", peak, result);
     }
