@@ -69,6 +69,101 @@ fn a_fifo_or_stdin_as_a_demonstration_file_is_refused_at_once() {
     assert!(error.message().contains("not a regular file"), "{error}");
 }
 
+/// Up to `count` regular files at most two folders below `dir`.
+fn regular_files(dir: &Path, count: usize) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    let mut folders = vec![(dir.to_path_buf(), 0)];
+    while let Some((folder, depth)) = folders.pop() {
+        let Ok(entries) = std::fs::read_dir(&folder) else {
+            continue;
+        };
+        for entry in entries.flatten() {
+            let Ok(kind) = entry.file_type() else {
+                continue;
+            };
+            if kind.is_file() && found.len() < count {
+                found.push(entry.path());
+            } else if kind.is_dir() && depth < 2 {
+                folders.push((entry.path(), depth + 1));
+            }
+        }
+    }
+    found
+}
+
+/// Every pseudo file system mounted on this machine (from /proc/self/mountinfo): files
+/// of each are refused as a demo set, a demonstration CSV and an observation log,
+/// before anything is parsed, without waiting.
+#[test]
+fn the_files_of_every_pseudo_file_system_mounted_here_are_refused() {
+    let pseudo = [
+        "proc",
+        "sysfs",
+        "cgroup",
+        "cgroup2",
+        "debugfs",
+        "tracefs",
+        "securityfs",
+        "configfs",
+        "bpf",
+        "pstore",
+        "efivarfs",
+        "selinuxfs",
+        "mqueue",
+        "fusectl",
+    ];
+    let mounts = std::fs::read_to_string("/proc/self/mountinfo").unwrap();
+    let mut tried = std::collections::BTreeMap::new();
+    for line in mounts.lines() {
+        let fields: Vec<&str> = line.split(' ').collect();
+        let Some(dash) = fields.iter().position(|f| *f == "-") else {
+            continue;
+        };
+        let (point, kind) = (fields[4], fields[dash + 1]);
+        if !pseudo.contains(&kind) || tried.get(kind).is_some_and(|n| *n >= 6) {
+            continue;
+        }
+        for file in regular_files(Path::new(point), 3) {
+            if std::fs::File::open(&file).is_err() {
+                continue;
+            }
+            *tried.entry(kind).or_insert(0) += 1;
+            let dir = tempfile::tempdir().unwrap();
+            let set = demo_set(dir.path(), json!([{"file": file.display().to_string()}]));
+            for error in [
+                load_error(file.clone(), Limits::default()),
+                load_error(set, Limits::default()),
+            ] {
+                assert_eq!(
+                    error.kind(),
+                    ErrorKind::Io,
+                    "{kind} {}: {error}",
+                    file.display()
+                );
+                assert!(
+                    error.message().contains("file system")
+                        || error.message().contains("not a plain data file"),
+                    "{kind} {}: {error}",
+                    file.display()
+                );
+            }
+            let log = file.clone();
+            let error =
+                within_timeout(move || btr::io::csv::read_observations(&log, &["a"])).unwrap_err();
+            assert_eq!(
+                error.kind(),
+                ErrorKind::Io,
+                "{kind} {}: {error}",
+                file.display()
+            );
+        }
+    }
+    for kind in ["proc", "sysfs"] {
+        assert!(tried.contains_key(kind), "no {kind} file tried: {tried:?}");
+    }
+    eprintln!("pseudo files tried, by file system: {tried:?}");
+}
+
 #[test]
 fn devices_and_kernel_files_are_refused_with_the_reason() {
     let dir = tempfile::tempdir().unwrap();

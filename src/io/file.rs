@@ -61,9 +61,22 @@ impl DataFile {
 
     /// `file` as a data file, after checking what it is.
     fn checked(file: File, path: &Path, max_bytes: u64) -> Result<DataFile> {
+        DataFile::checked_as(file, path, max_bytes, true)
+    }
+
+    /// [`DataFile::checked`]; `by_file_system`: refuse the interface file systems before
+    /// reading (off, the size rule alone is left: the tests of that rule).
+    fn checked_as(
+        file: File,
+        path: &Path,
+        max_bytes: u64,
+        by_file_system: bool,
+    ) -> Result<DataFile> {
         let metadata = file.metadata().map_err(|e| cannot_read(path, &e))?;
         refuse_special(path, &metadata)?;
-        refuse_interface_file(path, &file)?;
+        if by_file_system {
+            refuse_interface_file(path, &file)?;
+        }
         let size = metadata.len();
         if size > max_bytes {
             return Err(Error::parse(format!(
@@ -376,12 +389,13 @@ impl Folder {
         DataFile::checked(file, &path, max_bytes)
     }
 
-    /// `entry` opened for reading beneath the folder; `walk` forces the component walk.
+    /// `entry` opened for reading beneath the folder; `walk` forces the component walk
+    /// (as where the kernel has no `openat2`).
     #[cfg(unix)]
     fn open_entry(
         &self,
         entry: &str,
-        path: &Path,
+        _path: &Path,
         walk: bool,
     ) -> std::result::Result<File, Refusal> {
         if Path::new(entry).is_absolute() {
@@ -396,7 +410,8 @@ impl Folder {
                 return result;
             }
         }
-        let _ = (walk, path); // the walk needs neither
+        #[cfg(not(target_os = "linux"))]
+        let _ = walk; // the walk is the only way
         walk::open(&self.fd, entry)
     }
 
@@ -677,5 +692,198 @@ mod walk {
         } else {
             Err(Refusal::Changed)
         }
+    }
+}
+
+#[cfg(all(test, target_os = "linux"))]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    /// Reads `file` to the end; the fault that stopped it, if any.
+    fn read_all(mut file: DataFile) -> Option<Error> {
+        let mut bytes = Vec::new();
+        match file.read_to_end(&mut bytes) {
+            Ok(_) => file
+                .fault()
+                .map(|f| panic!("a fault without an error: {f}")),
+            Err(_) => Some(file.fault().expect("a read error is a fault")),
+        }
+    }
+
+    /// Pseudo files of this machine: each file system's refused before reading, and,
+    /// with that check left out, by the size rule alone (a size of 0 or 4096 that is
+    /// not the content).
+    #[test]
+    fn pseudo_files_are_refused_by_their_file_system_and_by_their_size() {
+        let mut tried = 0;
+        for path in [
+            "/proc/self/status",
+            "/proc/self/mountinfo",
+            "/proc/meminfo",
+            "/sys/kernel/mm/transparent_hugepage/enabled",
+            "/sys/fs/cgroup/cpu/cpu.shares",
+            "/sys/fs/cgroup/unified/cgroup.controllers",
+            "/sys/fs/cgroup/cgroup.controllers",
+            "/sys/kernel/security/lsm",
+            "/sys/kernel/debug/tracing/trace_clock",
+        ] {
+            let path = Path::new(path);
+            let Ok(file) = File::open(path) else { continue };
+            tried += 1;
+            let error = DataFile::checked(file, path, u64::MAX).unwrap_err();
+            assert_eq!(error.kind(), ErrorKind::Io, "{error}");
+            assert!(error.message().contains("file system"), "{error}");
+            let file = File::open(path).unwrap();
+            let data = DataFile::checked_as(file, path, u64::MAX, false).unwrap();
+            let fault = read_all(data).unwrap_or_else(|| panic!("{}: read whole", path.display()));
+            assert!(fault.message().contains("not a plain data file"), "{fault}");
+        }
+        assert!(tried >= 3, "{tried} pseudo files found");
+    }
+
+    #[test]
+    fn a_file_that_grows_or_shrinks_while_read_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.csv");
+        std::fs::write(&path, "a,v\n0.1,0.5\n").unwrap();
+        let data = DataFile::open(&path, u64::MAX).unwrap();
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .unwrap()
+            .write_all(b"0.2,0.6\n")
+            .unwrap();
+        let fault = read_all(data).expect("refused");
+        assert!(
+            fault
+                .message()
+                .contains("more bytes than its size (12 bytes)"),
+            "{fault}"
+        );
+        let data = DataFile::open(&path, u64::MAX).unwrap();
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open(&path)
+            .unwrap()
+            .set_len(5)
+            .unwrap();
+        let fault = read_all(data).expect("refused");
+        assert!(
+            fault.message().contains("ended after 5 of its 20 bytes"),
+            "{fault}"
+        );
+        // Unchanged, it reads whole.
+        let data = DataFile::open(&path, u64::MAX).unwrap();
+        assert!(read_all(data).is_none());
+    }
+
+    /// The layout of the confinement tests: `set/runs/run.csv`, `outer/secret/run.csv`,
+    /// links in and out.
+    fn layout() -> (tempfile::TempDir, PathBuf) {
+        let outer = tempfile::tempdir().unwrap();
+        let set = outer.path().join("set");
+        std::fs::create_dir_all(set.join("runs")).unwrap();
+        std::fs::create_dir_all(outer.path().join("secret")).unwrap();
+        std::fs::write(set.join("runs/run.csv"), "a,v\n0.1,0.5\n0.2,0.6\n").unwrap();
+        std::fs::write(outer.path().join("secret/run.csv"), "SECRET\n").unwrap();
+        std::os::unix::fs::symlink("runs/run.csv", set.join("link-in.csv")).unwrap();
+        std::os::unix::fs::symlink("../secret/run.csv", set.join("link-out.csv")).unwrap();
+        std::os::unix::fs::symlink("runs", set.join("link-dir")).unwrap();
+        (outer, set)
+    }
+
+    /// The walk (for kernels without `openat2`) keeps the same rule as the kernel's
+    /// resolution.
+    #[test]
+    fn the_walk_and_the_kernel_agree_on_every_path() {
+        let (_outer, set) = layout();
+        let folder = Folder::open(&set).unwrap();
+        for (entry, expected) in [
+            ("runs/run.csv", None),
+            ("./runs/../runs/run.csv", None),
+            ("runs//./run.csv", None),
+            ("link-in.csv", Some(Refusal::Link)),
+            ("link-out.csv", Some(Refusal::Link)),
+            ("link-dir/run.csv", Some(Refusal::Link)),
+            ("../secret/run.csv", Some(Refusal::Outside)),
+            ("runs/../../secret/run.csv", Some(Refusal::Outside)),
+            ("runs/../../set/runs/run.csv", Some(Refusal::Outside)),
+            ("/etc/passwd", Some(Refusal::Absolute)),
+            ("runs/none.csv", Some(Refusal::Os(libc::ENOENT))),
+        ] {
+            let path = set.join(entry);
+            for walk in [false, true] {
+                let got = folder.open_entry(entry, &path, walk).err();
+                assert_eq!(got, expected, "{entry}, walk {walk}");
+            }
+        }
+        // A folder is no file, by either way.
+        for entry in ["runs", "runs/..", "."] {
+            for walk in [false, true] {
+                let file = folder.open_entry(entry, &set.join(entry), walk);
+                let refused = match file {
+                    Ok(file) => DataFile::checked(file, &set.join(entry), u64::MAX).err(),
+                    Err(_) => None,
+                };
+                let refused = refused.map(|e| e.message().contains("directory"));
+                let walked = folder.open_entry(entry, &set.join(entry), walk).err();
+                assert!(
+                    refused == Some(true) || walked == Some(Refusal::Folder),
+                    "{entry}, walk {walk}"
+                );
+            }
+        }
+    }
+
+    /// The race of a folder swapped for a link while files are opened beneath: no open
+    /// by the walk reaches the other folder either.
+    #[test]
+    fn the_walk_never_follows_a_folder_swapped_for_a_link() {
+        let (outer, set) = layout();
+        std::os::unix::fs::symlink(outer.path().join("secret"), set.join("runs-link")).unwrap();
+        let folder = Folder::open(&set).unwrap();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (a, b) = (
+            std::ffi::CString::new(set.join("runs").as_os_str().as_encoded_bytes()).unwrap(),
+            std::ffi::CString::new(set.join("runs-link").as_os_str().as_encoded_bytes()).unwrap(),
+        );
+        let swapper = {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                let mut swaps = 0u64;
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    // SAFETY: two NUL-terminated paths, swapped atomically.
+                    let done = unsafe {
+                        libc::renameat2(
+                            libc::AT_FDCWD,
+                            a.as_ptr(),
+                            libc::AT_FDCWD,
+                            b.as_ptr(),
+                            libc::RENAME_EXCHANGE,
+                        )
+                    };
+                    assert_eq!(done, 0);
+                    swaps += 1;
+                }
+                swaps
+            })
+        };
+        let (mut opened, mut escapes) = (0, 0);
+        for round in 0..40_000 {
+            let path = set.join("runs/run.csv");
+            if let Ok(file) = folder.open_entry("runs/run.csv", &path, round % 2 == 0) {
+                opened += 1;
+                let mut text = String::new();
+                let _ = (&file).read_to_string(&mut text);
+                if text.contains("SECRET") {
+                    escapes += 1;
+                }
+            }
+        }
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        let swaps = swapper.join().unwrap();
+        assert_eq!(escapes, 0, "{opened} opened, {swaps} swaps");
+        assert!(opened > 0 && swaps > 1000, "{opened} opened, {swaps} swaps");
     }
 }
