@@ -220,7 +220,8 @@ def text(value: str, what: str) -> bytes:
     if not isinstance(value, str):
         raise TypeError(f"{what} must be a str, not {type(value).__name__}")
     if "\0" in value:
-        raise Error(Status.ERROR_INVALID_ARGUMENT, f"{what} {value!r} contains a NUL character")
+        raise Error(Status.ERROR_INVALID_ARGUMENT,
+                    f"{what} {_short(value)} contains a NUL character (at {value.index(chr(0))})")
     return value.encode("utf-8")
 
 
@@ -232,7 +233,8 @@ def path(value, what: str) -> bytes:
     except TypeError:
         raise TypeError(f"{what} must be a str, bytes or os.PathLike, not {type(value).__name__}") from None
     if b"\0" in encoded:
-        raise Error(Status.ERROR_INVALID_ARGUMENT, f"{what} {os.fsdecode(encoded)!r} contains a NUL character")
+        raise Error(Status.ERROR_INVALID_ARGUMENT,
+                    f"{what} {_short(os.fsdecode(encoded))} contains a NUL character (at byte {encoded.index(0)})")
     return encoded
 
 
@@ -255,7 +257,9 @@ def real(value, what: str) -> float:
 
 
 def _short(value) -> str:
-    """repr(value), cut to 40 characters (an int too long for repr is described)."""
+    """repr(value), cut to 40 characters (an int too long for repr is described): the
+    form in which messages quote a caller's value, whatever its size. repr escapes
+    control characters."""
     try:
         text = repr(value)
     except ValueError:  # an int beyond sys.get_int_max_str_digits()

@@ -5,6 +5,7 @@ before the library is called, so a failed call changes nothing."""
 
 import fractions
 import json
+import os
 import threading
 import time
 
@@ -209,3 +210,86 @@ def test_size_mismatch_names_only_what_the_caller_passed(model):
         assert "observation has 2 values" in message and "1 sensors (distance)" in message
         assert "motor" not in message
     assert replay.step_count == 0
+
+
+# ------------------------------------------------------------------ the loaders
+
+_SET = {
+    "channels": [{"name": "d", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1},
+                 {"name": "v", "kind": "motor", "min": -1, "max": 1}],
+    "demos": [{"file": "runs/run.csv"}],
+}
+_RUN = "d,v\n0.1,0.5\n0.5,0\n0.9,-0.5\n"
+
+
+def _confined_layout(tmp_path):
+    (tmp_path / "set" / "runs").mkdir(parents=True)
+    (tmp_path / "set" / "runs" / "run.csv").write_text(_RUN)
+    (tmp_path / "outside.csv").write_text(_RUN)
+    (tmp_path / "set" / "link-in.csv").symlink_to("runs/run.csv")
+    (tmp_path / "set" / "link-out.csv").symlink_to(tmp_path / "outside.csv")
+    return tmp_path / "set"
+
+
+def test_confined_loads_follow_no_link_and_stay_beneath_the_folder(tmp_path):
+    folder = _confined_layout(tmp_path)
+    path = folder / "demos.json"
+    path.write_text(json.dumps(_SET))
+    assert btr.Model.from_file(path, confined=True).demo_count == 1
+    for entry, reason in [("link-in.csv", "symbolic link"), ("link-out.csv", "symbolic link"),
+                          ("../outside.csv", "outside the demo set's folder"),
+                          (str(tmp_path / "outside.csv"), "absolute path")]:
+        path.write_text(json.dumps(dict(_SET, demos=[{"file": entry}])))
+        assert btr.Model.from_file(path).demo_count == 1  # not confined: followed
+        with pytest.raises(btr.Error) as e:
+            btr.Model.from_file(path, confined=True)
+        assert e.value.status == btr.Status.ERROR_IO
+        assert reason in str(e.value) and "confine_files" in str(e.value)
+
+
+@pytest.mark.parametrize("pseudo", ["/proc/self/status", "/sys/kernel/mm/transparent_hugepage/enabled",
+                                    "/sys/fs/cgroup/cpu/cpu.shares",
+                                    "/sys/fs/cgroup/unified/cgroup.controllers"])
+def test_pseudo_files_are_refused(tmp_path, pseudo):
+    if not os.path.exists(pseudo):
+        pytest.skip(f"{pseudo} is not on this machine")
+    with pytest.raises(btr.Error) as e:
+        btr.Model.from_file(pseudo)
+    assert e.value.status == btr.Status.ERROR_IO
+    path = tmp_path / "demos.json"
+    path.write_text(json.dumps(dict(_SET, demos=[{"file": pseudo}])))
+    with pytest.raises(btr.Error) as e:
+        btr.Model.from_file(path)
+    assert e.value.status == btr.Status.ERROR_IO
+    assert "file system" in str(e.value)
+
+
+def test_a_byte_order_mark_is_skipped(tmp_path):
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / "run.csv").write_text("\ufeff" + _RUN)
+    path = tmp_path / "demos.json"
+    path.write_bytes(b"\xef\xbb\xbf" + json.dumps(_SET).encode())
+    assert btr.Model.from_file(path).demo_count == 1
+    inline = dict(_SET, demos=[{"sensors": [[0.1], [0.9]], "motors": [[0.5], [-0.5]]}])
+    assert btr.Model.from_json("\ufeff" + json.dumps(inline)).demo_count == 1
+    assert btr.Model.from_json(b"\xef\xbb\xbf" + json.dumps(inline).encode()).demo_count == 1
+
+
+def test_a_csv_given_as_a_demo_set_is_named_for_what_it_is(tmp_path):
+    path = tmp_path / "run.csv"
+    path.write_text(_RUN)
+    with pytest.raises(btr.Error) as e:
+        btr.Model.from_file(path)
+    assert e.value.status == btr.Status.ERROR_PARSE
+    assert "not a demo set" in str(e.value) and "CSV" in str(e.value)
+
+
+def test_quoted_input_is_escaped_and_short(tmp_path):
+    hostile = "\x1b[31m\x07\u202e" + "q" * 5000
+    with pytest.raises(btr.Error) as e:
+        btr.Model.from_json(json.dumps(dict(_SET, demos=[], params={hostile: 1})))
+    message = str(e.value)
+    assert len(message) < 400 and "\x1b" not in message and "\u202e" not in message
+    with pytest.raises(btr.Error) as e:
+        btr.Model.from_file(tmp_path / (hostile + "\0"))
+    assert len(str(e.value)) < 200 and "\x1b" not in str(e.value)
