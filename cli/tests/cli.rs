@@ -380,6 +380,66 @@ fn check_rejects_what_cannot_be_summarised() {
     assert!(stderr(&output).contains("absent.json"));
 }
 
+#[test]
+fn a_file_that_is_not_a_demo_set_is_named_for_what_it_looks_like() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.csv");
+    std::fs::write(&path, "t,d,v\n0,0.1,0.5\n1,0.9,-0.5\n").unwrap();
+    for command in ["check", "replay"] {
+        let output = btr(&[command, path_str(&path)]);
+        assert!(!output.status.success());
+        let text = stderr(&output);
+        for part in [
+            "run.csv: not a demo set",
+            "expected a JSON object",
+            "'t,d,v'",
+            "CSV text",
+        ] {
+            assert!(text.contains(part), "{command}: no '{part}' in: {text}");
+        }
+        assert!(!text.contains("expected value at line 1"), "{text}");
+    }
+}
+
+#[test]
+fn check_lists_the_problems_an_unknown_kind_would_hide_and_warns_of_a_swamped_sensor() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("demos.json");
+    let set = json!({"channels": [
+        {"name": "d", "kind": "sensr", "min": 0.0, "max": 1.0, "sigma": 0.1},
+        {"name": "d", "kind": "motor", "min": -1.0, "max": 1.7e308}
+    ], "params": {"alpha": 3}, "demos": [{"sensors": [[0.1]], "motors": [[0.5]]}]});
+    std::fs::write(&path, set.to_string()).unwrap();
+    let output = btr(&["check", path_str(&path)]);
+    assert!(!output.status.success());
+    let text = stdout(&output);
+    for part in [
+        "unknown kind 'sensr'",
+        "channels[1]: channel 'd': the range is too wide",
+        "duplicate channel name 'd'",
+        "parameter 'alpha' = 3",
+        "demos[0]: a demonstration needs at least 2 samples",
+        "5 problem(s)",
+    ] {
+        assert!(text.contains(part), "no '{part}' in: {text}");
+    }
+    // A sensor whose densities, in raw units, are below obs_epsilon: warned of.
+    let set = json!({"channels": [
+        {"name": "d", "kind": "sensor", "min": 0.0, "max": 1e200, "sigma": 1e190},
+        {"name": "v", "kind": "motor", "min": -1.0, "max": 1.0}
+    ], "params": {"normalization": "none"},
+       "demos": [{"sensors": [[0.0], [1e200]], "motors": [[0.5], [-0.5]]}]});
+    std::fs::write(&path, set.to_string()).unwrap();
+    let output = btr(&["check", path_str(&path)]);
+    let text = stdout(&output);
+    assert!(output.status.success(), "{text}");
+    assert!(
+        text.contains("warning: sensor 'd': its observation density is at most")
+            && text.contains("not above obs_epsilon"),
+        "{text}"
+    );
+}
+
 /// The sub-commands `btr --help` lists.
 fn sub_commands() -> Vec<String> {
     let output = btr(&["--help"]);
