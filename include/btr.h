@@ -187,10 +187,14 @@ btr_status btr_model_from_file(const char *path, struct btr_model **out);
 
 /**
  * Loads a demo-set file as `btr_model_from_file` does, with its `{"file": …}`
- * demonstrations confined to the demo-set file's folder: an entry that resolves
- * (symbolic links followed, `..` included) outside that folder is refused with
- * `BTR_ERROR_IO`. For programs that load a demo set named by someone else (a robot's
- * configuration): the file cannot make them read other files on the machine.
+ * demonstrations confined to the demo-set file's folder: an entry is read only if it
+ * is a relative path reaching its file through real folders beneath that folder (no
+ * symbolic link followed, no `..` above the folder); any other is refused with
+ * `BTR_ERROR_IO`. The folder is opened once and every file opened relative to it, so
+ * no link swapped in while the set loads is followed. For programs that load a demo
+ * set named by someone else (a robot's configuration): the file cannot make them read
+ * other files on the machine (a hard link made inside the folder is a file of the
+ * folder: no path check can tell it apart).
  */
 btr_status btr_model_from_file_confined(const char *path, struct btr_model **out);
 

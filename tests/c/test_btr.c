@@ -472,7 +472,7 @@ static void test_replay_caps(void) {
 }
 
 /* btr_model_from_file_confined: `file` entries inside the demo set's folder load, one
-   that leaves it (`..`, an absolute path) is BTR_ERROR_IO; btr_model_from_file still
+   that leaves it (`..`) or is absolute is BTR_ERROR_IO; btr_model_from_file still
    follows them. */
 static void test_confined_files(void) {
   char root[] = "/tmp/btr-c-confined-XXXXXX";
@@ -505,7 +505,8 @@ static void test_confined_files(void) {
     } else {
       CHECK_STATUS(btr_model_from_file_confined(path, &model), BTR_ERROR_IO);
       CHECK(model == NULL);
-      CHECK(contains(btr_last_error(), "outside the demo set's folder"));
+      /* `..` above the folder is outside it; an absolute path is never read. */
+      CHECK(contains(btr_last_error(), i == 1 ? "outside the demo set's folder" : "absolute path"));
       CHECK(contains(btr_last_error(), "confine_files"));
     }
   }

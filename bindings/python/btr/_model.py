@@ -96,8 +96,9 @@ class Model(_native.Handle):
     def from_file(cls, path: Union[str, os.PathLike], confined: bool = False) -> "Model":
         """Loads a demo-set file (SPEC §9: JSON, demonstrations inline or as CSV files
         beside it). A golden case file is also a demo-set file. With ``confined``, a
-        ``{"file": ...}`` demonstration that resolves outside the demo set's folder
-        (``..``, an absolute path, a symbolic link out) is refused (``ERROR_IO``)."""
+        ``{"file": ...}`` demonstration is read only through real folders beneath the
+        demo set's folder: an absolute path, a ``..`` above the folder or any symbolic
+        link on the way is refused (``ERROR_IO``)."""
         library = _native.lib()
         handle = ctypes.c_void_p()
         load = library.btr_model_from_file_confined if confined else library.btr_model_from_file
