@@ -197,8 +197,9 @@ fn the_library_files_import_each_other_without_a_circle() {
     for (from, to) in [
         ("replay", "model"),
         ("model", "io::demo_set"),
-        ("io::demo_set", "io::csv"),
-        ("io::demo_set", "channel"),
+        ("io::demo_set", "io::load"),
+        ("io::load", "io::csv"),
+        ("io::load", "channel"),
         ("case", "io::case"),
         ("channel", "format"),
     ] {

@@ -3,7 +3,9 @@
 pub mod case;
 pub mod csv;
 pub mod demo_set;
+pub(crate) mod document;
 pub mod file;
+pub(crate) mod load;
 
 /// A reader that gives its bytes, then fails as a disk would (EIO): the loaders' tests of
 /// a read failure part-way through a file.

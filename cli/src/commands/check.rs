@@ -203,7 +203,8 @@ fn warnings(model: &Model) -> Vec<String> {
             btr::ObservationModel::Gaussian => 1.0 / (sigma * (2.0 * std::f64::consts::PI).sqrt()),
             btr::ObservationModel::Cauchy => 1.0 / (std::f64::consts::PI * sigma),
         };
-        if !(peak > 1e3 * params.obs_epsilon) {
+        // NaN (no sigma) warns too.
+        if peak.partial_cmp(&(1e3 * params.obs_epsilon)) != Some(std::cmp::Ordering::Greater) {
             out.push(format!(
                 "sensor '{}': its observation density is at most {} (sigma {} in the units of \
                  normalization '{}'), not above obs_epsilon = {}: every reading looks alike, \
