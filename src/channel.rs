@@ -214,18 +214,19 @@ impl Normalization {
 /// unique names, at least one sensor and one motor.
 pub(crate) fn channel_problems(channels: &[Channel]) -> Vec<Error> {
     let mut problems = Vec::new();
+    // Each name's first channel: one look-up a channel, whatever the names' lengths.
+    let mut first_of = std::collections::HashMap::new();
     for (index, channel) in channels.iter().enumerate() {
         if let Err(e) = channel.validate() {
             problems.push(e.context(format!("channels[{index}]")));
         }
-        if let Some(first) = channels[..index]
-            .iter()
-            .position(|c| c.name == channel.name)
-        {
+        if let Some(&first) = first_of.get(channel.name.as_str()) {
             problems.push(Error::invalid(format!(
                 "channels[{index}]: duplicate channel name '{}' (also channels[{first}])",
                 excerpt(&channel.name)
             )));
+        } else {
+            first_of.insert(channel.name.as_str(), index);
         }
     }
     for (kind, name) in [

@@ -273,23 +273,27 @@ impl DemoStore {
         sensors: &[&Channel],
         motors: &[&Channel],
     ) -> Result<()> {
-        let name = demo.name.clone();
+        let range = |c: &&Channel| (c.min, c.max);
+        let (s, m): (Vec<(f64, f64)>, Vec<(f64, f64)>) = (
+            sensors.iter().map(range).collect(),
+            motors.iter().map(range).collect(),
+        );
         self.append(
-            name,
+            demo.name.clone(),
             demo.samples(),
-            sensors,
-            motors,
+            (&s, &m),
             |t, k| demo.sensors[t][k],
             |t, m| demo.motors[t][m],
         )
     }
 
-    /// [`DemoStore::push`] of a demonstration as the loaders read it (`check` passed).
+    /// [`DemoStore::push`] of a demonstration as the loaders read it (`check` passed),
+    /// given its sensors' and motors' ranges `(min, max)`.
     pub fn push_flat(
         &mut self,
         demo: FlatDemo,
-        sensors: &[&Channel],
-        motors: &[&Channel],
+        sensors: &[(f64, f64)],
+        motors: &[(f64, f64)],
     ) -> Result<()> {
         let (ns, nm) = (sensors.len(), motors.len());
         let samples = demo.samples();
@@ -302,8 +306,7 @@ impl DemoStore {
         self.append(
             name,
             samples,
-            sensors,
-            motors,
+            (sensors, motors),
             |t, k| s[t * ns + k],
             |t, j| m[t * nm + j],
         )
@@ -334,23 +337,25 @@ impl DemoStore {
     }
 
     /// Appends `samples` samples whose sensor value (t, k) is `sensor(t, k)` and motor
-    /// value (t, m) is `motor(t, m)`, clamped (SPEC §2).
+    /// value (t, m) is `motor(t, m)`, clamped to `ranges` (sensors', motors'; SPEC §2).
     fn append(
         &mut self,
         name: Option<String>,
         samples: usize,
-        sensors: &[&Channel],
-        motors: &[&Channel],
+        ranges: (&[(f64, f64)], &[(f64, f64)]),
         sensor: impl Fn(usize, usize) -> f64,
         motor: impl Fn(usize, usize) -> f64,
     ) -> Result<()> {
+        let (sensors, motors) = ranges;
         let block = |count: usize, what: &str| -> Result<Vec<f64>> {
             let mut values = Vec::new();
-            values.try_reserve_exact(samples.saturating_mul(count)).map_err(|_| {
-                Error::invalid(format!(
-                    "not enough memory for the {what} values of a demonstration of {samples} samples"
-                ))
-            })?;
+            values
+                .try_reserve_exact(samples.saturating_mul(count))
+                .map_err(|_| {
+                    Error::invalid(format!(
+                        "not enough memory for the {what} values of a demonstration of {samples} samples"
+                    ))
+                })?;
             Ok(values)
         };
         let (mut sensor_values, mut motor_values) = (
@@ -360,12 +365,12 @@ impl DemoStore {
         self.demos
             .try_reserve(1)
             .map_err(|_| Error::invalid("not enough memory for the record of a demonstration"))?;
-        for (k, channel) in sensors.iter().enumerate() {
-            sensor_values.extend((0..samples).map(|t| channel.clamp(sensor(t, k))));
+        for (k, &(min, max)) in sensors.iter().enumerate() {
+            sensor_values.extend((0..samples).map(|t| sensor(t, k).clamp(min, max)));
         }
         for t in 0..samples {
-            for (m, c) in motors.iter().enumerate() {
-                let v = c.clamp(motor(t, m));
+            for (m, &(min, max)) in motors.iter().enumerate() {
+                let v = motor(t, m).clamp(min, max);
                 motor_values.push(v);
                 self.motor_min[m] = self.motor_min[m].min(v);
                 self.motor_max[m] = self.motor_max[m].max(v);

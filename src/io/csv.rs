@@ -147,13 +147,23 @@ struct Header {
 
 impl Header {
     /// Column index of every name, or an error naming the first missing one or the
-    /// first one given twice (with both 1-based column numbers).
+    /// first one given twice (with both 1-based column numbers). One look-up a name,
+    /// whatever the names' lengths.
     fn columns(&self, names: &[&str]) -> Result<Vec<usize>> {
+        // Each header name's first column, and its second if it has one.
+        let mut at: std::collections::HashMap<&str, (usize, Option<usize>)> =
+            std::collections::HashMap::new();
+        for (column, name) in self.names.iter().enumerate() {
+            at.entry(name.as_str())
+                .and_modify(|(_, second)| {
+                    second.get_or_insert(column);
+                })
+                .or_insert((column, None));
+        }
         names
             .iter()
             .map(|name| {
-                let mut at = self.names.iter().enumerate().filter(|(_, h)| h == name);
-                let (first, _) = at.next().ok_or_else(|| {
+                let &(first, second) = at.get(name).ok_or_else(|| {
                     Error::parse(format!(
                         "{}: no column '{}' in the header ({})",
                         self.origin,
@@ -161,7 +171,7 @@ impl Header {
                         excerpt(&self.names.join(", "))
                     ))
                 })?;
-                if let Some((second, _)) = at.next() {
+                if let Some(second) = second {
                     return Err(Error::parse(format!(
                         "{}: header: column '{}' is given twice (columns {} and {})",
                         self.origin,

@@ -334,7 +334,7 @@ fn finish(load: Load, records: CaseRecords) -> Result<Loaded> {
             )));
         }
     }
-    let channels = state.channels.and_then(|c| c.valid);
+    let channels = state.channels.filter(|c| c.valid).map(|c| c.channels);
     Ok(Loaded {
         channels,
         params: state.params.unwrap_or_default(),

@@ -70,37 +70,85 @@ pub(crate) enum Files<'a> {
 pub(crate) enum Kept {
     /// Checked and kept as read (for a [`DemoSet`](crate::io::demo_set::DemoSet)).
     Demos(Vec<FlatDemo>),
-    /// Checked and stored in the model's layout, with the channels' order.
+    /// Checked and stored in the model's layout, with the sensors' and the motors'
+    /// clamping ranges (SPEC §2).
     Store {
         store: DemoStore,
-        sensors: Vec<Channel>,
-        motors: Vec<Channel>,
+        sensors: Vec<(f64, f64)>,
+        motors: Vec<(f64, f64)>,
     },
     /// Checked and dropped: the channels make no model.
     Dropped,
 }
 
-/// The channels as read: enough to check demonstrations against them.
+/// The channels as read: enough to check demonstrations against them. Each name is
+/// held once (names may be long, and there may be a thousand of them).
 pub(crate) struct ChannelsRead {
-    /// Every entry's name and kind (`None`: missing, or a kind that is unknown).
-    pub(crate) view: Vec<(Option<String>, Option<ChannelKind>)>,
-    /// The channels, when they are all valid.
-    pub(crate) valid: Option<Vec<Channel>>,
+    /// The entries read whole (name, range), with their kind (a motor's stands in
+    /// where it is unknown).
+    pub(crate) channels: Vec<Channel>,
+    /// Whether each of `channels` has a known kind.
+    pub(crate) known: Vec<bool>,
+    /// Entries in `channels`, read whole or not.
+    pub(crate) entries: usize,
+    /// Whether `channels` are every entry, all valid.
+    pub(crate) valid: bool,
 }
 
 impl ChannelsRead {
-    /// Names of the channels of `kind` (every entry has a name and a known kind).
-    pub(crate) fn names(&self, kind: ChannelKind) -> Vec<&str> {
-        self.view
+    /// Whether every entry is read whole with a known kind.
+    pub(crate) fn complete(&self) -> bool {
+        self.channels.len() == self.entries && self.known.iter().all(|k| *k)
+    }
+
+    /// Names of the channels of `kind`, in order.
+    fn names(&self, kind: ChannelKind) -> Vec<&str> {
+        self.channels
             .iter()
-            .filter(|(_, k)| *k == Some(kind))
-            .filter_map(|(name, _)| name.as_deref())
+            .filter(|c| c.kind == kind)
+            .map(|c| c.name.as_str())
             .collect()
     }
 
-    /// Whether every entry has a name and a known kind.
-    pub(crate) fn complete(&self) -> bool {
-        self.view.iter().all(|(n, k)| n.is_some() && k.is_some())
+    /// The columns a CSV demonstration is read by: the sensors', the motors'; or, some
+    /// kind unknown, every name, as a sensor's.
+    fn columns(&self) -> (Vec<&str>, Vec<&str>) {
+        if self.complete() {
+            (
+                self.names(ChannelKind::Sensor),
+                self.names(ChannelKind::Motor),
+            )
+        } else {
+            (
+                self.channels.iter().map(|c| c.name.as_str()).collect(),
+                Vec::new(),
+            )
+        }
+    }
+
+    /// How many values a sample has (for a partial check).
+    fn widths(&self) -> Widths {
+        let count = |kind| {
+            self.channels
+                .iter()
+                .zip(&self.known)
+                .filter(|(c, known)| **known && c.kind == kind)
+                .count()
+        };
+        Widths {
+            channels: self.entries,
+            sensors: count(ChannelKind::Sensor),
+            motors: count(ChannelKind::Motor),
+        }
+    }
+
+    /// The clamping ranges of the channels of `kind`.
+    fn ranges(&self, kind: ChannelKind) -> Vec<(f64, f64)> {
+        self.channels
+            .iter()
+            .filter(|c| c.kind == kind)
+            .map(|c| (c.min, c.max))
+            .collect()
     }
 }
 
@@ -245,39 +293,45 @@ impl<'a> Load<'a> {
     /// The channels list is read: the rules across its entries, then the
     /// demonstrations that waited.
     pub(crate) fn channels_done(&self, entries: Vec<ChannelEntry>) {
-        let mut view = Vec::with_capacity(entries.len());
-        // The entries read whole (name, kind, range), with their index.
-        let mut channels = Vec::with_capacity(entries.len());
+        let count = entries.len();
+        let mut read = ChannelsRead {
+            channels: Vec::with_capacity(count),
+            known: Vec::with_capacity(count),
+            entries: count,
+            valid: false,
+        };
+        // Where each channel read whole is among the entries.
+        let mut positions = Vec::with_capacity(count);
         for (index, entry) in entries.into_iter().enumerate() {
             let kind = match &entry.kind {
                 Some(KindGiven::Known(kind)) => Some(*kind),
                 _ => None,
             };
-            view.push((entry.name.clone(), kind));
             if let (Some(name), Some(min), Some(max)) = (entry.name, entry.min, entry.max) {
-                let channel = Channel {
+                read.channels.push(Channel {
                     name,
                     kind: kind.unwrap_or(ChannelKind::Motor),
                     min,
                     max,
                     sigma: entry.sigma,
                     weight: entry.weight.unwrap_or(1.0),
-                };
-                channels.push((index, kind.is_some(), channel));
+                });
+                read.known.push(kind.is_some());
+                positions.push(index);
             }
         }
-        let valid = if channels.len() == view.len() && channels.iter().all(|(_, known, _)| *known) {
-            let channels: Vec<Channel> = channels.into_iter().map(|(_, _, c)| c).collect();
-            let found = channel_problems(&channels);
-            let valid = found.is_empty();
+        if read.complete() {
+            let found = channel_problems(&read.channels);
+            read.valid = found.is_empty();
             for e in found {
                 self.problem(Part::Channels, || e);
             }
-            valid.then_some(channels)
         } else {
             // Some entry is not read whole: the rules that hold whatever it is. A
             // channel of unknown kind is held to the rules of every channel.
-            for (index, known, channel) in &channels {
+            let mut first_of = std::collections::HashMap::new();
+            for ((channel, known), &index) in read.channels.iter().zip(&read.known).zip(&positions)
+            {
                 let checked = if *known {
                     channel.validate()
                 } else {
@@ -286,28 +340,23 @@ impl<'a> Load<'a> {
                 if let Err(e) = checked {
                     self.problem(Part::Channels, || e.context(format!("channels[{index}]")));
                 }
-            }
-            for (index, (name, _)) in view.iter().enumerate() {
-                let Some(name) = name else { continue };
-                if let Some(first) = view[..index]
-                    .iter()
-                    .position(|(n, _)| n.as_ref() == Some(name))
-                {
-                    self.problem(Part::Channels, || {
-                        Error::invalid(format!(
-                            "channels[{index}]: duplicate channel name '{}' (also channels[{first}])",
-                            excerpt(name)
-                        ))
-                    });
+                match first_of.entry(channel.name.as_str()) {
+                    std::collections::hash_map::Entry::Vacant(slot) => {
+                        slot.insert(index);
+                    }
+                    std::collections::hash_map::Entry::Occupied(first) => {
+                        let first = *first.get();
+                        self.problem(Part::Channels, || {
+                            Error::invalid(format!(
+                                "channels[{index}]: duplicate channel name '{}' (also channels[{first}])",
+                                excerpt(&channel.name)
+                            ))
+                        });
+                    }
                 }
             }
-            None
-        };
-        let names: usize = view
-            .iter()
-            .filter_map(|(n, _)| n.as_ref())
-            .map(String::len)
-            .sum();
+        }
+        let names: usize = read.channels.iter().map(|c| c.name.len()).sum();
         if let Err(message) = self.add_bytes(names as u64) {
             self.problem(Part::Channels, || {
                 Error::parse(format!("channels: their names: {message}"))
@@ -315,26 +364,22 @@ impl<'a> Load<'a> {
         }
         {
             let mut state = self.state.borrow_mut();
-            state.kept = match (&valid, self.store) {
-                (Some(channels), true) => {
-                    let of = |kind| -> Vec<Channel> {
-                        channels
-                            .iter()
-                            .filter(|c| c.kind == kind)
-                            .cloned()
-                            .collect()
-                    };
-                    let (sensors, motors) = (of(ChannelKind::Sensor), of(ChannelKind::Motor));
+            state.kept = match (read.valid, self.store) {
+                (true, true) => {
+                    let (sensors, motors) = (
+                        read.ranges(ChannelKind::Sensor),
+                        read.ranges(ChannelKind::Motor),
+                    );
                     Kept::Store {
                         store: DemoStore::new(sensors.len(), motors.len()),
                         sensors,
                         motors,
                     }
                 }
-                (Some(_), false) => Kept::Demos(Vec::new()),
-                (None, _) => Kept::Dropped,
+                (true, false) => Kept::Demos(Vec::new()),
+                (false, _) => Kept::Dropped,
             };
-            state.channels = Some(ChannelsRead { view, valid });
+            state.channels = Some(read);
         }
         let pending = std::mem::take(&mut self.state.borrow_mut().pending);
         for entry in pending {
@@ -407,11 +452,7 @@ impl<'a> Load<'a> {
                 store,
                 sensors,
                 motors,
-            } => {
-                let (s, m): (Vec<&Channel>, Vec<&Channel>) =
-                    (sensors.iter().collect(), motors.iter().collect());
-                store.push_flat(demo, &s, &m)
-            }
+            } => store.push_flat(demo, sensors, motors),
             Kept::Dropped => return,
         };
         match pushed {
@@ -426,49 +467,20 @@ impl<'a> Load<'a> {
     /// One demonstration entry checked against the channels read: `Some` when it
     /// passes.
     pub(crate) fn read_demo(&self, entry: DemoEntry) -> Result<Option<FlatDemo>> {
-        let state = self.state.borrow();
-        let channels = state.channels.as_ref().expect("the channels are read");
-        let complete = channels.complete();
-        let (sensors, motors): (Vec<String>, Vec<String>) = if complete {
-            let own = |names: Vec<&str>| names.into_iter().map(str::to_string).collect();
-            (
-                own(channels.names(ChannelKind::Sensor)),
-                own(channels.names(ChannelKind::Motor)),
-            )
-        } else {
-            // Kinds unknown: the columns are looked for by name, all alike.
-            let named = channels
-                .view
-                .iter()
-                .filter_map(|(n, _)| n.clone())
-                .collect();
-            (named, Vec::new())
-        };
-        let count = |kind| channels.view.iter().filter(|(_, k)| *k == kind).count();
-        let widths = Widths {
-            channels: channels.view.len(),
-            sensors: count(Some(ChannelKind::Sensor)),
-            motors: count(Some(ChannelKind::Motor)),
-        };
-        let budget = Budget {
-            samples: state.sensor_rows.max(state.motor_rows),
-            bytes: state.budget.bytes,
-        };
-        drop(state);
         let index = entry.index;
         let at = entry.describe();
         let inline = matches!(entry.source, DemoSource::Inline { .. });
         let demo = match entry.source {
             DemoSource::Inline {
                 name,
-                sensors: rows_s,
-                motors: rows_m,
+                sensors,
+                motors,
             } => {
                 let missing = |key: &str| Error::parse(format!("{at}: missing key '{key}'"));
                 let demo = FlatDemo {
                     name,
-                    sensors: rows_s.ok_or_else(|| missing("sensors"))?,
-                    motors: rows_m.ok_or_else(|| missing("motors"))?,
+                    sensors: sensors.ok_or_else(|| missing("sensors"))?,
+                    motors: motors.ok_or_else(|| missing("motors"))?,
                 };
                 let record = Limits::demo_bytes(0, 0, demo.name.as_ref().map_or(0, String::len));
                 self.add_bytes(record)
@@ -488,32 +500,46 @@ impl<'a> Load<'a> {
                         .file_stem()
                         .map(|s| s.to_string_lossy().into_owned())
                 });
-                let s: Vec<&str> = sensors.iter().map(String::as_str).collect();
-                let m: Vec<&str> = motors.iter().map(String::as_str).collect();
-                let demo =
-                    read_flat_demo(opened.map_err(here)?, name, &s, &m, &self.limits, &budget)
-                        .map_err(here)?;
+                let (demo, width) = {
+                    // The columns borrowed from the channels while the file is read.
+                    let state = self.state.borrow();
+                    let channels = state.channels.as_ref().expect("the channels are read");
+                    let (sensors, motors) = channels.columns();
+                    let budget = Budget {
+                        samples: state.sensor_rows.max(state.motor_rows),
+                        bytes: state.budget.bytes,
+                    };
+                    let demo = read_flat_demo(
+                        opened.map_err(here)?,
+                        name,
+                        &sensors,
+                        &motors,
+                        &self.limits,
+                        &budget,
+                    )
+                    .map_err(here)?;
+                    (demo, sensors.len() + motors.len())
+                };
                 let mut state = self.state.borrow_mut();
                 state.sensor_rows += demo.samples();
                 state.motor_rows += demo.samples();
-                let width = s.len() + m.len();
                 let name_bytes = demo.name.as_ref().map_or(0, String::len);
-                state.budget.bytes = state.budget.bytes.saturating_add(Limits::demo_bytes(
-                    demo.samples(),
-                    width,
-                    name_bytes,
-                ));
+                let bytes = Limits::demo_bytes(demo.samples(), width, name_bytes);
+                state.budget.bytes = state.budget.bytes.saturating_add(bytes);
                 demo
             }
         };
-        if complete {
+        let state = self.state.borrow();
+        let channels = state.channels.as_ref().expect("the channels are read");
+        if channels.complete() {
+            let (sensors, motors) = channels.columns();
             demo.check(sensors.len(), motors.len())
                 .map_err(|e| e.context(&at))?;
             Ok(Some(demo))
         } else {
             // A CSV file read by name only: every column was found.
             if inline {
-                check_partly(&demo, &widths).map_err(|e| e.context(&at))?;
+                check_partly(&demo, &channels.widths()).map_err(|e| e.context(&at))?;
             }
             Ok(None)
         }
