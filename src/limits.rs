@@ -225,6 +225,18 @@ impl Limits {
         DataFile::open(path, self.max_file_bytes)
     }
 
+    /// Refuses `path` if its `size` (known before reading) is above `max_file_bytes`.
+    pub fn check_file_size(&self, path: &Path, size: u64) -> Result<()> {
+        if size > self.max_file_bytes {
+            return Err(Error::parse(format!(
+                "{}: the file is {size} bytes, larger than the limit max_file_bytes = {} bytes",
+                quoted_path(path),
+                self.max_file_bytes
+            )));
+        }
+        Ok(())
+    }
+
     /// Refuses a document of `len` bytes given as a string (not read from a file).
     pub(crate) fn check_text_size(&self, origin: &str, len: usize) -> Result<()> {
         if len as u64 > self.max_file_bytes {

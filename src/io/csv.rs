@@ -1,11 +1,13 @@
 //! CSV files: demonstrations (SPEC §9) and observation logs (one row per step).
 //!
 //! Files are read under [`Limits`] one record at a time by the `csv-core` parser, whose
-//! own buffers are the bounds: a record's field bytes at most `max_line_bytes`, its
-//! fields at most `max_channels`. The limits are checked on what the parser parses, so
-//! no stray quote can make them disagree: a quoted field left open holds at most one
-//! record's worth before it is refused. Line ends are `\n`, `\r\n` or `\r`, as the parser
-//! takes them. Only the values of the columns that are used are kept.
+//! own buffers are the bounds: a record (a line, or lines joined by a quoted line
+//! break) of at most `max_line_bytes` bytes, its line end not counted, and at most
+//! `max_channels` fields. The limits are counted on what the parser consumes for the
+//! record, so no stray quote can make them disagree with it: a quoted field left open
+//! holds at most one record's worth before it is refused. Line ends are `\n`, `\r\n`
+//! or `\r`, as the parser takes them. Only the values of the columns that are used are
+//! kept.
 
 use crate::demonstration::{Demonstration, FlatDemo};
 use crate::error::{excerpt, quoted_path, Error, ErrorKind, Result};
@@ -101,14 +103,16 @@ impl<R: Read> Records<R> {
                     if self.fields.len() > self.max_bytes {
                         return Err(Stop::Long(line));
                     }
-                    let grown = (self.fields.len() * 2).min(self.max_bytes.saturating_add(1));
+                    let grown =
+                        (self.fields.len().saturating_mul(2)).min(self.max_bytes.saturating_add(1));
                     self.fields.resize(grown, 0);
                 }
                 csv_core::ReadRecordResult::OutputEndsFull => {
                     if self.ends.len() > self.max_fields {
                         return Err(Stop::Wide(line));
                     }
-                    let grown = (self.ends.len() * 2).min(self.max_fields.saturating_add(1));
+                    let grown =
+                        (self.ends.len().saturating_mul(2)).min(self.max_fields.saturating_add(1));
                     self.ends.resize(grown, 0);
                 }
                 csv_core::ReadRecordResult::Record => {

@@ -333,9 +333,8 @@ impl Folder {
             use std::os::unix::ffi::OsStrExt;
             let c_name = std::ffi::CString::new(name.as_bytes())
                 .map_err(|_| io_error(&path, "the path contains a NUL character"))?;
-            let flags = libc::O_RDONLY | libc::O_NONBLOCK | libc::O_NOCTTY | libc::O_CLOEXEC;
             // SAFETY: openat with a valid descriptor and a NUL-terminated name.
-            let fd = unsafe { libc::openat(self.fd.as_raw_fd(), c_name.as_ptr(), flags) };
+            let fd = unsafe { libc::openat(self.fd.as_raw_fd(), c_name.as_ptr(), READ_FLAGS) };
             if fd < 0 {
                 return Err(cannot_read(&path, &std::io::Error::last_os_error()));
             }
