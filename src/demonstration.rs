@@ -221,6 +221,9 @@ impl FlatDemo {
     }
 }
 
+/// A channel's range `(min, max)`, which its values are clamped to (SPEC §2).
+pub(crate) type Range = (f64, f64);
+
 /// One demonstration in a [`DemoStore`]: its values, each kind in one block of exactly
 /// its size.
 #[derive(Clone, Debug)]
@@ -273,11 +276,10 @@ impl DemoStore {
         sensors: &[&Channel],
         motors: &[&Channel],
     ) -> Result<()> {
-        let range = |c: &&Channel| (c.min, c.max);
-        let (s, m): (Vec<(f64, f64)>, Vec<(f64, f64)>) = (
-            sensors.iter().map(range).collect(),
-            motors.iter().map(range).collect(),
-        );
+        let ranges = |channels: &[&Channel]| -> Vec<Range> {
+            channels.iter().map(|c| (c.min, c.max)).collect()
+        };
+        let (s, m) = (ranges(sensors), ranges(motors));
         self.append(
             demo.name.clone(),
             demo.samples(),
@@ -289,12 +291,7 @@ impl DemoStore {
 
     /// [`DemoStore::push`] of a demonstration as the loaders read it (`check` passed),
     /// given its sensors' and motors' ranges `(min, max)`.
-    pub fn push_flat(
-        &mut self,
-        demo: FlatDemo,
-        sensors: &[(f64, f64)],
-        motors: &[(f64, f64)],
-    ) -> Result<()> {
+    pub fn push_flat(&mut self, demo: FlatDemo, sensors: &[Range], motors: &[Range]) -> Result<()> {
         let (ns, nm) = (sensors.len(), motors.len());
         let samples = demo.samples();
         let FlatDemo {
@@ -342,7 +339,7 @@ impl DemoStore {
         &mut self,
         name: Option<String>,
         samples: usize,
-        ranges: (&[(f64, f64)], &[(f64, f64)]),
+        ranges: (&[Range], &[Range]),
         sensor: impl Fn(usize, usize) -> f64,
         motor: impl Fn(usize, usize) -> f64,
     ) -> Result<()> {
