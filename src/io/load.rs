@@ -7,7 +7,7 @@
 //! lists every one, at most [`MAX_LISTED`] a part, then how many more.
 
 use crate::channel::{channel_problems, Channel, ChannelKind};
-use crate::demonstration::{DemoStore, FlatDemo, Table};
+use crate::demonstration::{DemoStore, FlatDemo, Range, Table};
 use crate::error::{excerpt, Error, Result};
 use crate::io::csv::{read_flat_demo, Budget};
 use crate::io::file::Folder;
@@ -74,8 +74,8 @@ pub(crate) enum Kept {
     /// clamping ranges (SPEC §2).
     Store {
         store: DemoStore,
-        sensors: Vec<(f64, f64)>,
-        motors: Vec<(f64, f64)>,
+        sensors: Vec<Range>,
+        motors: Vec<Range>,
     },
     /// Checked and dropped: the channels make no model.
     Dropped,
@@ -143,7 +143,7 @@ impl ChannelsRead {
     }
 
     /// The clamping ranges of the channels of `kind`.
-    fn ranges(&self, kind: ChannelKind) -> Vec<(f64, f64)> {
+    fn ranges(&self, kind: ChannelKind) -> Vec<Range> {
         self.channels
             .iter()
             .filter(|c| c.kind == kind)
