@@ -91,35 +91,80 @@ impl Demonstration {
                 self.motors.len()
             )));
         }
-        if samples < 2 {
-            return Err(Error::invalid(format!(
-                "a demonstration needs at least 2 samples, this one has {samples}"
+        validate_rows(
+            self.sensors.iter().map(Vec::as_slice),
+            self.motors.iter().map(Vec::as_slice),
+            samples,
+            sensors,
+            motors,
+        )
+    }
+}
+
+/// The checks of [`Demonstration::validate`] on `samples` sensor and motor rows: L ≥ 2,
+/// rows of the channels' widths, finite values; errors name the sample and the channel.
+pub(crate) fn validate_rows<'a>(
+    sensor_rows: impl Iterator<Item = &'a [f64]>,
+    motor_rows: impl Iterator<Item = &'a [f64]>,
+    samples: usize,
+    sensors: &[&Channel],
+    motors: &[&Channel],
+) -> Result<()> {
+    if samples < 2 {
+        return Err(Error::invalid(format!(
+            "a demonstration needs at least 2 samples, this one has {samples}"
+        )));
+    }
+    check_rows("sensor", sensor_rows, sensors)?;
+    check_rows("motor", motor_rows, motors)
+}
+
+/// Rows of the width of `channels` (of kind `what`), every value finite.
+fn check_rows<'a>(
+    what: &str,
+    rows: impl Iterator<Item = &'a [f64]>,
+    channels: &[&Channel],
+) -> Result<()> {
+    for (t, row) in rows.enumerate() {
+        if row.len() != channels.len() {
+            return Err(Error::size(format!(
+                "sample {t}: {} {what} values, expected {}",
+                row.len(),
+                channels.len()
             )));
         }
-        for (what, rows, channels) in [
-            ("sensor", &self.sensors, sensors),
-            ("motor", &self.motors, motors),
-        ] {
-            for (t, row) in rows.iter().enumerate() {
-                if row.len() != channels.len() {
-                    return Err(Error::size(format!(
-                        "sample {t}: {} {what} values, expected {}",
-                        row.len(),
-                        channels.len()
-                    )));
-                }
-                for (value, channel) in row.iter().zip(channels.iter()) {
-                    if !value.is_finite() {
-                        return Err(Error::invalid(format!(
-                            "sample {t}, channel '{}': {value} is not a finite number",
-                            crate::error::excerpt(&channel.name)
-                        )));
-                    }
-                }
+        for (value, channel) in row.iter().zip(channels.iter()) {
+            if !value.is_finite() {
+                return Err(Error::invalid(format!(
+                    "sample {t}, channel '{}': {value} is not a finite number",
+                    crate::error::excerpt(&channel.name)
+                )));
             }
         }
-        Ok(())
     }
+    Ok(())
+}
+
+/// The error of memory that cannot be had for `count` values of `what`.
+pub(crate) fn cannot_allocate(count: usize, bytes_each: usize, what: &str) -> Error {
+    Error::invalid(format!(
+        "cannot allocate {count} values of {bytes_each} bytes for {what} (the memory cannot \
+         be had)"
+    ))
+}
+
+/// Room for `more` values in `vec`, or the error naming `what` could not be allocated.
+pub(crate) fn reserve<T>(vec: &mut Vec<T>, more: usize, what: &str) -> Result<()> {
+    vec.try_reserve(more)
+        .map_err(|_| cannot_allocate(more, std::mem::size_of::<T>(), what))
+}
+
+/// A copy of `values`, made with a fallible allocation.
+fn copy<T: Clone>(values: &[T], what: &str) -> Result<Vec<T>> {
+    let mut out = Vec::new();
+    reserve(&mut out, values.len(), what)?;
+    out.extend_from_slice(values);
+    Ok(out)
 }
 
 /// Rows of one kind (sensor or motor) of a demonstration as the loaders read them:
@@ -268,22 +313,19 @@ impl DemoStore {
         }
     }
 
-    /// Appends a validated demonstration, clamping every value. Fails, changing
-    /// nothing, when the memory for it cannot be had.
+    /// Appends a validated demonstration, clamping every value to its channel's range
+    /// `(min, max)` (sensors', motors'). Fails, changing nothing, when the memory for it
+    /// cannot be had (the error names it).
     pub fn push(
         &mut self,
         demo: &Demonstration,
-        sensors: &[&Channel],
-        motors: &[&Channel],
+        sensors: &[Range],
+        motors: &[Range],
     ) -> Result<()> {
-        let ranges = |channels: &[&Channel]| -> Vec<Range> {
-            channels.iter().map(|c| (c.min, c.max)).collect()
-        };
-        let (s, m) = (ranges(sensors), ranges(motors));
         self.append(
             demo.name.clone(),
             demo.samples(),
-            (&s, &m),
+            (sensors, motors),
             |t, k| demo.sensors[t][k],
             |t, m| demo.motors[t][m],
         )
@@ -292,20 +334,33 @@ impl DemoStore {
     /// [`DemoStore::push`] of a demonstration as the loaders read it (`check` passed),
     /// given its sensors' and motors' ranges `(min, max)`.
     pub fn push_flat(&mut self, demo: FlatDemo, sensors: &[Range], motors: &[Range]) -> Result<()> {
-        let (ns, nm) = (sensors.len(), motors.len());
         let samples = demo.samples();
         let FlatDemo {
             name,
             sensors: s,
             motors: m,
         } = demo;
-        let (s, m) = (&s.values, &m.values);
+        self.push_row_major(name, &s.values, &m.values, samples, (sensors, motors))
+    }
+
+    /// [`DemoStore::push`] of a validated demonstration given as row-major arrays,
+    /// `samples × sensors` and `samples × motors` values, clamped to `ranges` (sensors',
+    /// motors').
+    pub fn push_row_major(
+        &mut self,
+        name: Option<String>,
+        sensor_values: &[f64],
+        motor_values: &[f64],
+        samples: usize,
+        ranges: (&[Range], &[Range]),
+    ) -> Result<()> {
+        let (ns, nm) = (ranges.0.len(), ranges.1.len());
         self.append(
             name,
             samples,
-            (sensors, motors),
-            |t, k| s[t * ns + k],
-            |t, j| m[t * nm + j],
+            ranges,
+            |t, k| sensor_values[t * ns + k],
+            |t, j| motor_values[t * nm + j],
         )
     }
 
@@ -344,24 +399,19 @@ impl DemoStore {
         motor: impl Fn(usize, usize) -> f64,
     ) -> Result<()> {
         let (sensors, motors) = ranges;
-        let block = |count: usize, what: &str| -> Result<Vec<f64>> {
+        let block = |width: usize, what: &str| -> Result<Vec<f64>> {
+            let count = samples.saturating_mul(width);
             let mut values = Vec::new();
             values
-                .try_reserve_exact(samples.saturating_mul(count))
-                .map_err(|_| {
-                    Error::invalid(format!(
-                        "not enough memory for the {what} values of a demonstration of {samples} samples"
-                    ))
-                })?;
+                .try_reserve_exact(count)
+                .map_err(|_| cannot_allocate(count, std::mem::size_of::<f64>(), what))?;
             Ok(values)
         };
         let (mut sensor_values, mut motor_values) = (
-            block(sensors.len(), "sensor")?,
-            block(motors.len(), "motor")?,
+            block(sensors.len(), "the recorded sensor values")?,
+            block(motors.len(), "the recorded motor values")?,
         );
-        self.demos
-            .try_reserve(1)
-            .map_err(|_| Error::invalid("not enough memory for the record of a demonstration"))?;
+        reserve(&mut self.demos, 1, "the demonstrations' list")?;
         for (k, &(min, max)) in sensors.iter().enumerate() {
             sensor_values.extend((0..samples).map(|t| sensor(t, k).clamp(min, max)));
         }
@@ -387,6 +437,27 @@ impl DemoStore {
         });
         self.total_samples += samples;
         Ok(())
+    }
+
+    /// A copy of the store, made with fallible allocations.
+    pub fn try_clone(&self) -> Result<DemoStore> {
+        let mut demos = Vec::new();
+        reserve(&mut demos, self.demos.len(), "the demonstrations' list")?;
+        for d in &self.demos {
+            demos.push(DemoInfo {
+                name: d.name.clone(),
+                samples: d.samples,
+                first_sample: d.first_sample,
+                sensors: copy(&d.sensors, "the recorded sensor values")?,
+                motors: copy(&d.motors, "the recorded motor values")?,
+            });
+        }
+        Ok(DemoStore {
+            demos,
+            motor_min: self.motor_min.clone(),
+            motor_max: self.motor_max.clone(),
+            ..*self
+        })
     }
 
     /// Recorded values of sensor `k` in demonstration `i`, one per sample.

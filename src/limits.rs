@@ -22,7 +22,7 @@
 //! | `max_channels` | 1,024 | entries of `channels`; values in one inline row; columns of a CSV file |
 //! | `max_model_bytes` | 2 GiB | bytes a model holds ([`Limits::demo_bytes`]): 8 per recorded value, names, 128 per demonstration; also what one observation log or case file keeps |
 //! | `max_latent_cells` | 100,000,000 | latent cells of a replay: all samples × `oversampling` (SPEC §3) |
-//! | `max_step_work` | 1,000,000,000 | worst-case cell updates of one step: latent cells × window length W (SPEC §4) |
+//! | `max_step_work` | 2,000,000,000 | work of one step at worst, in nanoseconds of one core of the reference machine ([`StepCost`](crate::replay::StepCost)): every term, the sensors' values included |
 //! | `max_line_bytes` | 1 MiB | one CSV record (a line, the header too); one JSON string or number |
 //! | `confine_files` | off | read `{"file": …}` entries only beneath the demo set's folder |
 //!
@@ -37,11 +37,18 @@
 //! `max_latent_cells` bounds what a replay of the demo set allocates (about 16 bytes
 //! per cell), which the other caps do not when `oversampling` is large; it also refuses
 //! an `oversampling` so large that even one demonstration of 2 samples would pass it.
-//! `max_step_work` bounds the time of a step (the 10,000×1,000×8 set at the default
-//! parameters does 2.4 × 10^8); a model carries its limits ([`Model::limits`](crate::Model::limits),
-//! the defaults for [`Model::new`](crate::Model::new)), and both are checked again each
-//! time a replay is made, as parameters may have changed
-//! ([`Limits::check_replay`]): that refusal is
+//! `max_step_work` bounds the time of a step: its cost model
+//! ([`Model::step_cost`](crate::Model::step_cost)) counts every term of a step with every
+//! cell live — the sensors' recorded values (one erf and one factor each), the cells,
+//! the prediction (cells × W), the command, the demonstrations, the fixed costs — and
+//! what a step may have to do again, each weighed by its time on one core of the
+//! reference machine. Its default, 2 s of work, lets the 10,000×1,000×8 set at the default
+//! parameters through (about 1.35 s at worst, 0.65 s for a usual step with every cell
+//! live) and refuses any set whose step could take longer than that on one core. A
+//! model carries its limits ([`Model::limits`](crate::Model::limits), the defaults for
+//! [`Model::new`](crate::Model::new)), and both are checked again each time a replay is
+//! made, as parameters may have changed ([`Limits::check_replay`],
+//! [`StepCost::check`](crate::replay::StepCost::check)): that refusal is
 //! [`ErrorKind::InvalidArgument`](crate::ErrorKind::InvalidArgument).
 //!
 //! Only data files are read ([`Limits::open`], [`crate::io::file`]): FIFOs, devices,
@@ -87,9 +94,10 @@ pub struct Limits {
     /// Most latent cells (samples × oversampling, SPEC §3) of a replay of the demo set;
     /// checked by the loader and again by every replay made (after parameter changes).
     pub max_latent_cells: usize,
-    /// Most work of one step in the worst case: latent cells × time-window length W
-    /// (SPEC §4: each cell's mass moves over the W cells of the window), checked when a
-    /// replay is made.
+    /// Most work of one step in the worst case, in nanoseconds of one core of the
+    /// reference machine: [`StepCost::work`](crate::replay::StepCost::work), every term of
+    /// a step with every cell live (the sensors' values, the cells, the prediction's
+    /// cells × W, …), checked when a replay is made.
     pub max_step_work: u64,
     /// Longest record of a CSV file (a line, or lines joined by a quoted line break;
     /// the header included) and longest string or number in a JSON document, in bytes.
@@ -117,25 +125,16 @@ impl Limits {
         }
     }
 
-    /// Refuses a replay of `samples` samples in all, at `oversampling` cells per sample
-    /// and a time window of `window` cells, beyond `max_latent_cells` or
-    /// `max_step_work`.
-    pub fn check_replay(&self, samples: usize, oversampling: usize, window: usize) -> Result<()> {
+    /// Refuses a replay of `samples` samples in all, at `oversampling` cells per sample,
+    /// beyond `max_latent_cells`. (`max_step_work` is checked against the cost of its
+    /// step, [`StepCost::check`](crate::replay::StepCost::check).)
+    pub fn check_replay(&self, samples: usize, oversampling: usize) -> Result<()> {
         let cells = samples.saturating_mul(oversampling);
         if cells > self.max_latent_cells {
             return Err(Error::invalid(format!(
                 "a replay of {samples} samples × oversampling {oversampling} has {cells} latent \
                  cells, more than the limit max_latent_cells = {}",
                 self.max_latent_cells
-            )));
-        }
-        let work = step_work(cells, window);
-        if work > self.max_step_work {
-            return Err(Error::invalid(format!(
-                "a replay of {cells} latent cells (samples × oversampling {oversampling}) with \
-                 a time window of W = {window} cells does up to {work} cell updates a step, \
-                 more than the limit max_step_work = {}",
-                self.max_step_work
             )));
         }
         Ok(())
@@ -265,7 +264,7 @@ impl Default for Limits {
             max_channels: 1_024,
             max_model_bytes: 2 << 30,
             max_latent_cells: 100_000_000,
-            max_step_work: 1_000_000_000,
+            max_step_work: 2_000_000_000,
             max_line_bytes: 1 << 20,
             confine_files: false,
         }
@@ -397,10 +396,4 @@ impl<R: Read> Read for JsonGuard<R> {
         }
         Ok(n)
     }
-}
-
-/// Worst-case cell updates of one step: every latent cell live, each spreading its mass
-/// over the W cells of the time window (SPEC §4).
-pub fn step_work(cells: usize, window: usize) -> u64 {
-    (cells as u64).saturating_mul(window as u64)
 }

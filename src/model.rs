@@ -1,7 +1,7 @@
 //! The model: channels, parameters and demonstrations (SPEC §2, §3, §8).
 
 use crate::channel::{channel_problems, Channel, ChannelKind};
-use crate::demonstration::{DemoStore, Demonstration};
+use crate::demonstration::{DemoStore, Demonstration, Range};
 use crate::error::{Error, Result};
 use crate::io::demo_set::{self, DemoSet, ModelParts, Source};
 use crate::limits::Limits;
@@ -39,9 +39,23 @@ pub struct Model {
 }
 
 impl Model {
-    /// A model without demonstrations. Checks the channels (SPEC §2: unique names, at
-    /// least one sensor and one motor, valid ranges) and the parameters (SPEC §8).
+    /// A model without demonstrations, under the default [`Limits`]. Checks the channels
+    /// (SPEC §2: unique names, at least one sensor and one motor, valid ranges; at most
+    /// `max_channels`) and the parameters (SPEC §8).
     pub fn new(channels: Vec<Channel>, params: Params) -> Result<Self> {
+        Model::with_limits(channels, params, Limits::default())
+    }
+
+    /// [`Model::new`] under `limits`: at most `max_channels` channels, and its
+    /// demonstrations ([`Model::add_demo`]) and replays within the other caps.
+    pub fn with_limits(channels: Vec<Channel>, params: Params, limits: Limits) -> Result<Self> {
+        if channels.len() > limits.max_channels {
+            return Err(Error::invalid(format!(
+                "{} channels, {}",
+                channels.len(),
+                Limits::exceeded("channels", limits.max_channels, "max_channels")
+            )));
+        }
         if let Some(problem) = channel_problems(&channels).into_iter().next() {
             return Err(problem);
         }
@@ -63,7 +77,7 @@ impl Model {
             sensor_channels,
             motor_channels,
             store: Arc::new(store),
-            limits: Limits::default(),
+            limits,
         })
     }
 
@@ -77,8 +91,7 @@ impl Model {
             demos,
             limits,
         } = demo_set;
-        let mut model = Model::new(channels, params)?;
-        model.set_limits(limits);
+        let mut model = Model::with_limits(channels, params, limits)?;
         for demo in demos {
             model.add_demo(demo)?;
         }
@@ -105,8 +118,7 @@ impl Model {
 
     /// The model of a demo set loaded for it (its demonstrations already stored).
     pub(crate) fn from_parts(parts: ModelParts) -> Result<Self> {
-        let mut model = Model::new(parts.channels, parts.params)?;
-        model.limits = parts.limits;
+        let mut model = Model::with_limits(parts.channels, parts.params, parts.limits)?;
         model.store = Arc::new(parts.store);
         Ok(model)
     }
@@ -135,31 +147,147 @@ impl Model {
         self.add_demo(demo)
     }
 
-    /// Adds one demonstration. Replays made before keep the demonstrations they had.
-    /// On error the model is unchanged: an invalid demonstration, or one that would
-    /// make the model hold more than [`Limits::max_model_bytes`] (counted by
-    /// [`Limits::demo_bytes`], [`Model::held_bytes`]).
+    /// Adds one demonstration, within the model's [`Limits`] (`max_demos`,
+    /// `max_samples_per_demo`, `max_total_samples`, and `max_model_bytes` counted by
+    /// [`Limits::demo_bytes`] and [`Model::held_bytes`]). Replays made before keep the
+    /// demonstrations they had. On error (also when its memory cannot be had) the model
+    /// is unchanged.
     pub fn add_demo(&mut self, demo: Demonstration) -> Result<()> {
         let index = self.store.demos.len();
-        let at = || format!("demonstration {index}");
+        self.check_new_demo(demo.samples())?;
         demo.validate_for(&self.channels)
-            .map_err(|e| e.context(at()))?;
-        let values = self.sensor_channels.len() + self.motor_channels.len();
+            .map_err(|e| e.context(format!("demonstration {index}")))?;
+        // its name too (check_new_demo counted its values and record)
         let name_bytes = demo.name.as_ref().map_or(0, String::len);
-        let adding = Limits::demo_bytes(demo.samples(), values, name_bytes);
+        self.check_new_bytes(demo.samples(), name_bytes)?;
+        let (sensor_ranges, motor_ranges) = self.ranges();
+        writable(&mut self.store)?
+            .push(&demo, &sensor_ranges, &motor_ranges)
+            .map_err(|e| e.context(format!("demonstration {index}")))
+    }
+
+    /// Adds a demonstration given as row-major arrays, `samples × sensor_count` and
+    /// `samples × motor_count` values, as [`Model::add_demo`] does (the same checks and
+    /// messages), without making rows of it first.
+    pub fn add_demo_row_major(
+        &mut self,
+        sensors: &[f64],
+        motors: &[f64],
+        samples: usize,
+    ) -> Result<()> {
+        let index = self.store.demos.len();
+        self.check_new_demo(samples)?;
+        let (ns, nm) = (self.sensor_count(), self.motor_count());
+        if samples.checked_mul(ns) != Some(sensors.len())
+            || samples.checked_mul(nm) != Some(motors.len())
+        {
+            return Err(Error::size(format!(
+                "demonstration of {samples} samples needs {} sensor and {} motor values, got {} and {}",
+                samples.saturating_mul(ns),
+                samples.saturating_mul(nm),
+                sensors.len(),
+                motors.len()
+            )));
+        }
+        let pick = |indices: &[usize]| -> Vec<&Channel> {
+            indices.iter().map(|&i| &self.channels[i]).collect()
+        };
+        crate::demonstration::validate_rows(
+            sensors.chunks(ns.max(1)).take(samples),
+            motors.chunks(nm.max(1)).take(samples),
+            samples,
+            &pick(&self.sensor_channels),
+            &pick(&self.motor_channels),
+        )
+        .map_err(|e| e.context(format!("demonstration {index}")))?;
+        self.push_row_major(None, sensors, motors, index, samples)
+    }
+
+    /// Stores a checked demonstration of `samples` samples, row-major, as demonstration
+    /// `index`, clamping its values to their channels' ranges.
+    fn push_row_major(
+        &mut self,
+        name: Option<String>,
+        sensors: &[f64],
+        motors: &[f64],
+        index: usize,
+        samples: usize,
+    ) -> Result<()> {
+        let (sensor_ranges, motor_ranges) = self.ranges();
+        writable(&mut self.store)?
+            .push_row_major(
+                name,
+                sensors,
+                motors,
+                samples,
+                (&sensor_ranges, &motor_ranges),
+            )
+            .map_err(|e| e.context(format!("demonstration {index}")))
+    }
+
+    /// The clamping ranges of the sensor and of the motor channels (SPEC §2).
+    fn ranges(&self) -> (Vec<Range>, Vec<Range>) {
+        let ranges = |indices: &[usize]| -> Vec<Range> {
+            indices
+                .iter()
+                .map(|&i| (self.channels[i].min, self.channels[i].max))
+                .collect()
+        };
+        (ranges(&self.sensor_channels), ranges(&self.motor_channels))
+    }
+
+    /// Refuses one more demonstration of `samples` samples named by `name_bytes` bytes
+    /// that would make the model hold more than `max_model_bytes`.
+    fn check_new_bytes(&self, samples: usize, name_bytes: usize) -> Result<()> {
+        let index = self.store.demos.len();
+        let values = self.sensor_channels.len() + self.motor_channels.len();
+        let adding = Limits::demo_bytes(samples, values, name_bytes);
         self.limits
             .check_model_bytes(self.held_bytes(), adding)
-            .map_err(|e| e.context(at()))?;
-        let (sensors, motors) = (self.sensor_channels(), self.motor_channels());
-        let (sensors, motors): (Vec<Channel>, Vec<Channel>) = (
-            sensors.into_iter().cloned().collect(),
-            motors.into_iter().cloned().collect(),
-        );
-        let (sensors, motors): (Vec<&Channel>, Vec<&Channel>) =
-            (sensors.iter().collect(), motors.iter().collect());
-        Arc::make_mut(&mut self.store)
-            .push(&demo, &sensors, &motors)
-            .map_err(|e| e.context(at()))
+            .map_err(|e| e.context(format!("demonstration {index}")))
+    }
+
+    /// Refuses one more demonstration of `samples` samples beyond `max_samples_per_demo`,
+    /// `max_total_samples`, `max_demos` or `max_model_bytes` (its values and record,
+    /// [`Limits::demo_bytes`], added to [`Model::held_bytes`]), naming the cap — the one a
+    /// loader reading its rows one by one would meet first.
+    pub fn check_new_demo(&self, samples: usize) -> Result<()> {
+        let limits = &self.limits;
+        let index = self.store.demos.len();
+        let refuse =
+            |message: String| Err(Error::invalid(format!("demonstration {index}: {message}")));
+        let room = limits
+            .max_total_samples
+            .saturating_sub(self.store.total_samples);
+        let per_demo = samples > limits.max_samples_per_demo;
+        if per_demo && limits.max_samples_per_demo <= room {
+            return refuse(format!(
+                "{samples} samples, {}",
+                Limits::exceeded(
+                    "samples",
+                    limits.max_samples_per_demo,
+                    "max_samples_per_demo"
+                )
+            ));
+        }
+        if samples > room {
+            return refuse(format!(
+                "{samples} samples with the {} before, {}",
+                self.store.total_samples,
+                Limits::exceeded(
+                    "samples in all",
+                    limits.max_total_samples,
+                    "max_total_samples"
+                )
+            ));
+        }
+        if index >= limits.max_demos {
+            return refuse(format!(
+                "the model would have {}",
+                Limits::exceeded("demonstrations", limits.max_demos, "max_demos")
+            ));
+        }
+        self.check_new_bytes(samples, 0)
     }
 
     /// Bytes the model holds ([`Limits::demo_bytes`] of every demonstration, and the
@@ -250,6 +378,28 @@ impl Model {
         self.store.demos.iter().map(|d| d.samples).collect()
     }
 
+    /// L_demo, the number of samples of one demonstration, if it exists.
+    pub fn demo_length(&self, demo: usize) -> Option<usize> {
+        self.store.demos.get(demo).map(|d| d.samples)
+    }
+
+    /// The latent cells of a replay of the current demonstrations and parameters,
+    /// Σ_i L_i · C_r (SPEC §3; saturating at `usize::MAX`).
+    pub fn cell_count(&self) -> usize {
+        self.store
+            .total_samples
+            .saturating_mul(self.params.oversampling)
+    }
+
+    /// The threads a replay made now steps on: the `threads` parameter, or for 0 every
+    /// core the system offers (1 if it cannot tell).
+    pub fn effective_threads(&self) -> usize {
+        match self.params.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            t => t,
+        }
+    }
+
     /// The name of every demonstration (`None` for one without), in the order of
     /// [`Replay::trajectory_probabilities`](crate::Replay::trajectory_probabilities). A CSV demonstration is named by its
     /// entry's `name`, else by its file's stem.
@@ -283,6 +433,15 @@ impl Model {
     pub(crate) fn store(&self) -> &Arc<DemoStore> {
         &self.store
     }
+}
+
+/// The store to change: the model's own, or a copy when replays share it (made with
+/// fallible allocations, so that memory that cannot be had is an error).
+fn writable(store: &mut Arc<DemoStore>) -> Result<&mut DemoStore> {
+    if Arc::get_mut(store).is_none() {
+        *store = Arc::new(store.try_clone()?);
+    }
+    Ok(Arc::get_mut(store).expect("the store was just copied"))
 }
 
 impl TryFrom<DemoSet> for Model {
