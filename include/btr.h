@@ -254,8 +254,8 @@ btr_status btr_model_get_param(const struct btr_model *model, const char *name, 
  * Adds a demonstration of `samples` samples: `sensors` is `samples × sensor_count`
  * and `motors` `samples × motor_count` values, row-major, raw units; both are copied.
  * Replays made before keep the demonstrations they had. On error nothing changes:
- * beyond the default caps (`max_demos`, `max_samples_per_demo`, `max_total_samples`)
- * or when its memory cannot be had, `BTR_ERROR_INVALID_ARGUMENT` naming the cap or
+ * beyond the default caps (`max_demos`, `max_samples_per_demo`, `max_total_samples`,
+ * `max_model_bytes`) or when its memory cannot be had, `BTR_ERROR_INVALID_ARGUMENT` naming the cap or
  * what could not be allocated.
  */
 btr_status btr_model_add_demo(struct btr_model *model,

@@ -320,7 +320,19 @@ fn counts_no_memory_holds_are_refused_before_anything_is_allocated() {
                 let error = rust.add_demo_row_major(&one, &one, count).unwrap_err();
                 assert_eq!(error.kind(), ErrorKind::SizeMismatch, "{error}");
             }
+            // Within the sample caps but beyond max_model_bytes (10^6 samples of 300
+            // sensors and a motor: 2.4 GB of values): refused before the arrays are read.
+            let wide = c_model_of(300);
+            let status = unsafe { btr_model_add_demo(wide, one.as_ptr(), one.as_ptr(), 1_000_000) };
+            assert_eq!(status, BTR_ERROR_INVALID_ARGUMENT);
+            assert!(
+                last_error().contains("max_model_bytes ="),
+                "{}",
+                last_error()
+            );
             unsafe {
+                assert_eq!(btr_model_demo_count(wide), 0);
+                btr_model_free(wide);
                 assert_eq!(btr_model_demo_count(model), 0);
                 btr_model_free(model);
             }
