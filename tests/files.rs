@@ -170,11 +170,11 @@ fn devices_and_kernel_files_are_refused_with_the_reason() {
     for (file, reason) in [
         ("/dev/zero", "character device"),
         ("/dev/null", "character device"),
-        ("/proc/self/mem", "/proc or /sys"),
-        ("/proc/self/status", "/proc or /sys"),
+        ("/proc/self/mem", "kernel's proc file system"),
+        ("/proc/self/status", "kernel's proc file system"),
         (
             "/sys/kernel/mm/transparent_hugepage/enabled",
-            "/proc or /sys",
+            "kernel's sysfs file system",
         ),
     ] {
         if !Path::new(file).exists() {

@@ -192,7 +192,7 @@ fn refuse_interface_file(path: &Path, file: &File) -> Result<()> {
             path,
             format_args!(
                 "it is a file of the kernel's {name} file system (a view of kernel state, \
-                 not a data file: /proc or /sys)"
+                 not a data file)"
             ),
         )),
         None => Ok(()),
