@@ -29,7 +29,7 @@ use std::path::{Path, PathBuf};
 
 /// A data file open for reading. Reads stop one byte past the size the file had when it
 /// was opened; a read past it, or an end before it, fails and is kept as the reason
-/// ([`DataFile::fault`]).
+/// (what a load reports then).
 #[derive(Debug)]
 pub struct DataFile {
     file: File,
