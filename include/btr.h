@@ -208,10 +208,14 @@ btr_status btr_model_from_file(const char *path, struct btr_model **out);
 
 /**
  * Loads a demo-set file as `btr_model_from_file` does, with its `{"file": …}`
- * demonstrations confined to the demo-set file's folder: an entry that resolves
- * (symbolic links followed, `..` included) outside that folder is refused with
- * `BTR_ERROR_IO`. For programs that load a demo set named by someone else (a robot's
- * configuration): the file cannot make them read other files on the machine.
+ * demonstrations confined to the demo-set file's folder: an entry is read only if it
+ * is a relative path reaching its file through real folders beneath that folder (no
+ * symbolic link followed, no `..` above the folder); any other is refused with
+ * `BTR_ERROR_IO`. The folder is opened once and every file opened relative to it, so
+ * no link swapped in while the set loads is followed. For programs that load a demo
+ * set named by someone else (a robot's configuration): the file cannot make them read
+ * other files on the machine (a hard link made inside the folder is a file of the
+ * folder: no path check can tell it apart).
  */
 btr_status btr_model_from_file_confined(const char *path, struct btr_model **out);
 
@@ -250,8 +254,8 @@ btr_status btr_model_get_param(const struct btr_model *model, const char *name, 
  * Adds a demonstration of `samples` samples: `sensors` is `samples × sensor_count`
  * and `motors` `samples × motor_count` values, row-major, raw units; both are copied.
  * Replays made before keep the demonstrations they had. On error nothing changes:
- * beyond the default caps (`max_demos`, `max_samples_per_demo`, `max_total_samples`)
- * or when its memory cannot be had, `BTR_ERROR_INVALID_ARGUMENT` naming the cap or
+ * beyond the default caps (`max_demos`, `max_samples_per_demo`, `max_total_samples`,
+ * `max_model_bytes`) or when its memory cannot be had, `BTR_ERROR_INVALID_ARGUMENT` naming the cap or
  * what could not be allocated.
  */
 btr_status btr_model_add_demo(struct btr_model *model,

@@ -1,9 +1,9 @@
 //! The model: channels, parameters and demonstrations (SPEC §2, §3, §8).
 
 use crate::channel::{channel_problems, Channel, ChannelKind};
-use crate::demonstration::{DemoStore, Demonstration};
+use crate::demonstration::{DemoStore, Demonstration, Range};
 use crate::error::{Error, Result};
-use crate::io::demo_set::{self, DemoSet};
+use crate::io::demo_set::{self, DemoSet, ModelParts, Source};
 use crate::limits::Limits;
 use crate::params::Params;
 use std::path::Path;
@@ -116,6 +116,13 @@ impl Model {
         load_file(path.as_ref())
     }
 
+    /// The model of a demo set loaded for it (its demonstrations already stored).
+    pub(crate) fn from_parts(parts: ModelParts) -> Result<Self> {
+        let mut model = Model::with_limits(parts.channels, parts.params, parts.limits)?;
+        model.store = Arc::new(parts.store);
+        Ok(model)
+    }
+
     /// Parses a demo-set JSON document (SPEC §9); `{"file": …}` demonstrations resolve
     /// relative to the current directory.
     pub fn from_json(json: &str) -> Result<Self> {
@@ -141,7 +148,8 @@ impl Model {
     }
 
     /// Adds one demonstration, within the model's [`Limits`] (`max_demos`,
-    /// `max_samples_per_demo`, `max_total_samples`). Replays made before keep the
+    /// `max_samples_per_demo`, `max_total_samples`, and `max_model_bytes` counted by
+    /// [`Limits::demo_bytes`] and [`Model::held_bytes`]). Replays made before keep the
     /// demonstrations they had. On error (also when its memory cannot be had) the model
     /// is unchanged.
     pub fn add_demo(&mut self, demo: Demonstration) -> Result<()> {
@@ -149,18 +157,12 @@ impl Model {
         self.check_new_demo(demo.samples())?;
         demo.validate_for(&self.channels)
             .map_err(|e| e.context(format!("demonstration {index}")))?;
-        let (sensors, motors, store) = self.parts();
-        let rows = demo.sensors.iter().map(Vec::as_slice);
-        let motor_rows = demo.motors.iter().map(Vec::as_slice);
-        writable(store)?
-            .push_rows(
-                demo.name.clone(),
-                rows,
-                motor_rows,
-                demo.samples(),
-                &sensors,
-                &motors,
-            )
+        // its name too (check_new_demo counted its values and record)
+        let name_bytes = demo.name.as_ref().map_or(0, String::len);
+        self.check_new_bytes(demo.samples(), name_bytes)?;
+        let (sensor_ranges, motor_ranges) = self.ranges();
+        writable(&mut self.store)?
+            .push(&demo, &sensor_ranges, &motor_ranges)
             .map_err(|e| e.context(format!("demonstration {index}")))
     }
 
@@ -187,40 +189,68 @@ impl Model {
                 motors.len()
             )));
         }
-        let (sensor_channels, motor_channels, store) = self.parts();
+        let pick = |indices: &[usize]| -> Vec<&Channel> {
+            indices.iter().map(|&i| &self.channels[i]).collect()
+        };
         crate::demonstration::validate_rows(
             sensors.chunks(ns.max(1)).take(samples),
             motors.chunks(nm.max(1)).take(samples),
             samples,
-            &sensor_channels,
-            &motor_channels,
+            &pick(&self.sensor_channels),
+            &pick(&self.motor_channels),
         )
         .map_err(|e| e.context(format!("demonstration {index}")))?;
-        writable(store)?
-            .push_rows(
-                None,
-                sensors.chunks(ns.max(1)),
-                motors.chunks(nm.max(1)),
+        self.push_row_major(None, sensors, motors, index, samples)
+    }
+
+    /// Stores a checked demonstration of `samples` samples, row-major, as demonstration
+    /// `index`, clamping its values to their channels' ranges.
+    fn push_row_major(
+        &mut self,
+        name: Option<String>,
+        sensors: &[f64],
+        motors: &[f64],
+        index: usize,
+        samples: usize,
+    ) -> Result<()> {
+        let (sensor_ranges, motor_ranges) = self.ranges();
+        writable(&mut self.store)?
+            .push_row_major(
+                name,
+                sensors,
+                motors,
                 samples,
-                &sensor_channels,
-                &motor_channels,
+                (&sensor_ranges, &motor_ranges),
             )
             .map_err(|e| e.context(format!("demonstration {index}")))
     }
 
-    /// The sensor and motor channels, and the store to change.
-    fn parts(&mut self) -> (Vec<&Channel>, Vec<&Channel>, &mut Arc<DemoStore>) {
-        let pick = |indices: &[usize]| indices.iter().map(|&i| &self.channels[i]).collect();
-        (
-            pick(&self.sensor_channels),
-            pick(&self.motor_channels),
-            &mut self.store,
-        )
+    /// The clamping ranges of the sensor and of the motor channels (SPEC §2).
+    fn ranges(&self) -> (Vec<Range>, Vec<Range>) {
+        let ranges = |indices: &[usize]| -> Vec<Range> {
+            indices
+                .iter()
+                .map(|&i| (self.channels[i].min, self.channels[i].max))
+                .collect()
+        };
+        (ranges(&self.sensor_channels), ranges(&self.motor_channels))
+    }
+
+    /// Refuses one more demonstration of `samples` samples named by `name_bytes` bytes
+    /// that would make the model hold more than `max_model_bytes`.
+    fn check_new_bytes(&self, samples: usize, name_bytes: usize) -> Result<()> {
+        let index = self.store.demos.len();
+        let values = self.sensor_channels.len() + self.motor_channels.len();
+        let adding = Limits::demo_bytes(samples, values, name_bytes);
+        self.limits
+            .check_model_bytes(self.held_bytes(), adding)
+            .map_err(|e| e.context(format!("demonstration {index}")))
     }
 
     /// Refuses one more demonstration of `samples` samples beyond `max_samples_per_demo`,
-    /// `max_total_samples` or `max_demos`, naming the cap — the one a loader reading its
-    /// rows one by one would meet first.
+    /// `max_total_samples`, `max_demos` or `max_model_bytes` (its values and record,
+    /// [`Limits::demo_bytes`], added to [`Model::held_bytes`]), naming the cap — the one a
+    /// loader reading its rows one by one would meet first.
     pub fn check_new_demo(&self, samples: usize) -> Result<()> {
         let limits = &self.limits;
         let index = self.store.demos.len();
@@ -257,7 +287,14 @@ impl Model {
                 Limits::exceeded("demonstrations", limits.max_demos, "max_demos")
             ));
         }
-        Ok(())
+        self.check_new_bytes(samples, 0)
+    }
+
+    /// Bytes the model holds ([`Limits::demo_bytes`] of every demonstration, and the
+    /// channels' names): what [`Limits::max_model_bytes`] bounds.
+    pub fn held_bytes(&self) -> u64 {
+        let names: usize = self.channels.iter().map(|c| c.name.len()).sum();
+        self.store.held_bytes.saturating_add(names as u64)
     }
 
     /// Replaces the parameters (checked first; on error nothing changes). Existing
@@ -375,6 +412,14 @@ impl Model {
         (index < self.demo_count()).then(|| self.store.demonstration(index))
     }
 
+    /// The recorded values (clamped to the channel's range) of sensor `sensor` (an index
+    /// among the sensor channels) in demonstration `demo`, one per sample; `None` out of
+    /// range. Borrowed from the model, without a copy.
+    pub fn recorded_sensor(&self, demo: usize, sensor: usize) -> Option<&[f64]> {
+        (demo < self.demo_count() && sensor < self.sensor_count())
+            .then(|| self.store.sensor(demo, sensor))
+    }
+
     /// Bytes of recorded values held by the model.
     pub fn data_bytes(&self) -> usize {
         self.store.bytes()
@@ -411,11 +456,13 @@ impl TryFrom<DemoSet> for Model {
 /// Reads the model of a demo-set file with the default [`Limits`]; `{"file": …}`
 /// entries resolve relative to its folder.
 pub fn load_file(path: &Path) -> Result<Model> {
-    Model::from_demo_set(demo_set::read_file(path)?)
+    load_file_with_limits(path, &Limits::default())
 }
 
 /// Reads the model of a demo-set file, refusing it (and its CSV files) beyond `limits`
-/// ([`demo_set::read_file_with_limits`]); its replays are made under `limits` too.
+/// ([`demo_set::read_file_with_limits`]); its replays are made under `limits` too. The
+/// demonstrations are stored as they are read: loading holds little more than the
+/// model does.
 ///
 /// ```
 /// use btr::{ErrorKind, Limits};
@@ -435,13 +482,13 @@ pub fn load_file(path: &Path) -> Result<Model> {
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn load_file_with_limits(path: &Path, limits: &Limits) -> Result<Model> {
-    Model::from_demo_set(demo_set::read_file_with_limits(path, limits)?)
+    Model::from_parts(demo_set::model_parts(Source::File(path), limits)?)
 }
 
 /// Parses the model of a demo-set document with the default [`Limits`]. `origin` names
 /// it in errors; `dir` resolves CSV files.
 pub fn load_str(text: &str, origin: Option<&Path>, dir: &Path) -> Result<Model> {
-    Model::from_demo_set(demo_set::read_str(text, origin, dir)?)
+    load_str_with_limits(text, origin, dir, &Limits::default())
 }
 
 /// Parses the model of a demo-set document under `limits` (its CSV files too).
@@ -451,5 +498,32 @@ pub fn load_str_with_limits(
     dir: &Path,
     limits: &Limits,
 ) -> Result<Model> {
-    Model::from_demo_set(demo_set::read_str_with_limits(text, origin, dir, limits)?)
+    let source = Source::Text { text, origin, dir };
+    Model::from_parts(demo_set::model_parts(source, limits)?)
+}
+
+/// A demo-set file read to the end (`btr check`): the model, when the channels and
+/// parameters make one (with every demonstration that loads), and every problem found.
+#[derive(Debug)]
+pub struct Checked {
+    /// The model; `None` when the channels or the parameters are invalid.
+    pub model: Option<Model>,
+    /// Every problem, part by part: top level, channels, params, demos (see
+    /// [`demo_set::check_file`]).
+    pub problems: Vec<Error>,
+}
+
+/// Reads a demo-set file to the end under the default [`Limits`], collecting every
+/// problem instead of stopping at the first ([`demo_set::check_file`]), into a model.
+/// Only a file that cannot be read, or is not JSON of the demo-set shape, is an error.
+pub fn check_file(path: &Path) -> Result<Checked> {
+    let (parts, mut problems) = demo_set::check_model_parts(path)?;
+    let model = match parts.map(Model::from_parts).transpose() {
+        Ok(model) => model,
+        Err(problem) => {
+            problems.push(problem);
+            None
+        }
+    };
+    Ok(Checked { model, problems })
 }

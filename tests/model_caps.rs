@@ -2,7 +2,7 @@
 //! (`Model::with_limits`, `Model::add_demo`, `Model::add_demo_row_major`) accepts a
 //! demo set exactly when the loader accepts it under the same limits, and a refusal
 //! names the same cap (`max_channels`, `max_demos`, `max_samples_per_demo`,
-//! `max_total_samples`); generated shapes around each cap. A refused demonstration
+//! `max_total_samples`, `max_model_bytes`); generated shapes around each cap. A refused demonstration
 //! leaves the model as it was.
 
 use btr::model::load_str_with_limits;
@@ -11,11 +11,12 @@ use proptest::prelude::*;
 use serde_json::json;
 use std::path::Path;
 
-const CAPS: [&str; 4] = [
+const CAPS: [&str; 5] = [
     "max_channels",
     "max_demos",
     "max_samples_per_demo",
     "max_total_samples",
+    "max_model_bytes",
 ];
 
 /// The cap an error names, if any.
@@ -51,12 +52,14 @@ proptest! {
         sensors in 1usize..6,
         lengths in proptest::collection::vec(2usize..14, 0..6),
         row_major in any::<bool>(),
+        max_model_bytes in prop_oneof![Just(u64::MAX), 100u64..2_500],
     ) {
         let limits = Limits {
             max_channels,
             max_demos,
             max_samples_per_demo,
             max_total_samples,
+            max_model_bytes,
             ..Limits::default()
         };
         let demos: Vec<serde_json::Value> = lengths

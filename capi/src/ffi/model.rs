@@ -73,10 +73,14 @@ pub unsafe extern "C" fn btr_model_from_file(
 }
 
 /// Loads a demo-set file as `btr_model_from_file` does, with its `{"file": …}`
-/// demonstrations confined to the demo-set file's folder: an entry that resolves
-/// (symbolic links followed, `..` included) outside that folder is refused with
-/// `BTR_ERROR_IO`. For programs that load a demo set named by someone else (a robot's
-/// configuration): the file cannot make them read other files on the machine.
+/// demonstrations confined to the demo-set file's folder: an entry is read only if it
+/// is a relative path reaching its file through real folders beneath that folder (no
+/// symbolic link followed, no `..` above the folder); any other is refused with
+/// `BTR_ERROR_IO`. The folder is opened once and every file opened relative to it, so
+/// no link swapped in while the set loads is followed. For programs that load a demo
+/// set named by someone else (a robot's configuration): the file cannot make them read
+/// other files on the machine (a hard link made inside the folder is a file of the
+/// folder: no path check can tell it apart).
 #[export]
 #[no_mangle]
 pub unsafe extern "C" fn btr_model_from_file_confined(
@@ -222,8 +226,8 @@ pub unsafe extern "C" fn btr_model_get_param(
 /// Adds a demonstration of `samples` samples: `sensors` is `samples × sensor_count`
 /// and `motors` `samples × motor_count` values, row-major, raw units; both are copied.
 /// Replays made before keep the demonstrations they had. On error nothing changes:
-/// beyond the default caps (`max_demos`, `max_samples_per_demo`, `max_total_samples`)
-/// or when its memory cannot be had, `BTR_ERROR_INVALID_ARGUMENT` naming the cap or
+/// beyond the default caps (`max_demos`, `max_samples_per_demo`, `max_total_samples`,
+/// `max_model_bytes`) or when its memory cannot be had, `BTR_ERROR_INVALID_ARGUMENT` naming the cap or
 /// what could not be allocated.
 #[export]
 #[no_mangle]
