@@ -6,7 +6,8 @@
 #   hardening: scripts/test-hardening.sh (fuzz corpus and generated inputs, short soak)
 #   Python: scripts/test-python.sh
 #   readme: scripts/test-readme.sh (the README's commands, word for word)
-#   ROS 1 and LCM: scripts/test-ros.sh, scripts/test-lcm.sh (side by side)
+#   ROS 1 and LCM: scripts/test-ros.sh, scripts/test-lcm.sh (side by side), each followed by
+#     scripts/test-walkthrough.sh ros|lcm (the README's walkthroughs, the simulated robot standing in)
 #   closed loop: scripts/test-closed-loop.sh (the simulated robot over ROS and LCM, lockstep)
 # Each test script ends with its "N passed, N failed" line (scripts/lib.sh); this script
 # prints each part's time and stops at the first failing part.
@@ -105,6 +106,10 @@ side_by_side() { # side_by_side NAME COMMAND NAME COMMAND
 # Their packages first, one apt at a time (two at once would meet on dpkg's lock).
 case " ${BTR_SKIP:-} " in *" ros "*) ;; *) bash scripts/ros-deps.sh ;; esac
 case " ${BTR_SKIP:-} " in *" lcm "*) ;; *) bash scripts/lcm-deps.sh ;; esac
-side_by_side ros scripts/test-ros.sh lcm scripts/test-lcm.sh
+# Each middleware's test, then its README walkthrough with the simulated robot (on what
+# the test built).
+ros_part() { scripts/test-ros.sh && scripts/test-walkthrough.sh ros; }
+lcm_part() { scripts/test-lcm.sh && scripts/test-walkthrough.sh lcm; }
+side_by_side ros ros_part lcm lcm_part
 part closed-loop scripts/test-closed-loop.sh
 echo "all test parts passed"

@@ -2,6 +2,7 @@
 
 use crate::channel::{Channel, ChannelKind};
 use crate::error::{Error, Result};
+use crate::limits::Limits;
 
 /// One recorded run: a sensor row and a motor row per sample, raw units.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -136,7 +137,7 @@ fn check_rows<'a>(
             if !value.is_finite() {
                 return Err(Error::invalid(format!(
                     "sample {t}, channel '{}': {value} is not a finite number",
-                    channel.name
+                    crate::error::excerpt(&channel.name)
                 )));
             }
         }
@@ -166,7 +167,110 @@ fn copy<T: Clone>(values: &[T], what: &str) -> Result<Vec<T>> {
     Ok(out)
 }
 
-/// Where one demonstration's data sits in a [`DemoStore`].
+/// Rows of one kind (sensor or motor) of a demonstration as the loaders read them:
+/// the values one row after the other, without an allocation per row. A row whose
+/// width differs from the first row's is remembered (the demonstration is refused when
+/// it is checked), its values appended all the same.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct Table {
+    /// Rows read.
+    pub rows: usize,
+    /// Width of the first row.
+    pub width: usize,
+    /// The values, row-major.
+    pub values: Vec<f64>,
+    /// The first row (index, width) whose width is not the first row's.
+    pub odd: Option<(usize, usize)>,
+}
+
+impl Table {
+    /// Ends a row of `width` values, already appended to `values`.
+    pub fn end_row(&mut self, width: usize) {
+        if self.rows == 0 {
+            self.width = width;
+        } else if width != self.width && self.odd.is_none() {
+            self.odd = Some((self.rows, width));
+        }
+        self.rows += 1;
+    }
+
+    /// Checks SPEC §9 row widths against `expected` values a row: the first row that
+    /// differs is named.
+    fn check(&self, what: &str, expected: usize) -> Result<()> {
+        let odd = match self.odd {
+            _ if self.rows > 0 && self.width != expected => Some((0, self.width)),
+            odd => odd,
+        };
+        match odd {
+            Some((t, width)) => Err(Error::size(format!(
+                "sample {t}: {width} {what} values, expected {expected}"
+            ))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// One demonstration as the loaders read it (inline rows or a CSV file), before it is
+/// checked against the channels and stored.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct FlatDemo {
+    pub name: Option<String>,
+    pub sensors: Table,
+    pub motors: Table,
+}
+
+impl FlatDemo {
+    /// Number of samples L (sensor rows).
+    pub fn samples(&self) -> usize {
+        self.sensors.rows
+    }
+
+    /// Checks SPEC §3/§9 against `sensor_count` sensor and `motor_count` motor channels:
+    /// as many sensor rows as motor rows, L ≥ 2, rows of the right width. The values
+    /// are finite: the loaders refuse others as they read them.
+    pub fn check(&self, sensor_count: usize, motor_count: usize) -> Result<()> {
+        let samples = self.sensors.rows;
+        if self.motors.rows != samples {
+            return Err(Error::size(format!(
+                "{samples} sensor rows but {} motor rows",
+                self.motors.rows
+            )));
+        }
+        if samples < 2 {
+            return Err(Error::invalid(format!(
+                "a demonstration needs at least 2 samples, this one has {samples}"
+            )));
+        }
+        self.sensors.check("sensor", sensor_count)?;
+        self.motors.check("motor", motor_count)
+    }
+
+    /// The demonstration as rows (for [`crate::io::demo_set::DemoSet`]); `check` passed.
+    pub fn into_demonstration(self) -> Demonstration {
+        let rows = |table: Table| -> Vec<Vec<f64>> {
+            if table.width == 0 {
+                vec![Vec::new(); table.rows]
+            } else {
+                table
+                    .values
+                    .chunks(table.width)
+                    .map(<[f64]>::to_vec)
+                    .collect()
+            }
+        };
+        Demonstration {
+            name: self.name,
+            sensors: rows(self.sensors),
+            motors: rows(self.motors),
+        }
+    }
+}
+
+/// A channel's range `(min, max)`, which its values are clamped to (SPEC §2).
+pub(crate) type Range = (f64, f64);
+
+/// One demonstration in a [`DemoStore`]: its values, each kind in one block of exactly
+/// its size.
 #[derive(Clone, Debug)]
 pub(crate) struct DemoInfo {
     pub name: Option<String>,
@@ -174,22 +278,28 @@ pub(crate) struct DemoInfo {
     pub samples: usize,
     /// Index of its first sample among all samples.
     pub first_sample: usize,
+    /// Sensor values, sensor-major (`[k][t]`, contiguous in time).
+    sensors: Vec<f64>,
+    /// Motor values, sample-major (`[t][m]`).
+    motors: Vec<f64>,
 }
 
 /// All demonstrations of a model, laid out for the tracker: sensor values per
 /// demonstration sensor-major (`[k][t]`, contiguous in time), motor values sample-major
-/// (`[t][m]`). Values are raw and clamped to their channel's range (SPEC §2).
+/// (`[t][m]`), one block per demonstration allocated at its size (a store grows by a
+/// demonstration's worth, never by doubling). Values are raw and clamped to their
+/// channel's range (SPEC §2).
 #[derive(Clone, Debug, Default)]
 pub(crate) struct DemoStore {
     pub sensor_count: usize,
     pub motor_count: usize,
     pub demos: Vec<DemoInfo>,
-    pub sensors: Vec<f64>,
-    pub motors: Vec<f64>,
     pub total_samples: usize,
     /// Smallest and largest recorded value of each motor channel (after clamping).
     pub motor_min: Vec<f64>,
     pub motor_max: Vec<f64>,
+    /// [`Limits::demo_bytes`] of every demonstration, summed.
+    pub held_bytes: u64,
 }
 
 impl DemoStore {
@@ -203,46 +313,127 @@ impl DemoStore {
         }
     }
 
-    /// Appends a validated demonstration of `samples` sensor and motor rows, clamping
-    /// every value. The memory is reserved first: when it cannot be had, the error names
-    /// it and the store is unchanged.
-    pub fn push_rows<'a>(
+    /// Appends a validated demonstration, clamping every value to its channel's range
+    /// `(min, max)` (sensors', motors'). Fails, changing nothing, when the memory for it
+    /// cannot be had (the error names it).
+    pub fn push(
+        &mut self,
+        demo: &Demonstration,
+        sensors: &[Range],
+        motors: &[Range],
+    ) -> Result<()> {
+        self.append(
+            demo.name.clone(),
+            demo.samples(),
+            (sensors, motors),
+            |t, k| demo.sensors[t][k],
+            |t, m| demo.motors[t][m],
+        )
+    }
+
+    /// [`DemoStore::push`] of a demonstration as the loaders read it (`check` passed),
+    /// given its sensors' and motors' ranges `(min, max)`.
+    pub fn push_flat(&mut self, demo: FlatDemo, sensors: &[Range], motors: &[Range]) -> Result<()> {
+        let samples = demo.samples();
+        let FlatDemo {
+            name,
+            sensors: s,
+            motors: m,
+        } = demo;
+        self.push_row_major(name, &s.values, &m.values, samples, (sensors, motors))
+    }
+
+    /// [`DemoStore::push`] of a validated demonstration given as row-major arrays,
+    /// `samples × sensors` and `samples × motors` values, clamped to `ranges` (sensors',
+    /// motors').
+    pub fn push_row_major(
         &mut self,
         name: Option<String>,
-        sensor_rows: impl Iterator<Item = &'a [f64]> + Clone,
-        motor_rows: impl Iterator<Item = &'a [f64]>,
+        sensor_values: &[f64],
+        motor_values: &[f64],
         samples: usize,
-        sensors: &[&Channel],
-        motors: &[&Channel],
+        ranges: (&[Range], &[Range]),
     ) -> Result<()> {
-        let values = |width: usize| samples.saturating_mul(width);
-        reserve(
-            &mut self.sensors,
-            values(sensors.len()),
-            "the recorded sensor values",
-        )?;
-        reserve(
-            &mut self.motors,
-            values(motors.len()),
-            "the recorded motor values",
-        )?;
-        reserve(&mut self.demos, 1, "the demonstrations' list")?;
-        for (k, channel) in sensors.iter().enumerate() {
-            let rows = sensor_rows.clone().take(samples);
-            self.sensors.extend(rows.map(|row| channel.clamp(row[k])));
+        let (ns, nm) = (ranges.0.len(), ranges.1.len());
+        self.append(
+            name,
+            samples,
+            ranges,
+            |t, k| sensor_values[t * ns + k],
+            |t, j| motor_values[t * nm + j],
+        )
+    }
+
+    /// Keeps the first `count` demonstrations only.
+    pub fn truncate(&mut self, count: usize) {
+        if count >= self.demos.len() {
+            return;
         }
-        for row in motor_rows.take(samples) {
-            for (m, (&v, c)) in row.iter().zip(motors).enumerate() {
-                let v = c.clamp(v);
-                self.motors.push(v);
+        let values = self.sensor_count + self.motor_count;
+        for d in &self.demos[count..] {
+            let name_bytes = d.name.as_ref().map_or(0, String::len);
+            self.held_bytes -= Limits::demo_bytes(d.samples, values, name_bytes);
+        }
+        self.total_samples = self.demos[count].first_sample;
+        self.demos.truncate(count);
+        self.motor_min = vec![f64::INFINITY; self.motor_count];
+        self.motor_max = vec![f64::NEG_INFINITY; self.motor_count];
+        for d in &self.demos {
+            for row in d.motors.chunks(self.motor_count.max(1)) {
+                for (m, &v) in row.iter().enumerate() {
+                    self.motor_min[m] = self.motor_min[m].min(v);
+                    self.motor_max[m] = self.motor_max[m].max(v);
+                }
+            }
+        }
+    }
+
+    /// Appends `samples` samples whose sensor value (t, k) is `sensor(t, k)` and motor
+    /// value (t, m) is `motor(t, m)`, clamped to `ranges` (sensors', motors'; SPEC §2).
+    fn append(
+        &mut self,
+        name: Option<String>,
+        samples: usize,
+        ranges: (&[Range], &[Range]),
+        sensor: impl Fn(usize, usize) -> f64,
+        motor: impl Fn(usize, usize) -> f64,
+    ) -> Result<()> {
+        let (sensors, motors) = ranges;
+        let block = |width: usize, what: &str| -> Result<Vec<f64>> {
+            let count = samples.saturating_mul(width);
+            let mut values = Vec::new();
+            values
+                .try_reserve_exact(count)
+                .map_err(|_| cannot_allocate(count, std::mem::size_of::<f64>(), what))?;
+            Ok(values)
+        };
+        let (mut sensor_values, mut motor_values) = (
+            block(sensors.len(), "the recorded sensor values")?,
+            block(motors.len(), "the recorded motor values")?,
+        );
+        reserve(&mut self.demos, 1, "the demonstrations' list")?;
+        for (k, &(min, max)) in sensors.iter().enumerate() {
+            sensor_values.extend((0..samples).map(|t| sensor(t, k).clamp(min, max)));
+        }
+        for t in 0..samples {
+            for (m, &(min, max)) in motors.iter().enumerate() {
+                let v = motor(t, m).clamp(min, max);
+                motor_values.push(v);
                 self.motor_min[m] = self.motor_min[m].min(v);
                 self.motor_max[m] = self.motor_max[m].max(v);
             }
         }
+        let values = self.sensor_count + self.motor_count;
+        let name_bytes = name.as_ref().map_or(0, String::len);
+        self.held_bytes = self
+            .held_bytes
+            .saturating_add(Limits::demo_bytes(samples, values, name_bytes));
         self.demos.push(DemoInfo {
             name,
             samples,
             first_sample: self.total_samples,
+            sensors: sensor_values,
+            motors: motor_values,
         });
         self.total_samples += samples;
         Ok(())
@@ -250,30 +441,36 @@ impl DemoStore {
 
     /// A copy of the store, made with fallible allocations.
     pub fn try_clone(&self) -> Result<DemoStore> {
+        let mut demos = Vec::new();
+        reserve(&mut demos, self.demos.len(), "the demonstrations' list")?;
+        for d in &self.demos {
+            demos.push(DemoInfo {
+                name: d.name.clone(),
+                samples: d.samples,
+                first_sample: d.first_sample,
+                sensors: copy(&d.sensors, "the recorded sensor values")?,
+                motors: copy(&d.motors, "the recorded motor values")?,
+            });
+        }
         Ok(DemoStore {
-            sensor_count: self.sensor_count,
-            motor_count: self.motor_count,
-            demos: copy(&self.demos, "the demonstrations' list")?,
-            sensors: copy(&self.sensors, "the recorded sensor values")?,
-            motors: copy(&self.motors, "the recorded motor values")?,
-            total_samples: self.total_samples,
+            demos,
             motor_min: self.motor_min.clone(),
             motor_max: self.motor_max.clone(),
+            ..*self
         })
     }
 
     /// Recorded values of sensor `k` in demonstration `i`, one per sample.
+    #[inline]
     pub fn sensor(&self, i: usize, k: usize) -> &[f64] {
         let d = &self.demos[i];
-        let start = d.first_sample * self.sensor_count + k * d.samples;
-        &self.sensors[start..start + d.samples]
+        &d.sensors[k * d.samples..(k + 1) * d.samples]
     }
 
     /// Motor rows of demonstration `i`, `samples × motor_count`.
+    #[inline]
     pub fn motors(&self, i: usize) -> &[f64] {
-        let d = &self.demos[i];
-        let start = d.first_sample * self.motor_count;
-        &self.motors[start..start + d.samples * self.motor_count]
+        &self.demos[i].motors
     }
 
     /// Demonstration `i` back as rows (clamped values).
@@ -305,25 +502,27 @@ impl DemoStore {
     /// values copied as they are).
     pub fn without(&self, left_out: usize) -> DemoStore {
         let mut out = DemoStore::new(self.sensor_count, self.motor_count);
+        let values = self.sensor_count + self.motor_count;
         for (i, d) in self.demos.iter().enumerate() {
             if i == left_out {
                 continue;
             }
-            let sensors = d.first_sample * self.sensor_count;
-            out.sensors
-                .extend_from_slice(&self.sensors[sensors..sensors + d.samples * self.sensor_count]);
-            let motors = self.motors(i);
-            for row in motors.chunks(self.motor_count.max(1)) {
+            for row in d.motors.chunks(self.motor_count.max(1)) {
                 for (m, &v) in row.iter().enumerate() {
                     out.motor_min[m] = out.motor_min[m].min(v);
                     out.motor_max[m] = out.motor_max[m].max(v);
                 }
             }
-            out.motors.extend_from_slice(motors);
+            let name_bytes = d.name.as_ref().map_or(0, String::len);
+            out.held_bytes = out
+                .held_bytes
+                .saturating_add(Limits::demo_bytes(d.samples, values, name_bytes));
             out.demos.push(DemoInfo {
                 name: d.name.clone(),
                 samples: d.samples,
                 first_sample: out.total_samples,
+                sensors: d.sensors.clone(),
+                motors: d.motors.clone(),
             });
             out.total_samples += d.samples;
         }
@@ -332,6 +531,6 @@ impl DemoStore {
 
     /// Bytes held by the recorded values.
     pub fn bytes(&self) -> usize {
-        (self.sensors.len() + self.motors.len()) * std::mem::size_of::<f64>()
+        self.total_samples * (self.sensor_count + self.motor_count) * std::mem::size_of::<f64>()
     }
 }

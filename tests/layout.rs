@@ -417,8 +417,9 @@ fn the_library_files_import_each_other_without_a_circle() {
     // The graph is read: edges known to be there are found, in src/ and in its folders.
     for (from, to) in [
         ("model", "io::demo_set"),
-        ("io::demo_set", "io::csv"),
-        ("io::demo_set", "channel"),
+        ("io::demo_set", "io::load"),
+        ("io::load", "io::csv"),
+        ("io::load", "channel"),
         ("case", "io::case"),
         ("channel", "format"),
         // through the root's and replay/mod.rs's re-exports to the file of `Replay`

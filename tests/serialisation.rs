@@ -120,3 +120,51 @@ fn mean_command_never_leaves_the_recorded_range() {
         );
     }
 }
+
+/// A demo-set file read by the loader: `"lost_threshold": null` is no calibration, a
+/// number is the threshold, anything else is refused naming the parameter; a sensor's
+/// `group` is kept, a motor's refused.
+#[test]
+fn the_loader_reads_an_optional_threshold_and_a_sensor_group() {
+    let dir = tempfile::tempdir().unwrap();
+    let load = |params: serde_json::Value, motor_group: bool| {
+        let mut motor = serde_json::json!({"name": "v", "kind": "motor", "min": 0, "max": 1});
+        if motor_group {
+            motor["group"] = serde_json::json!("wheels");
+        }
+        let set = serde_json::json!({
+            "channels": [
+                {"name": "a", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1, "group": "front"},
+                {"name": "b", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1, "group": "front"},
+                motor
+            ],
+            "params": params,
+            "demos": [{"sensors": [[0.1, 0.2], [0.3, 0.4]], "motors": [[0.5], [0.6]]}]
+        });
+        let path = dir.path().join("set.json");
+        std::fs::write(&path, set.to_string()).unwrap();
+        Model::from_file(&path)
+    };
+    let model = load(serde_json::json!({"lost_threshold": null}), false).unwrap();
+    assert_eq!(model.params().lost_threshold, None);
+    let groups: Vec<Option<&str>> = model
+        .sensor_channels()
+        .iter()
+        .map(|c| c.group.as_deref())
+        .collect();
+    assert_eq!(groups, vec![Some("front"), Some("front")]);
+    let model = load(serde_json::json!({"lost_threshold": 2.5}), false).unwrap();
+    assert_eq!(model.params().lost_threshold, Some(2.5));
+    for bad in [
+        serde_json::json!(true),
+        serde_json::json!("high"),
+        serde_json::json!([1]),
+    ] {
+        let e = load(serde_json::json!({ "lost_threshold": bad }), false).unwrap_err();
+        assert!(e.to_string().contains("lost_threshold"), "{e}");
+    }
+    let e = load(serde_json::json!({"lost_window": null}), false).unwrap_err();
+    assert!(e.to_string().contains("lost_window"), "{e}");
+    let e = load(serde_json::json!({}), true).unwrap_err();
+    assert!(e.to_string().contains("no group"), "{e}");
+}
