@@ -517,7 +517,12 @@ pub struct Checked {
 /// problem instead of stopping at the first ([`demo_set::check_file`]), into a model.
 /// Only a file that cannot be read, or is not JSON of the demo-set shape, is an error.
 pub fn check_file(path: &Path) -> Result<Checked> {
-    let (parts, mut problems) = demo_set::check_model_parts(path)?;
+    check_file_with_limits(path, &Limits::default())
+}
+
+/// [`check_file`] under `limits`.
+pub fn check_file_with_limits(path: &Path, limits: &Limits) -> Result<Checked> {
+    let (parts, mut problems) = demo_set::check_model_parts(path, limits)?;
     let model = match parts.map(Model::from_parts).transpose() {
         Ok(model) => model,
         Err(problem) => {

@@ -622,6 +622,53 @@ fn a_file_named_by_many_entries_counts_once_per_entry() {
     );
 }
 
+/// A check goes on past a cap on all the demonstrations, but does not read the files
+/// after the one the cap stopped: a file named by many entries would be read again
+/// and again, each time up to the cap (minutes of work for a small demo set). The
+/// entries after it name files that do not exist: they are not even opened.
+#[test]
+fn a_check_reads_no_file_after_a_cap_on_all_demonstrations_is_reached() {
+    for (cap, reached_at) in [("max_total_samples", 2usize), ("max_model_bytes", 3)] {
+        let files = Files::new();
+        files.write("run.csv", &csv(50));
+        let mut demos = vec![json!({"file": "run.csv"}); reached_at + 1];
+        demos.extend((0..40).map(|i| json!({"file": format!("missing-{i}.csv")})));
+        demos.push(json!({"name": "inline", "sensors": [[0.1, 0.2], [0.3, 0.4]], "motors": [[0.0], [0.1]]}));
+        let path = files.demo_set(demos.clone());
+        let held = expected_bytes(&["a", "b", "v"], 3, &[(50, 3); 3]);
+        let limits = match cap {
+            "max_total_samples" => Limits {
+                max_total_samples: 120,
+                ..limits()
+            },
+            _ => Limits {
+                max_model_bytes: held + 200,
+                ..limits()
+            },
+        };
+        let checked = btr::model::check_file_with_limits(&path, &limits).unwrap();
+        let messages: Vec<String> = checked.problems.iter().map(|e| e.to_string()).collect();
+        assert!(
+            messages[0].contains(&format!("demos[{reached_at}]")) && messages[0].contains(cap),
+            "{cap}: {messages:?}"
+        );
+        for (k, message) in messages[1..=40].iter().enumerate() {
+            let at = format!("demos[{}]", reached_at + 1 + k);
+            assert!(
+                message.contains(&at) && message.contains("not read") && message.contains(cap),
+                "{cap}: {message}"
+            );
+        }
+        // An inline demonstration is in the document already: still checked (and kept
+        // when the cap allows it).
+        assert!(messages.len() <= 42, "{cap}: {messages:?}");
+        let model = checked
+            .model
+            .expect("the channels and parameters make a model");
+        assert!(model.demo_count() >= reached_at, "{cap}");
+    }
+}
+
 #[test]
 fn add_demo_holds_a_model_to_its_cap_and_a_refusal_changes_nothing() {
     let mut model = Model::new(

@@ -13,6 +13,7 @@ use crate::demonstration::{Demonstration, FlatDemo};
 use crate::error::{excerpt, quoted_path, Error, ErrorKind, Result};
 use crate::io::file::DataFile;
 use crate::limits::Limits;
+use std::cell::Cell;
 use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 
@@ -230,10 +231,12 @@ impl Header {
     }
 }
 
-/// How many rows a file may have, and what to say past that.
-struct RowCap {
+/// How many rows a file may have, and what to say past that; `reached` is set when a
+/// cap on all the demonstrations together stops the file.
+struct RowCap<'a> {
     max: usize,
     message: String,
+    reached: Option<&'a Cell<bool>>,
 }
 
 /// Reads a CSV table with a header and gives `row` the values of the columns `names`,
@@ -298,6 +301,9 @@ fn read_rows<R: Read>(
         }
         for cap in caps {
             if rows == cap.max {
+                if let Some(reached) = cap.reached {
+                    reached.set(true);
+                }
                 return Err(Error::parse(format!(
                     "{origin}: line {line}: {}",
                     cap.message
@@ -356,12 +362,15 @@ pub fn read_demonstration_with_limits(
 }
 
 /// What the demonstrations read before a file used of the caps on all of them.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub(crate) struct Budget {
     /// Samples of the demonstrations before (for `max_total_samples`).
     pub samples: usize,
     /// Bytes the model holds so far (for `max_model_bytes`).
     pub bytes: u64,
+    /// Set when `max_total_samples` or `max_model_bytes` stopped the file: the
+    /// demonstrations together reach the cap, whatever comes after.
+    pub reached: Cell<bool>,
 }
 
 /// A demonstration CSV in `file` (named `name`) as the loaders keep it, under `limits`,
@@ -436,7 +445,12 @@ fn finish_demo(mut demo: FlatDemo, origin: &str) -> Result<FlatDemo> {
 
 /// The row caps of a demonstration of `width` values a row named `name`, after
 /// `before`: `max_samples_per_demo`, `max_total_samples` and `max_model_bytes`.
-fn demo_caps(limits: &Limits, before: &Budget, name: Option<&str>, width: usize) -> [RowCap; 3] {
+fn demo_caps<'a>(
+    limits: &Limits,
+    before: &'a Budget,
+    name: Option<&str>,
+    width: usize,
+) -> [RowCap<'a>; 3] {
     let total = limits.max_total_samples;
     let record = Limits::demo_bytes(0, width, name.map_or(0, str::len));
     let room = limits
@@ -457,6 +471,7 @@ fn demo_caps(limits: &Limits, before: &Budget, name: Option<&str>, width: usize)
                 limits.max_samples_per_demo,
                 "max_samples_per_demo",
             ),
+            reached: None,
         },
         RowCap {
             max: total.saturating_sub(before.samples),
@@ -465,6 +480,7 @@ fn demo_caps(limits: &Limits, before: &Budget, name: Option<&str>, width: usize)
                 Limits::exceeded("samples in all demonstrations", total, "max_total_samples"),
                 before.samples
             ),
+            reached: Some(&before.reached),
         },
         RowCap {
             max: fits,
@@ -474,6 +490,7 @@ fn demo_caps(limits: &Limits, before: &Budget, name: Option<&str>, width: usize)
                  demonstrations before this file",
                 limits.max_model_bytes, before.bytes
             ),
+            reached: Some(&before.reached),
         },
     ]
 }
@@ -530,7 +547,7 @@ pub(crate) fn row_bytes(width: usize) -> u64 {
 }
 
 /// The row caps of an observation log of `width` columns used.
-fn log_caps(limits: &Limits, width: usize) -> [RowCap; 2] {
+fn log_caps(limits: &Limits, width: usize) -> [RowCap<'static>; 2] {
     let fits = usize::try_from(limits.max_model_bytes / row_bytes(width)).unwrap_or(usize::MAX);
     [
         RowCap {
@@ -540,6 +557,7 @@ fn log_caps(limits: &Limits, width: usize) -> [RowCap; 2] {
                 limits.max_samples_per_demo,
                 "max_samples_per_demo",
             ),
+            reached: None,
         },
         RowCap {
             max: fits,
@@ -548,6 +566,7 @@ fn log_caps(limits: &Limits, width: usize) -> [RowCap; 2] {
                  max_model_bytes = {} bytes kept",
                 limits.max_model_bytes
             ),
+            reached: None,
         },
     ]
 }

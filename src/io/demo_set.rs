@@ -165,13 +165,11 @@ pub(crate) fn case_parts(path: &Path, limits: &Limits) -> Result<CaseModelParts>
 
 /// A demo-set file checked to the end for a model (`btr check`): the model's parts
 /// when the channels and parameters make one, and every problem.
-pub(crate) fn check_model_parts(path: &Path) -> Result<(Option<ModelParts>, Vec<Error>)> {
-    let mut loaded = load(
-        Source::File(path),
-        &Limits::default(),
-        Mode::checking(),
-        true,
-    )?;
+pub(crate) fn check_model_parts(
+    path: &Path,
+    limits: &Limits,
+) -> Result<(Option<ModelParts>, Vec<Error>)> {
+    let mut loaded = load(Source::File(path), limits, Mode::checking(), true)?;
     let problems = std::mem::take(&mut loaded.problems);
     let parts = loaded
         .model_ok()

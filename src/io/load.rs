@@ -489,6 +489,15 @@ impl<'a> Load<'a> {
             }
             DemoSource::File { file, name } => {
                 let here = |e: Error| e.context(format!("demos[{index}]"));
+                if self.state.borrow().budget.reached.get() {
+                    // A check goes on past a cap on all the demonstrations; reading the
+                    // next files would only meet it again (a file named many times).
+                    return Err(here(Error::parse(format!(
+                        "{}: not read: the demonstrations before it already reach \
+                         max_total_samples or max_model_bytes",
+                        excerpt(&file)
+                    ))));
+                }
                 let opened = match &self.files {
                     Files::In(dir) => self.limits.open(&dir.join(&file)),
                     Files::Confined(folder) => {
@@ -508,6 +517,7 @@ impl<'a> Load<'a> {
                     let budget = Budget {
                         samples: state.sensor_rows.max(state.motor_rows),
                         bytes: state.budget.bytes,
+                        ..Budget::default()
                     };
                     let demo = read_flat_demo(
                         opened.map_err(here)?,
@@ -517,7 +527,10 @@ impl<'a> Load<'a> {
                         &self.limits,
                         &budget,
                     )
-                    .map_err(here)?;
+                    .map_err(|e| {
+                        state.budget.reached.set(budget.reached.get());
+                        here(e)
+                    })?;
                     (demo, sensors.len() + motors.len())
                 };
                 let mut state = self.state.borrow_mut();
