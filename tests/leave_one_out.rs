@@ -9,10 +9,14 @@ use proptest::collection::vec;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
-/// Everything a step shows, as bits.
+/// Everything a step shows, as bits: (step, observation, command, p_end, finished,
+/// ln Z_t, p(I)).
+type StepBits = (usize, Vec<u64>, Vec<u64>, u64, bool, Option<u64>, Vec<u64>);
+
+/// Every step of a run, as bits.
 #[derive(Debug, Default, PartialEq)]
 struct Record {
-    steps: Vec<(usize, Vec<u64>, Vec<u64>, u64, bool, Option<u64>, Vec<u64>)>,
+    steps: Vec<StepBits>,
 }
 
 fn bits(values: &[f64]) -> Vec<u64> {
@@ -82,7 +86,7 @@ proptest! {
     #![proptest_config({
         let mut config = ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() };
         if std::env::var_os("PROPTEST_RNG_SEED").is_none() {
-            config.rng_seed = RngSeed::Fixed(0x6c6f_6f);
+            config.rng_seed = RngSeed::Fixed(0x006c_6f6f);
         }
         config
     })]

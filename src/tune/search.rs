@@ -63,7 +63,7 @@ pub(crate) fn improves(candidate: &[f64], best: &[f64]) -> bool {
     let n = candidate.len() as f64;
     let deltas: Vec<f64> = candidate.iter().zip(best).map(|(c, b)| c - b).collect();
     let mean = deltas.iter().sum::<f64>() / n;
-    if !(mean < 0.0) {
+    if mean.is_nan() || mean >= 0.0 {
         return false;
     }
     if deltas.len() < 2 {
