@@ -16,6 +16,9 @@
 # Settings, from the environment; the defaults are those of the committed results:
 #   SEED=4099 (evaluation seed; demonstrations use --record-seed 1),
 #   SWEEP_TRIALS=100, SWEEP_SELECTIONS=20, COMPARE_TRIALS=800,1500,16000,800,960.
+#   TUNING_SEEDS=31,32,33, TUNING_TRIALS=40, TUNING_BUDGET=6 (evaluations, demo sets of more
+#   than 16 demonstrations; sim/results/tuning.md). tuning takes about 45 minutes on 2
+#   shared cores.
 # Takes about 8 minutes (eval), 11 (sweep) and 10 (compare) on 2 cores, after the build.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -50,8 +53,11 @@ fi
 seed="${SEED:-4099}"
 sweep_trials="${SWEEP_TRIALS:-100}" sweep_selections="${SWEEP_SELECTIONS:-20}"
 compare_trials="${COMPARE_TRIALS:-800,1500,16000,800,960}"
-tuning_seeds="${TUNING_SEEDS:-31,32,33}" tuning_trials="${TUNING_TRIALS:-40}"
+# tuning: the committed results' 6 evaluations for the large demo sets fit ~40 minutes
+# on 2 shared cores; the tuner's own default for them is 16 (TUNING_BUDGET=16)
+tuning_seeds="${TUNING_SEEDS:-31,32,33}" tuning_trials="${TUNING_TRIALS:-40}" tuning_budget="${TUNING_BUDGET:-6}"
 echo "seed $seed; sweep: $sweep_trials trials, $sweep_selections selections; compare: $compare_trials trials"
+[[ "$what" != tuning ]] || echo "tuning: seeds $tuning_seeds, $tuning_trials trials, budget $tuning_budget evaluations for the large demo sets"
 [[ $dry -eq 0 ]] || exit 0
 
 cd "$root"
@@ -115,7 +121,7 @@ if [[ "$what" == tuning ]]; then
   # the four arms on seeds not used while the method was developed (record seed 1 and
   # evaluation seeds 1, 7, 8 and 4099 were), $tuning_trials trials each
   "$sim" tuning --part closed-loop --seeds "$tuning_seeds" --trials "$tuning_trials" \
-    --budget "${TUNING_BUDGET:-8}" --out "$out"
+    --budget "$tuning_budget" --out "$out"
 fi
 if [[ $update -eq 1 ]]; then
   echo "rewrote the committed results in $out: git diff --stat sim/results shows what changed"
