@@ -35,6 +35,10 @@ pub struct Channel {
     /// Exponent on the sensor's likelihood (≥ 0, 0 ignores the sensor).
     #[serde(default = "one")]
     pub weight: f64,
+    /// Sensors of one kind (several proximeters, the beams of a scan) name the same
+    /// group: tuning gives them one σ scale ([`crate::tune`]). Sensors only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group: Option<String>,
 }
 
 fn one() -> f64 {
@@ -51,6 +55,7 @@ impl Channel {
             max,
             sigma: Some(sigma),
             weight: 1.0,
+            group: None,
         }
     }
 
@@ -63,12 +68,20 @@ impl Channel {
             max,
             sigma: None,
             weight: 1.0,
+            group: None,
         }
     }
 
     /// The same channel with likelihood weight `weight`.
     pub fn with_weight(mut self, weight: f64) -> Self {
         self.weight = weight;
+        self
+    }
+
+    /// The same sensor channel in group `group` (sensors of one kind share a σ scale
+    /// when tuned).
+    pub fn with_group(mut self, group: &str) -> Self {
+        self.group = Some(group.to_string());
         self
     }
 
@@ -79,14 +92,23 @@ impl Channel {
     }
 
     /// Checks SPEC §2: `min < max` (finite), and for sensors `sigma > 0`, `weight ≥ 0`;
-    /// and that the normalisation of SPEC §2 keeps the sensor a sensor
-    /// ([`Channel::validate_range`]).
+    /// that the normalisation of SPEC §2 keeps the sensor a sensor
+    /// ([`Channel::validate_range`]); a `group` not empty, and none on a motor.
     pub fn validate(&self) -> Result<()> {
         self.validate_range()?;
         if self.kind == ChannelKind::Sensor {
             self.validate_sensor()?;
         }
-        Ok(())
+        let name = excerpt(&self.name);
+        match (&self.group, self.kind) {
+            (Some(group), ChannelKind::Sensor) if group.is_empty() => Err(Error::invalid(format!(
+                "channel '{name}': group must not be empty"
+            ))),
+            (Some(_), ChannelKind::Motor) => Err(Error::invalid(format!(
+                "channel '{name}': a motor channel has no group (a group shares a sensor σ)"
+            ))),
+            _ => Ok(()),
+        }
     }
 
     /// The rules of every channel, sensor or motor: a name, `min < max`, both finite,

@@ -498,6 +498,32 @@ impl DemoStore {
         }
     }
 
+    /// The same store without demonstration `left_out` (the others in order, their
+    /// values copied as they are).
+    pub fn without(&self, left_out: usize) -> DemoStore {
+        let mut out = DemoStore::new(self.sensor_count, self.motor_count);
+        let values = self.sensor_count + self.motor_count;
+        for (i, d) in self.demos.iter().enumerate() {
+            if i == left_out {
+                continue;
+            }
+            for row in d.motors.chunks(self.motor_count.max(1)) {
+                for (m, &v) in row.iter().enumerate() {
+                    out.motor_min[m] = out.motor_min[m].min(v);
+                    out.motor_max[m] = out.motor_max[m].max(v);
+                }
+            }
+            let name_bytes = d.name.as_ref().map_or(0, String::len);
+            out.held_bytes += Limits::demo_bytes(d.samples, values, name_bytes);
+            out.demos.push(DemoInfo {
+                first_sample: out.total_samples,
+                ..d.clone()
+            });
+            out.total_samples += d.samples;
+        }
+        out
+    }
+
     /// Bytes held by the recorded values.
     pub fn bytes(&self) -> usize {
         self.total_samples * (self.sensor_count + self.motor_count) * std::mem::size_of::<f64>()

@@ -46,6 +46,7 @@ pub mod format;
 pub mod io;
 pub mod jump;
 pub mod keys;
+pub mod leave_one_out;
 pub mod limits;
 pub mod model;
 pub mod observation;
@@ -56,6 +57,7 @@ pub mod special;
 #[cfg(not(feature = "unstable-internals"))]
 pub(crate) mod special;
 pub(crate) mod tally;
+pub mod tune;
 pub mod window;
 pub(crate) mod workers;
 

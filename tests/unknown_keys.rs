@@ -225,7 +225,7 @@ fn nothing_close_lists_the_known_keys_instead() {
     set["channels"][0]["unit"] = json!("m");
     assert_refused(
         &files.error(&set),
-        "channels[0] ('front'): unknown key 'unit' (known: name, kind, min, max, sigma, weight)",
+        "channels[0] ('front'): unknown key 'unit' (known: name, kind, min, max, sigma, weight, group)",
     );
     let mut set = demo_set();
     set["demos"][0]["operator"] = json!("kim");

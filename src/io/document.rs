@@ -30,7 +30,7 @@ pub const TOP_LEVEL_KEYS: [&str; 7] = [
 ];
 
 /// The keys of one channel (SPEC §2, §9).
-pub const CHANNEL_KEYS: [&str; 6] = ["name", "kind", "min", "max", "sigma", "weight"];
+pub const CHANNEL_KEYS: [&str; 7] = ["name", "kind", "min", "max", "sigma", "weight", "group"];
 
 /// The keys of one demonstration, inline or a file reference (SPEC §9).
 pub const DEMO_KEYS: [&str; 4] = ["name", "sensors", "motors", "file"];
@@ -339,8 +339,9 @@ impl<'de> Visitor<'de> for ChannelSeed<'_, '_> {
             max: None,
             sigma: None,
             weight: None,
+            group: None,
         };
-        let mut seen = [false; 6];
+        let mut seen = [false; CHANNEL_KEYS.len()];
         let mut unknown = Unknown::new(self.load);
         while let Some(key) = map.next_key::<String>()? {
             let Some(i) = CHANNEL_KEYS.iter().position(|k| *k == key) else {
@@ -366,7 +367,8 @@ impl<'de> Visitor<'de> for ChannelSeed<'_, '_> {
                 2 => entry.min = map.next_value()?,
                 3 => entry.max = map.next_value()?,
                 4 => entry.sigma = map.next_value()?,
-                _ => entry.weight = map.next_value()?,
+                5 => entry.weight = map.next_value()?,
+                _ => entry.group = map.next_value()?,
             }
         }
         unknown.report(Part::Channels, &entry.describe(self.index));

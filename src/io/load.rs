@@ -315,6 +315,7 @@ impl<'a> Load<'a> {
                     max,
                     sigma: entry.sigma,
                     weight: entry.weight.unwrap_or(1.0),
+                    group: entry.group,
                 });
                 read.known.push(kind.is_some());
                 positions.push(index);
@@ -643,6 +644,7 @@ pub(crate) struct ChannelEntry {
     pub(crate) max: Option<f64>,
     pub(crate) sigma: Option<f64>,
     pub(crate) weight: Option<f64>,
+    pub(crate) group: Option<String>,
 }
 
 impl ChannelEntry {

@@ -1,5 +1,6 @@
 //! `btr check`: a summary of a demo set and every problem found in it.
 
+use super::param::{self, Setting};
 use btr::format::shown;
 use btr::{ChannelKind, Model, TimeWindow};
 use std::path::PathBuf;
@@ -9,6 +10,10 @@ use std::process::ExitCode;
 pub struct Args {
     /// Demo-set file (JSON, SPEC §9).
     file: PathBuf,
+    /// Set a parameter (SPEC §8) over the file's, checked as the file's keys are:
+    /// `--param oversampling=4`. Repeatable.
+    #[arg(long = "param", value_name = "NAME=VALUE", value_parser = param::parse)]
+    params: Vec<Setting>,
 }
 
 fn bytes(n: usize) -> String {
@@ -30,8 +35,13 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
     let checked = btr::model::check_file(&args.file)?;
     let mut problems = checked.problems;
     println!("demo set: {}", args.file.display());
-    if let Some(model) = checked.model {
-        summary(&model, &mut problems)?;
+    if let Some(mut model) = checked.model {
+        match param::apply(&mut model, &args.params) {
+            Ok(()) => summary(&model, &mut problems)?,
+            Err(problem) => problems.push(problem),
+        }
+    } else if let Err(problem) = param::check(&args.params) {
+        problems.push(problem);
     }
     if problems.is_empty() {
         println!("ok");
