@@ -99,7 +99,16 @@ impl Channel {
         if self.kind == ChannelKind::Sensor {
             self.validate_sensor()?;
         }
-        self.validate_group()
+        let name = excerpt(&self.name);
+        match (&self.group, self.kind) {
+            (Some(group), ChannelKind::Sensor) if group.is_empty() => Err(Error::invalid(format!(
+                "channel '{name}': group must not be empty"
+            ))),
+            (Some(_), ChannelKind::Motor) => Err(Error::invalid(format!(
+                "channel '{name}': a motor channel has no group (a group shares a sensor σ)"
+            ))),
+            _ => Ok(()),
+        }
     }
 
     /// The rules of every channel, sensor or motor: a name, `min < max`, both finite,
@@ -180,20 +189,6 @@ impl Channel {
             )));
         }
         Ok(())
-    }
-
-    /// A sensor's `group` is not empty; a motor has none.
-    fn validate_group(&self) -> Result<()> {
-        let name = excerpt(&self.name);
-        match (&self.group, self.kind) {
-            (Some(group), ChannelKind::Sensor) if group.is_empty() => Err(Error::invalid(format!(
-                "channel '{name}': group must not be empty"
-            ))),
-            (Some(_), ChannelKind::Motor) => Err(Error::invalid(format!(
-                "channel '{name}': a motor channel has no group (a group shares a sensor σ)"
-            ))),
-            _ => Ok(()),
-        }
     }
 }
 

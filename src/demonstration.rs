@@ -514,15 +514,10 @@ impl DemoStore {
                 }
             }
             let name_bytes = d.name.as_ref().map_or(0, String::len);
-            out.held_bytes = out
-                .held_bytes
-                .saturating_add(Limits::demo_bytes(d.samples, values, name_bytes));
+            out.held_bytes += Limits::demo_bytes(d.samples, values, name_bytes);
             out.demos.push(DemoInfo {
-                name: d.name.clone(),
-                samples: d.samples,
                 first_sample: out.total_samples,
-                sensors: d.sensors.clone(),
-                motors: d.motors.clone(),
+                ..d.clone()
             });
             out.total_samples += d.samples;
         }

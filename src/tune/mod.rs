@@ -1,4 +1,4 @@
-//! Parameters from the demonstrations alone (SPEC §14): [`score`] says how well the
+//! Parameters from the demonstrations alone (SPEC §14): [`score()`] says how well the
 //! demonstrations replay each other with the model's parameters (leave one out, open
 //! loop); [`tune`] searches θ_τ, θ_I, α and the sensors' σ for the best score.
 //!
@@ -21,7 +21,7 @@
 //! let options = TuneOptions { max_evaluations: 20.0, ..TuneOptions::default() };
 //! let tuned = tune(&model, &options)?;
 //! assert!(tuned.best.value <= tuned.start.value);
-//! assert!(tuned.evaluations <= 20);
+//! assert!(tuned.evaluations <= 20.0);
 //! tuned.apply(&mut model)?; // the chosen parameters and σ
 //! # Ok::<(), btr::Error>(())
 //! ```
@@ -42,7 +42,7 @@ use space::{Dimension, Knob, Point};
 use std::time::{Duration, Instant};
 
 /// The default budget for a demo set of `n` demonstrations, in evaluations: 100 points
-/// on the first stage's batch of folds ([`first_stage_folds`]), and at least 16
+/// on the first stage's batch of folds (`first_stage_folds`), and at least 16
 /// evaluations: 100 evaluations up to 16 demonstrations, 16 from 100 on.
 pub fn default_evaluations(n: usize) -> f64 {
     let n = n.max(1);
@@ -212,7 +212,7 @@ pub(crate) fn first_stage_folds(n: usize) -> usize {
 const FIRST_STAGE_SHARE: f64 = 0.7;
 
 /// Searches θ_τ, θ_I, α and σ (those `options.only` names) for the lowest
-/// [`score`], starting from `model`'s own (SPEC §14.3); `progress` hears of every
+/// [`score()`], starting from `model`'s own (SPEC §14.3); `progress` hears of every
 /// point scored. Deterministic for a seed, whatever the thread count, except that
 /// `max_seconds` may end it earlier.
 pub fn tune_with_progress(
