@@ -44,10 +44,13 @@ fn demo(start: (f64, f64), rate: (f64, f64), samples: usize) -> Demonstration {
     Demonstration::new(sensors, motors)
 }
 
+/// One demonstration of [`demo`]: its start, its rates and its samples.
+type Shape = ((f64, f64), (f64, f64), usize);
+
 /// What a demo set is made of: the demonstrations and the detector's parameters.
 #[derive(Clone, Debug)]
 struct Case {
-    demos: Vec<((f64, f64), (f64, f64), usize)>,
+    demos: Vec<Shape>,
     window: usize,
     level: f64,
     hysteresis: f64,
