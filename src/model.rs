@@ -256,6 +256,14 @@ impl Model {
         let index = self.store.demos.len();
         let refuse =
             |message: String| Err(Error::invalid(format!("demonstration {index}: {message}")));
+        // The count first, then the samples as they come, then the bytes: the order in
+        // which a load meets the caps.
+        if index >= limits.max_demos {
+            return refuse(format!(
+                "the model would have {}",
+                Limits::exceeded("demonstrations", limits.max_demos, "max_demos")
+            ));
+        }
         let room = limits
             .max_total_samples
             .saturating_sub(self.store.total_samples);
@@ -279,12 +287,6 @@ impl Model {
                     limits.max_total_samples,
                     "max_total_samples"
                 )
-            ));
-        }
-        if index >= limits.max_demos {
-            return refuse(format!(
-                "the model would have {}",
-                Limits::exceeded("demonstrations", limits.max_demos, "max_demos")
             ));
         }
         self.check_new_bytes(samples, 0)

@@ -1,9 +1,11 @@
 //! The caps hold on every path as through the loaders: a model made in code
 //! (`Model::with_limits`, `Model::add_demo`, `Model::add_demo_row_major`) accepts a
-//! demo set exactly when the loader accepts it under the same limits, and a refusal
-//! names the same cap (`max_channels`, `max_demos`, `max_samples_per_demo`,
-//! `max_total_samples`, `max_model_bytes`); generated shapes around each cap. A refused demonstration
-//! leaves the model as it was.
+//! demo set exactly when the loader accepts it under the same limits, both refuse the
+//! same demonstration, and each names a cap (`max_channels`, `max_demos`,
+//! `max_samples_per_demo`, `max_total_samples`, `max_model_bytes`) that demonstration
+//! really passes (the loader meets the caps as the values stream in, so where a
+//! demonstration passes two, it may name the other); generated shapes around each cap.
+//! A refused demonstration leaves the model as it was.
 
 use btr::model::load_str_with_limits;
 use btr::{Channel, Demonstration, Limits, Model, Params};
@@ -75,9 +77,11 @@ proptest! {
         }).collect::<Vec<_>>(), "demos": demos});
         let loaded = load_str_with_limits(&document.to_string(), None, Path::new("."), &limits);
         // the same set in code
+        let mut refused_at = None;
         let in_code = (|| {
             let mut model = Model::with_limits(channels(sensors), Params::default(), limits)?;
             for (i, &len) in lengths.iter().enumerate() {
+                refused_at = Some(i);
                 let (s, m) = (rows(len, sensors, i as f64 * 0.1), rows(len, 1, 0.5));
                 let before = model.demo_count();
                 let added = if row_major {
@@ -98,8 +102,40 @@ proptest! {
                 prop_assert_eq!(a.limits(), b.limits());
             }
             (Err(a), Err(b)) => {
-                prop_assert!(cap_of(a).is_some(), "{}", a);
-                prop_assert_eq!(cap_of(a), cap_of(b), "loader: {} / in code: {}", a, b);
+                // What the set really passes: its channels, or demonstration j's caps.
+                let names: u64 = channels(sensors).iter().map(|c| c.name.len() as u64).sum();
+                let passed: Vec<&str> = if sensors + 1 > max_channels {
+                    vec!["max_channels"]
+                } else {
+                    let j = refused_at.expect("a demonstration was refused");
+                    let total: usize = lengths[..=j].iter().sum();
+                    let bytes: u64 = names
+                        + lengths[..=j]
+                            .iter()
+                            .map(|&len| Limits::demo_bytes(len, sensors + 1, 0))
+                            .sum::<u64>();
+                    prop_assert!(
+                        a.message().contains(&format!("demos[{j}]")),
+                        "the loader refuses demonstration {}: {}", j, a
+                    );
+                    [
+                        (j + 1 > max_demos, "max_demos"),
+                        (lengths[j] > max_samples_per_demo, "max_samples_per_demo"),
+                        (total > max_total_samples, "max_total_samples"),
+                        (bytes > max_model_bytes, "max_model_bytes"),
+                    ]
+                    .into_iter()
+                    .filter_map(|(over, cap)| over.then_some(cap))
+                    .collect()
+                };
+                for error in [a, b] {
+                    let cap = cap_of(error);
+                    prop_assert!(
+                        cap.is_some_and(|cap| passed.contains(&cap)),
+                        "{} names {:?}, the set passes {:?} (loader: {} / in code: {})",
+                        error, cap, passed, a, b
+                    );
+                }
                 prop_assert_eq!(b.kind(), btr::ErrorKind::InvalidArgument);
             }
             _ => prop_assert!(false, "loader {:?}, in code {:?}", loaded.err(), in_code.err()),

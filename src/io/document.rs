@@ -634,14 +634,10 @@ impl<'de> Visitor<'de> for DemosSeed<'_, '_> {
         let load = self.load;
         let max = load.limits.max_demos;
         let mut count = 0;
+        // An entry past `max_demos` is refused as it starts (DemoSeed), before any of
+        // its values is read, as `Model::add_demo` checks the count first.
         while let Some(entry) = seq.next_element_seed(DemoSeed { load, index: count })? {
-            if count == max {
-                return Err(de::Error::custom(Limits::exceeded(
-                    "demonstrations",
-                    max,
-                    "max_demos",
-                )));
-            }
+            debug_assert!(count < max);
             count += 1;
             load.demo_done(entry);
             load.halt()?;
@@ -659,6 +655,14 @@ pub(crate) struct DemoSeed<'a, 'b> {
 impl<'de> DeserializeSeed<'de> for DemoSeed<'_, '_> {
     type Value = DemoEntry;
     fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<DemoEntry, D::Error> {
+        let max = self.load.limits.max_demos;
+        if self.index >= max {
+            return Err(de::Error::custom(Limits::exceeded(
+                "demonstrations",
+                max,
+                "max_demos",
+            )));
+        }
         d.deserialize_map(self)
     }
 }
