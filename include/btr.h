@@ -288,6 +288,13 @@ size_t btr_model_demo_length(const struct btr_model *model, size_t demo);
 const char *btr_model_sensor_name(const struct btr_model *model, size_t index);
 
 /**
+ * Writes the weight of sensor channel `index` (SPEC §2: the exponent on its
+ * likelihood, 0 = the sensor is ignored) into `*weight`. An index past the sensors is
+ * `BTR_ERROR_INVALID_ARGUMENT`, and `*weight` is not written.
+ */
+btr_status btr_model_sensor_weight(const struct btr_model *model, size_t index, double *weight);
+
+/**
  * Name of motor channel `index` (as `btr_model_sensor_name`).
  */
 const char *btr_model_motor_name(const struct btr_model *model, size_t index);
@@ -311,7 +318,8 @@ const char *btr_param_name(size_t index);
 
 /**
  * Writes what parameter `index`'s value is (`BTR_PARAM_REAL`, `BTR_PARAM_INTEGER` or
- * `BTR_PARAM_STRING`) into `*kind`. An index past the end is
+ * `BTR_PARAM_STRING`) into `*kind`; an optional one (`lost_threshold`) is a real whose
+ * NaN is none. An index past the end is
  * `BTR_ERROR_INVALID_ARGUMENT`, and `*kind` is not written.
  */
 btr_status btr_param_kind(size_t index, btr_param_type *kind);

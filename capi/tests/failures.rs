@@ -796,6 +796,32 @@ fn queries(t: &mut Transcript) {
                 );
             }
         }
+        for mask in 0..4 {
+            for index in [0, 1, 2, usize::MAX] {
+                let mut weight = -123.0;
+                clear_last_error();
+                let status = btr_model_sensor_weight(
+                    pointer(mask, 0, model.cast_const()),
+                    index,
+                    pointer_mut(mask, 1, &mut weight),
+                );
+                let model_arg = if is_null(mask, 0) {
+                    "model=NULL"
+                } else {
+                    "model"
+                };
+                let weight_arg = if is_null(mask, 1) {
+                    "weight=NULL"
+                } else {
+                    "weight"
+                };
+                t.status(
+                    &format!("btr_model_sensor_weight({model_arg}, {index}, {weight_arg})"),
+                    status,
+                    &format!(" weight {weight}"),
+                );
+            }
+        }
         btr_model_free(null_mut());
         t.line("btr_model_free(NULL)", "nothing");
         let mut replay = null_mut();

@@ -167,6 +167,17 @@ class Model(_native.Handle):
             return [self._lib.btr_model_sensor_name(handle, i).decode() for i in range(count)]
 
     @property
+    def sensor_weights(self) -> List[float]:
+        """Each sensor's weight (SPEC §2), in channel order, as the library holds it."""
+        with self._using() as handle:
+            weights = []
+            for i in range(self._lib.btr_model_sensor_count(handle)):
+                value = ctypes.c_double()
+                _native.check(self._lib.btr_model_sensor_weight(handle, i, ctypes.byref(value)))
+                weights.append(value.value)
+            return weights
+
+    @property
     def motor_names(self) -> List[str]:
         with self._using() as handle:
             count = self._lib.btr_model_motor_count(handle)

@@ -110,6 +110,7 @@ _PROTOTYPES = {
     "btr_model_demo_length": (_size, [_handle, _size]),
     "btr_model_sensor_name": (_text, [_handle, _size]),
     "btr_model_motor_name": (_text, [_handle, _size]),
+    "btr_model_sensor_weight": (_status, [_handle, _size, ctypes.POINTER(ctypes.c_double)]),
     "btr_model_free": (None, [_handle]),
     "btr_param_count": (_size, []),
     "btr_param_name": (_text, [_size]),

@@ -19,6 +19,15 @@ def test_model_built_from_channels_and_demos(model):
         model.demo_length(2)
 
 
+def test_sensor_weights_are_the_library_s():
+    channels = [btr.Channel.sensor("a", 0, 1, 0.1, weight=0.25), btr.Channel.sensor("b", 0, 1, 0.1, weight=0.0),
+                btr.Channel.sensor("c", 0, 1, 0.1), btr.Channel.motor("m", -1, 1)]
+    assert btr.Model(channels).sensor_weights == [0.25, 0.0, 1.0]
+    text = json.dumps({"channels": [{"name": "x", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1, "weight": 3},
+                                    {"name": "m", "kind": "motor", "min": 0, "max": 1}], "demos": []})
+    assert btr.Model.from_json(text).sensor_weights == [3.0]
+
+
 def test_replay_of_a_model_built_in_code_follows_the_matching_demo(model):
     replay = btr.Replay(model)
     for distance in RAMP[:12]:

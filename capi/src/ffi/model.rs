@@ -286,6 +286,32 @@ pub unsafe extern "C" fn btr_model_sensor_name(
     Some(model.as_ref()?.sensor_names.get(index)?.as_ptr())
 }
 
+/// Writes the weight of sensor channel `index` (SPEC §2: the exponent on its
+/// likelihood, 0 = the sensor is ignored) into `*weight`. An index past the sensors is
+/// `BTR_ERROR_INVALID_ARGUMENT`, and `*weight` is not written.
+#[export]
+#[no_mangle]
+pub unsafe extern "C" fn btr_model_sensor_weight(
+    model: *const btr_model,
+    index: usize,
+    weight: *mut f64,
+) -> btr_status {
+    let model = arg(model, "model")?;
+    let weight = arg_mut(weight, "weight")?;
+    let channels = model.model.sensor_channels();
+    let channel = channels.get(index).ok_or_else(|| {
+        fail(
+            ErrorKind::InvalidArgument,
+            format_args!(
+                "sensor channel {index} does not exist (the model has {})",
+                channels.len()
+            ),
+        )
+    })?;
+    *weight = channel.weight;
+    Ok(BTR_OK)
+}
+
 /// Name of motor channel `index` (as `btr_model_sensor_name`).
 #[export]
 #[no_mangle]

@@ -87,6 +87,30 @@ static void test_model_building(void) {
   CHECK(strcmp(btr_model_motor_name(model, 0), "speed") == 0);
   CHECK(btr_model_sensor_name(model, 2) == NULL);
   CHECK(btr_model_motor_name(model, 1) == NULL);
+  {
+    /* The weights the library holds (SPEC §2), written only on success. */
+    btr_channel weighted[3] = {
+        {"a", BTR_CHANNEL_SENSOR, 0.0, 1.0, 0.1, 0.25},
+        {"b", BTR_CHANNEL_SENSOR, 0.0, 1.0, 0.1, 0.0},
+        {"m", BTR_CHANNEL_MOTOR, -1.0, 1.0, 0.0, 7.0},
+    };
+    btr_model *w = NULL;
+    CHECK_STATUS(btr_model_new(weighted, 3, &w), BTR_OK);
+    double weight = -1.0;
+    CHECK_STATUS(btr_model_sensor_weight(w, 0, &weight), BTR_OK);
+    CHECK(weight == 0.25);
+    CHECK_STATUS(btr_model_sensor_weight(w, 1, &weight), BTR_OK);
+    CHECK(weight == 0.0);
+    weight = -1.0;
+    CHECK_STATUS(btr_model_sensor_weight(w, 2, &weight), BTR_ERROR_INVALID_ARGUMENT);
+    CHECK(weight == -1.0 && contains(btr_last_error(), "sensor channel 2 does not exist"));
+    CHECK_STATUS(btr_model_sensor_weight(NULL, 0, &weight), BTR_ERROR_NULL_ARGUMENT);
+    CHECK_STATUS(btr_model_sensor_weight(w, 0, NULL), BTR_ERROR_NULL_ARGUMENT);
+    CHECK(weight == -1.0);
+    CHECK_STATUS(btr_model_sensor_weight(model, 1, &weight), BTR_OK);
+    CHECK(weight == 1.0);
+    btr_model_free(w);
+  }
 
   double value = 0.0;
   CHECK_STATUS(btr_model_get_param(model, "theta_tau", &value), BTR_OK);

@@ -53,6 +53,13 @@ void test_wrapper() {
   CHECK(model.demo_length(0) == 3 && model.demo_length(1) == 3 && model.demo_length(2) == 0);
   CHECK((model.sensor_names() == std::vector<std::string>{"left", "right"}));
   CHECK((model.motor_names() == std::vector<std::string>{"speed"}));
+  CHECK((model.sensor_weights() == std::vector<double>{1.0, 1.0}));
+  {
+    btr::Model weighted = btr::Model::from_channels({{"a", BTR_CHANNEL_SENSOR, 0.0, 1.0, 0.1, 0.5},
+                                                     {"b", BTR_CHANNEL_SENSOR, 0.0, 1.0, 0.1, 0.0},
+                                                     {"m", BTR_CHANNEL_MOTOR, -1.0, 1.0, 0.0, 1.0}});
+    CHECK((weighted.sensor_weights() == std::vector<double>{0.5, 0.0}));
+  }
   model.set_param("theta_tau", 0.4);
   CHECK(model.param("theta_tau") == 0.4);
   model.set_param("observation_model", std::string("cauchy"));

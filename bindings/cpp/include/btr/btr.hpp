@@ -110,6 +110,14 @@ class Model {
     return names;
   }
 
+  /// Each sensor's weight (SPEC §2: the exponent on its likelihood, 0 = ignored), in
+  /// channel order.
+  std::vector<double> sensor_weights() const {
+    std::vector<double> weights(sensor_count(), 0.0);
+    for (std::size_t i = 0; i < weights.size(); ++i) detail::check(btr_model_sensor_weight(model_, i, &weights[i]));
+    return weights;
+  }
+
   /// Sets a numeric SPEC §8 parameter by name (e.g. "theta_tau"); NaN removes the
   /// optional "lost_threshold".
   void set_param(const std::string &name, double value) {
