@@ -23,15 +23,22 @@
 //   max_blind periods in a row that did not (failed steps, readings all
 //   missing, only weight-0 readings, unusable messages) a reading that cannot
 //   inform is not stepped (the replay keeps its state): zero command.
+// - Lost (SPEC §15), with stop_when_lost: once a step leaves the replay's
+//   lost detector `lost`, the output is zero until the operator says so: a
+//   reset (the replay starts again), or resume_lost() once the detector reads
+//   `tracking` again. Readings are still stepped meanwhile, so the detector
+//   (and whoever watches the posterior) follows the robot; the stop does not
+//   lift by itself when the evidence recovers.
 // - Steps go through btr::Replay::try_step: a failed step allocates nothing
 //   and throws nothing; it is answered with a zero command.
 // - The output is zero for every btr_safety::Reason but none, in the order
-//   paused, error, stale, no_data, finished, blind.
+//   paused, error, stale, no_data, finished, blind, lost.
 #pragma once
 
 #include <btr/btr.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -55,6 +62,8 @@ struct Settings {
   std::uint64_t max_blind = 0;   // blind periods in a row before zero commands (0 = no limit)
   std::vector<double> weights;   // the sensors' weights (SPEC §2), in channel order
   bool zero_before_data = true;  // idle() asks for zero commands before the first reading too
+  bool stop_when_lost = false;   // zero commands once the replay is found lost (needs lost_threshold)
+  double lost_threshold = NAN;   // the model's lost_threshold (SPEC §8; NaN: no calibration)
 };
 
 // What the loop did with a reading.
@@ -91,6 +100,11 @@ class ReplayLoop {
       throw std::invalid_argument("the replay loop needs one weight per sensor channel: " +
                                   std::to_string(settings_.weights.size()) + " for " +
                                   std::to_string(replay.sensor_count()) + " sensors");
+    }
+    if (settings_.stop_when_lost && !std::isfinite(settings_.lost_threshold)) {
+      throw std::invalid_argument(
+          "stopping when lost needs the lost detector's calibration, and the demo set has no lost_threshold "
+          "(btr calibrate writes it)");
     }
   }
 
@@ -139,15 +153,27 @@ class ReplayLoop {
     return std::nullopt;
   }
 
-  // The replay starts again from its initial state; the finished latch and the
-  // last error are forgotten. Readings' freshness and the blind count are kept:
-  // they describe the robot's sensors, not the run. Returns the C status.
+  // The replay starts again from its initial state; the finished latch, the
+  // lost stop and the last error are forgotten. Readings' freshness and the
+  // blind count are kept: they describe the robot's sensors, not the run.
+  // Returns the C status.
   btr_status reset() {
     const btr_status status = btr_replay_reset(replay_.get());
     if (status < 0) return status;
     monitor_.reset();
     last_error_.clear();
+    lost_ = false;
     return status;
+  }
+
+  // Lifts the lost stop when the detector reads `tracking` again (the way
+  // was cleared, the robot put back on a demonstrated path); false, and the
+  // stop kept, while it still reads `lost`. True when there was no stop.
+  bool resume_lost() {
+    if (!lost_) return true;
+    if (replay_.lost()) return false;
+    lost_ = false;
+    return true;
   }
 
   // ~stop / ~start: while paused nothing is stepped and the output is zero.
@@ -160,6 +186,7 @@ class ReplayLoop {
     const Reason r = monitor_.zero_reason(now);
     if (r != Reason::none) return r;
     if (blind_.blind()) return Reason::blind;
+    if (lost_) return Reason::lost;
     return Reason::none;
   }
 
@@ -174,6 +201,10 @@ class ReplayLoop {
     } else if (r == Reason::blind) {
       text += " for more than " + std::to_string(blind_.limit()) + " periods";
       if (!limit_name.empty()) text += " (" + limit_name + ")";
+    } else if (r == Reason::lost) {
+      text += " (mean surprise " + number(lost_statistic_) + " nats above lost_threshold " +
+              number(settings_.lost_threshold) + " at step " + std::to_string(lost_step_) + ", now " +
+              number(replay_.lost_statistic()) + (replay_.lost() ? ", still lost" : ", tracking again") + ")";
     }
     return text;
   }
@@ -193,6 +224,10 @@ class ReplayLoop {
   const std::string &last_error() const { return last_error_; }
   double min_period() const { return limiter_.min_period(); }
   const btr_safety::Monitor &monitor() const { return monitor_; }
+  bool stop_when_lost() const { return settings_.stop_when_lost; }
+  double lost_threshold() const { return settings_.lost_threshold; }
+  bool lost_stop() const { return lost_; }                  // zero commands for being lost
+  std::uint64_t lost_stops() const { return lost_stops_; }  // times the replay was stopped for it
 
  private:
   // One period with `observation`: step it if every rule allows, then answer.
@@ -214,6 +249,12 @@ class ReplayLoop {
       return a;
     }
     monitor_.step_done(status == BTR_FINISHED);
+    if (settings_.stop_when_lost && !lost_ && replay_.lost()) {
+      lost_ = true;
+      lost_step_ = replay_.step_count();
+      lost_statistic_ = replay_.lost_statistic();
+      ++lost_stops_;
+    }
     return answer(Kind::stepped, now, tag);
   }
 
@@ -233,6 +274,16 @@ class ReplayLoop {
   bool running_ = true;
   std::uint64_t errors_ = 0, missing_ = 0;
   std::string last_error_;
+  bool lost_ = false;            // stopped for being lost, until reset() or resume_lost()
+  std::uint64_t lost_step_ = 0;  // the step that found it lost
+  double lost_statistic_ = 0.0;  // the detector's statistic then
+  std::uint64_t lost_stops_ = 0;
+
+  static std::string number(double x) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.3g", x);
+    return text;
+  }
 };
 
 }  // namespace btr_loop

@@ -9,6 +9,7 @@
 
 #include "btr_check.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -335,7 +336,9 @@ void rules() {
   expect(threw, "weights that do not fit the sensors are refused");
 }
 
-// The weights the programs give the loop, read from the demo-set file.
+// The weights the programs give the loop: the library's (btr_model_sensor_weight),
+// as the demo-set file gives them; the recorders' channel reading refuses what
+// the library refuses, naming the file.
 void weights_from_file(const std::string &folder) {
   const std::string path = folder + "/btr_replay_loop_test.json";
   const char *channels =
@@ -346,12 +349,9 @@ void weights_from_file(const std::string &folder) {
           "demos": [{"sensors": [[0, 0, 0], [1, 1, 1]], "motors": [[0], [1]]}]})";
   std::ofstream(path) << channels;
   const btr::Model m = btr::Model::from_file(path);
-  expect(btr_demo_set::sensor_weights(path, m) == std::vector<double>{0.25, 0.0, 1.0},
-         "weights in sensor order, 1 where none is given");
-  std::ofstream(path) << R"({"channels": [{"name": "a", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1},
-                                          {"name": "m", "kind": "motor", "min": 0, "max": 1}]})";
-  expect(btr_check::throws<std::runtime_error>([&] { btr_demo_set::sensor_weights(path, m); }),
-         "a file whose sensors are not the model's is refused");
+  expect(m.sensor_weights() == std::vector<double>{0.25, 0.0, 1.0}, "weights in sensor order, 1 where none is given");
+  expect(btr_demo_set::channels(path).sensors == std::vector<std::string>{"a", "b", "c"},
+         "the recorders' channels in sensor order");
   std::ofstream(path) << R"({"channels": [{"name": "a", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.1,
                                            "weight": -1}, {"name": "m", "kind": "motor", "min": 0, "max": 1}]})";
   bool named = false;
@@ -364,13 +364,183 @@ void weights_from_file(const std::string &folder) {
   std::remove(path.c_str());
 }
 
+// ---- the lost stop ---------------------------------------------------------
+
+// A reading of demonstration 0 at sample t (the model above), and one no
+// demonstration explains (s0 at its top, s2 at its bottom).
+std::vector<double> on_path(int t) {
+  const double x = 0.02 * t;
+  return {x, 1.0 - x, 0.5 + 0.01 * t};
+}
+const std::vector<double> kOffPath = {1.0, nan, 0.0};
+
+// The largest statistic of a replay without a threshold over demonstration 0's
+// readings, and the statistic once the off-path reading has filled the window.
+std::pair<double, double> statistics(const btr::Model &m) {
+  btr::Replay replay(m);
+  std::vector<double> command(2);
+  double clean = -inf;
+  for (int t = 0; t < 40; ++t) {
+    replay.try_step(on_path(t).data(), 3, command.data(), 2);
+    clean = std::max(clean, replay.lost_statistic());
+  }
+  for (int k = 0; k < 10; ++k) replay.try_step(kOffPath.data(), 3, command.data(), 2);
+  return {clean, replay.lost_statistic()};
+}
+
+// The model with a threshold between what its own path and the off-path
+// readings give (as a calibration would set it), and the settings that stop.
+double calibrate(btr::Model &m) {
+  const auto [clean, off] = statistics(m);
+  expect(off > clean + 3.0, "the off-path reading is far more surprising than the path (" + std::to_string(clean) +
+                                " against " + std::to_string(off) + " nats)");
+  const double h = (clean + off) / 2.0;
+  m.set_param("lost_threshold", h);
+  return h;
+}
+
+// A reading as the programs hand it over: its input fresh, then stepped.
+Answer feed(ReplayLoop &loop, const std::vector<double> &reading, double now) {
+  loop.received(now);
+  return loop.reading(reading.data(), reading.size(), now);
+}
+
+Settings stopping(double h) {
+  Settings s = settings(0);
+  s.stop_when_lost = true;
+  s.lost_threshold = h;
+  return s;
+}
+
+void lost_rules() {
+  btr::Model m = model();
+  const double h = calibrate(m);
+  {
+    btr::Replay replay(m);
+    ReplayLoop loop(replay, stopping(h), 0.0);
+    double t = 0.0;
+    int k = 0;
+    bool moving = true;
+    for (; k < 10; ++k) {
+      const Answer a = feed(loop, on_path(k), t += 0.1);
+      moving = moving && a.reason == Reason::none && !is_zero(*a.command);
+    }
+    expect(moving && !replay.lost(), "on the demonstrated path: tracking, the replay's commands");
+    int steps_to_lost = 0;
+    Answer a{};
+    do {
+      a = feed(loop, kOffPath, t += 0.1);
+      ++steps_to_lost;
+    } while (!replay.lost() && steps_to_lost < 50);
+    expect(replay.lost() && a.kind == Kind::stepped && a.reason == Reason::lost && is_zero(*a.command) &&
+               loop.lost_stop() && loop.lost_stops() == 1,
+           "the step that finds the replay lost is answered with a zero command (after " +
+               std::to_string(steps_to_lost) + " off-path steps)");
+    const std::string why = loop.explain(Reason::lost, t);
+    expect(why.find("lost_threshold") != std::string::npos && why.find("still lost") != std::string::npos,
+           "the reason names the threshold and the state: " + why);
+    expect(!loop.resume_lost() && loop.lost_stop(), "no resuming while the detector reads lost");
+    // Back on the path: the detector may read tracking again, the stop stays.
+    bool zero = true;
+    const std::uint64_t before = replay.step_count();
+    for (int j = 0; j < 30; ++j) {
+      const Answer b = feed(loop, on_path(k + j), t += 0.1);
+      zero = zero && b.kind == Kind::stepped && b.reason == Reason::lost && is_zero(*b.command);
+    }
+    expect(zero && replay.step_count() == before + 30,
+           "while stopped for being lost, readings are stepped and answered with zero commands");
+    expect(!replay.lost(), "back on the path the detector reads tracking again");
+    expect(loop.explain(Reason::lost, t).find("tracking again") != std::string::npos, "the reason says so");
+    expect(loop.resume_lost() && !loop.lost_stop() && loop.reason(t) == Reason::none, "resume once tracking");
+    const Answer c = feed(loop, on_path(k + 30), t += 0.1);
+    expect(c.reason == Reason::none && !is_zero(*c.command), "the replay's commands again after resuming");
+    // A reset lifts the stop too, and empties the detector's window.
+    for (int j = 0; j < 20 && !loop.lost_stop(); ++j) feed(loop, kOffPath, t += 0.1);
+    expect(loop.lost_stop() && loop.lost_stops() == 2, "found lost again");
+    expect(loop.reset() == BTR_OK && !loop.lost_stop() && !replay.lost() && loop.reason(t) == Reason::none,
+           "a reset lifts the stop");
+    const Answer d = feed(loop, on_path(0), t += 0.1);
+    expect(d.reason == Reason::none && !is_zero(*d.command), "the replay's commands after the reset");
+  }
+  {
+    // Without stop_when_lost the detector reports, the robot is not stopped.
+    btr::Replay replay(m);
+    ReplayLoop loop(replay, settings(0), 0.0);
+    bool moving = true;
+    for (int j = 0; j < 20; ++j) {
+      const Answer a = feed(loop, kOffPath, 0.1 * (j + 1));
+      moving = moving && a.reason == Reason::none && !is_zero(*a.command);
+    }
+    expect(replay.lost() && moving && !loop.lost_stop(), "without stop_when_lost: found lost, still moving");
+  }
+  bool threw = false;
+  try {
+    btr::Replay replay(model());
+    ReplayLoop loop(replay, stopping(nan), 0.0);
+  } catch (const std::invalid_argument &e) {
+    threw = std::string(e.what()).find("lost_threshold") != std::string::npos;
+  }
+  expect(threw, "stopping when lost without a calibration is refused, naming lost_threshold");
+}
+
+// The stop over random interleavings of on- and off-path readings, resumes and
+// resets: the output is zero exactly while the stop holds, and the stop holds
+// from a step that leaves the detector lost until a reset, or a resume while
+// the detector reads tracking.
+void lost_interleavings(std::uint64_t seed) {
+  btr::Model m = model();
+  const double h = calibrate(m);
+  const int trials = 200;
+  int mismatches = 0, stops = 0, resumes = 0;
+  for (int trial = 0; trial < trials; ++trial) {
+    std::mt19937_64 random(seed + static_cast<std::uint64_t>(trial));
+    btr::Replay replay(m);
+    ReplayLoop loop(replay, stopping(h), 0.0);
+    bool held = false;
+    int sample = 0;
+    for (int period = 0; period < 60; ++period) {
+      const double now = 0.1 * (period + 1);
+      const unsigned roll = static_cast<unsigned>(random() % 20);
+      if (roll == 0) {
+        loop.reset();
+        held = false;
+        sample = 0;
+        continue;
+      }
+      if (roll <= 2) {
+        const bool tracking = !replay.lost(), was_held = held;
+        const bool resumed = loop.resume_lost();
+        if (held && tracking) held = false;
+        resumes += was_held && !held ? 1 : 0;
+        mismatches += resumed != !held;
+        continue;
+      }
+      const bool off = roll <= 8;
+      const std::vector<double> reading = off ? kOffPath : on_path(sample++ % 40);
+      const Answer a = feed(loop, reading, now);
+      if (replay.lost() && !held) {
+        held = true;
+        ++stops;
+      }
+      mismatches += (a.reason == Reason::lost) != held;
+      mismatches += is_zero(*a.command) != held;
+      mismatches += loop.lost_stop() != held;
+    }
+  }
+  expect(mismatches == 0 && stops > trials && resumes > trials / 4,
+         "the lost stop over " + std::to_string(trials) + " random interleavings of on- and off-path readings, " +
+             "resumes and resets (" + std::to_string(stops) + " stops, " + std::to_string(resumes) + " lifted, " +
+             std::to_string(mismatches) +
+             " mismatches)");
+}
+
 }  // namespace
 
 int main(int argc, char **argv) {
   if (auto status = btr_check::usage(argc, argv, "[FOLDER]",
                                      "Checks of the replay loop (btr_replay_loop.hpp): blind periods over random "
-                                     "interleavings, rate, staleness, errors, pause, finish; the weights read from a "
-                                     "demo set (FOLDER, default the current one, receives a scratch file).",
+                                     "interleavings, rate, staleness, errors, pause, finish, the lost stop; the weights "
+                                     "of a demo set (FOLDER, default the current one, receives a scratch file).",
                                      0, 1)) {
     return *status;
   }
@@ -379,6 +549,8 @@ int main(int argc, char **argv) {
     bypasses();
     rules();
     weights_from_file(argc > 1 ? argv[1] : ".");
+    lost_rules();
+    lost_interleavings(btr_check::seed(1));
   } catch (const std::exception &e) {
     expect(false, std::string("unexpected exception: ") + e.what());
   }

@@ -34,7 +34,7 @@
 //             (latched until reset()).
 // can_step() is true when no source is stale or missing and the finished latch
 // does not stop the robot; an error does not block the next step (it is how
-// the error clears). The other reasons (paused, blind, shutdown) are the
+// the error clears). The other reasons (paused, blind, lost, shutdown) are the
 // replay loop's and the program's. Shutdown is the caller's business: always
 // publish a zero command on exit.
 #pragma once
@@ -56,6 +56,7 @@ enum class Reason {
   no_data,   // a sensor input has not delivered yet (within the timeout of the start)
   finished,  // the replay finished and the program stops then
   blind,     // too many periods in a row without a reading that informs the replay
+  lost,      // the lost detector (SPEC §15) found the replay lost: no demonstration explains the readings
   shutdown,  // the program is ending
 };
 
@@ -68,6 +69,7 @@ inline const char *describe(Reason reason) {
     case Reason::stale: return "sensors stale";
     case Reason::finished: return "replay finished";
     case Reason::blind: return "no reading that informs the replay";
+    case Reason::lost: return "lost: the demonstrations do not explain the readings";
     case Reason::shutdown: return "shutting down";
   }
   return "unknown";
@@ -86,7 +88,8 @@ inline Level level(Reason reason) {
     case Reason::shutdown: return Level::info;
     case Reason::stale:
     case Reason::blind: return Level::warning;
-    case Reason::error: return Level::error;
+    case Reason::error:
+    case Reason::lost: return Level::error;
   }
   return Level::error;
 }

@@ -60,8 +60,8 @@ int main(int argc, char **argv) {
   expect(keep_going.finished(), "finished still reported");
 
   // Every reason has its own words and a level; only none is not a zero command.
-  const Reason reasons[] = {Reason::none,     Reason::paused, Reason::error,   Reason::stale,
-                            Reason::no_data,  Reason::finished, Reason::blind, Reason::shutdown};
+  const Reason reasons[] = {Reason::none,     Reason::paused,   Reason::error, Reason::stale,   Reason::no_data,
+                            Reason::finished, Reason::blind,    Reason::lost,  Reason::shutdown};
   std::set<std::string> words;
   for (Reason r : reasons) words.insert(btr_safety::describe(r));
   expect(words.size() == sizeof reasons / sizeof reasons[0] && words.count("unknown") == 0,
@@ -69,6 +69,7 @@ int main(int argc, char **argv) {
   expect(btr_safety::level(Reason::error) == btr_safety::Level::error &&
              btr_safety::level(Reason::stale) == btr_safety::Level::warning &&
              btr_safety::level(Reason::blind) == btr_safety::Level::warning &&
+             btr_safety::level(Reason::lost) == btr_safety::Level::error &&
              btr_safety::level(Reason::finished) == btr_safety::Level::info,
          "errors are errors, input faults warnings, expected states information");
 

@@ -75,12 +75,13 @@ void test_wrapper() {
     } else {
       const double value = model.param(p.name);
       model.set_param(p.name, value);
-      CHECK(model.param(p.name) == value);
+      // an optional parameter left unset reads NaN, and setting NaN leaves it unset
+      CHECK(model.param(p.name) == value || (std::isnan(value) && std::isnan(model.param(p.name))));
       if (p.kind == btr::ParamKind::integer) CHECK(value == static_cast<double>(static_cast<long long>(value)));
     }
   }
   CHECK(parameters.front().name == "theta_tau" && parameters.front().kind == btr::ParamKind::real);
-  CHECK(parameters.back().name == "threads" && parameters.back().kind == btr::ParamKind::integer);
+  CHECK(parameters.back().name == "lost_level" && parameters.back().kind == btr::ParamKind::real);
   CHECK(status_of([&] { model.set_param("alpha", 3.0); }) == BTR_ERROR_INVALID_ARGUMENT);
   CHECK(status_of([&] { model.add_demo({0.1}, {0.0}, 1); }) == BTR_ERROR_SIZE_MISMATCH);
   CHECK(status_of([] { btr::Model::from_file("/nonexistent.json"); }) == BTR_ERROR_IO);
