@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Install, from Debian's packages, everything the ROS 1 node and its test need:
 # catkin, roscpp and the message packages, diagnostic_updater, rospy/rostest,
-# rosbag, roscore, nlohmann-json (the replay node reads the sensors' weights),
-# cmake and a C++ compiler. Idempotent: packages already
+# rosbag, roscore, rosrun (rosbash) and image_view (ros-image-view: the
+# picture of the posterior is viewed, and saved by its test, with it),
+# nlohmann-json (the shared recorder rules' test), valgrind (the shared rules'
+# tests run under it), cmake and a C++ compiler. Idempotent: packages already
 # installed are left alone, and nothing is fetched when all are present.
 set -euo pipefail
 
@@ -16,6 +18,7 @@ packages=(
   python3-rostopic python3-rosservice python3-rosnode python3-rosparam
   python3-std-msgs python3-geometry-msgs python3-sensor-msgs python3-std-srvs
   python3-diagnostic-msgs python3-rosunit rosout
+  rosbash ros-image-view valgrind
 )
 
 # shellcheck source=lib.sh

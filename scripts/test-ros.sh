@@ -2,7 +2,8 @@
 # The ROS 1 test, from a fresh machine: installs ROS 1 from Debian's packages,
 # installs the btr library into a prefix under the build directory, runs the
 # rules the nodes share with the LCM programs (examples_cpp/common, the replay
-# loop against the library, under valgrind) and the adapters' arithmetic,
+# loop against the library, under valgrind), the adapters' arithmetic and
+# the posterior picture,
 # builds the btr_ros catkin package against the library, starts a real roscore
 # on a free loopback port and runs the nodes' test on rostest
 # (examples_cpp/ros1/btr_ros/test/node.test, node_test.py: one unittest test
@@ -126,6 +127,10 @@ unit btr_replay_loop_test "the replay loop shared with btr-lcm-replay" "$common/
   "${lib[@]}" -- "$build" && under_valgrind btr_replay_loop_test "the replay loop" "$build"
 unit sensor_math_test "LaserScan and IMU adapters on generated messages" "$package/test/sensor_math_test.cpp" \
   -I"$package/src" && under_valgrind sensor_math_test "the adapters"
+# -O1: under valgrind, the pixel-by-pixel comparison of generated pictures takes seconds, not minutes.
+unit posterior_image_test "the posterior picture, pixel by pixel on generated replays" \
+  "$package/test/posterior_image_test.cpp" -O1 -I"$package/src" "${lib[@]}" -- --cost &&
+  under_valgrind posterior_image_test "the posterior picture"
 
 # A catkin workspace holding the package (linked, as a user would).
 mkdir -p "$ws/src"

@@ -10,7 +10,6 @@ find_package(catkin REQUIRED COMPONENTS
   roscpp std_msgs geometry_msgs sensor_msgs std_srvs diagnostic_updater)
 # The installed btr library: pass -DCMAKE_PREFIX_PATH=<its install prefix>.
 find_package(btr REQUIRED)
-find_package(nlohmann_json 3 REQUIRED)  # the sensors' weights, read from the demo set
 
 # The replay loop and the zero-command rules (btr_replay_loop.hpp, btr_safety.hpp)
 # are shared with the other middleware examples in examples_cpp/common. A
@@ -40,7 +39,7 @@ foreach(target btr_ros_inputs btr_node btr_record_node)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
 endforeach()
-target_link_libraries(btr_node PRIVATE btr_ros_inputs nlohmann_json::nlohmann_json)
+target_link_libraries(btr_node PRIVATE btr_ros_inputs)
 target_link_libraries(btr_record_node PRIVATE btr_ros_inputs)
 set_target_properties(btr_node btr_record_node PROPERTIES INSTALL_RPATH_USE_LINK_PATH TRUE)
 

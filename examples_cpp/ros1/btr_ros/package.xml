@@ -20,10 +20,10 @@
   <depend>sensor_msgs</depend>
   <depend>std_srvs</depend>
   <depend>diagnostic_updater</depend>
-  <build_depend>nlohmann-json-dev</build_depend>
 
   <exec_depend>rosbag</exec_depend>
   <test_depend>rospy</test_depend>
   <test_depend>rostest</test_depend>
+  <test_depend>image_view</test_depend>
   <test_depend>rosunit</test_depend>
 </package>

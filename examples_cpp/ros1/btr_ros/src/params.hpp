@@ -1,6 +1,7 @@
 // Reading and checking the node's parameters; every failure names the parameter.
 #pragma once
 
+#include <btr/btr.hpp>
 #include <ros/ros.h>
 #include <xmlrpcpp/XmlRpcValue.h>
 
@@ -101,8 +102,58 @@ inline const std::vector<std::string> &shared_params() {
   return names;
 }
 inline const std::vector<std::string> &replay_only_params() {
-  static const std::vector<std::string> names = {"stop_on_finish", "max_blind_steps"};
+  static const std::vector<std::string> names = {"stop_on_finish", "max_blind_steps", "stop_when_lost",
+                                                 "posterior_image_rate", "params"};
   return names;
+}
+
+// The library's parameters (SPEC §8), as the library lists them
+// (btr_param_count / btr_param_name / btr_param_kind): a new row of the
+// library's table is a new key of ~params with nothing to change here.
+inline std::vector<std::string> library_param_names() {
+  std::vector<std::string> names;
+  for (const btr::Parameter &p : btr::parameters()) names.push_back(p.name);
+  return names;
+}
+
+// ~params, a map of SPEC §8 parameters over the demo set's own `params`
+// (e.g. `params: {alpha: 0.02, lost_threshold: 4.5}`): each key must be a
+// parameter the library lists, each value of its kind (a number for a real,
+// a whole number for an integer, a word for a string) and one the library
+// accepts; ConfigError naming ~params/KEY otherwise. Applied to `model`
+// before a replay is made.
+inline void apply_library_params(const ros::NodeHandle &pnh, btr::Model &model) {
+  if (!pnh.hasParam("params")) return;
+  XmlRpc::XmlRpcValue map;
+  pnh.getParam("params", map);
+  if (map.getType() != XmlRpc::XmlRpcValue::TypeStruct) {
+    throw ConfigError("parameter ~params must be a map of the library's parameters (name: value)");
+  }
+  const std::vector<btr::Parameter> listed = btr::parameters();
+  for (auto it = map.begin(); it != map.end(); ++it) {
+    const std::string key = it->first, where = "parameter ~params/" + key;
+    const XmlRpc::XmlRpcValue &value = it->second;
+    const btr::Parameter *p = nullptr;
+    for (const btr::Parameter &q : listed) p = q.name == key ? &q : p;
+    if (p == nullptr) {
+      throw ConfigError(btr_guards::unknown_name_message("library parameter", key, library_param_names(),
+                                                         "~params/"));
+    }
+    try {
+      switch (p->kind) {
+        case btr::ParamKind::string:
+          model.set_param(key, xml_string(value, where));
+          break;
+        case btr::ParamKind::integer:
+          if (value.getType() != XmlRpc::XmlRpcValue::TypeInt) throw ConfigError(where + " must be a whole number");
+          model.set_param(key, static_cast<double>(static_cast<int>(value)));
+          break;
+        case btr::ParamKind::real: model.set_param(key, xml_number(value, where)); break;
+      }
+    } catch (const btr::Error &e) {
+      throw ConfigError(where + ": " + e.what());
+    }
+  }
 }
 inline const std::vector<std::string> &record_only_params() {
   static const std::vector<std::string> names = {"record_path", "teleop_input"};

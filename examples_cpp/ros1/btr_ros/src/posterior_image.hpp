@@ -14,8 +14,8 @@
 // mapped on a dark-violet-to-pale-yellow scale (kScale). Black: no mass worth
 // showing (below 10^-kDecades of the largest, or none); dark grey: past the
 // end of a shorter demonstration; pure green (kMarker): the most likely cell
-// (btr_replay_most_likely), its column and the one on each side, over its
-// demonstration's band.
+// (btr_replay_most_likely), framed by a one-pixel border when it is at least
+// 3 x 3 pixels (its colour shows inside), else filled.
 #pragma once
 
 #include <btr/btr.hpp>
@@ -122,8 +122,7 @@ class PosteriorImage {
     }
     std::size_t demo = 0, sample = 0;
     detail_check(btr_replay_most_likely(replay.get(), &demo, &sample));
-    const std::size_t r = demo / demos_per_row_, c = sample / samples_per_column_;
-    for (std::size_t k = c == 0 ? 0 : c - 1; k <= std::min(columns_ - 1, c + 1); ++k) fill(r, k, kMarker);
+    mark(demo / demos_per_row_, sample / samples_per_column_);
     return image_;
   }
 
@@ -145,6 +144,19 @@ class PosteriorImage {
     for (std::size_t y = r * row_px_; y < (r + 1) * row_px_; ++y) {
       std::uint8_t *p = &image_.data[3 * (y * image_.width + c * column_px_)];
       for (std::size_t x = 0; x < column_px_; ++x, p += 3) std::copy(colour.begin(), colour.end(), p);
+    }
+  }
+
+  // The marker on cell (r, c): its border, or all of it when too small for one.
+  void mark(std::size_t r, std::size_t c) {
+    if (column_px_ < 3 || row_px_ < 3) return fill(r, c, kMarker);
+    const std::size_t x0 = c * column_px_, x1 = x0 + column_px_ - 1, y0 = r * row_px_, y1 = y0 + row_px_ - 1;
+    for (std::size_t y = y0; y <= y1; ++y) {
+      for (std::size_t x = x0; x <= x1; ++x) {
+        if (y == y0 || y == y1 || x == x0 || x == x1) {
+          std::copy(kMarker.begin(), kMarker.end(), &image_.data[3 * (y * image_.width + x)]);
+        }
+      }
     }
   }
 

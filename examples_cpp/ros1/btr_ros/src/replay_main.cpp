@@ -21,16 +21,31 @@ const char *const usage_text =
     "                     succeeded), zero commands and no stepping until one returns\n"
     "                     (default 2 s worth at ~rate; 0 = off)\n"
     "  ~stop_on_finish    zero commands once the replay has finished (default true)\n"
+    "  ~stop_when_lost    zero commands once the lost detector finds the replay lost, until ~reset,\n"
+    "                     or ~start once it reads tracking again (default: true when the demo set\n"
+    "                     has a lost_threshold, its calibration)\n"
+    "  ~posterior_image_rate  pictures a second on ~posterior_image while it has a subscriber\n"
+    "                     (default 2, at most 10; 0 = none)\n"
+    "  ~params            the library's parameters over the demo set's own, a map NAME: VALUE\n"
     "  ~autostart         start replaying at once (default true)\n"
     "  ~twist_linear, ~twist_angular  motor channels published on cmd_vel\n"
     "  ~adapters          LaserScan sectors and IMU tilt inputs; ~sensor_channels: the sensors topic\n"
     "  ~diagnostic_period diagnostics period (s)\n"
     "  ~mode              replay, or unset (kept from when one node did both; record: btr_record_node)\n"
-    "Topics: sensors (and the adapters' inputs) in; command, cmd_vel, finished out;\n"
-    "services ~reset, ~start, ~stop. See examples_cpp/ros1/README.md.\n";
+    "Topics: sensors (and the adapters' inputs) in; command, cmd_vel, finished, surprise,\n"
+    "lost_statistic, lost, ~posterior_image out; services ~reset, ~start, ~stop.\n"
+    "See examples_cpp/ros1/README.md.\n";
 
 }  // namespace
 
 int main(int argc, char **argv) {
-  return btr_ros::run_node<btr_ros::ReplayNode>(argc, argv, "btr_node", usage_text);
+  // The keys of ~params, as the library lists them.
+  std::string usage = usage_text;
+  usage += "Keys of ~params (SPEC §8):";
+  for (const btr::Parameter &p : btr::parameters()) {
+    usage += " " + p.name + (p.kind == btr::ParamKind::string ? " (word)"
+                             : p.kind == btr::ParamKind::integer ? " (whole number)" : "");
+  }
+  usage += "\n";
+  return btr_ros::run_node<btr_ros::ReplayNode>(argc, argv, "btr_node", usage.c_str());
 }

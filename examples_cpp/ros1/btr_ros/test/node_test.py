@@ -11,6 +11,7 @@ the failed checks' reasons once all of its checks have run.
 """
 import argparse
 import csv
+import glob
 import json
 import math
 import os
@@ -28,8 +29,8 @@ import rospy
 import rostest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
-from sensor_msgs.msg import Imu, LaserScan
-from std_msgs.msg import Bool, Float64MultiArray
+from sensor_msgs.msg import Image, Imu, LaserScan
+from std_msgs.msg import Bool, Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 
 CHECKS = []  # (ok, what) of the test method running
@@ -1101,6 +1102,382 @@ def test_sim_time_lockstep(env):
 
 
 # --------------------------------------------------------------------------
+# The lost detector (SPEC section 15) and the stop: a demo set calibrated by
+# hand (its lost_threshold set between what its own path and readings no
+# demonstration explains give, from btr replay's surprise), then readings on
+# the path, off it, and back. The node's surprise and lost state must be btr
+# replay's step by step; with ~stop_when_lost (on by default with a
+# threshold) the commands are zero from the step found lost until ~start once
+# tracking again, or ~reset; the diagnostics say ERROR and why; the posterior
+# picture is checked pixel by pixel and saved through image_view's image_saver.
+LOST_LENGTHS = [50, 44, 38]
+LOST_OFF = [0.5, 1.0]  # sensor b at 1.0: 10 sigma above the highest demonstration
+
+
+def lost_demo_set():
+    demos = []
+    for d, n in enumerate(LOST_LENGTHS):
+        demos.append({"sensors": [[t / n, 0.1 + 0.3 * d + 0.05 * t / n] for t in range(n)],
+                      "motors": [[0.2 + 0.3 * d, 0.5 - 0.01 * t] for t in range(n)]})
+    channels = [{"name": "a", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.03},
+                {"name": "b", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.03},
+                {"name": "m0", "kind": "motor", "min": -1, "max": 1},
+                {"name": "m1", "kind": "motor", "min": -1, "max": 1}]
+    return {"channels": channels, "demos": demos, "params": {}}
+
+
+def btr_replay_records(env, demo_set, observations, tag):
+    path = env.path(tag + "-case.json")
+    with open(path, "w") as f:
+        json.dump(dict(demo_set, observations=observations), f)
+    out = subprocess.run([env.btr, "replay", path], stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=60)
+    return [json.loads(line) for line in out.stdout.decode().splitlines() if line.strip()]
+
+
+def window_means(surprises, window=5):
+    return [sum(surprises[max(0, i - window + 1):i + 1]) / len(surprises[max(0, i - window + 1):i + 1])
+            for i in range(len(surprises))]
+
+
+def calibrated_by_hand(env):
+    """The demo set, the readings (on the path, off it, back) and btr replay's records with a
+    lost_threshold halfway between the path's largest window mean and the off-path one's."""
+    demo_set = lost_demo_set()
+    path0 = demo_set["demos"][0]["sensors"]
+    readings = path0[:15] + [LOST_OFF] * 8 + path0[15:45]
+    plain = window_means([r["surprise"] for r in btr_replay_records(env, demo_set, readings, "lost-plain")])
+    clean, peak = max(plain[4:15]), max(plain[15:23])
+    demo_set["params"]["lost_threshold"] = round(clean + (peak - clean) / 2.0, 6)
+    return demo_set, readings, btr_replay_records(env, demo_set, readings, "lost-calibrated")
+
+
+# The picture's layout and colours (src/posterior_image.hpp), restated.
+SCALE = [(20, 11, 52), (101, 21, 110), (188, 55, 84), (249, 142, 9), (252, 255, 164)]
+MARKER, PAST_END, NOTHING = (0, 255, 0), (48, 48, 48), (0, 0, 0)
+
+
+def on_scale(rgb):
+    """True when rgb is within a step of the colour scale (linear between anchors)."""
+    for lo, hi in zip(SCALE, SCALE[1:]):
+        for k in range(65):
+            f = k / 64.0
+            if all(abs(rgb[j] - (lo[j] + f * (hi[j] - lo[j]))) <= 3 for j in range(3)):
+                return True
+    return False
+
+
+def png_pixels(path):
+    """(width, height, rows of (r, g, b)) of an 8-bit RGB or BGR-saved PNG, decoded here (zlib only)."""
+    import zlib
+    with open(path, "rb") as f:
+        data = f.read()
+    if data[:8] != b"\x89PNG\r\n\x1a\n":
+        raise ValueError("not a PNG")
+    pos, idat, width = 8, b"", None
+    while pos < len(data):
+        length, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        body = data[pos + 8:pos + 8 + length]
+        if kind == b"IHDR":
+            width, height, depth, colour = struct.unpack(">IIBB", body[:10])
+            if depth != 8 or colour != 2:
+                raise ValueError("not 8-bit RGB (depth %d, colour type %d)" % (depth, colour))
+        elif kind == b"IDAT":
+            idat += body
+        pos += 12 + length
+    raw, stride, rows, prev = zlib.decompress(idat), 3 * width, [], bytearray(3 * width)
+    for y in range(height):
+        kind, line = raw[y * (stride + 1)], bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
+        for x in range(stride):
+            a = line[x - 3] if x >= 3 else 0
+            b, c = prev[x], prev[x - 3] if x >= 3 else 0
+            if kind == 1:
+                line[x] = (line[x] + a) & 255
+            elif kind == 2:
+                line[x] = (line[x] + b) & 255
+            elif kind == 3:
+                line[x] = (line[x] + (a + b) // 2) & 255
+            elif kind == 4:
+                p = a + b - c
+                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                line[x] = (line[x] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
+        rows.append([tuple(line[3 * x:3 * x + 3]) for x in range(width)])
+        prev = line
+    return width, height, rows
+
+
+def check_picture(msg, diag, what):
+    """The pixels of a posterior picture against its stated rule and the node's diagnostics."""
+    longest, demos = max(LOST_LENGTHS), len(LOST_LENGTHS)
+    col_px, row_px = max(1, 320 // longest), max(1, 160 // demos)
+    check("%s: rgb8, one band per demonstration, one column per sample (%d x %d px a cell)" % (what, col_px, row_px),
+          msg.encoding == "rgb8" and msg.width == longest * col_px and msg.height == demos * row_px and
+          msg.step == 3 * msg.width and len(msg.data) == msg.step * msg.height,
+          "%s %dx%d step %d, %d bytes" % (msg.encoding, msg.width, msg.height, msg.step, len(msg.data)))
+    data = bytes(msg.data)
+
+    def pixel(d, s, y, x):
+        return tuple(data[3 * ((d * row_px + y) * msg.width + s * col_px + x):][:3])
+
+    def cell(d, s, inside=False):  # the colour of a cell (of its inside), each of its pixels alike
+        ys, xs = (range(1, row_px - 1), range(1, col_px - 1)) if inside else (range(row_px), range(col_px))
+        colours = {pixel(d, s, y, x) for y in ys for x in xs}
+        return colours.pop() if len(colours) == 1 else None
+    demo, sample = int(diag["most likely demonstration"]), int(diag["most likely sample"])
+    with_marker = [(d, s) for d in range(demos) for s in range(longest)
+                   if any(pixel(d, s, y, x) == MARKER for y in range(row_px) for x in range(col_px))]
+    frame = all(pixel(demo, sample, y, x) == MARKER for y in range(row_px) for x in range(col_px)
+                if y in (0, row_px - 1) or x in (0, col_px - 1))
+    inside = cell(demo, sample, inside=True)
+    check("%s: the most likely cell (demonstration %d, sample %d) framed in green, its colour inside, nothing "
+          "else green" % (what, demo, sample),
+          with_marker == [(demo, sample)] and frame and inside is not None and on_scale(inside),
+          "green in %s, frame %s, inside %s" % (with_marker, frame, inside))
+    want = [(demo, sample)]
+    past = [(d, s) for d in range(demos) for s in range(LOST_LENGTHS[d], longest)]
+    check("%s: past the end of the shorter demonstrations, grey" % what,
+          all(cell(d, s) == PAST_END for d, s in past), "cells %s" % [cell(d, s) for d, s in past][:5])
+    live = [(d, s) for d in range(demos) for s in range(LOST_LENGTHS[d]) if (d, s) not in want]
+    off = [(d, s, cell(d, s)) for d, s in live if cell(d, s) != NOTHING and not on_scale(cell(d, s))]
+    shown = [1 for d, s in live if cell(d, s) != NOTHING]
+    check("%s: every other cell black (no mass) or on the log colour scale, %d of them coloured" % (what, len(shown)),
+          not off and shown, "off the scale: %s" % off[:5])
+    return data
+
+
+def test_lost(env):
+    demo_set, readings, expected = calibrated_by_hand(env)
+    h = demo_set["params"]["lost_threshold"]
+    lost_at = next((i for i, r in enumerate(expected) if r["lost"]), None)
+    back_at = next((i for i, r in enumerate(expected) if i > (lost_at or 0) and not r["lost"]), None)
+    if not check("lost: btr replay finds the off-path readings lost and the path again tracking (threshold %.3f, "
+                 "lost from step %s, tracking from %s)" % (h, lost_at, back_at),
+                 lost_at is not None and 15 <= lost_at < 23 and back_at is not None and expected[-1]["lost"] is False,
+                 "lost per step %s" % [r["lost"] for r in expected]):
+        return
+    path = env.path("lost-demos.json")
+    with open(path, "w") as f:
+        json.dump(demo_set, f)
+    ns = "lost"
+    topics = {"command": Float64MultiArray, "surprise": Float64, "lost_statistic": Float64, "lost": Bool}
+    got = {k: Collector("/%s/%s" % (ns, k), t) for k, t in topics.items()}
+    images = Collector("/%s/btr/posterior_image" % ns, Image)
+    diagnostics = Collector("/diagnostics", DiagnosticArray)
+    pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    node = env.run_node(ns, "btr", {"demos": path, "step_on_message": True, "sensor_timeout": 30.0,
+                                    "stop_on_finish": False, "diagnostic_period": 0.1,
+                                    "posterior_image_rate": 5.0}, ns)
+    saver = None
+    try:
+        start, reset = service(ns, "btr", "start"), service(ns, "btr", "reset")
+        connected(pub)
+        connected(got["command"].sub)
+        connected(images.sub)
+        time.sleep(0.3)
+        base = {k: c.count() for k, c in got.items()}
+
+        def step(values):
+            n = got["command"].count()
+            pub.publish(array(values))
+            wait_until(lambda: got["command"].count() > n and got["surprise"].count() > n - base["command"]
+                       + base["surprise"], 5.0)
+            return list(got["command"].last().data)
+
+        commands = [step(r) for r in readings[:23]]
+        time.sleep(0.3)
+        surprises = [m.data for _, m in got["surprise"].items[base["surprise"]:]]
+        check("lost: the surprise topic is btr replay's, step by step (SPEC section 12 tolerance)",
+              len(surprises) == 23 and all(close(g, e["surprise"]) for g, e in zip(surprises, expected)),
+              "got %s, want %s" % (surprises[:25], [e["surprise"] for e in expected[:23]]))
+        statistic = got["lost_statistic"].last().data
+        check("lost: lost_statistic is the window mean", close(statistic, window_means(
+            [e["surprise"] for e in expected[:23]])[-1]), "got %s" % statistic)
+        lost_msgs = [m.data for _, m in got["lost"].items]
+        check("lost: the lost topic (latched, on change) says false, then true", lost_msgs == [False, True],
+              "got %s" % lost_msgs)
+        want = [e["command"] if i < lost_at else [0.0, 0.0] for i, e in enumerate(expected[:23])]
+        check("lost: the replay's commands until step %d, zero commands from the step found lost on" % lost_at,
+              all(len(g) == 2 and all(close(a, b) for a, b in zip(g, w)) for g, w in zip(commands, want)),
+              "got %s" % commands)
+        d = diag_after(diagnostics, ns, time.monotonic())
+        status = None
+        for _, msg in reversed(diagnostics.items):
+            status = next((st for st in msg.status if ns in st.name and "replay" in st.name), None)
+            if status is not None:
+                break
+        check("lost: diagnostics ERROR, naming the threshold and how to resume",
+              d and status is not None and status.level == 2 and "lost" in status.message and
+              "lost_threshold" in status.message and "~reset" in status.message and d["lost"] == "True",
+              "status %s: %s; %s" % (status and status.level, status and status.message, d))
+        # The picture: the node is steady (no readings come), so every frame is the same.
+        n_images = images.count()
+        wait_until(lambda: images.count() > n_images + 1, 5.0)
+        frame = images.last()
+        d = diag_after(diagnostics, ns, time.monotonic())
+        data = check_picture(frame, d, "lost: ~posterior_image") if frame is not None else None
+        check("lost: ~posterior_image published while subscribed", frame is not None, "no picture")
+        png = env.path("lost-posterior.png")
+        for old in glob.glob(env.path("lost-posterior*.png")):
+            os.remove(old)
+        saver = Process(["rosrun", "image_view", "image_saver", "image:=/%s/btr/posterior_image" % ns,
+                         "_filename_format:=%s" % env.path("lost-posterior-%04i.png"), "__name:=lost_saver"],
+                        env.path("lost-saver.log"))
+        saved = env.path("lost-posterior-0000.png")
+        wait_until(lambda: os.path.exists(saved) and os.path.getsize(saved) > 0, 20.0)
+        time.sleep(0.5)
+        saver.stop()
+        saver = None
+        pixels = None
+        try:
+            width, height, pixels = png_pixels(saved)
+            flat = bytes(v for row in pixels for px in row for v in px)
+        except Exception as e:
+            flat, width, height = str(e), 0, 0
+        check("lost: image_view's image_saver saved the picture as published (%s)" % saved,
+              data is not None and flat == data and (width, height) == (frame.width, frame.height),
+              "decoded %s" % (flat if isinstance(flat, str) else "%dx%d, differs" % (width, height)))
+        if os.path.exists(saved):
+            os.replace(saved, png)
+        for extra in glob.glob(env.path("lost-posterior-*.png")):
+            os.remove(extra)
+        res = start()
+        check("lost: ~start is refused while the detector reads lost", not res.success and "still lost" in res.message,
+              "%s" % res)
+        back = [step(r) for r in readings[23:]]
+        check("lost: back on the path the detector reads tracking, and the stop holds (zero commands)",
+              got["lost"].last().data is False and all(c == [0.0, 0.0] for c in back),
+              "lost %s, commands %s" % (got["lost"].last().data, back[-3:]))
+        res = start()
+        after = step(demo_set["demos"][0]["sensors"][45])
+        check("lost: ~start once tracking resumes the replay's commands",
+              res.success and "resumed" in res.message and after != [0.0, 0.0], "%s, then %s" % (res, after))
+        for r in readings[15:23]:
+            step(r)
+        was_lost = got["lost"].last().data
+        res = reset()
+        first = step(readings[0])
+        check("lost: ~reset lifts the stop and starts the replay again",
+              was_lost is True and res.success and got["lost"].last().data is False and
+              all(close(a, b) for a, b in zip(first, expected[0]["command"])),
+              "lost before %s, %s, then %s" % (was_lost, res, first))
+    finally:
+        if saver is not None:
+            saver.stop()
+        node.stop()
+        for c in list(got.values()) + [images, diagnostics]:
+            c.close()
+        pub.unregister()
+
+    # Without the stop (~stop_when_lost false), the threshold given through
+    # ~params on a demo set without one: found lost, reported, still moving.
+    plain = dict(demo_set, params={})
+    path = env.path("lost-uncalibrated.json")
+    with open(path, "w") as f:
+        json.dump(plain, f)
+    ns = "lost_report"
+    commands_c, lost_c = Collector("/%s/command" % ns, Float64MultiArray), Collector("/%s/lost" % ns, Bool)
+    diagnostics = Collector("/diagnostics", DiagnosticArray)
+    pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    node = env.run_node(ns, "btr", {"demos": path, "step_on_message": True, "sensor_timeout": 30.0,
+                                    "stop_on_finish": False, "diagnostic_period": 0.1, "stop_when_lost": False,
+                                    "params": {"lost_threshold": h}}, ns)
+    try:
+        service(ns, "btr", "reset")
+        connected(pub)
+        connected(commands_c.sub)
+        time.sleep(0.3)
+        base, out = commands_c.count(), []
+        for i, r in enumerate(readings[:23]):
+            pub.publish(array(r))
+            wait_until(lambda: commands_c.count() > base + i, 5.0)
+            out.append(list(commands_c.last().data))
+        d = diag_after(diagnostics, ns, time.monotonic())
+        status = None
+        for _, msg in reversed(diagnostics.items):
+            status = next((st for st in msg.status if ns in st.name and "replay" in st.name), None)
+            if status is not None:
+                break
+        check("lost without the stop: ~params/lost_threshold applies, lost reported, the replay's commands sent",
+              lost_c.last() is not None and lost_c.last().data is True and
+              all(close(a, b) for g, e in zip(out, expected) for a, b in zip(g, e["command"])) and len(out) == 23,
+              "lost %s, commands %s" % (lost_c.last(), out[-3:]))
+        check("lost without the stop: diagnostics WARN, saying it is not stopping",
+              status is not None and status.level == 1 and "~stop_when_lost is off" in status.message and
+              d and d["stop when lost"] == "False", "%s: %s" % (status and status.level, status and status.message))
+    finally:
+        node.stop()
+        for c in (commands_c, lost_c, diagnostics):
+            c.close()
+        pub.unregister()
+
+
+# The picture costs nothing without a subscriber: none is drawn (counted in
+# the diagnostics). Its cost with one, on the step loop: the time from a
+# sensors message to its command, a few hundred steps each way, side by side.
+def test_image_cost(env):
+    demo_set = lost_demo_set()
+    path = env.path("cost-demos.json")
+    with open(path, "w") as f:
+        json.dump(demo_set, f)
+    ns = "image_cost"
+    commands = Collector("/%s/command" % ns, Float64MultiArray)
+    diagnostics = Collector("/diagnostics", DiagnosticArray)
+    pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    node = env.run_node(ns, "btr", {"demos": path, "step_on_message": True, "sensor_timeout": 30.0, "rate": 100.0,
+                                    "stop_on_finish": False, "diagnostic_period": 0.2,
+                                    "posterior_image_rate": 10.0}, ns)
+    images = None
+    try:
+        service(ns, "btr", "reset")
+        connected(pub)
+        connected(commands.sub)
+        time.sleep(0.3)
+        path0 = demo_set["demos"][0]["sensors"]
+
+        def latencies(n):
+            out = []
+            for i in range(n):
+                k = commands.count()
+                t = time.monotonic()
+                pub.publish(array(path0[i % len(path0)]))
+                if wait_until(lambda: commands.count() > k, 2.0, period=0.0005):
+                    out.append(commands.items[k][0] - t)
+                time.sleep(0.012)
+            return sorted(out)
+        rounds = []
+        for _ in range(2):
+            quiet = latencies(150)
+            d_quiet = diag_after(diagnostics, ns, time.monotonic())
+            images = Collector("/%s/btr/posterior_image" % ns, Image)
+            connected(images.sub)
+            looked = latencies(150)
+            images.close()
+            images = None
+            time.sleep(0.3)
+            rounds.append((quiet, looked, d_quiet))
+        quiet = sorted(sum((r[0] for r in rounds), []))
+        looked = sorted(sum((r[1] for r in rounds), []))
+        med = lambda v: v[len(v) // 2] * 1e3 if v else float("nan")
+        d = diag_after(diagnostics, ns, time.monotonic())
+        print("image cost: step-loop time (sensors to command) median %.3f ms without a subscriber, %.3f ms with "
+              "one at 10 pictures/s (%d and %d steps, alternating); picture mean %s ms"
+              % (med(quiet), med(looked), len(quiet), len(looked), d and d.get("posterior image mean time (ms)")),
+              flush=True)
+        check("image cost: no picture drawn before anyone subscribed, pictures while subscribed",
+              rounds[0][2] is not None and rounds[0][2]["posterior images published"] == "0" and
+              d is not None and int(d["posterior images published"]) > 0,
+              "before %s, after %s" % (rounds[0][2], d))
+        check("image cost: every reading answered (%d and %d)" % (len(quiet), len(looked)),
+              len(quiet) == 300 and len(looked) == 300, "")
+    finally:
+        if images is not None:
+            images.close()
+        node.stop()
+        commands.close()
+        diagnostics.close()
+        pub.unregister()
+
+
+# --------------------------------------------------------------------------
 # Bad parameters and bad demo sets: non-zero exit with a message naming the problem.
 def test_bad_parameters(env):
     case = env.case_path("case-7.json")
@@ -1147,6 +1524,20 @@ def test_bad_parameters(env):
         ("misspelt adapter type", {"demos": case, "adapters": [{"type": "laser_sector"}]},
          ["did you mean 'laser_sectors'?"]),
         ("negative ~max_blind_steps", {"demos": case, "max_blind_steps": -1}, ["~max_blind_steps"]),
+        # The lost stop and the library's parameters (~params, keys from the library's listing).
+        ("~stop_when_lost without a calibration", {"demos": case, "stop_when_lost": True},
+         ["~stop_when_lost is true", "no lost_threshold"]),
+        ("misspelt library parameter", {"demos": case, "params": {"alpah": 0.1}},
+         ["unknown library parameter '~params/alpah'; did you mean '~params/alpha'?"]),
+        ("library parameter the library refuses", {"demos": case, "params": {"lost_window": 0}},
+         ["parameter ~params/lost_window", "lost_window"]),
+        ("library parameter of the wrong kind", {"demos": case, "params": {"oversampling": 2.5}},
+         ["parameter ~params/oversampling must be a whole number"]),
+        ("library word parameter not a word", {"demos": case, "params": {"normalization": 1}},
+         ["~params/normalization must be a string"]),
+        ("~params not a map", {"demos": case, "params": 3}, ["~params must be a map"]),
+        ("~posterior_image_rate too high", {"demos": case, "posterior_image_rate": 50.0},
+         ["~posterior_image_rate must be", "got 50"]),
         # The two nodes: each refuses the other's parameters and mode.
         ("a record-only parameter in the replay node", {"demos": case, "teleop_input": "cmd_vel"},
          ["parameter ~teleop_input is a parameter of btr_record_node"]),
@@ -1166,6 +1557,9 @@ def test_bad_parameters(env):
         ("a replay-only parameter in the record node", {"demos": case, "record_path": env.path("x.csv"),
                                                          "stop_on_finish": False},
          ["parameter ~stop_on_finish is a parameter of btr_node"]),
+        ("~stop_when_lost in the record node", {"demos": case, "record_path": env.path("x.csv"),
+                                                "stop_when_lost": False},
+         ["parameter ~stop_when_lost is a parameter of btr_node"]),
         ("~mode replay in the record node", {"demos": case, "record_path": env.path("x.csv"), "mode": "replay"},
          ["~mode is 'replay'", "btr_node"]),
     ]
@@ -1191,6 +1585,11 @@ def test_node_help(env):
         text = out.stdout.decode()
         check("%s --help: exit 0 and its own parameters listed" % name,
               out.returncode == 0 and own in text and other not in text, "status %s: %s" % (out.returncode, text))
+        if node == env.node:
+            check("btr_node --help: the lost stop, the picture and the library's parameters (its listing) named",
+                  all(w in text for w in ("~stop_when_lost", "~posterior_image_rate", "~params", "lost_threshold",
+                                          "lost_window (whole number)", "normalization (word)", "theta_tau")),
+                  text)
 
 
 ENV = None  # set by main() from the command line
@@ -1260,6 +1659,12 @@ class NodeTest(unittest.TestCase):
 
     def test_node_help(self):
         self.run_checks(test_node_help)
+
+    def test_lost(self):
+        self.run_checks(test_lost)
+
+    def test_image_cost(self):
+        self.run_checks(test_image_cost)
 
     def test_bad_parameters(self):
         self.run_checks(test_bad_parameters)

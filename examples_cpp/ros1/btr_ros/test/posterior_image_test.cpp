@@ -1,7 +1,8 @@
 // Checks of the posterior picture (src/posterior_image.hpp) on generated demo
 // sets and replays: every pixel against the posterior read from the library,
 // summed and coloured here by the picture's stated rule (bands, columns,
-// magnification, log scale, past-the-end grey, the most likely cell marked),
+// magnification, log scale, past-the-end grey, the most likely cell framed
+// or filled),
 // and the time a picture takes beside a replay step. No ROS needed.
 // Build: c++ -std=c++17 -Wall -Wextra -Werror -I../src -I../../../../testkit/cpp -IPREFIX/include
 //        posterior_image_test.cpp -LPREFIX/lib -lbtr -o posterior_image_test
@@ -85,8 +86,10 @@ long check_pixels(const btr::Replay &replay, const Rgb &picture, const Layout &l
     for (std::uint32_t x = 0; x < picture.width; ++x) {
       const std::size_t r = y / l.row_px, c = x / l.column_px;
       Colour want;
-      const std::size_t marked = sample / l.per_column;
-      if (r == demo / l.per_row && c + 1 >= marked && c <= marked + 1) {
+      const bool framed = l.column_px >= 3 && l.row_px >= 3;
+      const bool border = y % l.row_px == 0 || y % l.row_px == l.row_px - 1 || x % l.column_px == 0 ||
+                          x % l.column_px == l.column_px - 1;
+      if (r == demo / l.per_row && c == sample / l.per_column && (!framed || border)) {
         want = kMarker;
       } else if (c * l.per_column >= band_end[r]) {
         want = kPastEnd;
@@ -134,16 +137,15 @@ void generated_pictures(std::uint64_t seed) {
       long green = 0;
       for (std::uint32_t y = 0; y < image.height; ++y)
         for (std::uint32_t x = 0; x < image.width; ++x) green += image.at(y, x) == kMarker ? 1 : 0;
-      const std::size_t c = replay.most_likely().second / l.per_column;
-      const std::size_t expected_columns = std::min(c + 1, l.columns - 1) - (c == 0 ? 0 : c - 1) + 1;
-      marker_unique = marker_unique &&
-                      green == static_cast<long>(expected_columns * l.column_px * l.row_px);
+      const bool framed = l.column_px >= 3 && l.row_px >= 3;
+      const std::size_t marked = framed ? 2 * (l.column_px + l.row_px) - 4 : l.column_px * l.row_px;
+      marker_unique = marker_unique && green == static_cast<long>(marked);
     }
     scale_used = scale_used && picture.rows() == l.rows && picture.columns() == l.columns;
   }
   expect(mismatches == 0, "every pixel of " + std::to_string(cases) + " pictures of generated replays is the " +
                               "posterior's colour (" + std::to_string(mismatches) + " channel values off)");
-  expect(marker_unique, "the marker covers the most likely cell and its neighbours only");
+  expect(marker_unique, "the marker frames (or fills) the most likely cell only");
   expect(scale_used, "the layout is the stated one");
 }
 
@@ -161,8 +163,12 @@ void fixed_points() {
     btr::Replay replay(empty);
     PosteriorImage one(replay);
     const Rgb &image = one.render(replay);
-    expect(image.width == 320 && image.height == 160 && image.at(0, 0) == kMarker && image.at(159, 319) == kMarker,
-           "one demonstration of two samples: two cells, magnified, both marked");
+    const auto [demo, sample] = replay.most_likely();
+    const std::uint32_t x0 = static_cast<std::uint32_t>(160 * sample);
+    expect(demo == 0 && image.width == 320 && image.height == 160 && image.at(0, x0) == kMarker &&
+               image.at(159, x0 + 159) == kMarker && image.at(80, x0 + 80) != kMarker &&
+               image.at(80, 160 - x0 + 80) != kMarker,
+           "one demonstration of two samples: two cells of 160 x 160 px, the most likely one framed");
     std::mt19937_64 random(1);
     btr::Model other = generated(random, 3, 10);
     btr::Replay wrong(other);
