@@ -248,6 +248,36 @@ for rate in 10 25; do
   record "jitter-default-min-period-${rate}hz-none-held" $status
 done
 
+# ---- the lost stop ---------------------------------------------------------------
+
+# A demo set with a lost_threshold set by hand (halfway between its own path's
+# largest window mean and that of readings no demonstration explains), then
+# readings on the path, off it and back: every status is a replay's in the probe;
+# with the stop (the default with a threshold) the commands are zero from the
+# step found lost until a resume once tracking (one while lost is refused) or a
+# reset; without it (--stop-when-lost off) the replay's commands throughout.
+if in_ns "$bin/btr-lcm-probe" lost-set "$work/lost-demos.json" >"$work/lost-set.log" 2>&1; then
+  with_replay "lost-stop" --demos "$work/lost-demos.json" --min-period 0 -- lost "$work/lost-demos.json"
+  grep -qF "resume on BTR_RESUME refused, still lost" "$work/lost-stop.log" &&
+    grep -qF "resumed (BTR_RESUME): the lost detector reads tracking again" "$work/lost-stop.log" &&
+    grep -qF "lost: the demonstrations do not explain the readings" "$work/lost-stop.log"
+  status=$?
+  cp "$work/lost-stop.log" "$work/lost-stop-logged.log"
+  record "lost-stop-logged" $status
+  with_replay "lost-no-stop" --demos "$work/lost-demos.json" --min-period 0 --stop-when-lost off -- \
+    lost "$work/lost-demos.json" --no-stop
+  grep -qF -- "--stop-when-lost is off: still sending its commands" "$work/lost-no-stop.log"
+  status=$?
+  cp "$work/lost-no-stop.log" "$work/lost-no-stop-logged.log"
+  record "lost-no-stop-logged" $status
+else
+  record "lost-set" 1
+fi
+check_error "lost-stop-without-calibration" "--stop-when-lost on, but" \
+  "$bin/btr-lcm-replay" --demos "$golden/case-7.json" --stop-when-lost on
+check_error "lost-stop-bad-value" "--stop-when-lost takes on or off" \
+  "$bin/btr-lcm-replay" --demos "$golden/case-7.json" --stop-when-lost yes
+
 # ---- channel patterns ------------------------------------------------------------
 
 # LCM subscriptions are regular expressions: an input pattern that matches one of
@@ -256,6 +286,8 @@ check_error "replay-pattern-matches-command" "--sensors 'ROBOT_.*' matches ROBOT
   "$bin/btr-lcm-replay" --demos "$golden/case-7.json" --sensors 'ROBOT_.*' --command ROBOT_CMD
 check_error "replay-pattern-matches-status" "--sensors '[A-Z_]+S' matches BTR_STATUS, the --status channel" \
   "$bin/btr-lcm-replay" --demos "$golden/case-7.json" --sensors '[A-Z_]+S'
+check_error "replay-resume-pattern-matches-reset" "--resume 'BTR_RES.*' matches BTR_RESET, the --reset channel" \
+  "$bin/btr-lcm-replay" --demos "$golden/case-7.json" --resume 'BTR_RES.*'
 check_error "replay-reset-pattern-matches-sensors" "--reset 'SENSORS|BTR_RESET' matches SENSORS, the --sensors channel" \
   "$bin/btr-lcm-replay" --demos "$golden/case-7.json" --reset 'SENSORS|BTR_RESET'
 check_error "replay-reset-pattern-matches-command" "--reset '.*' matches" \

@@ -12,13 +12,18 @@
 // messages are stepped at most once per --min-period on average, with room
 // for jitter: one that comes too soon is held and stepped when due, a later
 // one replacing it. A btr.reset_t message restarts the replay from its
-// initial state, as for a new run. Each sensors message gets at most one
-// command; a pattern that would make the program hear its own output is
-// refused at start-up.
+// initial state, as for a new run. With --stop-when-lost (on when the demo
+// set has a lost_threshold), a step that finds the replay lost (SPEC §15) is
+// answered with a zero command, and so is every message after it, until a
+// btr.reset_t on the reset channel (the replay starts again) or one on the
+// resume channel while the detector reads tracking again; the status says
+// so. Each sensors message gets at most one command; a pattern that would
+// make the program hear its own output is refused at start-up.
 #include <btr/btr.hpp>
 #include <lcm/lcm-cpp.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -30,7 +35,6 @@
 #include "btr/reset_t.hpp"
 #include "btr/sensors_t.hpp"
 #include "btr/status_t.hpp"
-#include "btr_demo_set.hpp"
 #include "btr_guards.hpp"
 #include "btr_replay_loop.hpp"
 #include "channels.hpp"
@@ -43,6 +47,7 @@ const char *const usage_text =
     "usage: btr-lcm-replay --demos PATH [--sensors CHANNEL] [--command CHANNEL]\n"
     "                      [--status CHANNEL] [--reset CHANNEL] [--timeout SECONDS] [--url URL]\n"
     "                      [--rate HZ] [--min-period SECONDS] [--max-blind-steps N] [--keep-going]\n"
+    "                      [--stop-when-lost on|off] [--resume CHANNEL]\n"
     "\n"
     "  --demos PATH          demo-set JSON file (channels, parameters, demonstrations); its\n"
     "                        `file` demonstrations must lie in its folder\n"
@@ -67,6 +72,12 @@ const char *const usage_text =
     "                        send zero commands and stop stepping until such a reading returns\n"
     "                        (default: two seconds' worth at --rate; 0 = no limit)\n"
     "  --keep-going          keep sending the replayed command after the replay has finished\n"
+    "  --stop-when-lost on|off  zero commands once the lost detector (SPEC §15) finds the replay\n"
+    "                        lost, until a reset, or a resume once it reads tracking again\n"
+    "                        (default: on when the demo set has a lost_threshold, its calibration)\n"
+    "  --resume CHANNEL      btr.reset_t input channel: lift the lost stop once the detector reads\n"
+    "                        tracking again, the replay going on where it is (default BTR_RESUME);\n"
+    "                        a pattern, that must not match the other channels\n"
     "  --help                print this text\n";
 
 // The default --min-period as a share of the sensor period, as the ROS node's:
@@ -80,19 +91,22 @@ struct Options {
   std::string command = "COMMAND";
   std::string status = "BTR_STATUS";
   std::string reset = "BTR_RESET";
+  std::string resume = "BTR_RESUME";
   std::string url;
   double timeout = 0.5;
   double rate = 10.0;
   std::optional<double> min_period;            // default kPeriodShare / rate
   std::optional<std::uint64_t> max_blind;      // default two seconds at rate
   bool keep_going = false;
+  std::optional<bool> stop_when_lost;          // default: the demo set has a lost_threshold
 };
 
 Options parse_options(int argc, char **argv) {
   const std::vector<btr_lcm::OptionSpec> specs = {
       {"demos", true},  {"sensors", true}, {"command", true},    {"status", true},
       {"reset", true},  {"timeout", true}, {"url", true},        {"rate", true},
-      {"min-period", true}, {"max-blind-steps", true}, {"keep-going", false}, {"help", false}};
+      {"min-period", true}, {"max-blind-steps", true}, {"keep-going", false}, {"stop-when-lost", true},
+      {"resume", true}, {"help", false}};
   Options o;
   btr_lcm::parse_command_line(argc, argv, specs, [&](const std::string &name, const char *value) {
     if (name == "demos") o.demos = value;
@@ -106,22 +120,32 @@ Options parse_options(int argc, char **argv) {
     else if (name == "min-period") o.min_period = btr_lcm::non_negative_number("min-period", value);
     else if (name == "max-blind-steps") o.max_blind = btr_lcm::count_number("max-blind-steps", value);
     else if (name == "keep-going") o.keep_going = true;
+    else if (name == "resume") o.resume = btr_lcm::channel_name("resume", value);
+    else if (name == "stop-when-lost") {
+      const std::string v = value;
+      if (v != "on" && v != "off") throw btr_lcm::UsageError("--stop-when-lost takes on or off, got '" + v + "'");
+      o.stop_when_lost = v == "on";
+    }
     else if (name == "help") {
       std::cout << usage_text;
       std::exit(0);
     }
   });
   if (o.demos.empty()) throw btr_lcm::UsageError("--demos PATH is required");
-  const std::pair<const char *, const std::string *> channels[] = {
-      {"--sensors", &o.sensors}, {"--command", &o.command}, {"--status", &o.status}, {"--reset", &o.reset}};
-  for (std::size_t i = 0; i < 4; ++i)
-    for (std::size_t j = i + 1; j < 4; ++j)
+  const std::pair<const char *, const std::string *> channels[] = {{"--sensors", &o.sensors},
+                                                                   {"--command", &o.command},
+                                                                   {"--status", &o.status},
+                                                                   {"--reset", &o.reset},
+                                                                   {"--resume", &o.resume}};
+  constexpr std::size_t n = sizeof channels / sizeof channels[0];
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = i + 1; j < n; ++j)
       if (*channels[i].second == *channels[j].second)
         throw btr_lcm::UsageError(std::string(channels[i].first) + " and " + channels[j].first + " are both " +
                                   *channels[i].second + "; each channel carries one message type");
-  // The inputs are patterns: neither may hear the outputs, nor the other input.
-  for (std::size_t input : {0, 3}) {
-    for (std::size_t other = 0; other < 4; ++other) {
+  // The inputs are patterns: none may hear the outputs, nor another input.
+  for (std::size_t input : {0, 3, 4}) {
+    for (std::size_t other = 0; other < n; ++other) {
       if (other == input) continue;
       const bool output = other == 1 || other == 2;
       btr_lcm::refuse_overlap(channels[input].first, *channels[input].second, channels[other].first,
@@ -133,23 +157,30 @@ Options parse_options(int argc, char **argv) {
   return o;
 }
 
-btr_loop::Settings loop_settings(const Options &o, std::vector<double> weights) {
+btr_loop::Settings loop_settings(const Options &o, const btr::Model &model) {
   btr_loop::Settings s;
   s.sensor_timeout = o.timeout;
   s.stop_on_finish = !o.keep_going;
   s.min_period = *o.min_period;
   s.max_blind = *o.max_blind;
-  s.weights = std::move(weights);
+  // The weights say which readings inform the replay (--max-blind-steps).
+  s.weights = model.sensor_weights();
+  s.lost_threshold = model.param("lost_threshold");
+  s.stop_when_lost = o.stop_when_lost.value_or(std::isfinite(s.lost_threshold));
+  if (s.stop_when_lost && !std::isfinite(s.lost_threshold)) {
+    throw std::runtime_error("--stop-when-lost on, but " + o.demos +
+                             " has no lost_threshold (the lost detector's calibration: btr calibrate writes it)");
+  }
   return s;
 }
 
 class Replayer {
  public:
-  Replayer(lcm::LCM &lcm, const btr::Model &model, std::vector<double> weights, const Options &options)
+  Replayer(lcm::LCM &lcm, const btr::Model &model, const Options &options)
       : lcm_(lcm),
         options_(options),
         replay_(model),
-        loop_(replay_, loop_settings(options, std::move(weights)), btr_lcm::monotonic_seconds()),
+        loop_(replay_, loop_settings(options, model), btr_lcm::monotonic_seconds()),
         zero_period_(std::min(options.timeout / 4.0, 0.1)) {}
 
   // Handlers run inside liblcm's C code: nothing may throw out of them. The
@@ -219,6 +250,30 @@ class Replayer {
     }
   }
 
+  // The lost stop lifted, if the detector reads tracking again: the replay
+  // goes on from where it is. Refused (and logged) while it still reads lost.
+  void on_resume(const lcm::ReceiveBuffer *rbuf, const std::string &) {
+    try {
+      const double now = btr_lcm::monotonic_seconds();
+      btr::reset_t msg;
+      std::string why;
+      if (!btr_lcm::decode_reset(rbuf->data, rbuf->data_size, msg, why)) {
+        drop_reset(why, now);
+        return;
+      }
+      const bool was_stopped = loop_.lost_stop();
+      if (!loop_.resume_lost()) {
+        std::cerr << "btr-lcm-replay: resume on " << options_.resume << " refused, still "
+                  << loop_.explain(btr_loop::Reason::lost, now) << "; a reset on " << options_.reset
+                  << " starts the replay again\n";
+      } else if (was_stopped) {
+        std::cerr << "btr-lcm-replay: resumed (" << options_.resume << "): the lost detector reads tracking again\n";
+      }
+    } catch (...) {
+      std::cerr << "btr-lcm-replay: resume on " << options_.resume << " failed\n";
+    }
+  }
+
   // Called between messages: steps a held message once due, and keeps the
   // robot stopped while sensors are missing.
   void tick() {
@@ -247,6 +302,7 @@ class Replayer {
                        " sensors messages held by --min-period (" + std::to_string(loop_.replaced()) +
                        " of them replaced by a later one), " + std::to_string(loop_.refused()) +
                        " blind steps refused, " + std::to_string(resets_) + " resets";
+    text += ", " + std::to_string(loop_.lost_stops()) + " stops for being lost";
     if (own_output_ > 0) text += ", " + std::to_string(own_output_) + " of its own messages ignored";
     return text;
   }
@@ -314,6 +370,9 @@ class Replayer {
     reason_ = reason;
     if (reason == btr_loop::Reason::none) {
       std::cerr << "btr-lcm-replay: running\n";
+    } else if (reason == btr_loop::Reason::lost) {
+      std::cerr << "btr-lcm-replay: " << loop_.explain(reason, now) << ": sending zero commands until a reset on "
+                << options_.reset << ", or a resume on " << options_.resume << " once tracking again\n";
     } else {
       std::cerr << "btr-lcm-replay: " << loop_.explain(reason, now, {options_.sensors}, "--max-blind-steps")
                 << ": sending zero commands\n";
@@ -339,6 +398,20 @@ class Replayer {
     msg.likely_demo = btr_replay_most_likely(replay_.get(), &demo, &sample) == BTR_OK
                           ? static_cast<std::int32_t>(demo)
                           : -1;
+    msg.surprise = replay_.surprise();
+    msg.lost_statistic = replay_.lost_statistic();
+    msg.lost = replay_.lost();
+    msg.stopped_lost = loop_.lost_stop();
+    if (msg.lost != last_lost_) {
+      last_lost_ = msg.lost;
+      if (!loop_.stop_when_lost() && msg.lost) {
+        std::cerr << "btr-lcm-replay: the replay is lost (mean surprise " << msg.lost_statistic
+                  << " above lost_threshold " << loop_.lost_threshold()
+                  << "), and --stop-when-lost is off: still sending its commands\n";
+      } else if (!msg.lost) {
+        std::cerr << "btr-lcm-replay: the lost detector reads tracking again\n";
+      }
+    }
     lcm_.publish(options_.status, &msg);
   }
 
@@ -349,6 +422,7 @@ class Replayer {
   double zero_period_;
   double last_zero_ = -1e300;
   btr_loop::Reason reason_ = btr_loop::Reason::none;  // why the last command was zero
+  bool last_lost_ = false;                            // the detector's state in the last status
   std::uint64_t dropped_ = 0, resets_ = 0, own_output_ = 0;
   btr_guards::Throttle drop_log_{1.0}, rate_log_{5.0}, reset_log_{1.0};
 };
@@ -370,15 +444,18 @@ int run(const Options &options) {
     throw std::runtime_error("cannot open LCM (url '" + (options.url.empty() ? "default" : options.url) +
                              "'); is there a multicast route (224.0.0.0/4)?");
   }
-  // The weights say which readings inform the replay (--max-blind-steps).
-  std::vector<double> weights = btr_demo_set::sensor_weights(options.demos, model);
-  Replayer node(lcm, model, std::move(weights), options);
+  Replayer node(lcm, model, options);
   lcm.subscribe(options.sensors, &Replayer::on_sensors, &node);
   lcm.subscribe(options.reset, &Replayer::on_reset, &node);
+  lcm.subscribe(options.resume, &Replayer::on_resume, &node);
   btr_lcm::install_stop_handlers();
   std::cerr << "btr-lcm-replay: " << model.demo_count() << " demonstrations, " << model.sensor_count()
             << " sensors, " << model.motor_count() << " motors; listening on " << options.sensors
-            << " (reset: " << options.reset << ")\n";
+            << " (reset: " << options.reset << ", resume: " << options.resume << ")"
+            << (model.param("lost_threshold") == model.param("lost_threshold")
+                    ? std::string("; lost_threshold ") + std::to_string(model.param("lost_threshold"))
+                    : std::string("; no lost_threshold"))
+            << "\n";
 
   const int wait_ms = std::max(1, static_cast<int>(node.tick_period() * 1000.0 / 2.0));
   int status = 0;

@@ -47,6 +47,15 @@
 //                                   none was held is the replay's count, in its log)
 //   reset-storm CASE                300 resets within 1.5 s: the replay keeps
 //                                   answering, at step 0 afterwards
+//   lost-set OUT.json               write a demo set of three demonstrations with a
+//                                   lost_threshold set by hand: halfway between the
+//                                   largest window mean of its own path and that of
+//                                   readings no demonstration explains
+//   lost DEMOS.json [--no-stop]     readings on the path, off it, back: every status
+//                                   (surprise, lost_statistic, lost) is a replay's in
+//                                   this process; the commands are zero from the step
+//                                   found lost (--no-stop: never) until a resume once
+//                                   tracking (refused while lost) or a reset
 // Every sub-command prints what it checked and exits non-zero on a mismatch.
 #include <getopt.h>
 #include <lcm/lcm-cpp.hpp>
@@ -83,7 +92,9 @@ struct Options {
   std::string command = "COMMAND";
   std::string status = "BTR_STATUS";
   std::string reset = "BTR_RESET";
+  std::string resume = "BTR_RESUME";
   bool keep_going = false;
+  bool stop = true;
   bool subset = false;
   double timeout = 0.5;
   double rate = 20.0;
@@ -189,6 +200,12 @@ class Robot {
     btr::reset_t msg;
     msg.utime = utime;
     lcm_.publish(o_.reset, &msg);
+  }
+
+  void send_resume(std::int64_t utime) {
+    btr::reset_t msg;
+    msg.utime = utime;
+    lcm_.publish(o_.resume, &msg);
   }
 
   void send_raw(const std::string &channel, const std::vector<std::uint8_t> &bytes) {
@@ -992,20 +1009,142 @@ int reset_storm(const Options &o) {
   return failures == 0 ? 0 : 1;
 }
 
+// ---- the lost stop ------------------------------------------------------------
+
+constexpr std::size_t kLostLengths[] = {50, 44, 38};
+const Row kOffPath = {0.5, 1.0};  // sensor b 10 sigma above the highest demonstration
+
+json lost_demo_set() {
+  json demos = json::array();
+  for (std::size_t d = 0; d < 3; ++d) {
+    json sensors = json::array(), motors = json::array();
+    const double n = static_cast<double>(kLostLengths[d]);
+    for (std::size_t t = 0; t < kLostLengths[d]; ++t) {
+      sensors.push_back({t / n, 0.1 + 0.3 * d + 0.05 * t / n});
+      motors.push_back({0.2 + 0.3 * d, 0.5 - 0.01 * t});
+    }
+    demos.push_back({{"sensors", sensors}, {"motors", motors}});
+  }
+  json channels = json::array();
+  for (const char *name : {"a", "b"}) {
+    channels.push_back({{"name", name}, {"kind", "sensor"}, {"min", 0}, {"max", 1}, {"sigma", 0.03}});
+  }
+  for (const char *name : {"m0", "m1"}) channels.push_back({{"name", name}, {"kind", "motor"}, {"min", -1}, {"max", 1}});
+  return {{"channels", channels}, {"demos", demos}, {"params", json::object()}};
+}
+
+// On demonstration 0's path, off it, back on it.
+std::vector<Row> lost_readings(const json &set) {
+  std::vector<Row> out;
+  const json &path = set["demos"][0]["sensors"];
+  for (std::size_t t = 0; t < 15; ++t) out.push_back(to_row(path[t]));
+  for (int k = 0; k < 8; ++k) out.push_back(kOffPath);
+  for (std::size_t t = 15; t < 45; ++t) out.push_back(to_row(path[t]));
+  return out;
+}
+
+int lost_set(const Options &o) {
+  json set = lost_demo_set();
+  btr::Replay replay(btr::Model::from_json(set.dump()));
+  const std::vector<Row> readings = lost_readings(set);
+  Row command(2);
+  double clean = -1e300, peak = -1e300;
+  for (std::size_t k = 0; k < 23; ++k) {
+    replay.try_step(readings[k], command);
+    if (k >= 4 && k < 15) clean = std::max(clean, replay.lost_statistic());
+    if (k >= 15) peak = std::max(peak, replay.lost_statistic());
+  }
+  set["params"]["lost_threshold"] = clean + (peak - clean) / 2.0;
+  std::ofstream(o.args.at(1)) << set.dump(1) << "\n";
+  std::cout << o.args.at(1) << ": lost_threshold " << set["params"]["lost_threshold"] << " (path " << clean
+            << ", off the path " << peak << ")\n";
+  return 0;
+}
+
+int lost(const Options &o) {
+  const std::string path = o.args.at(1);
+  const json set = read_json(path);
+  btr::Replay mirror(btr::Model::from_file(path));  // what the replay must report, step by step
+  const std::vector<Row> readings = lost_readings(set);
+  Robot robot(o);
+  robot.wait_for_replay();
+  std::int64_t utime = 1;
+  bool stopped = false;
+  std::size_t lost_at = 0, tracking_at = 0;
+  Row want(2);
+  // One reading: the status against the mirror, the command against the rule.
+  auto step = [&](const Row &reading, const std::string &where) {
+    mirror.try_step(reading, want);
+    const btr::command_t *command = robot.ask(utime, reading);
+    const btr::status_t *status = robot.inbox_.status_for(utime);
+    ++utime;
+    if (!command || !status) return fail(where + ": no answer");
+    if (mirror.lost() && !stopped && o.stop) stopped = true;
+    if (!close_to(status->surprise, mirror.surprise()) || !close_to(status->lost_statistic, mirror.lost_statistic()) ||
+        bool(status->lost) != mirror.lost() || bool(status->stopped_lost) != stopped) {
+      fail(where + ": status surprise " + std::to_string(status->surprise) + ", statistic " +
+           std::to_string(status->lost_statistic) + ", lost " + std::to_string(status->lost) + ", stopped " +
+           std::to_string(status->stopped_lost) + "; want " + std::to_string(mirror.surprise()) + ", " +
+           std::to_string(mirror.lost_statistic()) + ", " + std::to_string(mirror.lost()) + ", " +
+           std::to_string(stopped));
+    }
+    if (stopped ? !is_zero(*command, 2) : false) fail(where + ": stopped for being lost, command " + show(command->values));
+    if (!stopped) check_command(where, *command, want);
+  };
+  for (std::size_t k = 0; k < readings.size(); ++k) {
+    step(readings[k], path + " step " + std::to_string(k));
+    if (mirror.lost() && lost_at == 0) lost_at = k;
+    if (lost_at > 0 && !mirror.lost() && tracking_at == 0) tracking_at = k;
+    if (k == 22 && o.stop) {
+      // Off the path, still lost: a resume is refused.
+      robot.send_resume(wall_utime());
+      robot.pump_until([] { return false; }, 0.2);
+      step(kOffPath, path + " after a refused resume");
+      if (!stopped) fail("a resume while lost lifted the stop");
+    }
+  }
+  if (lost_at == 0 || tracking_at == 0 || mirror.lost()) {
+    fail("the readings were not found lost, then tracking (lost at " + std::to_string(lost_at) + ", tracking at " +
+         std::to_string(tracking_at) + ")");
+  }
+  if (o.stop) {
+    // Back on the path and tracking: the stop holds until a resume.
+    robot.send_resume(wall_utime());
+    robot.pump_until([] { return false; }, 0.2);
+    stopped = false;
+    step(to_row(set["demos"][0]["sensors"][45]), path + " after the resume");
+    const btr::command_t *after = robot.inbox_.command_for(utime - 1);
+    if (!after || is_zero(*after, 2)) fail("after the resume once tracking, no replayed command");
+    // Lost again, then a reset: the stop lifted, the replay from its start.
+    for (int k = 0; k < 8; ++k) step(kOffPath, path + " off the path again");
+    if (!stopped) fail("not found lost again");
+    robot.send_reset(wall_utime());
+    robot.pump_until([] { return false; }, 0.2);
+    mirror.reset();
+    stopped = false;
+    step(readings[0], path + " after the reset");
+  }
+  std::cout << path << (o.stop ? "" : " (--no-stop)") << ": found lost at step " << lost_at << ", tracking again at "
+            << tracking_at << ", " << utime - 1 << " answers, " << failures << " mismatches\n";
+  return failures == 0 ? 0 : 1;
+}
+
 const char *const usage_text =
     "usage: btr-lcm-probe SUBCOMMAND CASE.json [ARGS] [OPTIONS]\n"
     "Test driver of scripts/test-lcm.sh: plays the robot's side against btr-lcm-replay\n"
     "and btr-lcm-record over real LCM.\n"
     "sub-commands: golden, reset, stale, error, forged, flood, blind, blind-mix, storm, jitter,\n"
-    "              reset-storm, teleop, forged-record, same-demo, demo-set (see the top of\n"
+    "              reset-storm, teleop, forged-record, same-demo, demo-set, lost-set, lost\n"
+    "              (see the top of\n"
     "              test/btr_lcm_probe.cpp)\n"
-    "options: --sensors/--command/--status/--reset CHANNEL, --keep-going, --subset,\n"
+    "options: --sensors/--command/--status/--reset/--resume CHANNEL, --keep-going, --no-stop, --subset,\n"
     "         --timeout S, --rate HZ, --demo I, --min-period S, --max-blind-steps N, --seed S,\n"
     "         --help\n";
 
 Options parse_options(int argc, char **argv) {
   enum {
-    sensors = 1, command, status, reset, keep_going, subset, timeout, rate, demo, min_period, max_blind, seed, help
+    sensors = 1, command, status, reset, keep_going, subset, timeout, rate, demo, min_period, max_blind, seed, help,
+    resume, no_stop
   };
   const option long_options[] = {{"sensors", required_argument, nullptr, sensors},
                                  {"reset", required_argument, nullptr, reset},
@@ -1020,6 +1159,8 @@ Options parse_options(int argc, char **argv) {
                                  {"max-blind-steps", required_argument, nullptr, max_blind},
                                  {"seed", required_argument, nullptr, seed},
                                  {"help", no_argument, nullptr, help},
+                                 {"resume", required_argument, nullptr, resume},
+                                 {"no-stop", no_argument, nullptr, no_stop},
                                  {nullptr, 0, nullptr, 0}};
   Options o;
   int c;
@@ -1038,6 +1179,8 @@ Options parse_options(int argc, char **argv) {
       case max_blind: o.max_blind = std::stoi(optarg); break;
       case seed: o.seed = std::stoull(optarg); break;
       case help: std::cout << usage_text; std::exit(0);
+      case resume: o.resume = optarg; break;
+      case no_stop: o.stop = false; break;
       default: throw std::runtime_error(std::string("bad option (see --help)"));
     }
   }
@@ -1067,6 +1210,8 @@ int main(int argc, char **argv) {
     if (what == "storm") return storm(o);
     if (what == "jitter") return jitter(o);
     if (what == "reset-storm") return reset_storm(o);
+    if (what == "lost-set") return lost_set(o);
+    if (what == "lost") return lost(o);
     throw std::runtime_error("unknown sub-command " + what);
   } catch (const std::exception &e) {
     std::cerr << "btr-lcm-probe: " << e.what() << "\n";
