@@ -257,14 +257,14 @@ done
 # step found lost until a resume once tracking (one while lost is refused) or a
 # reset; without it (--stop-when-lost off) the replay's commands throughout.
 if in_ns "$bin/btr-lcm-probe" lost-set "$work/lost-demos.json" >"$work/lost-set.log" 2>&1; then
-  with_replay "lost-stop" --demos "$work/lost-demos.json" --min-period 0 -- lost "$work/lost-demos.json"
+  with_replay "lost-stop" --demos "$work/lost-demos.json" --min-period 0 --keep-going -- lost "$work/lost-demos.json"
   grep -qF "resume on BTR_RESUME refused, still lost" "$work/lost-stop.log" &&
     grep -qF "resumed (BTR_RESUME): the lost detector reads tracking again" "$work/lost-stop.log" &&
     grep -qF "lost: the demonstrations do not explain the readings" "$work/lost-stop.log"
   status=$?
   cp "$work/lost-stop.log" "$work/lost-stop-logged.log"
   record "lost-stop-logged" $status
-  with_replay "lost-no-stop" --demos "$work/lost-demos.json" --min-period 0 --stop-when-lost off -- \
+  with_replay "lost-no-stop" --demos "$work/lost-demos.json" --min-period 0 --keep-going --stop-when-lost off -- \
     lost "$work/lost-demos.json" --no-stop
   grep -qF -- "--stop-when-lost is off: still sending its commands" "$work/lost-no-stop.log"
   status=$?
