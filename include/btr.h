@@ -39,7 +39,7 @@
 /**
  * Library version, minor part.
  */
-#define BTR_VERSION_MINOR 1
+#define BTR_VERSION_MINOR 2
 
 /**
  * Library version, patch part.
@@ -185,7 +185,7 @@ extern "C" {
 #endif // __cplusplus
 
 /**
- * The library version, e.g. "0.1.0". Static storage: never free it.
+ * The library version, e.g. "0.2.0". Static storage: never free it.
  */
 const char *btr_version(void);
 
@@ -247,6 +247,20 @@ btr_status btr_model_set_param_string(struct btr_model *model, const char *name,
  * left unset (`lost_threshold` without a calibration).
  */
 btr_status btr_model_get_param(const struct btr_model *model, const char *name, double *value);
+
+/**
+ * Calibrates the lost detector of `model` from its demonstrations alone (SPEC §17):
+ * each is replayed by a model of the others, and `lost_threshold` is set to the level
+ * that the share `lost_level` of such runs would cross, with the model's `lost_window`
+ * and `lost_hysteresis`; the threshold is also written into `*threshold`. `threads`
+ * replay the folds (0: one per core, at most 256; the result is the same for every
+ * count). It replays every demonstration once against the others: it takes as long
+ * as that, not a step's time. Fewer than 2 demonstrations, or fewer than 2 long enough
+ * to fill the detector's window, is `BTR_ERROR_NO_DEMONSTRATIONS`; on any error
+ * nothing changes and `*threshold` is not written. Replays made before keep their
+ * parameters.
+ */
+btr_status btr_model_calibrate(struct btr_model *model, size_t threads, double *threshold);
 
 /**
  * Adds a demonstration of `samples` samples: `sensors` is `samples × sensor_count`
@@ -355,20 +369,20 @@ int btr_replay_finished(const struct btr_replay *replay);
 double btr_replay_end_probability(const struct btr_replay *replay);
 
 /**
- * Surprise s_t of the last step, nats (SPEC §14): −ln p(Z_t | Z_1…Z_{t−1},
+ * Surprise s_t of the last step, nats (SPEC §15): −ln p(Z_t | Z_1…Z_{t−1},
  * demonstrations); 0 before any step, after a reset and for a step without readings;
  * NaN for NULL.
  */
 double btr_replay_surprise(const struct btr_replay *replay);
 
 /**
- * 1 if the lost detector finds the replay lost (SPEC §15), else 0 (always 0 without a
+ * 1 if the lost detector finds the replay lost (SPEC §16), else 0 (always 0 without a
  * `lost_threshold`; 0 for NULL).
  */
 int btr_replay_lost(const struct btr_replay *replay);
 
 /**
- * The detector's statistic S_t, nats (SPEC §15): the mean surprise of the last
+ * The detector's statistic S_t, nats (SPEC §16): the mean surprise of the last
  * `lost_window` steps with readings (fewer before the window fills, 0 before any);
  * NaN for NULL.
  */

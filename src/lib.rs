@@ -38,6 +38,7 @@
 
 #![warn(missing_docs)]
 
+pub mod calibration;
 pub mod case;
 pub mod channel;
 pub mod demonstration;
@@ -46,6 +47,7 @@ pub mod format;
 pub mod io;
 pub mod jump;
 pub mod keys;
+pub mod leave_one_out;
 pub mod limits;
 pub mod model;
 pub mod observation;
@@ -56,6 +58,7 @@ pub mod special;
 #[cfg(not(feature = "unstable-internals"))]
 pub(crate) mod special;
 pub(crate) mod tally;
+pub mod tune;
 pub mod window;
 pub(crate) mod workers;
 

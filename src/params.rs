@@ -80,10 +80,10 @@ pub struct Params {
     pub command_mode: CommandMode,
     /// Worker threads for a step (0 = all cores); results are identical for every value.
     pub threads: usize,
-    /// The detector's threshold on the windowed mean surprise, nats (SPEC §15); `None`:
+    /// The detector's threshold on the windowed mean surprise, nats (SPEC §16); `None`:
     /// no calibration, the replay is never found lost.
     pub lost_threshold: Option<f64>,
-    /// Steps with readings the detector's statistic averages (SPEC §15).
+    /// Steps with readings the detector's statistic averages (SPEC §16).
     pub lost_window: usize,
     /// How far below the threshold the statistic must fall to leave `lost`, nats.
     pub lost_hysteresis: f64,

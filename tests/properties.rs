@@ -206,7 +206,7 @@ fn params() -> impl Strategy<Value = Params> {
                 CommandMode::MostLikely
             },
             threads,
-            // the lost detector's rows change no command (SPEC §15): their defaults
+            // the lost detector's rows change no command (SPEC §16): their defaults
             ..Params::default()
         },
     )

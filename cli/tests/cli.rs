@@ -115,7 +115,7 @@ fn replay_matches_every_golden_case() {
 }
 
 /// Each record's "surprise" is the library's (which tests/reference.rs compares with the
-/// SPEC §14 transcription) on every golden case, and "lost" is false without a `lost_threshold`; with one that every
+/// SPEC §15 transcription) on every golden case, and "lost" is false without a `lost_threshold`; with one that every
 /// step crosses, "lost" turns true when the window holds `lost_window` steps whose
 /// readings weigh, and stays so.
 #[test]

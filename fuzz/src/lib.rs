@@ -616,7 +616,7 @@ impl StepInput {
                 CommandMode::Mean
             },
             threads: if p.threads == 255 { 2 } else { 1 },
-            // the lost detector's rows (SPEC §15) change no command: their defaults
+            // the lost detector's rows (SPEC §16) change no command: their defaults
             ..Params::default()
         }
     }

@@ -1,4 +1,4 @@
-//! The lost detector (SPEC §15): the mean surprise of the last `lost_window` steps that
+//! The lost detector (SPEC §16): the mean surprise of the last `lost_window` steps that
 //! had readings, against a threshold, with hysteresis.
 
 use crate::params::{Params, MAX_LOST_WINDOW};
@@ -57,7 +57,7 @@ impl LostDetector {
         self.lost = false;
     }
 
-    /// Takes the surprise of a step with at least one reading (SPEC §15):
+    /// Takes the surprise of a step with at least one reading (SPEC §16):
     /// S_t = mean of the last W surprises; lost once the window is full and S_t > h,
     /// tracking again once S_t ≤ h − hysteresis. A surprise that is not finite (a
     /// replay's never is) is ignored.

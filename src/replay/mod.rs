@@ -10,7 +10,7 @@
 //! the demonstrations between the passes; `block.rs`, the passes over one block of
 //! demonstrations; `kernels.rs`, the numeric loops they run; `setup.rs`, what a replay
 //! fixes at its creation; `cost.rs`, what a step costs; `fault.rs`, why a step failed
-//! and its message; `lost.rs`, the lost detector on the steps' surprise (SPEC §14, §15).
+//! and its message; `lost.rs`, the lost detector on the steps' surprise (SPEC §15, §16).
 
 mod block;
 mod cost;

@@ -28,9 +28,9 @@ pub struct Step {
     pub finished: bool,
     /// Mass in the last `end_steps` samples of every demonstration.
     pub p_end: f64,
-    /// s_t = −ln p(Z_t | Z_1…Z_{t−1}, demonstrations), nats (SPEC §14).
+    /// s_t = −ln p(Z_t | Z_1…Z_{t−1}, demonstrations), nats (SPEC §15).
     pub surprise: f64,
-    /// The lost detector's state after this step (SPEC §15).
+    /// The lost detector's state after this step (SPEC §16).
     pub lost: bool,
 }
 
@@ -41,9 +41,9 @@ pub struct StepStatus {
     pub finished: bool,
     /// End probability p_end.
     pub p_end: f64,
-    /// s_t, nats (SPEC §14).
+    /// s_t, nats (SPEC §15).
     pub surprise: f64,
-    /// The lost detector's state (SPEC §15).
+    /// The lost detector's state (SPEC §16).
     pub lost: bool,
 }
 
@@ -412,19 +412,29 @@ impl Replay {
         self.finished
     }
 
-    /// s_t of the last observation, nats (SPEC §14); 0 before any and after a reset.
+    /// s_t of the last observation, nats (SPEC §15); 0 before any and after a reset.
     pub fn surprise(&self) -> f64 {
         self.surprise
     }
 
-    /// Whether the lost detector finds the replay lost (SPEC §15); always false without
+    /// ln p(Z_t | Z_0 … Z_{t−1}) = −s_t: the natural log of the total that the last
+    /// observation's update divided the state by (SPEC §7 step 1), the density of that
+    /// observation (in normalised sensor units, SPEC §2) under the model given the ones
+    /// before; the score's name for the surprise (SPEC §14.2, §15). 0 before the first
+    /// step, after a reset and after an observation where no reading weighs. A failed
+    /// step leaves it unchanged.
+    pub fn log_evidence(&self) -> f64 {
+        0.0 - self.surprise
+    }
+
+    /// Whether the lost detector finds the replay lost (SPEC §16); always false without
     /// a `lost_threshold`.
     pub fn lost(&self) -> bool {
         self.detector.lost()
     }
 
     /// The detector's statistic S_t: the mean surprise of the last `lost_window` steps
-    /// with readings (fewer before the window fills; 0 before any), nats (SPEC §15).
+    /// with readings (fewer before the window fills; 0 before any), nats (SPEC §16).
     pub fn lost_statistic(&self) -> f64 {
         self.detector.statistic()
     }
@@ -585,7 +595,7 @@ impl Replay {
         }
         self.p_end = p_end.min(1.0); // a probability, also after rounding
         self.steps += 1;
-        // SPEC §14: the normaliser is total · 2^top; a step where no reading weighs is a
+        // SPEC §15: the normaliser is total · 2^top; a step where no reading weighs is a
         // pure time update and carries no evidence: s_t = 0, the detector untouched.
         let weighs = self
             .reading

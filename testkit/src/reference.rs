@@ -1,4 +1,4 @@
-//! A straightforward transcription of SPEC §4–§7, §14 and §15, the way the authors' loops compute
+//! A straightforward transcription of SPEC §4–§7, §15 and §16, the way the authors' loops compute
 //! it: every latent cell evaluates its sample's likelihood afresh, two erf (or atan)
 //! per segment, as a plain product. It is the baseline of `btr-dev bench` and an
 //! independent oracle for the tests; it has none of [`btr::Replay`]'s care for
@@ -24,13 +24,13 @@ pub struct ReferenceReplay {
     window: Vec<f64>,
     /// p(i, c).
     pub cells: Vec<Vec<f64>>,
-    /// s_t of the last step (SPEC §14), 0 before any.
+    /// s_t of the last step (SPEC §15), 0 before any.
     pub surprise: f64,
-    /// The lost detector (SPEC §15) on the steps' surprises.
+    /// The lost detector (SPEC §16) on the steps' surprises.
     pub detector: ReferenceDetector,
 }
 
-/// SPEC §15 read plainly: every surprise kept, the mean of the last W recomputed.
+/// SPEC §16 read plainly: every surprise kept, the mean of the last W recomputed.
 #[derive(Clone, Debug)]
 pub struct ReferenceDetector {
     window: usize,
@@ -211,7 +211,7 @@ impl ReferenceReplay {
         }
         next.iter_mut().flatten().for_each(|v| *v /= total);
         self.cells = next;
-        // §14: the surprise is −ln of the normaliser; no weighing reading, no evidence.
+        // §15: the surprise is −ln of the normaliser; no weighing reading, no evidence.
         let weighs = (0..z.len()).any(|k| !z[k].is_nan() && self.sensors[k].weight != 0.0);
         self.surprise = if weighs { -total.ln() } else { 0.0 };
         if weighs {

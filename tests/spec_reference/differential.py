@@ -189,7 +189,7 @@ def random_params(rng):
         "observation_model": ["gaussian", "cauchy"],
         "command_mode": ["mean"],
         "threads": [0, 1, 2],
-        # §15: levels around the surprises of these cases (a few nats a sensor)
+        # §16: levels around the surprises of these cases (a few nats a sensor)
         "lost_threshold": [None, -5.0, -1.0, 0.0, 1.5, 4.0, round(rng.uniform(-8, 12), 3)],
         "lost_window": [1, 2, 3, 5, 8],
         "lost_hysteresis": [0, 0.0, 0.5, 1.0, 3.0],

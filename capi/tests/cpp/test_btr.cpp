@@ -73,15 +73,20 @@ void test_wrapper() {
     if (p.kind == btr::ParamKind::string) {
       CHECK(status_of([&] { model.param(p.name); }) == BTR_ERROR_INVALID_ARGUMENT);
     } else {
+      // an optional parameter left unset reads NaN, and setting NaN leaves it unset
       const double value = model.param(p.name);
       model.set_param(p.name, value);
-      // an optional parameter left unset reads NaN, and setting NaN leaves it unset
       CHECK(model.param(p.name) == value || (std::isnan(value) && std::isnan(model.param(p.name))));
       if (p.kind == btr::ParamKind::integer) CHECK(value == static_cast<double>(static_cast<long long>(value)));
     }
   }
   CHECK(parameters.front().name == "theta_tau" && parameters.front().kind == btr::ParamKind::real);
   CHECK(parameters.back().name == "lost_level" && parameters.back().kind == btr::ParamKind::real);
+  bool threads_listed = false;
+  for (const btr::Parameter &p : parameters) {
+    if (p.name == "threads") threads_listed = p.kind == btr::ParamKind::integer;
+  }
+  CHECK(threads_listed);
   CHECK(status_of([&] { model.set_param("alpha", 3.0); }) == BTR_ERROR_INVALID_ARGUMENT);
   CHECK(status_of([&] { model.add_demo({0.1}, {0.0}, 1); }) == BTR_ERROR_SIZE_MISMATCH);
   CHECK(status_of([] { btr::Model::from_file("/nonexistent.json"); }) == BTR_ERROR_IO);
@@ -111,7 +116,7 @@ void test_wrapper() {
   CHECK(status_of([&] { replay.step({INFINITY, 0.5}); }) == BTR_ERROR_INVALID_ARGUMENT);
   CHECK(replay.step_count() == 2);
 
-  // The surprise and the lost detector (SPEC §14, §15).
+  // The surprise and the lost detector (SPEC §15, §16).
   CHECK(std::isnan(moved.param("lost_threshold")));
   CHECK(replay.surprise() < 0.0 && !replay.lost());
   moved.set_param("lost_threshold", 3.0);
@@ -125,6 +130,14 @@ void test_wrapper() {
   CHECK(watched.lost() && watched.surprise() > 3.0 && watched.lost_statistic() > 3.0);
   watched.reset();
   CHECK(!watched.lost() && watched.surprise() == 0.0 && watched.lost_statistic() == 0.0);
+
+  // The calibration (SPEC §17): 2 demonstrations of 3 samples fill no window of 5.
+  moved.set_param("lost_window", 5.0);
+  CHECK(status_of([&] { moved.calibrate(1); }) == BTR_ERROR_NO_DEMONSTRATIONS);
+  CHECK(moved.param("lost_threshold") == 3.0);  // unchanged by the failure
+  moved.set_param("lost_window", 1.0);
+  double h = moved.calibrate();
+  CHECK(std::isfinite(h) && moved.param("lost_threshold") == h);
 
   btr::Replay other = std::move(replay);
   CHECK(other.step_count() == 2);

@@ -136,6 +136,16 @@ class Model {
     return value;
   }
 
+  /// Calibrates the lost detector from the demonstrations alone (SPEC §17): sets
+  /// "lost_threshold" at the level "lost_level" of held-out runs would cross, and returns
+  /// it. Replays every demonstration against the others once (0 threads: one per core).
+  /// Throws btr::Error (nothing changed) with fewer than 2 demonstrations long enough.
+  double calibrate(std::size_t threads = 0) {
+    double threshold = 0.0;
+    detail::check(btr_model_calibrate(model_, threads, &threshold));
+    return threshold;
+  }
+
   /// Adds a demonstration: row-major samples x sensor_count() and samples x motor_count().
   void add_demo(const std::vector<double> &sensors_row_major, const std::vector<double> &motors_row_major,
                 std::size_t samples) {
@@ -210,9 +220,9 @@ class Replay {
 
   bool finished() const { return btr_replay_finished(replay_) != 0; }
   double end_probability() const { return btr_replay_end_probability(replay_); }
-  /// Surprise s_t of the last step, nats (SPEC §14; 0 before any step).
+  /// Surprise s_t of the last step, nats (SPEC §15; 0 before any step).
   double surprise() const { return btr_replay_surprise(replay_); }
-  /// Whether the lost detector finds the replay lost (SPEC §15; never without a
+  /// Whether the lost detector finds the replay lost (SPEC §16; never without a
   /// calibration, the parameter "lost_threshold"). A robot program stops on it.
   bool lost() const { return btr_replay_lost(replay_) != 0; }
   /// The detector's statistic: the mean surprise of the last "lost_window" steps.
@@ -258,7 +268,7 @@ class Replay {
   btr_replay *replay_;
 };
 
-/// The library version string, e.g. "0.1.0".
+/// The library version string, e.g. "0.2.0".
 inline std::string version() { return btr_version(); }
 
 /// What a parameter's value is: a real, a whole number, or one of a few words.
