@@ -23,7 +23,7 @@
 //   max_blind periods in a row that did not (failed steps, readings all
 //   missing, only weight-0 readings, unusable messages) a reading that cannot
 //   inform is not stepped (the replay keeps its state): zero command.
-// - Lost (SPEC §15), with stop_when_lost: once a step leaves the replay's
+// - Lost (SPEC §16), with stop_when_lost: once a step leaves the replay's
 //   lost detector `lost`, the output is zero until the operator says so: a
 //   reset (the replay starts again), or resume_lost() once the detector reads
 //   `tracking` again. Readings are still stepped meanwhile, so the detector

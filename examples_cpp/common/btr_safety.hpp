@@ -56,7 +56,7 @@ enum class Reason {
   no_data,   // a sensor input has not delivered yet (within the timeout of the start)
   finished,  // the replay finished and the program stops then
   blind,     // too many periods in a row without a reading that informs the replay
-  lost,      // the lost detector (SPEC §15) found the replay lost: no demonstration explains the readings
+  lost,      // the lost detector (SPEC §16) found the replay lost: no demonstration explains the readings
   shutdown,  // the program is ending
 };
 

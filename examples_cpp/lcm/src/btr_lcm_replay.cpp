@@ -13,7 +13,7 @@
 // for jitter: one that comes too soon is held and stepped when due, a later
 // one replacing it. A btr.reset_t message restarts the replay from its
 // initial state, as for a new run. With --stop-when-lost (on when the demo
-// set has a lost_threshold), a step that finds the replay lost (SPEC §15) is
+// set has a lost_threshold), a step that finds the replay lost (SPEC §16) is
 // answered with a zero command, and so is every message after it, until a
 // btr.reset_t on the reset channel (the replay starts again) or one on the
 // resume channel while the detector reads tracking again; the status says
@@ -72,7 +72,7 @@ const char *const usage_text =
     "                        send zero commands and stop stepping until such a reading returns\n"
     "                        (default: two seconds' worth at --rate; 0 = no limit)\n"
     "  --keep-going          keep sending the replayed command after the replay has finished\n"
-    "  --stop-when-lost on|off  zero commands once the lost detector (SPEC §15) finds the replay\n"
+    "  --stop-when-lost on|off  zero commands once the lost detector (SPEC §16) finds the replay\n"
     "                        lost, until a reset, or a resume once it reads tracking again\n"
     "                        (default: on when the demo set has a lost_threshold, its calibration)\n"
     "  --resume CHANNEL      btr.reset_t input channel: lift the lost stop once the detector reads\n"

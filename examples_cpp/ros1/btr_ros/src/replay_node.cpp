@@ -68,7 +68,7 @@ ReplayNode::ReplayNode(ros::NodeHandle &nh, ros::NodeHandle &pnh)
   // average (simulated time under /use_sim_time).
   settings.min_period = step_on_message_ ? kStepPeriodShare / rate_ : 0.0;
   settings.weights = model_.sensor_weights();
-  // The lost stop (SPEC §15): on by default when the demo set is calibrated.
+  // The lost stop (SPEC §16): on by default when the demo set is calibrated.
   settings.lost_threshold = model_.param("lost_threshold");
   settings.stop_when_lost = param<bool>(pnh, "stop_when_lost", std::isfinite(settings.lost_threshold));
   if (settings.stop_when_lost && !std::isfinite(settings.lost_threshold)) {

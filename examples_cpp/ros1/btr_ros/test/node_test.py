@@ -1102,7 +1102,7 @@ def test_sim_time_lockstep(env):
 
 
 # --------------------------------------------------------------------------
-# The lost detector (SPEC section 15) and the stop: a demo set calibrated by
+# The lost detector (SPEC section 16) and the stop: a demo set calibrated by
 # hand (its lost_threshold set between what its own path and readings no
 # demonstration explains give, from btr replay's surprise), then readings on
 # the path, off it, and back. The node's surprise and lost state must be btr
