@@ -276,7 +276,7 @@ fn first_crossing(run: &LostRun, h: f64, w: usize) -> Option<usize> {
 }
 
 /// What the stop at threshold `threshold` does to a task's runs, read from the runs
-/// without it ([`first_crossing`]): stopping ends a run where it is, so a success
+/// without it (`first_crossing`): stopping ends a run where it is, so a success
 /// stopped counts as lost and a contact from the step of the stop on does not happen.
 #[derive(Clone, Debug, Serialize)]
 pub struct StopAt {
@@ -429,7 +429,7 @@ pub struct CleanRow {
     /// be those of the runs with the stop (`twin_mismatches` says how many runs differ).
     pub at_threshold: Option<StopAt>,
     pub twin_mismatches: Option<usize>,
-    /// The stop at [`clean_level`], read from the runs without it.
+    /// The stop at `clean_level`, read from the runs without it.
     pub at_clean_level: Option<StopAt>,
 }
 

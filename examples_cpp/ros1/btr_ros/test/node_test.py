@@ -414,9 +414,14 @@ def test_library_error(env):
             all(all(v == 0.0 for v in m.data) for _, m in commands.items[base:])
         resumed = start().success
         base = commands.count()
-        pub.publish(array(obs))
-        wait_until(lambda: commands.count() > base, 5.0)
-        moving_again = commands.count() > base and any(v != 0.0 for v in commands.items[base][1].data)
+        # A zero command of the paused period may still come after the resume (a busy
+        # machine): the replay's command must come among the answers that follow.
+        nonzero_since = lambda: any(any(v != 0.0 for v in m.data) for _, m in commands.items[base:])
+        for _ in range(3):
+            pub.publish(array(obs))
+            if wait_until(nonzero_since, 1.5):
+                break
+        moving_again = nonzero_since()
         check("~stop pauses with zero commands, ~start resumes", paused and zeros_while_paused and resumed
               and moving_again, "paused %s, zeros %s, resumed %s, moving %s"
               % (paused, zeros_while_paused, resumed, moving_again))
