@@ -12,30 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-static int passed = 0;
-static int failed = 0;
-
-#define CHECK(cond)                                                            \
-  do {                                                                         \
-    if (cond) {                                                                \
-      ++passed;                                                                \
-    } else {                                                                   \
-      ++failed;                                                                \
-      fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond); \
-    }                                                                          \
-  } while (0)
-
-#define CHECK_STATUS(call, want)                                                              \
-  do {                                                                                        \
-    btr_status got_ = (call);                                                                 \
-    if (got_ == (want)) {                                                                     \
-      ++passed;                                                                               \
-    } else {                                                                                  \
-      ++failed;                                                                               \
-      fprintf(stderr, "%s:%d: %s returned %d (%s), want %d; last error: %s\n", __FILE__,     \
-              __LINE__, #call, got_, btr_status_string(got_), (int)(want), btr_last_error()); \
-    }                                                                                         \
-  } while (0)
+#include "btr_check.h"
 
 /* SplitMix64 and Box–Muller: the noise of the demonstrations, the same on every machine. */
 static uint64_t state = 12345;
