@@ -1,8 +1,10 @@
 //! The lost detector's calibration (SPEC §17): the threshold `lost_threshold` set from
 //! the demonstrations alone. Every demonstration is held out in turn and replayed by a
 //! model of the others ([`crate::leave_one_out`], the folds the tuner scores); the
-//! detector's statistic S_t is read at every step through the folds' visitor, and the
-//! threshold is the level that the share `lost_level` of such runs would cross.
+//! detector's statistic S_t is read at every step through the folds' visitor; the
+//! threshold is the level that the share `lost_level` of such runs would cross, plus an
+//! allowance (`lost_margin` nats per unit of sensor weight) for a robot that the blended
+//! command drives between and beside the demonstrated paths.
 //!
 //! ```
 //! use btr::{calibration, Channel, Demonstration, Model, Params};
@@ -82,8 +84,14 @@ pub struct FoldMaximum {
 /// The result of a calibration: the threshold and how it was found.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Calibration {
-    /// h, nats: `lost_threshold`.
+    /// h, nats: `lost_threshold`, the folds' level plus the allowance.
     pub threshold: f64,
+    /// The level the rule read from the folds, nats (SPEC §17 step 3).
+    pub fold_level: f64,
+    /// The closed-loop allowance added to it, nats: `lost_margin` × the sensors' weight.
+    pub allowance: f64,
+    /// `lost_margin`, nats per unit of sensor weight.
+    pub margin: f64,
     /// β, the false-alarm share it was set for: `lost_level`.
     pub level: f64,
     /// The rule that set h.
@@ -95,12 +103,14 @@ pub struct Calibration {
 }
 
 impl Calibration {
-    /// Writes h and β into `model`'s parameters (`lost_threshold`, `lost_level`); the
-    /// window and hysteresis stay as calibrated. On error nothing changes.
+    /// Writes h, β and the margin into `model`'s parameters (`lost_threshold`,
+    /// `lost_level`, `lost_margin`); the window and hysteresis stay as calibrated. On
+    /// error nothing changes.
     pub fn apply(&self, model: &mut Model) -> Result<()> {
         let mut params = model.params().clone();
         params.lost_threshold = Some(self.threshold);
         params.lost_level = self.level;
+        params.lost_margin = self.margin;
         model.set_params(params)
     }
 
@@ -191,9 +201,15 @@ pub fn calibrate(model: &Model, threads: usize) -> Result<Calibration> {
         .filter_map(|f| f.maximum)
         .collect();
     kept.sort_by(f64::total_cmp);
-    let (threshold, rule) = threshold(&kept, params.lost_level, params.lost_hysteresis);
+    let (fold_level, rule) = threshold(&kept, params.lost_level, params.lost_hysteresis);
+    // Step 3's allowance: lost_margin nats for each unit of sensor weight.
+    let weight: f64 = model.sensor_channels().iter().map(|c| c.weight).sum();
+    let allowance = params.lost_margin * weight;
     Ok(Calibration {
-        threshold,
+        threshold: fold_level + allowance,
+        fold_level,
+        allowance,
+        margin: params.lost_margin,
         level: params.lost_level,
         rule,
         kept: kept.len(),

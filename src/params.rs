@@ -89,6 +89,9 @@ pub struct Params {
     pub lost_hysteresis: f64,
     /// The share of in-distribution runs the threshold was calibrated to let cross it.
     pub lost_level: f64,
+    /// The calibration's closed-loop allowance, nats per unit of sensor weight, added to
+    /// the folds' level (SPEC §17 step 3).
+    pub lost_margin: f64,
 }
 
 impl Default for Params {
@@ -110,6 +113,7 @@ impl Default for Params {
             lost_window: 5,
             lost_hysteresis: 1.0,
             lost_level: 0.01,
+            lost_margin: 1.5,
         }
     }
 }
@@ -304,6 +308,7 @@ pub static PARAMETERS: &[Parameter] = &[
     row!(lost_window,       Integer { default: 5,   least: 1, most: MAX_LOST_WINDOW }),
     row!(lost_hysteresis,   Real { default: 1.0,    low: Closed(0.0), high: Unbounded }),
     row!(lost_level,        Real { default: 0.01,   low: Open(0.0),   high: Open(1.0) }),
+    row!(lost_margin,       Real { default: 1.5,    low: Closed(0.0), high: Unbounded }),
 ];
 
 /// The names of every parameter, in SPEC §8 order (those of [`PARAMETERS`]).

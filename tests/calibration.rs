@@ -22,9 +22,16 @@ fn config(cases: u32, seed: u64) -> ProptestConfig {
 }
 
 fn channels() -> Vec<Channel> {
+    weighted_channels(1.0)
+}
+
+/// The channels, sensor b weighing `weight_b`.
+fn weighted_channels(weight_b: f64) -> Vec<Channel> {
+    let mut b = Channel::sensor("b", 0.0, 1.0, 0.15);
+    b.weight = weight_b;
     vec![
         Channel::sensor("a", 0.0, 1.0, 0.08),
-        Channel::sensor("b", 0.0, 1.0, 0.15),
+        b,
         Channel::motor("v", -1.0, 1.0),
     ]
 }
@@ -54,6 +61,10 @@ struct Case {
     window: usize,
     level: f64,
     hysteresis: f64,
+    /// `lost_margin`, nats per unit of sensor weight.
+    margin: f64,
+    /// Sensor b's weight (a's is 1).
+    weight_b: f64,
 }
 
 impl Case {
@@ -62,12 +73,13 @@ impl Case {
             lost_window: self.window,
             lost_level: self.level,
             lost_hysteresis: self.hysteresis,
+            lost_margin: self.margin,
             ..Params::default()
         }
     }
 
     fn model_of(&self, which: impl Iterator<Item = usize>) -> Model {
-        let mut model = Model::new(channels(), self.params()).unwrap();
+        let mut model = Model::new(weighted_channels(self.weight_b), self.params()).unwrap();
         for i in which {
             let (start, rate, samples) = self.demos[i];
             model.add_demo(demo(start, rate, samples)).unwrap();
@@ -87,13 +99,19 @@ fn case() -> impl Strategy<Value = Case> {
         1usize..6,
         prop_oneof![Just(0.01), Just(0.1), Just(0.25), Just(0.5)],
         prop_oneof![Just(0.0), Just(1.0), Just(2.5)],
+        prop_oneof![Just(0.0), Just(1.5), 0.0..4.0f64],
+        prop_oneof![Just(1.0), Just(0.5), Just(0.0)],
     )
-        .prop_map(|(demos, window, level, hysteresis)| Case {
-            demos,
-            window,
-            level,
-            hysteresis,
-        })
+        .prop_map(
+            |(demos, window, level, hysteresis, margin, weight_b)| Case {
+                demos,
+                window,
+                level,
+                hysteresis,
+                margin,
+                weight_b,
+            },
+        )
 }
 
 /// Fold d read plainly: a model of the others, built afresh, replays d's rows; a step
@@ -172,7 +190,10 @@ proptest! {
     fn the_threshold_is_the_plain_reading(case in case()) {
         let model = case.model_of(0..case.demos.len());
         let plain: Vec<Option<f64>> = (0..case.demos.len()).map(|d| plain_fold(&case, d)).collect();
-        let want = plain_threshold(&plain, case.level, case.hysteresis);
+        // step 3: the folds' level plus lost_margin for each unit of sensor weight (1 + b's)
+        let allowance = case.margin * (1.0 + case.weight_b);
+        let want = plain_threshold(&plain, case.level, case.hysteresis)
+            .map(|(level, conformal)| (level + allowance, conformal));
         match calibration::calibrate(&model, 1) {
             Ok(found) => {
                 let (h, conformal) = want.expect("the plain reading calibrates too");
@@ -183,12 +204,16 @@ proptest! {
                     "threshold {} vs {}", found.threshold, h);
                 prop_assert_eq!(matches!(found.rule, Rule::Conformal { .. }), conformal);
                 prop_assert_eq!(found.level, case.level);
+                prop_assert_eq!(found.margin, case.margin);
+                prop_assert!((found.allowance - allowance).abs() <= 1e-12);
+                prop_assert_eq!(found.threshold, found.fold_level + found.allowance);
                 prop_assert!(found.threshold.is_finite());
                 let again = calibration::calibrate(&model, 3).unwrap();
                 prop_assert_eq!(&again, &found);
                 let mut calibrated = model.clone();
                 found.apply(&mut calibrated).unwrap();
                 prop_assert_eq!(calibrated.params().lost_threshold, Some(found.threshold));
+                prop_assert_eq!(calibrated.params().lost_margin, case.margin);
             }
             Err(e) => {
                 prop_assert!(want.is_none(), "refused ({e}) where the plain reading calibrates");
@@ -211,6 +236,8 @@ fn the_only_one_of_its_kind_is_left_out() {
         window: 3,
         level: 0.1,
         hysteresis: 1.0,
+        margin: 0.0,
+        weight_b: 1.0,
     };
     let model = case.model_of(0..13);
     let found = calibration::calibrate(&model, 0).unwrap();

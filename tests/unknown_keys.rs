@@ -220,7 +220,7 @@ fn nothing_close_lists_the_known_keys_instead() {
         "params: unknown parameter 'speed' (known: theta_tau, theta_i, alpha, oversampling, \
          window_cut, end_steps, end_probability, obs_epsilon, normalization, \
          observation_model, command_mode, threads, lost_threshold, lost_window, \
-         lost_hysteresis, lost_level)",
+         lost_hysteresis, lost_level, lost_margin)",
     );
     let mut set = demo_set();
     set["channels"][0]["unit"] = json!("m");

@@ -553,6 +553,7 @@ fn parameters(t: &mut Transcript) {
         ),
         ("lost_window = 0", c"lost_window".as_ptr(), 0.0),
         ("lost_level = 1", c"lost_level".as_ptr(), 1.0),
+        ("lost_margin = -1", c"lost_margin".as_ptr(), -1.0),
         (
             "lost_hysteresis = NaN",
             c"lost_hysteresis".as_ptr(),

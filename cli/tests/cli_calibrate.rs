@@ -49,13 +49,19 @@ fn calibrate_writes_the_threshold_the_library_finds() {
         report["folds"].as_array().unwrap().len(),
         model.demo_count()
     );
-    // the input with two parameters more, and CSV references made absolute (moved)
+    // the input with three parameters more, and CSV references made absolute (moved)
     let start = read_json(&corridor());
     let calibrated = read_json(&out);
     let mut params = start["params"].clone();
     params["lost_threshold"] = json!(want.threshold);
     params["lost_level"] = json!(0.01);
+    params["lost_margin"] = json!(1.5);
     assert_eq!(calibrated["params"], params);
+    // the threshold is the folds' level plus the allowance: 1.5 nats per sensor
+    let sensors = model.sensor_count() as f64;
+    assert_eq!(report["allowance"], json!(1.5 * sensors));
+    assert_eq!(report["fold_level"], json!(want.fold_level));
+    assert_eq!(want.threshold, want.fold_level + 1.5 * sensors);
     assert_eq!(calibrated["channels"], start["channels"]);
     assert_eq!(
         calibrated["demos"].as_array().unwrap().len(),
@@ -95,18 +101,24 @@ fn calibrate_takes_the_level_and_window_from_param() {
         "lost_level=0.2",
         "--param",
         "lost_window=3",
+        "--param",
+        "lost_margin=0",
     ]);
     assert!(run.status.success(), "{}", text(&run.stderr));
     let mut model = btr::Model::from_file(corridor()).unwrap();
     let mut p = model.params().clone();
     p.lost_level = 0.2;
     p.lost_window = 3;
+    p.lost_margin = 0.0;
     model.set_params(p).unwrap();
     let want = btr::calibration::calibrate(&model, 1).unwrap();
     let written = read_json(&out)["params"].clone();
     assert_eq!(written["lost_threshold"], json!(want.threshold));
     assert_eq!(written["lost_level"], json!(0.2));
     assert_eq!(written["lost_window"], json!(3));
+    // no allowance: the folds' level itself
+    assert_eq!(written["lost_margin"], json!(0.0));
+    assert_eq!(want.threshold, want.fold_level);
 }
 
 /// A demo set that cannot be calibrated, or a command that is wrong, is refused with a

@@ -16,7 +16,7 @@
 # Settings, from the environment; the defaults are those of the committed results:
 #   SEED=4099 (evaluation seed; demonstrations use --record-seed 1),
 #   SWEEP_TRIALS=100, SWEEP_SELECTIONS=20, COMPARE_TRIALS=800,1500,16000,800,960.
-#   LOST_SEEDS="41 42 43", LOST_TRIALS=50, LOST_THRESHOLDS (TASK=VALUE,… or one VALUE;
+#   LOST_SEEDS="44 45 46", LOST_TRIALS=50, LOST_THRESHOLDS (TASK=VALUE,… or one VALUE;
 #   none: each task calibrated from its training demonstrations) for the lost study.
 #   TUNING_SEEDS=31,32,33, TUNING_TRIALS=40, TUNING_BUDGET=6 (evaluations, demo sets of more
 #   than 16 demonstrations; sim/results/tuning.md). tuning takes about 45 minutes on 2
@@ -118,7 +118,7 @@ if [[ "$what" == lost || "$what" == all ]]; then
   thresholds=()
   lost_thresholds="${LOST_THRESHOLDS:-}"
   for t in ${lost_thresholds//,/ }; do thresholds+=(--threshold "$t"); done
-  for s in ${LOST_SEEDS:-41 42 43}; do
+  for s in ${LOST_SEEDS:-44 45 46}; do
     mkdir -p "$out/lost-seed-$s"
     "$sim" lost --trials "${LOST_TRIALS:-50}" --seed "$s" "${thresholds[@]}" --out "$out/lost-seed-$s" \
       > "$out/lost-seed-$s/table.md"

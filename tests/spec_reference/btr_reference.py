@@ -53,6 +53,7 @@ DEFAULT_PARAMS = {
     "lost_window": 5,
     "lost_hysteresis": 1.0,
     "lost_level": 0.01,
+    "lost_margin": 1.5,
 }
 
 
@@ -116,6 +117,8 @@ def validate_params(raw):
         bad("lost_hysteresis")
     if not 0 < number("lost_level") < 1:
         bad("lost_level")
+    if not number("lost_margin") >= 0:
+        bad("lost_margin")
     if params["lost_threshold"] is not None:
         params["lost_threshold"] = number("lost_threshold")  # §8: finite, or none
     for name, least in (("oversampling", 1), ("end_steps", 1), ("threads", 0), ("lost_window", 1)):
@@ -132,7 +135,7 @@ def validate_params(raw):
         if params[name] not in allowed:
             bad(name)
     for name in ("theta_tau", "theta_i", "alpha", "window_cut", "end_probability", "obs_epsilon",
-                 "lost_hysteresis", "lost_level"):
+                 "lost_hysteresis", "lost_level", "lost_margin"):
         params[name] = float(params[name])
     return params
 

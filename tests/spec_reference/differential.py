@@ -194,8 +194,9 @@ def random_params(rng):
         "lost_window": [1, 2, 3, 5, 8],
         "lost_hysteresis": [0, 0.0, 0.5, 1.0, 3.0],
         "lost_level": [0.001, 0.01, 0.05, 0.5],
+        "lost_margin": [0.0, 1.5, 3.0],
     }
-    share = {"command_mode": 0.2, "threads": 0.2, "window_cut": 0.3, "lost_level": 0.2}
+    share = {"command_mode": 0.2, "threads": 0.2, "window_cut": 0.3, "lost_level": 0.2, "lost_margin": 0.2}
     params = {}
     for name, values in choices.items():
         if rng.random() < share.get(name, 0.75):

@@ -242,7 +242,8 @@ class Model(_native.Handle):
     def calibrate(self, threads: int = 0) -> float:
         """Calibrates the lost detector from the demonstrations alone (SPEC §17): each
         is replayed by a model of the others, and ``"lost_threshold"`` is set at the level
-        that the share ``"lost_level"`` of such runs would cross; returns it. ``threads``
+        that the share ``"lost_level"`` of such runs would cross plus the closed-loop
+        allowance (``"lost_margin"`` nats per unit of sensor weight); returns it. ``threads``
         replay the folds (0: one per core, at most 256; the result is the same for every
         count). It replays every demonstration once: it takes that long. btr.Error
         (nothing changed) with fewer than 2 demonstrations long enough to fill the

@@ -229,8 +229,9 @@ pub unsafe extern "C" fn btr_model_get_param(
 
 /// Calibrates the lost detector of `model` from its demonstrations alone (SPEC §17):
 /// each is replayed by a model of the others, and `lost_threshold` is set to the level
-/// that the share `lost_level` of such runs would cross, with the model's `lost_window`
-/// and `lost_hysteresis`; the threshold is also written into `*threshold`. `threads`
+/// that the share `lost_level` of such runs would cross plus the closed-loop allowance
+/// (`lost_margin` nats per unit of sensor weight), with the model's `lost_window` and
+/// `lost_hysteresis`; the threshold is also written into `*threshold`. `threads`
 /// replay the folds (0: one per core, at most 256; the result is the same for every
 /// count). It replays every demonstration once against the others: it takes as long
 /// as that, not a step's time. Fewer than 2 demonstrations, or fewer than 2 long enough

@@ -53,11 +53,13 @@ pub fn run(args: Args) -> Result<ExitCode, Error> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The parameters a calibration writes: `lost_threshold` and `lost_level`.
+/// The parameters a calibration writes: `lost_threshold`, and the `lost_level` and
+/// `lost_margin` it was made with.
 pub(super) fn params(found: &Calibration) -> Vec<(String, Value)> {
     vec![
         ("lost_threshold".to_string(), json!(found.threshold)),
         ("lost_level".to_string(), json!(found.level)),
+        ("lost_margin".to_string(), json!(found.margin)),
     ]
 }
 
@@ -66,7 +68,10 @@ pub(super) fn report_json(model: &Model, found: &Calibration) -> Value {
     let names = model.demo_names();
     json!({
         "lost_threshold": found.threshold,
+        "fold_level": found.fold_level,
+        "allowance": found.allowance,
         "lost_level": found.level,
+        "lost_margin": found.margin,
         "lost_window": model.params().lost_window,
         "lost_hysteresis": model.params().lost_hysteresis,
         "rule": found.rule.name(),
@@ -97,16 +102,25 @@ pub(super) fn report_text(model: &Model, found: &Calibration) -> String {
         found.kept,
         found.folds.len()
     );
+    out.push_str(&format!(
+        "  = the folds' level {:.4} + the allowance {:.4} (lost_margin {} nats × sensor weight \
+         {}) for a robot driven by the blend, between and beside the demonstrated paths\n",
+        found.fold_level,
+        found.allowance,
+        found.margin,
+        found.allowance / found.margin.max(f64::MIN_POSITIVE),
+    ));
     out.push_str(&match found.rule {
         Rule::Conformal { rank } => format!(
-            "  rule: conformal, the {rank}-th smallest of the {} folds' largest statistic: a run \
-             like a held-out demonstration is found lost with probability at most {}\n",
+            "  rule: conformal, the {rank}-th smallest of the {} folds' largest \
+             statistic: a run like a held-out demonstration crosses it with probability at \
+             most {}\n",
             found.kept, found.level
         ),
         Rule::Fitted => format!(
-            "  rule: fitted, {} folds are too few for an order statistic at level {} (it needs \
-             {}): a Gumbel law's quantile, at least the largest fold's plus the hysteresis; \
-             the level is the fit's, not guaranteed\n",
+            "  rule: fitted, {} folds are too few for an order statistic at level {} (it \
+             needs {}): a Gumbel law's quantile, at least the largest fold's plus the \
+             hysteresis; the level is the fit's, not guaranteed\n",
             found.kept,
             found.level,
             (1.0 / found.level - 1.0).ceil()

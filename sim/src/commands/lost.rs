@@ -43,6 +43,13 @@ pub struct LostArgs {
     /// The calibration's false-alarm share (`lost_level`).
     #[arg(long, default_value_t = 0.01)]
     level: f64,
+    /// Also write every run's and fold's surprise, step by step (traces-TASK.json).
+    #[arg(long)]
+    traces: bool,
+    /// The calibration's closed-loop allowance, nats per unit of sensor weight
+    /// (`lost_margin`).
+    #[arg(long, default_value_t = btr::Params::default().lost_margin)]
+    margin: f64,
     /// Output directory (lost.json, the pictures as PNG and SVG).
     #[arg(long, short, default_value = "lost")]
     out: PathBuf,
@@ -81,6 +88,7 @@ pub fn run(args: LostArgs) -> Result<()> {
     params.set("lost_window", args.window as u64)?;
     params.set("lost_hysteresis", args.hysteresis)?;
     params.set("lost_level", args.level)?;
+    params.set("lost_margin", args.margin)?;
     check_output_dir(&args.out)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
@@ -99,6 +107,8 @@ pub fn run(args: LostArgs) -> Result<()> {
         horizon: args.horizon,
         calibrate: !args.no_calibrate,
         level: args.level,
+        margin: args.margin,
+        traces: args.traces,
     };
     let table = study(&config, &args.out)?;
     let path = args.out.join("lost.json");
@@ -164,10 +174,16 @@ pub fn run(args: LostArgs) -> Result<()> {
     println!("| task | at | threshold | clean stopped (all / successes) | detected kidnapped / new wall / proximeter / camera | delay median | collisions with the stop | runs unlike their twin |");
     println!("|---|---|---|---|---|---|---|---|");
     for c in &table.clean {
-        for (name, at) in [
-            ("threshold", &c.at_threshold),
-            ("clean 1 %", &c.at_clean_level),
-        ] {
+        let mut rows: Vec<(String, Option<&btr_sim::studies::lost::StopAt>)> = vec![
+            ("threshold".into(), c.at_threshold.as_ref()),
+            ("clean 1 %".into(), c.at_clean_level.as_ref()),
+        ];
+        rows.extend(
+            c.at_margins
+                .iter()
+                .map(|(m, at)| (format!("margin {m}"), Some(at))),
+        );
+        for (name, at) in rows {
             let Some(at) = at else { continue };
             let detected: Vec<String> = at.faults.iter().map(|f| pct(f.detected)).collect();
             let delays: Vec<String> = at.faults.iter().map(|f| num(f.delay_median)).collect();

@@ -68,12 +68,21 @@ pub struct LostConfig {
     pub calibrate: bool,
     /// `lost_level` of the calibration.
     pub level: f64,
+    /// `lost_margin` of the calibration (nats per unit of sensor weight).
+    pub margin: f64,
+    /// Also write every run's and every fold's surprise, step by step
+    /// (`traces-TASK.json`), for analyses of other statistics.
+    pub traces: bool,
 }
 
 /// One replay of the study.
 #[derive(Clone, Debug)]
 pub struct LostRun {
     pub surprise: Vec<f64>,
+    /// Per step, at the most likely cell: the sensors' outlier shares summed, and the
+    /// largest |reading − recorded| / σ (an analysis signal, traces only).
+    pub outliers: Vec<f64>,
+    pub zmax: Vec<f64>,
     /// The model's detector statistic after each step.
     pub statistic: Vec<f64>,
     /// The first step the detector found the replay lost.
@@ -109,6 +118,7 @@ pub fn lost_run(
     let mut tracker = model.replay()?;
     let mut command = vec![0.0; 2];
     let (mut surprise, mut statistic, mut lost_at) = (Vec::new(), Vec::new(), None);
+    let (mut outliers, mut zmax) = (Vec::new(), Vec::new());
     let mut failure = None;
     let (episode, maze) = episode::run_disturbed(
         &maze,
@@ -118,6 +128,9 @@ pub fn lost_run(
         rng,
         |reading, _| match tracker.step_into(reading, &mut command) {
             Ok(status) => {
+                let (o, z) = residuals(model, tracker.most_likely(), reading);
+                outliers.push(o);
+                zmax.push(z);
                 surprise.push(status.surprise);
                 statistic.push(tracker.lost_statistic());
                 if status.lost && lost_at.is_none() {
@@ -148,10 +161,38 @@ pub fn lost_run(
         outcome: tasks::classify(setup, &maze, &episode),
         first_contact_step: episode.first_contact_step,
         surprise,
+        outliers,
+        zmax,
         statistic,
         lost_at,
         struck: None,
     })
+}
+
+/// Two signals the study's traces hold besides the surprise, read at the most likely
+/// cell (i, c) after a step: the sensors' outlier shares summed, Σ_k (α/2) / ((1 − α)·N_k
+/// + α/2) with N_k the Gaussian density of the reading about sample c / C_r of
+/// demonstration i in `range` units (SPEC §6, the simulator's models), and the largest
+/// |reading − recorded| / σ.
+fn residuals(model: &Model, (i, c): (usize, usize), reading: &[f64]) -> (f64, f64) {
+    let (alpha, t) = (model.params().alpha, c / model.params().oversampling);
+    let (mut outliers, mut zmax) = (0.0, 0.0f64);
+    for (k, (channel, sigma)) in model
+        .sensor_channels()
+        .iter()
+        .zip(model.sigmas())
+        .enumerate()
+    {
+        let recorded = model
+            .recorded_sensor(i, k)
+            .map_or(f64::NAN, |r| r[t.min(r.len() - 1)]);
+        let z = (reading[k].clamp(channel.min, channel.max) - recorded) / sigma;
+        let width = 2.0 * sigma / (channel.max - channel.min);
+        let density = (-0.5 * z * z).exp() / (width * (2.0 * std::f64::consts::PI).sqrt());
+        outliers += (alpha / 2.0) / ((1.0 - alpha) * density + alpha / 2.0);
+        zmax = zmax.max(z.abs());
+    }
+    (outliers, zmax)
 }
 
 /// One fault's pair of runs in a trial.
@@ -431,7 +472,13 @@ pub struct CleanRow {
     pub twin_mismatches: Option<usize>,
     /// The stop at `clean_level`, read from the runs without it.
     pub at_clean_level: Option<StopAt>,
+    /// The stop at the calibration's folds' level plus each of [`MARGINS`] (nats per
+    /// unit of sensor weight), read from the runs without it.
+    pub at_margins: Vec<(f64, StopAt)>,
 }
+
+/// The margins (`lost_margin`) the study also reads the stop at.
+pub const MARGINS: [f64; 7] = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0];
 
 /// One fault's runs of one trial, as the study's JSON lists them.
 #[derive(Clone, Debug, Serialize)]
@@ -666,6 +713,13 @@ fn clean_row(
         at_threshold: threshold.value.map(|h| stop_at(trials, h, w)),
         twin_mismatches: threshold.value.map(|h| twin_mismatches(trials, h, w)),
         at_clean_level: clean_level(trials, w).map(|h| stop_at(trials, h, w)),
+        at_margins: threshold
+            .calibration
+            .iter()
+            .flat_map(|c| {
+                MARGINS.map(|m| (m, stop_at(trials, c.fold_level + m * threshold.weight, w)))
+            })
+            .collect(),
     }
 }
 
@@ -699,6 +753,8 @@ fn twin_mismatches(trials: &[LostTrial], h: f64, w: usize) -> usize {
 struct Threshold {
     value: Option<f64>,
     calibration: Option<Calibration>,
+    /// The sensors' weight, summed: the allowance is the margin times it (SPEC §17).
+    weight: f64,
 }
 
 impl Threshold {
@@ -715,20 +771,24 @@ impl Threshold {
 /// the model of its training demonstrations at `level` (SPEC §17).
 fn task_threshold(task: Task, model: &Model, config: &LostConfig) -> Result<Threshold> {
     let given = config.thresholds.get(task.name()).copied();
+    let weight = model.sensor_channels().iter().map(|c| c.weight).sum();
     if given.is_some() || !config.calibrate {
         return Ok(Threshold {
             value: given,
             calibration: None,
+            weight,
         });
     }
     let mut at_level = model.clone();
     let mut params = model.params().clone();
     params.lost_level = config.level;
+    params.lost_margin = config.margin;
     at_level.set_params(params)?;
     let calibration = calibration::calibrate(&at_level, 0)?;
     Ok(Threshold {
         value: Some(calibration.threshold),
         calibration: Some(calibration),
+        weight,
     })
 }
 
@@ -791,6 +851,9 @@ pub fn study(config: &LostConfig, dir: &Path) -> Result<LostTable> {
         runs.extend(run_records(task, &trials, config));
         clean_runs.extend(clean_records(task, &trials, config));
         draw(task, &trials, threshold.value, config, dir)?;
+        if config.traces {
+            write_traces(task, &free_model, &trials, dir)?;
+        }
     }
     Ok(LostTable {
         config: config.clone(),
@@ -799,6 +862,49 @@ pub fn study(config: &LostConfig, dir: &Path) -> Result<LostTable> {
         clean_runs,
         runs,
     })
+}
+
+/// Every fold's surprise (the held-out demonstration replayed by the others, SPEC §14.1;
+/// a degenerate step is no evidence, NaN) and every run's without the stop.
+fn write_traces(task: Task, model: &Model, trials: &[LostTrial], dir: &Path) -> Result<()> {
+    struct Trace(Vec<f64>);
+    impl btr::leave_one_out::FoldVisitor for Trace {
+        fn step(&mut self, step: &btr::leave_one_out::HeldOutStep<'_>) {
+            self.0.push(step.log_evidence.map_or(f64::NAN, |l| -l));
+        }
+    }
+    let folds = btr::leave_one_out::LeaveOneOut::new(model)?;
+    let folds = folds.run(model.params(), &model.sigmas(), 0, |_| Trace(Vec::new()))?;
+    let run = |r: &LostRun| {
+        serde_json::json!({
+            "outcome": r.outcome.name(),
+            "first_contact_step": r.first_contact_step,
+            "surprise": r.surprise,
+            "outliers": r.outliers,
+            "zmax": r.zmax,
+        })
+    };
+    let runs: Vec<serde_json::Value> = trials
+        .iter()
+        .map(|t| {
+            let faults: Vec<serde_json::Value> = t
+                .faults
+                .iter()
+                .map(|f| {
+                    let mut v = run(&f.free);
+                    v["fault"] = f.fault.name().into();
+                    v["at"] = f.at.into();
+                    v
+                })
+                .collect();
+            serde_json::json!({ "clean": run(&t.clean), "faults": faults })
+        })
+        .collect();
+    let folds: Vec<Vec<f64>> = folds.into_iter().map(|t| t.0).collect();
+    let traces = serde_json::json!({ "task": task.name(), "folds": folds, "trials": runs });
+    let path = dir.join(format!("traces-{}.json", task.name()));
+    std::fs::write(&path, serde_json::to_string(&traces)?)?;
+    Ok(())
 }
 
 /// s_t and S_t of the first trial whose replay every fault reached: its clean run and
@@ -868,6 +974,8 @@ mod tests {
     fn run_of(statistic: Vec<f64>) -> LostRun {
         LostRun {
             surprise: statistic.clone(),
+            outliers: Vec::new(),
+            zmax: Vec::new(),
             statistic,
             lost_at: None,
             outcome: Outcome::Success,

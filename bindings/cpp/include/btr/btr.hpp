@@ -137,7 +137,8 @@ class Model {
   }
 
   /// Calibrates the lost detector from the demonstrations alone (SPEC §17): sets
-  /// "lost_threshold" at the level "lost_level" of held-out runs would cross, and returns
+  /// "lost_threshold" at the level "lost_level" of held-out runs would cross plus the
+  /// closed-loop allowance ("lost_margin" nats per unit of sensor weight), and returns
   /// it. Replays every demonstration against the others once (0 threads: one per core).
   /// Throws btr::Error (nothing changed) with fewer than 2 demonstrations long enough.
   double calibrate(std::size_t threads = 0) {
