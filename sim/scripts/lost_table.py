@@ -128,6 +128,48 @@ def main(paths):
             delay = " / ".join(num(f["delay_median"], 0) for f in at["faults"])
             print(f"| {task} | {seed} | {num(at['threshold'])} | {pct(at['clean_stopped'])} "
                   f"| {det} | {delay} |")
+    print()
+    print("The stop at the folds' level plus each margin (`lost_margin`, nats per unit of sensor "
+          "weight; the calibrated threshold is the row of the run's margin), read from the runs "
+          "without the stop, the seeds pooled (steps to lost: the median of the seeds' medians):")
+    print()
+    print("| task | margin | threshold | clean stopped | clean successes stopped "
+          "| found lost after the fault: kidnapped / new wall / proximeter / camera "
+          "| steps to lost, medians | collisions after the fault with the stop (without) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for task in tasks:
+        rows = clean_rows[task]
+        per_seed = {}
+        for t in tables:
+            seed = t["config"]["seed"]
+            cr = [r for r in t["clean_runs"] if r["task"] == task]
+            fr = {f: [r for r in t["runs"] if r["task"] == task and r["fault"] == f
+                      and r["clean_score"] is not None] for f in FAULTS}
+            per_seed[seed] = (len(cr), sum(1 for r in cr if r["outcome"] == "success"), fr)
+        margins = [m for m, _ in rows[0].get("at_margins", [])]
+        for k, m in enumerate(margins):
+            ats = [(seed, row["at_margins"][k][1]) for seed, row in zip(seeds, rows)]
+            clean = sum(at["clean_stopped"] * per_seed[seed][0] for seed, at in ats)
+            n = sum(per_seed[seed][0] for seed, _ in ats)
+            succ = sum((at["successes_stopped"] or 0) * per_seed[seed][1] for seed, at in ats)
+            ns = sum(per_seed[seed][1] for seed, _ in ats)
+            det, delay, coll = [], [], []
+            for j, f in enumerate(FAULTS):
+                runs_f = sum(len(per_seed[seed][2][f]) for seed, _ in ats)
+                d = sum((at["faults"][j]["detected"] or 0) * len(per_seed[seed][2][f])
+                        for seed, at in ats)
+                det.append(pct(d / runs_f) if runs_f else "-")
+                meds = [at["faults"][j]["delay_median"] for _, at in ats
+                        if at["faults"][j]["delay_median"] is not None]
+                delay.append(num(statistics.median(meds), 0) if meds else "-")
+                free = sum(1 for seed, _ in ats for r in per_seed[seed][2][f] if r["collided_free"])
+                stop = sum(at["faults"][j]["collisions_stopped"] for _, at in ats)
+                coll.append(f"{stop} ({free})")
+            hs = {round(at["threshold"], 9) for _, at in ats}
+            assert len(hs) == 1, f"{task}: the margin's threshold differs across seeds"
+            print(f"| {task} | {m:g} | {num(ats[0][1]['threshold'])} | {pct(clean / n)} "
+                  f"| {pct(succ / ns) if ns else '-'} | {' / '.join(det)} | {' / '.join(delay)} "
+                  f"| {' / '.join(coll)} |")
     mismatches = sum(r["twin_mismatches"] or 0 for rows in clean_rows.values() for r in rows)
     print()
     print(f"Runs with the stop unlike what their twin without it predicts: {mismatches}.")
