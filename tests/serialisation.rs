@@ -28,6 +28,7 @@ fn round_trip_models() -> Vec<Model> {
             lost_window: 7,
             lost_hysteresis: 0.5,
             lost_level: 0.02,
+            lost_margin: 0.75,
         },
     ];
     params
