@@ -170,10 +170,10 @@ pub fn lost_run(
 }
 
 /// Two signals the study's traces hold besides the surprise, read at the most likely
-/// cell (i, c) after a step: the sensors' outlier shares summed, Σ_k (α/2) / ((1 − α)·N_k
-/// + α/2) with N_k the Gaussian density of the reading about sample c / C_r of
+/// cell (i, c) after a step: the sensors' outlier shares summed, Σ_k (α/2) / ((1 − α)
+/// N_k + α/2) with N_k the Gaussian density of the reading about sample c / C_r of
 /// demonstration i in `range` units (SPEC §6, the simulator's models), and the largest
-/// |reading − recorded| / σ.
+/// deviation of a reading from the recorded one, in σ.
 fn residuals(model: &Model, (i, c): (usize, usize), reading: &[f64]) -> (f64, f64) {
     let (alpha, t) = (model.params().alpha, c / model.params().oversampling);
     let (mut outliers, mut zmax) = (0.0, 0.0f64);
