@@ -559,8 +559,12 @@ pub struct Checked {
     /// The model; `None` when the channels or the parameters are invalid.
     pub model: Option<Model>,
     /// Every problem, part by part: top level, channels, params, demos (see
-    /// [`demo_set::check_file`]).
+    /// [`demo_set::check_file`]); past the first [`demo_set::MAX_LISTED`] of a part,
+    /// one entry saying how many more.
     pub problems: Vec<Error>,
+    /// How many problems were found, those past the first [`demo_set::MAX_LISTED`] of
+    /// a part included: `problems.len()` when none was left out.
+    pub found: usize,
 }
 
 /// Reads a demo-set file to the end under the default [`Limits`], collecting every
@@ -572,13 +576,18 @@ pub fn check_file(path: &Path) -> Result<Checked> {
 
 /// [`check_file`] under `limits`.
 pub fn check_file_with_limits(path: &Path, limits: &Limits) -> Result<Checked> {
-    let (parts, mut problems) = demo_set::check_model_parts(path, limits)?;
+    let (parts, mut problems, mut found) = demo_set::check_model_parts(path, limits)?;
     let model = match parts.map(Model::from_parts).transpose() {
         Ok(model) => model,
         Err(problem) => {
             problems.push(problem);
+            found += 1;
             None
         }
     };
-    Ok(Checked { model, problems })
+    Ok(Checked {
+        model,
+        problems,
+        found,
+    })
 }

@@ -275,6 +275,7 @@ fn a_hundred_thousand_unknown_keys_are_listed_a_bounded_number_of_times() {
         assert!(error.message().contains("'key0'"), "{part}: {error}");
         let checked = btr::model::check_file(&path).unwrap();
         assert!(checked.problems.len() <= MAX_LISTED + 1, "{part}: {}", checked.problems.len());
+        assert_eq!(checked.found, 100_000, "{part}: the problems found, those not listed included");
         let last = checked.problems.last().unwrap().message();
         assert!(last.contains("more"), "{part}: {last}");
         assert!(last.contains(&format!("{}", 100_000 - MAX_LISTED)), "{part}: {last}");

@@ -761,3 +761,71 @@ fn check_reports_every_unknown_key_at_once() {
     assert!(text.contains("5 problem(s)"), "{text}");
     assert!(!text.lines().any(|l| l == "ok"), "{text}");
 }
+
+/// `btr check`'s count is every problem found, those past the first `MAX_LISTED` of
+/// a part (told by one "N more problems, not listed" line) included: unknown keys at
+/// the top, in the params and in the demonstrations, in numbers on both sides of the
+/// limit and drawn at random.
+#[test]
+fn check_counts_the_problems_it_does_not_list() {
+    const MAX_LISTED: usize = 100;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("demos.json");
+    let mut draw = 0x2545_f491_4f6c_dd1d_u64; // xorshift: sizes up to 3 × MAX_LISTED
+    let mut next = || {
+        draw ^= draw << 13;
+        draw ^= draw >> 7;
+        draw ^= draw << 17;
+        (draw % (3 * MAX_LISTED as u64)) as usize
+    };
+    let mut cases = vec![
+        [MAX_LISTED, 0, 0],
+        [MAX_LISTED + 1, 0, 0],
+        [0, 0, MAX_LISTED + 1],
+        [1, 250, 99],
+    ];
+    cases.extend((0..4).map(|_| [next(), next(), next()]));
+    for [top, params, demos] in cases {
+        let mut set = json!({
+            "channels": [
+                {"name": "d", "kind": "sensor", "min": 0.0, "max": 1.0, "sigma": 0.1},
+                {"name": "v", "kind": "motor", "min": -1.0, "max": 1.0}
+            ],
+            "params": {},
+            "demos": [{"sensors": [[0.0], [1.0]], "motors": [[1.0], [0.0]]}]
+        });
+        for i in 0..top {
+            set[format!("extra{i}")] = json!(i);
+        }
+        for i in 0..params {
+            set["params"][format!("knob{i}")] = json!(i);
+        }
+        for i in 0..demos {
+            let demo =
+                json!({"sensors": [[0.0], [1.0]], "motors": [[1.0], [0.0]], format!("note{i}"): i});
+            set["demos"].as_array_mut().unwrap().push(demo);
+        }
+        std::fs::write(&path, set.to_string()).unwrap();
+        let output = btr(&["check", path_str(&path)]);
+        let text = stdout(&output);
+        let total = top + params + demos;
+        let lines = text.lines().filter(|l| l.starts_with("problem:")).count();
+        let over = [top, params, demos]
+            .iter()
+            .filter(|&&n| n > MAX_LISTED)
+            .count();
+        let listed: usize = [top, params, demos]
+            .iter()
+            .map(|&n| n.min(MAX_LISTED))
+            .sum();
+        let what = format!("{top} at the top, {params} in params, {demos} in demos");
+        if total == 0 {
+            assert!(output.status.success(), "{what}: {text}");
+            continue;
+        }
+        assert_eq!(output.status.code(), Some(1), "{what}: {text}");
+        assert_eq!(lines, listed + over, "{what}: problem lines\n{text}");
+        let tally = text.lines().last().unwrap_or("");
+        assert_eq!(tally, format!("{total} problem(s)"), "{what}");
+    }
+}

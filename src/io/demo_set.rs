@@ -103,8 +103,12 @@ pub struct Checked {
     /// The demo set; `None` when the channels (or the parameters together) are invalid.
     pub demo_set: Option<DemoSet>,
     /// Every unknown key, invalid channel or parameter and refused demonstration, part
-    /// by part: top level, channels, params, demos.
+    /// by part: top level, channels, params, demos; past the first [`MAX_LISTED`] of a
+    /// part, one entry saying how many more.
     pub problems: Vec<Error>,
+    /// How many problems were found, those past the first [`MAX_LISTED`] of a part
+    /// included: `problems.len()` when none was left out.
+    pub found: usize,
 }
 
 /// Reads a demo-set file to the end, collecting every problem instead of stopping at
@@ -118,11 +122,16 @@ pub fn check_file(path: &Path) -> Result<Checked> {
         false,
     )?;
     let problems = std::mem::take(&mut loaded.problems);
+    let found = loaded.found;
     let demo_set = loaded
         .model_ok()
         .then(|| loaded.into_demo_set())
         .transpose()?;
-    Ok(Checked { demo_set, problems })
+    Ok(Checked {
+        demo_set,
+        problems,
+        found,
+    })
 }
 
 // ------------------------------------------------------------- the model's path
@@ -164,18 +173,20 @@ pub(crate) fn case_parts(path: &Path, limits: &Limits) -> Result<CaseModelParts>
 }
 
 /// A demo-set file checked to the end for a model (`btr check`): the model's parts
-/// when the channels and parameters make one, and every problem.
+/// when the channels and parameters make one, every problem (as [`Checked`] lists
+/// them) and how many were found.
 pub(crate) fn check_model_parts(
     path: &Path,
     limits: &Limits,
-) -> Result<(Option<ModelParts>, Vec<Error>)> {
+) -> Result<(Option<ModelParts>, Vec<Error>, usize)> {
     let mut loaded = load(Source::File(path), limits, Mode::checking(), true)?;
     let problems = std::mem::take(&mut loaded.problems);
+    let found = loaded.found;
     let parts = loaded
         .model_ok()
         .then(|| loaded.into_model_parts())
         .transpose()?;
-    Ok((parts, problems))
+    Ok((parts, problems, found))
 }
 
 /// A load's outcome.
@@ -185,6 +196,9 @@ struct Loaded {
     params_ok: bool,
     kept: Kept,
     problems: Vec<Error>,
+    /// How many problems were found: those of `problems` but the "more" entries, and
+    /// the ones these count.
+    found: usize,
     limits: Limits,
     observations: Option<Vec<Vec<Option<f64>>>>,
     expected: Option<Vec<Expected>>,
@@ -322,7 +336,9 @@ fn finish(load: Load, records: CaseRecords) -> Result<Loaded> {
     }
     let state = load.state.into_inner();
     let mut problems = Vec::new();
+    let mut found = 0;
     for (part, listed) in state.parts.into_iter().enumerate() {
+        found += listed.list.len() + listed.more;
         problems.extend(listed.list);
         if listed.more > 0 {
             let name = ["top level", "channels", "params", "demos"][part];
@@ -339,6 +355,7 @@ fn finish(load: Load, records: CaseRecords) -> Result<Loaded> {
         params_ok: state.params_ok,
         kept: state.kept,
         problems,
+        found,
         limits: load.limits,
         observations: records.observations,
         expected: records.expected,

@@ -34,6 +34,7 @@ fn bytes(n: usize) -> String {
 pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
     let checked = btr::model::check_file(&args.file)?;
     let mut problems = checked.problems;
+    let listed = problems.len(); // the file's: `checked.found` in all
     println!("demo set: {}", args.file.display());
     if let Some(mut model) = checked.model {
         match param::apply(&mut model, &args.params) {
@@ -50,7 +51,8 @@ pub fn run(args: Args) -> Result<ExitCode, btr::Error> {
         for problem in &problems {
             println!("problem: {problem}");
         }
-        println!("{} problem(s)", problems.len());
+        // The file's, those not listed included, and the ones found here.
+        println!("{} problem(s)", checked.found + problems.len() - listed);
         Ok(ExitCode::FAILURE)
     }
 }
