@@ -51,17 +51,67 @@ const FIXTURES: [(&str, &str); 3] = [
     ("bad.csv", "a,b,v\n0.5,0,0\n0.5,x,0\n"),
 ];
 
-/// The folder holding [`FIXTURES`], made once per process.
+/// The prefix of the fixture folders' names, followed by the process id.
+const FIXTURES_PREFIX: &str = "btr-fuzz-";
+
+static FIXTURES_DIR: OnceLock<PathBuf> = OnceLock::new();
+
+/// The folder holding [`FIXTURES`], made once per process (`btr-fuzz-PID` in the
+/// temporary folder) and removed when the process exits. A process that could not
+/// remove its own (killed, or ended by libFuzzer after a crash) leaves it to the
+/// next one, which removes the folders of processes that no longer run.
 pub fn fixtures_dir() -> &'static Path {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("btr-fuzz-{}", std::process::id()));
+    FIXTURES_DIR.get_or_init(|| {
+        remove_stale_fixtures();
+        let dir = std::env::temp_dir().join(format!("{FIXTURES_PREFIX}{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("temporary folder");
+        // SAFETY: registers a function taking and returning nothing, as atexit asks.
+        let registered = unsafe { libc::atexit(remove_fixtures) } == 0;
+        assert!(registered, "cannot register the fixtures' removal at exit");
         for (name, text) in FIXTURES {
             std::fs::write(dir.join(name), text).expect("fixture written");
         }
         dir
     })
+}
+
+/// Removes this process's fixture folder (at exit, whether the run passed or failed).
+extern "C" fn remove_fixtures() {
+    if let Some(dir) = FIXTURES_DIR.get() {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
+
+/// Removes the fixture folders of processes that no longer run (on Linux, where
+/// `/proc` tells; elsewhere nothing). A folder whose process id was taken again by
+/// another process stays until that one ends.
+fn remove_stale_fixtures() {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(std::env::temp_dir()) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(pid) = name
+            .to_str()
+            .and_then(|n| n.strip_prefix(FIXTURES_PREFIX))
+            .and_then(|pid| pid.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let fixtures_only = std::fs::read_dir(entry.path()).is_ok_and(|files| {
+            files.flatten().all(|f| {
+                FIXTURES
+                    .iter()
+                    .any(|(fixture, _)| f.file_name() == *fixture)
+            })
+        });
+        if fixtures_only && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
 }
 
 /// The model of [`CHANNELS`] without demonstrations.
