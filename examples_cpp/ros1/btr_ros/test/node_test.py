@@ -15,6 +15,7 @@ import glob
 import json
 import math
 import os
+import random
 import signal
 import struct
 import subprocess
@@ -1107,28 +1108,44 @@ def test_sim_time_lockstep(env):
 
 
 # --------------------------------------------------------------------------
-# The lost detector (SPEC section 16) and the stop: a demo set calibrated by
-# hand (its lost_threshold set between what its own path and readings no
-# demonstration explains give, from btr replay's surprise), then readings on
-# the path, off it, and back. The node's surprise and lost state must be btr
-# replay's step by step; with ~stop_when_lost (on by default with a
-# threshold) the commands are zero from the step found lost until ~start once
-# tracking again, or ~reset; the diagnostics say ERROR and why; the posterior
-# picture is checked pixel by pixel and saved through image_view's image_saver.
-LOST_LENGTHS = [50, 44, 38]
-LOST_OFF = [0.5, 1.0]  # sensor b at 1.0: 10 sigma above the highest demonstration
+# The lost detector (SPEC section 16) and the stop, on a demo set calibrated
+# as a user would: repeated demonstrations of one path, `btr calibrate`
+# setting lost_threshold (SPEC section 17), btr_node loading the calibrated
+# file with ~stop_when_lost at its default. Readings of a fresh run along the
+# path, then readings no demonstration explains (each sensor far from every
+# demonstration), back on the path, off it again. The node's surprise, lost
+# state and commands must be btr replay's on the same file and readings, step
+# by step; with the stop the commands are zero from the step found lost until
+# ~start once tracking again, or ~reset; the diagnostics say ERROR and why;
+# the posterior picture is checked pixel by pixel and saved through
+# image_view's image_saver.
+LOST_LENGTHS = [50, 44, 38, 47]
+LOST_RUN = 50  # the fresh run along the path
+LOST_OFF = [0.95, 0.95]  # sensor a 8 sigma above the demonstrations' highest, b 16 sigma
+
+
+def lost_path(n, rng):
+    """One run along the demonstrated path, n samples: sensors and motors with noise (a third of sigma)."""
+    sensors, motors = [], []
+    for t in range(n):
+        u = t / (n - 1.0)
+        sensors.append([0.2 + 0.5 * u + rng.gauss(0, 0.01), 0.3 + 0.15 * math.sin(math.pi * u) + rng.gauss(0, 0.01)])
+        motors.append([0.3 + 0.2 * u + rng.gauss(0, 0.01), 0.5 - 0.3 * u + rng.gauss(0, 0.01)])
+    return sensors, motors
 
 
 def lost_demo_set():
+    """Demonstrations of one path (uncalibrated), and a fresh run along it, from the test's seed."""
+    rng = random.Random(SEED)
     demos = []
-    for d, n in enumerate(LOST_LENGTHS):
-        demos.append({"sensors": [[t / n, 0.1 + 0.3 * d + 0.05 * t / n] for t in range(n)],
-                      "motors": [[0.2 + 0.3 * d, 0.5 - 0.01 * t] for t in range(n)]})
+    for n in LOST_LENGTHS:
+        sensors, motors = lost_path(n, rng)
+        demos.append({"sensors": sensors, "motors": motors})
     channels = [{"name": "a", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.03},
                 {"name": "b", "kind": "sensor", "min": 0, "max": 1, "sigma": 0.03},
                 {"name": "m0", "kind": "motor", "min": -1, "max": 1},
                 {"name": "m1", "kind": "motor", "min": -1, "max": 1}]
-    return {"channels": channels, "demos": demos, "params": {}}
+    return {"channels": channels, "demos": demos, "params": {}}, lost_path(LOST_RUN, rng)[0]
 
 
 def btr_replay_records(env, demo_set, observations, tag):
@@ -1144,16 +1161,23 @@ def window_means(surprises, window=5):
             for i in range(len(surprises))]
 
 
-def calibrated_by_hand(env):
-    """The demo set, the readings (on the path, off it, back) and btr replay's records with a
-    lost_threshold halfway between the path's largest window mean and the off-path one's."""
-    demo_set = lost_demo_set()
-    path0 = demo_set["demos"][0]["sensors"]
-    readings = path0[:15] + [LOST_OFF] * 8 + path0[15:45]
-    plain = window_means([r["surprise"] for r in btr_replay_records(env, demo_set, readings, "lost-plain")])
-    clean, peak = max(plain[4:15]), max(plain[15:23])
-    demo_set["params"]["lost_threshold"] = round(clean + (peak - clean) / 2.0, 6)
-    return demo_set, readings, btr_replay_records(env, demo_set, readings, "lost-calibrated")
+def calibrated_by_btr(env):
+    """The demo set calibrated by `btr calibrate` (its output file, loaded), btr calibrate's
+    summary, the readings the node is fed (on the path, off it, back, one more on the path,
+    off again) and btr replay's records on the calibrated file and those readings."""
+    demo_set, run = lost_demo_set()
+    plain, calibrated = env.path("lost-plain.json"), env.path("lost-demos.json")
+    with open(plain, "w") as f:
+        json.dump(demo_set, f)
+    out = subprocess.run([env.btr, "calibrate", plain, "--out", calibrated], stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, timeout=120)
+    summary = out.stdout.decode()
+    if out.returncode != 0:
+        return None, summary, None, None
+    with open(calibrated) as f:
+        demo_set = json.load(f)
+    readings = run[:15] + [LOST_OFF] * 8 + run[15:45] + [run[45]] + [LOST_OFF] * 8
+    return demo_set, summary, readings, btr_replay_records(env, demo_set, readings, "lost-calibrated")
 
 
 # The picture's layout and colours (src/posterior_image.hpp), restated.
@@ -1250,24 +1274,32 @@ def check_picture(msg, diag, what):
 
 
 def test_lost(env):
-    demo_set, readings, expected = calibrated_by_hand(env)
-    h = demo_set["params"]["lost_threshold"]
-    lost_at = next((i for i, r in enumerate(expected) if r["lost"]), None)
-    back_at = next((i for i, r in enumerate(expected) if i > (lost_at or 0) and not r["lost"]), None)
-    if not check("lost: btr replay finds the off-path readings lost and the path again tracking (threshold %.3f, "
-                 "lost from step %s, tracking from %s)" % (h, lost_at, back_at),
-                 lost_at is not None and 15 <= lost_at < 23 and back_at is not None and expected[-1]["lost"] is False,
-                 "lost per step %s" % [r["lost"] for r in expected]):
+    demo_set, summary, readings, expected = calibrated_by_btr(env)
+    if not check("lost: btr calibrate writes the demo set with lost_threshold, lost_level and lost_margin",
+                 demo_set is not None and all(k in demo_set["params"] for k in
+                                              ("lost_threshold", "lost_level", "lost_margin")),
+                 "btr calibrate said:\n%s" % summary):
         return
-    path = env.path("lost-demos.json")
-    with open(path, "w") as f:
-        json.dump(demo_set, f)
+    h = demo_set["params"]["lost_threshold"]
+    lost = [r["lost"] for r in expected]
+    lost_at = next((i for i in range(15, 23) if lost[i]), None)
+    back_at = next((i for i in range(23, 53) if not lost[i]), None)
+    again_at = next((i for i in range(54, 62) if lost[i]), None)
+    if not check("lost: btr replay on the calibrated file (threshold %.4f) tracks the fresh run, finds the readings "
+                 "off the path lost (from step %s), tracking back on it (from %s), lost off it again (from %s)"
+                 % (h, lost_at, back_at, again_at),
+                 len(expected) == len(readings) and not any(lost[:15]) and lost_at is not None and
+                 back_at is not None and not any(lost[back_at:54]) and again_at is not None,
+                 "lost per step %s; btr calibrate said:\n%s" % (lost, summary)):
+        return
+    path = env.path("lost-demos.json")  # btr calibrate's output, as written
     ns = "lost"
     topics = {"command": Float64MultiArray, "surprise": Float64, "lost_statistic": Float64, "lost": Bool}
     got = {k: Collector("/%s/%s" % (ns, k), t) for k, t in topics.items()}
     images = Collector("/%s/btr/posterior_image" % ns, Image)
     diagnostics = Collector("/diagnostics", DiagnosticArray)
     pub = rospy.Publisher("/%s/sensors" % ns, Float64MultiArray, queue_size=100)
+    # ~stop_when_lost not given: on, since the demo set has a lost_threshold.
     node = env.run_node(ns, "btr", {"demos": path, "step_on_message": True, "sensor_timeout": 30.0,
                                     "stop_on_finish": False, "diagnostic_period": 0.1,
                                     "posterior_image_rate": 5.0}, ns)
@@ -1287,6 +1319,12 @@ def test_lost(env):
                        + base["surprise"], 5.0)
             return list(got["command"].last().data)
 
+        def commands_match(commands, records, stopped_from):
+            """The replay's commands before stopped_from (a step of records), zero commands from it on."""
+            want = [r["command"] if i < stopped_from else [0.0, 0.0] for i, r in enumerate(records)]
+            return len(commands) == len(want) and all(
+                len(g) == 2 and all(close(a, b) for a, b in zip(g, w)) for g, w in zip(commands, want))
+
         commands = [step(r) for r in readings[:23]]
         time.sleep(0.3)
         surprises = [m.data for _, m in got["surprise"].items[base["surprise"]:]]
@@ -1299,19 +1337,18 @@ def test_lost(env):
         lost_msgs = [m.data for _, m in got["lost"].items]
         check("lost: the lost topic (latched, on change) says false, then true", lost_msgs == [False, True],
               "got %s" % lost_msgs)
-        want = [e["command"] if i < lost_at else [0.0, 0.0] for i, e in enumerate(expected[:23])]
-        check("lost: the replay's commands until step %d, zero commands from the step found lost on" % lost_at,
-              all(len(g) == 2 and all(close(a, b) for a, b in zip(g, w)) for g, w in zip(commands, want)),
-              "got %s" % commands)
+        check("lost: btr replay's commands along the fresh run, zero commands from step %d, the one btr replay "
+              "finds lost" % lost_at, commands_match(commands, expected[:23], lost_at), "got %s" % commands)
         d = diag_after(diagnostics, ns, time.monotonic())
         status = None
         for _, msg in reversed(diagnostics.items):
             status = next((st for st in msg.status if ns in st.name and "replay" in st.name), None)
             if status is not None:
                 break
-        check("lost: diagnostics ERROR, naming the threshold and how to resume",
+        check("lost: diagnostics ERROR, naming the calibrated threshold and how to resume",
               d and status is not None and status.level == 2 and "lost" in status.message and
-              "lost_threshold" in status.message and "~reset" in status.message and d["lost"] == "True",
+              "lost_threshold" in status.message and "~reset" in status.message and d["lost"] == "True" and
+              d["stop when lost"] == "True" and abs(float(d["lost threshold"]) - h) <= 1e-3 * abs(h),
               "status %s: %s; %s" % (status and status.level, status and status.message, d))
         # The picture: the node is steady (no readings come), so every frame is the same.
         n_images = images.count()
@@ -1347,23 +1384,35 @@ def test_lost(env):
         res = start()
         check("lost: ~start is refused while the detector reads lost", not res.success and "still lost" in res.message,
               "%s" % res)
-        back = [step(r) for r in readings[23:]]
-        check("lost: back on the path the detector reads tracking, and the stop holds (zero commands)",
-              got["lost"].last().data is False and all(c == [0.0, 0.0] for c in back),
+        back = [step(r) for r in readings[23:53]]
+        check("lost: back on the path the detector reads tracking (from step %d, as btr replay), and the stop holds "
+              "(zero commands)" % back_at, got["lost"].last().data is False and commands_match(back, expected[23:53], 0),
               "lost %s, commands %s" % (got["lost"].last().data, back[-3:]))
         res = start()
-        after = step(demo_set["demos"][0]["sensors"][45])
-        check("lost: ~start once tracking resumes the replay's commands",
-              res.success and "resumed" in res.message and after != [0.0, 0.0], "%s, then %s" % (res, after))
-        for r in readings[15:23]:
-            step(r)
-        was_lost = got["lost"].last().data
+        after = [step(readings[53])]
+        check("lost: ~start once tracking resumes the replay's commands (btr replay's at step 53)",
+              res.success and "resumed" in res.message and commands_match(after, expected[53:54], 1),
+              "%s, then %s, want %s" % (res, after, expected[53]["command"]))
+        again = [step(r) for r in readings[54:62]]
+        check("lost: off the path again, btr replay's commands until step %d, zero from it on" % again_at,
+              got["lost"].last().data is True and commands_match(again, expected[54:62], again_at - 54),
+              "lost %s, commands %s" % (got["lost"].last().data, again))
+        time.sleep(0.3)
+        surprises = [m.data for _, m in got["surprise"].items[base["surprise"]:]]
+        check("lost: the surprise topic is btr replay's on all %d readings" % len(readings),
+              len(surprises) == len(readings) and all(close(g, e["surprise"]) for g, e in zip(surprises, expected)),
+              "%d surprises; first differing %s" % (len(surprises), next(
+                  ((i, g, e["surprise"]) for i, (g, e) in enumerate(zip(surprises, expected))
+                   if not close(g, e["surprise"])), None)))
+        lost_msgs = [m.data for _, m in got["lost"].items]
+        check("lost: the lost topic says false, true, false, true", lost_msgs == [False, True, False, True],
+              "got %s" % lost_msgs)
         res = reset()
         first = step(readings[0])
-        check("lost: ~reset lifts the stop and starts the replay again",
-              was_lost is True and res.success and got["lost"].last().data is False and
-              all(close(a, b) for a, b in zip(first, expected[0]["command"])),
-              "lost before %s, %s, then %s" % (was_lost, res, first))
+        check("lost: ~reset lifts the stop and starts the replay again (btr replay's step 0)",
+              res.success and got["lost"].last().data is False and commands_match([first], expected[:1], 1) and
+              close(got["surprise"].last().data, expected[0]["surprise"]),
+              "%s, then %s (lost %s)" % (res, first, got["lost"].last().data))
     finally:
         if saver is not None:
             saver.stop()
@@ -1419,7 +1468,7 @@ def test_lost(env):
 # the diagnostics). Its cost with one, on the step loop: the time from a
 # sensors message to its command, a few hundred steps each way, side by side.
 def test_image_cost(env):
-    demo_set = lost_demo_set()
+    demo_set, _ = lost_demo_set()
     path = env.path("cost-demos.json")
     with open(path, "w") as f:
         json.dump(demo_set, f)
