@@ -276,14 +276,22 @@ done
 
 # ---- the lost stop ---------------------------------------------------------------
 
-# A demo set with a lost_threshold set by hand (halfway between its own path's
-# largest window mean and that of readings no demonstration explains), then
-# readings on the path, off it and back: every status is a replay's in the probe;
-# with the stop (the default with a threshold) the commands are zero from the
-# step found lost until a resume once tracking (one while lost is refused) or a
+# A demo set of repeated demonstrations of one path, calibrated as a user would
+# (btr calibrate: lost_threshold from the demonstrations alone), and readings of
+# a fresh run along the path, off it (every sensor far from every
+# demonstration), back, off again; btr replay's records on the calibrated file
+# and those readings are what the statuses and commands must be. With the stop
+# (the default with a threshold) the commands are zero from the step btr replay
+# finds lost until a resume once tracking (one while lost is refused) or a
 # reset; without it (--stop-when-lost off) the replay's commands throughout.
-if in_ns "$bin/btr-lcm-probe" lost-set "$work/lost-demos.json" >"$work/lost-set.log" 2>&1; then
-  with_replay "lost-stop" --demos "$work/lost-demos.json" --min-period 0 --keep-going -- lost "$work/lost-demos.json"
+lost_seed=${BTR_TEST_SEED:-1}
+if in_ns "$bin/btr-lcm-probe" lost-set "$work/lost-plain.json" "$work/lost-readings.csv" --seed "$lost_seed" \
+  >"$work/lost-set.log" 2>&1 &&
+  "$btr_cli" calibrate "$work/lost-plain.json" --out "$work/lost-demos.json" >>"$work/lost-set.log" 2>&1 &&
+  "$btr_cli" replay "$work/lost-demos.json" --observations "$work/lost-readings.csv" \
+    >"$work/lost-replay.jsonl" 2>>"$work/lost-set.log"; then
+  lost_args=("$work/lost-demos.json" "$work/lost-readings.csv" "$work/lost-replay.jsonl")
+  with_replay "lost-stop" --demos "$work/lost-demos.json" --min-period 0 --keep-going -- lost "${lost_args[@]}"
   grep -qF "resume on BTR_RESUME refused, still lost" "$work/lost-stop.log" &&
     grep -qF "resumed (BTR_RESUME): the lost detector reads tracking again" "$work/lost-stop.log" &&
     grep -qF "lost: the demonstrations do not explain the readings" "$work/lost-stop.log"
@@ -291,7 +299,7 @@ if in_ns "$bin/btr-lcm-probe" lost-set "$work/lost-demos.json" >"$work/lost-set.
   cp "$work/lost-stop.log" "$work/lost-stop-logged.log"
   record "lost-stop-logged" $status
   with_replay "lost-no-stop" --demos "$work/lost-demos.json" --min-period 0 --keep-going --stop-when-lost off -- \
-    lost "$work/lost-demos.json" --no-stop
+    lost "${lost_args[@]}" --no-stop
   grep -qF -- "--stop-when-lost is off: still sending its commands" "$work/lost-no-stop.log"
   status=$?
   cp "$work/lost-no-stop.log" "$work/lost-no-stop-logged.log"

@@ -47,15 +47,18 @@
 //                                   none was held is the replay's count, in its log)
 //   reset-storm CASE                300 resets within 1.5 s: the replay keeps
 //                                   answering, at step 0 afterwards
-//   lost-set OUT.json               write a demo set of three demonstrations with a
-//                                   lost_threshold set by hand: halfway between the
-//                                   largest window mean of its own path and that of
-//                                   readings no demonstration explains
-//   lost DEMOS.json [--no-stop]     readings on the path, off it, back: every status
-//                                   (surprise, lost_statistic, lost) is a replay's in
-//                                   this process; the commands are zero from the step
-//                                   found lost (--no-stop: never) until a resume once
-//                                   tracking (refused while lost) or a reset
+//   lost-set DEMOS.json READINGS.csv [--seed S]  write a demo set of repeated
+//                                   demonstrations of one path (for btr calibrate)
+//                                   and the readings lost sends (for btr replay): a
+//                                   fresh run along the path, off it, back, off again
+//   lost DEMOS.json READINGS.csv RECORDS.jsonl [--no-stop]  DEMOS.json calibrated
+//                                   by btr calibrate, RECORDS.jsonl btr replay's
+//                                   records on it: every status (surprise, lost) is
+//                                   btr replay's (lost_statistic a replay's in this
+//                                   process); the commands are btr replay's until
+//                                   the step it finds lost, zero from it on
+//                                   (--no-stop: never) until a resume once tracking
+//                                   (refused while lost) or a reset
 // Every sub-command prints what it checked and exits non-zero on a mismatch.
 #include <getopt.h>
 #include <lcm/lcm-cpp.hpp>
@@ -1018,18 +1021,52 @@ int reset_storm(const Options &o) {
 
 // ---- the lost stop ------------------------------------------------------------
 
-constexpr std::size_t kLostLengths[] = {50, 44, 38};
-const Row kOffPath = {0.5, 1.0};  // sensor b 10 sigma above the highest demonstration
+// Repeated demonstrations of one path (noise a third of sigma), a fresh run along
+// it, and readings no demonstration explains: sensor a 8 sigma above the
+// demonstrations' highest, b 16 sigma.
+constexpr std::size_t kLostLengths[] = {50, 44, 38, 47};
+constexpr std::size_t kLostRun = 50;
+const Row kOffPath = {0.95, 0.95};
 
-json lost_demo_set() {
+// One run along the path: n samples of sensors (a, b) and motors.
+void lost_path(std::size_t n, std::mt19937_64 &rng, json &sensors, json &motors) {
+  std::normal_distribution<double> noise(0.0, 0.01);
+  const double pi = std::acos(-1.0);
+  for (std::size_t t = 0; t < n; ++t) {
+    const double u = static_cast<double>(t) / static_cast<double>(n - 1);
+    const double a = 0.2 + 0.5 * u + noise(rng);
+    const double b = 0.3 + 0.15 * std::sin(pi * u) + noise(rng);
+    const double m0 = 0.3 + 0.2 * u + noise(rng);
+    const double m1 = 0.5 - 0.3 * u + noise(rng);
+    sensors.push_back({a, b});
+    motors.push_back({m0, m1});
+  }
+}
+
+// The readings btr-lcm-probe lost sends, in order, before its reset: the fresh
+// run's first 15, 9 off the path (the 9th after a refused resume), its next 30,
+// one more after the resume, 8 off the path again: the steps where each part
+// starts, and their end.
+constexpr std::size_t kLostOff = 15, kLostBack = 24, kLostResumed = 54, kLostAgain = 55, kLostEnd = 63;
+
+std::vector<Row> lost_readings(const json &run) {
+  std::vector<Row> out;
+  for (std::size_t t = 0; t < 15; ++t) out.push_back(to_row(run[t]));
+  for (int k = 0; k < 9; ++k) out.push_back(kOffPath);
+  for (std::size_t t = 15; t < 46; ++t) out.push_back(to_row(run[t]));
+  for (int k = 0; k < 8; ++k) out.push_back(kOffPath);
+  return out;
+}
+
+// lost-set DEMOS.json READINGS.csv [--seed S]: the demo set (no lost_threshold:
+// btr calibrate sets it) and the readings, as a btr replay observation log.
+int lost_set(const Options &o) {
+  if (o.args.size() < 3) throw std::runtime_error("usage: btr-lcm-probe lost-set DEMOS.json READINGS.csv");
+  std::mt19937_64 rng(o.seed);
   json demos = json::array();
-  for (std::size_t d = 0; d < 3; ++d) {
+  for (std::size_t n : kLostLengths) {
     json sensors = json::array(), motors = json::array();
-    const double n = static_cast<double>(kLostLengths[d]);
-    for (std::size_t t = 0; t < kLostLengths[d]; ++t) {
-      sensors.push_back({t / n, 0.1 + 0.3 * d + 0.05 * t / n});
-      motors.push_back({0.2 + 0.3 * d, 0.5 - 0.01 * t});
-    }
+    lost_path(n, rng, sensors, motors);
     demos.push_back({{"sensors", sensors}, {"motors", motors}});
   }
   json channels = json::array();
@@ -1037,102 +1074,136 @@ json lost_demo_set() {
     channels.push_back({{"name", name}, {"kind", "sensor"}, {"min", 0}, {"max", 1}, {"sigma", 0.03}});
   }
   for (const char *name : {"m0", "m1"}) channels.push_back({{"name", name}, {"kind", "motor"}, {"min", -1}, {"max", 1}});
-  return {{"channels", channels}, {"demos", demos}, {"params", json::object()}};
+  std::ofstream(o.args.at(1)) << json({{"channels", channels}, {"demos", demos}, {"params", json::object()}}).dump(1)
+                              << "\n";
+  json run = json::array(), run_motors = json::array();
+  lost_path(kLostRun, rng, run, run_motors);
+  std::ofstream csv(o.args.at(2));
+  csv << "a,b\n";
+  char line[80];
+  for (const Row &r : lost_readings(run)) {
+    std::snprintf(line, sizeof line, "%.17g,%.17g\n", r[0], r[1]);
+    csv << line;
+  }
+  std::cout << o.args.at(1) << ": " << demos.size() << " demonstrations (seed " << o.seed << "); " << o.args.at(2)
+            << ": " << kLostEnd << " readings\n";
+  return csv ? 0 : 1;
 }
 
-// On demonstration 0's path, off it, back on it.
-std::vector<Row> lost_readings(const json &set) {
+std::vector<Row> read_readings(const std::string &path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  std::string line;
+  std::getline(in, line);  // the header
   std::vector<Row> out;
-  const json &path = set["demos"][0]["sensors"];
-  for (std::size_t t = 0; t < 15; ++t) out.push_back(to_row(path[t]));
-  for (int k = 0; k < 8; ++k) out.push_back(kOffPath);
-  for (std::size_t t = 15; t < 45; ++t) out.push_back(to_row(path[t]));
+  while (std::getline(in, line)) {
+    Row row;
+    std::stringstream fields(line);
+    std::string field;
+    while (std::getline(fields, field, ',')) row.push_back(std::stod(field));
+    out.push_back(row);
+  }
   return out;
 }
 
-int lost_set(const Options &o) {
-  json set = lost_demo_set();
-  btr::Replay replay(btr::Model::from_json(set.dump()));
-  const std::vector<Row> readings = lost_readings(set);
-  Row command(2);
-  double clean = -1e300, peak = -1e300;
-  for (std::size_t k = 0; k < 23; ++k) {
-    replay.try_step(readings[k], command);
-    if (k >= 4 && k < 15) clean = std::max(clean, replay.lost_statistic());
-    if (k >= 15) peak = std::max(peak, replay.lost_statistic());
+std::vector<json> read_records(const std::string &path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  std::vector<json> out;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (!line.empty()) out.push_back(json::parse(line));
   }
-  set["params"]["lost_threshold"] = clean + (peak - clean) / 2.0;
-  std::ofstream(o.args.at(1)) << set.dump(1) << "\n";
-  std::cout << o.args.at(1) << ": lost_threshold " << set["params"]["lost_threshold"] << " (path " << clean
-            << ", off the path " << peak << ")\n";
-  return 0;
+  return out;
 }
 
+// lost DEMOS.json READINGS.csv RECORDS.jsonl [--no-stop]: DEMOS.json calibrated
+// by btr calibrate, RECORDS.jsonl btr replay's records on it and READINGS.csv.
 int lost(const Options &o) {
+  if (o.args.size() < 4) throw std::runtime_error("usage: btr-lcm-probe lost DEMOS.json READINGS.csv RECORDS.jsonl");
   const std::string path = o.args.at(1);
-  const json set = read_json(path);
-  btr::Replay mirror(btr::Model::from_file(path));  // what the replay must report, step by step
-  const std::vector<Row> readings = lost_readings(set);
+  const std::vector<Row> readings = read_readings(o.args.at(2));
+  const std::vector<json> records = read_records(o.args.at(3));
+  const double threshold = read_json(path)["params"].value("lost_threshold", std::nan(""));
+  // btr replay's verdict on the calibrated set: tracking along the fresh run, lost
+  // off the path, tracking back on it, lost off it again.
+  auto first_lost = [&](std::size_t from, std::size_t to, bool state) {
+    for (std::size_t k = from; k < to && k < records.size(); ++k) {
+      if (records[k]["lost"].get<bool>() == state) return k;
+    }
+    return std::size_t{0};
+  };
+  const std::size_t lost_at = first_lost(kLostOff, kLostBack - 1, true);  // lost before the refused resume
+  const std::size_t back_at = first_lost(kLostBack, kLostResumed, false);
+  const std::size_t again_at = first_lost(kLostAgain, kLostEnd, true);
+  bool plan = readings.size() == kLostEnd && records.size() == kLostEnd && std::isfinite(threshold) && lost_at &&
+              back_at && again_at;
+  for (std::size_t k = 0; plan && k < kLostEnd; ++k) {
+    if (records[k]["lost"].get<bool>() != ((k >= lost_at && k < back_at) || k >= again_at)) plan = false;
+  }
+  if (!plan) {
+    fail("btr replay on " + path + " (lost_threshold " + std::to_string(threshold) + ", " +
+         std::to_string(records.size()) + " records for " + std::to_string(readings.size()) +
+         " readings) does not track the fresh run, find the readings off the path lost, tracking back on it, "
+         "lost again");
+    return 1;
+  }
+  btr::Replay mirror(btr::Model::from_file(path));  // its lost_statistic (btr replay prints none)
   Robot robot(o);
   robot.wait_for_replay();
   std::int64_t utime = 1;
   bool stopped = false;
-  std::size_t lost_at = 0, tracking_at = 0;
   Row want(2);
-  // One reading: the status against the mirror, the command against the rule.
-  auto step = [&](const Row &reading, const std::string &where) {
+  // One reading: the status against btr replay's record (and the mirror's
+  // statistic), the command against the rule.
+  auto step = [&](const Row &reading, const json &record, const std::string &where) {
     mirror.try_step(reading, want);
     const btr::command_t *command = robot.ask(utime, reading);
     const btr::status_t *status = robot.inbox_.status_for(utime);
     ++utime;
     if (!command || !status) return fail(where + ": no answer");
-    if (mirror.lost() && !stopped && o.stop) stopped = true;
-    if (!close_to(status->surprise, mirror.surprise()) || !close_to(status->lost_statistic, mirror.lost_statistic()) ||
-        bool(status->lost) != mirror.lost() || bool(status->stopped_lost) != stopped) {
+    const bool lost_now = record["lost"].get<bool>();
+    if (lost_now && !stopped && o.stop) stopped = true;
+    const double surprise = record["surprise"].get<double>();
+    if (!close_to(status->surprise, surprise) || !close_to(status->lost_statistic, mirror.lost_statistic()) ||
+        bool(status->lost) != lost_now || mirror.lost() != lost_now || bool(status->stopped_lost) != stopped) {
       fail(where + ": status surprise " + std::to_string(status->surprise) + ", statistic " +
            std::to_string(status->lost_statistic) + ", lost " + std::to_string(status->lost) + ", stopped " +
-           std::to_string(status->stopped_lost) + "; want " + std::to_string(mirror.surprise()) + ", " +
-           std::to_string(mirror.lost_statistic()) + ", " + std::to_string(mirror.lost()) + ", " +
-           std::to_string(stopped));
+           std::to_string(status->stopped_lost) + "; want " + std::to_string(surprise) + ", " +
+           std::to_string(mirror.lost_statistic()) + ", " + std::to_string(lost_now) + ", " + std::to_string(stopped));
     }
-    if (stopped ? !is_zero(*command, 2) : false) fail(where + ": stopped for being lost, command " + show(command->values));
-    if (!stopped) check_command(where, *command, want);
+    if (stopped) {
+      if (!is_zero(*command, 2)) fail(where + ": stopped for being lost, command " + show(command->values));
+    } else {
+      check_command(where, *command, to_row(record["command"]));
+    }
   };
-  for (std::size_t k = 0; k < readings.size(); ++k) {
-    step(readings[k], path + " step " + std::to_string(k));
-    if (mirror.lost() && lost_at == 0) lost_at = k;
-    if (lost_at > 0 && !mirror.lost() && tracking_at == 0) tracking_at = k;
-    if (k == 22 && o.stop) {
-      // Off the path, still lost: a resume is refused.
-      robot.send_resume(wall_utime());
-      robot.pump_until([] { return false; }, 0.2);
-      step(kOffPath, path + " after a refused resume");
-      if (!stopped) fail("a resume while lost lifted the stop");
-    }
-  }
-  if (lost_at == 0 || tracking_at == 0 || mirror.lost()) {
-    fail("the readings were not found lost, then tracking (lost at " + std::to_string(lost_at) + ", tracking at " +
-         std::to_string(tracking_at) + ")");
-  }
-  if (o.stop) {
-    // Back on the path and tracking: the stop holds until a resume.
+  auto resume = [&] {
     robot.send_resume(wall_utime());
     robot.pump_until([] { return false; }, 0.2);
-    stopped = false;
-    step(to_row(set["demos"][0]["sensors"][45]), path + " after the resume");
-    const btr::command_t *after = robot.inbox_.command_for(utime - 1);
-    if (!after || is_zero(*after, 2)) fail("after the resume once tracking, no replayed command");
-    // Lost again, then a reset: the stop lifted, the replay from its start.
-    for (int k = 0; k < 8; ++k) step(kOffPath, path + " off the path again");
-    if (!stopped) fail("not found lost again");
-    robot.send_reset(wall_utime());
-    robot.pump_until([] { return false; }, 0.2);
-    mirror.reset();
-    stopped = false;
-    step(readings[0], path + " after the reset");
+  };
+  for (std::size_t k = 0; k < kLostEnd; ++k) {
+    if (o.stop && k == kLostBack - 1) resume();  // off the path, still lost: refused (the status says stopped)
+    if (o.stop && k == kLostResumed) {
+      resume();  // back on the path and tracking: the stop lifts
+      stopped = false;
+    }
+    step(readings[k], records[k], path + " step " + std::to_string(k));
+    const btr::command_t *answer = robot.inbox_.command_for(utime - 1);
+    if (o.stop && k == kLostResumed && (!answer || is_zero(*answer, 2))) {
+      fail("after the resume once tracking, no replayed command");
+    }
   }
-  std::cout << path << (o.stop ? "" : " (--no-stop)") << ": found lost at step " << lost_at << ", tracking again at "
-            << tracking_at << ", " << utime - 1 << " answers, " << failures << " mismatches\n";
+  if (o.stop && !stopped) fail("not stopped again off the path");
+  // A reset: the stop lifted, the replay from its start (btr replay's step 0).
+  robot.send_reset(wall_utime());
+  robot.pump_until([] { return false; }, 0.2);
+  mirror.reset();
+  stopped = false;
+  step(readings[0], records[0], path + " after the reset");
+  std::cout << path << (o.stop ? "" : " (--no-stop)") << ": lost_threshold " << threshold
+            << " (btr calibrate); btr replay finds it lost at step " << lost_at << ", tracking again at " << back_at
+            << ", lost again at " << again_at << "; " << utime - 1 << " answers, " << failures << " mismatches\n";
   return failures == 0 ? 0 : 1;
 }
 
