@@ -81,7 +81,7 @@ void test_wrapper() {
     }
   }
   CHECK(parameters.front().name == "theta_tau" && parameters.front().kind == btr::ParamKind::real);
-  CHECK(parameters.back().name == "lost_level" && parameters.back().kind == btr::ParamKind::real);
+  CHECK(parameters.back().name == "lost_margin" && parameters.back().kind == btr::ParamKind::real);
   bool threads_listed = false;
   for (const btr::Parameter &p : parameters) {
     if (p.name == "threads") threads_listed = p.kind == btr::ParamKind::integer;
