@@ -455,14 +455,19 @@ fn the_bounds_are_the_documented_ones() {
 /// Runs along one path, each at speed e^U (U uniform in [−`spread`, `spread`]), with
 /// sensor noise of sd `noise`: the command is a function of where on the path the run is.
 fn runs_at_speeds(spread: f64, noise: f64, sigma: f64, params: Params) -> Model {
+    runs(8, spread, noise, sigma, params, 5)
+}
+
+/// `count` runs as [`runs_at_speeds`] makes them, drawn from `seed`.
+fn runs(count: usize, spread: f64, noise: f64, sigma: f64, params: Params, seed: u64) -> Model {
     let channels = vec![
         Channel::sensor("a", -1.5, 1.5, sigma).with_group("ab"),
         Channel::sensor("b", -1.5, 1.5, sigma).with_group("ab"),
         Channel::motor("speed", -1.0, 1.0),
     ];
     let mut model = Model::new(channels, params).unwrap();
-    let mut rng = Rng::new(5);
-    for _ in 0..8 {
+    let mut rng = Rng::new(seed);
+    for _ in 0..count {
         let speed: f64 = (spread * (2.0 * rng.uniform() - 1.0)).exp();
         let samples = (60.0 / speed) as usize;
         let mut sensors = Vec::new();
@@ -555,4 +560,46 @@ fn a_known_spread_of_speeds_is_recovered() {
             );
         }
     }
+}
+
+/// The poor start of the closed-loop study (σ × 4, θ_τ = 1, θ_I = 1e-2, α = 0.2) on
+/// generated sets of more than 16 runs whose good parameters are known (σ near the
+/// noise, θ_τ near the speeds' spread, the defaults' θ_I and α): within a budget of
+/// 5 evaluations the search gets to within 5 % of the good parameters' score.
+#[test]
+fn a_poor_start_is_recovered_within_a_small_budget() {
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
+        cases: 6,
+        rng_seed: RngSeed::Fixed(23),
+        ..ProptestConfig::default()
+    });
+    let cases = (0.1f64..0.4, 0.02f64..0.1, 0u64..1000);
+    runner
+        .run(&cases, |(spread, noise, seed)| {
+            let good = Params {
+                theta_tau: spread * (2.0f64 / 3.0).sqrt(),
+                ..Params::default()
+            };
+            let poor = Params {
+                theta_tau: 1.0,
+                theta_i: 1e-2,
+                alpha: 0.2,
+                ..Params::default()
+            };
+            let good_score = tune::score(&runs(32, spread, noise, 1.5 * noise, good, seed), 2)
+                .unwrap()
+                .value;
+            let model = runs(32, spread, noise, 6.0 * noise, poor, seed);
+            let tuning = tune::tune(&model, &options(5.0)).unwrap();
+            prop_assert!(
+                tuning.best.value <= 1.05 * good_score,
+                "spread {spread}, noise {noise}, seed {seed}: {} from {} against {good_score} ({:?}, σ {})",
+                tuning.best.value,
+                tuning.start.value,
+                tuning.params,
+                tuning.sigmas[0]
+            );
+            Ok(())
+        })
+        .unwrap();
 }

@@ -318,6 +318,7 @@ pub fn tune_with_progress(
             first,
             options.seed,
             None,
+            true,
             &mut objective,
         )?;
         stop = found.stop;
@@ -351,7 +352,8 @@ pub fn tune_with_progress(
         }
     }
     // Stage 2: the search on every fold, from the best so far (after a first stage,
-    // with steps four times the smallest), as long as the budget lasts.
+    // with steps four times the smallest; without one, after the coarse scan), as
+    // long as the budget lasts.
     if !dims.is_empty() {
         let (max_spent, deadline) = cap(1.0);
         let steps = (batch < n).then(|| dims.iter().map(|d| 4.0 * d.last_step).collect());
@@ -378,6 +380,7 @@ pub fn tune_with_progress(
             losses(&candidate.1),
             options.seed ^ 0x5eed,
             steps,
+            batch == n,
             &mut objective,
         )?;
         stop = found.stop;

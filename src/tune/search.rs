@@ -7,7 +7,7 @@
 //! spread of the folds explains ([`improves`]); so the best point is never worse than
 //! the start, the first point scored.
 
-use super::space::{moved, Dimension, Point};
+use super::space::{moved, scan_points, Dimension, Point};
 use crate::error::Result;
 
 /// Why the search ended.
@@ -104,19 +104,75 @@ fn same(a: &[f64], b: &[f64]) -> bool {
     a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
+/// The coarse scan (SPEC §14.3): each dimension in turn, in their order, over its
+/// [`scan_points`] with the others at the best so far; of the points that improve on
+/// that best, the lowest mean loss is taken. Err: the budget ran out (the best so far
+/// is kept in `best`).
+fn scan(
+    dims: &[Dimension],
+    best: &mut (Point, Vec<f64>),
+    memo: &mut Memo,
+    objective: &mut dyn Objective,
+) -> Result<std::result::Result<(), Stop>> {
+    let mean = |l: &[f64]| l.iter().sum::<f64>() / l.len() as f64;
+    for (i, dim) in dims.iter().enumerate() {
+        let mut pick: Option<(Point, Vec<f64>)> = None;
+        for y in scan_points(dim, best.0[i]) {
+            let mut candidate = best.0.clone();
+            candidate[i] = y;
+            let losses = match memo.losses(objective, &candidate)? {
+                Ok(l) => l,
+                Err(stop) => {
+                    take(best, pick, objective);
+                    return Ok(Err(stop));
+                }
+            };
+            if improves(&losses, &best.1)
+                && pick.as_ref().is_none_or(|(_, p)| mean(&losses) < mean(p))
+            {
+                pick = Some((candidate, losses));
+            }
+        }
+        take(best, pick, objective);
+    }
+    Ok(Ok(()))
+}
+
+/// `pick`, if any, becomes the best.
+fn take(
+    best: &mut (Point, Vec<f64>),
+    pick: Option<(Point, Vec<f64>)>,
+    objective: &mut dyn Objective,
+) {
+    if let Some(pick) = pick {
+        objective.taken(&pick.0);
+        *best = pick;
+    }
+}
+
 /// The compass search from `start` (whose losses are known), `seed` drawing the
-/// order of the dimensions; `steps`, the first steps (each dimension's own by default).
+/// order of the dimensions; `steps`, the first steps (each dimension's own by default);
+/// with `coarse`, after a coarse scan ([`scan`]) from `start`.
 pub(crate) fn compass(
     dims: &[Dimension],
     start: Point,
     start_losses: Vec<f64>,
     seed: u64,
     steps: Option<Vec<f64>>,
+    coarse: bool,
     objective: &mut dyn Objective,
 ) -> Result<Found> {
     let mut order = Order(seed);
     let mut best = (start.clone(), start_losses.clone());
     let mut memo = Memo(vec![(start, start_losses)]);
+    if coarse {
+        if let Err(stop) = scan(dims, &mut best, &mut memo, objective)? {
+            return Ok(Found {
+                point: best.0,
+                stop,
+            });
+        }
+    }
     let mut steps = steps.unwrap_or_else(|| dims.iter().map(|d| d.first_step).collect());
     loop {
         let live: Vec<usize> = (0..dims.len())
@@ -165,6 +221,169 @@ pub(crate) fn compass(
         }
         if !improved {
             steps.iter_mut().for_each(|s| *s /= 2.0);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tune::space::Knob;
+    use proptest::prelude::*;
+
+    fn dim(
+        name: &str,
+        knob: Knob,
+        (lower, upper): (f64, f64),
+        zero: bool,
+        first: f64,
+    ) -> Dimension {
+        Dimension {
+            name: name.into(),
+            knob,
+            lower: lower.log10(),
+            upper: upper.log10(),
+            zero,
+            first_step: first,
+            last_step: 0.01,
+        }
+    }
+
+    /// θ_τ, θ_I, α and one σ, with the bounds and steps of SPEC §14.3.
+    fn dims() -> Vec<Dimension> {
+        vec![
+            dim(
+                "theta_tau",
+                Knob::ThetaTau,
+                (0.02, 2.0),
+                false,
+                2f64.log10(),
+            ),
+            dim("theta_i", Knob::ThetaI, (1e-14, 0.5), true, 2.0),
+            dim("alpha", Knob::Alpha, (1e-6, 0.5), true, 1.0),
+            Dimension {
+                lower: -2.0,
+                upper: 1.0,
+                ..dim(
+                    "sigma.s",
+                    Knob::Sigma(vec![0]),
+                    (1.0, 1.0),
+                    false,
+                    2f64.log10(),
+                )
+            },
+        ]
+    }
+
+    /// A loss with two basins on 16 folds: a shallow one, narrow, around `local`, and
+    /// the deepest around `global`, where θ_τ matters most (a step of the compass
+    /// search from the shallow one does not reach it); each fold sees it with its own
+    /// scale. Scores at most `budget` points.
+    struct TwoBasins {
+        local: Point,
+        global: Point,
+        budget: usize,
+        scored: usize,
+    }
+
+    impl TwoBasins {
+        fn value(&self, x: &Point) -> f64 {
+            let finite = |v: f64| if v.is_finite() { v } else { -16.0 };
+            let distance = |centre: &Point, weights: [f64; 4]| -> f64 {
+                x.iter()
+                    .zip(centre)
+                    .zip(weights)
+                    .map(|((&a, &c), w)| w * (finite(a) - finite(c)).powi(2))
+                    .sum()
+            };
+            let local = 1.0 + 20.0 * distance(&self.local, [1.0, 0.01, 0.1, 1.0]);
+            let global = 0.5 + distance(&self.global, [2.0, 0.0005, 0.002, 0.1]);
+            local.min(global)
+        }
+    }
+
+    impl Objective for TwoBasins {
+        fn losses(&mut self, point: &Point) -> Result<Result<Vec<f64>, Stop>> {
+            if self.scored == self.budget {
+                return Ok(Err(Stop::Evaluations));
+            }
+            self.scored += 1;
+            let v = self.value(point);
+            Ok(Ok((0..16).map(|d| v * (1.0 + 0.05 * d as f64)).collect()))
+        }
+        fn taken(&mut self, _: &Point) {}
+    }
+
+    fn search(coarse: bool, local: Point, global: Point) -> (f64, Found) {
+        let mut objective = TwoBasins {
+            local: local.clone(),
+            global,
+            budget: 60,
+            scored: 0,
+        };
+        let start_losses = objective.losses(&local).unwrap().unwrap();
+        let found = compass(
+            &dims(),
+            local,
+            start_losses,
+            3,
+            None,
+            coarse,
+            &mut objective,
+        )
+        .unwrap();
+        (objective.value(&found.point), found)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// From a start in a shallow basin of the score, the coarse scan finds the
+        /// deep one (within 60 points), wherever in the bounds the two lie; the
+        /// compass search alone stays in the shallow one.
+        #[test]
+        fn the_coarse_scan_escapes_a_shallow_basin(
+            local_tau in -0.3f64..0.3, global_tau in -1.7f64..-1.2,
+            local_i in -4.0f64..-1.0, global_i in -14.0f64..-6.0,
+            local_alpha in -1.5f64..-0.5, global_alpha in -6.0f64..-2.0,
+            local_sigma in 0.3f64..0.6, global_sigma in -0.6f64..-0.3,
+        ) {
+            let local = vec![local_tau, local_i, local_alpha, local_sigma];
+            let global = vec![global_tau, global_i, global_alpha, global_sigma];
+            let (alone, _) = search(false, local.clone(), global.clone());
+            prop_assert!(alone >= 1.0, "the compass search alone left the shallow basin");
+            let (scanned, found) = search(true, local, global);
+            prop_assert!(scanned < 0.6, "score {scanned} at {:?}", found.point);
+        }
+
+        /// The scan's points along a dimension lie within its bounds (or at 0 where
+        /// reachable), in increasing order, never the current value; θ_τ, θ_I and α
+        /// are scanned from bound to bound, σ from ¼ to 4 times its start.
+        #[test]
+        fn the_scan_points_span_the_bounds(pick in 0usize..4, at in 0.0f64..1.0) {
+            let d = &dims()[pick];
+            let x = moved(d, d.lower + at * (d.upper - d.lower), 0.0);
+            let points = scan_points(d, x);
+            for w in points.windows(2) {
+                prop_assert!(w[0] < w[1], "{points:?}");
+            }
+            for &y in &points {
+                prop_assert!(y.to_bits() != x.to_bits());
+                prop_assert!((y >= d.lower && y <= d.upper) || (d.zero && y == f64::NEG_INFINITY));
+            }
+            let wanted: &[f64] = match d.knob {
+                Knob::Sigma(_) => &[0.25, 0.5, 2.0, 4.0],
+                Knob::ThetaTau => &[0.02, 0.0632, 0.2, 0.632, 2.0],
+                Knob::ThetaI => &[0.0, 1e-14, 2.66e-11, 7.07e-8, 1.88e-4, 0.5],
+                Knob::Alpha => &[0.0, 1e-6, 2.66e-5, 7.07e-4, 0.0188, 0.5],
+            };
+            let values: Vec<f64> = points.iter().map(|&y| if y.is_finite() {
+                crate::tune::space::round_significant(10f64.powf(y))
+            } else { 0.0 }).collect();
+            for v in wanted {
+                prop_assert!(values.contains(v) || (x.is_finite() && crate::tune::space::round_significant(10f64.powf(x)) == *v),
+                    "{v} not in {values:?}");
+            }
         }
     }
 }

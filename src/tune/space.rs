@@ -140,6 +140,48 @@ pub(crate) fn moved(dim: &Dimension, x: f64, step: f64) -> f64 {
     }
 }
 
+/// Points of a σ scan: factors ¼, ½, 2 and 4 on the start's σ (log10).
+const SIGMA_SCAN: [f64; 4] = [
+    -0.6020599913279624,
+    -0.3010299956639812,
+    0.3010299956639812,
+    0.6020599913279624,
+];
+
+/// Points of a θ_τ, θ_I or α scan: this many, evenly spaced on the log scale from the
+/// lower bound to the upper one.
+const SCAN_POINTS: usize = 5;
+
+/// The coarse scan's points along `dim` (SPEC §14.3), other than `x`: for θ_τ, θ_I
+/// and α, [`SCAN_POINTS`] evenly spaced on the log scale across the bounds (both
+/// included), and 0 where reachable; for σ, the factors ¼, ½, 2, 4 on the start's σ
+/// within the bounds. Rounded as [`moved`] rounds, in increasing order, no point twice.
+pub(crate) fn scan_points(dim: &Dimension, x: f64) -> Vec<f64> {
+    let raw: Vec<f64> = match dim.knob {
+        Knob::Sigma(_) => SIGMA_SCAN.to_vec(),
+        _ => {
+            let span = dim.upper - dim.lower;
+            let last = (SCAN_POINTS - 1) as f64;
+            let zero = dim.zero.then_some(f64::NEG_INFINITY);
+            zero.into_iter()
+                .chain((0..SCAN_POINTS).map(|j| dim.lower + span * j as f64 / last))
+                .collect()
+        }
+    };
+    let mut points: Vec<f64> = Vec::new();
+    for y in raw {
+        let y = if y.is_finite() {
+            rounded(y).clamp(dim.lower, dim.upper)
+        } else {
+            y
+        };
+        if y.to_bits() != x.to_bits() && points.last().is_none_or(|p| p.to_bits() != y.to_bits()) {
+            points.push(y);
+        }
+    }
+    points
+}
+
 /// Significant digits of the values the search tries.
 pub(crate) const SIGNIFICANT_DIGITS: i32 = 3;
 
