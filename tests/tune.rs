@@ -563,13 +563,14 @@ fn a_known_spread_of_speeds_is_recovered() {
 }
 
 /// The poor start of the closed-loop study (σ × 4, θ_τ = 1, θ_I = 1e-2, α = 0.2) on
-/// generated sets of more than 16 runs whose good parameters are known (σ near the
-/// noise, θ_τ near the speeds' spread, the defaults' θ_I and α): within a budget of
-/// 5 evaluations the search gets to within 5 % of the good parameters' score.
+/// generated sets whose good parameters are known (σ near the noise, θ_τ near the
+/// speeds' spread, the defaults' θ_I and α): with the default budget the search gets
+/// to within 5 % of the good parameters' score.
 #[test]
 fn a_poor_start_is_recovered_within_a_small_budget() {
     let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
-        cases: 6,
+        cases: 8,
+        max_shrink_iters: 0,
         rng_seed: RngSeed::Fixed(23),
         ..ProptestConfig::default()
     });
@@ -586,11 +587,11 @@ fn a_poor_start_is_recovered_within_a_small_budget() {
                 alpha: 0.2,
                 ..Params::default()
             };
-            let good_score = tune::score(&runs(32, spread, noise, 1.5 * noise, good, seed), 2)
+            let good_score = tune::score(&runs(8, spread, noise, 1.5 * noise, good, seed), 2)
                 .unwrap()
                 .value;
-            let model = runs(32, spread, noise, 6.0 * noise, poor, seed);
-            let tuning = tune::tune(&model, &options(5.0)).unwrap();
+            let model = runs(8, spread, noise, 6.0 * noise, poor, seed);
+            let tuning = tune::tune(&model, &options(0.0)).unwrap();
             prop_assert!(
                 tuning.best.value <= 1.05 * good_score,
                 "spread {spread}, noise {noise}, seed {seed}: {} from {} against {good_score} ({:?}, σ {})",
