@@ -567,7 +567,7 @@ fn a_known_spread_of_speeds_is_recovered() {
 /// speeds' spread, the defaults' θ_I and α): with the default budget the search gets
 /// to within 5 % of the good parameters' score.
 #[test]
-fn a_poor_start_is_recovered_within_a_small_budget() {
+fn a_poor_start_is_recovered_with_the_default_budget() {
     let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
         cases: 8,
         max_shrink_iters: 0,

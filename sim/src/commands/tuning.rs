@@ -170,6 +170,8 @@ pub fn run(args: TuningArgs) -> Result<()> {
                 trials,
             )?;
             print!("{}", arms_table(&tasks, &results));
+            print!("\n{}", targets_table(&tasks, &results));
+            print!("\n{}", chosen_table(&results));
         }
         Part::Cost => {
             let cost = tuning::cost(Task::GoToRoom, 1, 0)?;
@@ -194,26 +196,115 @@ fn spread(results: &[ArmResult], task: Task, arm: &str) -> (f64, f64, f64) {
     (mean, lo, hi)
 }
 
+/// Mean success of each arm per task, each seed's in brackets (in seed order).
 fn arms_table(tasks: &[Task], results: &[ArmResult]) -> String {
-    let mut out = String::from("| task | ");
+    let mut out = String::from("| task | seeds | ");
     out += &ARMS.join(" | ");
-    out += " |\n|---|";
+    out += " |\n|---|---|";
     out += &"---|".repeat(ARMS.len());
     out += "\n";
     for &task in tasks {
-        out += &format!("| {task} |");
+        let mut seeds: Vec<u64> = results
+            .iter()
+            .filter(|r| r.task == task)
+            .map(|r| r.seed)
+            .collect();
+        seeds.sort_unstable();
+        seeds.dedup();
+        let names: Vec<String> = seeds.iter().map(u64::to_string).collect();
+        out += &format!("| {task} | {} |", names.join(","));
         for arm in ARMS {
-            let (mean, lo, hi) = spread(results, task, arm);
-            out += &format!(
-                " {:.1} % ({:.0}–{:.0}) |",
-                100.0 * mean,
-                100.0 * lo,
-                100.0 * hi
-            );
+            let each: Vec<String> = seeds
+                .iter()
+                .filter_map(|&s| {
+                    results
+                        .iter()
+                        .find(|r| r.task == task && r.arm == arm && r.seed == s)
+                })
+                .map(|r| format!("{:.1}", 100.0 * r.success))
+                .collect();
+            let (mean, _, _) = spread(results, task, arm);
+            out += &format!(" {:.1} % ({}) |", 100.0 * mean, each.join(", "));
         }
         out += "\n";
     }
     out
+}
+
+/// The study's targets: (b) and (c) each within 3
+/// points of (a) or better, averaged over the seeds; (c) recovers at least 80 % of
+/// the distance from (d) to (a) wherever (d) is more than 10 points below (a).
+fn targets_table(tasks: &[Task], results: &[ArmResult]) -> String {
+    let mut out = String::from("| target |");
+    for task in tasks {
+        out += &format!(" {task} |");
+    }
+    out += "\n|---|";
+    out += &"---|".repeat(tasks.len());
+    out += "\n";
+    let mean = |task, arm| 100.0 * spread(results, task, arm).0;
+    let verdict = |met: bool| if met { "**met**" } else { "**not met**" };
+    for (label, arm) in [
+        ("(b) within 3 points of (a) or better", ARMS[1]),
+        ("(c) within 3 points of (a) or better", ARMS[2]),
+    ] {
+        out += &format!("| {label} |");
+        for &task in tasks {
+            let d = mean(task, arm) - mean(task, ARMS[0]);
+            out += &format!(" {} ({d:+.1}) |", verdict(d >= -3.0));
+        }
+        out += "\n";
+    }
+    out += "| (c) recovers ≥ 80 % of (d) → (a) where (d) is > 10 points below (a) |";
+    for &task in tasks {
+        let (a, c, d) = (mean(task, ARMS[0]), mean(task, ARMS[2]), mean(task, ARMS[3]));
+        if a - d > 10.0 {
+            let share = 100.0 * (c - d) / (a - d);
+            out += &format!(" {} ({share:.0} %) |", verdict(share >= 80.0));
+        } else {
+            out += &format!(" — ((d) is {:.1} points below) |", a - d);
+        }
+    }
+    out + "\n"
+}
+
+/// The parameters of every tuned arm, its score before and after, and its cost.
+fn chosen_table(results: &[ArmResult]) -> String {
+    let mut out = String::from(
+        "| task | seed | arm | θτ | θI | α | σ prox | σ cam | score start → chosen \
+         | success | evaluations | points | s |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in results {
+        let Some(t) = &r.tune else { continue };
+        let p = &r.params;
+        out += &format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.5} → {:.5} | {:.1} % | {:.2} | {} | {:.0} |\n",
+            r.task,
+            r.seed,
+            r.arm,
+            short(p.theta_tau),
+            short(p.theta_i),
+            short(p.alpha),
+            short(p.sigma_proximeter),
+            short(p.sigma_camera),
+            t.score_start,
+            t.score_chosen,
+            100.0 * r.success,
+            t.evaluations,
+            t.points,
+            t.seconds
+        );
+    }
+    out
+}
+
+/// A parameter's value as the tables show it: 1e-8 rather than 0.00000001.
+fn short(x: f64) -> String {
+    if x != 0.0 && x.abs() < 1e-3 {
+        format!("{x:e}")
+    } else {
+        x.to_string()
+    }
 }
 
 fn draw_arms(
