@@ -18,9 +18,9 @@
 #   SWEEP_TRIALS=100, SWEEP_SELECTIONS=20, COMPARE_TRIALS=800,1500,16000,800,960.
 #   LOST_SEEDS="41 42 43", LOST_TRIALS=50, LOST_THRESHOLDS (TASK=VALUE,… or one VALUE;
 #   none: each task calibrated from its training demonstrations) for the lost study.
-#   TUNING_SEEDS=31,32,33, TUNING_TRIALS=40, TUNING_BUDGET=6 (evaluations, demo sets of more
-#   than 16 demonstrations; sim/results/tuning.md). tuning takes about 45 minutes on 2
-#   shared cores.
+#   TUNING_SEEDS=34,35,36, TUNING_TRIALS=40, TUNING_BUDGET (evaluations, demo sets of more
+#   than 16 demonstrations; unset: the tuner's default; sim/results/tuning.md). tuning
+#   takes about 3 hours on 2 shared cores (a complex seed alone about 30 minutes).
 # Takes about 8 minutes (eval), 11 (sweep) and 10 (compare) on 2 cores, after the build.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -55,11 +55,11 @@ fi
 seed="${SEED:-4099}"
 sweep_trials="${SWEEP_TRIALS:-100}" sweep_selections="${SWEEP_SELECTIONS:-20}"
 compare_trials="${COMPARE_TRIALS:-800,1500,16000,800,960}"
-# tuning: the committed results' 6 evaluations for the large demo sets fit ~40 minutes
-# on 2 shared cores; the tuner's own default for them is 16 (TUNING_BUDGET=16)
-tuning_seeds="${TUNING_SEEDS:-31,32,33}" tuning_trials="${TUNING_TRIALS:-40}" tuning_budget="${TUNING_BUDGET:-6}"
+# tuning: the committed results use the tuner's default budget (16 evaluations for the
+# large demo sets); TUNING_BUDGET=N caps those sets at N evaluations instead
+tuning_seeds="${TUNING_SEEDS:-34,35,36}" tuning_trials="${TUNING_TRIALS:-40}" tuning_budget="${TUNING_BUDGET:-}"
 echo "seed $seed; sweep: $sweep_trials trials, $sweep_selections selections; compare: $compare_trials trials"
-[[ "$what" != tuning ]] || echo "tuning: seeds $tuning_seeds, $tuning_trials trials, budget $tuning_budget evaluations for the large demo sets"
+[[ "$what" != tuning ]] || echo "tuning: seeds $tuning_seeds, $tuning_trials trials, budget for the large demo sets: ${tuning_budget:-default} (evaluations)"
 [[ $dry -eq 0 ]] || exit 0
 
 cd "$root"
@@ -130,10 +130,12 @@ if [[ "$what" == tuning ]]; then
   "$sim" tuning --part grids --results "$root/sim/results" --out "$out"
   # one evaluation of the score against one replay of the same demonstrations
   "$sim" tuning --part cost --out "$out"
-  # the four arms on seeds not used while the method was developed (record seed 1 and
-  # evaluation seeds 1, 7, 8 and 4099 were), $tuning_trials trials each
+  # the four arms on seeds not used while the method was developed (record seed 1,
+  # evaluation seeds 1, 7, 8 and 4099, and seeds 31-33 were), $tuning_trials trials each
+  budget=()
+  [[ -z "$tuning_budget" ]] || budget=(--budget "$tuning_budget")
   "$sim" tuning --part closed-loop --seeds "$tuning_seeds" --trials "$tuning_trials" \
-    --budget "$tuning_budget" --out "$out"
+    "${budget[@]}" --out "$out"
 fi
 if [[ $update -eq 1 ]]; then
   echo "rewrote the committed results in $out: git diff --stat sim/results shows what changed"

@@ -142,10 +142,10 @@ pub(crate) fn moved(dim: &Dimension, x: f64, step: f64) -> f64 {
 
 /// Points of a σ scan: factors ¼, ½, 2 and 4 on the start's σ (log10).
 const SIGMA_SCAN: [f64; 4] = [
-    -0.6020599913279624,
-    -0.3010299956639812,
-    0.3010299956639812,
-    0.6020599913279624,
+    -2.0 * std::f64::consts::LOG10_2,
+    -std::f64::consts::LOG10_2,
+    std::f64::consts::LOG10_2,
+    2.0 * std::f64::consts::LOG10_2,
 ];
 
 /// Points of a θ_τ, θ_I or α scan: this many, evenly spaced on the log scale from the

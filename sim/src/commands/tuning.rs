@@ -257,7 +257,11 @@ fn targets_table(tasks: &[Task], results: &[ArmResult]) -> String {
     }
     out += "| (c) recovers ≥ 80 % of (d) → (a) where (d) is > 10 points below (a) |";
     for &task in tasks {
-        let (a, c, d) = (mean(task, ARMS[0]), mean(task, ARMS[2]), mean(task, ARMS[3]));
+        let (a, c, d) = (
+            mean(task, ARMS[0]),
+            mean(task, ARMS[2]),
+            mean(task, ARMS[3]),
+        );
         if a - d > 10.0 {
             let share = 100.0 * (c - d) / (a - d);
             out += &format!(" {} ({share:.0} %) |", verdict(share >= 80.0));
