@@ -1,11 +1,12 @@
-//! The search (SPEC §14.3): a compass search on log scales. From the best point so
-//! far, each dimension in turn (in an order drawn from the seed at every sweep) is
-//! tried one step up and one step down; a better point is taken at once and the same
-//! move tried again from it. A sweep that finds nothing better halves every step; the
-//! search ends when every step is below its dimension's smallest, or the budget is
-//! spent. A point is better when it improves on the best fold by fold, beyond what the
-//! spread of the folds explains ([`improves`]); so the best point is never worse than
-//! the start, the first point scored.
+//! The search (SPEC §14.3): a coarse scan of each dimension across its bounds (a few
+//! points, one dimension at a time), then a compass search on log scales. From the
+//! best point so far, each dimension in turn (in an order drawn from the seed at every
+//! sweep) is tried one step up and one step down; a better point is taken at once and
+//! the same move tried again from it. A sweep that finds nothing better halves every
+//! step; the search ends when every step is below its dimension's smallest, or the
+//! budget is spent. A point is better when it improves on the best fold by fold,
+//! beyond what the spread of the folds explains ([`improves`]); so the best point is
+//! never worse than the start, the first point scored.
 
 use super::space::{moved, scan_points, Dimension, Point};
 use crate::error::Result;
