@@ -205,6 +205,14 @@ pub fn calibrate(model: &Model, threads: usize) -> Result<Calibration> {
     // Step 3's allowance: lost_margin nats for each unit of sensor weight.
     let weight: f64 = model.sensor_channels().iter().map(|c| c.weight).sum();
     let allowance = params.lost_margin * weight;
+    if !(fold_level + allowance).is_finite() {
+        // a threshold must be finite (SPEC §8): refuse rather than write none
+        return Err(Error::invalid(format!(
+            "calibration: the threshold {fold_level} + lost_margin {} × sensor weight {weight} \
+             is not a finite number; lower lost_margin (or lost_hysteresis)",
+            params.lost_margin
+        )));
+    }
     Ok(Calibration {
         threshold: fold_level + allowance,
         fold_level,

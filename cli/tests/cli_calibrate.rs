@@ -183,6 +183,26 @@ fn calibrate_refuses_what_it_cannot_calibrate() {
             ],
             "lost_level",
         ),
+        (
+            vec![
+                s(&corridor()).into(),
+                "--out".into(),
+                s(&out).into(),
+                "--param".into(),
+                "lost_margin=1e308".into(),
+            ],
+            "is not a finite number; lower lost_margin",
+        ),
+        (
+            vec![
+                s(&corridor()).into(),
+                "--out".into(),
+                s(&out).into(),
+                "--param".into(),
+                "lost_margin=-1".into(),
+            ],
+            "lost_margin",
+        ),
     ];
     for (args, why) in cases {
         let mut all = vec!["calibrate"];

@@ -108,7 +108,11 @@ pub(super) fn report_text(model: &Model, found: &Calibration) -> String {
         found.fold_level,
         found.allowance,
         found.margin,
-        found.allowance / found.margin.max(f64::MIN_POSITIVE),
+        model
+            .sensor_channels()
+            .iter()
+            .map(|c| c.weight)
+            .sum::<f64>(),
     ));
     out.push_str(&match found.rule {
         Rule::Conformal { rank } => format!(
