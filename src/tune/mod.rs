@@ -282,6 +282,14 @@ pub fn tune_with_progress(
         alpha: params.alpha,
         sigmas: sigmas.clone(),
     }];
+    let shared = Shared {
+        folds: &folds,
+        dims: &dims,
+        start: &start,
+        params: &params,
+        sigmas: &sigmas,
+        threads: options.threads,
+    };
     // Stage 1: the search on the first folds of the spread order.
     let batch = first_stage_folds(n);
     let mut candidate = (start.clone(), start_score.clone());
@@ -290,13 +298,8 @@ pub fn tune_with_progress(
         let subset: Vec<usize> = spread_order(n).into_iter().take(batch).collect();
         let (max_spent, deadline) = cap(FIRST_STAGE_SHARE);
         let mut objective = Objective {
-            folds: &folds,
+            shared: &shared,
             batch: &subset,
-            dims: &dims,
-            start: &start,
-            params: &params,
-            sigmas: &sigmas,
-            threads: options.threads,
             max_spent,
             deadline,
             spent: &mut spent,
@@ -326,13 +329,8 @@ pub fn tune_with_progress(
             // The stage's best on every fold, if the budget allows.
             let (max_spent, deadline) = cap(1.0);
             let mut objective = Objective {
-                folds: &folds,
+                shared: &shared,
                 batch: &all,
-                dims: &dims,
-                start: &start,
-                params: &params,
-                sigmas: &sigmas,
-                threads: options.threads,
                 max_spent,
                 deadline,
                 spent: &mut spent,
@@ -358,13 +356,8 @@ pub fn tune_with_progress(
         let (max_spent, deadline) = cap(1.0);
         let steps = (batch < n).then(|| dims.iter().map(|d| 4.0 * d.last_step).collect());
         let mut objective = Objective {
-            folds: &folds,
+            shared: &shared,
             batch: &all,
-            dims: &dims,
-            start: &start,
-            params: &params,
-            sigmas: &sigmas,
-            threads: options.threads,
             max_spent,
             deadline,
             spent: &mut spent,
@@ -463,15 +456,20 @@ fn losses(score: &Score) -> Vec<f64> {
 
 /// The score of a point on a batch of folds within the budget, keeping every point's
 /// score (the search takes its best point by the fold losses).
-struct Objective<'a> {
+/// What every stage's objective scores with: the folds, the coordinates, the start.
+struct Shared<'a> {
     folds: &'a LeaveOneOut,
-    /// The folds scored.
-    batch: &'a [usize],
     dims: &'a [Dimension],
     start: &'a [f64],
     params: &'a Params,
     sigmas: &'a [f64],
     threads: usize,
+}
+
+struct Objective<'a> {
+    shared: &'a Shared<'a>,
+    /// The folds scored.
+    batch: &'a [usize],
     /// Most evaluations (fold replays / N) spent in all, if capped.
     max_spent: Option<f64>,
     deadline: Option<Instant>,
@@ -499,7 +497,7 @@ impl Objective<'_> {
 
 impl search::Objective for Objective<'_> {
     fn losses(&mut self, point: &Point) -> Result<Result<Vec<f64>, Stop>> {
-        let cost = self.batch.len() as f64 / self.folds.demo_count() as f64;
+        let cost = self.batch.len() as f64 / self.shared.folds.demo_count() as f64;
         // (a rounding margin: 10 batches of 1/10 are one evaluation)
         if self
             .max_spent
@@ -507,13 +505,20 @@ impl search::Objective for Objective<'_> {
         {
             return Ok(Err(Stop::Evaluations));
         }
-        let (params, sigmas) = space::apply(self.dims, point, self.start, self.params, self.sigmas);
+        let shared = self.shared;
+        let (params, sigmas) = space::apply(
+            shared.dims,
+            point,
+            shared.start,
+            shared.params,
+            shared.sigmas,
+        );
         let Some(score) = score::of_batch(
-            self.folds,
+            shared.folds,
             self.batch,
             &params,
             &sigmas,
-            self.threads,
+            shared.threads,
             self.deadline,
         )?
         else {
