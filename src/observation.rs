@@ -141,6 +141,7 @@ fn mul_ln(m: &mut f64, e: &mut i64, ln_f: f64) {
 /// 2^d for d ≤ 0 as an f64, 0 below the subnormal range. Branch-free.
 #[inline(always)]
 pub fn pow2_nonpositive(d: i64) -> f64 {
+    debug_assert!(d <= 0, "2^{d}: a positive power is out of range");
     let pow2 = |k: i64| f64::from_bits(((k + 1023) as u64) << 52);
     let d = d.max(-2200);
     let first = d.max(-1000);

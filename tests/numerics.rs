@@ -311,6 +311,45 @@ fn a_step_never_returns_nan_after_a_near_impossible_demonstration_wins() {
     }
 }
 
+#[test]
+fn a_demonstration_without_mass_never_makes_the_total_nan() {
+    // With θ_I = α = 0 a demonstration that lost all its mass (reading 1 is 70σ from it)
+    // stays at 0, and so does its term in the total (SPEC §7 step 1), however unlikely
+    // the next reading is under the others: readings swept finely from 25σ to 45σ from
+    // demonstration 0 take its term through every power of two from 2^-451 to 2^-1461,
+    // 2^-1024 among them (at 37.7σ), where the zero term once became 0 · ∞ = NaN.
+    let m = probe_model(0.0, 3, [(0.2, 1.0), (0.9, -1.0)]);
+    let mut first = m.replay().unwrap();
+    first.step(&[0.2]).unwrap();
+    assert_eq!(
+        first.trajectory_probabilities()[1],
+        0.0,
+        "set-up: demo 1 keeps no mass"
+    );
+    let mut failed = Vec::new();
+    for i in 0..=20_000 {
+        let z = 0.45 + 0.2 * i as f64 / 20_000.0;
+        let mut replay = first.clone();
+        match replay.step(&[z]) {
+            Ok(step) => {
+                check_posterior(&replay, &format!("after reading {z}"));
+                assert!(
+                    (step.command[0] - 1.0).abs() < 1e-12,
+                    "reading {z}: {:?}",
+                    step.command
+                );
+            }
+            Err(e) => failed.push((z, e.to_string())),
+        }
+    }
+    assert!(
+        failed.is_empty(),
+        "{} readings failed, the first: {:?}",
+        failed.len(),
+        failed.first()
+    );
+}
+
 // ---------------------------------------------------------------- failed steps
 
 fn small_model(params: Params, weight: f64) -> Model {

@@ -556,11 +556,16 @@ impl Replay {
         let Some(top) = top else {
             return Err(self.degenerate(Degenerate::AllZero));
         };
-        // Σ of mantissas in [0.5, 1) scaled by 2^(e − top) ≤ 1: between 0.5 and N.
+        // Σ of mantissas in [0.5, 1) scaled by 2^(e − top) ≤ 1: between 0.5 and N. A zero
+        // term adds nothing: its exponent (that of a demonstration without mass, say) may
+        // lie above top, where 2^(e − top) is not a number to multiply by.
+        let scaled = |(mantissa, e): (f64, i64)| match mantissa {
+            0.0 => 0.0,
+            _ => mantissa * pow2_nonpositive(e - top),
+        };
         let mut total = 0.0;
         for (i, &(b, j)) in self.locate.iter().enumerate() {
-            let (mantissa, e) = term(i, &self.blocks[b], j);
-            total += mantissa * pow2_nonpositive(e - top);
+            total += scaled(term(i, &self.blocks[b], j));
         }
         if !(total.is_finite() && total > 0.0) {
             return Err(self.degenerate(Degenerate::Total(total)));
@@ -570,9 +575,9 @@ impl Replay {
         // kept as two factors that cannot overflow.
         let (total_mantissa, total_k) = libm::frexp(total);
         for (i, &(b, j)) in self.locate.iter().enumerate() {
-            let (mantissa, e) = term(i, &self.blocks[b], j);
+            let target = scaled(term(i, &self.blocks[b], j)) / total;
             let block = &mut self.blocks[b];
-            block.target[j] = mantissa * pow2_nonpositive(e - top) / total;
+            block.target[j] = target;
             let (m, t) = (self.mass[i], self.transferred[i]);
             block.factor[j] = if m > 0.0 && t > 0.0 {
                 let ((tm, tk), (mm, mk)) = (libm::frexp(t), libm::frexp(m));
