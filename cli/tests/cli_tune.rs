@@ -154,10 +154,13 @@ fn tune_prints_a_table_of_what_it_chose() {
     ] {
         assert!(text.contains(expected), "no '{expected}' in:\n{text}");
     }
-    assert!(
-        text.contains(&format!("written: {}", out.display())),
+    // the file written, last: after the table and the calibration's lines
+    assert_eq!(
+        text.lines().last(),
+        Some(format!("written: {}", out.display()).as_str()),
         "{text}"
     );
+    assert!(text.contains("lost_threshold"), "{text}");
 }
 
 /// In the example's own folder the CSV references stay as they were.

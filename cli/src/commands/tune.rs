@@ -144,6 +144,7 @@ pub fn run(args: Args) -> Result<ExitCode, Error> {
             Some(Ok(c)) => write!(out, "{}", calibrate::report_text(&tuned, c)).map_err(io)?,
             Some(Err(e)) => writeln!(out, "not calibrated: {e}").map_err(io)?,
         }
+        writeln!(out, "written: {}", args.out.display()).map_err(io)?;
     }
     if let Some(Err(e)) = &calibration {
         eprintln!("btr tune: the lost detector is not calibrated: {e}");
@@ -508,7 +509,6 @@ fn report_table(args: &Args, model: &Model, tuning: &Tuning) -> String {
         let name = name.map(|n| format!(" '{n}'")).unwrap_or_default();
         out.push_str(&format!("  demonstration {demo}{name}: loss {loss:.4}\n"));
     }
-    out.push_str(&format!("written: {}\n", args.out.display()));
     out
 }
 
