@@ -18,14 +18,16 @@
 #   SWEEP_TRIALS=100, SWEEP_SELECTIONS=20, COMPARE_TRIALS=800,1500,16000,800,960.
 #   LOST_SEEDS="44 45 46", LOST_TRIALS=50, LOST_THRESHOLDS (TASK=VALUE,… or one VALUE;
 #   none: each task calibrated from its training demonstrations) for the lost study.
-#   TUNING_SEEDS=34,35,36, TUNING_TRIALS=40, TUNING_BUDGET (evaluations, demo sets of more
-#   than 16 demonstrations; unset: the tuner's default; sim/results/tuning.md). tuning
-#   takes about 3 hours on 2 shared cores (a complex seed alone about 30 minutes).
+#   TUNING_SEEDS=34,35,36 (the committed results add 47,48,49), TUNING_TRIALS=40,
+#   TUNING_BUDGET (evaluations, demo sets of more than 16 demonstrations; unset: the
+#   tuner's default; sim/results/tuning.md), DESIGN_SEEDS=31,32,33 (the score against
+#   success at 28 random points of the parameter space). tuning takes about 4 hours on
+#   2 shared cores (a complex seed alone about 30 minutes).
 # Takes about 8 minutes (eval), 11 (sweep) and 10 (compare) on 2 cores, after the build.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 
-usage() { sed -n '7,23s/^# \{0,1\}//p' "$0" >&2; exit 2; }
+usage() { sed -n '7,25s/^# \{0,1\}//p' "$0" >&2; exit 2; }
 out="" update=0 dry=0 what=all
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -136,6 +138,11 @@ if [[ "$what" == tuning ]]; then
   [[ -z "$tuning_budget" ]] || budget=(--budget "$tuning_budget")
   "$sim" tuning --part closed-loop --seeds "$tuning_seeds" --trials "$tuning_trials" \
     "${budget[@]}" --out "$out"
+  # the score against closed-loop success across the parameter space (development seeds)
+  mkdir -p "$out/tuning-design"
+  "$root/sim/scripts/tuning-design.py" --tasks look,go-to-room,complex \
+    --seeds "${DESIGN_SEEDS:-31,32,33}" --points 28 --trials 160 --jobs 2 --out "$out/tuning-design" \
+    > "$out/tuning-design/table.md"
 fi
 if [[ $update -eq 1 ]]; then
   echo "rewrote the committed results in $out: git diff --stat sim/results shows what changed"
