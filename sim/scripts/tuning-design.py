@@ -9,7 +9,8 @@ for every task and seed. Each point gets its leave-one-out score S on the task's
 training demonstrations (`btr tune --budget 1`: the start's score, SPEC §14.2) and its
 closed-loop success over TRIALS trials (`btr-sim eval`, evaluation seed = the seed).
 Prints the Spearman rank correlation of -S with success per task and seed, and writes
-every point to OUT/design.json (sim/results/tuning.md, "Across the parameter space").
+every point to OUT/design-TASKS-seedsSEEDS.json (sim/results/tuning.md, "Across the
+parameter space").
 
 Usage (from the repository root, after `cargo build --release -p btr-sim -p btr-cli`):
   sim/scripts/tuning-design.py --tasks look,go-to-room,complex --seeds 31,32 \
@@ -141,8 +142,9 @@ def main():
             summary[f"{task}/{seed}"] = rho
             print(f"| {task} | {seed} | {len(rs)} | {rho:.2f} | {100 * lowest['success']:.1f} % | "
                   f"{100 * max(r['success'] for r in rs):.1f} % | {100 * rs[0]['success']:.1f} % |")
+    name = f"design-{'+'.join(tasks)}-seeds{'+'.join(map(str, seeds))}.json"
     json.dump(dict(run=vars(a), points=grid, rows=rows, spearman=summary),
-              open(os.path.join(a.out, "design.json"), "w"), indent=1)
+              open(os.path.join(a.out, name), "w"), indent=1)
 
 
 if __name__ == "__main__":
