@@ -258,23 +258,23 @@ fn the_only_one_of_its_kind_is_left_out() {
 /// it, and the model keeps its parameters: a calibration never writes "no threshold".
 #[test]
 fn a_threshold_that_is_not_finite_is_refused() {
+    let case = |margin: f64, hysteresis: f64| Case {
+        demos: (0..4)
+            .map(|k| ((0.1 + 0.01 * k as f64, 0.2), (0.02, 0.01), 20))
+            .collect(),
+        window: 3,
+        level: 0.01,
+        hysteresis,
+        margin,
+        weight_b: 1.0,
+    };
     for (margin, hysteresis) in [
         (1e308, 1.0),
         (f64::MAX, 0.0),
         (1e308, 1e308),
         (0.0, f64::MAX),
     ] {
-        let case = Case {
-            demos: (0..4)
-                .map(|k| ((0.1 + 0.01 * k as f64, 0.2), (0.02, 0.01), 20))
-                .collect(),
-            window: 3,
-            level: 0.01,
-            hysteresis,
-            margin,
-            weight_b: 1.0,
-        };
-        let model = case.model_of(0..4);
+        let model = case(margin, hysteresis).model_of(0..4);
         let before = model.params().clone();
         match calibration::calibrate(&model, 1) {
             Ok(found) => assert!(
@@ -289,17 +289,7 @@ fn a_threshold_that_is_not_finite_is_refused() {
         assert_eq!(model.params(), &before);
     }
     // the first is certainly refused: 1e308 × 2 sensors overflows
-    let case = Case {
-        demos: (0..4)
-            .map(|k| ((0.1 + 0.01 * k as f64, 0.2), (0.02, 0.01), 20))
-            .collect(),
-        window: 3,
-        level: 0.01,
-        hysteresis: 1.0,
-        margin: 1e308,
-        weight_b: 1.0,
-    };
-    let e = calibration::calibrate(&case.model_of(0..4), 1).unwrap_err();
+    let e = calibration::calibrate(&case(1e308, 1.0).model_of(0..4), 1).unwrap_err();
     assert!(e.to_string().contains("lost_margin"), "{e}");
 }
 

@@ -140,19 +140,23 @@ fn calibrate_refuses_what_it_cannot_calibrate() {
     };
     set["demos"] = json!([absolute(&demos[0])]);
     std::fs::write(&one, set.to_string()).unwrap();
+    // the corridor's demo set with one --param setting
+    let with_param = |setting: &str| -> Vec<String> {
+        vec![
+            s(&corridor()).into(),
+            "--out".into(),
+            s(&out).into(),
+            "--param".into(),
+            setting.into(),
+        ]
+    };
     let cases: Vec<(Vec<String>, &str)> = vec![
         (
             vec![s(&one).into(), "--out".into(), s(&out).into()],
             "at least 2 demonstrations",
         ),
         (
-            vec![
-                s(&corridor()).into(),
-                "--out".into(),
-                s(&out).into(),
-                "--param".into(),
-                "lost_window=1000".into(),
-            ],
+            with_param("lost_window=1000"),
             "filled the detector's window of 1000 steps",
         ),
         (
@@ -163,46 +167,13 @@ fn calibrate_refuses_what_it_cannot_calibrate() {
             vec![s(&corridor()).into(), "--out".into(), s(dir.path()).into()],
             "is a folder",
         ),
+        (with_param("lost_levle=0.1"), "lost_level"),
+        (with_param("lost_level=1"), "lost_level"),
         (
-            vec![
-                s(&corridor()).into(),
-                "--out".into(),
-                s(&out).into(),
-                "--param".into(),
-                "lost_levle=0.1".into(),
-            ],
-            "lost_level",
-        ),
-        (
-            vec![
-                s(&corridor()).into(),
-                "--out".into(),
-                s(&out).into(),
-                "--param".into(),
-                "lost_level=1".into(),
-            ],
-            "lost_level",
-        ),
-        (
-            vec![
-                s(&corridor()).into(),
-                "--out".into(),
-                s(&out).into(),
-                "--param".into(),
-                "lost_margin=1e308".into(),
-            ],
+            with_param("lost_margin=1e308"),
             "is not a finite number; lower lost_margin",
         ),
-        (
-            vec![
-                s(&corridor()).into(),
-                "--out".into(),
-                s(&out).into(),
-                "--param".into(),
-                "lost_margin=-1".into(),
-            ],
-            "lost_margin",
-        ),
+        (with_param("lost_margin=-1"), "lost_margin"),
     ];
     for (args, why) in cases {
         let mut all = vec!["calibrate"];
