@@ -20,6 +20,8 @@ A point already done in OUT is not done again (the run can be stopped and resume
 import argparse, json, math, os, random, re, subprocess, sys, tempfile
 from concurrent.futures import ThreadPoolExecutor
 
+from ranks import spearman
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SIM = os.path.join(ROOT, "target", "release", "btr-sim")
 BTR = os.path.join(ROOT, "target", "release", "btr")
@@ -35,30 +37,6 @@ def points(count, seed):
             alpha=0.0 if draw.random() < 0.2 else 10 ** draw.uniform(-4, -0.5),
             prox=2 ** draw.uniform(-2, 2), camera=2 ** draw.uniform(-2, 2)))
     return out
-
-
-def ranks(x):
-    order = sorted(range(len(x)), key=lambda i: x[i])
-    r = [0.0] * len(x)
-    i = 0
-    while i < len(x):
-        j = i
-        while j + 1 < len(x) and x[order[j + 1]] == x[order[i]]:
-            j += 1
-        for k in range(i, j + 1):
-            r[order[k]] = (i + j) / 2
-        i = j + 1
-    return r
-
-
-def spearman(a, b):
-    ra, rb = ranks(a), ranks(b)
-    n = len(a)
-    ma, mb = sum(ra) / n, sum(rb) / n
-    cov = sum((x - ma) * (y - mb) for x, y in zip(ra, rb))
-    va = sum((x - ma) ** 2 for x in ra) ** .5
-    vb = sum((y - mb) ** 2 for y in rb) ** .5
-    return cov / (va * vb) if va and vb else float("nan")
 
 
 def run(cmd):
